@@ -17,6 +17,7 @@
 //! 5. The CLI (`src/main.rs`).
 #![warn(missing_docs)]
 
+pub mod axisym;
 pub mod error;
 pub mod model;
 

@@ -1,0 +1,276 @@
+//! From a discrete minimiser to a shooting problem: identify the contact set, build the
+//! topology and the starting unknowns (DESIGN.md §2, contact-set discovery).
+
+use super::discrete::DiscreteProfile;
+use super::shoot::{ContactKind, Layout, Topology, I_P, I_SIGMA};
+use std::f64::consts::PI;
+
+/// Polar angle from the south pole of a point (ρ, z).
+pub fn polar(p: [f64; 2]) -> f64 {
+    p[0].atan2(-p[1])
+}
+
+/// Node-level contact flags of a discrete profile: multiplier > 0 and within `tol` of the
+/// wall.
+pub fn contact_nodes(dp: &DiscreteProfile, tol: f64) -> Vec<bool> {
+    let nodes = dp.nodes();
+    nodes
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let r = (p[0] * p[0] + p[1] * p[1]).sqrt();
+            dp.wall.get(i).copied().unwrap_or(0.0) > 1e-9 && r > 1.0 - tol
+        })
+        .collect()
+}
+
+/// A contact run in node indices [i0, i1].
+#[derive(Clone, Copy, Debug)]
+struct Run {
+    i0: usize,
+    i1: usize,
+}
+
+fn runs_of(flags: &[bool]) -> Vec<Run> {
+    let n = flags.len() - 1;
+    let mut runs: Vec<Run> = Vec::new();
+    let mut i = 0;
+    while i <= n {
+        if flags[i] {
+            let i0 = i;
+            while i < n && flags[i + 1] {
+                i += 1;
+            }
+            runs.push(Run { i0, i1: i });
+        }
+        i += 1;
+    }
+    runs
+}
+
+/// The topology and the starting θ_ext (θ then e) read off a discrete profile: contact
+/// runs of nodes with positive wall multipliers; a run at the south axis point is a cap
+/// (a single touching pole node is dropped: a point contact at the axis carries no force
+/// in the continuum), one at the north pole a cap, a run of ≤ 2 nodes a ring, else a band.
+pub fn seed(dp: &DiscreteProfile, e: f64) -> (Topology, Vec<f64>) {
+    let nodes = dp.nodes();
+    let n = dp.psi.len();
+    let flags = contact_nodes(dp, 2e-3);
+    let mut runs = runs_of(&flags);
+    runs.retain(|r| !(r.i0 == 0 && r.i1 < 2) && !(r.i1 == n && r.i1 - r.i0 < 2));
+    // drop rings too close to the axis (their line force is ill-defined there)
+    runs.retain(|r| {
+        let t = polar(nodes[(r.i0 + r.i1) / 2]);
+        r.i1 - r.i0 >= 2 || (t > 0.15 && t < PI - 0.15)
+    });
+    let kinds = classify(&runs, n, &nodes);
+    let topo = Topology { contacts: kinds };
+    let th = fill(dp, &topo, &runs, e);
+    (topo, th)
+}
+
+fn classify(runs: &[Run], n: usize, nodes: &[[f64; 2]]) -> Vec<ContactKind> {
+    runs.iter()
+        .enumerate()
+        .map(|(k, r)| {
+            if r.i0 == 0 {
+                ContactKind::SouthCap
+            } else if r.i1 == n && k + 1 == runs.len() && nodes[n][1] > 0.9 {
+                ContactKind::NorthCap
+            } else if r.i1 - r.i0 < 2 {
+                ContactKind::Ring
+            } else {
+                ContactKind::Band
+            }
+        })
+        .collect()
+}
+
+/// Starting θ_ext for a free (no-contact) profile.
+pub fn seed_free(dp: &DiscreteProfile, e: f64) -> (Topology, Vec<f64>) {
+    let topo = Topology::none();
+    let th = fill(dp, &topo, &[], e);
+    (topo, th)
+}
+
+/// Starting θ_ext for a prescribed topology, placing its contacts where the discrete
+/// profile comes closest to the wall (near-wall runs, distance < 0.03).
+pub fn seed_topology(dp: &DiscreteProfile, topo: &Topology, e: f64) -> (Topology, Vec<f64>) {
+    let nodes = dp.nodes();
+    let n = dp.psi.len();
+    let d: Vec<f64> = nodes
+        .iter()
+        .map(|p| 1.0 - (p[0] * p[0] + p[1] * p[1]).sqrt())
+        .collect();
+    let near: Vec<bool> = d.iter().map(|&x| x < 0.03).collect();
+    let all = runs_of(&near);
+    let mut runs = Vec::new();
+    let mut cursor = 0usize;
+    for kind in &topo.contacts {
+        let r = match kind {
+            ContactKind::SouthCap => {
+                let end = all
+                    .iter()
+                    .find(|r| r.i0 <= 2)
+                    .map(|r| r.i1)
+                    .unwrap_or(n / 4)
+                    .max(2);
+                Run { i0: 0, i1: end }
+            }
+            ContactKind::NorthCap => {
+                let start = all
+                    .iter()
+                    .rev()
+                    .find(|r| r.i1 >= n - 2)
+                    .map(|r| r.i0)
+                    .unwrap_or(3 * n / 4);
+                Run {
+                    i0: start.max(cursor + 2),
+                    i1: n,
+                }
+            }
+            ContactKind::Band => {
+                let best = all
+                    .iter()
+                    .filter(|r| r.i0 > cursor && r.i1 < n)
+                    .max_by_key(|r| r.i1 - r.i0)
+                    .copied();
+                best.unwrap_or(Run {
+                    i0: cursor + 2,
+                    i1: (cursor + 6).min(n - 2),
+                })
+            }
+            ContactKind::Ring => {
+                let lo = cursor + 2;
+                let hi = n.saturating_sub(2);
+                let i = (lo..hi.max(lo + 1))
+                    .min_by(|&a, &b| d[a].total_cmp(&d[b]))
+                    .unwrap_or(lo);
+                Run { i0: i, i1: i }
+            }
+        };
+        cursor = r.i1;
+        runs.push(r);
+    }
+    let th = fill(dp, topo, &runs, e);
+    (topo.clone(), th)
+}
+
+/// Neighbouring topologies worth trying when the read-off one fails: each ring removed,
+/// every ring widened to a band, and every band shrunk to a ring.
+pub fn neighbours(topo: &Topology) -> Vec<Topology> {
+    let mut out = Vec::new();
+    for (k, c) in topo.contacts.iter().enumerate() {
+        let mut t = topo.clone();
+        match c {
+            ContactKind::Ring => {
+                t.contacts.remove(k);
+                out.push(t.clone());
+                let mut w = topo.clone();
+                w.contacts[k] = ContactKind::Band;
+                out.push(w);
+            }
+            ContactKind::Band => {
+                t.contacts[k] = ContactKind::Ring;
+                out.push(t);
+            }
+            _ => {}
+        }
+    }
+    out
+}
+
+fn fill(dp: &DiscreteProfile, topo: &Topology, runs: &[Run], e: f64) -> Vec<f64> {
+    let nodes = dp.nodes();
+    let n = dp.psi.len();
+    let h = dp.length / n as f64;
+    let kinds = &topo.contacts;
+    let lay = Layout::new(&topo, dp.z0);
+    let mut th = vec![0.0; lay.n + 1];
+    th[lay.n] = e;
+    th[I_SIGMA] = dp.sigma;
+    th[I_P] = dp.pressure;
+    // the discrete ψ at node i (average of the adjacent segments)
+    let psi_node = |i: usize| -> f64 {
+        if i == 0 {
+            dp.psi[0]
+        } else if i >= n {
+            dp.psi[n - 1]
+        } else {
+            0.5 * (dp.psi[i - 1] + dp.psi[i])
+        }
+    };
+    let curv_node = |i: usize| -> f64 {
+        let i = i.clamp(1, n - 1);
+        (dp.psi[i] - dp.psi[i - 1]) / h
+    };
+    for (idx, name) in lay.names.iter().enumerate() {
+        let k_of = |s: &str| -> usize {
+            let a = s.find('[').unwrap();
+            let b = s.find(']').unwrap();
+            s[a + 1..b].parse().unwrap()
+        };
+        // axis curvature from the parallel curvature sinψ/ρ a few nodes away from the axis
+        // (the first segment angle of the coarse polyline is unreliable)
+        let axis_c = |i: usize| psi_node(i).sin() / nodes[i][0];
+        let val = if name == "c_south" {
+            axis_c(3)
+        } else if name == "z_south" {
+            dp.z0
+        } else if name == "c_end" {
+            axis_c(n - 3)
+        } else if name == "z_end" {
+            nodes[n][1]
+        } else if name.starts_with("t_a[") {
+            polar(nodes[runs[k_of(name)].i0])
+        } else if name.starts_with("t_b[") {
+            polar(nodes[runs[k_of(name)].i1])
+        } else if name.starts_with("t_ring[") {
+            let r = runs[k_of(name)];
+            0.5 * (polar(nodes[r.i0]) + polar(nodes[r.i1]))
+        } else if name.starts_with("q_psi[") {
+            let r = runs[k_of(name)];
+            let ic = (r.i0 + r.i1) / 2;
+            let rho = nodes[ic][0];
+            2.0 * rho * (curv_node(ic) + psi_node(ic).sin() / rho)
+        } else if name.starts_with("L[") {
+            // arc length of the free segment following contact k (or before the first)
+            let tag = &name[2..name.len() - 1];
+            let (s0, s1) = if tag == "total" {
+                (0.0, dp.length)
+            } else {
+                let k: usize = tag.parse().unwrap();
+                let start = if k == 0 { 0 } else { runs[k - 1].i1 };
+                let end = if k < runs.len() { runs[k].i0 } else { n };
+                (start as f64 * h, end as f64 * h)
+            };
+            (s1 - s0).max(2.0 * h)
+        } else {
+            0.0 // line forces and ring momenta start at zero
+        };
+        if idx != I_SIGMA && idx != I_P {
+            th[idx] = val;
+        }
+    }
+    // ring momenta: p_z = 0 and p_ρ from ℋ = 0
+    for (k, kind) in kinds.iter().enumerate() {
+        if *kind == ContactKind::Ring {
+            let ti = lay
+                .names
+                .iter()
+                .position(|s| *s == format!("t_ring[{k}]"))
+                .unwrap();
+            if let Some(qi) = lay.names.iter().position(|s| *s == format!("q_rho[{k}]")) {
+                let t: f64 = th[ti];
+                let qpsi = th[qi - 1];
+                let (rho, s, c) = (t.sin(), t.sin(), t.cos());
+                let (sg, p) = (th[I_SIGMA], th[I_P]);
+                let rest =
+                    qpsi * qpsi / (4.0 * rho) - qpsi * s / rho - 2.0 * sg * rho - p * rho * rho * s
+                        + e * rho * s * s;
+                th[qi] = if c.abs() > 1e-3 { -rest / c } else { 0.0 };
+            }
+        }
+    }
+    th
+}

@@ -1,0 +1,417 @@
+//! Method (i): axisymmetric shapes from the Hamiltonian shape equations (DESIGN.md §2).
+//!
+//! [`solve`] is the one-off entry point: for a confined vesicle it discovers the contact set
+//! (a coarse discretised minimisation with the wall as an inequality, [`discrete`]), polishes
+//! candidate topologies by multiple shooting ([`shoot`]) and returns the lowest-energy
+//! *valid* non-adhesive equilibrium — reactions ≥ 0, inside the container, not crossing
+//! itself — with every other stationary state it found and why it is invalid. With
+//! [`ContactMode::Cap`] it solves the paper's single-cap family instead, whatever the sign
+//! of the wall reaction, and reports the reactions.
+pub mod discover;
+pub mod discrete;
+pub mod dual;
+pub mod ode;
+pub mod shoot;
+
+use crate::error::{Error, Result};
+use crate::model::{Confinement, Params, Status};
+use discrete::{shapes, DiscreteProfile, N_COARSE};
+use shoot::{ContactKind, Evaluation, Layout, NewtonOptions, NewtonStatus, Targets, Topology};
+use std::f64::consts::PI;
+
+/// Which contact model to use for a confined vesicle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactMode {
+    /// Find the true non-adhesive contact set.
+    Auto,
+    /// The paper's model: one cap at the south pole and one free part, held whether or not
+    /// the wall has to pull.
+    Cap,
+}
+
+/// Free-vesicle shape branches.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Branch {
+    /// Elongated along the axis.
+    Prolate,
+    /// Flattened (discocyte at low volume).
+    Oblate,
+    /// With an invagination.
+    Stomatocyte,
+}
+
+/// Options of the axisymmetric solver.
+#[derive(Clone, Copy, Debug)]
+pub struct AxisymOptions {
+    /// Newton and integrator settings.
+    pub newton: NewtonOptions,
+    /// Contact model (confined only).
+    pub contact: ContactMode,
+    /// Branch (free only; None: the lowest energy found).
+    pub branch: Option<Branch>,
+}
+
+impl Default for AxisymOptions {
+    fn default() -> Self {
+        AxisymOptions {
+            newton: NewtonOptions::default(),
+            contact: ContactMode::Auto,
+            branch: None,
+        }
+    }
+}
+
+/// One stationary state found (valid or not).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Candidate {
+    /// Contact topology, e.g. `band`, `south-cap`, `none`.
+    pub topology: String,
+    /// Branch label for free vesicles.
+    pub branch: Option<Branch>,
+    /// Energy E/κ.
+    pub energy: f64,
+    /// Status (converged-and-valid, or why not).
+    pub status: Status,
+    /// Why it is invalid, in words (empty when valid).
+    pub reason: String,
+    /// Final residual.
+    pub residual: f64,
+}
+
+/// A solved axisymmetric state.
+#[derive(Clone, Debug)]
+pub struct AxisymSolution {
+    /// The parameters asked for.
+    pub params: Params,
+    /// Contact topology.
+    pub topology: Topology,
+    /// Branch (free vesicles).
+    pub branch: Option<Branch>,
+    /// Unknowns θ_ext (θ then e) of the shooting problem.
+    pub theta: Vec<f64>,
+    /// Names of the unknowns.
+    pub names: Vec<String>,
+    /// Tension σ.
+    pub sigma: f64,
+    /// Pressure multiplier P.
+    pub pressure: f64,
+    /// Physical read-out.
+    pub eval: Evaluation,
+    /// How it ended.
+    pub status: Status,
+    /// Why it is not valid (empty when valid).
+    pub reason: String,
+    /// Final max residual.
+    pub residual: f64,
+    /// Newton iterations of the final polish.
+    pub iterations: usize,
+    /// Every stationary state found, including this one.
+    pub candidates: Vec<Candidate>,
+    layout: Layout,
+}
+
+impl AxisymSolution {
+    /// Largest polar angle of contact from the south pole (None without contact).
+    pub fn alpha(&self) -> Option<f64> {
+        self.eval
+            .contacts
+            .iter()
+            .map(|c| c[1])
+            .fold(None, |a: Option<f64>, b| Some(a.map_or(b, |a| a.max(b))))
+    }
+
+    /// Re-solves at new parameters from this solution (same topology), e.g. for
+    /// continuation or envelope-identity differences.
+    pub fn resolve(
+        &self,
+        area: f64,
+        volume: f64,
+        field: f64,
+        opts: &AxisymOptions,
+    ) -> Option<AxisymSolution> {
+        let mut th = self.theta.clone();
+        th[self.layout.n] = field;
+        let mut p = self.params;
+        p.area = area;
+        p.volume = Some(volume);
+        p.field = field;
+        polish(&p, &self.layout, &th, self.branch, opts)
+    }
+
+    /// The layout of the shooting problem.
+    pub fn layout(&self) -> &Layout {
+        &self.layout
+    }
+}
+
+/// Judges a converged state: inside the container, no self-crossing, reactions ≥ 0.
+fn judge(p: &Params, ev: &Evaluation, confined: bool) -> (Status, String) {
+    const TOL: f64 = 1e-8;
+    if ev.self_intersecting {
+        return (
+            Status::SelfIntersecting,
+            "the profile crosses itself".into(),
+        );
+    }
+    if confined {
+        if ev.max_radius > 1.0 + 1e-9 {
+            return (
+                Status::OutsideContainer,
+                format!(
+                    "a free segment leaves the container (max |x| = {:.6})",
+                    ev.max_radius
+                ),
+            );
+        }
+        if let Some(m) = ev.ring_curvature_margin {
+            if m < -1e-7 {
+                return (
+                    Status::OutsideContainer,
+                    format!("the membrane is flatter than the wall at a ring (ψ' − 1 = {m:.3e})"),
+                );
+            }
+        }
+        if let Some(f) = ev.contact_pressure_min {
+            if f < -TOL {
+                return (
+                    Status::NegativeReaction,
+                    format!("the wall would have to pull: reaction per area {f:.6} < 0"),
+                );
+            }
+        }
+        if let Some(f) = ev.line_force_min {
+            if f < -TOL {
+                return (
+                    Status::NegativeReaction,
+                    format!("the wall would have to pull: line force {f:.6} < 0"),
+                );
+            }
+        }
+    }
+    let _ = p;
+    (Status::Converged, String::new())
+}
+
+fn polish(
+    p: &Params,
+    lay: &Layout,
+    th0: &[f64],
+    branch: Option<Branch>,
+    opts: &AxisymOptions,
+) -> Option<AxisymSolution> {
+    let tg = Targets {
+        area: p.area,
+        volume: p.volume.unwrap_or(f64::NAN),
+    };
+    let res = shoot::newton(lay, th0, &tg, &opts.newton);
+    let ev = shoot::evaluate(lay, &res.theta, &tg, &opts.newton.ode).ok()?;
+    let confined = p.confinement == Confinement::Confined;
+    let (mut status, mut reason) = match res.status {
+        NewtonStatus::Converged => judge(p, &ev, confined),
+        NewtonStatus::MaxIterations => (
+            Status::MaxIterations,
+            format!("Newton stopped at max |R| = {:.2e}", res.residual),
+        ),
+        NewtonStatus::Stalled => (
+            Status::Stalled,
+            format!("Newton stalled at max |R| = {:.2e}", res.residual),
+        ),
+        NewtonStatus::Singular => (Status::NumericalError, "singular Jacobian".into()),
+    };
+    // a contact interval must have positive width
+    if status == Status::Converged {
+        for c in &ev.contacts {
+            if c[1] < c[0] - 1e-12 {
+                status = Status::NoSolutionOnBranch;
+                reason = "a contact band has negative width".into();
+            }
+        }
+    }
+    Some(AxisymSolution {
+        params: *p,
+        topology: lay.topo.clone(),
+        branch,
+        sigma: res.theta[shoot::I_SIGMA],
+        pressure: res.theta[shoot::I_P],
+        theta: res.theta.clone(),
+        names: lay.names.clone(),
+        eval: ev,
+        status,
+        reason,
+        residual: res.residual,
+        iterations: res.iterations,
+        candidates: vec![],
+        layout: lay.clone(),
+    })
+}
+
+/// Starting polyline for a branch, sized for reduced area `a` and volume `v`.
+fn initial_shape(branch: Branch, a: f64, v: f64, confined: bool) -> Vec<[f64; 2]> {
+    let r_a = a.sqrt();
+    let vr = (v / a.powf(1.5)).clamp(0.05, 1.0);
+    match branch {
+        Branch::Stomatocyte => {
+            let ro = if confined {
+                0.97
+            } else {
+                r_a * (0.5 + 0.5 * vr).cbrt()
+            };
+            let ri = (a - ro * ro).max(0.02 * a).sqrt();
+            shapes::stomatocyte(ro, ri)
+        }
+        Branch::Prolate => {
+            // aspect from the reduced volume (crude): c/b = vr^{-1.5}
+            let k = vr.powf(-1.5);
+            let b = r_a / k.powf(1.0 / 3.0) * 0.9;
+            let mut pts = shapes::ellipsoid(b, b * k);
+            if confined {
+                let m = pts
+                    .iter()
+                    .map(|p| (p[0] * p[0] + p[1] * p[1]).sqrt())
+                    .fold(0.0, f64::max);
+                for q in pts.iter_mut() {
+                    q[0] *= 0.97 / m;
+                    q[1] *= 0.97 / m;
+                }
+            }
+            pts
+        }
+        Branch::Oblate => {
+            let k = vr.powf(1.5).max(0.25);
+            let b = r_a / k.powf(1.0 / 3.0) * 0.9;
+            shapes::ellipsoid(b, b * k)
+        }
+    }
+}
+
+fn discrete_min(init: &DiscreteProfile, p: &Params, confined: bool) -> DiscreteProfile {
+    const M: usize = N_COARSE + 2;
+    discrete::minimize::<M>(init, p.area, p.volume.unwrap_or(1.0), p.field, confined)
+}
+
+/// Solves for an axisymmetric equilibrium at `p` (DESIGN.md §2). Free vesicles need a
+/// volume here (the free-volume problem is the sphere).
+pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
+    let v = p.volume.ok_or_else(|| {
+        Error::Infeasible("the axisymmetric solver needs a volume (--volume)".into())
+    })?;
+    let confined = p.confinement == Confinement::Confined;
+    let mut cands: Vec<AxisymSolution> = Vec::new();
+    if !confined {
+        let branches = match opts.branch {
+            Some(b) => vec![b],
+            None => vec![Branch::Prolate, Branch::Oblate, Branch::Stomatocyte],
+        };
+        for b in branches {
+            let init = discrete::from_polyline(&initial_shape(b, p.area, v, false), N_COARSE);
+            let dp = discrete_min(&init, p, false);
+            let (_, th) = discover::seed_free(&dp, p.field);
+            let lay = Layout::new(&Topology::none(), dp.z0);
+            if let Some(s) = polish(p, &lay, &th, Some(b), opts) {
+                cands.push(s);
+            }
+        }
+    } else {
+        let init = discrete::from_polyline(
+            &initial_shape(Branch::Stomatocyte, p.area, v, true),
+            N_COARSE,
+        );
+        let dp = discrete_min(&init, p, true);
+        let mut tried: Vec<Topology> = Vec::new();
+        let mut attempts: Vec<(Topology, Vec<f64>)> = Vec::new();
+        match opts.contact {
+            ContactMode::Cap => attempts.push(discover::seed_topology(
+                &dp,
+                &Topology::south_cap(),
+                p.field,
+            )),
+            ContactMode::Auto => {
+                let (topo, th) = discover::seed(&dp, p.field);
+                attempts.push((topo.clone(), th));
+                for alt in discover::neighbours(&topo) {
+                    attempts.push(discover::seed_topology(&dp, &alt, p.field));
+                }
+                attempts.push(discover::seed_topology(
+                    &dp,
+                    &Topology::south_cap(),
+                    p.field,
+                ));
+                attempts.push(discover::seed_topology(&dp, &Topology::none(), p.field));
+            }
+        }
+        for (topo, th) in attempts {
+            if tried.contains(&topo) || !topo.is_well_formed() {
+                continue;
+            }
+            tried.push(topo.clone());
+            let lay = Layout::new(&topo, th_z0(&dp));
+            if let Some(s) = polish(p, &lay, &th, None, opts) {
+                cands.push(s);
+            }
+        }
+    }
+    let candidates: Vec<Candidate> = cands
+        .iter()
+        .map(|s| Candidate {
+            topology: s.topology.name(),
+            branch: s.branch,
+            energy: s.eval.energy,
+            status: s.status,
+            reason: s.reason.clone(),
+            residual: s.residual,
+        })
+        .collect();
+    // the lowest-energy valid state; else the paper's family / the best invalid one
+    let pick = cands
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| s.status.is_valid())
+        .min_by(|a, b| a.1.eval.energy.total_cmp(&b.1.eval.energy))
+        .map(|(i, _)| i)
+        .or_else(|| {
+            cands
+                .iter()
+                .enumerate()
+                .filter(|(_, s)| s.residual < 1e-6)
+                .min_by(|a, b| a.1.eval.energy.total_cmp(&b.1.eval.energy))
+                .map(|(i, _)| i)
+        })
+        .or(if cands.is_empty() { None } else { Some(0) });
+    match pick {
+        Some(i) => {
+            let mut s = cands.swap_remove(i);
+            if opts.contact == ContactMode::Cap
+                && confined
+                && !s.status.is_valid()
+                && s.residual > opts.newton.tol
+            {
+                s.status = Status::NoSolutionOnBranch;
+                s.reason = format!(
+                    "the single-cap family has no solution here (max |R| = {:.2e})",
+                    s.residual
+                );
+            }
+            s.candidates = candidates;
+            Ok(s)
+        }
+        None => Err(Error::Infeasible(
+            "no stationary state could be started".into(),
+        )),
+    }
+}
+
+fn th_z0(dp: &DiscreteProfile) -> f64 {
+    dp.z0
+}
+
+/// Polar angle helper re-exported for reports.
+pub fn polar_angle(rho: f64, z: f64) -> f64 {
+    rho.atan2(-z)
+}
+
+#[allow(dead_code)]
+fn _unused() -> (ContactKind, f64) {
+    (ContactKind::Band, PI)
+}

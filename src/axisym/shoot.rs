@@ -1,0 +1,1088 @@
+//! Multiple shooting on a given contact topology (DESIGN.md §2).
+//!
+//! A profile runs from the south axis point to an end on the axis (or to the north pole on
+//! the wall). It is a sequence of *contacts* with the unit-sphere wall, in order of the arc
+//! length — a cap at the south pole `[0, t_b]`, bands `[t_a, t_b]`, rings `t` (a circle
+//! touched along a line) and a cap at the north pole `[t_a, π]` — with free segments between
+//! them. On the wall (polar angle t from the south pole) the state is known in closed form:
+//! ρ = sin t, z = −cos t, ψ = t, p_ψ = 4 sin t, and ℋ = 0 with the constrained Hamilton
+//! equations give the momenta
+//!
+//! ```text
+//! p_ρ^w(t) = sin t cos t (2σ + e sin²t),   p_z^w(t) = sin²t (2σ + P − e(1 + cos²t)).
+//! ```
+//!
+//! The wall reaction per unit area (pushing ≥ 0) is f(t) = −(2σ + P − 2e cos²t), and at an
+//! edge or ring the momenta jump along the wall normal, p(s⁺) − p(s⁻) = 2 sin t F (sin t,
+//! −cos t), F the concentrated line force per unit length (pushing ≥ 0).
+//!
+//! Free segments are integrated independently from a *launch* end — the south axis (series;
+//! unknowns c, z₀, L), the north axis end backward (c, z_e, L), a band edge (line force F,
+//! L) or a ring (p_ψ, p_ρ, p_z, L) — and matched at their far end: on arrival at a band edge
+//! (ρ, z, ψ, p_ψ) = wall(t) (ψ' = 1: the contact curvature condition, supplement Eq. S19);
+//! at a ring (ρ, z, ψ) = wall(t) on both sides, p_ψ continuous and the tangential part of p
+//! continuous (ℋ continuous). With no contact the two axis segments meet at a match point.
+//! Together with the area and volume conditions the system is square; Newton's method
+//! solves it with the Jacobian of the discrete map (dual numbers through RK45).
+
+use super::dual::{Dual, Scalar};
+use super::ode::{self, Coeffs, OdeFailure, OdeOptions, Sample, NY};
+use nalgebra::{DMatrix, DVector};
+use std::f64::consts::PI;
+
+/// Local parameter count of a segment (4 launch parameters, L, σ, P, e).
+const NL: usize = 8;
+/// Maximum number of global unknowns (plus the field e).
+pub const NG: usize = 32;
+type D8 = Dual<NL>;
+type DG = Dual<NG>;
+
+/// Arc length of the axis series pieces.
+const S_AXIS: f64 = 2e-3;
+
+/// Kinds of contact with the wall, in order along the profile.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactKind {
+    /// Cap around the south pole, polar angles [0, t_b].
+    SouthCap,
+    /// Band [t_a, t_b].
+    Band,
+    /// A circle t touched along a line.
+    Ring,
+    /// Cap around the north pole, [t_a, π].
+    NorthCap,
+}
+
+/// A contact topology: the contacts in order from the south pole.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Topology {
+    /// The contacts.
+    pub contacts: Vec<ContactKind>,
+}
+
+impl Topology {
+    /// No contact (free vesicle, or confined without touching).
+    pub fn none() -> Self {
+        Topology { contacts: vec![] }
+    }
+    /// The paper's family: one cap at the south pole, then one free part to the axis.
+    pub fn south_cap() -> Self {
+        Topology {
+            contacts: vec![ContactKind::SouthCap],
+        }
+    }
+    /// A short human-readable name, e.g. `cap+band`.
+    pub fn name(&self) -> String {
+        if self.contacts.is_empty() {
+            return "none".into();
+        }
+        self.contacts
+            .iter()
+            .map(|c| match c {
+                ContactKind::SouthCap => "south-cap",
+                ContactKind::Band => "band",
+                ContactKind::Ring => "ring",
+                ContactKind::NorthCap => "north-cap",
+            })
+            .collect::<Vec<_>>()
+            .join("+")
+    }
+    /// True if the sequence is well formed: a south cap only first, a north cap only last,
+    /// and not both caps with nothing between (the whole sphere, a = v = 1).
+    pub fn is_well_formed(&self) -> bool {
+        let m = self.contacts.len();
+        let ends_ok = self.contacts.iter().enumerate().all(|(i, c)| match c {
+            ContactKind::SouthCap => i == 0,
+            ContactKind::NorthCap => i + 1 == m,
+            _ => true,
+        });
+        ends_ok && !(m == 2 && self.contacts == [ContactKind::SouthCap, ContactKind::NorthCap])
+    }
+}
+
+/// How a free segment is launched.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum SegKind {
+    /// From the south axis point, forward. Params: c, z₀.
+    AxisSouth,
+    /// From the final axis point, backward. Params: c, z_e.
+    AxisNorth,
+    /// From a band edge (wall state), forward. Params: t, F.
+    Wall,
+    /// From a ring, forward. Params: t, q_ψ, q_ρ, q_z.
+    Ring,
+}
+
+#[derive(Clone, Debug)]
+struct SegSpec {
+    kind: SegKind,
+    /// local parameter i ← global θ[map[i]] (None: the constant in `consts`).
+    map: [Option<usize>; NL],
+    consts: [f64; NL],
+    /// local parameter i = scale[i] · θ[map[i]] (the split of a no-contact profile).
+    scale: [f64; NL],
+}
+
+/// Where a no-contact profile is split between its two axis segments (fraction of the
+/// arc length from the south pole). At the symmetry plane of an up–down symmetric shape
+/// the ρ and p_ψ matching conditions see only antisymmetric perturbations, and p_ρ only
+/// symmetric ones; elsewhere ℋ = 0 makes p_ρ redundant. So all five are matched and the
+/// (consistent, overdetermined) system is solved by Gauss–Newton.
+const SPLIT: f64 = 0.5;
+
+/// The unknowns of a topology and their meaning.
+#[derive(Clone, Debug)]
+pub struct Layout {
+    /// The topology.
+    pub topo: Topology,
+    /// Number of unknowns (θ has this length; the field e sits at index `n` of θ_ext).
+    pub n: usize,
+    segs: Vec<SegSpec>,
+    /// Per contact: indices of (t_a, t_b) in θ (equal for a ring; None at a pole).
+    contact_idx: Vec<(Option<usize>, Option<usize>)>,
+    /// For each contact, the index of the free segment before / after it.
+    seg_before: Vec<Option<usize>>,
+    seg_after: Vec<Option<usize>>,
+    /// Names of the unknowns, for reports.
+    pub names: Vec<String>,
+}
+
+/// Index of σ in θ.
+pub const I_SIGMA: usize = 0;
+/// Index of P in θ.
+pub const I_P: usize = 1;
+
+impl Layout {
+    /// Builds the unknown layout of a topology. `z0_fixed` pins the south axis point when
+    /// there is no contact (the translation mode).
+    pub fn new(topo: &Topology, z0_fixed: f64) -> Layout {
+        let mut names = vec!["sigma".to_string(), "P".to_string()];
+        let push = |names: &mut Vec<String>, s: String| {
+            names.push(s);
+            names.len() - 1
+        };
+        let m = topo.contacts.len();
+        let mut contact_idx = Vec::with_capacity(m);
+        for (k, c) in topo.contacts.iter().enumerate() {
+            let ci = match c {
+                ContactKind::SouthCap => (None, Some(push(&mut names, format!("t_b[{k}]")))),
+                ContactKind::NorthCap => (Some(push(&mut names, format!("t_a[{k}]"))), None),
+                ContactKind::Band => {
+                    let a = push(&mut names, format!("t_a[{k}]"));
+                    let b = push(&mut names, format!("t_b[{k}]"));
+                    (Some(a), Some(b))
+                }
+                ContactKind::Ring => {
+                    let t = push(&mut names, format!("t_ring[{k}]"));
+                    (Some(t), Some(t))
+                }
+            };
+            contact_idx.push(ci);
+        }
+        let mut segs = Vec::new();
+        let mut seg_before = vec![None; m];
+        let mut seg_after = vec![None; m];
+        let base = |names: &mut Vec<String>, map: &mut [Option<usize>; NL], tag: &str| {
+            map[4] = Some(push(names, format!("L[{tag}]")));
+            map[5] = Some(I_SIGMA);
+            map[6] = Some(I_P);
+        };
+        if m == 0 {
+            let mut map = [None; NL];
+            let mut consts = [0.0; NL];
+            map[0] = Some(push(&mut names, "c_south".into()));
+            consts[1] = z0_fixed;
+            base(&mut names, &mut map, "total");
+            let lhalf = map[4];
+            let mut scale = [1.0; NL];
+            scale[4] = SPLIT;
+            segs.push(SegSpec {
+                kind: SegKind::AxisSouth,
+                map,
+                consts,
+                scale,
+            });
+            let mut map2 = [None; NL];
+            map2[0] = Some(push(&mut names, "c_end".into()));
+            map2[1] = Some(push(&mut names, "z_end".into()));
+            map2[4] = lhalf;
+            map2[5] = Some(I_SIGMA);
+            map2[6] = Some(I_P);
+            let mut scale = [1.0; NL];
+            scale[4] = 1.0 - SPLIT;
+            segs.push(SegSpec {
+                kind: SegKind::AxisNorth,
+                map: map2,
+                consts: [0.0; NL],
+                scale,
+            });
+        } else {
+            if topo.contacts[0] != ContactKind::SouthCap {
+                let mut map = [None; NL];
+                map[0] = Some(push(&mut names, "c_south".into()));
+                map[1] = Some(push(&mut names, "z_south".into()));
+                base(&mut names, &mut map, "0");
+                segs.push(SegSpec {
+                    kind: SegKind::AxisSouth,
+                    map,
+                    consts: [0.0; NL],
+                    scale: [1.0; NL],
+                });
+                seg_before[0] = Some(0);
+            }
+            for k in 0..m {
+                let last = k + 1 == m;
+                if topo.contacts[k] == ContactKind::NorthCap {
+                    continue;
+                }
+                let mut map = [None; NL];
+                let kind = if last {
+                    map[0] = Some(push(&mut names, "c_end".into()));
+                    map[1] = Some(push(&mut names, "z_end".into()));
+                    SegKind::AxisNorth
+                } else if topo.contacts[k] == ContactKind::Ring {
+                    map[0] = contact_idx[k].1;
+                    map[1] = Some(push(&mut names, format!("q_psi[{k}]")));
+                    map[2] = Some(push(&mut names, format!("q_rho[{k}]")));
+                    map[3] = Some(push(&mut names, format!("q_z[{k}]")));
+                    SegKind::Ring
+                } else {
+                    map[0] = contact_idx[k].1;
+                    map[1] = Some(push(&mut names, format!("F[{k}]")));
+                    SegKind::Wall
+                };
+                base(&mut names, &mut map, &format!("{}", k + 1));
+                segs.push(SegSpec {
+                    kind,
+                    map,
+                    consts: [0.0; NL],
+                    scale: [1.0; NL],
+                });
+                let si = segs.len() - 1;
+                seg_after[k] = Some(si);
+                if !last {
+                    seg_before[k + 1] = Some(si);
+                }
+            }
+        }
+        let n = names.len();
+        for s in segs.iter_mut() {
+            s.map[7] = Some(n); // e
+        }
+        Layout {
+            topo: topo.clone(),
+            n,
+            segs,
+            contact_idx,
+            seg_before,
+            seg_after,
+            names,
+        }
+    }
+
+    /// Number of free segments.
+    pub fn n_segments(&self) -> usize {
+        self.segs.len()
+    }
+}
+
+/// Output of one free segment: states at both ends (in the order of the profile) and the
+/// integrals over it.
+#[derive(Clone, Debug)]
+struct SegOut<T> {
+    /// State at the start (lower s).
+    first: [T; NY],
+    /// State at the end (higher s).
+    last: [T; NY],
+    /// ∫dA, ∫dV, E_b, E_f over the segment.
+    integrals: [T; 4],
+    /// p_z of the segment.
+    pz: T,
+}
+
+/// Wall state (ρ, z, ψ, p_ψ) and momenta (p_ρ, p_z) at polar angle t.
+fn wall_state<T: Scalar>(t: T, sigma: T, p: T, e: T) -> ([T; 4], [T; 2]) {
+    let (s, c) = (t.sin(), t.cos());
+    let prho = s * c * (sigma * 2.0 + e * s * s);
+    let pz = s * s * (sigma * 2.0 + p - e * (c * c + 1.0));
+    ([s, -c, t, s * 4.0], [prho, pz])
+}
+
+fn eval_segment<T: Scalar>(
+    kind: SegKind,
+    lp: &[T; NL],
+    opt: &OdeOptions,
+    record: Option<&mut Vec<Sample>>,
+) -> Result<SegOut<T>, OdeFailure> {
+    let (sigma, p, e) = (lp[5], lp[6], lp[7]);
+    let zero = T::cst(0.0);
+    let l = lp[4];
+    if l.re() <= 0.0 {
+        return Err(OdeFailure::StepFailure);
+    }
+    match kind {
+        SegKind::AxisSouth => {
+            let k = Coeffs {
+                sigma,
+                p,
+                e,
+                pz: zero,
+            };
+            let s0 = S_AXIS.min(0.25 * l.re());
+            let y0 = ode::axis_series(lp[0], lp[1], &k, s0);
+            let y1 = ode::integrate(y0, l - s0, &k, opt, record)?;
+            let mut first = [zero; NY];
+            first[ode::Z] = lp[1];
+            Ok(SegOut {
+                first,
+                last: y1,
+                integrals: [y1[5], y1[6], y1[7], y1[8]],
+                pz: zero,
+            })
+        }
+        SegKind::AxisNorth => {
+            let k = Coeffs {
+                sigma,
+                p,
+                e,
+                pz: zero,
+            };
+            let u0 = S_AXIS.min(0.25 * l.re());
+            let y0 = ode::axis_series_end(lp[0], lp[1], &k, u0);
+            let y1 = ode::integrate(y0, -(l - u0), &k, opt, record)?;
+            let mut last = [zero; NY];
+            last[ode::Z] = lp[1];
+            last[ode::PSI] = T::cst(PI);
+            let ig = [
+                y0[5] * 2.0 - y1[5],
+                y0[6] * 2.0 - y1[6],
+                y0[7] * 2.0 - y1[7],
+                y0[8] * 2.0 - y1[8],
+            ];
+            Ok(SegOut {
+                first: y1,
+                last,
+                integrals: ig,
+                pz: zero,
+            })
+        }
+        SegKind::Wall | SegKind::Ring => {
+            let t = lp[0];
+            let (w, pw) = wall_state(t, sigma, p, e);
+            let (ppsi, prho, pz) = if kind == SegKind::Wall {
+                let f2 = t.sin() * lp[1] * 2.0;
+                (w[3], pw[0] + f2 * t.sin(), pw[1] - f2 * t.cos())
+            } else {
+                (lp[1], lp[2], lp[3])
+            };
+            let k = Coeffs { sigma, p, e, pz };
+            let y0 = [w[0], w[1], w[2], ppsi, prho, zero, zero, zero, zero];
+            let y1 = ode::integrate(y0, l, &k, opt, record)?;
+            Ok(SegOut {
+                first: y0,
+                last: y1,
+                integrals: [y1[5], y1[6], y1[7], y1[8]],
+                pz,
+            })
+        }
+    }
+}
+
+/// Analytic contributions of a wall piece [ta, tb]: (area, volume, bending, flexo).
+fn wall_integrals<T: Scalar>(ta: T, tb: T, e: T) -> [T; 4] {
+    let (ca, cb) = (ta.cos(), tb.cos());
+    let prim = |c: T| -c + c * c * c / 3.0; // ∫ sin³
+    let s3 = prim(cb) - prim(ca);
+    [
+        (ca - cb) * (2.0 * PI),
+        s3 * PI,
+        (ca - cb) * (4.0 * PI),
+        -(e * s3 * PI),
+    ]
+}
+
+/// Targets of the solve.
+#[derive(Clone, Copy, Debug)]
+pub struct Targets {
+    /// Reduced area a.
+    pub area: f64,
+    /// Reduced volume v.
+    pub volume: f64,
+}
+
+/// Residuals (generic): [area, volume, junction conditions...]. `segs` are the segment
+/// outputs lifted to T; `th` is θ_ext (θ then e).
+fn assemble<T: Scalar>(lay: &Layout, th: &[T], segs: &[SegOut<T>], tg: &Targets) -> Vec<T> {
+    let mut r = Vec::with_capacity(lay.n);
+    let (sigma, p, e) = (th[I_SIGMA], th[I_P], th[lay.n]);
+    let mut area = T::cst(0.0);
+    let mut vol = T::cst(0.0);
+    for s in segs {
+        area += s.integrals[0];
+        vol += s.integrals[1];
+    }
+    for (k, c) in lay.topo.contacts.iter().enumerate() {
+        let (ia, ib) = lay.contact_idx[k];
+        let ta = ia.map(|i| th[i]).unwrap_or(T::cst(0.0));
+        let tb = ib.map(|i| th[i]).unwrap_or(T::cst(PI));
+        if *c != ContactKind::Ring {
+            let w = wall_integrals(ta, tb, e);
+            area += w[0];
+            vol += w[1];
+        }
+    }
+    r.push(area / (4.0 * PI) - tg.area);
+    r.push(vol / (4.0 * PI / 3.0) - tg.volume);
+    let m = lay.topo.contacts.len();
+    if m == 0 {
+        let (a, b) = (&segs[0].last, &segs[1].first);
+        for i in 0..5 {
+            r.push(a[i] - b[i]);
+        }
+        return r;
+    }
+    for k in 0..m {
+        let kind = lay.topo.contacts[k];
+        let (ia, ib) = lay.contact_idx[k];
+        match kind {
+            ContactKind::Band | ContactKind::NorthCap => {
+                let ta = th[ia.unwrap()];
+                let (w, _) = wall_state(ta, sigma, p, e);
+                let y = &segs[lay.seg_before[k].unwrap()].last;
+                for i in 0..4 {
+                    r.push(y[i] - w[i]);
+                }
+            }
+            ContactKind::Ring => {
+                let t = th[ia.unwrap()];
+                let (w, _) = wall_state(t, sigma, p, e);
+                let yl = &segs[lay.seg_before[k].unwrap()].last;
+                for i in 0..3 {
+                    r.push(yl[i] - w[i]);
+                }
+            }
+            ContactKind::SouthCap => {}
+        }
+        // right side
+        if let Some(si) = lay.seg_after[k] {
+            let seg = &segs[si];
+            match (kind, lay.segs[si].kind) {
+                (ContactKind::Band | ContactKind::SouthCap, SegKind::AxisNorth) => {
+                    let tb = th[ib.unwrap()];
+                    let (w, _) = wall_state(tb, sigma, p, e);
+                    for i in 0..4 {
+                        r.push(seg.first[i] - w[i]);
+                    }
+                }
+                (ContactKind::Ring, SegKind::AxisNorth) => {
+                    let t = th[ia.unwrap()];
+                    let (w, _) = wall_state(t, sigma, p, e);
+                    for i in 0..3 {
+                        r.push(seg.first[i] - w[i]);
+                    }
+                    let yl = &segs[lay.seg_before[k].unwrap()].last;
+                    r.push(yl[3] - seg.first[3]);
+                }
+                (ContactKind::Ring, SegKind::Ring) => {
+                    let t = th[ia.unwrap()];
+                    let yl = &segs[lay.seg_before[k].unwrap()].last;
+                    let left_pz = segs[lay.seg_before[k].unwrap()].pz;
+                    r.push(yl[3] - seg.first[3]);
+                    let dpr = yl[4] - seg.first[4];
+                    let dpz = left_pz - seg.pz;
+                    r.push(dpr * t.cos() + dpz * t.sin());
+                }
+                _ => {}
+            }
+        }
+    }
+    r
+}
+
+fn local_params<T: Scalar>(spec: &SegSpec, th: &[f64], lift: impl Fn(f64, usize) -> T) -> [T; NL] {
+    let mut lp = [T::cst(0.0); NL];
+    for i in 0..NL {
+        lp[i] = match spec.map[i] {
+            Some(g) => lift(th[g] * spec.scale[i], i),
+            None => T::cst(spec.consts[i]),
+        };
+    }
+    lp
+}
+
+/// Residual values at θ_ext (f64), optionally recording samples of every free segment.
+pub fn residual(
+    lay: &Layout,
+    th: &[f64],
+    tg: &Targets,
+    opt: &OdeOptions,
+    mut records: Option<&mut Vec<Vec<Sample>>>,
+) -> Result<Vec<f64>, OdeFailure> {
+    let mut outs = Vec::with_capacity(lay.segs.len());
+    for spec in &lay.segs {
+        let lp = local_params::<f64>(spec, th, |x, _| x);
+        let rec = records.as_deref_mut().map(|r| {
+            r.push(Vec::new());
+            r.last_mut().unwrap()
+        });
+        outs.push(eval_segment(spec.kind, &lp, opt, rec)?);
+    }
+    Ok(assemble(lay, th, &outs, tg))
+}
+
+fn lift_out(spec: &SegSpec, o: SegOut<D8>) -> SegOut<DG> {
+    let lift = |d: D8| {
+        let mut g = DG::constant(d.re);
+        for i in 0..NL {
+            if let Some(gi) = spec.map[i] {
+                g.eps[gi] += d.eps[i] * spec.scale[i];
+            }
+        }
+        g
+    };
+    SegOut {
+        first: o.first.map(lift),
+        last: o.last.map(lift),
+        integrals: o.integrals.map(lift),
+        pz: lift(o.pz),
+    }
+}
+
+/// Residuals and the Jacobian with respect to θ_ext (n rows × (n + 1) columns, the last
+/// column ∂R/∂e).
+pub fn residual_jacobian(
+    lay: &Layout,
+    th: &[f64],
+    tg: &Targets,
+    opt: &OdeOptions,
+) -> Result<(Vec<f64>, DMatrix<f64>), OdeFailure> {
+    assert!(lay.n < NG, "topology has too many unknowns");
+    let mut outs = Vec::with_capacity(lay.segs.len());
+    for spec in &lay.segs {
+        let lp = local_params::<D8>(spec, th, D8::variable);
+        let o = eval_segment(spec.kind, &lp, opt, None)?;
+        outs.push(lift_out(spec, o));
+    }
+    let thg: Vec<DG> = (0..=lay.n).map(|i| DG::variable(th[i], i)).collect();
+    let r = assemble(lay, &thg, &outs, tg);
+    let n = lay.n;
+    let mut jac = DMatrix::zeros(r.len(), n + 1);
+    for (i, ri) in r.iter().enumerate() {
+        for j in 0..=n {
+            jac[(i, j)] = ri.eps[j];
+        }
+    }
+    Ok((r.iter().map(|x| x.re).collect(), jac))
+}
+
+/// Options of the Newton solve.
+#[derive(Clone, Copy, Debug)]
+pub struct NewtonOptions {
+    /// Integrator tolerances.
+    pub ode: OdeOptions,
+    /// Converged when max |R| ≤ tol.
+    pub tol: f64,
+    /// Iteration limit.
+    pub max_iter: usize,
+}
+
+impl Default for NewtonOptions {
+    fn default() -> Self {
+        NewtonOptions {
+            ode: OdeOptions::default(),
+            tol: 1e-11,
+            max_iter: 60,
+        }
+    }
+}
+
+/// How a Newton solve ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NewtonStatus {
+    /// max |R| ≤ tol.
+    Converged,
+    /// Iteration limit.
+    MaxIterations,
+    /// No step decreased the residual (or the integration failed along every step).
+    Stalled,
+    /// The Jacobian was singular.
+    Singular,
+}
+
+/// Result of a Newton solve.
+#[derive(Clone, Debug)]
+pub struct NewtonResult {
+    /// θ_ext at the end.
+    pub theta: Vec<f64>,
+    /// Final max |R|.
+    pub residual: f64,
+    /// Iterations taken.
+    pub iterations: usize,
+    /// How it ended.
+    pub status: NewtonStatus,
+}
+
+fn norm_inf(r: &[f64]) -> f64 {
+    r.iter().fold(0.0f64, |a, &b| a.max(b.abs()))
+}
+
+/// Damped Newton on R(θ) = 0 at fixed e (θ_ext[n]).
+pub fn newton(lay: &Layout, theta: &[f64], tg: &Targets, opt: &NewtonOptions) -> NewtonResult {
+    let n = lay.n;
+    let mut th = theta.to_vec();
+    let mut res = f64::INFINITY;
+    for it in 0..opt.max_iter {
+        let (r, jac) = match residual_jacobian(lay, &th, tg, &opt.ode) {
+            Ok(x) => x,
+            Err(_) => {
+                return NewtonResult {
+                    theta: th,
+                    residual: res,
+                    iterations: it,
+                    status: NewtonStatus::Stalled,
+                }
+            }
+        };
+        res = norm_inf(&r);
+        if res <= opt.tol {
+            return NewtonResult {
+                theta: th,
+                residual: res,
+                iterations: it,
+                status: NewtonStatus::Converged,
+            };
+        }
+        let j = jac.columns(0, n).into_owned();
+        let rhs = DVector::from_vec(r.iter().map(|x| -x).collect());
+        let sol = if j.nrows() == j.ncols() {
+            j.lu().solve(&rhs)
+        } else {
+            j.svd(true, true).solve(&rhs, 1e-14).ok()
+        };
+        let dx = match sol {
+            Some(d) if d.iter().all(|x| x.is_finite()) => d,
+            _ => {
+                return NewtonResult {
+                    theta: th,
+                    residual: res,
+                    iterations: it,
+                    status: NewtonStatus::Singular,
+                }
+            }
+        };
+        // limit angle-like steps, then backtrack on max |R|
+        let mut lam = 1.0f64;
+        for i in 0..n {
+            let cap = 0.3 * th[i].abs().max(1.0);
+            if dx[i].abs() * lam > cap {
+                lam = cap / dx[i].abs();
+            }
+        }
+        let mut accepted = false;
+        for _ in 0..30 {
+            let trial: Vec<f64> = th
+                .iter()
+                .enumerate()
+                .map(|(i, &x)| if i < n { x + lam * dx[i] } else { x })
+                .collect();
+            if let Ok(rt) = residual(lay, &trial, tg, &opt.ode, None) {
+                let rn = norm_inf(&rt);
+                if rn.is_finite() && (rn < res * (1.0 - 1e-4 * lam) || (lam < 1e-3 && rn < res)) {
+                    th = trial;
+                    accepted = true;
+                    break;
+                }
+            }
+            lam *= 0.5;
+        }
+        if !accepted {
+            return NewtonResult {
+                theta: th,
+                residual: res,
+                iterations: it,
+                status: NewtonStatus::Stalled,
+            };
+        }
+    }
+    let r = residual(lay, &th, tg, &opt.ode, None)
+        .map(|r| norm_inf(&r))
+        .unwrap_or(f64::INFINITY);
+    let status = if r <= opt.tol {
+        NewtonStatus::Converged
+    } else {
+        NewtonStatus::MaxIterations
+    };
+    NewtonResult {
+        theta: th,
+        residual: r,
+        iterations: opt.max_iter,
+        status,
+    }
+}
+
+/// Physical read-out of a solved θ: energies, forces, profile samples.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Evaluation {
+    /// Total energy E/κ.
+    pub energy: f64,
+    /// Bending part.
+    pub bending: f64,
+    /// Flexoelectric part.
+    pub flexo: f64,
+    /// Reduced area reached.
+    pub area: f64,
+    /// Reduced volume reached.
+    pub volume: f64,
+    /// Contact segments [from, to] (polar angles from the south pole; from = to: ring).
+    pub contacts: Vec<[f64; 2]>,
+    /// Line force at every contact edge and ring, with its polar angle: (t, F).
+    pub line_forces: Vec<[f64; 2]>,
+    /// Smallest reaction per unit area over the contact set (None without bands/caps).
+    pub contact_pressure_min: Option<f64>,
+    /// Smallest line force (None without edges).
+    pub line_force_min: Option<f64>,
+    /// Norm of the total wall force (its z component; the others vanish by symmetry).
+    pub wall_force_total: f64,
+    /// max |ℋ| over the free segments' samples.
+    pub hamiltonian_max: f64,
+    /// Largest |x| of the free segments.
+    pub max_radius: f64,
+    /// Smallest ρ inside free segments away from the axis ends (negative: crossed).
+    pub min_rho_interior: f64,
+    /// Whether the profile crosses itself.
+    pub self_intersecting: bool,
+    /// Smallest meridional curvature ψ' at a ring minus 1 (must be ≥ 0 to stay inside).
+    pub ring_curvature_margin: Option<f64>,
+    /// Profile samples: (s, ρ, z, ψ, u, contact).
+    #[serde(skip)]
+    pub samples: Vec<ProfileSample>,
+    /// ∂E*/∂e by Hellmann–Feynman: ½∫((z·n)² − 1) dA = E_f / e (computed directly).
+    pub flexo_integral: f64,
+}
+
+/// One sample of the profile.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct ProfileSample {
+    /// Arc length from the south axis point.
+    pub s: f64,
+    /// Distance from the axis.
+    pub rho: f64,
+    /// Height.
+    pub z: f64,
+    /// Tangent angle.
+    pub psi: f64,
+    /// Energy density u = 2H² + (e/2)((z·n)² − 1).
+    pub u: f64,
+    /// On the wall.
+    pub contact: bool,
+}
+
+/// Evaluates a (solved) θ_ext: energies, reactions and samples.
+pub fn evaluate(
+    lay: &Layout,
+    th: &[f64],
+    tg: &Targets,
+    opt: &OdeOptions,
+) -> Result<Evaluation, OdeFailure> {
+    let mut recs: Vec<Vec<Sample>> = Vec::new();
+    let mut outs = Vec::new();
+    for spec in &lay.segs {
+        let lp = local_params::<f64>(spec, th, |x, _| x);
+        let mut rec = Vec::new();
+        outs.push(eval_segment(spec.kind, &lp, opt, Some(&mut rec))?);
+        recs.push(rec);
+    }
+    let (sigma, p, e) = (th[I_SIGMA], th[I_P], th[lay.n]);
+    let mut area = 0.0;
+    let mut vol = 0.0;
+    let mut eb = 0.0;
+    let mut ef = 0.0;
+    for o in &outs {
+        area += o.integrals[0];
+        vol += o.integrals[1];
+        eb += o.integrals[2];
+        ef += o.integrals[3];
+    }
+    let mut contacts = Vec::new();
+    let mut line_forces = Vec::new();
+    let mut pmin: Option<f64> = None;
+    let mut fz = 0.0;
+    let mut ring_margin: Option<f64> = None;
+    let g0 = 2.0 * sigma + p;
+    let react = |t: f64| -(g0 - 2.0 * e * t.cos().powi(2));
+    let nhat = |t: f64| [t.sin(), -t.cos()];
+    let m = lay.topo.contacts.len();
+    for k in 0..m {
+        let kind = lay.topo.contacts[k];
+        let (ia, ib) = lay.contact_idx[k];
+        let ta = ia.map(|i| th[i]).unwrap_or(0.0);
+        let tb = ib.map(|i| th[i]).unwrap_or(PI);
+        contacts.push([ta, tb]);
+        let line = |t: f64, dp: [f64; 2]| {
+            let nn = nhat(t);
+            (dp[0] * nn[0] + dp[1] * nn[1]) / (2.0 * t.sin())
+        };
+        if kind == ContactKind::Ring {
+            let left = &outs[lay.seg_before[k].unwrap()];
+            let ri = lay.seg_after[k].unwrap();
+            let right = &outs[ri];
+            let dp = [right.first[4] - left.last[4], right.pz - left.pz];
+            let f = line(ta, dp);
+            line_forces.push([ta, f]);
+            fz += f * ta.cos() * 2.0 * PI * ta.sin();
+            // ψ' = p_ψ/(2ρ) − sinψ/ρ on both sides
+            for y in [&left.last, &right.first] {
+                let dpsi = y[3] / (2.0 * y[0]) - y[2].sin() / y[0];
+                let mg = dpsi - 1.0;
+                ring_margin = Some(ring_margin.map_or(mg, |x: f64| x.min(mg)));
+            }
+            continue;
+        }
+        let w = wall_integrals(ta, tb, e);
+        area += w[0];
+        vol += w[1];
+        eb += w[2];
+        ef += w[3];
+        // reactions on [ta, tb]
+        let mut fmin = react(ta).min(react(tb));
+        if ta < PI / 2.0 && tb > PI / 2.0 {
+            fmin = fmin.min(react(PI / 2.0));
+        }
+        pmin = Some(pmin.map_or(fmin, |x: f64| x.min(fmin)));
+        let (ua, ub) = (ta.cos(), tb.cos());
+        let prim = |u: f64| g0 * u * u / 2.0 - e * u.powi(4) / 2.0;
+        fz += 2.0 * PI * (prim(ub) - prim(ua));
+        if let Some(si) = lay.seg_before[k] {
+            let fr = &outs[si];
+            let (_, pw) = wall_state(ta, sigma, p, e);
+            let f = line(ta, [pw[0] - fr.last[4], pw[1] - fr.pz]);
+            line_forces.push([ta, f]);
+            fz += f * ta.cos() * 2.0 * PI * ta.sin();
+        }
+        if let Some(si) = lay.seg_after[k] {
+            let fr = &outs[si];
+            let (_, pw) = wall_state(tb, sigma, p, e);
+            let f = line(tb, [fr.first[4] - pw[0], fr.pz - pw[1]]);
+            line_forces.push([tb, f]);
+            fz += f * tb.cos() * 2.0 * PI * tb.sin();
+        }
+    }
+    // samples, in profile order
+    let mut samples: Vec<ProfileSample> = Vec::new();
+    let mut hmax = 0.0f64;
+    let mut rmax = 0.0f64;
+    let mut rho_min = f64::INFINITY;
+    let mut s_acc = 0.0;
+    let push_wall = |samples: &mut Vec<ProfileSample>, s0: f64, ta: f64, tb: f64| {
+        let nn = (((tb - ta) / 0.01).ceil() as usize).max(2);
+        for i in 0..=nn {
+            let t = ta + (tb - ta) * i as f64 / nn as f64;
+            let u = 2.0 - 0.5 * e * t.sin().powi(2);
+            samples.push(ProfileSample {
+                s: s0 + (t - ta),
+                rho: t.sin(),
+                z: -t.cos(),
+                psi: t,
+                u,
+                contact: true,
+            });
+        }
+    };
+    // profile order: [south segment] contact 0 [segment] contact 1 ... [end segment]
+    let mut order: Vec<(bool, usize)> = Vec::new(); // (is_contact, index)
+    if m == 0 {
+        order.push((false, 0));
+        order.push((false, 1));
+    } else {
+        if let Some(s0) = lay.seg_before[0] {
+            order.push((false, s0));
+        }
+        for k in 0..m {
+            order.push((true, k));
+            if let Some(sa) = lay.seg_after[k] {
+                order.push((false, sa));
+            }
+        }
+    }
+    for &(is_contact, idx) in &order {
+        if is_contact {
+            let [ta, tb] = contacts[idx];
+            if lay.topo.contacts[idx] != ContactKind::Ring {
+                push_wall(&mut samples, s_acc, ta, tb);
+                s_acc += tb - ta;
+            }
+            continue;
+        }
+        let si = idx;
+        let spec = &lay.segs[si];
+        let lp = local_params::<f64>(spec, th, |x, _| x);
+        let len = lp[4];
+        let o = &outs[si];
+        let k = Coeffs {
+            sigma,
+            p,
+            e,
+            pz: o.pz,
+        };
+        let rec = &recs[si];
+        let backward = spec.kind == SegKind::AxisNorth;
+        let s_off = if spec.kind == SegKind::AxisSouth {
+            S_AXIS.min(0.25 * len)
+        } else {
+            0.0
+        };
+        let u_off = if backward {
+            S_AXIS.min(0.25 * len)
+        } else {
+            0.0
+        };
+        let mut pts: Vec<(f64, [f64; NY])> = rec
+            .iter()
+            .map(|(tau, y)| {
+                let s = if backward {
+                    len - u_off - tau * (len - u_off)
+                } else {
+                    s_off + tau * (len - s_off)
+                };
+                (s, *y)
+            })
+            .collect();
+        if backward {
+            pts.reverse();
+        }
+        if spec.kind == SegKind::AxisSouth {
+            samples.push(ProfileSample {
+                s: s_acc,
+                rho: 0.0,
+                z: o.first[1],
+                psi: 0.0,
+                u: f64::NAN,
+                contact: false,
+            });
+        }
+        for (s, y) in &pts {
+            let h = ode::hamiltonian(y, &k);
+            hmax = hmax.max(h.abs());
+            rmax = rmax.max((y[0] * y[0] + y[1] * y[1]).sqrt());
+            rho_min = rho_min.min(y[0]);
+            let u = y[3] * y[3] / (8.0 * y[0] * y[0]) - 0.5 * e * y[2].sin().powi(2);
+            samples.push(ProfileSample {
+                s: s_acc + s,
+                rho: y[0],
+                z: y[1],
+                psi: y[2],
+                u,
+                contact: false,
+            });
+        }
+        if backward {
+            samples.push(ProfileSample {
+                s: s_acc + len,
+                rho: 0.0,
+                z: o.last[1],
+                psi: PI,
+                u: f64::NAN,
+                contact: false,
+            });
+        }
+        s_acc += len;
+    }
+    // fill the axis-point energy densities from their neighbours
+    for i in 0..samples.len() {
+        if samples[i].u.is_nan() {
+            let j = if i + 1 < samples.len() {
+                i + 1
+            } else {
+                i.saturating_sub(1)
+            };
+            samples[i].u = samples[j].u;
+        }
+    }
+    let self_intersecting = polyline_self_intersects(&samples);
+    let lf_min = line_forces
+        .iter()
+        .map(|x| x[1])
+        .fold(None, |a: Option<f64>, b| Some(a.map_or(b, |a| a.min(b))));
+    let flexo_integral = if e != 0.0 {
+        ef / e
+    } else {
+        flexo_integral_direct(&samples)
+    };
+    let _ = tg;
+    Ok(Evaluation {
+        energy: eb + ef,
+        bending: eb,
+        flexo: ef,
+        area: area / (4.0 * PI),
+        volume: vol / (4.0 * PI / 3.0),
+        contacts,
+        line_forces,
+        contact_pressure_min: pmin,
+        line_force_min: lf_min,
+        wall_force_total: fz.abs(),
+        hamiltonian_max: hmax,
+        max_radius: rmax,
+        min_rho_interior: rho_min,
+        self_intersecting,
+        ring_curvature_margin: ring_margin,
+        samples,
+        flexo_integral,
+    })
+}
+
+/// ½∫((z·n)² − 1) dA = −π∫ρ sin²ψ ds by the trapezoidal rule on the samples (used at e = 0
+/// only, where E_f/e is undefined; the samples are dense at the default tolerance).
+fn flexo_integral_direct(samples: &[ProfileSample]) -> f64 {
+    let mut acc = 0.0;
+    for w in samples.windows(2) {
+        let f = |p: &ProfileSample| -PI * p.rho * p.psi.sin().powi(2);
+        acc += 0.5 * (f(&w[0]) + f(&w[1])) * (w[1].s - w[0].s);
+    }
+    acc
+}
+
+/// Whether the meridian polyline (ρ ≥ 0 half-plane) crosses itself. Adjacent segments and
+/// the reflected copy across the axis are not considered (ρ < 0 is flagged separately).
+pub fn polyline_self_intersects(samples: &[ProfileSample]) -> bool {
+    let pts: Vec<[f64; 2]> = samples.iter().map(|p| [p.rho, p.z]).collect();
+    let n = pts.len();
+    if n < 4 {
+        return false;
+    }
+    // sort segments by min z for a sweep
+    let mut idx: Vec<usize> = (0..n - 1).collect();
+    let zmin = |i: usize| pts[i][1].min(pts[i + 1][1]);
+    let zmax = |i: usize| pts[i][1].max(pts[i + 1][1]);
+    idx.sort_by(|&a, &b| {
+        zmin(a)
+            .partial_cmp(&zmin(b))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    for (ii, &i) in idx.iter().enumerate() {
+        let top = zmax(i);
+        for &j in &idx[ii + 1..] {
+            if zmin(j) > top {
+                break;
+            }
+            if i.abs_diff(j) <= 1 {
+                continue;
+            }
+            if segments_cross(pts[i], pts[i + 1], pts[j], pts[j + 1]) {
+                return true;
+            }
+        }
+    }
+    false
+}
+
+fn segments_cross(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> bool {
+    let orient = |p: [f64; 2], q: [f64; 2], r: [f64; 2]| {
+        (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
+    };
+    let d1 = orient(a, b, c);
+    let d2 = orient(a, b, d);
+    let d3 = orient(c, d, a);
+    let d4 = orient(c, d, b);
+    (d1 * d2 < 0.0) && (d3 * d4 < 0.0)
+}
