@@ -19,5 +19,6 @@
 
 pub mod error;
 pub mod model;
+pub mod render;
 
 pub use error::{Error, Result};
