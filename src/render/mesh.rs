@@ -16,8 +16,8 @@ use super::font;
 /// Linear supersampling factor of the triangle rasteriser.
 pub const SUPERSAMPLE: u32 = 3;
 
-/// A cut-away plane through the origin: triangles whose centroid c has `c · normal > 0`
-/// are dropped, so the half-space the normal points into is removed. Make it point towards
+/// A cut-away plane through the origin: the part of the mesh in the half-space
+/// `x · normal > 0` is removed (triangles crossing the plane are cut exactly). Make it point towards
 /// the viewer to open the near half and look inside.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ClipPlane {
@@ -59,6 +59,9 @@ pub struct MeshOptions<'a> {
     pub size: u32,
     /// Title line.
     pub title: String,
+    /// Smooth (Gouraud) shading with area-weighted vertex normals (default `true`);
+    /// `false`: flat shading per triangle, which shows the facets.
+    pub smooth: bool,
 }
 
 impl<'a> MeshOptions<'a> {
@@ -78,6 +81,7 @@ impl<'a> MeshOptions<'a> {
             container: false,
             size: 500,
             title: String::new(),
+            smooth: true,
         }
     }
 }
@@ -194,6 +198,38 @@ fn framing(opts: &MeshOptions, cam: &Camera, tris: &[[usize; 3]]) -> (f64, f64, 
     ((x0 + x1) / 2.0, (y0 + y1) / 2.0, half)
 }
 
+/// A polygon corner carried through clipping: position, unit normal, value.
+#[derive(Debug, Clone, Copy, Default)]
+struct Corner {
+    p: V3,
+    n: V3,
+    value: f64,
+}
+
+/// Clips a convex polygon to the half-space `p · n ≤ 0` (Sutherland–Hodgman), interpolating
+/// normals and values linearly along cut edges.
+fn clip_polygon(poly: &[Corner], n: V3) -> Vec<Corner> {
+    let mut out = Vec::with_capacity(poly.len() + 1);
+    for k in 0..poly.len() {
+        let (a, b) = (poly[k], poly[(k + 1) % poly.len()]);
+        let (da, db) = (dot(a.p, n), dot(b.p, n));
+        if da <= 0.0 {
+            out.push(a);
+        }
+        if (da <= 0.0) != (db <= 0.0) {
+            let t = da / (da - db);
+            let lerp = |x: V3, y: V3| add_scaled(x, sub(y, x), t);
+            let nn = lerp(a.n, b.n);
+            out.push(Corner {
+                p: lerp(a.p, b.p),
+                n: unit(nn).unwrap_or(a.n),
+                value: a.value + (b.value - a.value) * t,
+            });
+        }
+    }
+    out
+}
+
 /// Renders one square view (`size × size`, white background) of the valid triangles.
 fn render_view(
     opts: &MeshOptions,
@@ -227,54 +263,70 @@ fn render_view(
     }
     let light = unit(add_scaled(add_scaled(cam.f, cam.u, 0.6), cam.r, -0.4)).unwrap_or(cam.f);
     let base = Color::rgb(176, 190, 214);
-    let vertex_colour = |i: usize| -> Color {
-        match (opts.values, range) {
-            (Some(v), Some((lo, hi))) if v.len() == pos.len() && v[i].is_finite() => {
-                opts.colormap.map_range(v[i], lo, hi)
-            }
-            (Some(_), _) => Color::GREY,
+    let has_values = opts.values.is_some_and(|v| v.len() == pos.len());
+    let colour_of = |value: f64| -> Color {
+        match (has_values, range) {
+            (true, Some((lo, hi))) if value.is_finite() => opts.colormap.map_range(value, lo, hi),
+            (true, _) => Color::GREY,
             _ => base,
         }
     };
     let cut = clip.and_then(|p| unit(p.normal));
-    let ambient = 0.32;
+    let ambient = 0.4;
     for t in tris {
-        let (a, b, cc) = (pos[t[0]], pos[t[1]], pos[t[2]]);
-        if let Some(n) = cut {
-            let centroid = [
-                (a[0] + b[0] + cc[0]) / 3.0,
-                (a[1] + b[1] + cc[1]) / 3.0,
-                (a[2] + b[2] + cc[2]) / 3.0,
-            ];
-            if dot(centroid, n) > 0.0 {
-                continue;
-            }
-        }
-        let nf = cross(sub(b, a), sub(cc, a));
+        let nf = cross(sub(pos[t[1]], pos[t[0]]), sub(pos[t[2]], pos[t[0]]));
         let front = dot(nf, cam.f) >= 0.0;
-        let mut cols = [Color::WHITE; 3];
-        let mut pts = [[0.0; 3]; 3];
+        let mut corners = [Corner::default(); 3];
         for k in 0..3 {
             let i = t[k];
-            pts[k] = to_px(pos[i]);
-            let mut n = unit(vn[i]).unwrap_or_else(|| unit(nf).unwrap_or(cam.f));
+            let mut n = if opts.smooth {
+                unit(vn[i]).unwrap_or_else(|| unit(nf).unwrap_or(cam.f))
+            } else {
+                unit(nf).unwrap_or(cam.f)
+            };
             if dot(n, nf) < 0.0 {
                 n = [-n[0], -n[1], -n[2]];
             }
-            if !front {
-                n = [-n[0], -n[1], -n[2]];
-            }
-            let lambert = dot(n, light).max(0.0);
-            let mut shade = ambient + (1.0 - ambient) * lambert;
-            let mut col = vertex_colour(i);
-            if !front && cut.is_some() {
-                // The inside, seen through the cut: darker and slightly greyed.
-                shade *= 0.55;
-                col = col.mix(Color::rgb(120, 120, 120), 0.25);
-            }
-            cols[k] = col.scaled(shade);
+            let value = if has_values {
+                opts.values.map_or(f64::NAN, |v| v[i])
+            } else {
+                0.0
+            };
+            corners[k] = Corner {
+                p: pos[i],
+                n,
+                value,
+            };
         }
-        c.fill_triangle_z(&mut depth, pts, cols);
+        let poly = match cut {
+            Some(plane) => clip_polygon(&corners, plane),
+            None => corners.to_vec(),
+        };
+        if poly.len() < 3 {
+            continue;
+        }
+        let shaded: Vec<([f64; 3], Color)> = poly
+            .iter()
+            .map(|cn| {
+                let n = if front { cn.n } else { [-cn.n[0], -cn.n[1], -cn.n[2]] };
+                let lambert = dot(n, light).max(0.0);
+                let mut shade = ambient + (1.0 - ambient) * lambert;
+                let mut col = colour_of(cn.value);
+                if !front && cut.is_some() {
+                    // The inside, seen through the cut: darker and slightly greyed.
+                    shade *= 0.72;
+                    col = col.mix(Color::rgb(128, 128, 128), 0.2);
+                }
+                (to_px(cn.p), col.scaled(shade))
+            })
+            .collect();
+        for k in 1..shaded.len() - 1 {
+            c.fill_triangle_z(
+                &mut depth,
+                [shaded[0].0, shaded[k].0, shaded[k + 1].0],
+                [shaded[0].1, shaded[k].1, shaded[k + 1].1],
+            );
+        }
     }
     let mut out = c.downsample(SUPERSAMPLE);
     if opts.container {

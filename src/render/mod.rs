@@ -140,7 +140,7 @@ mod samples {
                 .map(|p| {
                     let (r, z) = (p.rho / stretch.sqrt(), p.z * stretch);
                     let n = (r * r + z * z).sqrt().max(1.0);
-                    ProfilePoint { rho: r / n, z: z / n, ..*p }
+                    ProfilePoint { rho: r / n, z: z / n, contact: p.contact && (r * r + z * z).sqrt() > 0.99, ..*p }
                 })
                 .collect();
             profiles.push(OverlayProfile {
@@ -152,7 +152,7 @@ mod samples {
         let c = render_profiles_overlay(
             &profiles,
             &OverlayOptions {
-                title: "a=1.20 v=0.80: e = 0, +-1, +-10".into(),
+                title: "a=1.20 v=0.80: e = 0, ±1, ±10".into(),
                 ..Default::default()
             },
         );
@@ -184,6 +184,7 @@ mod samples {
         o.value_label = "z".into();
         o.view_from = [1.0, -1.6, 0.6];
         o.title = "icosahedron, coloured by z".into();
+        o.smooth = false;
         render_mesh(&o).save_png(out("flexo_mesh_icosahedron.png")).unwrap();
 
         let (v, f) = mesh::tests::icosphere(5);

@@ -302,13 +302,13 @@ impl Plot {
 
     /// Renders the plot on a `width × height` white canvas (each at least 120 pixels).
     ///
-    /// Text scale grows with the picture (2 at 600 × 450 and up). Ticks: nice 1–2–5 steps on
+    /// Text scale grows with the picture (1 below 480 pixels, 2 from 480 × 480 up). Ticks: nice 1–2–5 steps on
     /// linear axes; decades labelled 10ⁿ with unlabelled 2…9 minor ticks on log axes. The
     /// legend goes into the corner of the plot area that covers the fewest data points.
     /// Without any drawable point the axes are drawn with the message "no data".
     pub fn render(&self, width: u32, height: u32) -> Canvas {
         let (w, h) = (width.max(120), height.max(120));
-        let s = ((w.min(h) as f64 / 300.0) as u32).clamp(1, 4);
+        let s = (w.min(h) / 240).clamp(1, 4);
         let unit = f64::from(w.min(h)) / 450.0;
         let mut c = Canvas::new(w, h, Color::WHITE);
         let data: Vec<Vec<Option<(f64, f64)>>> =

@@ -350,6 +350,7 @@ pub fn render_profile(opts: &ProfileOptions) -> Canvas {
         let mut x = 0.05 * side;
         if has_contact {
             c.line(x, y, x + 28.0 * unit, y, lw, Color::from_rgb(opts.colormap.map(0.6)));
+            x += 6.0 * unit;
             c.line(x, y - lw / 2.0 - band / 2.0 + 0.5, x + 28.0 * unit, y - lw / 2.0 - band / 2.0 + 0.5, band, dark);
             x += 36.0 * unit;
             x += c.text(x, y, "contact with the wall", s, Color::DARK_GREY, HAlign::Left, VAlign::Middle);
@@ -377,7 +378,7 @@ pub fn render_profiles_overlay(profiles: &[OverlayProfile], opts: &OverlayOption
     let side = f64::from(size);
     let unit = side / 600.0;
     // Legend layout: entries in rows that fit the width.
-    let entry_w = |p: &OverlayProfile| 40.0 * unit + f64::from(font::text_width(&p.label, s)) + 24.0 * unit;
+    let entry_w = |p: &OverlayProfile| 46.0 * unit + f64::from(font::text_width(&p.label, s)) + 24.0 * unit;
     let avail = side - 0.1 * side;
     let mut rows = 1u32;
     let mut x = 0.0;
@@ -438,7 +439,7 @@ pub fn render_profiles_overlay(profiles: &[OverlayProfile], opts: &OverlayOption
             y += line_h;
         }
         c.line(x, y, x + 30.0 * unit, y, lw, palette(i));
-        c.text(x + 38.0 * unit, y, &p.label, s, Color::DARK_GREY, HAlign::Left, VAlign::Middle);
+        c.text(x + 42.0 * unit, y, &p.label, s, Color::DARK_GREY, HAlign::Left, VAlign::Middle);
         x += w;
     }
     c

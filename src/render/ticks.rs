@@ -87,7 +87,7 @@ pub fn format_tick(v: f64, step: f64) -> String {
         return tidy_exponent(&s);
     }
     let decimals = if step > 0.0 && step.is_finite() {
-        let d = -(step.log10() - 1e-9).floor();
+        let d = -(step.log10() + 1e-9).floor();
         d.clamp(0.0, 10.0) as usize
     } else {
         3
