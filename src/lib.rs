@@ -20,5 +20,6 @@
 pub mod axisym;
 pub mod error;
 pub mod model;
+pub mod render;
 
 pub use error::{Error, Result};
