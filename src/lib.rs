@@ -19,6 +19,7 @@
 
 pub mod axisym;
 pub mod error;
+pub mod io;
 pub mod model;
 pub mod render;
 

@@ -341,15 +341,43 @@ pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
                 attempts.push(discover::seed_topology(&dp, &Topology::none(), p.field));
             }
         }
-        for (topo, th) in attempts {
-            if tried.contains(&topo) || !topo.is_well_formed() {
-                continue;
+        let mut round = 0;
+        while !attempts.is_empty() && round < 3 {
+            round += 1;
+            let mut next: Vec<(Topology, Vec<f64>)> = Vec::new();
+            for (topo, th) in attempts.drain(..) {
+                if tried.contains(&topo) || !topo.is_well_formed() {
+                    continue;
+                }
+                tried.push(topo.clone());
+                let lay = Layout::new(&topo, th_z0(&dp));
+                if let Some(s) = polish(p, &lay, &th, None, opts) {
+                    // a converged state that leaves the container: clip it onto the wall,
+                    // re-minimise the discrete energy from there and read the contact set
+                    // off again (the event "a free segment touches the wall")
+                    if opts.contact == ContactMode::Auto && s.residual < 1e-8 && s.status == Status::OutsideContainer {
+                        let pts: Vec<[f64; 2]> = s
+                            .eval
+                            .samples
+                            .iter()
+                            .map(|q| {
+                                let r = (q.rho * q.rho + q.z * q.z).sqrt();
+                                let f = if r > 0.999 { 0.999 / r } else { 1.0 };
+                                [q.rho * f, q.z * f]
+                            })
+                            .collect();
+                        let init = discrete::from_polyline(&pts, N_COARSE);
+                        let dp2 = discrete_min(&init, p, true);
+                        let (t2, th2) = discover::seed(&dp2, p.field);
+                        next.push((t2.clone(), th2));
+                        for alt in discover::neighbours(&t2) {
+                            next.push(discover::seed_topology(&dp2, &alt, p.field));
+                        }
+                    }
+                    cands.push(s);
+                }
             }
-            tried.push(topo.clone());
-            let lay = Layout::new(&topo, th_z0(&dp));
-            if let Some(s) = polish(p, &lay, &th, None, opts) {
-                cands.push(s);
-            }
+            attempts = next;
         }
     }
     let candidates: Vec<Candidate> = cands
