@@ -10,7 +10,11 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "flexovesicle", version, about = "Equilibrium shapes of flexoelectric vesicles in a spherical container.\n\nWith no subcommand: the paper's case (a, v) = (1.2, 0.8) for e = 0, ±1, ±10 by the axisymmetric method.")]
+#[command(
+    name = "flexovesicle",
+    version,
+    about = "Equilibrium shapes of flexoelectric vesicles in a spherical container.\n\nWith no subcommand: the paper's case (a, v) = (1.2, 0.8) for e = 0, ±1, ±10 by the axisymmetric method."
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Option<Cmd>,
@@ -36,10 +40,10 @@ enum Cmd {
     /// Axisymmetric equilibrium by the shape equations (method i).
     Axisym {
         /// Reduced area a = A/4π (container radius 1).
-        #[arg(long, default_value_t = 1.2)]
+        #[arg(long, default_value_t = 1.2, allow_hyphen_values = true)]
         area: f64,
         /// Reduced volume v = V/(4π/3).
-        #[arg(long, default_value_t = 0.8)]
+        #[arg(long, default_value_t = 0.8, allow_hyphen_values = true)]
         volume: f64,
         /// Field parameter e = E²R²/(Dκ) (may be negative).
         #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
@@ -79,11 +83,29 @@ fn main() -> ExitCode {
 fn run(cli: Cli) -> Result<ExitCode, Error> {
     match cli.cmd {
         None => paper_table(),
-        Some(Cmd::Axisym { area, volume, field, free, branch, contact, json, out, rtol }) => {
+        Some(Cmd::Axisym {
+            area,
+            volume,
+            field,
+            free,
+            branch,
+            contact,
+            json,
+            out,
+            rtol,
+        }) => {
             if !(rtol > 0.0 && rtol < 1e-3) {
-                return Err(Error::InvalidParameter { name: "rtol", value: rtol, allowed: "must be in (0, 1e-3)".into() });
+                return Err(Error::InvalidParameter {
+                    name: "rtol",
+                    value: rtol,
+                    allowed: "must be in (0, 1e-3)".into(),
+                });
             }
-            let conf = if free { Confinement::Free } else { Confinement::Confined };
+            let conf = if free {
+                Confinement::Free
+            } else {
+                Confinement::Confined
+            };
             let p = Params::new(area, Some(volume), field, conf)?;
             let mut opts = AxisymOptions::default();
             opts.newton.ode.rtol = rtol;
@@ -97,36 +119,64 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
                 BranchArg::Oblate => Branch::Oblate,
                 BranchArg::Stomatocyte => Branch::Stomatocyte,
             });
-            eprintln!("solving a = {area}, v = {volume}, e = {field} ({}) ...", if free { "free" } else { "confined" });
+            eprintln!(
+                "solving a = {area}, v = {volume}, e = {field} ({}) ...",
+                if free { "free" } else { "confined" }
+            );
             let s = axisym::solve(&p, &opts)?;
             let js = report::axisym_json(&s);
             if let Some(dir) = out {
                 write_outputs(&dir, &s, &js)?;
-                eprintln!("wrote {}/summary.json, profile.csv, profile.png", dir.display());
+                eprintln!(
+                    "wrote {}/summary.json, profile.csv, profile.png",
+                    dir.display()
+                );
             }
             if json {
                 println!("{}", serde_json::to_string_pretty(&js).unwrap());
             } else {
                 print_summary(&s);
             }
-            Ok(if s.status.is_valid() { ExitCode::SUCCESS } else { ExitCode::from(1) })
+            Ok(if s.status.is_valid() {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(1)
+            })
         }
     }
 }
 
 fn write_outputs(dir: &Path, s: &AxisymSolution, js: &serde_json::Value) -> Result<(), Error> {
-    std::fs::create_dir_all(dir).map_err(|e| Error::Io { path: dir.display().to_string(), source: e })?;
+    std::fs::create_dir_all(dir).map_err(|e| Error::Io {
+        path: dir.display().to_string(),
+        source: e,
+    })?;
     let png = profile_picture(s);
     let png_path = dir.join("profile.png");
-    png.save_png(&png_path).map_err(|e| Error::Io { path: png_path.display().to_string(), source: e })?;
+    png.save_png(&png_path).map_err(|e| Error::Io {
+        path: png_path.display().to_string(),
+        source: e,
+    })?;
     write_atomic(&dir.join("profile.csv"), report::profile_csv(s).as_bytes())?;
-    write_atomic(&dir.join("summary.json"), serde_json::to_string_pretty(js).unwrap().as_bytes())?;
+    write_atomic(
+        &dir.join("summary.json"),
+        serde_json::to_string_pretty(js).unwrap().as_bytes(),
+    )?;
     Ok(())
 }
 
 fn profile_picture(s: &AxisymSolution) -> flexovesicle::render::canvas::Canvas {
-    let samples: Vec<ProfilePoint> =
-        s.eval.samples.iter().map(|q| ProfilePoint { rho: q.rho, z: q.z, u: q.u, contact: q.contact }).collect();
+    let samples: Vec<ProfilePoint> = s
+        .eval
+        .samples
+        .iter()
+        .map(|q| ProfilePoint {
+            rho: q.rho,
+            z: q.z,
+            u: q.u,
+            contact: q.contact,
+        })
+        .collect();
     let mut det = Vec::new();
     for c in &s.eval.contacts {
         for t in [c[0], c[1]] {
@@ -142,7 +192,10 @@ fn profile_picture(s: &AxisymSolution) -> flexovesicle::render::canvas::Canvas {
         s.params.field,
         s.eval.energy,
         s.topology.name(),
-        serde_json::to_value(s.status).unwrap().as_str().unwrap_or("")
+        serde_json::to_value(s.status)
+            .unwrap()
+            .as_str()
+            .unwrap_or("")
     );
     render_profile(&ProfileOptions {
         samples,
@@ -155,33 +208,85 @@ fn profile_picture(s: &AxisymSolution) -> flexovesicle::render::canvas::Canvas {
 
 fn print_summary(s: &AxisymSolution) {
     let st = serde_json::to_value(s.status).unwrap();
-    println!("method     axisym ({})", if s.params.confinement == Confinement::Free { "free" } else { "confined" });
-    println!("status     {}{}", st.as_str().unwrap_or(""), if s.reason.is_empty() { String::new() } else { format!(" ({})", s.reason) });
-    println!("a, v, e    {:.12} {:.12} {}", s.eval.area, s.eval.volume, s.params.field);
-    println!("energy     {:.12}  (bending {:.12}, flexo {:.12}; E/8π = {:.8})", s.eval.energy, s.eval.bending, s.eval.flexo, s.eval.energy / (8.0 * std::f64::consts::PI));
+    println!(
+        "method     axisym ({})",
+        if s.params.confinement == Confinement::Free {
+            "free"
+        } else {
+            "confined"
+        }
+    );
+    println!(
+        "status     {}{}",
+        st.as_str().unwrap_or(""),
+        if s.reason.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", s.reason)
+        }
+    );
+    println!(
+        "a, v, e    {:.12} {:.12} {}",
+        s.eval.area, s.eval.volume, s.params.field
+    );
+    println!(
+        "energy     {:.12}  (bending {:.12}, flexo {:.12}; E/8π = {:.8})",
+        s.eval.energy,
+        s.eval.bending,
+        s.eval.flexo,
+        s.eval.energy / (8.0 * std::f64::consts::PI)
+    );
     println!("sigma, P   {:.10} {:.10}", s.sigma, s.pressure);
-    println!("contacts   {} {:?}", s.topology.name(), s.eval.contacts.iter().map(|c| [c[0].to_degrees(), c[1].to_degrees()]).collect::<Vec<_>>());
-    println!("reactions  pressure min {:?}, line force min {:?}, total wall force {:.2e}", s.eval.contact_pressure_min, s.eval.line_force_min, s.eval.wall_force_total);
-    println!("residual   {:.2e} (max |H| on free segments {:.2e})", s.residual, s.eval.hamiltonian_max);
+    println!(
+        "contacts   {} {:?}",
+        s.topology.name(),
+        s.eval
+            .contacts
+            .iter()
+            .map(|c| [c[0].to_degrees(), c[1].to_degrees()])
+            .collect::<Vec<_>>()
+    );
+    println!(
+        "reactions  pressure min {:?}, line force min {:?}, total wall force {:.2e}",
+        s.eval.contact_pressure_min, s.eval.line_force_min, s.eval.wall_force_total
+    );
+    println!(
+        "residual   {:.2e} (max |H| on free segments {:.2e})",
+        s.residual, s.eval.hamiltonian_max
+    );
     if s.candidates.len() > 1 {
         println!("stationary states found:");
         for c in &s.candidates {
             let st = serde_json::to_value(c.status).unwrap();
-            println!("  {:<18} E = {:>14.8}  {} {}", c.topology, c.energy, st.as_str().unwrap_or(""), c.reason);
+            println!(
+                "  {:<18} E = {:>14.8}  {} {}",
+                c.topology,
+                c.energy,
+                st.as_str().unwrap_or(""),
+                c.reason
+            );
         }
     }
 }
 
 fn paper_table() -> Result<ExitCode, Error> {
     println!("(a, v) = (1.2, 0.8), axisymmetric non-adhesive equilibria (angles in degrees from the south pole)");
-    println!("{:>6} {:>16} {:>12} {:>12} {:>14} {:>24} {:>10}", "e", "energy", "sigma", "P", "contacts", "angles", "status");
+    println!(
+        "{:>6} {:>16} {:>12} {:>12} {:>14} {:>24} {:>10}",
+        "e", "energy", "sigma", "P", "contacts", "angles", "status"
+    );
     let mut all_ok = true;
     for e in [0.0, 1.0, -1.0, 10.0, -10.0] {
         let p = Params::new(1.2, Some(0.8), e, Confinement::Confined)?;
         let s = axisym::solve(&p, &AxisymOptions::default())?;
         let st = serde_json::to_value(s.status).unwrap();
         all_ok &= s.status.is_valid();
-        let ang: Vec<String> = s.eval.contacts.iter().map(|c| format!("{:.2}-{:.2}", c[0].to_degrees(), c[1].to_degrees())).collect();
+        let ang: Vec<String> = s
+            .eval
+            .contacts
+            .iter()
+            .map(|c| format!("{:.2}-{:.2}", c[0].to_degrees(), c[1].to_degrees()))
+            .collect();
         println!(
             "{:>6} {:>16.10} {:>12.6} {:>12.6} {:>14} {:>24} {:>10}",
             e,
@@ -193,5 +298,9 @@ fn paper_table() -> Result<ExitCode, Error> {
             st.as_str().unwrap_or("")
         );
     }
-    Ok(if all_ok { ExitCode::SUCCESS } else { ExitCode::from(1) })
+    Ok(if all_ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
 }

@@ -355,7 +355,10 @@ pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
                     // a converged state that leaves the container: clip it onto the wall,
                     // re-minimise the discrete energy from there and read the contact set
                     // off again (the event "a free segment touches the wall")
-                    if opts.contact == ContactMode::Auto && s.residual < 1e-8 && s.status == Status::OutsideContainer {
+                    if opts.contact == ContactMode::Auto
+                        && s.residual < 1e-8
+                        && s.status == Status::OutsideContainer
+                    {
                         let pts: Vec<[f64; 2]> = s
                             .eval
                             .samples

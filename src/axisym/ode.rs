@@ -12,8 +12,9 @@
 //! ```
 //!
 //! (supplement, Eq. S16) and the integrals `A' = 2πρ`, `V' = πρ² sinψ`, the bending energy
-//! `E_b' = π p_ψ²/(4ρ)` (= 2H² dA/ds, since p_ψ = 2ρ(ψ' + sinψ/ρ)) and the flexoelectric
-//! energy `E_f' = −π e ρ sin²ψ` (= (e/2)((z·n)² − 1) dA/ds), all in units of κ.
+//! `E_b' = π p_ψ²/(4ρ)` (= 2H² dA/ds, since p_ψ = 2ρ(ψ' + sinψ/ρ)) and the field integral
+//! `J' = −π ρ sin²ψ` (= ½((z·n)² − 1) dA/ds; the flexoelectric energy is E_f = e J), in
+//! units of κ.
 //!
 //! Integration is by the Dormand–Prince 5(4) pair with error control on the value part; on
 //! [`Dual`](super::dual::Dual) numbers the same steps carry the exact derivatives of the
@@ -40,7 +41,7 @@ pub const AREA: usize = 5;
 pub const VOL: usize = 6;
 /// Index of the bending-energy integral.
 pub const EB: usize = 7;
-/// Index of the flexoelectric-energy integral.
+/// Index of the field integral J = ½∫((z·n)² − 1) dA = −π∫ρ sin²ψ ds (E_f = e J).
 pub const EF: usize = 8;
 
 /// The multipliers and constants of the shape equations.
@@ -77,7 +78,7 @@ pub fn rhs<T: Scalar>(y: &[T; NY], k: &Coeffs<T>) -> [T; NY] {
         rho * (2.0 * PI),
         rho * rho * s * PI,
         ppsi * ppsi * inv * (0.25 * PI),
-        -(k.e * rho * s * s * PI),
+        -(rho * s * s * PI),
     ]
 }
 
@@ -97,7 +98,7 @@ pub fn hamiltonian<T: Scalar>(y: &[T; NY], k: &Coeffs<T>) -> T {
 ///
 /// ψ = c s + d s³, 16 d = P + 2σc − 2ec; ρ = s − c²s³/6; z = z₀ + c s²/2 + (d/4 − c³/24) s⁴;
 /// p_ψ = 4cs + (8d − 2c³/3) s³; p_ρ = 2σ s + (4cd + 2Pc − ec²) s³/3 (p_z = 0: regularity);
-/// A = π s² − πc² s⁴/12, V = πc s⁴/4, E_b = π(2c² s² + (4cd − c⁴/6) s⁴), E_f = −πe c² s⁴/4.
+/// A = π s² − πc² s⁴/12, V = πc s⁴/4, E_b = π(2c² s² + (4cd − c⁴/6) s⁴), J = −πc² s⁴/4.
 ///
 /// `c` is the meridional curvature ψ' at the axis.
 pub fn axis_series<T: Scalar>(c: T, z0: T, k: &Coeffs<T>, s: f64) -> [T; NY] {
@@ -116,7 +117,7 @@ pub fn axis_series<T: Scalar>(c: T, z0: T, k: &Coeffs<T>, s: f64) -> [T; NY] {
         T::cst(PI * s2) - c2 * (PI * s4 / 12.0),
         c * (PI * s4 / 4.0),
         (c2 * (2.0 * s2) + (c * d * 4.0 - c2 * c2 / 6.0) * s4) * PI,
-        -(k.e * c2 * (PI * s4 / 4.0)),
+        -(c2 * (PI * s4 / 4.0)),
     ]
 }
 

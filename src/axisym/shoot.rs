@@ -389,8 +389,9 @@ fn eval_segment<T: Scalar>(
     }
 }
 
-/// Analytic contributions of a wall piece [ta, tb]: (area, volume, bending, flexo).
-fn wall_integrals<T: Scalar>(ta: T, tb: T, e: T) -> [T; 4] {
+/// Analytic contributions of a wall piece [ta, tb]: (area, volume, bending, J), with
+/// J = ½∫((z·n)² − 1) dA = −π∫sin³t dt.
+fn wall_integrals<T: Scalar>(ta: T, tb: T) -> [T; 4] {
     let (ca, cb) = (ta.cos(), tb.cos());
     let prim = |c: T| -c + c * c * c / 3.0; // ∫ sin³
     let s3 = prim(cb) - prim(ca);
@@ -398,7 +399,7 @@ fn wall_integrals<T: Scalar>(ta: T, tb: T, e: T) -> [T; 4] {
         (ca - cb) * (2.0 * PI),
         s3 * PI,
         (ca - cb) * (4.0 * PI),
-        -(e * s3 * PI),
+        -(s3 * PI),
     ]
 }
 
@@ -427,7 +428,7 @@ fn assemble<T: Scalar>(lay: &Layout, th: &[T], segs: &[SegOut<T>], tg: &Targets)
         let ta = ia.map(|i| th[i]).unwrap_or(T::cst(0.0));
         let tb = ib.map(|i| th[i]).unwrap_or(T::cst(PI));
         if *c != ContactKind::Ring {
-            let w = wall_integrals(ta, tb, e);
+            let w = wall_integrals(ta, tb);
             area += w[0];
             vol += w[1];
         }
@@ -757,7 +758,7 @@ pub struct Evaluation {
     /// Profile samples: (s, ρ, z, ψ, u, contact).
     #[serde(skip)]
     pub samples: Vec<ProfileSample>,
-    /// ∂E*/∂e by Hellmann–Feynman: ½∫((z·n)² − 1) dA = E_f / e (computed directly).
+    /// ∂E*/∂e by Hellmann–Feynman: J = ½∫((z·n)² − 1) dA (integrated along the profile).
     pub flexo_integral: f64,
 }
 
@@ -839,7 +840,7 @@ pub fn evaluate(
             }
             continue;
         }
-        let w = wall_integrals(ta, tb, e);
+        let w = wall_integrals(ta, tb);
         area += w[0];
         vol += w[1];
         eb += w[2];
@@ -1004,11 +1005,8 @@ pub fn evaluate(
         .iter()
         .map(|x| x[1])
         .fold(None, |a: Option<f64>, b| Some(a.map_or(b, |a| a.min(b))));
-    let flexo_integral = if e != 0.0 {
-        ef / e
-    } else {
-        flexo_integral_direct(&samples)
-    };
+    let flexo_integral = ef;
+    let ef = e * ef;
     let _ = tg;
     Ok(Evaluation {
         energy: eb + ef,
@@ -1029,17 +1027,6 @@ pub fn evaluate(
         samples,
         flexo_integral,
     })
-}
-
-/// ½∫((z·n)² − 1) dA = −π∫ρ sin²ψ ds by the trapezoidal rule on the samples (used at e = 0
-/// only, where E_f/e is undefined; the samples are dense at the default tolerance).
-fn flexo_integral_direct(samples: &[ProfileSample]) -> f64 {
-    let mut acc = 0.0;
-    for w in samples.windows(2) {
-        let f = |p: &ProfileSample| -PI * p.rho * p.psi.sin().powi(2);
-        acc += 0.5 * (f(&w[0]) + f(&w[1])) * (w[1].s - w[0].s);
-    }
-    acc
 }
 
 /// Whether the meridian polyline (ρ ≥ 0 half-plane) crosses itself. Adjacent segments and

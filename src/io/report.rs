@@ -50,7 +50,10 @@ pub fn axisym_json(s: &AxisymSolution) -> Value {
 pub fn profile_csv(s: &AxisymSolution) -> String {
     let mut out = String::from("s,rho,z,psi,u,contact\n");
     for q in &s.eval.samples {
-        out.push_str(&format!("{:.12e},{:.12e},{:.12e},{:.12e},{:.12e},{}\n", q.s, q.rho, q.z, q.psi, q.u, q.contact as u8));
+        out.push_str(&format!(
+            "{:.12e},{:.12e},{:.12e},{:.12e},{:.12e},{}\n",
+            q.s, q.rho, q.z, q.psi, q.u, q.contact as u8
+        ));
     }
     out
 }

@@ -1,0 +1,205 @@
+//! Method (i): physics tests of the axisymmetric solver.
+
+use flexovesicle::axisym::{self, AxisymOptions, AxisymSolution, Branch};
+use flexovesicle::model::{sphere_energy, Confinement, Params, Status};
+use std::f64::consts::PI;
+
+fn free(v: f64, e: f64, b: Branch) -> AxisymSolution {
+    let p = Params::new(1.0, Some(v), e, Confinement::Free).unwrap();
+    let opts = AxisymOptions {
+        branch: Some(b),
+        ..Default::default()
+    };
+    axisym::solve(&p, &opts).unwrap()
+}
+
+fn confined(a: f64, v: f64, e: f64) -> AxisymSolution {
+    let p = Params::new(a, Some(v), e, Confinement::Confined).unwrap();
+    axisym::solve(&p, &AxisymOptions::default()).unwrap()
+}
+
+/// Seifert, Berndl & Lipowsky, Phys. Rev. A 44, 1182 (1991), Fig. 8 (read off the figure:
+/// about 1 %).
+#[test]
+fn free_vesicles_match_seifert_berndl_lipowsky_1991() {
+    for (v, b, f8) in [
+        (0.851, Branch::Prolate, 1.285),
+        (0.749, Branch::Prolate, 1.507),
+        (0.861, Branch::Oblate, 1.305),
+        (0.765, Branch::Oblate, 1.537),
+    ] {
+        let s = free(v, 0.0, b);
+        assert_eq!(s.status, Status::Converged, "{b:?} {v}: {}", s.reason);
+        let got = s.eval.energy / (8.0 * PI);
+        assert!(
+            (got - f8).abs() / f8 < 0.01,
+            "{b:?} v={v}: F/8π = {got}, figure {f8}"
+        );
+        assert!(s.eval.hamiltonian_max < 1e-9);
+        assert!((s.eval.area - 1.0).abs() < 1e-10 && (s.eval.volume - v).abs() < 1e-10);
+    }
+}
+
+/// Reduced volume → 1: the free vesicle tends to the sphere, E = E_b + eJ →
+/// 8π − (4π/3) e r² (r = 1 for a = 1). The bending excess falls linearly in 1 − v, and the
+/// field integral J = ½∫((z·n)² − 1) dA → −4π/3 as the deformation amplitude, ∝ √(1 − v)
+/// (the sphere is not stationary for J at fixed area and volume).
+#[test]
+fn free_vesicle_tends_to_the_sphere() {
+    let o = AxisymOptions::default();
+    for e in [0.0, 1.0] {
+        let s1 = free(0.99, e, Branch::Prolate);
+        assert!(s1.status.is_valid(), "{}", s1.reason);
+        let s2 = s1.resolve(1.0, 0.995, e, &o).unwrap();
+        let s3 = s2.resolve(1.0, 0.998, e, &o).unwrap();
+        let s4 = s3.resolve(1.0, 0.999, e, &o).unwrap();
+        assert!(
+            s3.status.is_valid() && s4.status.is_valid(),
+            "{} {}",
+            s3.reason,
+            s4.reason
+        );
+        let db = |s: &AxisymSolution| s.eval.bending - 8.0 * PI;
+        let dj = |s: &AxisymSolution| s.eval.flexo_integral + 4.0 * PI / 3.0;
+        let rb = db(&s3) / db(&s4);
+        let rj = dj(&s3) / dj(&s4);
+        assert!(
+            (rb - 2.0).abs() < 0.15,
+            "e={e}: bending excess ratio {rb} (linear in 1-v: 2)"
+        );
+        assert!(
+            (rj - 2f64.sqrt()).abs() < 0.1,
+            "e={e}: J excess ratio {rj} (sqrt law: 1.414)"
+        );
+        let total = s4.eval.energy - sphere_energy(1.0, e);
+        assert!(total.abs() < 0.1 + 0.2 * e.abs(), "e={e}: {total}");
+        assert!((s4.eval.bending + e * s4.eval.flexo_integral - s4.eval.energy).abs() < 1e-12);
+    }
+}
+
+fn check_valid_confined(s: &AxisymSolution) {
+    assert_eq!(s.status, Status::Converged, "{}", s.reason);
+    assert!(
+        s.eval.hamiltonian_max <= 1e-9,
+        "|H| = {}",
+        s.eval.hamiltonian_max
+    );
+    assert!((s.eval.area - s.params.area).abs() <= 1e-10);
+    assert!((s.eval.volume - s.params.volume.unwrap()).abs() <= 1e-10);
+    if let Some(f) = s.eval.contact_pressure_min {
+        assert!(f >= -1e-8, "pressure {f}");
+    }
+    if let Some(f) = s.eval.line_force_min {
+        assert!(f >= -1e-8, "line force {f}");
+    }
+    assert!(
+        s.eval.wall_force_total <= 1e-8,
+        "wall force {}",
+        s.eval.wall_force_total
+    );
+    assert!(s.eval.max_radius <= 1.0 + 1e-9);
+    assert!(!s.eval.self_intersecting);
+}
+
+/// The true non-adhesive equilibrium at (1.2, 0.8): at e = 0 and e = −1 a stomatocyte
+/// touching the wall along its equator (a ring: with p_z = 0 on both free parts the line
+/// force has no z component only at t = π/2), lower in energy than every other valid state.
+#[test]
+fn confined_paper_case_is_a_valid_nonadhesive_equilibrium() {
+    for e in [0.0, -1.0] {
+        let s = confined(1.2, 0.8, e);
+        check_valid_confined(&s);
+        assert_eq!(s.topology.name(), "ring");
+        assert!((s.eval.contacts[0][0] - PI / 2.0).abs() < 1e-8);
+        // energy and force-free checks passed; the single cap is not a valid alternative
+        for c in &s.candidates {
+            if c.status.is_valid() {
+                assert!(c.energy >= s.eval.energy - 1e-9);
+            }
+        }
+    }
+}
+
+/// Envelope identities (DESIGN.md §1) by central differences with Richardson
+/// extrapolation on the same topology (stated: ring at both sides).
+#[test]
+fn envelope_identities_at_the_paper_case() {
+    let o = AxisymOptions::default();
+    for e in [0.0, -1.0] {
+        let s = confined(1.2, 0.8, e);
+        check_valid_confined(&s);
+        let (a, v) = (1.2, 0.8);
+        let d = |f: &dyn Fn(f64) -> f64, h: f64| {
+            let d1 = (f(h) - f(-h)) / (2.0 * h);
+            let d2 = (f(h / 2.0) - f(-h / 2.0)) / h;
+            (4.0 * d2 - d1) / 3.0
+        };
+        let energy = |aa: f64, vv: f64, ee: f64| {
+            let t = s.resolve(aa, vv, ee, &o).unwrap();
+            assert!(t.status.is_valid(), "{}", t.reason);
+            assert_eq!(t.topology, s.topology);
+            t.eval.energy
+        };
+        let de = d(&|h| energy(a, v, e + h), 1e-3);
+        let da = d(&|h| energy(a + h, v, e), 1e-4);
+        let dv = d(&|h| energy(a, v + h, e), 1e-4);
+        let rel = |x: f64, y: f64| (x - y).abs() / y.abs().max(1e-3);
+        assert!(
+            rel(de, s.eval.flexo_integral) < 1e-6,
+            "dE/de {de} vs {}",
+            s.eval.flexo_integral
+        );
+        assert!(
+            rel(da, -4.0 * PI * s.sigma) < 1e-6,
+            "dE/da {da} vs {}",
+            -4.0 * PI * s.sigma
+        );
+        assert!(
+            rel(dv, -4.0 * PI / 3.0 * s.pressure) < 1e-6,
+            "dE/dv {dv} vs {}",
+            -4.0 * PI / 3.0 * s.pressure
+        );
+    }
+}
+
+/// Energies converge under tolerance halving (and more): the change falls below 1e-9.
+#[test]
+fn energy_converges_under_tolerance_refinement() {
+    let s = confined(1.2, 0.8, 0.0);
+    let mut o = AxisymOptions::default();
+    o.newton.ode.rtol = 1e-13;
+    o.newton.ode.atol = 1e-13;
+    let t = s.resolve(1.2, 0.8, 0.0, &o).unwrap();
+    assert!(
+        (t.eval.energy - s.eval.energy).abs() < 1e-9,
+        "{} vs {}",
+        t.eval.energy,
+        s.eval.energy
+    );
+}
+
+/// e > 0 elongates the invagination along z, e < 0 widens it (the paper's observation):
+/// the invagination's depth-to-width ratio grows with e.
+#[test]
+fn field_sign_elongates_or_widens_the_invagination() {
+    let s0 = confined(1.2, 0.8, 0.0);
+    let aspect = |s: &AxisymSolution| {
+        let smp = &s.eval.samples;
+        let ztop = smp.iter().map(|q| q.z).fold(f64::MIN, f64::max);
+        let zbot = smp.last().unwrap().z;
+        // width of the bud: the largest ρ below the neck on the last part of the profile
+        let n = smp.len();
+        let mut w: f64 = 0.0;
+        for q in smp[n / 2..].iter() {
+            if q.z < ztop - 0.3 && q.z > zbot {
+                w = w.max(q.rho);
+            }
+        }
+        (ztop - zbot) / (2.0 * w)
+    };
+    let o = AxisymOptions::default();
+    let sp = s0.resolve(1.2, 0.8, 0.5, &o).unwrap();
+    let sm = s0.resolve(1.2, 0.8, -0.5, &o).unwrap();
+    let (a0, ap, am) = (aspect(&s0), aspect(&sp), aspect(&sm));
+    assert!(ap > a0 && a0 > am, "aspect e=+0.5 {ap}, 0 {a0}, -0.5 {am}");
+}
