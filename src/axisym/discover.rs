@@ -274,3 +274,58 @@ fn fill(dp: &DiscreteProfile, topo: &Topology, runs: &[Run], e: f64) -> Vec<f64>
     }
     th
 }
+
+/// Starting θ_ext for `topo` from a solved profile's samples (a fine polyline), with the
+/// contacts at the given polar angles `(t_a, t_b)` (equal for a ring) and the multipliers
+/// σ, P carried over: the re-seeding step of continuation when the topology switches.
+pub fn seed_with_angles(
+    pts: &[[f64; 2]],
+    topo: &Topology,
+    angles: &[(f64, f64)],
+    sigma: f64,
+    pressure: f64,
+    e: f64,
+) -> Vec<f64> {
+    const N_FINE: usize = 800;
+    let mut dp = super::discrete::from_polyline(pts, N_FINE);
+    dp.sigma = sigma;
+    dp.pressure = pressure;
+    let nodes = dp.nodes();
+    let n = dp.psi.len();
+    let mut runs = Vec::new();
+    let mut cursor = 0usize;
+    let nearest = |t: f64, from: usize| -> usize {
+        (from..=n)
+            .filter(|&i| {
+                let p = nodes[i];
+                (p[0] * p[0] + p[1] * p[1]).sqrt() > 0.97
+            })
+            .min_by(|&a, &b| (polar(nodes[a]) - t).abs().total_cmp(&(polar(nodes[b]) - t).abs()))
+            .unwrap_or(from.min(n))
+    };
+    for (k, kind) in topo.contacts.iter().enumerate() {
+        let (ta, tb) = angles[k];
+        let r = match kind {
+            ContactKind::SouthCap => Run { i0: 0, i1: nearest(tb, 0).max(1) },
+            ContactKind::NorthCap => Run { i0: nearest(ta, cursor), i1: n },
+            _ => {
+                let i0 = nearest(ta, cursor);
+                let i1 = nearest(tb, i0).max(i0);
+                Run { i0, i1 }
+            }
+        };
+        cursor = r.i1;
+        runs.push(r);
+    }
+    let mut th = fill(&dp, topo, &runs, e);
+    let lay = Layout::new(topo, dp.z0);
+    for (k, _) in topo.contacts.iter().enumerate() {
+        let (ta, tb) = angles[k];
+        for (name, val) in [(format!("t_a[{k}]"), ta), (format!("t_b[{k}]"), tb), (format!("t_ring[{k}]"), ta)] {
+            if let Some(i) = lay.names.iter().position(|s| *s == name) {
+                th[i] = val;
+            }
+        }
+    }
+    th
+}

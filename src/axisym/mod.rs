@@ -7,6 +7,7 @@
 //! itself — with every other stationary state it found and why it is invalid. With
 //! [`ContactMode::Cap`] it solves the paper's single-cap family instead, whatever the sign
 //! of the wall reaction, and reports the reactions.
+pub mod continuation;
 pub mod discover;
 pub mod discrete;
 pub mod dual;
@@ -194,7 +195,7 @@ fn judge(p: &Params, ev: &Evaluation, confined: bool) -> (Status, String) {
     (Status::Converged, String::new())
 }
 
-fn polish(
+pub(crate) fn polish(
     p: &Params,
     lay: &Layout,
     th0: &[f64],
@@ -431,6 +432,43 @@ pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
             "no stationary state could be started".into(),
         )),
     }
+}
+
+/// Re-discovers the contact set around an invalid converged state: its profile is clipped
+/// onto the wall, the discrete energy re-minimised from there, and the read-off topology
+/// (and its neighbours) polished. Returns the lowest-energy valid state, if any.
+pub(crate) fn rediscover(s: &AxisymSolution, opts: &AxisymOptions) -> Option<AxisymSolution> {
+    let p = &s.params;
+    let pts: Vec<[f64; 2]> = s
+        .eval
+        .samples
+        .iter()
+        .map(|q| {
+            let r = (q.rho * q.rho + q.z * q.z).sqrt();
+            let f = if r > 0.999 { 0.999 / r } else { 1.0 };
+            [q.rho * f, q.z * f]
+        })
+        .collect();
+    let init = discrete::from_polyline(&pts, N_COARSE);
+    let dp = discrete_min(&init, p, true);
+    let (t0, th0) = discover::seed(&dp, p.field);
+    let mut attempts = vec![(t0.clone(), th0)];
+    for alt in discover::neighbours(&t0) {
+        attempts.push(discover::seed_topology(&dp, &alt, p.field));
+    }
+    let mut best: Option<AxisymSolution> = None;
+    for (topo, th) in attempts {
+        if !topo.is_well_formed() {
+            continue;
+        }
+        let lay = Layout::new(&topo, dp.z0);
+        if let Some(c) = polish(p, &lay, &th, None, opts) {
+            if c.status.is_valid() && best.as_ref().is_none_or(|b| c.eval.energy < b.eval.energy) {
+                best = Some(c);
+            }
+        }
+    }
+    best
 }
 
 fn th_z0(dp: &DiscreteProfile) -> f64 {

@@ -1,0 +1,374 @@
+//! Continuation in e, a or v from a solved state, with contact-topology switching on events
+//! (DESIGN.md §2): a free segment touching the wall opens a ring; a ring whose line force
+//! reaches zero is released; a ring where the membrane becomes as flat as the wall opens
+//! into a band; a band of zero width closes into a ring. Each event is located by
+//! bisection on the parameter, where the old and the new topology describe the same shape,
+//! and the new problem is seeded from that shape.
+
+use super::discover::seed_with_angles;
+use super::shoot::{ContactKind, Layout, Topology};
+use super::{AxisymOptions, AxisymSolution};
+use crate::model::Status;
+use std::f64::consts::PI;
+
+/// The continuation parameter.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Param {
+    /// The field e.
+    Field,
+    /// The reduced area a.
+    Area,
+    /// The reduced volume v.
+    Volume,
+}
+
+/// One accepted point of a continuation path.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct PathPoint {
+    /// Parameter value.
+    pub value: f64,
+    /// Energy.
+    pub energy: f64,
+    /// σ.
+    pub sigma: f64,
+    /// P.
+    pub pressure: f64,
+    /// Contact topology.
+    pub topology: String,
+    /// Contact intervals.
+    pub contacts: Vec<[f64; 2]>,
+    /// Smallest reaction per area.
+    pub contact_pressure_min: Option<f64>,
+    /// Smallest line force.
+    pub line_force_min: Option<f64>,
+    /// ½∫((z·n)² − 1) dA.
+    pub flexo_integral: f64,
+}
+
+/// Result of a continuation run.
+#[derive(Clone, Debug)]
+pub struct Continuation {
+    /// The last accepted state (at the target if `reached`).
+    pub solution: AxisymSolution,
+    /// Whether the target was reached with a valid state.
+    pub reached: bool,
+    /// Accepted points.
+    pub path: Vec<PathPoint>,
+    /// Topology switches and failures, in words.
+    pub events: Vec<String>,
+}
+
+fn point(s: &AxisymSolution, value: f64) -> PathPoint {
+    PathPoint {
+        value,
+        energy: s.eval.energy,
+        sigma: s.sigma,
+        pressure: s.pressure,
+        topology: s.topology.name(),
+        contacts: s.eval.contacts.clone(),
+        contact_pressure_min: s.eval.contact_pressure_min,
+        line_force_min: s.eval.line_force_min,
+        flexo_integral: s.eval.flexo_integral,
+    }
+}
+
+fn value_of(s: &AxisymSolution, p: Param) -> f64 {
+    match p {
+        Param::Field => s.params.field,
+        Param::Area => s.params.area,
+        Param::Volume => s.params.volume.unwrap_or(f64::NAN),
+    }
+}
+
+fn at(s: &AxisymSolution, p: Param, x: f64, opts: &AxisymOptions) -> Option<AxisymSolution> {
+    let (mut a, mut v, mut e) = (s.params.area, s.params.volume.unwrap_or(f64::NAN), s.params.field);
+    match p {
+        Param::Field => e = x,
+        Param::Area => a = x,
+        Param::Volume => v = x,
+    }
+    s.resolve(a, v, e, opts)
+}
+
+/// A topology switch suggested by an invalid (but converged) state.
+fn switch_for(s: &AxisymSolution) -> Option<(Topology, Vec<Vec<(f64, f64)>>, String)> {
+    let ev = &s.eval;
+    let topo = &s.topology;
+    let angles: Vec<(f64, f64)> = ev.contacts.iter().map(|c| (c[0], c[1])).collect();
+    // (b) a ring whose line force is negative: release it
+    let mut lf_iter = ev.line_forces.iter();
+    let mut per_contact_lf: Vec<Vec<f64>> = Vec::new();
+    for (k, c) in topo.contacts.iter().enumerate() {
+        let mut v = Vec::new();
+        let edges = match c {
+            ContactKind::Ring => 1,
+            ContactKind::Band => 2,
+            ContactKind::SouthCap | ContactKind::NorthCap => 1,
+        };
+        let _ = k;
+        for _ in 0..edges {
+            if let Some(f) = lf_iter.next() {
+                v.push(f[1]);
+            }
+        }
+        per_contact_lf.push(v);
+    }
+    for (k, c) in topo.contacts.iter().enumerate() {
+        if *c == ContactKind::Ring && per_contact_lf[k].iter().any(|&f| f < -1e-8) {
+            let mut t = topo.clone();
+            t.contacts.remove(k);
+            let mut a = angles.clone();
+            a.remove(k);
+            return Some((t, vec![a], format!("ring at t = {:.4} released (line force < 0)", angles[k].0)));
+        }
+    }
+    // (c) membrane flatter than the wall at a ring: it opens into a band
+    if ev.ring_curvature_margin.is_some_and(|m| m < -1e-7) {
+        for (k, c) in topo.contacts.iter().enumerate() {
+            if *c == ContactKind::Ring {
+                let mut t = topo.clone();
+                t.contacts[k] = ContactKind::Band;
+                let mut a = angles.clone();
+                a[k] = (angles[k].0 - 0.01, angles[k].0 + 0.01);
+                return Some((t, vec![a], format!("ring at t = {:.4} opened into a band", angles[k].0)));
+            }
+        }
+    }
+    // (d) a band of negative width closes into a ring
+    for (k, c) in topo.contacts.iter().enumerate() {
+        if *c == ContactKind::Band && angles[k].1 < angles[k].0 {
+            let mut t = topo.clone();
+            t.contacts[k] = ContactKind::Ring;
+            let mid = 0.5 * (angles[k].0 + angles[k].1);
+            let mut a = angles.clone();
+            a[k] = (mid, mid);
+            return Some((t, vec![a], format!("band closed into a ring at t = {mid:.4}")));
+        }
+    }
+    // (a) a free segment leaves the container: a ring opens where it touches
+    if ev.max_radius > 1.0 + 1e-9 {
+        let (imax, q) = ev
+            .samples
+            .iter()
+            .enumerate()
+            .filter(|(_, q)| !q.contact)
+            .max_by(|a, b| (a.1.rho.hypot(a.1.z)).total_cmp(&b.1.rho.hypot(b.1.z)))?;
+        let t = q.rho.atan2(-q.z);
+        if t < 0.05 && topo.contacts.first() != Some(&ContactKind::SouthCap) {
+            // the south pole reaches the wall: a cap opens (a point contact at the axis would
+            // need a point force, which no regular profile carries)
+            let mut t2 = topo.clone();
+            t2.contacts.insert(0, ContactKind::SouthCap);
+            let opts: Vec<Vec<(f64, f64)>> = [0.05, 0.1, 0.2, 0.3, 0.45, 0.6]
+                .iter()
+                .map(|&al| {
+                    let mut a = angles.clone();
+                    a.insert(0, (0.0, al));
+                    a
+                })
+                .collect();
+            return Some((t2, opts, "the south pole reached the wall: a cap opened".to_string()));
+        }
+        if t < 0.05 || t > PI - 0.05 {
+            return None;
+        }
+        // position in the contact order: count the contacts that lie before sample imax
+        let s_at = ev.samples[imax].s;
+        let mut pos = 0;
+        let mut seen = 0;
+        for (i, smp) in ev.samples.iter().enumerate() {
+            if i >= imax {
+                break;
+            }
+            let _ = smp;
+        }
+        // contacts are ordered along s; compare their arc-length positions
+        let mut contact_s: Vec<f64> = Vec::new();
+        let mut last_contact = false;
+        for smp in &ev.samples {
+            if smp.contact && !last_contact {
+                contact_s.push(smp.s);
+            }
+            last_contact = smp.contact;
+        }
+        // rings do not appear as contact samples: place them by angle along the profile
+        for (k, c) in topo.contacts.iter().enumerate() {
+            let sk = if *c == ContactKind::Ring {
+                ev.samples
+                    .iter()
+                    .filter(|q| !q.contact)
+                    .min_by(|a, b| {
+                        let da = (a.rho - angles[k].0.sin()).hypot(a.z + angles[k].0.cos());
+                        let db = (b.rho - angles[k].0.sin()).hypot(b.z + angles[k].0.cos());
+                        da.total_cmp(&db)
+                    })
+                    .map(|q| q.s)
+                    .unwrap_or(0.0)
+            } else {
+                let v = contact_s.get(seen).copied().unwrap_or(0.0);
+                seen += 1;
+                v
+            };
+            if sk < s_at {
+                pos = k + 1;
+            }
+        }
+        let mut t2 = topo.clone();
+        t2.contacts.insert(pos, ContactKind::Ring);
+        let mut a = angles.clone();
+        a.insert(pos, (t, t));
+        if !t2.is_well_formed() {
+            return None;
+        }
+        return Some((t2, vec![a], format!("a free segment touched the wall at t = {t:.4}: ring opened")));
+    }
+    None
+}
+
+/// Continues `start` in `param` to `target`. Step control: the step grows after easy
+/// corrections and halves after failures; an invalid state triggers event location by
+/// bisection and a topology switch.
+pub fn continue_to(start: &AxisymSolution, param: Param, target: f64, opts: &AxisymOptions) -> Continuation {
+    let mut cur = start.clone();
+    let mut x = value_of(&cur, param);
+    let mut path = vec![point(&cur, x)];
+    let mut events = Vec::new();
+    let span = (target - x).abs();
+    let dir = (target - x).signum();
+    let mut step = (span / 8.0).clamp(1e-3, 0.5);
+    let min_step = 1e-7 * span.max(1.0);
+    let mut switches = 0;
+    while (target - x).abs() > 1e-14 {
+        let dx = step.min((target - x).abs()) * dir;
+        let xn = x + dx;
+        let trial = at(&cur, param, xn, opts);
+        match trial {
+            Some(s) if s.status.is_valid() => {
+                let fast = s.iterations <= 4;
+                cur = s;
+                x = xn;
+                path.push(point(&cur, x));
+                if fast {
+                    step *= 1.6;
+                }
+            }
+            Some(s) if s.residual < 1e-9 => {
+                // converged but invalid: locate the event between x and xn, then switch
+                let (mut lo, mut hi) = (x, xn);
+                let mut good = cur.clone();
+                let mut bad = s;
+                for _ in 0..30 {
+                    if (hi - lo).abs() < 1e-9 * span.max(1.0) {
+                        break;
+                    }
+                    let mid = 0.5 * (lo + hi);
+                    match at(&good, param, mid, opts) {
+                        Some(m) if m.status.is_valid() => {
+                            good = m;
+                            lo = mid;
+                        }
+                        Some(m) if m.residual < 1e-9 => {
+                            bad = m;
+                            hi = mid;
+                        }
+                        _ => break,
+                    }
+                }
+                if lo != x {
+                    cur = good.clone();
+                    x = lo;
+                    path.push(point(&cur, x));
+                }
+                let Some((topo, angles, what)) = switch_for(&bad) else {
+                    // no local rule applies: rediscover the contact set from the shape
+                    match super::rediscover(&bad, opts) {
+                        Some(ns) => {
+                            events.push(format!(
+                                "at {:?} = {hi:.6}: {} ({}); rediscovered: {}",
+                                param,
+                                bad.reason,
+                                bad.topology.name(),
+                                ns.topology.name()
+                            ));
+                            cur = ns;
+                            x = hi;
+                            path.push(point(&cur, x));
+                            step = (step * 0.5).max(min_step * 10.0);
+                            continue;
+                        }
+                        None => {
+                            events.push(format!("at {:?} = {hi:.6}: {} ({}); no valid switch found", param, bad.reason, bad.topology.name()));
+                            break;
+                        }
+                    }
+                };
+                switches += 1;
+                if switches > 12 {
+                    events.push("too many topology switches".into());
+                    break;
+                }
+                let pts: Vec<[f64; 2]> = bad.eval.samples.iter().map(|q| [q.rho, q.z]).collect();
+                let lay = Layout::new(&topo, pts[0][1]);
+                let mut found: Option<AxisymSolution> = None;
+                for a in &angles {
+                    let th = seed_with_angles(&pts, &topo, a, bad.sigma, bad.pressure, bad.params.field);
+                    if let Some(ns) = super::polish(&bad.params, &lay, &th, bad.branch, opts) {
+                        let better = match &found {
+                            None => true,
+                            Some(f) => (ns.status.is_valid() && !f.status.is_valid())
+                                || (ns.status.is_valid() == f.status.is_valid() && ns.residual < f.residual),
+                        };
+                        if better {
+                            found = Some(ns);
+                        }
+                    }
+                }
+                match found {
+                    Some(ns) if ns.status.is_valid() || ns.residual < 1e-9 => {
+                        events.push(format!("at {:?} = {hi:.6}: {what}", param));
+                        let ok = ns.status.is_valid();
+                        cur = ns;
+                        x = hi;
+                        path.push(point(&cur, x));
+                        if !ok {
+                            // the switched state is itself invalid: try the next switch
+                            continue;
+                        }
+                        step = (step * 0.5).max(min_step * 10.0);
+                    }
+                    other => {
+                        let why = other.map(|o| o.reason).unwrap_or_else(|| "evaluation failed".into());
+                        if let Some(ns) = super::rediscover(&bad, opts) {
+                            events.push(format!(
+                                "at {:?} = {hi:.6}: {what}, but it did not converge ({why}); rediscovered: {}",
+                                param,
+                                ns.topology.name()
+                            ));
+                            cur = ns;
+                            x = hi;
+                            path.push(point(&cur, x));
+                            step = (step * 0.5).max(min_step * 10.0);
+                            continue;
+                        }
+                        events.push(format!("at {:?} = {hi:.6}: {what}, but the new topology did not converge ({why})", param));
+                        break;
+                    }
+                }
+            }
+            _ => {
+                step *= 0.5;
+                if step < min_step {
+                    events.push(format!("continuation stalled at {:?} = {x:.6} (a fold of the family, or a failing topology)", param));
+                    break;
+                }
+            }
+        }
+    }
+    let reached = (target - x).abs() <= 1e-14 && cur.status.is_valid();
+    if !reached && cur.status == Status::Converged {
+        // stopped early at a valid state: say so in the solution
+        cur.reason = format!("continuation stopped at {param:?} = {x}");
+    }
+    Continuation { solution: cur, reached, path, events }
+}
