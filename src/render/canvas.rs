@@ -56,14 +56,22 @@ impl Color {
     /// The colour with its RGB channels multiplied by `f` (clamped to `[0, 1]`): `f < 1`
     /// darkens. Alpha is kept.
     pub fn scaled(self, f: f64) -> Color {
-        let f = if f.is_finite() { f.clamp(0.0, 1.0) } else { 0.0 };
+        let f = if f.is_finite() {
+            f.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
         let s = |c: u8| (f64::from(c) * f).round() as u8;
         Color::rgba(s(self.r), s(self.g), s(self.b), self.a)
     }
 
     /// Linear blend `(1 − t)·self + t·other` of all four channels, `t` clamped to `[0, 1]`.
     pub fn mix(self, other: Color, t: f64) -> Color {
-        let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 };
+        let t = if t.is_finite() {
+            t.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
         let m = |a: u8, b: u8| (f64::from(a) * (1.0 - t) + f64::from(b) * t).round() as u8;
         Color::rgba(
             m(self.r, other.r),
@@ -160,6 +168,19 @@ fn dist_to_segment(px: f64, py: f64, a: (f64, f64), b: (f64, f64)) -> f64 {
     (qx * qx + qy * qy).sqrt()
 }
 
+/// `x > 0` (false for NaN).
+fn pos(x: f64) -> bool {
+    x > 0.0
+}
+
+/// `x ≥ 0` (false for NaN).
+fn nonneg(x: f64) -> bool {
+    x >= 0.0
+}
+
+/// A line segment between two points.
+type Segment = ((f64, f64), (f64, f64));
+
 fn finite2(p: (f64, f64)) -> bool {
     p.0.is_finite() && p.1.is_finite()
 }
@@ -228,7 +249,12 @@ impl Canvas {
     pub fn set_clip(&mut self, rect: Option<[i64; 4]>) {
         let (w, h) = (i64::from(self.width), i64::from(self.height));
         self.clip = match rect {
-            Some([x0, y0, x1, y1]) => [x0.clamp(0, w), y0.clamp(0, h), x1.clamp(0, w), y1.clamp(0, h)],
+            Some([x0, y0, x1, y1]) => [
+                x0.clamp(0, w),
+                y0.clamp(0, h),
+                x1.clamp(0, w),
+                y1.clamp(0, h),
+            ],
             None => [0, 0, w, h],
         };
     }
@@ -273,20 +299,24 @@ impl Canvas {
         }
         let x0 = ((xmin - pad).floor() as i64).max(self.clip[0]);
         let y0 = ((ymin - pad).floor() as i64).max(self.clip[1]);
-        let x1 = ((xmax + pad).ceil() as i64).saturating_add(1).min(self.clip[2]);
-        let y1 = ((ymax + pad).ceil() as i64).saturating_add(1).min(self.clip[3]);
+        let x1 = ((xmax + pad).ceil() as i64)
+            .saturating_add(1)
+            .min(self.clip[2]);
+        let y1 = ((ymax + pad).ceil() as i64)
+            .saturating_add(1)
+            .min(self.clip[3]);
         (x0 < x1 && y0 < y1).then_some([x0, y0, x1, y1])
     }
 
     /// Strokes a set of segments with round caps and blends them once, so that the joins of
     /// a polyline are not darkened by double blending.
-    fn stroke_segments(&mut self, segs: &[((f64, f64), (f64, f64))], width: f64, color: Color) {
+    fn stroke_segments(&mut self, segs: &[Segment], width: f64, color: Color) {
         let segs: Vec<_> = segs
             .iter()
             .copied()
             .filter(|(a, b)| finite2(*a) && finite2(*b))
             .collect();
-        if segs.is_empty() || !(width > 0.0) {
+        if segs.is_empty() || !pos(width) {
             return;
         }
         let eff = width.max(1.0);
@@ -377,7 +407,7 @@ impl Canvas {
         dash: f64,
         gap: f64,
     ) {
-        if !(dash > 0.0) || !(gap >= 0.0) {
+        if !pos(dash) || !nonneg(gap) {
             self.polyline(points, width, color);
             return;
         }
@@ -392,7 +422,7 @@ impl Canvas {
                 continue;
             }
             let len = ((b.0 - a.0).powi(2) + (b.1 - a.1).powi(2)).sqrt();
-            if !(len > 0.0) || !len.is_finite() {
+            if !pos(len) || !len.is_finite() {
                 continue;
             }
             if len / period > 100_000.0 {
@@ -420,7 +450,7 @@ impl Canvas {
 
     /// A filled, anti-aliased disc (markers, dots).
     pub fn fill_circle(&mut self, cx: f64, cy: f64, r: f64, color: Color) {
-        if !(r > 0.0) {
+        if !pos(r) {
             return;
         }
         let Some([x0, y0, x1, y1]) = self.bounds(cx - r, cy - r, cx + r, cy + r, 1.0) else {
@@ -439,7 +469,7 @@ impl Canvas {
 
     /// An anti-aliased circle outline of the given stroke `width`.
     pub fn stroke_circle(&mut self, cx: f64, cy: f64, r: f64, width: f64, color: Color) {
-        if !(r >= 0.0) || !(width > 0.0) {
+        if !nonneg(r) || !pos(width) {
             return;
         }
         let hw = width.max(1.0) / 2.0;
@@ -541,10 +571,19 @@ impl Canvas {
 
     /// A line from `(x0, y0)` to `(x1, y1)` ending in a filled arrow head of length `head`.
     #[allow(clippy::too_many_arguments)]
-    pub fn arrow(&mut self, x0: f64, y0: f64, x1: f64, y1: f64, width: f64, head: f64, color: Color) {
+    pub fn arrow(
+        &mut self,
+        x0: f64,
+        y0: f64,
+        x1: f64,
+        y1: f64,
+        width: f64,
+        head: f64,
+        color: Color,
+    ) {
         let (dx, dy) = (x1 - x0, y1 - y0);
         let len = (dx * dx + dy * dy).sqrt();
-        if !(len > 0.0) {
+        if !pos(len) {
             return;
         }
         let (ux, uy) = (dx / len, dy / len);
@@ -553,7 +592,11 @@ impl Canvas {
         self.line(x0, y0, bx + ux * 0.5, by + uy * 0.5, width, color);
         let hw = head * 0.45;
         self.fill_convex_polygon(
-            &[(x1, y1), (bx - uy * hw, by + ux * hw), (bx + uy * hw, by - ux * hw)],
+            &[
+                (x1, y1),
+                (bx - uy * hw, by + ux * hw),
+                (bx + uy * hw, by - ux * hw),
+            ],
             color,
         );
     }
@@ -568,7 +611,8 @@ impl Canvas {
         if !p.iter().flatten().all(|v| v.is_finite()) {
             return;
         }
-        let area = (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]);
+        let area =
+            (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]);
         if area == 0.0 {
             return;
         }
@@ -581,7 +625,9 @@ impl Canvas {
         };
         let dw = i64::from(depth.width);
         let dh = i64::from(depth.height);
-        let edge = |a: [f64; 3], b: [f64; 3], x: f64, y: f64| (b[0] - a[0]) * (y - a[1]) - (b[1] - a[1]) * (x - a[0]);
+        let edge = |a: [f64; 3], b: [f64; 3], x: f64, y: f64| {
+            (b[0] - a[0]) * (y - a[1]) - (b[1] - a[1]) * (x - a[0])
+        };
         for y in y0..y1.min(dh) {
             for x in x0..x1.min(dw) {
                 let (px, py) = (x as f64 + 0.5, y as f64 + 0.5);
@@ -862,7 +908,11 @@ mod tests {
         let mut c = Canvas::new(30, 30, Color::WHITE);
         let mut z = DepthBuffer::new(30, 30);
         let p = [[0.0, 0.0, 0.0], [30.0, 0.0, 0.0], [0.0, 30.0, 0.0]];
-        c.fill_triangle_z(&mut z, p, [Color::BLACK, Color::rgb(255, 0, 0), Color::BLACK]);
+        c.fill_triangle_z(
+            &mut z,
+            p,
+            [Color::BLACK, Color::rgb(255, 0, 0), Color::BLACK],
+        );
         let near_x = c.pixel(27, 0).unwrap().r;
         let near_o = c.pixel(1, 1).unwrap().r;
         assert!(near_x > 200 && near_o < 30, "{near_x} {near_o}");
@@ -901,7 +951,15 @@ mod tests {
         c.polyline(&[], 1.0, Color::BLACK);
         c.fill_circle(1e300, -1e300, 5.0, Color::BLACK);
         c.dashed_polyline(&[(0.0, 0.0)], 1.0, Color::BLACK, 0.0, 0.0);
-        c.text(0.0, 0.0, "", 1, Color::BLACK, HAlign::Center, VAlign::Middle);
+        c.text(
+            0.0,
+            0.0,
+            "",
+            1,
+            Color::BLACK,
+            HAlign::Center,
+            VAlign::Middle,
+        );
         let _ = c.downsample(4);
     }
 

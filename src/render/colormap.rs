@@ -65,7 +65,11 @@ impl ColorMap {
 
     /// The colour of `value` on the range `[lo, hi]` (a degenerate range maps to 0.5).
     pub fn map_range(self, value: f64, lo: f64, hi: f64) -> Color {
-        let t = if hi > lo { (value - lo) / (hi - lo) } else { 0.5 };
+        let t = if hi > lo {
+            (value - lo) / (hi - lo)
+        } else {
+            0.5
+        };
         Color::from_rgb(self.map(t))
     }
 }
@@ -155,13 +159,26 @@ impl ColorBar {
         for j in 0..rows {
             let t = 1.0 - (j as f64 + 0.5) / height;
             let col = Color::from_rgb(self.colormap.map(t));
-            c.fill_rect(x, y + j as f64, x + bar_width, (y + j as f64 + 1.0).min(y + height), col);
+            c.fill_rect(
+                x,
+                y + j as f64,
+                x + bar_width,
+                (y + j as f64 + 1.0).min(y + height),
+                col,
+            );
         }
         c.stroke_rect(x, y, x + bar_width, y + height, 1.0, Color::DARK_GREY);
         let tick = f64::from(3 * scale);
         for (v, s) in self.labels(height, scale) {
             let ty = y + height * (1.0 - (v - self.u_min) / (self.u_max - self.u_min));
-            c.line(x + bar_width, ty, x + bar_width + tick, ty, 1.0, Color::DARK_GREY);
+            c.line(
+                x + bar_width,
+                ty,
+                x + bar_width + tick,
+                ty,
+                1.0,
+                Color::DARK_GREY,
+            );
             c.text(
                 x + bar_width + tick + f64::from(3 * scale),
                 ty,
@@ -203,7 +220,9 @@ mod tests {
     #[test]
     fn viridis_gets_lighter() {
         // Perceptual ordering: luminance increases monotonically.
-        let lum = |c: [u8; 3]| 0.2126 * f64::from(c[0]) + 0.7152 * f64::from(c[1]) + 0.0722 * f64::from(c[2]);
+        let lum = |c: [u8; 3]| {
+            0.2126 * f64::from(c[0]) + 0.7152 * f64::from(c[1]) + 0.0722 * f64::from(c[2])
+        };
         let mut prev = -1.0;
         for k in 0..=100 {
             let l = lum(viridis(k as f64 / 100.0));
@@ -226,7 +245,10 @@ mod tests {
         let mut c = Canvas::new(120, 220, Color::WHITE);
         let bar = ColorBar::new(ColorMap::Viridis, 0.0, 10.0, "u");
         bar.draw(&mut c, 10.0, 20.0, 16.0, 180.0, 1);
-        assert_eq!(c.pixel(18, 21).map(|p| [p.r, p.g, p.b]), Some(viridis(1.0 - 1.5 / 180.0)));
+        assert_eq!(
+            c.pixel(18, 21).map(|p| [p.r, p.g, p.b]),
+            Some(viridis(1.0 - 1.5 / 180.0))
+        );
         let bottom = c.pixel(18, 198).unwrap();
         assert!(bottom.r < 80 && bottom.b > 70, "{bottom:?}");
         assert!(bar.width_needed(16.0, 180.0, 1) > 16.0);

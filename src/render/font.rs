@@ -189,7 +189,8 @@ mod tests {
 
     #[test]
     fn brief_character_set_is_covered() {
-        let set = "0123456789ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz.,-+=()[]/:e^_%σαψρ";
+        let set =
+            "0123456789ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz.,-+=()[]/:e^_%σαψρ";
         for c in set.chars() {
             assert!(has_glyph(c), "missing glyph {c:?}");
         }

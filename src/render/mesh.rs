@@ -146,7 +146,8 @@ fn valid_triangles(opts: &MeshOptions) -> Vec<[usize; 3]> {
         .iter()
         .copied()
         .filter(|t| {
-            t.iter().all(|&i| i < n && opts.positions[i].iter().all(|x| x.is_finite()))
+            t.iter()
+                .all(|&i| i < n && opts.positions[i].iter().all(|x| x.is_finite()))
                 && norm(cross(
                     sub(opts.positions[t[1]], opts.positions[t[0]]),
                     sub(opts.positions[t[2]], opts.positions[t[0]]),
@@ -272,7 +273,8 @@ fn render_view(
         }
     };
     let cut = clip.and_then(|p| unit(p.normal));
-    let ambient = 0.4;
+    let ambient = 0.42;
+    let mut rim: Vec<(V3, V3)> = Vec::new();
     for t in tris {
         let nf = cross(sub(pos[t[1]], pos[t[0]]), sub(pos[t[2]], pos[t[0]]));
         let front = dot(nf, cam.f) >= 0.0;
@@ -299,7 +301,21 @@ fn render_view(
             };
         }
         let poly = match cut {
-            Some(plane) => clip_polygon(&corners, plane),
+            Some(plane) => {
+                let d: Vec<f64> = corners.iter().map(|cn| dot(cn.p, plane)).collect();
+                let crossing: Vec<V3> = (0..3)
+                    .filter(|&k| (d[k] <= 0.0) != (d[(k + 1) % 3] <= 0.0))
+                    .map(|k| {
+                        let t = d[k] / (d[k] - d[(k + 1) % 3]);
+                        let (a, b) = (corners[k].p, corners[(k + 1) % 3].p);
+                        add_scaled(a, sub(b, a), t)
+                    })
+                    .collect();
+                if crossing.len() == 2 {
+                    rim.push((crossing[0], crossing[1]));
+                }
+                clip_polygon(&corners, plane)
+            }
             None => corners.to_vec(),
         };
         if poly.len() < 3 {
@@ -308,13 +324,17 @@ fn render_view(
         let shaded: Vec<([f64; 3], Color)> = poly
             .iter()
             .map(|cn| {
-                let n = if front { cn.n } else { [-cn.n[0], -cn.n[1], -cn.n[2]] };
+                let n = if front {
+                    cn.n
+                } else {
+                    [-cn.n[0], -cn.n[1], -cn.n[2]]
+                };
                 let lambert = dot(n, light).max(0.0);
                 let mut shade = ambient + (1.0 - ambient) * lambert;
                 let mut col = colour_of(cn.value);
                 if !front && cut.is_some() {
                     // The inside, seen through the cut: darker and slightly greyed.
-                    shade *= 0.72;
+                    shade *= 0.75;
                     col = col.mix(Color::rgb(128, 128, 128), 0.2);
                 }
                 (to_px(cn.p), col.scaled(shade))
@@ -329,6 +349,20 @@ fn render_view(
         }
     }
     let mut out = c.downsample(SUPERSAMPLE);
+    // The cut edge, drawn as a thin dark line on top.
+    let f = f64::from(SUPERSAMPLE);
+    let rim_w = (f64::from(size) / 500.0 * 1.5).max(1.0);
+    for (a, b) in rim {
+        let (pa, pb) = (to_px(a), to_px(b));
+        out.line(
+            pa[0] / f,
+            pa[1] / f,
+            pb[0] / f,
+            pb[1] / f,
+            rim_w,
+            Color::rgb(25, 25, 25),
+        );
+    }
     if opts.container {
         let s = f64::from(size);
         let center = (s / 2.0 - cx / half * s / 2.0, s / 2.0 + cy / half * s / 2.0);
@@ -340,7 +374,13 @@ fn render_view(
             })
             .collect();
         let unit_px = s / 500.0;
-        out.dashed_polyline(&pts, (1.5 * unit_px).max(1.0), Color::GREY, 9.0 * unit_px, 6.0 * unit_px);
+        out.dashed_polyline(
+            &pts,
+            (1.5 * unit_px).max(1.0),
+            Color::GREY,
+            9.0 * unit_px,
+            6.0 * unit_px,
+        );
     }
     out
 }
@@ -373,7 +413,11 @@ fn compose(opts: &MeshOptions, panels: &[(Canvas, &str)], range: Option<(f64, f6
     let side = f64::from(size);
     let line_h = f64::from(font::GLYPH_H * s) * 1.4;
     let title_h = (line_h * 1.6).round();
-    let sub_h = if panels.iter().any(|p| !p.1.is_empty()) { line_h.round() } else { 0.0 };
+    let sub_h = if panels.iter().any(|p| !p.1.is_empty()) {
+        line_h.round()
+    } else {
+        0.0
+    };
     let bar = range.map(|(lo, hi)| ColorBar::new(opts.colormap, lo, hi, &opts.value_label));
     let bar_w = (0.04 * side).round().max(8.0);
     let bar_h = (0.7 * side).round();
@@ -387,11 +431,27 @@ fn compose(opts: &MeshOptions, panels: &[(Canvas, &str)], range: Option<(f64, f6
     while ts > 1 && f64::from(font::text_width(&opts.title, ts)) > f64::from(w) - 8.0 {
         ts -= 1;
     }
-    c.text(f64::from(w) / 2.0, title_h / 2.0, &opts.title, ts, Color::BLACK, HAlign::Center, VAlign::Middle);
+    c.text(
+        f64::from(w) / 2.0,
+        title_h / 2.0,
+        &opts.title,
+        ts,
+        Color::BLACK,
+        HAlign::Center,
+        VAlign::Middle,
+    );
     for (k, (panel, label)) in panels.iter().enumerate() {
         let x = side * k as f64;
         c.blit(panel, x as i64, (title_h + sub_h) as i64);
-        c.text(x + side / 2.0, title_h + sub_h / 2.0, label, s, Color::DARK_GREY, HAlign::Center, VAlign::Middle);
+        c.text(
+            x + side / 2.0,
+            title_h + sub_h / 2.0,
+            label,
+            s,
+            Color::DARK_GREY,
+            HAlign::Center,
+            VAlign::Middle,
+        );
     }
     if let Some(bar) = bar {
         let bx = side * panels.len() as f64 + 0.04 * side;
@@ -460,7 +520,11 @@ pub(crate) mod tests {
                 for k in j + 1..12 {
                     if adj(i, j) && adj(j, k) && adj(i, k) {
                         let n = cross(sub(v[j], v[i]), sub(v[k], v[i]));
-                        f.push(if dot(n, v[i]) > 0.0 { [i, j, k] } else { [i, k, j] });
+                        f.push(if dot(n, v[i]) > 0.0 {
+                            [i, j, k]
+                        } else {
+                            [i, k, j]
+                        });
                     }
                 }
             }
@@ -485,7 +549,12 @@ pub(crate) mod tests {
                 let ab = m(t[0], t[1], &mut v);
                 let bc = m(t[1], t[2], &mut v);
                 let ca = m(t[2], t[0], &mut v);
-                nf.extend_from_slice(&[[t[0], ab, ca], [t[1], bc, ab], [t[2], ca, bc], [ab, bc, ca]]);
+                nf.extend_from_slice(&[
+                    [t[0], ab, ca],
+                    [t[1], bc, ab],
+                    [t[2], ca, bc],
+                    [ab, bc, ca],
+                ]);
             }
             f = nf;
         }
@@ -530,11 +599,16 @@ pub(crate) mod tests {
         o.extent = Some(1.2);
         o.view_from = [0.0, -1.0, 0.0];
         let whole = render_mesh(&o);
-        o.clip = Some(ClipPlane { normal: [0.0, -1.0, 0.0] });
+        o.clip = Some(ClipPlane {
+            normal: [0.0, -1.0, 0.0],
+        });
         let cut = render_mesh(&o);
         let s = text_scale(200);
         let title_h = (f64::from(font::GLYPH_H * s) * 1.4 * 1.6).round() as u32;
-        let (a, b) = (whole.pixel(100, title_h + 100).unwrap(), cut.pixel(100, title_h + 100).unwrap());
+        let (a, b) = (
+            whole.pixel(100, title_h + 100).unwrap(),
+            cut.pixel(100, title_h + 100).unwrap(),
+        );
         assert!(b.r < a.r && b.g < a.g && b.b < a.b, "{a:?} {b:?}");
         assert_ne!(b, Color::WHITE);
     }

@@ -66,14 +66,21 @@ mod samples {
             if t < 0.55 {
                 // Outer wall contact arc from the south pole up to polar angle 100°.
                 let th = t / 0.55 * 100f64.to_radians();
-                let r = if th < 70f64.to_radians() { 1.0 } else { 1.0 - 0.02 * (th - 70f64.to_radians()).powi(2) * 40.0 };
+                let r = if th < 70f64.to_radians() {
+                    1.0
+                } else {
+                    1.0 - 0.02 * (th - 70f64.to_radians()).powi(2) * 40.0
+                };
                 rho = r * th.sin();
                 z = -r * th.cos();
                 contact = th < 70f64.to_radians();
             } else if t < 0.75 {
                 // Neck turning inwards.
                 let s = (t - 0.55) / 0.2;
-                let (r0, z0) = ((100f64.to_radians()).sin() * 0.93, -(100f64.to_radians()).cos() * 0.93);
+                let (r0, z0) = (
+                    (100f64.to_radians()).sin() * 0.93,
+                    -(100f64.to_radians()).cos() * 0.93,
+                );
                 let ang = s * std::f64::consts::PI;
                 rho = r0 - 0.15 * (1.0 - ang.cos()) + 0.0;
                 z = z0 + 0.12 * ang.sin();
@@ -121,6 +128,29 @@ mod samples {
         });
         c.save_png(out("flexo_profile_sphere.png")).unwrap();
 
+        // 1b. A free prolate vesicle (no container: the view fits the shape).
+        let samples: Vec<ProfilePoint> = (0..=300)
+            .map(|k| {
+                let t = -std::f64::consts::FRAC_PI_2 + std::f64::consts::PI * f64::from(k) / 300.0;
+                ProfilePoint {
+                    rho: 0.45 * t.cos() * (1.0 - 0.35 * t.cos().powi(4)),
+                    z: 0.9 * t.sin(),
+                    u: -4.0 + 9.0 * t.sin().powi(2),
+                    contact: false,
+                }
+            })
+            .collect();
+        let c = render_profile(&ProfileOptions {
+            samples,
+            container: false,
+            colormap: ColorMap::Diverging,
+            u_range: Some((-5.0, 5.0)),
+            title: "free vesicle: v_red=0.71 e*a=-12.0".into(),
+            size: 400,
+            ..Default::default()
+        });
+        c.save_png(out("flexo_profile_free.png")).unwrap();
+
         // 2. An invagination in contact with the wall, with detachment points.
         let (samples, detachments) = invaginated_profile(600);
         let c = render_profile(&ProfileOptions {
@@ -140,7 +170,12 @@ mod samples {
                 .map(|p| {
                     let (r, z) = (p.rho / stretch.sqrt(), p.z * stretch);
                     let n = (r * r + z * z).sqrt().max(1.0);
-                    ProfilePoint { rho: r / n, z: z / n, contact: p.contact && (r * r + z * z).sqrt() > 0.99, ..*p }
+                    ProfilePoint {
+                        rho: r / n,
+                        z: z / n,
+                        contact: p.contact && (r * r + z * z).sqrt() > 0.99,
+                        ..*p
+                    }
                 })
                 .collect();
             profiles.push(OverlayProfile {
@@ -165,16 +200,42 @@ mod samples {
             .y_label("remainder |r(h)|")
             .log_log()
             .line_markers("first order", h.iter().map(|&x| (x, 0.8 * x)).collect())
-            .line_markers("second order", h.iter().map(|&x| (x, 0.3 * x * x)).collect())
-            .markers("third order", h.iter().map(|&x| (x, 0.5 * x * x * x)).collect())
+            .line_markers(
+                "second order",
+                h.iter().map(|&x| (x, 0.3 * x * x)).collect(),
+            )
+            .markers(
+                "third order",
+                h.iter().map(|&x| (x, 0.5 * x * x * x)).collect(),
+            )
             .reference("slope 2", (0.1, 1e-2), 2.0);
-        p.render(800, 600).save_png(out("flexo_plot_loglog.png")).unwrap();
+        p.render(800, 600)
+            .save_png(out("flexo_plot_loglog.png"))
+            .unwrap();
         let p = Plot::new("energy along the continuation in e")
             .x_label("e")
             .y_label("E")
-            .line("axisym", (0..=40).map(|k| { let e = -10.0 + 0.5 * f64::from(k); (e, 45.0 - 0.4 * e - 0.02 * e * e) }).collect())
-            .markers("fem", (0..=8).map(|k| { let e = -10.0 + 2.5 * f64::from(k); (e, 45.1 - 0.4 * e - 0.021 * e * e) }).collect());
-        p.render(640, 480).save_png(out("flexo_plot_linear.png")).unwrap();
+            .line(
+                "axisym",
+                (0..=40)
+                    .map(|k| {
+                        let e = -10.0 + 0.5 * f64::from(k);
+                        (e, 45.0 - 0.4 * e - 0.02 * e * e)
+                    })
+                    .collect(),
+            )
+            .markers(
+                "fem",
+                (0..=8)
+                    .map(|k| {
+                        let e = -10.0 + 2.5 * f64::from(k);
+                        (e, 45.1 - 0.4 * e - 0.021 * e * e)
+                    })
+                    .collect(),
+            );
+        p.render(640, 480)
+            .save_png(out("flexo_plot_linear.png"))
+            .unwrap();
 
         // 5. Meshes: the icosahedron, and a dimpled sphere side view + cut-away.
         let (v, f) = mesh::tests::icosahedron();
@@ -185,7 +246,9 @@ mod samples {
         o.view_from = [1.0, -1.6, 0.6];
         o.title = "icosahedron, coloured by z".into();
         o.smooth = false;
-        render_mesh(&o).save_png(out("flexo_mesh_icosahedron.png")).unwrap();
+        render_mesh(&o)
+            .save_png(out("flexo_mesh_icosahedron.png"))
+            .unwrap();
 
         let (v, f) = mesh::tests::icosphere(5);
         let v: Vec<[f64; 3]> = v
@@ -196,15 +259,26 @@ mod samples {
                 [p[0] * r, p[1] * r, p[2] * r]
             })
             .collect();
-        let vals: Vec<f64> = v.iter().map(|p| 2.0 + 3.0 * (-((p[0] * p[0] + p[1] * p[1]) / 0.1)).exp() * p[2].max(0.0)).collect();
+        let vals: Vec<f64> = v
+            .iter()
+            .map(|p| {
+                2.0 + 0.6 * (1.0 - p[2])
+                    + 3.0 * (-((p[0] * p[0] + p[1] * p[1]) / 0.1)).exp() * p[2].max(0.0)
+            })
+            .collect();
         let mut o = MeshOptions::new(&v, &f);
         o.values = Some(&vals);
         o.container = true;
         o.extent = Some(1.08);
         o.view_from = [0.0, -1.0, 0.35];
         o.title = "a=1.20 v=0.80 e=-10.0 (fem)".into();
-        render_mesh_panels(&o, ClipPlane { normal: [0.0, -1.0, 0.0] })
-            .save_png(out("flexo_mesh_panels.png"))
-            .unwrap();
+        render_mesh_panels(
+            &o,
+            ClipPlane {
+                normal: [0.0, -1.0, 0.0],
+            },
+        )
+        .save_png(out("flexo_mesh_panels.png"))
+        .unwrap();
     }
 }

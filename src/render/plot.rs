@@ -168,7 +168,15 @@ fn draw_label(c: &mut Canvas, x: f64, y: f64, l: &TickLabel, s: u32, h: HAlign) 
         HAlign::Center => x - w / 2.0,
         HAlign::Right => x - w,
     };
-    let mw = c.text(left, y, &l.text, s, Color::DARK_GREY, HAlign::Left, VAlign::Middle);
+    let mw = c.text(
+        left,
+        y,
+        &l.text,
+        s,
+        Color::DARK_GREY,
+        HAlign::Left,
+        VAlign::Middle,
+    );
     if let Some(e) = &l.exponent {
         let es = s.saturating_sub(1).max(1);
         let top = y - f64::from(font::CAP_H * s) / 2.0 - f64::from(font::CAP_H * es) / 2.0;
@@ -328,13 +336,32 @@ impl Plot {
             .filter_map(|t| t.1.as_ref())
             .map(|l| label_width(l, s))
             .fold(0.0, f64::max);
-        let title_h = if self.title.is_empty() { gap * 2.0 } else { glyph_h * 2.2 };
-        let left = (gap * 2.0 + ylw + gap + if self.y_label.is_empty() { 0.0 } else { cap + gap * 2.0 }).round();
-        let bottom_margin = gap * 2.0 + cap * 1.5 + if self.x_label.is_empty() { 0.0 } else { glyph_h + gap * 2.0 };
+        let title_h = if self.title.is_empty() {
+            gap * 2.0
+        } else {
+            glyph_h * 2.2
+        };
+        let left = (gap * 2.0
+            + ylw
+            + gap
+            + if self.y_label.is_empty() {
+                0.0
+            } else {
+                cap + gap * 2.0
+            })
+        .round();
+        let bottom_margin = gap * 2.0
+            + cap * 1.5
+            + if self.x_label.is_empty() {
+                0.0
+            } else {
+                glyph_h + gap * 2.0
+            };
         // Room on the right for the last x label to hang over the frame.
         let right_margin = (f64::from(font::text_width("0.000", s)) / 2.0 + gap).round();
         let frame_w = f64::from(w) - left - right_margin;
-        let max_x_ticks = ((frame_w / (f64::from(font::text_width("0.000", s)) * 1.8)) as usize).clamp(2, 10);
+        let max_x_ticks =
+            ((frame_w / (f64::from(font::text_width("0.000", s)) * 1.8)) as usize).clamp(2, 10);
         let xt = axis_ticks(self.x_scale, xr.0, xr.1, max_x_ticks);
         let fr = Frame {
             left: left + 0.5,
@@ -349,7 +376,15 @@ impl Plot {
         while ts > 1 && f64::from(font::text_width(&self.title, ts)) > f64::from(w) - 8.0 {
             ts -= 1;
         }
-        c.text(f64::from(w) / 2.0, title_h / 2.0, &self.title, ts, Color::BLACK, HAlign::Center, VAlign::Middle);
+        c.text(
+            f64::from(w) / 2.0,
+            title_h / 2.0,
+            &self.title,
+            ts,
+            Color::BLACK,
+            HAlign::Center,
+            VAlign::Middle,
+        );
         // Grid and ticks.
         let tick_len = 5.0 * unit.max(1.0);
         for (t, l, major) in &yt.ticks {
@@ -371,7 +406,14 @@ impl Plot {
             let len = if *major { tick_len } else { tick_len * 0.6 };
             c.line(x, fr.bottom, x, fr.bottom - len, 1.0, Color::DARK_GREY);
             if let Some(l) = l {
-                draw_label(&mut c, x, fr.bottom + gap + cap * 0.75, l, s, HAlign::Center);
+                draw_label(
+                    &mut c,
+                    x,
+                    fr.bottom + gap + cap * 0.75,
+                    l,
+                    s,
+                    HAlign::Center,
+                );
             }
         }
         // Axis labels.
@@ -387,17 +429,40 @@ impl Plot {
             );
         }
         if !self.y_label.is_empty() {
-            c.text_vertical(gap * 2.0 + cap / 2.0, (fr.top + fr.bottom) / 2.0, &self.y_label, s, Color::BLACK);
+            c.text_vertical(
+                gap * 2.0 + cap / 2.0,
+                (fr.top + fr.bottom) / 2.0,
+                &self.y_label,
+                s,
+                Color::BLACK,
+            );
         }
         // Data, clipped to the frame.
-        c.set_clip(Some([fr.left as i64 + 1, fr.top as i64 + 1, fr.right as i64, fr.bottom as i64]));
+        c.set_clip(Some([
+            fr.left as i64 + 1,
+            fr.top as i64 + 1,
+            fr.right as i64,
+            fr.bottom as i64,
+        ]));
         for r in &self.references {
-            if let (Some(tx), Some(ty)) = (self.x_scale.forward(r.through.0), self.y_scale.forward(r.through.1)) {
+            if let (Some(tx), Some(ty)) = (
+                self.x_scale.forward(r.through.0),
+                self.y_scale.forward(r.through.1),
+            ) {
                 if r.slope.is_finite() {
                     let a = fr.px(xr.0, ty + r.slope * (xr.0 - tx));
                     let b = fr.px(xr.1, ty + r.slope * (xr.1 - tx));
                     if a.1.abs() < 1e7 && b.1.abs() < 1e7 {
-                        c.dashed_line(a.0, a.1, b.0, b.1, 1.5 * unit.max(1.0), Color::GREY, 8.0 * unit, 5.0 * unit);
+                        c.dashed_line(
+                            a.0,
+                            a.1,
+                            b.0,
+                            b.1,
+                            1.5 * unit.max(1.0),
+                            Color::GREY,
+                            8.0 * unit,
+                            5.0 * unit,
+                        );
                     }
                 }
             }
@@ -408,13 +473,16 @@ impl Plot {
             let col = ser.color.unwrap_or_else(|| palette(i));
             if matches!(ser.style, SeriesStyle::Line | SeriesStyle::LineMarkers) {
                 for run in pts.split(|p| p.is_none()) {
-                    let px: Vec<(f64, f64)> = run.iter().flatten().map(|&(x, y)| fr.px(x, y)).collect();
+                    let px: Vec<(f64, f64)> =
+                        run.iter().flatten().map(|&(x, y)| fr.px(x, y)).collect();
                     if px.len() >= 2 {
                         c.polyline(&px, lw, col);
                     }
                 }
             }
-            if matches!(ser.style, SeriesStyle::Markers | SeriesStyle::LineMarkers) || pts.iter().flatten().count() == 1 {
+            if matches!(ser.style, SeriesStyle::Markers | SeriesStyle::LineMarkers)
+                || pts.iter().flatten().count() == 1
+            {
                 for &(x, y) in pts.iter().flatten() {
                     let (x, y) = fr.px(x, y);
                     c.fill_circle(x, y, mr + 1.0, Color::WHITE);
@@ -439,13 +507,26 @@ impl Plot {
         c
     }
 
-    fn legend(&self, c: &mut Canvas, fr: &Frame, data: &[Vec<Option<(f64, f64)>>], s: u32, unit: f64) {
+    fn legend(
+        &self,
+        c: &mut Canvas,
+        fr: &Frame,
+        data: &[Vec<Option<(f64, f64)>>],
+        s: u32,
+        unit: f64,
+    ) {
         let mut entries: Vec<(String, Color, Option<SeriesStyle>)> = self
             .series
             .iter()
             .enumerate()
             .filter(|(_, ser)| !ser.label.is_empty())
-            .map(|(i, ser)| (ser.label.clone(), ser.color.unwrap_or_else(|| palette(i)), Some(ser.style)))
+            .map(|(i, ser)| {
+                (
+                    ser.label.clone(),
+                    ser.color.unwrap_or_else(|| palette(i)),
+                    Some(ser.style),
+                )
+            })
             .collect();
         entries.extend(
             self.references
@@ -483,13 +564,20 @@ impl Plot {
                 for w in px.windows(2) {
                     for k in 0..=8 {
                         let t = f64::from(k) / 8.0;
-                        let (x, y) = (w[0].0 + (w[1].0 - w[0].0) * t, w[0].1 + (w[1].1 - w[0].1) * t);
+                        let (x, y) = (
+                            w[0].0 + (w[1].0 - w[0].0) * t,
+                            w[0].1 + (w[1].1 - w[0].1) * t,
+                        );
                         if x >= x0 && x <= x0 + bw && y >= y0 && y <= y0 + bh {
                             n += 1;
                         }
                     }
                 }
-                n += px.iter().filter(|p| p.0 >= x0 && p.0 <= x0 + bw && p.1 >= y0 && p.1 <= y0 + bh).count() * 4;
+                n += px
+                    .iter()
+                    .filter(|p| p.0 >= x0 && p.0 <= x0 + bw && p.1 >= y0 && p.1 <= y0 + bh)
+                    .count()
+                    * 4;
             }
             if n < best_n {
                 best_n = n;
@@ -505,7 +593,16 @@ impl Plot {
             let y = y0 + pad * 0.75 + row_h * (k as f64 + 0.5);
             let (xa, xb) = (x0 + pad, x0 + pad + sample_w);
             match style {
-                None => c.dashed_line(xa, y, xb, y, 1.5 * unit.max(1.0), *col, 6.0 * unit, 4.0 * unit),
+                None => c.dashed_line(
+                    xa,
+                    y,
+                    xb,
+                    y,
+                    1.5 * unit.max(1.0),
+                    *col,
+                    6.0 * unit,
+                    4.0 * unit,
+                ),
                 Some(st) => {
                     if matches!(st, SeriesStyle::Line | SeriesStyle::LineMarkers) {
                         c.line(xa, y, xb, y, lw, *col);
@@ -515,7 +612,15 @@ impl Plot {
                     }
                 }
             }
-            c.text(xb + pad, y, label, s, Color::BLACK, HAlign::Left, VAlign::Middle);
+            c.text(
+                xb + pad,
+                y,
+                label,
+                s,
+                Color::BLACK,
+                HAlign::Left,
+                VAlign::Middle,
+            );
         }
     }
 
@@ -581,8 +686,14 @@ mod tests {
     fn empty_plot_does_not_panic() {
         let c = Plot::new("empty").render(0, 0);
         assert!(c.width() >= 120);
-        let c = Plot::new("nan").log_log().line("x", vec![(f64::NAN, 1.0), (-1.0, -1.0)]).render(300, 200);
+        let c = Plot::new("nan")
+            .log_log()
+            .line("x", vec![(f64::NAN, 1.0), (-1.0, -1.0)])
+            .render(300, 200);
         assert!(c.height() == 200);
-        let _ = Plot::new("one").line("x", vec![(1.0, 1.0)]).x_range(2.0, 1.0).render(300, 200);
+        let _ = Plot::new("one")
+            .line("x", vec![(1.0, 1.0)])
+            .x_range(2.0, 1.0)
+            .render(300, 200);
     }
 }

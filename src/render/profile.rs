@@ -162,7 +162,7 @@ fn fit_view<'a>(
 }
 
 fn text_scale(size: u32) -> u32 {
-    (size / 300).clamp(1, 4)
+    ((size + 100) / 250).clamp(1, 4)
 }
 
 /// Common frame: white canvas, title, container, axis, arrow. Returns the canvas, the view
@@ -180,7 +180,9 @@ fn frame<'a>(
     let s = text_scale(size);
     let line_h = f64::from(font::GLYPH_H * s) * 1.4;
     let title_h = (line_h * 1.6).round();
-    let footer_h = (line_h * f64::from(footer_rows) + if footer_rows > 0 { line_h * 0.4 } else { 0.0 }).round();
+    let footer_h = (line_h * f64::from(footer_rows)
+        + if footer_rows > 0 { line_h * 0.4 } else { 0.0 })
+    .round();
     let side = f64::from(size);
     let w = (side + extra_width).ceil() as u32;
     let h = (title_h + side + footer_h).ceil() as u32;
@@ -220,12 +222,26 @@ fn frame<'a>(
                 view.px(t.cos(), t.sin())
             })
             .collect();
-        c.dashed_polyline(&pts, (2.0 * unit).max(1.0), Color::GREY, 10.0 * unit, 7.0 * unit);
+        c.dashed_polyline(
+            &pts,
+            (2.0 * unit).max(1.0),
+            Color::GREY,
+            10.0 * unit,
+            7.0 * unit,
+        );
     }
     if field_arrow {
         let x = view.x0 + 0.045 * side;
         let (y_tail, y_head) = (view.y0 + 0.24 * side, view.y0 + 0.05 * side);
-        c.arrow(x, y_tail, x, y_head, (3.0 * unit).max(1.5), 16.0 * unit, Color::BLACK);
+        c.arrow(
+            x,
+            y_tail,
+            x,
+            y_head,
+            (3.0 * unit).max(1.5),
+            16.0 * unit,
+            Color::BLACK,
+        );
         c.text(
             x + 8.0 * unit + f64::from(2 * s),
             (y_tail + y_head) / 2.0,
@@ -349,17 +365,47 @@ pub fn render_profile(opts: &ProfileOptions) -> Canvas {
         let y = view.y0 + side + f64::from(font::GLYPH_H * s) * 0.9;
         let mut x = 0.05 * side;
         if has_contact {
-            c.line(x, y, x + 28.0 * unit, y, lw, Color::from_rgb(opts.colormap.map(0.6)));
+            c.line(
+                x,
+                y,
+                x + 28.0 * unit,
+                y,
+                lw,
+                Color::from_rgb(opts.colormap.map(0.6)),
+            );
             x += 6.0 * unit;
-            c.line(x, y - lw / 2.0 - band / 2.0 + 0.5, x + 28.0 * unit, y - lw / 2.0 - band / 2.0 + 0.5, band, dark);
+            c.line(
+                x,
+                y - lw / 2.0 - band / 2.0 + 0.5,
+                x + 28.0 * unit,
+                y - lw / 2.0 - band / 2.0 + 0.5,
+                band,
+                dark,
+            );
             x += 36.0 * unit;
-            x += c.text(x, y, "contact with the wall", s, Color::DARK_GREY, HAlign::Left, VAlign::Middle);
+            x += c.text(
+                x,
+                y,
+                "contact with the wall",
+                s,
+                Color::DARK_GREY,
+                HAlign::Left,
+                VAlign::Middle,
+            );
             x += 30.0 * unit;
         }
         if has_det {
             c.fill_circle(x + dot, y, dot, Color::rgb(200, 20, 20));
             x += 2.0 * dot + 8.0 * unit;
-            c.text(x, y, "detachment", s, Color::DARK_GREY, HAlign::Left, VAlign::Middle);
+            c.text(
+                x,
+                y,
+                "detachment",
+                s,
+                Color::DARK_GREY,
+                HAlign::Left,
+                VAlign::Middle,
+            );
         }
     }
     c
@@ -378,7 +424,8 @@ pub fn render_profiles_overlay(profiles: &[OverlayProfile], opts: &OverlayOption
     let side = f64::from(size);
     let unit = side / 600.0;
     // Legend layout: entries in rows that fit the width.
-    let entry_w = |p: &OverlayProfile| 46.0 * unit + f64::from(font::text_width(&p.label, s)) + 24.0 * unit;
+    let entry_w =
+        |p: &OverlayProfile| 46.0 * unit + f64::from(font::text_width(&p.label, s)) + 24.0 * unit;
     let avail = side - 0.1 * side;
     let mut rows = 1u32;
     let mut x = 0.0;
@@ -439,7 +486,15 @@ pub fn render_profiles_overlay(profiles: &[OverlayProfile], opts: &OverlayOption
             y += line_h;
         }
         c.line(x, y, x + 30.0 * unit, y, lw, palette(i));
-        c.text(x + 42.0 * unit, y, &p.label, s, Color::DARK_GREY, HAlign::Left, VAlign::Middle);
+        c.text(
+            x + 42.0 * unit,
+            y,
+            &p.label,
+            s,
+            Color::DARK_GREY,
+            HAlign::Left,
+            VAlign::Middle,
+        );
         x += w;
     }
     c
@@ -447,7 +502,10 @@ pub fn render_profiles_overlay(profiles: &[OverlayProfile], opts: &OverlayOption
 
 /// A title line in the house format, e.g. `a=1.20 v=0.80 e=10.0 E=45.123`.
 pub fn title_line(area: f64, volume: f64, field: f64, energy: f64) -> String {
-    format!("a={area:.2} v={volume:.2} e={field:.1} E={}", format_value_3(energy))
+    format!(
+        "a={area:.2} v={volume:.2} e={field:.1} E={}",
+        format_value_3(energy)
+    )
 }
 
 fn format_value_3(v: f64) -> String {
@@ -540,7 +598,10 @@ mod tests {
         assert!(p.r > 150 && p.g < 80, "{p:?}");
         // The wall band just outside the south pole is dark.
         let (x, y) = view.px(0.0, -1.0);
-        let dark = (0..6).any(|dy| c.pixel(x as u32 + 3, y as u32 + dy).is_some_and(|p| p.r < 60 && p.g < 60));
+        let dark = (0..6).any(|dy| {
+            c.pixel(x as u32 + 3, y as u32 + dy)
+                .is_some_and(|p| p.r < 60 && p.g < 60)
+        });
         assert!(dark);
     }
 
@@ -578,6 +639,9 @@ mod tests {
 
     #[test]
     fn title_format() {
-        assert_eq!(title_line(1.2, 0.8, 10.0, 45.1234), "a=1.20 v=0.80 e=10.0 E=45.123");
+        assert_eq!(
+            title_line(1.2, 0.8, 10.0, 45.1234),
+            "a=1.20 v=0.80 e=10.0 E=45.123"
+        );
     }
 }

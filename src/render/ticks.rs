@@ -23,7 +23,7 @@ impl TickLabel {
 /// over `span` (> 0).
 pub fn nice_step(span: f64, max_ticks: usize) -> f64 {
     let raw = span / max_ticks.max(1) as f64;
-    if !(raw > 0.0) || !raw.is_finite() {
+    if raw.is_nan() || raw <= 0.0 || !raw.is_finite() {
         return 1.0;
     }
     let mag = 10f64.powf(raw.log10().floor());
@@ -93,7 +93,10 @@ pub fn format_tick(v: f64, step: f64) -> String {
         3
     };
     let s = format!("{v:.decimals$}");
-    if s.trim_start_matches('-').chars().all(|c| c == '0' || c == '.') {
+    if s.trim_start_matches('-')
+        .chars()
+        .all(|c| c == '0' || c == '.')
+    {
         "0".into()
     } else {
         s
@@ -220,11 +223,16 @@ mod tests {
         let t = log_ticks(1e-3, 1e2, 8);
         let majors: Vec<_> = t.iter().filter(|x| x.2).collect();
         assert_eq!(majors.len(), 6);
-        assert_eq!(majors[0].1.as_ref().unwrap().exponent.as_deref(), Some("-3"));
+        assert_eq!(
+            majors[0].1.as_ref().unwrap().exponent.as_deref(),
+            Some("-3")
+        );
         assert!(t.iter().any(|x| !x.2 && (x.0 - 0.002).abs() < 1e-12));
         // Narrow range: linear-looking labels.
         let t = log_ticks(2.0, 9.0, 5);
-        assert!(t.iter().all(|x| x.1.as_ref().is_some_and(|l| l.exponent.is_none())));
+        assert!(t
+            .iter()
+            .all(|x| x.1.as_ref().is_some_and(|l| l.exponent.is_none())));
         assert!(log_ticks(-1.0, 1.0, 5).is_empty());
         // Many decades: only every other labelled.
         let t = log_ticks(1e-12, 1e12, 8);
