@@ -109,6 +109,22 @@ mod samples {
     #[test]
     #[ignore = "writes sample PNGs for visual inspection"]
     fn write_samples() {
+        // 0. The font at scales 1–3.
+        let mut c = Canvas::new(760, 330, Color::WHITE);
+        let lines = [
+            "0123456789 ABCDEFGHIJKLMNOPQRSTUVWXYZ",
+            "abcdefghijklmnopqrstuvwxyz .,-+=()[]/:;^_%",
+            "σ α ψ ρ κ π θ Δ ε λ μ − · × ± ≤ ≥ ° ² <>*!?'\"#|~ @",
+        ];
+        let mut y = 6.0;
+        for s in 1..=3u32 {
+            for l in &lines {
+                c.draw_text(6.0, y, l, s, Color::BLACK);
+                y += f64::from(font::GLYPH_H * s) + 4.0;
+            }
+        }
+        c.save_png(out("flexo_font.png")).unwrap();
+
         // 1. A circle-ish profile (a sphere of radius 0.8, a bit off-centre).
         let samples: Vec<ProfilePoint> = (0..=300)
             .map(|k| {

@@ -66,7 +66,7 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
     /// Line, markers or both.
     pub style: SeriesStyle,
-    /// Colour; `None`: the next colour of the [`palette`](super::palette).
+    /// Colour; `None`: the next colour of the [`palette`].
     pub color: Option<Color>,
 }
 
@@ -680,6 +680,43 @@ mod tests {
         assert!(x0 < 1e-3 && x0 > 1e-4 && x1 > 1.0 && x1 < 10.0);
         assert!(y0 < 1e-6 && y1 > 1.0);
         let _ = p.render(500, 400);
+    }
+
+    #[test]
+    fn reference_line_and_legend_avoid_the_data() {
+        // Data rising to the top right: the legend must not go there.
+        let pts: Vec<(f64, f64)> = (1..=20).map(|i| (f64::from(i), f64::from(i))).collect();
+        let p = Plot::new("")
+            .line("diag", pts)
+            .reference("flat", (1.0, 10.0), 0.0);
+        let c = p.render(400, 300);
+        // The legend box has a light grey frame (170, 170, 170); find it.
+        let grey = Color::rgb(170, 170, 170);
+        let (mut xs, mut ys) = (Vec::new(), Vec::new());
+        for y in 0..c.height() {
+            for x in 0..c.width() {
+                if c.pixel(x, y) == Some(grey) {
+                    xs.push(x);
+                    ys.push(y);
+                }
+            }
+        }
+        assert!(!xs.is_empty());
+        let cx = xs.iter().sum::<u32>() as f64 / xs.len() as f64;
+        let cy = ys.iter().sum::<u32>() as f64 / ys.len() as f64;
+        // Top-left or bottom-right, never on the diagonal's ends.
+        let top_left = cx < 200.0 && cy < 150.0;
+        let bottom_right = cx > 200.0 && cy > 150.0;
+        assert!(top_left || bottom_right, "legend at ({cx}, {cy})");
+        // The horizontal guide at y = 10 is drawn in grey somewhere in the middle row band.
+        let greyish = |p: Color| p.r == p.g && p.g == p.b && p.r > 90 && p.r < 215;
+        let any_ref = (0..c.height()).any(|y| {
+            (150..250)
+                .filter(|&x| c.pixel(x, y).is_some_and(greyish))
+                .count()
+                > 20
+        });
+        assert!(any_ref);
     }
 
     #[test]

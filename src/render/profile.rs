@@ -638,6 +638,44 @@ mod tests {
     }
 
     #[test]
+    fn overlay_uses_distinct_colours_and_fits_free_shapes() {
+        let profiles: Vec<OverlayProfile> = [0.3, 0.5]
+            .iter()
+            .map(|&r| OverlayProfile {
+                label: format!("r = {r}"),
+                samples: sphere_profile(r, 0.0, 100),
+                detachments: vec![],
+            })
+            .collect();
+        let opts = OverlayOptions {
+            size: 300,
+            container: false,
+            ..Default::default()
+        };
+        let c = render_profiles_overlay(&profiles, &opts);
+        let mut seen = [0usize; 2];
+        for y in 0..c.height() {
+            for x in 0..c.width() {
+                let p = c.pixel(x, y).unwrap();
+                for (k, n) in seen.iter_mut().enumerate() {
+                    if p == palette(k) {
+                        *n += 1;
+                    }
+                }
+            }
+        }
+        assert!(seen.iter().all(|&n| n > 50), "{seen:?}");
+        // Free view fitted to the larger shape: its equator lies near the edge of the area.
+        let s = text_scale(300);
+        let title_h = (f64::from(font::GLYPH_H * s) * 1.4 * 1.6).round();
+        let pts = sphere_profile(0.5, 0.0, 10);
+        let view = fit_view(pts.iter(), false, 0.0, title_h, 300.0);
+        let (x, y) = view.px(0.5, 0.0);
+        assert!(x > 250.0 && x < 290.0, "{x}");
+        assert_eq!(c.pixel(x as u32, y as u32), Some(palette(1)));
+    }
+
+    #[test]
     fn title_format() {
         assert_eq!(
             title_line(1.2, 0.8, 10.0, 45.1234),
