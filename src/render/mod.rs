@@ -26,8 +26,8 @@ pub use colormap::{ColorBar, ColorMap};
 pub use mesh::{render_mesh, render_mesh_panels, ClipPlane, MeshOptions};
 pub use plot::{Plot, ReferenceLine, Scale, Series, SeriesStyle};
 pub use profile::{
-    render_profile, render_profiles_overlay, OverlayOptions, OverlayProfile, ProfileOptions,
-    ProfilePoint,
+    render_profile, render_profiles_overlay, title_line, OverlayOptions, OverlayProfile,
+    ProfileOptions, ProfilePoint,
 };
 
 /// Distinct, colour-blind-friendly series colours (Okabe–Ito order), cycled by index.

@@ -167,6 +167,22 @@ pub fn log_ticks(lo: f64, hi: f64, max_ticks: usize) -> Vec<(f64, Option<TickLab
         return out;
     }
     let n = (d1 - d0 + 1) as usize;
+    // Two or three decades of moderate magnitude: plain labels at 1, 2 and 5 × 10ⁿ read
+    // better than two lonely powers of ten.
+    let plain = n <= 2 && lo >= 1e-4 && hi <= 1e5 && 3 * (n + 1) <= max_ticks.max(1) * 2;
+    if plain {
+        for d in (d0 - 1)..=d1 {
+            let base = 10f64.powi(d as i32);
+            for m in 1..10 {
+                let v = base * f64::from(m);
+                if inside(v) {
+                    let label = matches!(m, 1 | 2 | 5).then(|| TickLabel::plain(format_tick(v, v)));
+                    out.push((v, label, m == 1));
+                }
+            }
+        }
+        return out;
+    }
     let every = n.div_ceil(max_ticks.max(1)).max(1) as i64;
     let minor = d1 - d0 <= 6;
     for d in (d0 - 1)..=d1 {
@@ -234,6 +250,16 @@ mod tests {
             .iter()
             .all(|x| x.1.as_ref().is_some_and(|l| l.exponent.is_none())));
         assert!(log_ticks(-1.0, 1.0, 5).is_empty());
+        // Two decades: plain 1-2-5 labels.
+        let t = log_ticks(1.5e-3, 0.25, 8);
+        let labels: Vec<String> = t
+            .iter()
+            .filter_map(|x| x.1.as_ref().map(|l| l.text.clone()))
+            .collect();
+        assert_eq!(
+            labels,
+            ["0.002", "0.005", "0.01", "0.02", "0.05", "0.1", "0.2"]
+        );
         // Many decades: only every other labelled.
         let t = log_ticks(1e-12, 1e12, 8);
         let labelled = t.iter().filter(|x| x.1.is_some()).count();
