@@ -12,6 +12,27 @@
 //!
 //! Every renderer returns a [`Canvas`]; [`Canvas::save_png`] writes it atomically. Empty or
 //! unusable input never panics: it gives a picture carrying a short message.
+//!
+//! ```no_run
+//! use flexovesicle::render::{render_profile, title_line, ProfileOptions, ProfilePoint};
+//! // A meridian from the south pole to the north pole (here: a sphere of radius 0.8).
+//! let samples = (0..=200)
+//!     .map(|k| {
+//!         let t = -std::f64::consts::FRAC_PI_2 + std::f64::consts::PI * k as f64 / 200.0;
+//!         ProfilePoint { rho: 0.8 * t.cos(), z: 0.8 * t.sin(), u: 2.0 / 0.64, contact: false }
+//!     })
+//!     .collect();
+//! let opts = ProfileOptions {
+//!     samples,
+//!     title: title_line(0.64, 0.512, 0.0, 25.133),
+//!     ..Default::default()
+//! };
+//! render_profile(&opts).save_png("/tmp/profile.png")?;
+//! # Ok::<(), std::io::Error>(())
+//! ```
+//!
+//! Sample pictures of every renderer (written to the temp directory):
+//! `cargo test --release --lib render::samples -- --ignored`.
 
 pub mod canvas;
 pub mod colormap;
