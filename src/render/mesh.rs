@@ -25,6 +25,25 @@ pub struct ClipPlane {
     pub normal: [f64; 3],
 }
 
+impl ClipPlane {
+    /// A cut with the given normal.
+    pub fn new(normal: [f64; 3]) -> ClipPlane {
+        ClipPlane { normal }
+    }
+
+    /// The vertical plane (containing the z axis, the symmetry and field axis) that faces a
+    /// viewer at `view_from`: it removes the near half of an axisymmetric shape. Falls back to
+    /// the plane normal to `view_from` when looking straight along z.
+    pub fn facing(view_from: [f64; 3]) -> ClipPlane {
+        let h = [view_from[0], view_from[1], 0.0];
+        if norm(h) > 1e-9 * norm(view_from).max(1e-300) {
+            ClipPlane { normal: h }
+        } else {
+            ClipPlane { normal: view_from }
+        }
+    }
+}
+
 /// What to draw in [`render_mesh`] / [`render_mesh_panels`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct MeshOptions<'a> {
@@ -480,8 +499,8 @@ pub fn render_mesh(opts: &MeshOptions) -> Canvas {
 
 /// A side view and a cut-away (by `cut`) of the same mesh side by side, at the same scale,
 /// with one colour bar and the title. `opts.clip` is ignored. A good cut for an
-/// axisymmetric shape seen from `view_from` is the vertical plane facing the viewer, e.g.
-/// `ClipPlane { normal: [0, -1, 0] }` for the default view.
+/// axisymmetric shape is [`ClipPlane::facing`]`(opts.view_from)`, the vertical plane facing
+/// the viewer.
 pub fn render_mesh_panels(opts: &MeshOptions, cut: ClipPlane) -> Canvas {
     let size = opts.size.max(100);
     let tris = match check(opts) {
@@ -630,6 +649,17 @@ pub(crate) mod tests {
         let p = c.pixel(100, title_h + 100).unwrap();
         // Low end of viridis is violet (blue > green); the high end is yellow.
         assert!(p.b > p.g, "{p:?}");
+    }
+
+    #[test]
+    fn facing_cut_is_vertical() {
+        assert_eq!(ClipPlane::facing([0.0, -1.0, 0.3]).normal, [0.0, -1.0, 0.0]);
+        assert_eq!(ClipPlane::facing([0.0, 0.0, 2.0]).normal, [0.0, 0.0, 2.0]);
+        let (v, f) = icosphere(2);
+        let mut o = MeshOptions::new(&v, &f);
+        o.size = 150;
+        let c = render_mesh_panels(&o, ClipPlane::facing(o.view_from));
+        assert!(c.width() >= 300 && c.height() >= 150);
     }
 
     #[test]
