@@ -309,13 +309,8 @@ mod samples {
         o.extent = Some(1.08);
         o.view_from = [0.0, -1.0, 0.35];
         o.title = "a=1.20 v=0.80 e=-10.0 (fem)".into();
-        render_mesh_panels(
-            &o,
-            ClipPlane {
-                normal: [0.0, -1.0, 0.0],
-            },
-        )
-        .save_png(out("flexo_mesh_panels.png"))
-        .unwrap();
+        render_mesh_panels(&o, ClipPlane::facing(o.view_from))
+            .save_png(out("flexo_mesh_panels.png"))
+            .unwrap();
     }
 }
