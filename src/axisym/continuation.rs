@@ -82,7 +82,11 @@ fn value_of(s: &AxisymSolution, p: Param) -> f64 {
 }
 
 fn at(s: &AxisymSolution, p: Param, x: f64, opts: &AxisymOptions) -> Option<AxisymSolution> {
-    let (mut a, mut v, mut e) = (s.params.area, s.params.volume.unwrap_or(f64::NAN), s.params.field);
+    let (mut a, mut v, mut e) = (
+        s.params.area,
+        s.params.volume.unwrap_or(f64::NAN),
+        s.params.field,
+    );
     match p {
         Param::Field => e = x,
         Param::Area => a = x,
@@ -120,7 +124,11 @@ fn switch_for(s: &AxisymSolution) -> Option<(Topology, Vec<Vec<(f64, f64)>>, Str
             t.contacts.remove(k);
             let mut a = angles.clone();
             a.remove(k);
-            return Some((t, vec![a], format!("ring at t = {:.4} released (line force < 0)", angles[k].0)));
+            return Some((
+                t,
+                vec![a],
+                format!("ring at t = {:.4} released (line force < 0)", angles[k].0),
+            ));
         }
     }
     // (c) membrane flatter than the wall at a ring: it opens into a band
@@ -131,7 +139,11 @@ fn switch_for(s: &AxisymSolution) -> Option<(Topology, Vec<Vec<(f64, f64)>>, Str
                 t.contacts[k] = ContactKind::Band;
                 let mut a = angles.clone();
                 a[k] = (angles[k].0 - 0.01, angles[k].0 + 0.01);
-                return Some((t, vec![a], format!("ring at t = {:.4} opened into a band", angles[k].0)));
+                return Some((
+                    t,
+                    vec![a],
+                    format!("ring at t = {:.4} opened into a band", angles[k].0),
+                ));
             }
         }
     }
@@ -143,7 +155,11 @@ fn switch_for(s: &AxisymSolution) -> Option<(Topology, Vec<Vec<(f64, f64)>>, Str
             let mid = 0.5 * (angles[k].0 + angles[k].1);
             let mut a = angles.clone();
             a[k] = (mid, mid);
-            return Some((t, vec![a], format!("band closed into a ring at t = {mid:.4}")));
+            return Some((
+                t,
+                vec![a],
+                format!("band closed into a ring at t = {mid:.4}"),
+            ));
         }
     }
     // (a) a free segment leaves the container: a ring opens where it touches
@@ -168,7 +184,11 @@ fn switch_for(s: &AxisymSolution) -> Option<(Topology, Vec<Vec<(f64, f64)>>, Str
                     a
                 })
                 .collect();
-            return Some((t2, opts, "the south pole reached the wall: a cap opened".to_string()));
+            return Some((
+                t2,
+                opts,
+                "the south pole reached the wall: a cap opened".to_string(),
+            ));
         }
         if t < 0.05 || t > PI - 0.05 {
             return None;
@@ -221,7 +241,11 @@ fn switch_for(s: &AxisymSolution) -> Option<(Topology, Vec<Vec<(f64, f64)>>, Str
         if !t2.is_well_formed() {
             return None;
         }
-        return Some((t2, vec![a], format!("a free segment touched the wall at t = {t:.4}: ring opened")));
+        return Some((
+            t2,
+            vec![a],
+            format!("a free segment touched the wall at t = {t:.4}: ring opened"),
+        ));
     }
     None
 }
@@ -229,7 +253,12 @@ fn switch_for(s: &AxisymSolution) -> Option<(Topology, Vec<Vec<(f64, f64)>>, Str
 /// Continues `start` in `param` to `target`. Step control: the step grows after easy
 /// corrections and halves after failures; an invalid state triggers event location by
 /// bisection and a topology switch.
-pub fn continue_to(start: &AxisymSolution, param: Param, target: f64, opts: &AxisymOptions) -> Continuation {
+pub fn continue_to(
+    start: &AxisymSolution,
+    param: Param,
+    target: f64,
+    opts: &AxisymOptions,
+) -> Continuation {
     let mut cur = start.clone();
     let mut x = value_of(&cur, param);
     let mut path = vec![point(&cur, x)];
@@ -298,7 +327,12 @@ pub fn continue_to(start: &AxisymSolution, param: Param, target: f64, opts: &Axi
                             continue;
                         }
                         None => {
-                            events.push(format!("at {:?} = {hi:.6}: {} ({}); no valid switch found", param, bad.reason, bad.topology.name()));
+                            events.push(format!(
+                                "at {:?} = {hi:.6}: {} ({}); no valid switch found",
+                                param,
+                                bad.reason,
+                                bad.topology.name()
+                            ));
                             break;
                         }
                     }
@@ -312,12 +346,16 @@ pub fn continue_to(start: &AxisymSolution, param: Param, target: f64, opts: &Axi
                 let lay = Layout::new(&topo, pts[0][1]);
                 let mut found: Option<AxisymSolution> = None;
                 for a in &angles {
-                    let th = seed_with_angles(&pts, &topo, a, bad.sigma, bad.pressure, bad.params.field);
+                    let th =
+                        seed_with_angles(&pts, &topo, a, bad.sigma, bad.pressure, bad.params.field);
                     if let Some(ns) = super::polish(&bad.params, &lay, &th, bad.branch, opts) {
                         let better = match &found {
                             None => true,
-                            Some(f) => (ns.status.is_valid() && !f.status.is_valid())
-                                || (ns.status.is_valid() == f.status.is_valid() && ns.residual < f.residual),
+                            Some(f) => {
+                                (ns.status.is_valid() && !f.status.is_valid())
+                                    || (ns.status.is_valid() == f.status.is_valid()
+                                        && ns.residual < f.residual)
+                            }
                         };
                         if better {
                             found = Some(ns);
@@ -338,7 +376,9 @@ pub fn continue_to(start: &AxisymSolution, param: Param, target: f64, opts: &Axi
                         step = (step * 0.5).max(min_step * 10.0);
                     }
                     other => {
-                        let why = other.map(|o| o.reason).unwrap_or_else(|| "evaluation failed".into());
+                        let why = other
+                            .map(|o| o.reason)
+                            .unwrap_or_else(|| "evaluation failed".into());
                         if let Some(ns) = super::rediscover(&bad, opts) {
                             events.push(format!(
                                 "at {:?} = {hi:.6}: {what}, but it did not converge ({why}); rediscovered: {}",
@@ -370,5 +410,10 @@ pub fn continue_to(start: &AxisymSolution, param: Param, target: f64, opts: &Axi
         // stopped early at a valid state: say so in the solution
         cur.reason = format!("continuation stopped at {param:?} = {x}");
     }
-    Continuation { solution: cur, reached, path, events }
+    Continuation {
+        solution: cur,
+        reached,
+        path,
+        events,
+    }
 }

@@ -300,14 +300,24 @@ pub fn seed_with_angles(
                 let p = nodes[i];
                 (p[0] * p[0] + p[1] * p[1]).sqrt() > 0.97
             })
-            .min_by(|&a, &b| (polar(nodes[a]) - t).abs().total_cmp(&(polar(nodes[b]) - t).abs()))
+            .min_by(|&a, &b| {
+                (polar(nodes[a]) - t)
+                    .abs()
+                    .total_cmp(&(polar(nodes[b]) - t).abs())
+            })
             .unwrap_or(from.min(n))
     };
     for (k, kind) in topo.contacts.iter().enumerate() {
         let (ta, tb) = angles[k];
         let r = match kind {
-            ContactKind::SouthCap => Run { i0: 0, i1: nearest(tb, 0).max(1) },
-            ContactKind::NorthCap => Run { i0: nearest(ta, cursor), i1: n },
+            ContactKind::SouthCap => Run {
+                i0: 0,
+                i1: nearest(tb, 0).max(1),
+            },
+            ContactKind::NorthCap => Run {
+                i0: nearest(ta, cursor),
+                i1: n,
+            },
             _ => {
                 let i0 = nearest(ta, cursor);
                 let i1 = nearest(tb, i0).max(i0);
@@ -321,7 +331,11 @@ pub fn seed_with_angles(
     let lay = Layout::new(topo, dp.z0);
     for (k, _) in topo.contacts.iter().enumerate() {
         let (ta, tb) = angles[k];
-        for (name, val) in [(format!("t_a[{k}]"), ta), (format!("t_b[{k}]"), tb), (format!("t_ring[{k}]"), ta)] {
+        for (name, val) in [
+            (format!("t_a[{k}]"), ta),
+            (format!("t_b[{k}]"), tb),
+            (format!("t_ring[{k}]"), ta),
+        ] {
             if let Some(i) = lay.names.iter().position(|s| *s == name) {
                 th[i] = val;
             }

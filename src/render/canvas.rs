@@ -168,6 +168,19 @@ fn dist_to_segment(px: f64, py: f64, a: (f64, f64), b: (f64, f64)) -> f64 {
     (qx * qx + qy * qy).sqrt()
 }
 
+/// `x > 0` (false for NaN).
+fn pos(x: f64) -> bool {
+    x > 0.0
+}
+
+/// `x ≥ 0` (false for NaN).
+fn nonneg(x: f64) -> bool {
+    x >= 0.0
+}
+
+/// A line segment between two points.
+type Segment = ((f64, f64), (f64, f64));
+
 fn finite2(p: (f64, f64)) -> bool {
     p.0.is_finite() && p.1.is_finite()
 }
@@ -297,13 +310,13 @@ impl Canvas {
 
     /// Strokes a set of segments with round caps and blends them once, so that the joins of
     /// a polyline are not darkened by double blending.
-    fn stroke_segments(&mut self, segs: &[((f64, f64), (f64, f64))], width: f64, color: Color) {
+    fn stroke_segments(&mut self, segs: &[Segment], width: f64, color: Color) {
         let segs: Vec<_> = segs
             .iter()
             .copied()
             .filter(|(a, b)| finite2(*a) && finite2(*b))
             .collect();
-        if segs.is_empty() || !(width > 0.0) {
+        if segs.is_empty() || !pos(width) {
             return;
         }
         let eff = width.max(1.0);
@@ -394,7 +407,7 @@ impl Canvas {
         dash: f64,
         gap: f64,
     ) {
-        if !(dash > 0.0) || !(gap >= 0.0) {
+        if !pos(dash) || !nonneg(gap) {
             self.polyline(points, width, color);
             return;
         }
@@ -409,7 +422,7 @@ impl Canvas {
                 continue;
             }
             let len = ((b.0 - a.0).powi(2) + (b.1 - a.1).powi(2)).sqrt();
-            if !(len > 0.0) || !len.is_finite() {
+            if !pos(len) || !len.is_finite() {
                 continue;
             }
             if len / period > 100_000.0 {
@@ -437,7 +450,7 @@ impl Canvas {
 
     /// A filled, anti-aliased disc (markers, dots).
     pub fn fill_circle(&mut self, cx: f64, cy: f64, r: f64, color: Color) {
-        if !(r > 0.0) {
+        if !pos(r) {
             return;
         }
         let Some([x0, y0, x1, y1]) = self.bounds(cx - r, cy - r, cx + r, cy + r, 1.0) else {
@@ -456,7 +469,7 @@ impl Canvas {
 
     /// An anti-aliased circle outline of the given stroke `width`.
     pub fn stroke_circle(&mut self, cx: f64, cy: f64, r: f64, width: f64, color: Color) {
-        if !(r >= 0.0) || !(width > 0.0) {
+        if !nonneg(r) || !pos(width) {
             return;
         }
         let hw = width.max(1.0) / 2.0;
@@ -570,7 +583,7 @@ impl Canvas {
     ) {
         let (dx, dy) = (x1 - x0, y1 - y0);
         let len = (dx * dx + dy * dy).sqrt();
-        if !(len > 0.0) {
+        if !pos(len) {
             return;
         }
         let (ux, uy) = (dx / len, dy / len);

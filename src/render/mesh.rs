@@ -25,6 +25,25 @@ pub struct ClipPlane {
     pub normal: [f64; 3],
 }
 
+impl ClipPlane {
+    /// A cut with the given normal.
+    pub fn new(normal: [f64; 3]) -> ClipPlane {
+        ClipPlane { normal }
+    }
+
+    /// The vertical plane (containing the z axis, the symmetry and field axis) that faces a
+    /// viewer at `view_from`: it removes the near half of an axisymmetric shape. Falls back to
+    /// the plane normal to `view_from` when looking straight along z.
+    pub fn facing(view_from: [f64; 3]) -> ClipPlane {
+        let h = [view_from[0], view_from[1], 0.0];
+        if norm(h) > 1e-9 * norm(view_from).max(1e-300) {
+            ClipPlane { normal: h }
+        } else {
+            ClipPlane { normal: view_from }
+        }
+    }
+}
+
 /// What to draw in [`render_mesh`] / [`render_mesh_panels`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct MeshOptions<'a> {
@@ -273,7 +292,8 @@ fn render_view(
         }
     };
     let cut = clip.and_then(|p| unit(p.normal));
-    let ambient = 0.4;
+    let ambient = 0.42;
+    let mut rim: Vec<(V3, V3)> = Vec::new();
     for t in tris {
         let nf = cross(sub(pos[t[1]], pos[t[0]]), sub(pos[t[2]], pos[t[0]]));
         let front = dot(nf, cam.f) >= 0.0;
@@ -300,7 +320,21 @@ fn render_view(
             };
         }
         let poly = match cut {
-            Some(plane) => clip_polygon(&corners, plane),
+            Some(plane) => {
+                let d: Vec<f64> = corners.iter().map(|cn| dot(cn.p, plane)).collect();
+                let crossing: Vec<V3> = (0..3)
+                    .filter(|&k| (d[k] <= 0.0) != (d[(k + 1) % 3] <= 0.0))
+                    .map(|k| {
+                        let t = d[k] / (d[k] - d[(k + 1) % 3]);
+                        let (a, b) = (corners[k].p, corners[(k + 1) % 3].p);
+                        add_scaled(a, sub(b, a), t)
+                    })
+                    .collect();
+                if crossing.len() == 2 {
+                    rim.push((crossing[0], crossing[1]));
+                }
+                clip_polygon(&corners, plane)
+            }
             None => corners.to_vec(),
         };
         if poly.len() < 3 {
@@ -319,7 +353,7 @@ fn render_view(
                 let mut col = colour_of(cn.value);
                 if !front && cut.is_some() {
                     // The inside, seen through the cut: darker and slightly greyed.
-                    shade *= 0.72;
+                    shade *= 0.75;
                     col = col.mix(Color::rgb(128, 128, 128), 0.2);
                 }
                 (to_px(cn.p), col.scaled(shade))
@@ -334,6 +368,20 @@ fn render_view(
         }
     }
     let mut out = c.downsample(SUPERSAMPLE);
+    // The cut edge, drawn as a thin dark line on top.
+    let f = f64::from(SUPERSAMPLE);
+    let rim_w = (f64::from(size) / 500.0 * 1.5).max(1.0);
+    for (a, b) in rim {
+        let (pa, pb) = (to_px(a), to_px(b));
+        out.line(
+            pa[0] / f,
+            pa[1] / f,
+            pb[0] / f,
+            pb[1] / f,
+            rim_w,
+            Color::rgb(25, 25, 25),
+        );
+    }
     if opts.container {
         let s = f64::from(size);
         let center = (s / 2.0 - cx / half * s / 2.0, s / 2.0 + cy / half * s / 2.0);
@@ -451,8 +499,8 @@ pub fn render_mesh(opts: &MeshOptions) -> Canvas {
 
 /// A side view and a cut-away (by `cut`) of the same mesh side by side, at the same scale,
 /// with one colour bar and the title. `opts.clip` is ignored. A good cut for an
-/// axisymmetric shape seen from `view_from` is the vertical plane facing the viewer, e.g.
-/// `ClipPlane { normal: [0, -1, 0] }` for the default view.
+/// axisymmetric shape is [`ClipPlane::facing`]`(opts.view_from)`, the vertical plane facing
+/// the viewer.
 pub fn render_mesh_panels(opts: &MeshOptions, cut: ClipPlane) -> Canvas {
     let size = opts.size.max(100);
     let tris = match check(opts) {
@@ -601,6 +649,17 @@ pub(crate) mod tests {
         let p = c.pixel(100, title_h + 100).unwrap();
         // Low end of viridis is violet (blue > green); the high end is yellow.
         assert!(p.b > p.g, "{p:?}");
+    }
+
+    #[test]
+    fn facing_cut_is_vertical() {
+        assert_eq!(ClipPlane::facing([0.0, -1.0, 0.3]).normal, [0.0, -1.0, 0.0]);
+        assert_eq!(ClipPlane::facing([0.0, 0.0, 2.0]).normal, [0.0, 0.0, 2.0]);
+        let (v, f) = icosphere(2);
+        let mut o = MeshOptions::new(&v, &f);
+        o.size = 150;
+        let c = render_mesh_panels(&o, ClipPlane::facing(o.view_from));
+        assert!(c.width() >= 300 && c.height() >= 150);
     }
 
     #[test]

@@ -12,6 +12,27 @@
 //!
 //! Every renderer returns a [`Canvas`]; [`Canvas::save_png`] writes it atomically. Empty or
 //! unusable input never panics: it gives a picture carrying a short message.
+//!
+//! ```no_run
+//! use flexovesicle::render::{render_profile, title_line, ProfileOptions, ProfilePoint};
+//! // A meridian from the south pole to the north pole (here: a sphere of radius 0.8).
+//! let samples = (0..=200)
+//!     .map(|k| {
+//!         let t = -std::f64::consts::FRAC_PI_2 + std::f64::consts::PI * k as f64 / 200.0;
+//!         ProfilePoint { rho: 0.8 * t.cos(), z: 0.8 * t.sin(), u: 2.0 / 0.64, contact: false }
+//!     })
+//!     .collect();
+//! let opts = ProfileOptions {
+//!     samples,
+//!     title: title_line(0.64, 0.512, 0.0, 25.133),
+//!     ..Default::default()
+//! };
+//! render_profile(&opts).save_png("/tmp/profile.png")?;
+//! # Ok::<(), std::io::Error>(())
+//! ```
+//!
+//! Sample pictures of every renderer (written to the temp directory):
+//! `cargo test --release --lib render::samples -- --ignored`.
 
 pub mod canvas;
 pub mod colormap;
@@ -26,8 +47,8 @@ pub use colormap::{ColorBar, ColorMap};
 pub use mesh::{render_mesh, render_mesh_panels, ClipPlane, MeshOptions};
 pub use plot::{Plot, ReferenceLine, Scale, Series, SeriesStyle};
 pub use profile::{
-    render_profile, render_profiles_overlay, OverlayOptions, OverlayProfile, ProfileOptions,
-    ProfilePoint,
+    render_profile, render_profiles_overlay, title_line, OverlayOptions, OverlayProfile,
+    ProfileOptions, ProfilePoint,
 };
 
 /// Distinct, colour-blind-friendly series colours (Okabe–Ito order), cycled by index.
@@ -109,6 +130,22 @@ mod samples {
     #[test]
     #[ignore = "writes sample PNGs for visual inspection"]
     fn write_samples() {
+        // 0. The font at scales 1–3.
+        let mut c = Canvas::new(760, 330, Color::WHITE);
+        let lines = [
+            "0123456789 ABCDEFGHIJKLMNOPQRSTUVWXYZ",
+            "abcdefghijklmnopqrstuvwxyz .,-+=()[]/:;^_%",
+            "σ α ψ ρ κ π θ Δ ε λ μ − · × ± ≤ ≥ ° ² <>*!?'\"#|~ @",
+        ];
+        let mut y = 6.0;
+        for s in 1..=3u32 {
+            for l in &lines {
+                c.draw_text(6.0, y, l, s, Color::BLACK);
+                y += f64::from(font::GLYPH_H * s) + 4.0;
+            }
+        }
+        c.save_png(out("flexo_font.png")).unwrap();
+
         // 1. A circle-ish profile (a sphere of radius 0.8, a bit off-centre).
         let samples: Vec<ProfilePoint> = (0..=300)
             .map(|k| {
@@ -127,6 +164,29 @@ mod samples {
             ..Default::default()
         });
         c.save_png(out("flexo_profile_sphere.png")).unwrap();
+
+        // 1b. A free prolate vesicle (no container: the view fits the shape).
+        let samples: Vec<ProfilePoint> = (0..=300)
+            .map(|k| {
+                let t = -std::f64::consts::FRAC_PI_2 + std::f64::consts::PI * f64::from(k) / 300.0;
+                ProfilePoint {
+                    rho: 0.45 * t.cos() * (1.0 - 0.35 * t.cos().powi(4)),
+                    z: 0.9 * t.sin(),
+                    u: -4.0 + 9.0 * t.sin().powi(2),
+                    contact: false,
+                }
+            })
+            .collect();
+        let c = render_profile(&ProfileOptions {
+            samples,
+            container: false,
+            colormap: ColorMap::Diverging,
+            u_range: Some((-5.0, 5.0)),
+            title: "free vesicle: v_red=0.71 e*a=-12.0".into(),
+            size: 400,
+            ..Default::default()
+        });
+        c.save_png(out("flexo_profile_free.png")).unwrap();
 
         // 2. An invagination in contact with the wall, with detachment points.
         let (samples, detachments) = invaginated_profile(600);
@@ -238,7 +298,10 @@ mod samples {
             .collect();
         let vals: Vec<f64> = v
             .iter()
-            .map(|p| 2.0 + 3.0 * (-((p[0] * p[0] + p[1] * p[1]) / 0.1)).exp() * p[2].max(0.0))
+            .map(|p| {
+                2.0 + 0.6 * (1.0 - p[2])
+                    + 3.0 * (-((p[0] * p[0] + p[1] * p[1]) / 0.1)).exp() * p[2].max(0.0)
+            })
             .collect();
         let mut o = MeshOptions::new(&v, &f);
         o.values = Some(&vals);
@@ -246,13 +309,8 @@ mod samples {
         o.extent = Some(1.08);
         o.view_from = [0.0, -1.0, 0.35];
         o.title = "a=1.20 v=0.80 e=-10.0 (fem)".into();
-        render_mesh_panels(
-            &o,
-            ClipPlane {
-                normal: [0.0, -1.0, 0.0],
-            },
-        )
-        .save_png(out("flexo_mesh_panels.png"))
-        .unwrap();
+        render_mesh_panels(&o, ClipPlane::facing(o.view_from))
+            .save_png(out("flexo_mesh_panels.png"))
+            .unwrap();
     }
 }

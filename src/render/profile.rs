@@ -162,7 +162,7 @@ fn fit_view<'a>(
 }
 
 fn text_scale(size: u32) -> u32 {
-    (size / 300).clamp(1, 4)
+    ((size + 100) / 250).clamp(1, 4)
 }
 
 /// Common frame: white canvas, title, container, axis, arrow. Returns the canvas, the view
@@ -635,6 +635,44 @@ mod tests {
             detachments: vec![(f64::NAN, 1.0)],
         };
         let _ = render_profiles_overlay(&[empty], &OverlayOptions::default());
+    }
+
+    #[test]
+    fn overlay_uses_distinct_colours_and_fits_free_shapes() {
+        let profiles: Vec<OverlayProfile> = [0.3, 0.5]
+            .iter()
+            .map(|&r| OverlayProfile {
+                label: format!("r = {r}"),
+                samples: sphere_profile(r, 0.0, 100),
+                detachments: vec![],
+            })
+            .collect();
+        let opts = OverlayOptions {
+            size: 300,
+            container: false,
+            ..Default::default()
+        };
+        let c = render_profiles_overlay(&profiles, &opts);
+        let mut seen = [0usize; 2];
+        for y in 0..c.height() {
+            for x in 0..c.width() {
+                let p = c.pixel(x, y).unwrap();
+                for (k, n) in seen.iter_mut().enumerate() {
+                    if p == palette(k) {
+                        *n += 1;
+                    }
+                }
+            }
+        }
+        assert!(seen.iter().all(|&n| n > 50), "{seen:?}");
+        // Free view fitted to the larger shape: its equator lies near the edge of the area.
+        let s = text_scale(300);
+        let title_h = (f64::from(font::GLYPH_H * s) * 1.4 * 1.6).round();
+        let pts = sphere_profile(0.5, 0.0, 10);
+        let view = fit_view(pts.iter(), false, 0.0, title_h, 300.0);
+        let (x, y) = view.px(0.5, 0.0);
+        assert!(x > 250.0 && x < 290.0, "{x}");
+        assert_eq!(c.pixel(x as u32, y as u32), Some(palette(1)));
     }
 
     #[test]
