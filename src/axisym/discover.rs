@@ -57,6 +57,21 @@ pub fn seed(dp: &DiscreteProfile, e: f64) -> (Topology, Vec<f64>) {
     let n = dp.psi.len();
     let flags = contact_nodes(dp, 2e-3);
     let mut runs = runs_of(&flags);
+    // merge runs separated by short gaps that stay near the wall (discretisation noise:
+    // between active nodes the coarse polyline dips slightly inside)
+    let r_of = |i: usize| (nodes[i][0] * nodes[i][0] + nodes[i][1] * nodes[i][1]).sqrt();
+    let mut merged: Vec<Run> = Vec::new();
+    for r in runs.drain(..) {
+        if let Some(last) = merged.last_mut() {
+            let gap_ok = r.i0 - last.i1 <= 6 && (last.i1..=r.i0).all(|i| r_of(i) > 0.995);
+            if gap_ok {
+                last.i1 = r.i1;
+                continue;
+            }
+        }
+        merged.push(r);
+    }
+    let mut runs = merged;
     runs.retain(|r| !(r.i0 == 0 && r.i1 < 2) && !(r.i1 == n && r.i1 - r.i0 < 2));
     // drop rings too close to the axis (their line force is ill-defined there)
     runs.retain(|r| {
@@ -245,8 +260,15 @@ fn fill(dp: &DiscreteProfile, topo: &Topology, runs: &[Run], e: f64) -> Vec<f64>
                 (start as f64 * h, end as f64 * h)
             };
             (s1 - s0).max(2.0 * h)
+        } else if name.starts_with("F[") {
+            // line force at the end of contact k from the wall multiplier of its last node:
+            // the node force 2λ|x| spread over the ring 2πρ (π-scaled momenta: F = λ/(πρ))
+            let r = runs[k_of(name)];
+            let i = r.i1;
+            let rho = nodes[i][0].max(1e-3);
+            dp.wall.get(i).copied().unwrap_or(0.0) / (PI * rho)
         } else {
-            0.0 // line forces and ring momenta start at zero
+            0.0 // ring momenta start at zero
         };
         if idx != I_SIGMA && idx != I_P {
             th[idx] = val;

@@ -384,6 +384,28 @@ pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
             attempts = next;
         }
     }
+    // far from e = 0, or when nothing valid was found: come from the e = 0 state by
+    // continuation (topology switches on events) and rediscover where it stops
+    if confined && opts.contact == ContactMode::Auto && (p.field.abs() > 1.5 || !cands.iter().any(|s| s.status.is_valid())) && p.field != 0.0 {
+        let mut p0 = *p;
+        p0.field = 0.0;
+        if let Ok(s0) = solve(&p0, opts) {
+            if s0.status.is_valid() {
+                let c = continuation::continue_to(&s0, continuation::Param::Field, p.field, opts);
+                if c.reached {
+                    cands.push(c.solution);
+                } else {
+                    let mut last = c.solution;
+                    last.params.field = p.field;
+                    let nl = last.theta.len() - 1;
+                    last.theta[nl] = p.field;
+                    if let Some(s) = rediscover(&last, opts) {
+                        cands.push(s);
+                    }
+                }
+            }
+        }
+    }
     let candidates: Vec<Candidate> = cands
         .iter()
         .map(|s| Candidate {
@@ -483,4 +505,10 @@ pub fn polar_angle(rho: f64, z: f64) -> f64 {
 #[allow(dead_code)]
 fn _unused() -> (ContactKind, f64) {
     (ContactKind::Band, PI)
+}
+
+/// Re-discovery from a given state at its (possibly changed) parameters: see
+/// [`rediscover`]. Exposed for studies and tests.
+pub fn rediscover_pub(s: &AxisymSolution, opts: &AxisymOptions) -> Option<AxisymSolution> {
+    rediscover(s, opts)
 }

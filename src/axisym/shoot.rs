@@ -628,8 +628,75 @@ fn norm_inf(r: &[f64]) -> f64 {
     r.iter().fold(0.0f64, |a, &b| a.max(b.abs()))
 }
 
-/// Damped Newton on R(θ) = 0 at fixed e (θ_ext[n]).
+/// Levenberg–Marquardt on ½|R(θ)|² (globalisation when Newton's method stalls far from a
+/// solution): (JᵀJ + λ diag JᵀJ) δ = −JᵀR, λ adapted by success.
+pub fn levenberg_marquardt(lay: &Layout, theta: &[f64], tg: &Targets, opt: &NewtonOptions, iters: usize) -> Vec<f64> {
+    let n = lay.n;
+    let mut th = theta.to_vec();
+    let mut lam = 1e-3;
+    let Ok(mut r) = residual(lay, &th, tg, &opt.ode, None) else {
+        return th;
+    };
+    let mut f: f64 = r.iter().map(|x| x * x).sum();
+    for _ in 0..iters {
+        let Ok((_, jac)) = residual_jacobian(lay, &th, tg, &opt.ode) else {
+            break;
+        };
+        let j = jac.columns(0, n).into_owned();
+        let jt = j.transpose();
+        let jtj = &jt * &j;
+        let g = &jt * DVector::from_vec(r.clone());
+        if norm_inf(&r) <= opt.tol {
+            break;
+        }
+        let mut improved = false;
+        for _ in 0..12 {
+            let mut a = jtj.clone();
+            for i in 0..n {
+                a[(i, i)] += lam * jtj[(i, i)].max(1e-12);
+            }
+            let Some(dx) = a.lu().solve(&(-&g)) else {
+                lam *= 10.0;
+                continue;
+            };
+            let trial: Vec<f64> = th.iter().enumerate().map(|(i, &x)| if i < n { x + dx[i] } else { x }).collect();
+            if let Ok(rt) = residual(lay, &trial, tg, &opt.ode, None) {
+                let ft: f64 = rt.iter().map(|x| x * x).sum();
+                if ft.is_finite() && ft < f {
+                    th = trial;
+                    r = rt;
+                    f = ft;
+                    lam = (lam / 3.0).max(1e-12);
+                    improved = true;
+                    break;
+                }
+            }
+            lam *= 4.0;
+        }
+        if !improved {
+            break;
+        }
+    }
+    th
+}
+
+/// Damped Newton on R(θ) = 0 at fixed e (θ_ext[n]); when it stalls far from a solution,
+/// Levenberg–Marquardt takes over and Newton finishes.
 pub fn newton(lay: &Layout, theta: &[f64], tg: &Targets, opt: &NewtonOptions) -> NewtonResult {
+    let r = newton_plain(lay, theta, tg, opt);
+    if r.status == NewtonStatus::Converged {
+        return r;
+    }
+    let th = levenberg_marquardt(lay, theta, tg, opt, 300);
+    let r2 = newton_plain(lay, &th, tg, opt);
+    if r2.status == NewtonStatus::Converged || r2.residual < r.residual {
+        r2
+    } else {
+        r
+    }
+}
+
+fn newton_plain(lay: &Layout, theta: &[f64], tg: &Targets, opt: &NewtonOptions) -> NewtonResult {
     let n = lay.n;
     let mut th = theta.to_vec();
     let mut res = f64::INFINITY;
