@@ -6,7 +6,7 @@ fn main() {
         .collect();
     let (ar, v) = (a[0], a[1]);
     let init = discrete::from_polyline(&discrete::shapes::ellipsoid(0.8, 1.3), 64);
-    let dp = discrete::minimize::<66>(&init, ar, v, 0.0, false);
+    let dp = discrete::minimize(&init, ar, v, 0.0, false);
     println!(
         "discrete E={} E/8pi={} conv={} viol={} sigma={} P={} L={}",
         dp.energy,

@@ -11,7 +11,9 @@
 //! Solved by an augmented Lagrangian (Rockafellar's form for the inequalities) with dense
 //! BFGS inner iterations on exact gradients (forward-mode duals).
 
-use super::dual::{Dual, Scalar};
+#[cfg(test)]
+use super::dual::Dual;
+use super::dual::Scalar;
 use std::f64::consts::PI;
 
 /// Default number of segments.
@@ -121,6 +123,7 @@ struct Alm {
     mu: f64,
 }
 
+#[cfg(test)]
 fn objective<T: Scalar>(t: &Terms<T>, a: f64, v: f64, alm: &Alm) -> T {
     let c = [
         t.rho_end,
@@ -142,7 +145,116 @@ fn objective<T: Scalar>(t: &Terms<T>, a: f64, v: f64, alm: &Alm) -> T {
     phi
 }
 
+/// Value and gradient of the augmented-Lagrangian objective by a hand-written adjoint
+/// (reverse sweep through the cumulative sums ρ_i = h Σ cos ψ_j, z_i = z₀ + h Σ sin ψ_j):
+/// O(N) per call. Checked against the forward-mode version in the tests.
+fn value_grad_adjoint(
+    x: &[f64],
+    a: f64,
+    v: f64,
+    e: f64,
+    confined: bool,
+    alm: &Alm,
+) -> (f64, Vec<f64>) {
+    let n = x.len() - 2;
+    let (psi, l, z0) = (&x[..n], x[n], x[n + 1]);
+    let h = l / n as f64;
+    let mut rho = vec![0.0; n + 1];
+    let mut z = vec![z0; n + 1];
+    let (mut sn, mut cs) = (vec![0.0; n], vec![0.0; n]);
+    for j in 0..n {
+        let (s, c) = psi[j].sin_cos();
+        sn[j] = s;
+        cs[j] = c;
+        rho[j + 1] = rho[j] + h * c;
+        z[j + 1] = z[j] + h * s;
+    }
+    if rho[1..n].iter().any(|&r| r <= 0.0) || l <= 0.0 {
+        return (f64::NAN, vec![0.0; n + 2]);
+    }
+    let (mut area, mut vol, mut ef, mut eb) = (0.0, 0.0, 0.0, 0.0);
+    for j in 0..n {
+        let (r0, r1) = (rho[j], rho[j + 1]);
+        area += PI * h * (r0 + r1);
+        vol += PI / 3.0 * h * sn[j] * (r0 * r0 + r0 * r1 + r1 * r1);
+        ef += -0.5 * PI * e * h * (r0 + r1) * sn[j] * sn[j];
+    }
+    for i in 1..n {
+        let km = (psi[i] - psi[i - 1]) / h;
+        let kp = (0.5 * (psi[i] + psi[i - 1])).sin() / rho[i];
+        eb += PI * h * rho[i] * (km + kp).powi(2);
+    }
+    let c = [rho[n], area / (4.0 * PI) - a, vol / (4.0 * PI / 3.0) - v];
+    let mut phi = eb + ef;
+    for k in 0..3 {
+        phi += alm.lam[k] * c[k] + 0.5 * alm.mu * c[k] * c[k];
+    }
+    // explicit partials
+    let w_a = (alm.lam[1] + alm.mu * c[1]) / (4.0 * PI);
+    let w_v = (alm.lam[2] + alm.mu * c[2]) / (4.0 * PI / 3.0);
+    let mut d_rho = vec![0.0; n + 1];
+    let mut d_z = vec![0.0; n + 1];
+    let mut d_psi = vec![0.0; n];
+    let mut d_h = 0.0;
+    for j in 0..n {
+        let (r0, r1) = (rho[j], rho[j + 1]);
+        // area
+        d_rho[j] += w_a * PI * h;
+        d_rho[j + 1] += w_a * PI * h;
+        // volume
+        let q = PI / 3.0 * h;
+        d_rho[j] += w_v * q * sn[j] * (2.0 * r0 + r1);
+        d_rho[j + 1] += w_v * q * sn[j] * (r0 + 2.0 * r1);
+        d_psi[j] += w_v * q * cs[j] * (r0 * r0 + r0 * r1 + r1 * r1);
+        // flexo
+        let f = -0.5 * PI * e * h;
+        d_rho[j] += f * sn[j] * sn[j];
+        d_rho[j + 1] += f * sn[j] * sn[j];
+        d_psi[j] += f * (r0 + r1) * 2.0 * sn[j] * cs[j];
+    }
+    d_h += (w_a * area + w_v * vol + ef) / h;
+    for i in 1..n {
+        let km = (psi[i] - psi[i - 1]) / h;
+        let m = 0.5 * (psi[i] + psi[i - 1]);
+        let (sm, cm) = m.sin_cos();
+        let kp = sm / rho[i];
+        let w = km + kp;
+        let g = 2.0 * PI * h * rho[i] * w;
+        d_psi[i] += g * (1.0 / h + 0.5 * cm / rho[i]);
+        d_psi[i - 1] += g * (-1.0 / h + 0.5 * cm / rho[i]);
+        d_rho[i] += PI * h * w * w - 2.0 * PI * h * w * kp;
+        d_h += PI * rho[i] * w * w - 2.0 * PI * rho[i] * w * km;
+    }
+    d_rho[n] += alm.lam[0] + alm.mu * c[0];
+    if confined {
+        for i in 0..=n {
+            let g = rho[i] * rho[i] + z[i] * z[i] - 1.0;
+            let s = alm.mu * g + alm.lam_w[i];
+            if s > 0.0 {
+                phi += (s * s - alm.lam_w[i] * alm.lam_w[i]) / (2.0 * alm.mu);
+                d_rho[i] += s * 2.0 * rho[i];
+                d_z[i] += s * 2.0 * z[i];
+            } else {
+                phi += -alm.lam_w[i] * alm.lam_w[i] / (2.0 * alm.mu);
+            }
+        }
+    }
+    // reverse sweep: suffix sums of the node partials
+    let mut grad = vec![0.0; n + 2];
+    let (mut rs, mut zs) = (0.0, 0.0);
+    for j in (0..n).rev() {
+        rs += d_rho[j + 1];
+        zs += d_z[j + 1];
+        grad[j] = d_psi[j] - h * sn[j] * rs + h * cs[j] * zs;
+        d_h += cs[j] * rs + sn[j] * zs;
+    }
+    grad[n] = d_h / n as f64;
+    grad[n + 1] = d_z.iter().sum();
+    (phi, grad)
+}
+
 /// Unpacks x = (ψ_0..ψ_{N−1}, L, z₀).
+#[cfg(test)]
 fn value_grad<const M: usize>(
     x: &[f64],
     a: f64,
@@ -162,22 +274,16 @@ fn value_grad<const M: usize>(
     (phi.re, phi.eps.to_vec())
 }
 
+#[cfg(test)]
 fn value(x: &[f64], n: usize, a: f64, v: f64, e: f64, confined: bool, alm: &Alm) -> f64 {
     let t = terms(&x[..n], x[n], x[n + 1], e, confined);
     objective(&t, a, v, alm)
 }
 
-/// Minimises the discrete energy from the starting profile `init` (its ψ must have
-/// `M − 2` entries) at reduced area `a`, volume `v`, field `e`.
-pub fn minimize<const M: usize>(
-    init: &DiscreteProfile,
-    a: f64,
-    v: f64,
-    e: f64,
-    confined: bool,
-) -> DiscreteProfile {
-    let n = M - 2;
-    assert_eq!(init.psi.len(), n);
+/// Minimises the discrete energy from the starting profile `init` at reduced area `a`,
+/// volume `v`, field `e`.
+pub fn minimize(init: &DiscreteProfile, a: f64, v: f64, e: f64, confined: bool) -> DiscreteProfile {
+    let n = init.psi.len();
     let mut x: Vec<f64> = init.psi.clone();
     x.push(init.length);
     x.push(init.z0);
@@ -186,98 +292,11 @@ pub fn minimize<const M: usize>(
         lam_w: vec![0.0; if confined { n + 1 } else { 0 }],
         mu: 1e4,
     };
-    let mut hinv = vec![0.0; M * M];
-    let reset = |h: &mut Vec<f64>, scale: f64| {
-        h.iter_mut().for_each(|x| *x = 0.0);
-        for i in 0..M {
-            h[i * M + i] = scale;
-        }
-    };
-    reset(&mut hinv, 1e-3);
     let mut prev_viol = f64::INFINITY;
     let mut converged = false;
     let mut viol = f64::INFINITY;
     for _outer in 0..40 {
-        let (mut f, mut g) = value_grad::<M>(&x, a, v, e, confined, &alm);
-        for _it in 0..3000 {
-            let gn = g.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-            if gn < 1e-7 {
-                break;
-            }
-            // d = −H g
-            let mut d = vec![0.0; M];
-            for i in 0..M {
-                let mut s = 0.0;
-                for j in 0..M {
-                    s += hinv[i * M + j] * g[j];
-                }
-                d[i] = -s;
-            }
-            let mut slope: f64 = d.iter().zip(&g).map(|(a, b)| a * b).sum();
-            if slope >= 0.0 {
-                reset(&mut hinv, 1e-3);
-                for i in 0..M {
-                    d[i] = -1e-3 * g[i];
-                }
-                slope = d.iter().zip(&g).map(|(a, b)| a * b).sum();
-            }
-            // keep the length positive
-            // trust-region-like cap: angles move ≤ 0.05 rad, L and z₀ ≤ 2 % of L per step
-            let mut step = 1.0f64;
-            let dmax = d[..n].iter().fold(0.0f64, |m, x| m.max(x.abs()));
-            if dmax > 0.05 {
-                step = step.min(0.05 / dmax);
-            }
-            for &di in &d[n..] {
-                if di.abs() * step > 0.02 * x[n] {
-                    step = 0.02 * x[n] / di.abs();
-                }
-            }
-            let mut ok = false;
-            let mut xn = x.clone();
-            let mut fnew = f;
-            for _ in 0..40 {
-                for i in 0..M {
-                    xn[i] = x[i] + step * d[i];
-                }
-                fnew = value(&xn, n, a, v, e, confined, &alm);
-                if fnew.is_finite() && fnew <= f + 1e-4 * step * slope {
-                    ok = true;
-                    break;
-                }
-                step *= 0.5;
-            }
-            if !ok {
-                reset(&mut hinv, 1e-3);
-                break;
-            }
-            let (_, gnew) = value_grad::<M>(&xn, a, v, e, confined, &alm);
-            let s: Vec<f64> = (0..M).map(|i| xn[i] - x[i]).collect();
-            let y: Vec<f64> = (0..M).map(|i| gnew[i] - g[i]).collect();
-            let sy: f64 = s.iter().zip(&y).map(|(a, b)| a * b).sum();
-            if sy > 1e-12 {
-                // BFGS inverse update: H ← (I − ρ s yᵀ) H (I − ρ y sᵀ) + ρ s sᵀ
-                let rho = 1.0 / sy;
-                let mut hy = vec![0.0; M];
-                for i in 0..M {
-                    let mut acc = 0.0;
-                    for j in 0..M {
-                        acc += hinv[i * M + j] * y[j];
-                    }
-                    hy[i] = acc;
-                }
-                let yhy: f64 = y.iter().zip(&hy).map(|(a, b)| a * b).sum();
-                for i in 0..M {
-                    for j in 0..M {
-                        hinv[i * M + j] += -rho * (hy[i] * s[j] + s[i] * hy[j])
-                            + (rho * rho * yhy + rho) * s[i] * s[j];
-                    }
-                }
-            }
-            x = xn;
-            f = fnew;
-            g = gnew;
-        }
+        newton_inner(&mut x, a, v, e, confined, &alm);
         let t = terms(&x[..n], x[n], x[n + 1], e, confined);
         let c = [
             t.rho_end,
@@ -304,7 +323,6 @@ pub fn minimize<const M: usize>(
         }
         if viol > 0.25 * prev_viol && alm.mu < 1e8 {
             alm.mu *= 10.0;
-            reset(&mut hinv, 1e-3 / alm.mu.sqrt());
         }
         prev_viol = viol;
     }
@@ -319,6 +337,82 @@ pub fn minimize<const M: usize>(
         energy: t.energy,
         violation: viol,
         converged,
+    }
+}
+
+/// Inner minimisation of the augmented Lagrangian by Newton's method with the Hessian from
+/// central differences of the adjoint gradient, made positive definite by a shift
+/// (H + τI), and a backtracking line search with the step capped as a trust region.
+fn newton_inner(x: &mut Vec<f64>, a: f64, v: f64, e: f64, confined: bool, alm: &Alm) {
+    use nalgebra::{DMatrix, DVector};
+    let m = x.len();
+    let n = m - 2;
+    let (mut f, mut g) = value_grad_adjoint(x, a, v, e, confined, alm);
+    for _ in 0..200 {
+        let gn = g.iter().fold(0.0f64, |acc, y| acc.max(y.abs()));
+        if !f.is_finite() || gn < 1e-9 {
+            break;
+        }
+        let mut hm = DMatrix::<f64>::zeros(m, m);
+        for k in 0..m {
+            let hk = 1e-6 * x[k].abs().max(1.0);
+            let mut xp = x.clone();
+            xp[k] += hk;
+            let mut xm = x.clone();
+            xm[k] -= hk;
+            let (_, gp) = value_grad_adjoint(&xp, a, v, e, confined, alm);
+            let (_, gm) = value_grad_adjoint(&xm, a, v, e, confined, alm);
+            for i in 0..m {
+                hm[(i, k)] = (gp[i] - gm[i]) / (2.0 * hk);
+            }
+        }
+        let hs = (&hm + hm.transpose()) * 0.5;
+        let gv = DVector::from_vec(g.clone());
+        let mut tau = 0.0;
+        let dx = loop {
+            let mut a2 = hs.clone();
+            for i in 0..m {
+                a2[(i, i)] += tau;
+            }
+            if let Some(ch) = a2.cholesky() {
+                break ch.solve(&(-&gv));
+            }
+            tau = if tau == 0.0 {
+                1e-6 * hs.diagonal().amax().max(1.0)
+            } else {
+                tau * 10.0
+            };
+            if tau > 1e20 {
+                return;
+            }
+        };
+        let mut step = 1.0f64;
+        let dmax = dx.rows(0, n).amax();
+        if dmax > 0.2 {
+            step = 0.2 / dmax;
+        }
+        for k in n..m {
+            if dx[k].abs() * step > 0.05 * x[n] {
+                step = 0.05 * x[n] / dx[k].abs();
+            }
+        }
+        let slope = gv.dot(&dx);
+        let mut accepted = false;
+        for _ in 0..40 {
+            let xn: Vec<f64> = (0..m).map(|i| x[i] + step * dx[i]).collect();
+            let (fnew, gnew) = value_grad_adjoint(&xn, a, v, e, confined, alm);
+            if fnew.is_finite() && fnew <= f + 1e-4 * step * slope {
+                *x = xn;
+                f = fnew;
+                g = gnew;
+                accepted = true;
+                break;
+            }
+            step *= 0.5;
+        }
+        if !accepted {
+            break;
+        }
     }
 }
 
@@ -422,6 +516,32 @@ mod tests {
         );
         assert!((t.area - 4.0 * PI).abs() < 1e-2);
         assert!((t.volume - 4.0 * PI / 3.0).abs() < 1e-2);
+    }
+
+    /// The adjoint gradient equals the forward-mode one.
+    #[test]
+    fn adjoint_gradient_matches_forward_mode() {
+        const M: usize = 26;
+        let p = from_polyline(&shapes::stomatocyte(0.95, 0.4), M - 2);
+        let mut x = p.psi.clone();
+        x.push(p.length);
+        x.push(p.z0 + 0.01);
+        let alm = Alm {
+            lam: [0.3, -1.0, 2.0],
+            lam_w: vec![0.5; M - 1],
+            mu: 10.0,
+        };
+        let (f1, g1) = value_grad::<M>(&x, 1.2, 0.8, 3.0, true, &alm);
+        let (f2, g2) = value_grad_adjoint(&x, 1.2, 0.8, 3.0, true, &alm);
+        assert!((f1 - f2).abs() < 1e-12 * f1.abs().max(1.0));
+        for i in 0..M {
+            assert!(
+                (g1[i] - g2[i]).abs() < 1e-10 * (1.0 + g1[i].abs()),
+                "{i}: {} vs {}",
+                g1[i],
+                g2[i]
+            );
+        }
     }
 
     /// Gradient of the discrete objective matches central differences.

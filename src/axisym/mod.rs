@@ -288,8 +288,7 @@ fn initial_shape(branch: Branch, a: f64, v: f64, confined: bool) -> Vec<[f64; 2]
 }
 
 fn discrete_min(init: &DiscreteProfile, p: &Params, confined: bool) -> DiscreteProfile {
-    const M: usize = N_COARSE + 2;
-    discrete::minimize::<M>(init, p.area, p.volume.unwrap_or(1.0), p.field, confined)
+    discrete::minimize(init, p.area, p.volume.unwrap_or(1.0), p.field, confined)
 }
 
 /// Solves for an axisymmetric equilibrium at `p` (DESIGN.md §2). Free vesicles need a
@@ -386,7 +385,11 @@ pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
     }
     // far from e = 0, or when nothing valid was found: come from the e = 0 state by
     // continuation (topology switches on events) and rediscover where it stops
-    if confined && opts.contact == ContactMode::Auto && (p.field.abs() > 1.5 || !cands.iter().any(|s| s.status.is_valid())) && p.field != 0.0 {
+    if confined
+        && opts.contact == ContactMode::Auto
+        && (p.field.abs() > 1.5 || !cands.iter().any(|s| s.status.is_valid()))
+        && p.field != 0.0
+    {
         let mut p0 = *p;
         p0.field = 0.0;
         if let Ok(s0) = solve(&p0, opts) {

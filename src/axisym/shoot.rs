@@ -630,7 +630,13 @@ fn norm_inf(r: &[f64]) -> f64 {
 
 /// Levenberg–Marquardt on ½|R(θ)|² (globalisation when Newton's method stalls far from a
 /// solution): (JᵀJ + λ diag JᵀJ) δ = −JᵀR, λ adapted by success.
-pub fn levenberg_marquardt(lay: &Layout, theta: &[f64], tg: &Targets, opt: &NewtonOptions, iters: usize) -> Vec<f64> {
+pub fn levenberg_marquardt(
+    lay: &Layout,
+    theta: &[f64],
+    tg: &Targets,
+    opt: &NewtonOptions,
+    iters: usize,
+) -> Vec<f64> {
     let n = lay.n;
     let mut th = theta.to_vec();
     let mut lam = 1e-3;
@@ -638,7 +644,15 @@ pub fn levenberg_marquardt(lay: &Layout, theta: &[f64], tg: &Targets, opt: &Newt
         return th;
     };
     let mut f: f64 = r.iter().map(|x| x * x).sum();
-    for _ in 0..iters {
+    let mut f_ref = f;
+    for it in 0..iters {
+        // stagnation: less than a factor 2 in ten iterations
+        if it % 10 == 9 {
+            if f > 0.25 * f_ref {
+                break;
+            }
+            f_ref = f;
+        }
         let Ok((_, jac)) = residual_jacobian(lay, &th, tg, &opt.ode) else {
             break;
         };
@@ -659,7 +673,11 @@ pub fn levenberg_marquardt(lay: &Layout, theta: &[f64], tg: &Targets, opt: &Newt
                 lam *= 10.0;
                 continue;
             };
-            let trial: Vec<f64> = th.iter().enumerate().map(|(i, &x)| if i < n { x + dx[i] } else { x }).collect();
+            let trial: Vec<f64> = th
+                .iter()
+                .enumerate()
+                .map(|(i, &x)| if i < n { x + dx[i] } else { x })
+                .collect();
             if let Ok(rt) = residual(lay, &trial, tg, &opt.ode, None) {
                 let ft: f64 = rt.iter().map(|x| x * x).sum();
                 if ft.is_finite() && ft < f {
@@ -687,7 +705,7 @@ pub fn newton(lay: &Layout, theta: &[f64], tg: &Targets, opt: &NewtonOptions) ->
     if r.status == NewtonStatus::Converged {
         return r;
     }
-    let th = levenberg_marquardt(lay, theta, tg, opt, 300);
+    let th = levenberg_marquardt(lay, theta, tg, opt, 120);
     let r2 = newton_plain(lay, &th, tg, opt);
     if r2.status == NewtonStatus::Converged || r2.residual < r.residual {
         r2
