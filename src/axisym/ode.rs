@@ -333,9 +333,10 @@ pub fn integrate<T: Scalar>(
 mod tests {
     use super::*;
 
-    /// A sphere of radius r with 2σ + P r = 0 (e = 0) solves the equations exactly:
-    /// integrating from the south pole to the north pole returns ρ = 0, z = 2r, ψ = π,
-    /// A = 4πr², V = 4πr³/3, E_b = 8π, and ℋ stays 0.
+    /// A sphere of radius r with 2σ + P r = 0 (e = 0) solves the equations exactly.
+    /// Integrating away from both axis points (as the solver does) to the equator gives the
+    /// same state from both sides and the exact equator values; A = 4πr², V = 4πr³/3,
+    /// E_b = 8π, J = −4πr²/3; ℋ = 0.
     #[test]
     fn sphere_is_an_exact_solution() {
         let r = 0.7;
@@ -347,25 +348,40 @@ mod tests {
             pz: 0.0,
         };
         let s0 = 1e-3;
+        let half = 0.5 * PI * r;
+        let opt = OdeOptions::default();
         let y0 = axis_series(1.0 / r, 0.0, &k, s0);
-        let send = 1e-3;
-        let len = PI * r - s0 - send;
-        let y = integrate(y0, len, &k, &OdeOptions::default(), None).unwrap();
-        let tail = axis_series_end(1.0 / r, 2.0 * r, &k, send);
+        let ya = integrate(y0, half - s0, &k, &opt, None).unwrap();
+        let y1 = axis_series_end(1.0 / r, 2.0 * r, &k, s0);
+        let yb = integrate(y1, -(half - s0), &k, &opt, None).unwrap();
+        let exact = [r, r, PI / 2.0, 4.0];
         for i in 0..5 {
             assert!(
-                (y[i] - tail[i]).abs() < 1e-10,
+                (ya[i] - yb[i]).abs() < 1e-11,
                 "component {i}: {} vs {}",
-                y[i],
-                tail[i]
+                ya[i],
+                yb[i]
             );
+            if i < 4 {
+                assert!(
+                    (ya[i] - exact[i]).abs() < 1e-11,
+                    "component {i}: {} vs {}",
+                    ya[i],
+                    exact[i]
+                );
+            }
         }
-        let area = y[AREA] + tail[AREA];
-        let vol = y[VOL] + tail[VOL];
-        let eb = y[EB] + tail[EB];
-        assert!((area - 4.0 * PI * r * r).abs() < 1e-10);
-        assert!((vol - 4.0 * PI * r.powi(3) / 3.0).abs() < 1e-10);
-        assert!((eb - 8.0 * PI).abs() < 1e-10);
-        assert!(hamiltonian(&y, &k).abs() < 1e-10);
+        // integrals: forward half plus the backward half (accumulated with negative sign)
+        let total = |c: usize| ya[c] + (2.0 * y1[c] - yb[c]);
+        assert!((total(AREA) - 4.0 * PI * r * r).abs() < 1e-11);
+        assert!((total(VOL) - 4.0 * PI * r.powi(3) / 3.0).abs() < 1e-11);
+        // the energy integral is controlled relative to its size (rtol 1e-12 per step)
+        assert!(
+            (total(EB) - 8.0 * PI).abs() < 1e-10,
+            "Eb {}",
+            total(EB) - 8.0 * PI
+        );
+        assert!((total(EF) + 4.0 * PI * r * r / 3.0).abs() < 1e-11);
+        assert!(hamiltonian(&ya, &k).abs() < 1e-11);
     }
 }

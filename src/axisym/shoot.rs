@@ -1117,7 +1117,18 @@ pub fn evaluate(
 /// Whether the meridian polyline (ρ ≥ 0 half-plane) crosses itself. Adjacent segments and
 /// the reflected copy across the axis are not considered (ρ < 0 is flagged separately).
 pub fn polyline_self_intersects(samples: &[ProfileSample]) -> bool {
-    let pts: Vec<[f64; 2]> = samples.iter().map(|p| [p.rho, p.z]).collect();
+    // drop near-coincident consecutive points (segment junctions match to ~1e-14; a tiny
+    // zig-zag there is not a crossing)
+    let mut pts: Vec<[f64; 2]> = Vec::with_capacity(samples.len());
+    for p in samples {
+        let q = [p.rho, p.z];
+        if let Some(l) = pts.last() {
+            if (l[0] - q[0]).hypot(l[1] - q[1]) < 1e-9 {
+                continue;
+            }
+        }
+        pts.push(q);
+    }
     let n = pts.len();
     if n < 4 {
         return false;
