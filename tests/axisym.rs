@@ -223,3 +223,41 @@ fn field_sign_elongates_or_widens_the_invagination() {
     let (a0, ap, am) = (aspect(&s0), aspect(&sp), aspect(&sm));
     assert!(ap > a0 && a0 > am, "aspect e=+0.5 {ap}, 0 {a0}, -0.5 {am}");
 }
+
+/// The paper's single-cap model (`ContactMode::Cap`): at e = 0 it exists with α ≈ 70° but
+/// the wall would have to pull (f = −(2σ + P) < 0); continued in e by pseudo-arclength the
+/// family folds near e ≈ 0.31 (DESIGN.md §2), beyond which it has no solution.
+#[test]
+fn paper_single_cap_family_pulls_and_folds() {
+    let o = AxisymOptions {
+        contact: axisym::ContactMode::Cap,
+        ..Default::default()
+    };
+    let p = Params::new(1.2, Some(0.8), 0.0, Confinement::Confined).unwrap();
+    let s = axisym::solve(&p, &o).unwrap();
+    assert_eq!(s.topology.name(), "south-cap");
+    assert!(s.residual < 1e-11);
+    assert_eq!(s.status, Status::NegativeReaction);
+    assert!((s.eval.contact_pressure_min.unwrap() + 2.0 * s.sigma + s.pressure).abs() < 1e-12);
+    assert!(s.eval.contact_pressure_min.unwrap() < 0.0);
+    let alpha = s.alpha().unwrap();
+    assert!(alpha > 1.0 && alpha < 1.4, "alpha {alpha}");
+    // the cap family lies above the true (ring) equilibrium in energy
+    let auto = confined(1.2, 0.8, 0.0);
+    assert!(s.eval.energy > auto.eval.energy);
+    let p = Params::new(1.2, Some(0.8), 0.5, Confinement::Confined).unwrap();
+    let s = axisym::solve(&p, &o).unwrap();
+    assert_eq!(s.status, Status::NoSolutionOnBranch);
+    let fold: f64 = s
+        .reason
+        .split("folds at e = ")
+        .nth(1)
+        .unwrap()
+        .split(':')
+        .next()
+        .unwrap()
+        .trim()
+        .parse()
+        .unwrap();
+    assert!(fold > 0.29 && fold < 0.32, "fold at {fold}");
+}

@@ -417,3 +417,168 @@ pub fn continue_to(
         events,
     }
 }
+
+/// Result of a pseudo-arclength run on a fixed topology.
+#[derive(Clone, Debug)]
+pub struct ArclengthPath {
+    /// θ_ext at the target, if the branch reaches it.
+    pub at_target: Option<Vec<f64>>,
+    /// Field values where de/ds changed sign (turning points), in order.
+    pub folds: Vec<f64>,
+    /// (e, energy-free summary: max residual) of accepted points: (e, θ_ext).
+    pub points: Vec<Vec<f64>>,
+}
+
+/// Pseudo-arclength continuation in e on the fixed topology of `lay`, from a solved
+/// θ_ext: predictor along the tangent of {R(θ, e) = 0} (null vector of the n × (n+1)
+/// Jacobian), corrector by Newton on [R; t·(y − y_pred)] = 0, step control by the number of
+/// corrector iterations. Turning points (de/ds changing sign) are recorded; a target beyond
+/// the branch's fold is reported as unreachable (`at_target = None`).
+pub fn arclength_in_field(
+    lay: &super::shoot::Layout,
+    theta: &[f64],
+    tg: &super::shoot::Targets,
+    target: f64,
+    opts: &super::shoot::NewtonOptions,
+    max_steps: usize,
+) -> ArclengthPath {
+    use super::shoot::{residual, residual_jacobian};
+    use nalgebra::{DMatrix, DVector};
+    let n = lay.n;
+    let mut y = theta.to_vec();
+    let mut points = vec![y.clone()];
+    let mut folds = Vec::new();
+    let tangent = |y: &[f64], prev: Option<&DVector<f64>>| -> Option<DVector<f64>> {
+        let (_, j) = residual_jacobian(lay, y, tg, &opts.ode).ok()?;
+        if j.nrows() != n {
+            return None;
+        }
+        // null vector of J (n × (n+1)): [J; cᵀ] t = [0; 1] with c the previous tangent
+        // (or the e direction at the start), then normalised
+        let mut a = DMatrix::zeros(n + 1, n + 1);
+        a.view_mut((0, 0), (n, n + 1)).copy_from(&j);
+        match prev {
+            Some(p) => {
+                for i in 0..=n {
+                    a[(n, i)] = p[i];
+                }
+            }
+            None => a[(n, n)] = 1.0,
+        }
+        let mut b = DVector::zeros(n + 1);
+        b[n] = 1.0;
+        let mut t = a.lu().solve(&b)?;
+        let norm = t.norm();
+        if !norm.is_finite() || norm == 0.0 {
+            return None;
+        }
+        t /= norm;
+        let sign = match prev {
+            Some(p) => p.dot(&t).signum(),
+            None => (target - y[n]).signum() * t[n].signum(),
+        };
+        Some(t * if sign == 0.0 { 1.0 } else { sign })
+    };
+    let Some(mut t) = tangent(&y, None) else {
+        return ArclengthPath {
+            at_target: None,
+            folds,
+            points,
+        };
+    };
+    let mut ds = 0.05 * (target - y[n]).abs().clamp(0.05, 1.0);
+    let dir0 = (target - y[n]).signum();
+    for _ in 0..max_steps {
+        let yp: Vec<f64> = (0..=n).map(|i| y[i] + ds * t[i]).collect();
+        // corrector
+        let mut yc = yp.clone();
+        let mut ok = false;
+        let mut iters = 0;
+        for it in 0..12 {
+            iters = it;
+            let Ok((r, j)) = residual_jacobian(lay, &yc, tg, &opts.ode) else {
+                break;
+            };
+            let arc: f64 = (0..=n).map(|i| t[i] * (yc[i] - yp[i])).sum();
+            let rn = r.iter().fold(arc.abs(), |a, b| a.max(b.abs()));
+            if rn <= opts.tol {
+                ok = true;
+                break;
+            }
+            let mut a = DMatrix::zeros(n + 1, n + 1);
+            a.view_mut((0, 0), (n, n + 1)).copy_from(&j);
+            for i in 0..=n {
+                a[(n, i)] = t[i];
+            }
+            let mut b = DVector::from_vec(
+                r.iter()
+                    .map(|x| -x)
+                    .collect::<Vec<_>>()
+                    .into_iter()
+                    .chain([-arc])
+                    .collect(),
+            );
+            let Some(dx) = a.lu().solve(&b) else { break };
+            b.fill(0.0);
+            for i in 0..=n {
+                yc[i] += dx[i];
+            }
+        }
+        if !ok {
+            ds *= 0.5;
+            if ds < 1e-8 {
+                break;
+            }
+            continue;
+        }
+        let Some(tn) = tangent(&yc, Some(&t)) else {
+            break;
+        };
+        if tn[n].signum() != t[n].signum() && t[n] != 0.0 {
+            // a turning point inside this step: refine the step until the fold is resolved
+            // (otherwise a target just below the fold could be stepped over)
+            if ds > 1e-4 {
+                ds *= 0.25;
+                continue;
+            }
+            folds.push(yc[n]);
+        }
+        let crossed =
+            (yc[n] - target) * (y[n] - target) <= 0.0 && (tn[n] * dir0 > 0.0 || t[n] * dir0 > 0.0);
+        if crossed {
+            // land on the target by Newton at fixed e from the bracketing point
+            let w = (target - y[n]) / (yc[n] - y[n]);
+            let mut th: Vec<f64> = (0..=n).map(|i| y[i] + w * (yc[i] - y[i])).collect();
+            th[n] = target;
+            let r = super::shoot::newton(lay, &th, tg, opts);
+            if r.status == super::shoot::NewtonStatus::Converged {
+                points.push(r.theta.clone());
+                return ArclengthPath {
+                    at_target: Some(r.theta),
+                    folds,
+                    points,
+                };
+            }
+        }
+        y = yc;
+        t = tn;
+        points.push(y.clone());
+        if iters <= 3 {
+            ds = (ds * 1.5).min(0.5);
+        }
+        // past a fold the branch turns away from the target: stop after the turn is clear
+        if !folds.is_empty()
+            && (target - y[n]) * dir0 > 0.0
+            && t[n] * dir0 < 0.0
+            && (y[n] - folds[0]).abs() > 0.05
+        {
+            break;
+        }
+        let _ = residual(lay, &y, tg, &opts.ode, None);
+    }
+    ArclengthPath {
+        at_target: None,
+        folds,
+        points,
+    }
+}

@@ -322,11 +322,7 @@ pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
         let mut tried: Vec<Topology> = Vec::new();
         let mut attempts: Vec<(Topology, Vec<f64>)> = Vec::new();
         match opts.contact {
-            ContactMode::Cap => attempts.push(discover::seed_topology(
-                &dp,
-                &Topology::south_cap(),
-                p.field,
-            )),
+            ContactMode::Cap => return solve_cap(p, opts),
             ContactMode::Auto => {
                 let (topo, th) = discover::seed(&dp, p.field);
                 attempts.push((topo.clone(), th));
@@ -494,6 +490,103 @@ pub(crate) fn rediscover(s: &AxisymSolution, opts: &AxisymOptions) -> Option<Axi
         }
     }
     best
+}
+
+/// The paper's model: one cap at the south pole and one free part to the axis, whatever the
+/// sign of the wall reaction. Seeded at e = 0 from the non-adhesive equilibrium's shape, then
+/// continued in e by pseudo-arclength; a target beyond the family's fold gets
+/// [`Status::NoSolutionOnBranch`].
+fn solve_cap(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
+    let v = p.volume.unwrap_or(f64::NAN);
+    let mut p0 = *p;
+    p0.field = 0.0;
+    let auto = AxisymOptions {
+        contact: ContactMode::Auto,
+        ..*opts
+    };
+    let base = solve(&p0, &auto)?;
+    let pts: Vec<[f64; 2]> = base.eval.samples.iter().map(|q| [q.rho, q.z]).collect();
+    let topo = Topology::south_cap();
+    let lay = Layout::new(&topo, pts[0][1]);
+    let tg = Targets {
+        area: p.area,
+        volume: v,
+    };
+    let mut start: Option<Vec<f64>> = None;
+    for al in [1.2, 1.6, 0.8, 2.0, 2.4] {
+        let th =
+            discover::seed_with_angles(&pts, &topo, &[(0.0, al)], base.sigma, base.pressure, 0.0);
+        let r = shoot::newton(&lay, &th, &tg, &opts.newton);
+        if r.status == NewtonStatus::Converged {
+            start = Some(r.theta);
+            break;
+        }
+    }
+    let Some(th0) = start else {
+        return Err(Error::Infeasible(
+            "the single-cap family could not be started at e = 0".into(),
+        ));
+    };
+    let mut note = String::new();
+    let path = if p.field == 0.0 {
+        None
+    } else {
+        let path = continuation::arclength_in_field(&lay, &th0, &tg, p.field, &opts.newton, 2000);
+        if !path.folds.is_empty() {
+            note = format!(
+                "the family continued from e = 0 folds at e = {:.6}",
+                path.folds[0]
+            );
+        }
+        Some(path)
+    };
+    let th = match &path {
+        None => Some(th0.clone()),
+        Some(pa) => pa.at_target.clone(),
+    };
+    let mut s = match th {
+        Some(th) => polish(p, &lay, &th, None, opts)
+            .ok_or_else(|| Error::Infeasible("evaluation failed".into()))?,
+        None => {
+            // report the last state reached on the branch, marked as not a solution at p
+            let last = path.and_then(|pa| pa.points.last().cloned()).unwrap_or(th0);
+            let mut pl = *p;
+            pl.field = last[lay.n];
+            let mut s = polish(&pl, &lay, &last, None, opts)
+                .ok_or_else(|| Error::Infeasible("evaluation failed".into()))?;
+            s.params = *p;
+            s.status = Status::NoSolutionOnBranch;
+            s.reason = if note.is_empty() {
+                format!(
+                    "the single-cap family does not reach e = {} (stopped at e = {:.6})",
+                    p.field, pl.field
+                )
+            } else {
+                format!(
+                    "{note}: no single-cap solution at e = {} (state shown at e = {:.6})",
+                    p.field, pl.field
+                )
+            };
+            s.candidates = vec![];
+            return Ok(s);
+        }
+    };
+    if !note.is_empty() {
+        s.reason = if s.reason.is_empty() {
+            note
+        } else {
+            format!("{}; {note}", s.reason)
+        };
+    }
+    s.candidates = vec![Candidate {
+        topology: s.topology.name(),
+        branch: None,
+        energy: s.eval.energy,
+        status: s.status,
+        reason: s.reason.clone(),
+        residual: s.residual,
+    }];
+    Ok(s)
 }
 
 fn th_z0(dp: &DiscreteProfile) -> f64 {
