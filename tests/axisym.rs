@@ -261,3 +261,17 @@ fn paper_single_cap_family_pulls_and_folds() {
         .unwrap();
     assert!(fold > 0.29 && fold < 0.32, "fold at {fold}");
 }
+
+/// Free vesicles at e = 0: the stomatocyte and the oblate (discocyte) branches cross near
+/// v ≈ 0.59 (Seifert, Berndl & Lipowsky 1991: the stomatocyte is the ground state below
+/// it): stomatocyte lower at v = 0.58, higher at v = 0.60.
+#[test]
+fn stomatocyte_oblate_transition_near_v_059() {
+    let e = |v: f64, b: Branch| {
+        let s = free(v, 0.0, b);
+        assert!(s.status.is_valid(), "{b:?} {v}: {}", s.reason);
+        s.eval.energy
+    };
+    assert!(e(0.58, Branch::Stomatocyte) < e(0.58, Branch::Oblate));
+    assert!(e(0.60, Branch::Stomatocyte) > e(0.60, Branch::Oblate));
+}

@@ -254,13 +254,16 @@ fn initial_shape(branch: Branch, a: f64, v: f64, confined: bool) -> Vec<[f64; 2]
     let vr = (v / a.powf(1.5)).clamp(0.05, 1.0);
     match branch {
         Branch::Stomatocyte => {
-            let ro = if confined {
-                0.97
-            } else {
-                r_a * (0.5 + 0.5 * vr).cbrt()
-            };
-            let ri = (a - ro * ro).max(0.02 * a).sqrt();
+            // outer sphere ≈ 0.97 of a reference size, inner sphere with the rest of the area;
+            // for a free vesicle the construction is made at reference area 1.2 and scaled
+            let scale = if confined { 1.0 } else { (a / 1.2).sqrt() };
+            let a_ref = a / (scale * scale);
+            let ro = 0.97;
+            let ri = (a_ref - ro * ro).max(0.02 * a_ref).sqrt();
             shapes::stomatocyte(ro, ri)
+                .into_iter()
+                .map(|q| [q[0] * scale, q[1] * scale])
+                .collect()
         }
         Branch::Prolate => {
             // aspect from the reduced volume (crude): c/b = vr^{-1.5}
@@ -305,6 +308,12 @@ pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
             None => vec![Branch::Prolate, Branch::Oblate, Branch::Stomatocyte],
         };
         for b in branches {
+            if b == Branch::Stomatocyte {
+                if let Some(s) = free_stomatocyte(p, opts) {
+                    cands.push(s);
+                    continue;
+                }
+            }
             let init = discrete::from_polyline(&initial_shape(b, p.area, v, false), N_COARSE);
             let dp = discrete_min(&init, p, false);
             let (_, th) = discover::seed_free(&dp, p.field);
@@ -490,6 +499,57 @@ pub(crate) fn rediscover(s: &AxisymSolution, opts: &AxisymOptions) -> Option<Axi
         }
     }
     best
+}
+
+/// A free stomatocyte, found as a confined shape that does not touch its container: the
+/// free problem depends only on v_red = v/a^{3/2} and e·a, so a container a little larger
+/// than the vesicle (reduced area a_c slightly above 1) holds the stomatocyte without
+/// contact; that shape, rescaled, seeds the free problem.
+fn free_stomatocyte(p: &Params, opts: &AxisymOptions) -> Option<AxisymSolution> {
+    let v = p.volume?;
+    let vr = v / p.area.powf(1.5);
+    for ac in [1.05, 1.1, 1.15, 1.2, 1.3] {
+        let vc = vr * f64::powf(ac, 1.5);
+        if vc >= 1.0 {
+            continue;
+        }
+        let pc = Params::new(ac, Some(vc), p.field * p.area / ac, Confinement::Confined).ok()?;
+        let Ok(sc) = solve(
+            &pc,
+            &AxisymOptions {
+                contact: ContactMode::Auto,
+                ..*opts
+            },
+        ) else {
+            continue;
+        };
+        if !sc.status.is_valid() || !sc.topology.contacts.is_empty() {
+            continue;
+        }
+        let lam = (p.area / ac).sqrt();
+        let pts: Vec<[f64; 2]> = sc
+            .eval
+            .samples
+            .iter()
+            .map(|q| [q.rho * lam, q.z * lam])
+            .collect();
+        let topo = Topology::none();
+        let th = discover::seed_with_angles(
+            &pts,
+            &topo,
+            &[],
+            sc.sigma / (lam * lam),
+            sc.pressure / lam.powi(3),
+            p.field,
+        );
+        let lay = Layout::new(&topo, pts[0][1]);
+        if let Some(s) = polish(p, &lay, &th, Some(Branch::Stomatocyte), opts) {
+            if s.status.is_valid() {
+                return Some(s);
+            }
+        }
+    }
+    None
 }
 
 /// The paper's model: one cap at the south pole and one free part to the axis, whatever the
