@@ -12,17 +12,31 @@ fn benches(c: &mut Criterion) {
     let p0 = Params::new(1.2, Some(0.8), 0.0, Confinement::Confined).unwrap();
     let mut g = c.benchmark_group("axisym");
     g.sample_size(10);
-    g.bench_function("cold solve (1.2, 0.8, e=0) with discovery", |b| b.iter(|| black_box(axisym::solve(&p0, &o).unwrap())));
+    g.bench_function("cold solve (1.2, 0.8, e=0) with discovery", |b| {
+        b.iter(|| black_box(axisym::solve(&p0, &o).unwrap()))
+    });
     let p1 = Params::new(1.2, Some(0.8), -1.0, Confinement::Confined).unwrap();
-    g.bench_function("cold solve (1.2, 0.8, e=-1) with discovery", |b| b.iter(|| black_box(axisym::solve(&p1, &o).unwrap())));
+    g.bench_function("cold solve (1.2, 0.8, e=-1) with discovery", |b| {
+        b.iter(|| black_box(axisym::solve(&p1, &o).unwrap()))
+    });
     let s0 = axisym::solve(&p0, &o).unwrap();
     // a shooting solve on the known (ring) topology from the e = 0 state to e = -0.5
-    g.bench_function("shooting solve on a known topology (ring, e 0 -> -0.5)", |b| {
-        b.iter(|| black_box(s0.resolve(1.2, 0.8, -0.5, &o).unwrap()))
+    g.bench_function(
+        "shooting solve on a known topology (ring, e 0 -> -0.5)",
+        |b| b.iter(|| black_box(s0.resolve(1.2, 0.8, -0.5, &o).unwrap())),
+    );
+    g.bench_function("one continuation step (de = -0.01)", |b| {
+        b.iter(|| black_box(s0.resolve(1.2, 0.8, -0.01, &o).unwrap()))
     });
-    g.bench_function("one continuation step (de = -0.01)", |b| b.iter(|| black_box(s0.resolve(1.2, 0.8, -0.01, &o).unwrap())));
     g.bench_function("continuation e 0 -> -10 (ring -> band switch)", |b| {
-        b.iter(|| black_box(continuation::continue_to(&s0, continuation::Param::Field, -10.0, &o)))
+        b.iter(|| {
+            black_box(continuation::continue_to(
+                &s0,
+                continuation::Param::Field,
+                -10.0,
+                &o,
+            ))
+        })
     });
     g.finish();
 }
