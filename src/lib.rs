@@ -22,5 +22,6 @@ pub mod error;
 pub mod io;
 pub mod model;
 pub mod render;
+pub mod validate;
 
 pub use error::{Error, Result};

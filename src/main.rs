@@ -37,6 +37,15 @@ enum BranchArg {
 
 #[derive(Subcommand)]
 enum Cmd {
+    /// Run the validation studies and write REPORT.md with plots.
+    Validate {
+        /// The quick subset (also run by `cargo test`).
+        #[arg(long)]
+        quick: bool,
+        /// Output directory.
+        #[arg(long, default_value = "validation")]
+        out: PathBuf,
+    },
     /// Axisymmetric equilibrium by the shape equations (method i).
     Axisym {
         /// Reduced area a = A/4π (container radius 1).
@@ -83,6 +92,12 @@ fn main() -> ExitCode {
 fn run(cli: Cli) -> Result<ExitCode, Error> {
     match cli.cmd {
         None => paper_table(),
+        Some(Cmd::Validate { quick, out }) => {
+            let opts = flexovesicle::validate::ValidateOptions { quick };
+            flexovesicle::validate::run(&opts, &out, |what| eprintln!("[validate] {what} ..."))?;
+            eprintln!("wrote {}/REPORT.md", out.display());
+            Ok(ExitCode::SUCCESS)
+        }
         Some(Cmd::Axisym {
             area,
             volume,

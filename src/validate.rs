@@ -1,0 +1,636 @@
+//! `flexovesicle validate`: the studies that show how far the numbers can be trusted,
+//! regenerated into one report (`validation/REPORT.md` with PNG plots beside it). Every
+//! number is computed when the report is generated.
+//!
+//! Studies of method (i) (axisymmetric): integrator self-convergence, envelope identities,
+//! free-vesicle branches against Seifert–Berndl–Lipowsky (1991), the paper's single-cap
+//! model against the non-adhesive equilibrium over e, the paper's Fig. 1 profiles, force
+//! balance and reactions, and a timing table.
+
+use crate::axisym::{self, continuation, AxisymOptions, AxisymSolution, Branch, ContactMode};
+use crate::error::{Error, Result};
+use crate::io::write_atomic;
+use crate::model::{Confinement, Params};
+use crate::render::profile::{
+    render_profile, render_profiles_overlay, OverlayOptions, OverlayProfile, ProfileOptions,
+    ProfilePoint,
+};
+use crate::render::{Canvas, Plot, Scale};
+use std::f64::consts::PI;
+use std::fmt::Write as _;
+use std::path::Path;
+use std::time::Instant;
+
+/// One study of the report.
+pub struct Section {
+    /// Heading.
+    pub title: String,
+    /// Markdown body (tables, text).
+    pub body: String,
+    /// Pictures (file name, canvas), written beside the report.
+    pub images: Vec<(String, Canvas)>,
+    /// Wall time of the study.
+    pub seconds: f64,
+}
+
+/// Options of a validation run.
+#[derive(Clone, Copy, Debug)]
+pub struct ValidateOptions {
+    /// The subset that `cargo test` also runs.
+    pub quick: bool,
+}
+
+fn confined(a: f64, v: f64, e: f64) -> Result<AxisymSolution> {
+    axisym::solve(
+        &Params::new(a, Some(v), e, Confinement::Confined)?,
+        &AxisymOptions::default(),
+    )
+}
+
+fn status_str(s: &AxisymSolution) -> String {
+    serde_json::to_value(s.status)
+        .ok()
+        .and_then(|v| v.as_str().map(String::from))
+        .unwrap_or_default()
+}
+
+fn deg(x: f64) -> f64 {
+    x.to_degrees()
+}
+
+fn contacts_str(s: &AxisymSolution) -> String {
+    let v: Vec<String> = s
+        .eval
+        .contacts
+        .iter()
+        .map(|c| {
+            if (c[0] - c[1]).abs() < 1e-12 {
+                format!("ring {:.3}°", deg(c[0]))
+            } else {
+                format!("[{:.3}°, {:.3}°]", deg(c[0]), deg(c[1]))
+            }
+        })
+        .collect();
+    if v.is_empty() {
+        "none".into()
+    } else {
+        v.join(", ")
+    }
+}
+
+fn points(s: &AxisymSolution) -> Vec<ProfilePoint> {
+    s.eval
+        .samples
+        .iter()
+        .map(|q| ProfilePoint {
+            rho: q.rho,
+            z: q.z,
+            u: q.u,
+            contact: q.contact,
+        })
+        .collect()
+}
+
+fn detachments(s: &AxisymSolution) -> Vec<(f64, f64)> {
+    let mut d = Vec::new();
+    for c in &s.eval.contacts {
+        for t in [c[0], c[1]] {
+            if t > 1e-9 && t < PI - 1e-9 {
+                d.push((t.sin(), -t.cos()));
+            }
+        }
+    }
+    d
+}
+
+/// Study 2: energy and contact angle vs integrator tolerance.
+fn study_tolerance(q: bool) -> Result<Section> {
+    let t0 = Instant::now();
+    let tols: Vec<f64> = if q {
+        vec![1e-8, 1e-10, 1e-12]
+    } else {
+        vec![1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12, 1e-13]
+    };
+    let mut body = String::from("Energy and largest contact angle α against the per-step tolerance of the RK45 integrator (relative = absolute), each re-solved by Newton on its topology from the default solution; the reference is tolerance 1e-13.\n\n");
+    let mut plot = Plot::new("method (i): |E - E_ref| vs integrator tolerance")
+        .x_label("tolerance")
+        .y_label("|E - E_ref|")
+        .log_log();
+    for e in [0.0, 10.0] {
+        let s = confined(1.2, 0.8, e)?;
+        let mut o = AxisymOptions::default();
+        o.newton.ode.rtol = 1e-13;
+        o.newton.ode.atol = 1e-13;
+        let r = s
+            .resolve(1.2, 0.8, e, &o)
+            .ok_or_else(|| Error::Infeasible("reference solve failed".into()))?;
+        let _ = writeln!(
+            body,
+            "**e = {e}** ({}; E_ref = {:.14}, α_ref = {:.12} rad)\n",
+            s.topology.name(),
+            r.eval.energy,
+            r.alpha().unwrap_or(0.0)
+        );
+        body.push_str("| tolerance | E | abs(E − E_ref) | abs(α − α_ref) | residual |\n|---|---|---|---|---|\n");
+        let mut pts = Vec::new();
+        for &tol in &tols {
+            let mut o = AxisymOptions::default();
+            o.newton.ode.rtol = tol;
+            o.newton.ode.atol = tol;
+            o.newton.tol = (tol * 10.0).max(1e-11);
+            let t = s
+                .resolve(1.2, 0.8, e, &o)
+                .ok_or_else(|| Error::Infeasible("solve failed".into()))?;
+            let de = (t.eval.energy - r.eval.energy).abs();
+            let da = (t.alpha().unwrap_or(0.0) - r.alpha().unwrap_or(0.0)).abs();
+            let _ = writeln!(
+                body,
+                "| {tol:.0e} | {:.14} | {de:.2e} | {da:.2e} | {:.1e} |",
+                t.eval.energy, t.residual
+            );
+            if de > 0.0 {
+                pts.push((tol, de));
+            }
+        }
+        body.push('\n');
+        plot = plot.line_markers(&format!("e = {e}"), pts);
+    }
+    plot = plot.reference("slope 1", (1e-10, 1e-10), 1.0);
+    Ok(Section {
+        title: "Method (i) self-convergence".into(),
+        body,
+        images: vec![("tolerance.png".into(), plot.render(720, 480))],
+        seconds: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// Study 4 (method i): envelope identities by Richardson-extrapolated central differences.
+fn study_envelope(q: bool) -> Result<Section> {
+    let t0 = Instant::now();
+    let es: Vec<f64> = if q {
+        vec![0.0]
+    } else {
+        vec![0.0, 1.0, -1.0, 10.0, -10.0]
+    };
+    let o = AxisymOptions::default();
+    let mut body = String::from("∂E*/∂e = ½∫((z·n)² − 1) dA, ∂E*/∂a = −4πσ, ∂E*/∂v = −(4π/3)P at (a, v) = (1.2, 0.8), by central differences (steps h and h/2, Richardson) on the same contact topology at both sides; the table gives the relative residual of each identity.\n\n| e | topology (both sides) | dE/de vs J | dE/da vs −4πσ | dE/dv vs −(4π/3)P |\n|---|---|---|---|---|\n");
+    for e in es {
+        let s = confined(1.2, 0.8, e)?;
+        let energy = |a: f64, v: f64, ee: f64| -> Result<(f64, String)> {
+            let t = s
+                .resolve(a, v, ee, &o)
+                .ok_or_else(|| Error::Infeasible("resolve failed".into()))?;
+            Ok((t.eval.energy, t.topology.name()))
+        };
+        let rich = |f: &dyn Fn(f64) -> Result<(f64, String)>, h: f64| -> Result<(f64, bool)> {
+            let (p1, tp) = f(h)?;
+            let (m1, tm) = f(-h)?;
+            let (p2, _) = f(h / 2.0)?;
+            let (m2, _) = f(-h / 2.0)?;
+            let d1 = (p1 - m1) / (2.0 * h);
+            let d2 = (p2 - m2) / h;
+            Ok(((4.0 * d2 - d1) / 3.0, tp == tm))
+        };
+        let (de, s1) = rich(&|h| energy(1.2, 0.8, e + h), 1e-3)?;
+        let (da, s2) = rich(&|h| energy(1.2 + h, 0.8, e), 1e-4)?;
+        let (dv, s3) = rich(&|h| energy(1.2, 0.8 + h, e), 1e-4)?;
+        let rel = |x: f64, y: f64| (x - y).abs() / y.abs().max(1.0);
+        let same = if s1 && s2 && s3 {
+            s.topology.name()
+        } else {
+            format!("{} (differs at one side)", s.topology.name())
+        };
+        let _ = writeln!(
+            body,
+            "| {e} | {same} | {:.1e} | {:.1e} | {:.1e} |",
+            rel(de, s.eval.flexo_integral),
+            rel(da, -4.0 * PI * s.sigma),
+            rel(dv, -4.0 * PI / 3.0 * s.pressure)
+        );
+    }
+    Ok(Section {
+        title: "Envelope identities (method i)".into(),
+        body,
+        images: vec![],
+        seconds: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// Study 5: free-vesicle branches against SBL 1991 Fig. 8.
+fn study_free(q: bool) -> Result<Section> {
+    let t0 = Instant::now();
+    let o = AxisymOptions::default();
+    let mut plot = Plot::new("free vesicles, e = 0: F/8π vs reduced volume")
+        .x_label("reduced volume v")
+        .y_label("F / 8π");
+    let mut body = String::from("Branches of free vesicles at e = 0 (a = 1), continued in v from a solved state; points read off Seifert, Berndl & Lipowsky, Phys. Rev. A 44, 1182 (1991), Fig. 8 (about 1 %) for comparison.\n\n| branch | v | F/8π (this code) | SBL 1991 (read off) | difference |\n|---|---|---|---|---|\n");
+    let sbl = [
+        (Branch::Prolate, 0.851, 1.285),
+        (Branch::Prolate, 0.749, 1.507),
+        (Branch::Oblate, 0.861, 1.305),
+        (Branch::Oblate, 0.765, 1.537),
+    ];
+    for (b, v, f) in sbl {
+        let s = axisym::solve(
+            &Params::new(1.0, Some(v), 0.0, Confinement::Free)?,
+            &AxisymOptions {
+                branch: Some(b),
+                ..o
+            },
+        )?;
+        let got = s.eval.energy / (8.0 * PI);
+        let _ = writeln!(
+            body,
+            "| {b:?} | {v} | {got:.5} | {f} | {:+.2} % |",
+            100.0 * (got - f) / f
+        );
+    }
+    let ranges: Vec<(Branch, f64, f64)> = if q {
+        vec![(Branch::Prolate, 0.95, 0.75)]
+    } else {
+        vec![
+            (Branch::Prolate, 0.98, 0.65),
+            (Branch::Oblate, 0.95, 0.6),
+            (Branch::Stomatocyte, 0.65, 0.5),
+        ]
+    };
+    for (b, v0, v1) in ranges {
+        let s = axisym::solve(
+            &Params::new(1.0, Some(v0), 0.0, Confinement::Free)?,
+            &AxisymOptions {
+                branch: Some(b),
+                ..o
+            },
+        )?;
+        if !s.status.is_valid() {
+            let _ = writeln!(body, "\n{b:?} at v = {v0}: not found ({})", s.reason);
+            continue;
+        }
+        let c = continuation::continue_to(&s, continuation::Param::Volume, v1, &o);
+        let pts: Vec<(f64, f64)> = c
+            .path
+            .iter()
+            .map(|p| (p.value, p.energy / (8.0 * PI)))
+            .collect();
+        let _ = writeln!(
+            body,
+            "\n{b:?}: {} points from v = {v0} to v = {:.4}{}",
+            pts.len(),
+            c.path.last().map(|p| p.value).unwrap_or(v0),
+            if c.events.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", c.events.join("; "))
+            }
+        );
+        plot = plot.line(&format!("{b:?}"), pts);
+    }
+    plot = plot.markers(
+        "SBL 1991 (read off)",
+        sbl.iter().map(|&(_, v, f)| (v, f)).collect(),
+    );
+    Ok(Section {
+        title: "Free vesicles (method i) against Seifert–Berndl–Lipowsky 1991".into(),
+        body,
+        images: vec![("free_branches.png".into(), plot.render(720, 480))],
+        seconds: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// Study 6: the paper's single-cap model against the non-adhesive equilibrium over e.
+fn study_cap(q: bool) -> Result<Section> {
+    let t0 = Instant::now();
+    let o = AxisymOptions::default();
+    let emax = if q { 1.0 } else { 10.0 };
+    let s0 = confined(1.2, 0.8, 0.0)?;
+    let mut true_pts: Vec<(f64, f64)> = Vec::new();
+    let mut angle_pts: Vec<(f64, f64)> = Vec::new();
+    let mut events = Vec::new();
+    let mut push_path = |c: &continuation::Continuation| {
+        for p in &c.path {
+            true_pts.push((p.value, p.energy));
+            for cc in &p.contacts {
+                angle_pts.push((p.value, deg(cc[0])));
+                angle_pts.push((p.value, deg(cc[1])));
+            }
+        }
+    };
+    let cm = continuation::continue_to(&s0, continuation::Param::Field, -emax, &o);
+    events.extend(cm.events.iter().cloned());
+    push_path(&cm);
+    let cp = continuation::continue_to(&s0, continuation::Param::Field, emax, &o);
+    events.extend(cp.events.iter().cloned());
+    push_path(&cp);
+    if !cp.reached {
+        // come back from the far end
+        let s10 = confined(1.2, 0.8, emax)?;
+        let stop = cp.path.last().map(|p| p.value).unwrap_or(0.0);
+        let cb = continuation::continue_to(&s10, continuation::Param::Field, stop, &o);
+        events.extend(
+            cb.events
+                .iter()
+                .map(|e| format!("(from e = {emax} downward) {e}")),
+        );
+        push_path(&cb);
+    }
+    true_pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    // the single-cap family
+    let capo = AxisymOptions {
+        contact: ContactMode::Cap,
+        ..o
+    };
+    let mut cap_pts: Vec<(f64, f64)> = Vec::new();
+    let mut body = String::from("The paper's model (one cap at the south pole, whatever the sign of the wall reaction) against the lowest-energy valid non-adhesive equilibrium at (a, v) = (1.2, 0.8), as e varies (continuation with topology switches; the cap family by pseudo-arclength).\n\n| e | true: topology | true: E | contacts | cap model: status | cap: E | cap: α | cap: min reaction per area |\n|---|---|---|---|---|---|---|---|\n");
+    let es: Vec<f64> = if q {
+        vec![-1.0, 0.0, 0.3, 1.0]
+    } else {
+        vec![-10.0, -5.0, -1.0, 0.0, 0.2, 0.3, 0.5, 1.0, 5.0, 10.0]
+    };
+    for e in es {
+        let t = confined(1.2, 0.8, e)?;
+        let c = axisym::solve(
+            &Params::new(1.2, Some(0.8), e, Confinement::Confined)?,
+            &capo,
+        )?;
+        let cap_ok = c.status != crate::model::Status::NoSolutionOnBranch;
+        if cap_ok {
+            cap_pts.push((e, c.eval.energy));
+        }
+        let _ = writeln!(
+            body,
+            "| {e} | {} | {:.10} | {} | {} | {} | {} | {} |",
+            t.topology.name(),
+            t.eval.energy,
+            contacts_str(&t),
+            status_str(&c),
+            if cap_ok {
+                format!("{:.10}", c.eval.energy)
+            } else {
+                "—".into()
+            },
+            if cap_ok {
+                format!("{:.3}°", deg(c.alpha().unwrap_or(0.0)))
+            } else {
+                "—".into()
+            },
+            if cap_ok {
+                format!("{:.4}", c.eval.contact_pressure_min.unwrap_or(f64::NAN))
+            } else {
+                "—".into()
+            },
+        );
+    }
+    let fold = axisym::solve(
+        &Params::new(1.2, Some(0.8), 0.5, Confinement::Confined)?,
+        &capo,
+    )?;
+    let _ = writeln!(
+        body,
+        "\nCap family at e = 0.5: {} — {}.\n",
+        status_str(&fold),
+        fold.reason
+    );
+    body.push_str("Topology events along the true-equilibrium path:\n\n");
+    for e in &events {
+        let _ = writeln!(body, "- {e}");
+    }
+    let pe = Plot::new("(1.2, 0.8): energy vs e")
+        .x_label("e")
+        .y_label("E / κ")
+        .line("non-adhesive equilibrium", true_pts)
+        .markers("single-cap model (paper)", cap_pts);
+    let pa = Plot::new("(1.2, 0.8): contact polar angles vs e")
+        .x_label("e")
+        .y_label("polar angle from the south pole (deg)")
+        .markers("contact edges and rings", angle_pts);
+    let _ = Scale::Linear;
+    Ok(Section {
+        title: "The paper's single-cap model against the non-adhesive equilibrium".into(),
+        body,
+        images: vec![
+            ("energy_vs_field.png".into(), pe.render(720, 480)),
+            ("contact_angles.png".into(), pa.render(720, 480)),
+        ],
+        seconds: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// Study 7 and 9: the paper's Fig. 1 profiles and the force balance of each case.
+fn study_fig1(q: bool) -> Result<(Section, Section)> {
+    let t0 = Instant::now();
+    let es: Vec<f64> = if q {
+        vec![0.0, 1.0, -1.0]
+    } else {
+        vec![0.0, 1.0, -1.0, 10.0, -10.0]
+    };
+    let mut images = Vec::new();
+    let mut pics: Vec<String> = Vec::new();
+    let mut overlay = Vec::new();
+    let mut body = String::from("Method (i) profiles at (a, v) = (1.2, 0.8), coloured by the energy density u (as in the paper's Fig. 1b); dots mark detachment points. Where the paper saw an additional detachment at e = ±10 in its FE shapes, method (i) finds (see the table) the contact set of the valid non-adhesive equilibrium.\n\n| e | topology | contacts | E |\n|---|---|---|---|\n");
+    let mut forces = String::from("Total wall force (norm; ≈ 0 for an equilibrium of a translation-invariant energy) and the smallest reactions (≥ 0: the wall only pushes) of every confined case above.\n\n| e | topology | total wall force | min reaction per area | min line force | status |\n|---|---|---|---|---|---|\n");
+    for e in es {
+        let s = confined(1.2, 0.8, e)?;
+        let _ = writeln!(
+            body,
+            "| {e} | {} | {} | {:.10} |",
+            s.topology.name(),
+            contacts_str(&s),
+            s.eval.energy
+        );
+        let _ = writeln!(
+            forces,
+            "| {e} | {} | {:.2e} | {} | {} | {} |",
+            s.topology.name(),
+            s.eval.wall_force_total,
+            s.eval
+                .contact_pressure_min
+                .map_or("—".into(), |x| format!("{x:.6}")),
+            s.eval
+                .line_force_min
+                .map_or("—".into(), |x| format!("{x:.6}")),
+            status_str(&s)
+        );
+        let name = format!("profile_e{}.png", e)
+            .replace('-', "m")
+            .replace('.', "_")
+            .replace("_png", ".png");
+        images.push((
+            name.clone(),
+            render_profile(&ProfileOptions {
+                samples: points(&s),
+                detachments: detachments(&s),
+                title: format!(
+                    "a=1.2 v=0.8 e={e} E={:.6} {}",
+                    s.eval.energy,
+                    s.topology.name()
+                ),
+                ..Default::default()
+            }),
+        ));
+        pics.push(format!("![e = {e}]({name})"));
+        overlay.push(OverlayProfile {
+            label: format!("e = {e}"),
+            samples: points(&s),
+            detachments: detachments(&s),
+        });
+    }
+    body.push('\n');
+    body.push_str(&pics.join(" "));
+    body.push('\n');
+    images.push((
+        "profiles_overlay.png".into(),
+        render_profiles_overlay(
+            &overlay,
+            &OverlayOptions {
+                title: "(a, v) = (1.2, 0.8): method (i) profiles".into(),
+                ..Default::default()
+            },
+        ),
+    ));
+    let secs = t0.elapsed().as_secs_f64();
+    Ok((
+        Section {
+            title: "The paper's Fig. 1: profiles at (1.2, 0.8)".into(),
+            body,
+            images,
+            seconds: secs,
+        },
+        Section {
+            title: "Force balance and reactions".into(),
+            body: forces,
+            images: vec![],
+            seconds: 0.0,
+        },
+    ))
+}
+
+fn criterion_medians(root: &Path) -> String {
+    let mut out = String::new();
+    let dir = root.join("target/criterion");
+    let Ok(groups) = std::fs::read_dir(&dir) else {
+        return "No criterion results found (run `cargo bench`).\n".into();
+    };
+    out.push_str("| benchmark | median |\n|---|---|\n");
+    let mut rows = Vec::new();
+    for g in groups.flatten() {
+        if let Ok(benches) = std::fs::read_dir(g.path()) {
+            for b in benches.flatten() {
+                let est = b.path().join("new/estimates.json");
+                if let Ok(txt) = std::fs::read_to_string(&est) {
+                    if let Ok(v) = serde_json::from_str::<serde_json::Value>(&txt) {
+                        if let Some(m) = v["median"]["point_estimate"].as_f64() {
+                            rows.push(format!(
+                                "| {}/{} | {:.4} ms |",
+                                g.file_name().to_string_lossy(),
+                                b.file_name().to_string_lossy(),
+                                m / 1e6
+                            ));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    rows.sort();
+    for r in rows {
+        out.push_str(&r);
+        out.push('\n');
+    }
+    out
+}
+
+/// UTC date and time from the system clock (no time-zone database needed).
+fn utc_now() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs() as i64)
+        .unwrap_or(0);
+    let days = secs.div_euclid(86400);
+    let rem = secs.rem_euclid(86400);
+    // civil from days (Howard Hinnant's algorithm)
+    let z = days + 719468;
+    let era = z.div_euclid(146097);
+    let doe = z - era * 146097;
+    let yoe = (doe - doe / 1460 + doe / 36524 - doe / 146096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + if m <= 2 { 1 } else { 0 };
+    format!(
+        "{y:04}-{m:02}-{d:02} {:02}:{:02} UTC",
+        rem / 3600,
+        (rem % 3600) / 60
+    )
+}
+
+fn git_commit() -> String {
+    std::process::Command::new("git")
+        .args(["rev-parse", "--short", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "unknown".into())
+}
+
+/// Runs the studies and returns them (no I/O).
+pub fn studies(opts: &ValidateOptions, mut progress: impl FnMut(&str)) -> Result<Vec<Section>> {
+    let q = opts.quick;
+    let mut out = Vec::new();
+    progress("method (i): integrator self-convergence");
+    out.push(study_tolerance(q)?);
+    progress("method (i): envelope identities");
+    out.push(study_envelope(q)?);
+    progress("method (i): free-vesicle branches");
+    out.push(study_free(q)?);
+    progress("method (i): single-cap model vs the non-adhesive equilibrium");
+    out.push(study_cap(q)?);
+    progress("method (i): Fig. 1 profiles and force balance");
+    let (f1, f9) = study_fig1(q)?;
+    out.push(f1);
+    out.push(f9);
+    Ok(out)
+}
+
+/// Runs the studies and writes `REPORT.md` and its pictures into `dir` (each file written
+/// atomically; the report last, so that it never refers to missing pictures).
+pub fn run(opts: &ValidateOptions, dir: &Path, progress: impl FnMut(&str)) -> Result<String> {
+    let t0 = Instant::now();
+    let secs = studies(opts, progress)?;
+    std::fs::create_dir_all(dir).map_err(|e| Error::Io {
+        path: dir.display().to_string(),
+        source: e,
+    })?;
+    let cmd = if opts.quick {
+        "flexovesicle validate --quick"
+    } else {
+        "flexovesicle validate"
+    };
+    let mut md = String::new();
+    let _ = writeln!(md, "# flexovesicle validation report\n\nGenerated {} at commit {} by `{cmd}` (every number below is computed by that run; reproduce with the same command). Energies in units of κ, lengths in container radii; conventions of DESIGN.md §1.\n", utc_now(), git_commit());
+    let mut timing = String::from("| study | wall time (s) |\n|---|---|\n");
+    for (i, s) in secs.iter().enumerate() {
+        let _ = writeln!(
+            md,
+            "## {}. {}\n\nReproduce: `{cmd}`\n\n{}",
+            i + 1,
+            s.title,
+            s.body
+        );
+        for (name, canvas) in &s.images {
+            let path = dir.join(name);
+            canvas.save_png(&path).map_err(|e| Error::Io {
+                path: path.display().to_string(),
+                source: e,
+            })?;
+            if !s.body.contains(name.as_str()) {
+                let _ = writeln!(md, "\n![{name}]({name})\n");
+            }
+        }
+        let _ = writeln!(timing, "| {} | {:.2} |", s.title, s.seconds);
+    }
+    let _ = writeln!(md, "## {}. Timing\n\nWall time of each study in this run (2-core machine, shared):\n\n{timing}\nTotal: {:.1} s.\n\nCriterion medians from the last `cargo bench` on this machine (`cargo bench`; noisy, shared machines — compare ratios within one run):\n\n{}", secs.len() + 1, t0.elapsed().as_secs_f64(), criterion_medians(Path::new(".")));
+    write_atomic(&dir.join("REPORT.md"), md.as_bytes())?;
+    Ok(md)
+}
