@@ -21,3 +21,6 @@ pub mod error;
 pub mod model;
 
 pub use error::{Error, Result};
+pub mod meshio;
+pub mod surface;
+pub mod terms;

@@ -1,0 +1,285 @@
+//! Limit-surface geometry at quadrature points (Cirak, Ortiz & Schröder 2000, §2).
+//!
+//! With `x(s¹, s²) = Σ_j N_j(s) x_j` over a face's stencil:
+//! tangents `a_α = ∂_α x`, second derivatives `a_αβ = ∂_α∂_β x`, normal
+//! `n = a₁ × a₂ / |a₁ × a₂|` (outward for counter-clockwise faces), metric `g_αβ = a_α·a_β`,
+//! area element `dA = |a₁ × a₂| ds¹ds²`, second fundamental form `b_αβ = a_αβ·n`,
+//! mean curvature `H = −½ g^{αβ} b_αβ` (H = +1/r on a sphere of radius r, DESIGN.md §1) and
+//! Gaussian curvature `K = det b / det g`.
+
+use super::loop_basis::{face_basis, SLOTS};
+use super::mesh::{cross, dot, Mesh};
+use super::quadrature::{adaptive_points, Rule};
+use crate::error::Result;
+use rayon::prelude::*;
+use std::fmt;
+
+/// The local jet of the limit surface at a point: `[x, a₁, a₂, a₁₁, a₁₂, a₂₂]`, each a
+/// 3-vector (the 18 variables every energy integrand depends on).
+pub type Jet = [[f64; 3]; SLOTS];
+
+/// Geometry of the limit surface at one point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PointGeometry {
+    /// Position x.
+    pub x: [f64; 3],
+    /// Tangents a₁, a₂.
+    pub a: [[f64; 3]; 2],
+    /// Second derivatives a₁₁, a₁₂, a₂₂.
+    pub aa: [[f64; 3]; 3],
+    /// Unit outward normal.
+    pub n: [f64; 3],
+    /// Metric g_αβ.
+    pub metric: [[f64; 2]; 2],
+    /// Area element |a₁ × a₂| (per unit parameter area).
+    pub jacobian: f64,
+    /// Mean curvature H = −½ g^{αβ}(a_αβ·n).
+    pub h: f64,
+    /// Gaussian curvature K = det(b)/det(g).
+    pub k: f64,
+}
+
+/// Geometry from a jet.
+pub fn point_geometry(jet: &Jet) -> PointGeometry {
+    let [x, a1, a2, a11, a12, a22] = *jet;
+    let c = cross(a1, a2);
+    let j = dot(c, c).sqrt();
+    let n = [c[0] / j, c[1] / j, c[2] / j];
+    let g11 = dot(a1, a1);
+    let g12 = dot(a1, a2);
+    let g22 = dot(a2, a2);
+    let det = g11 * g22 - g12 * g12;
+    let (b11, b12, b22) = (dot(a11, n), dot(a12, n), dot(a22, n));
+    let h = -0.5 * (g22 * b11 - 2.0 * g12 * b12 + g11 * b22) / det;
+    let k = (b11 * b22 - b12 * b12) / det;
+    PointGeometry {
+        x,
+        a: [a1, a2],
+        aa: [a11, a12, a22],
+        n,
+        metric: [[g11, g12], [g12, g22]],
+        jacobian: j,
+        h,
+        k,
+    }
+}
+
+/// Something worth knowing about an input mesh that does not stop the computation.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub enum Warning {
+    /// A vertex of valence 3 or ≥ 7: the curvature of the Loop limit surface is unbounded
+    /// there (adaptive quadrature is used around it).
+    SingularCurvature {
+        /// The vertex.
+        vertex: usize,
+        /// Its valence.
+        valence: usize,
+    },
+}
+
+impl fmt::Display for Warning {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Warning::SingularCurvature { vertex, valence } => write!(
+                f,
+                "vertex {vertex} has valence {valence}: the limit surface's curvature is unbounded there (adaptive quadrature used)"
+            ),
+        }
+    }
+}
+
+/// Quadrature settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct QuadratureSpec {
+    /// Rule applied on every face (or sub-triangle). Default: [`Rule::strang_fix6`].
+    pub rule: Rule,
+    /// Levels of geometric refinement towards vertices of valence 3 or ≥ 7. Default 6.
+    pub adaptive_depth: usize,
+}
+
+impl Default for QuadratureSpec {
+    fn default() -> Self {
+        QuadratureSpec {
+            rule: Rule::strang_fix6(),
+            adaptive_depth: 6,
+        }
+    }
+}
+
+/// Basis values of a face (or of all regular faces) at its quadrature points.
+#[derive(Debug, Clone)]
+pub struct BasisTable {
+    /// Stencil size n.
+    pub n: usize,
+    /// Quadrature weights (parameter measure; multiply by |a₁ × a₂|), `#Q`.
+    pub weights: Vec<f64>,
+    /// `values[(q · SLOTS + slot) · n + j]`.
+    pub values: Vec<f64>,
+}
+
+/// The discretised limit surface of a control mesh: per face its stencil and the basis
+/// functions at its quadrature points. Depends on connectivity only; build once per mesh.
+#[derive(Debug, Clone)]
+pub struct Discretization {
+    n_vertices: usize,
+    offsets: Vec<usize>,
+    stencils: Vec<usize>,
+    face_table: Vec<usize>,
+    tables: Vec<BasisTable>,
+    warnings: Vec<Warning>,
+}
+
+impl Discretization {
+    /// Precomputes the stencils and basis tables of `mesh` for the quadrature `spec`.
+    pub fn new(mesh: &Mesh, spec: &QuadratureSpec) -> Result<Discretization> {
+        let singular_v: Vec<bool> = (0..mesh.n_vertices())
+            .map(|v| {
+                let k = mesh.valence(v);
+                k == 3 || k >= 7
+            })
+            .collect();
+        let warnings = (0..mesh.n_vertices())
+            .filter(|&v| singular_v[v])
+            .map(|v| Warning::SingularCurvature {
+                vertex: v,
+                valence: mesh.valence(v),
+            })
+            .collect();
+        let regular = {
+            let mut values = Vec::new();
+            for p in &spec.rule.points {
+                let b = super::loop_basis::box_spline_eval(p[0], p[1]);
+                for row in &b {
+                    values.extend_from_slice(row);
+                }
+            }
+            BasisTable {
+                n: 12,
+                weights: spec.rule.weights.clone(),
+                values,
+            }
+        };
+        let per_face: Vec<Result<(Vec<usize>, Option<BasisTable>)>> = (0..mesh.n_faces())
+            .into_par_iter()
+            .map(|f| {
+                if let Some(st) = super::loop_basis::regular_stencil(mesh, f) {
+                    return Ok((st.to_vec(), None));
+                }
+                let fv = mesh.faces()[f];
+                let sing = [singular_v[fv[0]], singular_v[fv[1]], singular_v[fv[2]]];
+                let (pts, ws) = adaptive_points(&spec.rule, sing, spec.adaptive_depth);
+                let fb = face_basis(mesh, f, &pts)?;
+                let n = fb.stencil.len();
+                Ok((
+                    fb.stencil,
+                    Some(BasisTable {
+                        n,
+                        weights: ws,
+                        values: fb.values,
+                    }),
+                ))
+            })
+            .collect();
+        let mut offsets = vec![0];
+        let mut stencils = Vec::new();
+        let mut face_table = Vec::with_capacity(mesh.n_faces());
+        let mut tables = vec![regular];
+        for r in per_face {
+            let (st, table) = r?;
+            stencils.extend_from_slice(&st);
+            offsets.push(stencils.len());
+            match table {
+                None => face_table.push(0),
+                Some(t) => {
+                    face_table.push(tables.len());
+                    tables.push(t);
+                }
+            }
+        }
+        Ok(Discretization {
+            n_vertices: mesh.n_vertices(),
+            offsets,
+            stencils,
+            face_table,
+            tables,
+            warnings,
+        })
+    }
+
+    /// Number of control vertices.
+    pub fn n_vertices(&self) -> usize {
+        self.n_vertices
+    }
+
+    /// Number of faces.
+    pub fn n_faces(&self) -> usize {
+        self.face_table.len()
+    }
+
+    /// Stencil (global control-vertex indices) of face `f`.
+    pub fn stencil(&self, f: usize) -> &[usize] {
+        &self.stencils[self.offsets[f]..self.offsets[f + 1]]
+    }
+
+    /// Basis table of face `f`.
+    pub fn table(&self, f: usize) -> &BasisTable {
+        &self.tables[self.face_table[f]]
+    }
+
+    /// Warnings about the mesh (vertices of valence 3 or ≥ 7).
+    pub fn warnings(&self) -> &[Warning] {
+        &self.warnings
+    }
+
+    /// Gathers the stencil positions of face `f` (`n × 3`).
+    pub fn gather(&self, f: usize, positions: &[[f64; 3]], out: &mut Vec<[f64; 3]>) {
+        out.clear();
+        out.extend(self.stencil(f).iter().map(|&v| positions[v]));
+    }
+
+    /// Jets at the quadrature points of face `f`, with their weights:
+    /// calls `visit(q, weight, basis rows [slot][n], &jet)` for every point.
+    pub fn for_each_point(
+        &self,
+        f: usize,
+        local: &[[f64; 3]],
+        mut visit: impl FnMut(usize, f64, &[f64], &Jet),
+    ) {
+        let t = self.table(f);
+        let n = t.n;
+        for (q, &w) in t.weights.iter().enumerate() {
+            let rows = &t.values[q * SLOTS * n..(q + 1) * SLOTS * n];
+            let jet = jet_from(rows, n, local);
+            visit(q, w, rows, &jet);
+        }
+    }
+
+    /// Geometry at every quadrature point: `(face, weight, geometry)` in face order.
+    pub fn point_geometries(&self, positions: &[[f64; 3]]) -> Vec<(usize, f64, PointGeometry)> {
+        let mut out = Vec::new();
+        let mut local = Vec::new();
+        for f in 0..self.n_faces() {
+            self.gather(f, positions, &mut local);
+            self.for_each_point(f, &local, |_, w, _, jet| out.push((f, w, point_geometry(jet))));
+        }
+        out
+    }
+}
+
+/// Jet from basis rows (`SLOTS × n`) and stencil positions (`n × 3`).
+#[inline]
+pub fn jet_from(rows: &[f64], n: usize, local: &[[f64; 3]]) -> Jet {
+    let mut jet = [[0.0; 3]; SLOTS];
+    for (q, jq) in jet.iter_mut().enumerate() {
+        let r = &rows[q * n..(q + 1) * n];
+        let (mut a, mut b, mut c) = (0.0, 0.0, 0.0);
+        for (j, &nj) in r.iter().enumerate() {
+            let p = local[j];
+            a += nj * p[0];
+            b += nj * p[1];
+            c += nj * p[2];
+        }
+        *jq = [a, b, c];
+    }
+    jet
+}

@@ -1,0 +1,22 @@
+//! Loop subdivision surfaces: connectivity, basis functions, quadrature and limit-surface
+//! geometry (DESIGN.md §3, layer 2). Nothing here knows about energies.
+//!
+//! References: C. Loop, *Smooth subdivision surfaces based on triangles* (1987);
+//! J. Stam, *Evaluation of Loop subdivision surfaces* (1998); F. Cirak, M. Ortiz &
+//! P. Schröder, *Subdivision surfaces: a new paradigm for thin-shell finite-element
+//! analysis*, IJNME 47 (2000).
+
+pub mod geometry;
+pub mod icosphere;
+pub mod loop_basis;
+pub mod mesh;
+pub mod quadrature;
+
+pub use geometry::{point_geometry, Discretization, Jet, PointGeometry, QuadratureSpec, Warning};
+pub use icosphere::icosphere;
+pub use loop_basis::{
+    face_basis, fit_limit_positions, limit_normals, limit_position_matrix,
+    limit_position_stencil, limit_position_weights, limit_positions,
+};
+pub use mesh::Mesh;
+pub use quadrature::Rule;
