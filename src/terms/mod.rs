@@ -1,1 +1,97 @@
-//! Energy terms.
+//! Energy terms (DESIGN.md §3, layer 3): one file per term, one generic assembly.
+//!
+//! Every term is an integral over the limit surface of a pointwise integrand of the local
+//! jet `q = (x, a₁, a₂, a₁₁, a₁₂, a₂₂)` (18 variables, see [`dual`]):
+//! `E = Σ_faces Σ_quad w_q W(q(s_q))`, where `W` includes the area element `|a₁ × a₂|`.
+//! Since `q = Σ_j N_j(s) x_j` is linear in the face's stencil control points `x_j`, the
+//! stencil gradient and Hessian follow exactly from the integrand's by the chain rule
+//! (`∂E/∂x_j = Σ_slot N_{j,slot} ∂W/∂q_slot`, `∂²E/∂x_i∂x_j = Σ N_{i,s} N_{j,t} ∂²W/∂q_s∂q_t`).
+//! The integrand derivatives are exact (hand-derived invariants + product and chain rules).
+
+pub mod area;
+pub mod assembly;
+pub mod bending;
+pub mod dual;
+pub mod flexo;
+pub mod score;
+pub mod volume;
+
+pub use area::Area;
+pub use assembly::{
+    energy, energy_gradient, hessian, hessian_vector_product, local, HessianPattern, Local, Order,
+};
+pub use bending::Bending;
+pub use dual::{Dual, D1, D2};
+pub use flexo::Flexo;
+pub use score::{score_mesh, score_mesh_with, EnergyReport};
+pub use volume::Volume;
+
+use crate::surface::Jet;
+
+/// An energy term: the integrand `W(q)` per unit parameter area (area element included),
+/// with value, gradient and Hessian in the 18 jet variables.
+pub trait Term: Sync + Send {
+    /// Name used in reports.
+    fn name(&self) -> &'static str;
+    /// `W(q)`.
+    fn value(&self, jet: &Jet) -> f64;
+    /// `W(q)` and `∂W/∂q`.
+    fn d1(&self, jet: &Jet) -> D1;
+    /// `W(q)`, `∂W/∂q` and `∂²W/∂q²`.
+    fn d2(&self, jet: &Jet) -> D2;
+}
+
+/// Implements [`Term`] for a type with a generic method `fn integrand<T: Dual>(&self, &Jet) -> T`.
+macro_rules! impl_term {
+    ($t:ty, $name:expr) => {
+        impl $crate::terms::Term for $t {
+            fn name(&self) -> &'static str {
+                $name
+            }
+            fn value(&self, jet: &$crate::surface::Jet) -> f64 {
+                self.integrand::<f64>(jet)
+            }
+            fn d1(&self, jet: &$crate::surface::Jet) -> $crate::terms::D1 {
+                self.integrand::<$crate::terms::D1>(jet)
+            }
+            fn d2(&self, jet: &$crate::surface::Jet) -> $crate::terms::D2 {
+                self.integrand::<$crate::terms::D2>(jet)
+            }
+        }
+    };
+}
+pub(crate) use impl_term;
+
+/// A term multiplied by a constant: `c · E_term` (for multipliers and penalties).
+pub struct Scaled<'a> {
+    /// The term.
+    pub term: &'a dyn Term,
+    /// The factor c.
+    pub factor: f64,
+}
+
+impl Term for Scaled<'_> {
+    fn name(&self) -> &'static str {
+        self.term.name()
+    }
+    fn value(&self, jet: &Jet) -> f64 {
+        self.factor * self.term.value(jet)
+    }
+    fn d1(&self, jet: &Jet) -> D1 {
+        let d = self.term.d1(jet);
+        d.compose(self.factor * d.v, self.factor, 0.0)
+    }
+    fn d2(&self, jet: &Jet) -> D2 {
+        let d = self.term.d2(jet);
+        d.compose(self.factor * d.v, self.factor, 0.0)
+    }
+}
+
+/// `s = |a₁ × a₂|² = g₁₁g₂₂ − g₁₂²` (Lagrange's identity), and `(g₁₁, g₁₂, g₂₂)`.
+pub(crate) fn metric_det<T: Dual>(jet: &Jet) -> (T, T, T, T) {
+    let g11 = T::dot(jet, 1, 1);
+    let g12 = T::dot(jet, 1, 2);
+    let g22 = T::dot(jet, 2, 2);
+    let s = g11.mul(&g22).lin(1.0, &g12.mul(&g12), -1.0);
+    (s, g11, g12, g22)
+}
