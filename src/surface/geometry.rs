@@ -93,15 +93,21 @@ impl fmt::Display for Warning {
 pub struct QuadratureSpec {
     /// Rule applied on every face (or sub-triangle). Default: [`Rule::strang_fix6`].
     pub rule: Rule,
-    /// Levels of geometric refinement towards vertices of valence 3 or ≥ 7. Default 6.
-    pub adaptive_depth: usize,
+    /// Levels of geometric refinement towards vertices of valence 4 and 5, where the limit
+    /// surface is smooth but its parameterisation is not polynomial (the area element behaves
+    /// like a power `r^α`, α ≠ 0, of the distance to the vertex). Default 4.
+    pub extraordinary_depth: usize,
+    /// Levels of geometric refinement towards vertices of valence 3 or ≥ 7 (unbounded
+    /// curvature). Default 8.
+    pub singular_depth: usize,
 }
 
 impl Default for QuadratureSpec {
     fn default() -> Self {
         QuadratureSpec {
             rule: Rule::strang_fix6(),
-            adaptive_depth: 6,
+            extraordinary_depth: 4,
+            singular_depth: 8,
         }
     }
 }
@@ -166,8 +172,13 @@ impl Discretization {
                     return Ok((st.to_vec(), None));
                 }
                 let fv = mesh.faces()[f];
-                let sing = [singular_v[fv[0]], singular_v[fv[1]], singular_v[fv[2]]];
-                let (pts, ws) = adaptive_points(&spec.rule, sing, spec.adaptive_depth);
+                let depth = |v: usize| match mesh.valence(v) {
+                    6 => 0,
+                    _ if singular_v[v] => spec.singular_depth,
+                    _ => spec.extraordinary_depth,
+                };
+                let (pts, ws) =
+                    adaptive_points(&spec.rule, [depth(fv[0]), depth(fv[1]), depth(fv[2])]);
                 let fb = face_basis(mesh, f, &pts)?;
                 let n = fb.stencil.len();
                 Ok((

@@ -179,6 +179,55 @@ pub fn fit_limit_positions(mesh: &Mesh, targets: &[[f64; 3]]) -> Result<Vec<[f64
     ))
 }
 
+/// One step of Loop subdivision of a whole control mesh (Loop 1987): the result has the
+/// same limit surface, `#V + #E` vertices and `4#F` faces. Old vertices keep their indices;
+/// face `f` becomes faces `4f..4f+4` (corners 0, 1, 2, centre).
+pub fn loop_subdivide(mesh: &Mesh, positions: &[[f64; 3]]) -> Result<(Mesh, Vec<[f64; 3]>)> {
+    let mut pos: Vec<[f64; 3]> = (0..mesh.n_vertices())
+        .map(|v| {
+            let ring = mesh.ring(v);
+            let beta = loop_beta(ring.len());
+            let c = 1.0 - ring.len() as f64 * beta;
+            let mut p = [0.0; 3];
+            for d in 0..3 {
+                p[d] = c * positions[v][d] + beta * ring.iter().map(|&w| positions[w][d]).sum::<f64>();
+            }
+            p
+        })
+        .collect();
+    let mut mid: HashMap<(usize, usize), usize> = HashMap::new();
+    let mut faces = Vec::with_capacity(4 * mesh.n_faces());
+    for f in mesh.faces() {
+        let mut m = [0usize; 3];
+        for e in 0..3 {
+            let (a, b) = (f[e], f[(e + 1) % 3]);
+            let k = if a < b { (a, b) } else { (b, a) };
+            m[e] = *mid.entry(k).or_insert_with(|| {
+                let c = mesh.face_of_edge(a, b).map(|fi| third(mesh.faces()[fi], a, b));
+                let d = mesh.face_of_edge(b, a).map(|fi| third(mesh.faces()[fi], a, b));
+                let (c, d) = (c.unwrap_or(a), d.unwrap_or(b));
+                let mut p = [0.0; 3];
+                for k in 0..3 {
+                    p[k] = 0.375 * (positions[a][k] + positions[b][k])
+                        + 0.125 * (positions[c][k] + positions[d][k]);
+                }
+                pos.push(p);
+                pos.len() - 1
+            });
+        }
+        faces.push([f[0], m[0], m[2]]);
+        faces.push([m[0], f[1], m[1]]);
+        faces.push([m[2], m[1], f[2]]);
+        faces.push([m[1], m[2], m[0]]);
+    }
+    let fine = Mesh::new(pos.len(), faces)?;
+    Ok((fine, pos))
+}
+
+fn third(f: [usize; 3], a: usize, b: usize) -> usize {
+    f.iter().copied().find(|&x| x != a && x != b).unwrap_or(a)
+}
+
 // ---------------------------------------------------------------------------------------
 // Box spline.
 
@@ -511,6 +560,69 @@ impl LocalMesh {
     }
 }
 
+/// Evaluates the points `(index, s¹, s², derivative factor)` lying in face `t` of the local
+/// patch `lm`: box spline if the face is regular and exact, else one subdivision step and
+/// recursion into the children (points sharing a child share its subdivision).
+fn descend(
+    lm: &LocalMesh,
+    t: usize,
+    pts: Vec<(usize, f64, f64, f64)>,
+    level: usize,
+    n: usize,
+    f: usize,
+    values: &mut [f64],
+) -> Result<()> {
+    let st = regular_stencil_with(lm.faces[t], |v, s| lm.ring_from(v, Some(s)));
+    if let Some(st) = st.filter(|st| st.iter().all(|&x| lm.exact[x])) {
+        for &(pi, s1, s2, f1) in &pts {
+            let b = box_spline_eval(s1, s2);
+            let fac = [1.0, f1, f1, f1 * f1, f1 * f1, f1 * f1];
+            for q in 0..SLOTS {
+                let out = &mut values[(pi * SLOTS + q) * n..(pi * SLOTS + q + 1) * n];
+                for (j, &x) in st.iter().enumerate() {
+                    let c = b[q][j] * fac[q];
+                    for (k, wk) in lm.w[x].iter().enumerate() {
+                        if k < n {
+                            out[k] += c * wk;
+                        } else if wk.abs() > 1e-12 {
+                            return Err(Error::Mesh(format!(
+                                "internal: face {f} depends on a control point outside its one-ring"
+                            )));
+                        }
+                    }
+                }
+            }
+        }
+        return Ok(());
+    }
+    if level >= MAX_SUBDIVISION_DEPTH {
+        let (_, s1, s2, _) = pts[0];
+        return Err(Error::Mesh(format!(
+            "face {f}: point near ({s1}, {s2}) of a sub-patch lies at an extraordinary vertex; the limit surface is evaluated at interior points only"
+        )));
+    }
+    let (fine, ch) = lm.subdivide();
+    let mut groups: [Vec<(usize, f64, f64, f64)>; 4] = Default::default();
+    for (pi, s1, s2, f1) in pts {
+        if s1 + s2 <= 0.5 {
+            groups[0].push((pi, 2.0 * s1, 2.0 * s2, 2.0 * f1));
+        } else if s1 >= 0.5 {
+            groups[1].push((pi, 2.0 * s1 - 1.0, 2.0 * s2, 2.0 * f1));
+        } else if s2 >= 0.5 {
+            groups[2].push((pi, 2.0 * s1, 2.0 * s2 - 1.0, 2.0 * f1));
+        } else {
+            groups[3].push((pi, 1.0 - 2.0 * s1, 1.0 - 2.0 * s2, -2.0 * f1));
+        }
+    }
+    for (c, g) in groups.into_iter().enumerate() {
+        if !g.is_empty() {
+            let (cropped, nt) = fine.crop(ch[t][c]);
+            descend(&cropped, nt, g, level + 1, n, f, values)?;
+        }
+    }
+    Ok(())
+}
+
 /// Basis functions of one face of a control mesh at given parameter points.
 #[derive(Debug, Clone)]
 pub struct FaceBasis {
@@ -528,7 +640,17 @@ pub const MAX_SUBDIVISION_DEPTH: usize = 48;
 /// Exact basis functions (and derivatives) of face `f` at `points` (`#P × 2` parameters
 /// `(s¹, s²)` in the unit triangle; interior points, or any point of a regular face).
 pub fn face_basis(mesh: &Mesh, f: usize, points: &[[f64; 2]]) -> Result<FaceBasis> {
-    if let Some(st) = regular_stencil(mesh, f) {
+    face_basis_impl(mesh, f, points, false)
+}
+
+/// [`face_basis`] always by the subdivide-until-regular path, even on regular faces (a
+/// reference for tests: it must reproduce the box spline there).
+pub fn face_basis_by_subdivision(mesh: &Mesh, f: usize, points: &[[f64; 2]]) -> Result<FaceBasis> {
+    face_basis_impl(mesh, f, points, true)
+}
+
+fn face_basis_impl(mesh: &Mesh, f: usize, points: &[[f64; 2]], force: bool) -> Result<FaceBasis> {
+    if let Some(st) = regular_stencil(mesh, f).filter(|_| !force) {
         let mut values = Vec::with_capacity(points.len() * SLOTS * 12);
         for p in points {
             let b = box_spline_eval(p[0], p[1]);
@@ -599,59 +721,12 @@ pub fn face_basis(mesh: &Mesh, f: usize, points: &[[f64; 2]]) -> Result<FaceBasi
     lm.build();
     let n = stencil.len();
     let mut values = vec![0.0; points.len() * SLOTS * n];
-    for (pi, p) in points.iter().enumerate() {
-        let mut lmc = lm.clone();
-        let mut t = t0;
-        let (mut s1, mut s2) = (p[0], p[1]);
-        let mut f1 = 1.0;
-        let mut done = false;
-        for _ in 0..=MAX_SUBDIVISION_DEPTH {
-            let st = regular_stencil_with(lmc.faces[t], |v, s| lmc.ring_from(v, Some(s)));
-            if let Some(st) = st.filter(|st| st.iter().all(|&x| lmc.exact[x])) {
-                let b = box_spline_eval(s1, s2);
-                let fac = [1.0, f1, f1, f1 * f1, f1 * f1, f1 * f1];
-                for q in 0..SLOTS {
-                    let out = &mut values[(pi * SLOTS + q) * n..(pi * SLOTS + q + 1) * n];
-                    for (j, &x) in st.iter().enumerate() {
-                        let c = b[q][j] * fac[q];
-                        for (k, wk) in lmc.w[x].iter().enumerate() {
-                            if k < n {
-                                out[k] += c * wk;
-                            } else if wk.abs() > 1e-12 {
-                                return Err(Error::Mesh(format!(
-                                    "internal: face {f} depends on a control point outside its one-ring"
-                                )));
-                            }
-                        }
-                    }
-                }
-                done = true;
-                break;
-            }
-            let (fine, ch) = lmc.subdivide();
-            let (c, ns1, ns2, sg) = if s1 + s2 <= 0.5 {
-                (0, 2.0 * s1, 2.0 * s2, 1.0)
-            } else if s1 >= 0.5 {
-                (1, 2.0 * s1 - 1.0, 2.0 * s2, 1.0)
-            } else if s2 >= 0.5 {
-                (2, 2.0 * s1, 2.0 * s2 - 1.0, 1.0)
-            } else {
-                (3, 1.0 - 2.0 * s1, 1.0 - 2.0 * s2, -1.0)
-            };
-            s1 = ns1;
-            s2 = ns2;
-            f1 *= 2.0 * sg;
-            let (cropped, nt) = fine.crop(ch[t][c]);
-            lmc = cropped;
-            t = nt;
-        }
-        if !done {
-            return Err(Error::Mesh(format!(
-                "face {f}: point ({}, {}) lies at an extraordinary vertex; the limit surface is evaluated at interior points only",
-                p[0], p[1]
-            )));
-        }
-    }
+    let pts: Vec<(usize, f64, f64, f64)> = points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| (i, p[0], p[1], 1.0))
+        .collect();
+    descend(&lm, t0, pts, 0, n, f, &mut values)?;
     Ok(FaceBasis { stencil, values })
 }
 

@@ -15,7 +15,7 @@ pub mod quadrature;
 pub use geometry::{point_geometry, Discretization, Jet, PointGeometry, QuadratureSpec, Warning};
 pub use icosphere::icosphere;
 pub use loop_basis::{
-    face_basis, fit_limit_positions, limit_normals, limit_position_matrix,
+    face_basis, face_basis_by_subdivision, fit_limit_positions, loop_subdivide, limit_normals, limit_position_matrix,
     limit_position_stencil, limit_position_weights, limit_positions,
 };
 pub use mesh::Mesh;

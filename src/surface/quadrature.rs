@@ -107,27 +107,26 @@ pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
     (x, w)
 }
 
-/// Quadrature points and weights on the unit triangle refined towards the corners flagged
-/// in `singular` (`[corner 0, corner 1, corner 2]`) for `depth` levels: `(points, weights)`.
-/// With no flagged corner this is `rule` itself.
-pub fn adaptive_points(rule: &Rule, singular: [bool; 3], depth: usize) -> (Vec<[f64; 2]>, Vec<f64>) {
+/// Quadrature points and weights on the unit triangle refined geometrically towards its
+/// corners: `depth[c]` levels towards corner c (0 = no refinement): `(points, weights)`.
+/// With all depths 0 this is `rule` itself.
+pub fn adaptive_points(rule: &Rule, depth: [usize; 3]) -> (Vec<[f64; 2]>, Vec<f64>) {
     let mut pts = Vec::new();
     let mut ws = Vec::new();
     let tri = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]];
-    refine(rule, tri, singular, depth, 1.0, &mut pts, &mut ws);
+    refine(rule, tri, depth, 1.0, &mut pts, &mut ws);
     (pts, ws)
 }
 
 fn refine(
     rule: &Rule,
     tri: [[f64; 2]; 3],
-    singular: [bool; 3],
-    depth: usize,
+    depth: [usize; 3],
     scale: f64,
     pts: &mut Vec<[f64; 2]>,
     ws: &mut Vec<f64>,
 ) {
-    if depth == 0 || !singular.iter().any(|&s| s) {
+    if depth == [0; 3] {
         for (p, &w) in rule.points.iter().zip(&rule.weights) {
             let (a, b) = (p[0], p[1]);
             let c = 1.0 - a - b;
@@ -147,8 +146,9 @@ fn refine(
     };
     let (m01, m12, m20) = (mid(0, 1), mid(1, 2), mid(2, 0));
     let s = scale * 0.25;
-    refine(rule, [tri[0], m01, m20], [singular[0], false, false], depth - 1, s, pts, ws);
-    refine(rule, [m01, tri[1], m12], [false, singular[1], false], depth - 1, s, pts, ws);
-    refine(rule, [m20, m12, tri[2]], [false, false, singular[2]], depth - 1, s, pts, ws);
-    refine(rule, [m12, m20, m01], [false; 3], depth - 1, s, pts, ws);
+    let dec = |d: usize| d.saturating_sub(1);
+    refine(rule, [tri[0], m01, m20], [dec(depth[0]), 0, 0], s, pts, ws);
+    refine(rule, [m01, tri[1], m12], [0, dec(depth[1]), 0], s, pts, ws);
+    refine(rule, [m20, m12, tri[2]], [0, 0, dec(depth[2])], s, pts, ws);
+    refine(rule, [m12, m20, m01], [0; 3], s, pts, ws);
 }

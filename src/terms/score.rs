@@ -85,7 +85,8 @@ pub fn score_mesh_with(
         mesh,
         &QuadratureSpec {
             rule: Rule::collapsed_gauss(5),
-            adaptive_depth: 0,
+            extraordinary_depth: 0,
+            singular_depth: 0,
         },
     )?;
     let mut max_r: f64 = limit_positions(mesh, positions)
