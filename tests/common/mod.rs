@@ -1,0 +1,46 @@
+#![allow(dead_code)]
+//! Shared helpers for the integration tests.
+
+use flexovesicle::surface::{icosphere, Mesh};
+
+/// Deterministic xorshift generator (uniform in [−1, 1)).
+pub struct Rng(pub u64);
+impl Rng {
+    pub fn next(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    }
+}
+
+/// Icosphere of `level` with every vertex moved by a random vector of size ≤ `amp`·h,
+/// h ≈ the edge length.
+pub fn perturbed(level: usize, amp: f64, seed: u64) -> (Mesh, Vec<[f64; 3]>) {
+    let (mesh, mut pos) = icosphere(level).unwrap();
+    let h = 1.1 / 2f64.powi(level as i32);
+    let mut r = Rng(seed);
+    for p in pos.iter_mut() {
+        for c in p.iter_mut() {
+            *c += amp * h * r.next();
+        }
+    }
+    (mesh, pos)
+}
+
+/// Least-squares slope of log(y) against log(x).
+pub fn slope(x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len() as f64;
+    let lx: Vec<f64> = x.iter().map(|v| v.ln()).collect();
+    let ly: Vec<f64> = y.iter().map(|v| v.ln()).collect();
+    let mx = lx.iter().sum::<f64>() / n;
+    let my = ly.iter().sum::<f64>() / n;
+    let sxy: f64 = lx.iter().zip(&ly).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = lx.iter().map(|a| (a - mx) * (a - mx)).sum();
+    sxy / sxx
+}
+
+/// Observed order between successive levels (h halves): log2(err_L / err_{L+1}).
+pub fn orders(err: &[f64]) -> Vec<f64> {
+    err.windows(2).map(|w| (w[0].abs() / w[1].abs()).log2()).collect()
+}
