@@ -268,12 +268,21 @@ impl Discretization {
     /// Geometry at every quadrature point: `(face, weight, geometry)` in face order.
     pub fn point_geometries(&self, positions: &[[f64; 3]]) -> Vec<(usize, f64, PointGeometry)> {
         let mut out = Vec::new();
+        self.for_each_geometry(positions, |f, w, g| out.push((f, w, *g)));
+        out
+    }
+
+    /// Calls `visit(face, weight, geometry)` at every quadrature point, in face order.
+    pub fn for_each_geometry(
+        &self,
+        positions: &[[f64; 3]],
+        mut visit: impl FnMut(usize, f64, &PointGeometry),
+    ) {
         let mut local = Vec::new();
         for f in 0..self.n_faces() {
             self.gather(f, positions, &mut local);
-            self.for_each_point(f, &local, |_, w, _, jet| out.push((f, w, point_geometry(jet))));
+            self.for_each_point(f, &local, |_, w, _, jet| visit(f, w, &point_geometry(jet)));
         }
-        out
     }
 }
 

@@ -98,3 +98,28 @@ pub fn icosphere(level: usize) -> Result<(Mesh, Vec<[f64; 3]>)> {
     let mesh = Mesh::new(pos.len(), faces)?;
     Ok((mesh, pos))
 }
+
+/// A control mesh with icosphere connectivity at `level` (≥ 1) whose Loop limit surface
+/// passes through the unit sphere at every vertex, with a *smooth* vertex distribution:
+/// start from the fitted level-1 icosphere, then repeatedly Loop-subdivide, project the new
+/// limit points radially onto the sphere and refit the control points
+/// ([`super::fit_limit_positions`]). Icospheres built by midpoint projection have a kinked
+/// parameterisation along the 30 icosahedron edges, which limits the bending energy's
+/// convergence to O(h); these meshes converge at O(h²) or better (tests/convergence.rs).
+pub fn refined_sphere(level: usize) -> Result<(Mesh, Vec<[f64; 3]>)> {
+    let (mut mesh, p) = icosphere(level.clamp(1, 1))?;
+    if level > MAX_LEVEL {
+        return icosphere(level);
+    }
+    let mut x = super::fit_limit_positions(&mesh, &p)?;
+    for _ in 1..level.max(1) {
+        let (m2, x2) = super::loop_subdivide(&mesh, &x)?;
+        let targets: Vec<[f64; 3]> = super::limit_positions(&m2, &x2)
+            .into_iter()
+            .map(normalize)
+            .collect();
+        x = super::fit_limit_positions(&m2, &targets)?;
+        mesh = m2;
+    }
+    Ok((mesh, x))
+}

@@ -13,7 +13,7 @@ pub mod mesh;
 pub mod quadrature;
 
 pub use geometry::{point_geometry, Discretization, Jet, PointGeometry, QuadratureSpec, Warning};
-pub use icosphere::icosphere;
+pub use icosphere::{icosphere, refined_sphere};
 pub use loop_basis::{
     face_basis, face_basis_by_subdivision, fit_limit_positions, loop_subdivide, limit_normals, limit_position_matrix,
     limit_position_stencil, limit_position_weights, limit_positions,

@@ -76,11 +76,8 @@ pub fn score_mesh_with(
     let volume_abs = one(&Volume)?;
     let bending = one(&Bending)?;
     let flexo = one(&flexo_t)?;
-    let gauss: f64 = disc
-        .point_geometries(positions)
-        .iter()
-        .map(|(_, w, g)| w * g.jacobian * g.k)
-        .sum();
+    let mut gauss = 0.0;
+    disc.for_each_geometry(positions, |_, w, g| gauss += w * g.jacobian * g.k);
     let sampling = Discretization::new(
         mesh,
         &QuadratureSpec {
@@ -93,9 +90,7 @@ pub fn score_mesh_with(
         .iter()
         .map(|p| dot(*p, *p))
         .fold(0.0, f64::max);
-    for (_, _, g) in sampling.point_geometries(positions) {
-        max_r = max_r.max(dot(g.x, g.x));
-    }
+    sampling.for_each_geometry(positions, |_, _, g| max_r = max_r.max(dot(g.x, g.x)));
     Ok(EnergyReport {
         area: area_abs / (4.0 * PI),
         volume: volume_abs / (4.0 * PI / 3.0),
