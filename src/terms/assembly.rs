@@ -35,6 +35,13 @@ pub struct Local {
     pub hess: Vec<f64>,
 }
 
+/// Reusable per-thread buffers.
+#[derive(Debug, Default)]
+struct Scratch {
+    pts: Vec<[f64; 3]>,
+    m: Vec<f64>,
+}
+
 /// The contribution of face `f` of `terms` (summed) on its stencil.
 pub fn local(
     disc: &Discretization,
@@ -43,47 +50,54 @@ pub fn local(
     terms: &[&dyn Term],
     order: Order,
 ) -> Local {
-    let st = disc.stencil(f);
-    let n = st.len();
-    let m = 3 * n;
-    let pts: Vec<[f64; 3]> = st.iter().map(|&v| positions[v]).collect();
-    let mut out = Local {
-        value: 0.0,
-        grad: if order >= Order::Gradient {
-            vec![0.0; m]
-        } else {
-            Vec::new()
-        },
-        hess: if order == Order::Hessian {
-            vec![0.0; m * m]
-        } else {
-            Vec::new()
-        },
-    };
-    let mut tbuf = vec![0.0; NV * m];
+    let m = 3 * disc.stencil(f).len();
+    let mut grad = if order >= Order::Gradient { vec![0.0; m] } else { Vec::new() };
+    let mut hess = if order == Order::Hessian { vec![0.0; m * m] } else { Vec::new() };
+    let mut sc = Scratch::default();
+    let value = local_into(disc, f, positions, terms, order, &mut sc, &mut grad, &mut hess);
+    Local { value, grad, hess }
+}
+
+/// As [`local`], adding into caller buffers (`grad`: 3n, `hess`: 3n × 3n, zeroed by the
+/// caller); returns the value.
+#[allow(clippy::too_many_arguments)]
+fn local_into(
+    disc: &Discretization,
+    f: usize,
+    positions: &[[f64; 3]],
+    terms: &[&dyn Term],
+    order: Order,
+    sc: &mut Scratch,
+    grad: &mut [f64],
+    hess: &mut [f64],
+) -> f64 {
+    let n = disc.stencil(f).len();
+    disc.gather(f, positions, &mut sc.pts);
+    let pts = std::mem::take(&mut sc.pts);
+    let mut value = 0.0;
     disc.for_each_point(f, &pts, |_, w, rows, jet| match order {
         Order::Value => {
             for t in terms {
-                out.value += w * t.value(jet);
+                value += w * t.value(jet);
             }
         }
         Order::Gradient => {
             let mut g = [0.0; NV];
             for t in terms {
                 let d = t.d1(jet);
-                out.value += w * d.v;
+                value += w * d.v;
                 for i in 0..NV {
                     g[i] += w * d.g[i];
                 }
             }
-            chain_grad(rows, n, &g, &mut out.grad);
+            chain_grad(rows, n, &g, grad);
         }
         Order::Hessian => {
             let mut g = [0.0; NV];
             let mut h = [[0.0; NV]; NV];
             for t in terms {
                 let d = t.d2(jet);
-                out.value += w * d.v;
+                value += w * d.v;
                 for i in 0..NV {
                     g[i] += w * d.g[i];
                     for j in 0..NV {
@@ -91,11 +105,12 @@ pub fn local(
                     }
                 }
             }
-            chain_grad(rows, n, &g, &mut out.grad);
-            chain_hess(rows, n, &h, &mut tbuf, &mut out.hess);
+            chain_grad(rows, n, &g, grad);
+            chain_hess(rows, n, &h, &mut sc.m, hess);
         }
     });
-    out
+    sc.pts = pts;
+    value
 }
 
 /// `grad[3j + c] += Σ_slot N[slot][j] g[3 slot + c]`.
@@ -115,49 +130,47 @@ fn chain_grad(rows: &[f64], n: usize, g: &[f64; NV], grad: &mut [f64]) {
     }
 }
 
-/// `hess[(3i+c)(3j+d)] += Σ_{s,t} N[s][i] N[t][j] h[3s+c][3t+d]`.
+/// `hess[(3i+c)(3j+d)] += Σ_{s,t} N[s][i] N[t][j] h[3s+c][3t+d]`, per component pair
+/// (c, d): `H_cd = Nᵀ K_cd N` with the 6 × 6 slot matrix `K_cd`; `H_dc = H_cdᵀ`.
 #[inline]
-fn chain_hess(rows: &[f64], n: usize, h: &[[f64; NV]; NV], tbuf: &mut [f64], hess: &mut [f64]) {
+fn chain_hess(rows: &[f64], n: usize, h: &[[f64; NV]; NV], mbuf: &mut Vec<f64>, hess: &mut [f64]) {
     let m = 3 * n;
-    let active: Vec<bool> = (0..SLOTS)
-        .map(|s| (3 * s..3 * s + 3).any(|i| h[i].iter().any(|&x| x != 0.0)))
+    let active: Vec<usize> = (0..SLOTS)
+        .filter(|&s| (3 * s..3 * s + 3).any(|i| h[i].iter().any(|&x| x != 0.0)))
         .collect();
-    // T[a][3j + d] = Σ_t h[a][3t + d] N[t][j]   (a = 3s + c)
-    for a in 0..NV {
-        if !active[a / 3] {
-            continue;
-        }
-        let ta = &mut tbuf[a * m..(a + 1) * m];
-        ta.iter_mut().for_each(|x| *x = 0.0);
-        for t in 0..SLOTS {
-            if !active[t] {
-                continue;
+    mbuf.resize(SLOTS * n, 0.0);
+    for c in 0..3 {
+        for d in c..3 {
+            // M[s][j] = Σ_t K[s][t] N[t][j]
+            for &s in &active {
+                let ms = &mut mbuf[s * n..(s + 1) * n];
+                ms.iter_mut().for_each(|x| *x = 0.0);
+                for &t in &active {
+                    let k = h[3 * s + c][3 * t + d];
+                    let r = &rows[t * n..(t + 1) * n];
+                    for j in 0..n {
+                        ms[j] += k * r[j];
+                    }
+                }
             }
-            let r = &rows[t * n..(t + 1) * n];
-            let (h0, h1, h2) = (h[a][3 * t], h[a][3 * t + 1], h[a][3 * t + 2]);
-            for j in 0..n {
-                ta[3 * j] += h0 * r[j];
-                ta[3 * j + 1] += h1 * r[j];
-                ta[3 * j + 2] += h2 * r[j];
-            }
-        }
-    }
-    // H[3i + c][:] += Σ_s N[s][i] T[3s + c][:]
-    for s in 0..SLOTS {
-        if !active[s] {
-            continue;
-        }
-        let r = &rows[s * n..(s + 1) * n];
-        for i in 0..n {
-            let ni = r[i];
-            if ni == 0.0 {
-                continue;
-            }
-            for c in 0..3 {
-                let ta = &tbuf[(3 * s + c) * m..(3 * s + c + 1) * m];
-                let hrow = &mut hess[(3 * i + c) * m..(3 * i + c + 1) * m];
-                for (hx, tx) in hrow.iter_mut().zip(ta) {
-                    *hx += ni * tx;
+            for i in 0..n {
+                let mut acc = [0.0f64; 64];
+                let acc = &mut acc[..n];
+                for &s in &active {
+                    let ni = rows[s * n + i];
+                    let ms = &mbuf[s * n..(s + 1) * n];
+                    for j in 0..n {
+                        acc[j] += ni * ms[j];
+                    }
+                }
+                let row = (3 * i + c) * m;
+                for j in 0..n {
+                    hess[row + 3 * j + d] += acc[j];
+                }
+                if c != d {
+                    for j in 0..n {
+                        hess[(3 * j + d) * m + 3 * i + c] += acc[j];
+                    }
                 }
             }
         }
@@ -185,6 +198,22 @@ pub fn energy(disc: &Discretization, positions: &[[f64; 3]], terms: &[&dyn Term]
     Ok(vals.iter().sum())
 }
 
+/// Splits `buf` into per-face chunks of lengths `len(f)`.
+fn face_chunks<'a>(
+    buf: &'a mut [f64],
+    faces: std::ops::Range<usize>,
+    len: impl Fn(usize) -> usize,
+) -> Vec<(usize, &'a mut [f64])> {
+    let mut out = Vec::with_capacity(faces.len());
+    let mut rest = buf;
+    for f in faces {
+        let (a, b) = rest.split_at_mut(len(f));
+        out.push((f, a));
+        rest = b;
+    }
+    out
+}
+
 /// Energy and gradient (`3#V`).
 pub fn energy_gradient(
     disc: &Discretization,
@@ -192,18 +221,26 @@ pub fn energy_gradient(
     terms: &[&dyn Term],
 ) -> Result<(f64, Vec<f64>)> {
     check(disc, positions)?;
-    let locals: Vec<Local> = (0..disc.n_faces())
+    let nf = disc.n_faces();
+    let total: usize = (0..nf).map(|f| 3 * disc.stencil(f).len()).sum();
+    let mut buf = vec![0.0; total];
+    let chunks = face_chunks(&mut buf, 0..nf, |f| 3 * disc.stencil(f).len());
+    let vals: Vec<f64> = chunks
         .into_par_iter()
-        .map(|f| local(disc, f, positions, terms, Order::Gradient))
+        .map_init(Scratch::default, |sc, (f, g)| {
+            local_into(disc, f, positions, terms, Order::Gradient, sc, g, &mut [])
+        })
         .collect();
     let mut e = 0.0;
     let mut g = vec![0.0; 3 * disc.n_vertices()];
-    for (f, l) in locals.iter().enumerate() {
-        e += l.value;
-        for (j, &v) in disc.stencil(f).iter().enumerate() {
+    let mut off = 0;
+    for (f, v) in vals.iter().enumerate() {
+        e += v;
+        for &vtx in disc.stencil(f) {
             for c in 0..3 {
-                g[3 * v + c] += l.grad[3 * j + c];
+                g[3 * vtx + c] += buf[off + c];
             }
+            off += 3;
         }
     }
     Ok((e, g))
@@ -211,42 +248,78 @@ pub fn energy_gradient(
 
 /// The sparsity pattern of the Hessian of a discretisation (`3#V × 3#V`, full symmetric
 /// storage), built once per mesh with `SymbolicSparseColMat::try_new_from_indices` and
-/// reused by every numeric assembly through `SparseColMat::new_from_argsort`.
+/// reused by every numeric assembly.
+///
+/// The numeric assembly scatters each face's dense `3n × 3n` block into the CSC values
+/// through a precomputed map (one index per pair of stencil vertices: the three rows of a
+/// vertex block are consecutive in every column), in face order. This gives the same sums
+/// as `SparseColMat::new_from_argsort` without its `8·Σ(3n)²`-byte value buffer.
 #[derive(Debug, Clone)]
 pub struct HessianPattern {
     symbolic: SymbolicSparseColMat<usize>,
-    argsort: Argsort<usize>,
-    offsets: Vec<usize>,
+    /// Per face, per stencil pair (a, b) (row-major, `n²`): offset of row `3·st[a]` within
+    /// column `3·st[b]` (the same in columns `3·st[b] + 1, + 2`).
+    map: Vec<u32>,
+    map_offsets: Vec<usize>,
 }
+
+/// Faces per block of the numeric Hessian assembly (bounded memory, fixed order).
+const BLOCK: usize = 256;
 
 impl HessianPattern {
     /// Builds the pattern: every face contributes its dense `3n × 3n` stencil block.
     pub fn new(disc: &Discretization) -> Result<HessianPattern> {
-        let mut offsets = vec![0usize];
-        for f in 0..disc.n_faces() {
-            let m = 3 * disc.stencil(f).len();
-            offsets.push(offsets[f] + m * m);
-        }
-        let mut idx = Vec::with_capacity(offsets[disc.n_faces()]);
-        for f in 0..disc.n_faces() {
+        let nf = disc.n_faces();
+        let mut idx = Vec::new();
+        for f in 0..nf {
             let st = disc.stencil(f);
-            for a in 0..3 * st.len() {
-                let row = 3 * st[a / 3] + a % 3;
-                for b in 0..3 * st.len() {
-                    idx.push(Pair {
-                        row,
-                        col: 3 * st[b / 3] + b % 3,
-                    });
+            for &a in st {
+                for &b in st {
+                    for c in 0..3 {
+                        for d in 0..3 {
+                            idx.push(Pair {
+                                row: 3 * a + c,
+                                col: 3 * b + d,
+                            });
+                        }
+                    }
                 }
+            }
+            // Deduplicate per face batch to keep the index list small.
+            if idx.len() > 1 << 22 {
+                idx.sort_unstable_by_key(|p| (p.col, p.row));
+                idx.dedup_by_key(|p| (p.col, p.row));
             }
         }
         let n = 3 * disc.n_vertices();
-        let (symbolic, argsort) = SymbolicSparseColMat::try_new_from_indices(n, n, &idx)
-            .map_err(|e| Error::Mesh(format!("Hessian pattern: {e:?}")))?;
+        let (symbolic, _argsort): (SymbolicSparseColMat<usize>, Argsort<usize>) =
+            SymbolicSparseColMat::try_new_from_indices(n, n, &idx)
+                .map_err(|e| Error::Mesh(format!("Hessian pattern: {e:?}")))?;
+        drop(idx);
+        let mut map = Vec::new();
+        let mut map_offsets = vec![0];
+        {
+            let cp = symbolic.col_ptr();
+            let ri = symbolic.row_idx();
+            for f in 0..nf {
+                let st = disc.stencil(f);
+                for &a in st {
+                    for &b in st {
+                        let col = 3 * b;
+                        let rows = &ri[cp[col]..cp[col + 1]];
+                        let k = rows
+                            .binary_search(&(3 * a))
+                            .map_err(|_| Error::Mesh("Hessian pattern: missing entry".into()))?;
+                        map.push(k as u32);
+                    }
+                }
+                map_offsets.push(map.len());
+            }
+        }
         Ok(HessianPattern {
             symbolic,
-            argsort,
-            offsets,
+            map,
+            map_offsets,
         })
     }
 
@@ -264,22 +337,49 @@ pub fn hessian(
     pattern: &HessianPattern,
 ) -> Result<SparseColMat<usize, f64>> {
     check(disc, positions)?;
-    let total = *pattern.offsets.last().unwrap_or(&0);
-    let mut values = vec![0.0; total];
-    let mut chunks: Vec<(usize, &mut [f64])> = Vec::with_capacity(disc.n_faces());
-    let mut rest: &mut [f64] = &mut values;
-    for f in 0..disc.n_faces() {
-        let len = pattern.offsets[f + 1] - pattern.offsets[f];
-        let (a, b) = rest.split_at_mut(len);
-        chunks.push((f, a));
-        rest = b;
+    let nf = disc.n_faces();
+    let cp = pattern.symbolic.col_ptr();
+    let mut values = vec![0.0; pattern.symbolic.row_idx().len()];
+    let len = |f: usize| {
+        let m = 3 * disc.stencil(f).len();
+        m * m
+    };
+    let mut buf: Vec<f64> = Vec::new();
+    let mut start = 0;
+    while start < nf {
+        let end = (start + BLOCK).min(nf);
+        let total: usize = (start..end).map(len).sum();
+        buf.clear();
+        buf.resize(total, 0.0);
+        let chunks = face_chunks(&mut buf, start..end, len);
+        chunks
+            .into_par_iter()
+            .for_each_init(Scratch::default, |sc, (f, h)| {
+                let mut g = vec![0.0; 3 * disc.stencil(f).len()];
+                local_into(disc, f, positions, terms, Order::Hessian, sc, &mut g, h);
+            });
+        let mut off = 0;
+        for f in start..end {
+            let st = disc.stencil(f);
+            let n = st.len();
+            let m = 3 * n;
+            let map = &pattern.map[pattern.map_offsets[f]..pattern.map_offsets[f + 1]];
+            for a in 0..n {
+                for b in 0..n {
+                    let k = map[a * n + b] as usize;
+                    for d in 0..3 {
+                        let base = cp[3 * st[b] + d] + k;
+                        for c in 0..3 {
+                            values[base + c] += buf[off + (3 * a + c) * m + 3 * b + d];
+                        }
+                    }
+                }
+            }
+            off += m * m;
+        }
+        start = end;
     }
-    chunks.into_par_iter().for_each(|(f, out)| {
-        let l = local(disc, f, positions, terms, Order::Hessian);
-        out.copy_from_slice(&l.hess);
-    });
-    SparseColMat::new_from_argsort(pattern.symbolic.clone(), &pattern.argsort, &values)
-        .map_err(|e| Error::Mesh(format!("Hessian assembly: {e:?}")))
+    Ok(SparseColMat::new(pattern.symbolic.clone(), values))
 }
 
 /// Hessian-vector product `H p` (`p`, result: `3#V`) without assembling `H`.
