@@ -5,7 +5,7 @@
 //! the results are summed sequentially in face order, so the output is bit-identical for
 //! any number of threads.
 
-use super::dual::NV;
+use super::dual::{D2, NV};
 use super::Term;
 use crate::error::{Error, Result};
 use crate::surface::loop_basis::SLOTS;
@@ -35,11 +35,33 @@ pub struct Local {
     pub hess: Vec<f64>,
 }
 
-/// Reusable per-thread buffers.
+/// Reusable per-thread buffers (stencil positions and gradient in structure-of-arrays
+/// form, so that the jet sums and the gradient chain rule vectorise).
 #[derive(Debug, Default)]
 struct Scratch {
-    pts: Vec<[f64; 3]>,
+    xyz: [Vec<f64>; 3],
+    gxyz: [Vec<f64>; 3],
     m: Vec<f64>,
+    acc: Box<D2>,
+}
+
+/// `Σ_j a_j b_j` with four partial sums (fixed order: deterministic).
+#[inline]
+fn dot4(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let ca = a.chunks_exact(4);
+    let cb = b.chunks_exact(4);
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for k in 0..4 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    let mut r = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for (x, y) in ra.iter().zip(rb) {
+        r += x * y;
+    }
+    r
 }
 
 /// The contribution of face `f` of `terms` (summed) on its stencil.
@@ -58,8 +80,8 @@ pub fn local(
     Local { value, grad, hess }
 }
 
-/// As [`local`], adding into caller buffers (`grad`: 3n, `hess`: 3n × 3n, zeroed by the
-/// caller); returns the value.
+/// As [`local`], adding into caller buffers (`grad`: 3n interleaved, `hess`: 3n × 3n,
+/// zeroed by the caller); returns the value.
 #[allow(clippy::too_many_arguments)]
 fn local_into(
     disc: &Discretization,
@@ -71,61 +93,77 @@ fn local_into(
     grad: &mut [f64],
     hess: &mut [f64],
 ) -> f64 {
-    let n = disc.stencil(f).len();
-    disc.gather(f, positions, &mut sc.pts);
-    let pts = std::mem::take(&mut sc.pts);
+    let st = disc.stencil(f);
+    let n = st.len();
+    for c in 0..3 {
+        sc.xyz[c].clear();
+        sc.xyz[c].extend(st.iter().map(|&v| positions[v][c]));
+        sc.gxyz[c].clear();
+        sc.gxyz[c].resize(n, 0.0);
+    }
+    let table = disc.table(f);
     let mut value = 0.0;
-    disc.for_each_point(f, &pts, |_, w, rows, jet| match order {
-        Order::Value => {
-            for t in terms {
-                value += w * t.value(jet);
-            }
+    for (q, &w) in table.weights.iter().enumerate() {
+        let rows = &table.values[q * SLOTS * n..(q + 1) * SLOTS * n];
+        let mut jet = [[0.0; 3]; SLOTS];
+        for (k, jk) in jet.iter_mut().enumerate() {
+            let r = &rows[k * n..(k + 1) * n];
+            *jk = [dot4(r, &sc.xyz[0]), dot4(r, &sc.xyz[1]), dot4(r, &sc.xyz[2])];
         }
-        Order::Gradient => {
-            let mut g = [0.0; NV];
-            for t in terms {
-                let d = t.d1(jet);
-                value += w * d.v;
-                for i in 0..NV {
-                    g[i] += w * d.g[i];
+        match order {
+            Order::Value => {
+                for t in terms {
+                    value += w * t.value(&jet);
                 }
             }
-            chain_grad(rows, n, &g, grad);
-        }
-        Order::Hessian => {
-            let mut g = [0.0; NV];
-            let mut h = [[0.0; NV]; NV];
-            for t in terms {
-                let d = t.d2(jet);
-                value += w * d.v;
-                for i in 0..NV {
-                    g[i] += w * d.g[i];
-                    for j in 0..NV {
-                        h[i][j] += w * d.h[i][j];
+            Order::Gradient => {
+                let mut g = [0.0; NV];
+                for t in terms {
+                    let d = t.d1(&jet);
+                    value += w * d.v;
+                    for i in 0..NV {
+                        g[i] += w * d.g[i];
                     }
                 }
+                chain_grad_soa(rows, n, &g, &mut sc.gxyz);
             }
-            chain_grad(rows, n, &g, grad);
-            chain_hess(rows, n, &h, &mut sc.m, hess);
+            Order::Hessian => {
+                let acc = &mut sc.acc;
+                acc.v = 0.0;
+                acc.g = [0.0; NV];
+                acc.h = [[0.0; NV]; NV];
+                for t in terms {
+                    t.add_d2(&jet, w, acc);
+                }
+                value += acc.v;
+                chain_grad_soa(rows, n, &acc.g, &mut sc.gxyz);
+                chain_hess(rows, n, &acc.h, &mut sc.m, hess);
+            }
         }
-    });
-    sc.pts = pts;
+    }
+    if order >= Order::Gradient {
+        for j in 0..n {
+            for c in 0..3 {
+                grad[3 * j + c] += sc.gxyz[c][j];
+            }
+        }
+    }
     value
 }
 
-/// `grad[3j + c] += Σ_slot N[slot][j] g[3 slot + c]`.
+/// `g_c[j] += Σ_slot N[slot][j] g[3 slot + c]` (structure of arrays).
 #[inline]
-fn chain_grad(rows: &[f64], n: usize, g: &[f64; NV], grad: &mut [f64]) {
+fn chain_grad_soa(rows: &[f64], n: usize, g: &[f64; NV], out: &mut [Vec<f64>; 3]) {
     for s in 0..SLOTS {
-        let (g0, g1, g2) = (g[3 * s], g[3 * s + 1], g[3 * s + 2]);
-        if g0 == 0.0 && g1 == 0.0 && g2 == 0.0 {
-            continue;
-        }
         let r = &rows[s * n..(s + 1) * n];
-        for j in 0..n {
-            grad[3 * j] += r[j] * g0;
-            grad[3 * j + 1] += r[j] * g1;
-            grad[3 * j + 2] += r[j] * g2;
+        for c in 0..3 {
+            let gc = g[3 * s + c];
+            if gc == 0.0 {
+                continue;
+            }
+            for (o, &rj) in out[c].iter_mut().zip(r) {
+                *o += rj * gc;
+            }
         }
     }
 }
@@ -153,9 +191,10 @@ fn chain_hess(rows: &[f64], n: usize, h: &[[f64; NV]; NV], mbuf: &mut Vec<f64>, 
                     }
                 }
             }
+            let mut acc_buf = [0.0f64; 64];
             for i in 0..n {
-                let mut acc = [0.0f64; 64];
-                let acc = &mut acc[..n];
+                let acc = &mut acc_buf[..n];
+                acc.iter_mut().for_each(|x| *x = 0.0);
                 for &s in &active {
                     let ni = rows[s * n + i];
                     let ms = &mbuf[s * n..(s + 1) * n];

@@ -246,3 +246,138 @@ impl Dual for D2 {
         d
     }
 }
+
+// ---------------------------------------------------------------------------------------
+// Helpers for hand-derived kernels (vector calculus on the jet blocks).
+
+/// `a × b`.
+#[inline]
+pub(crate) fn cr(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    cross(a, b)
+}
+
+/// `a · b`.
+#[inline]
+pub(crate) fn dt(a: [f64; 3], b: [f64; 3]) -> f64 {
+    dot3(a, b)
+}
+
+/// Writes 3-vector `x` into slot `s` of a gradient.
+#[inline]
+pub(crate) fn put(g: &mut [f64; NV], s: usize, x: [f64; 3]) {
+    g[3 * s] = x[0];
+    g[3 * s + 1] = x[1];
+    g[3 * s + 2] = x[2];
+}
+
+impl Default for D2 {
+    fn default() -> Self {
+        D2::zero()
+    }
+}
+
+impl D2 {
+    /// All zero.
+    pub(crate) fn zeros() -> D2 {
+        D2::zero()
+    }
+    /// `h += α p pᵀ + β (p qᵀ + q pᵀ) + γ q qᵀ` over the slots in `slots`.
+    pub(crate) fn rank2(&mut self, slots: &[usize], p: &[f64; NV], q: &[f64; NV], al: f64, be: f64, ga: f64) {
+        for &si in slots {
+            for i in 3 * si..3 * si + 3 {
+                let (pi, qi) = (p[i], q[i]);
+                let a = al * pi + be * qi;
+                let b = be * pi + ga * qi;
+                for &sj in slots {
+                    for j in 3 * sj..3 * sj + 3 {
+                        self.h[i][j] += a * p[j] + b * q[j];
+                    }
+                }
+            }
+        }
+    }
+    /// Adds `α M` to block (si, sj) and `α Mᵀ` to (sj, si) (si ≠ sj), or `α M` to (si, si).
+    pub(crate) fn add_block(&mut self, si: usize, sj: usize, m: [[f64; 3]; 3], a: f64) {
+        for r in 0..3 {
+            for c in 0..3 {
+                self.h[3 * si + r][3 * sj + c] += a * m[r][c];
+                if si != sj {
+                    self.h[3 * sj + c][3 * si + r] += a * m[r][c];
+                }
+            }
+        }
+    }
+}
+
+/// `[w]×`.
+pub(crate) fn skew3(w: [f64; 3]) -> [[f64; 3]; 3] {
+    skew(w)
+}
+
+/// `x yᵀ`.
+pub(crate) fn outer3(x: [f64; 3], y: [f64; 3]) -> [[f64; 3]; 3] {
+    let mut m = [[0.0; 3]; 3];
+    for r in 0..3 {
+        for c in 0..3 {
+            m[r][c] = x[r] * y[c];
+        }
+    }
+    m
+}
+
+/// `Σ_k c_k M_k`.
+pub(crate) fn comb(terms: &[(f64, [[f64; 3]; 3])]) -> [[f64; 3]; 3] {
+    let mut m = [[0.0; 3]; 3];
+    for (c, t) in terms {
+        for r in 0..3 {
+            for k in 0..3 {
+                m[r][k] += c * t[r][k];
+            }
+        }
+    }
+    m
+}
+
+/// The identity.
+pub(crate) const I3: [[f64; 3]; 3] = EYE;
+
+/// `s = |a₁ × a₂|² = g₁₁g₂₂ − g₁₂²` with its gradient (slots 1, 2) and Hessian blocks
+/// `(uu, vv, uv)`: `2g₂₂I − 2vvᵀ`, `2g₁₁I − 2uuᵀ`, `4uvᵀ − 2vuᵀ − 2g₁₂I`.
+pub(crate) struct MetricDet {
+    pub s: f64,
+    pub g11: f64,
+    pub g12: f64,
+    pub g22: f64,
+    pub grad: [f64; NV],
+}
+
+impl MetricDet {
+    pub(crate) fn new(jet: &Jet) -> MetricDet {
+        let (u, v) = (jet[1], jet[2]);
+        let (g11, g12, g22) = (dot3(u, u), dot3(u, v), dot3(v, v));
+        let mut grad = [0.0; NV];
+        for c in 0..3 {
+            grad[3 + c] = 2.0 * (g22 * u[c] - g12 * v[c]);
+            grad[6 + c] = 2.0 * (g11 * v[c] - g12 * u[c]);
+        }
+        MetricDet {
+            s: g11 * g22 - g12 * g12,
+            g11,
+            g12,
+            g22,
+            grad,
+        }
+    }
+    /// Adds `α ∇²s`.
+    pub(crate) fn add_hessian(&self, jet: &Jet, d: &mut D2, a: f64) {
+        let (u, v) = (jet[1], jet[2]);
+        d.add_block(1, 1, comb(&[(2.0 * self.g22, EYE), (-2.0, outer3(v, v))]), a);
+        d.add_block(2, 2, comb(&[(2.0 * self.g11, EYE), (-2.0, outer3(u, u))]), a);
+        d.add_block(
+            1,
+            2,
+            comb(&[(4.0, outer3(u, v)), (-2.0, outer3(v, u)), (-2.0 * self.g12, EYE)]),
+            a,
+        );
+    }
+}

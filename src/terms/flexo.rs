@@ -1,8 +1,12 @@
 //! Flexoelectric term `E_f = ∫ (e/2)((f·n)² − 1) dA` (DESIGN.md §1; paper Eq. 4), f a unit
 //! field direction, e the field parameter. With `t = f·(a₁ × a₂)` and `s = |a₁ × a₂|²`:
 //! `W = (e/2)(t² s^{-1/2} − s^{1/2})`. Even in f (f and −f give the same energy).
+//!
+//! Hand-derived: `∂t/∂a₁ = a₂ × f`, `∂t/∂a₂ = f × a₁`, `∂²t/∂a₁∂a₂ = −[f]×`, and
+//! `∇²W = W_tt ∇t∇tᵀ + W_ts(∇t∇sᵀ + ∇s∇tᵀ) + W_ss ∇s∇sᵀ + W_t ∇²t + W_s ∇²s`.
 
-use super::{impl_term, metric_det, Dual};
+use super::dual::{cr, dt, put, skew3, MetricDet, D1, D2, NV};
+use super::{metric_det, Dual, Term};
 use crate::surface::Jet;
 
 /// The flexoelectric term with field parameter `e` and unit direction `f`.
@@ -24,7 +28,7 @@ impl Flexo {
         }
     }
 
-    /// `W = (e/2)(t² s^{-1/2} − s^{1/2})`.
+    /// `W = (e/2)(t² s^{-1/2} − s^{1/2})` with any [`Dual`] (reference implementation).
     pub fn integrand<T: Dual>(&self, jet: &Jet) -> T {
         let (s, ..) = metric_det::<T>(jet);
         let t = T::triple_const(self.f, jet, 1, 2);
@@ -36,6 +40,86 @@ impl Flexo {
         let rs = s.compose(r, 0.5 / r, -0.25 / (r * sv));
         t2.mul(&is).lin(0.5 * self.e, &rs, -0.5 * self.e)
     }
+
+    /// (metric, t, ∇t, W, W_t, W_s).
+    fn parts(&self, jet: &Jet) -> (MetricDet, f64, [f64; NV], [f64; 5]) {
+        let md = MetricDet::new(jet);
+        let (u, v) = (jet[1], jet[2]);
+        let t = dt(self.f, cr(u, v));
+        let mut gt = [0.0; NV];
+        put(&mut gt, 1, cr(v, self.f));
+        put(&mut gt, 2, cr(self.f, u));
+        let s = md.s;
+        let r = s.sqrt();
+        let e = self.e;
+        let w = 0.5 * e * (t * t / r - r);
+        let wt = e * t / r;
+        let ws = 0.5 * e * (-0.5 * t * t / (r * s) - 0.5 / r);
+        let _ = w;
+        (md, t, gt, [w, wt, ws, r, s])
+    }
 }
 
-impl_term!(Flexo, "flexo");
+impl Term for Flexo {
+    fn name(&self) -> &'static str {
+        "flexo"
+    }
+    fn value(&self, jet: &Jet) -> f64 {
+        self.integrand::<f64>(jet)
+    }
+    fn d1(&self, jet: &Jet) -> D1 {
+        let (md, _, gt, [w, wt, ws, ..]) = self.parts(jet);
+        let mut g = [0.0; NV];
+        for i in 3..9 {
+            g[i] = wt * gt[i] + ws * md.grad[i];
+        }
+        D1 { v: w, g }
+    }
+    fn d2(&self, jet: &Jet) -> D2 {
+        let mut d = D2::zeros();
+        self.add_d2(jet, 1.0, &mut d);
+        d
+    }
+    fn add_d2(&self, jet: &Jet, q: f64, d: &mut D2) {
+        let (md, t, gt, [w, wt, ws, r, s]) = self.parts(jet);
+        let e = q * self.e;
+        let (wt, ws) = (q * wt, q * ws);
+        let wtt = e / r;
+        let wts = -0.5 * e * t / (r * s);
+        let wss = 0.5 * e * (0.75 * t * t / (r * s * s) + 0.25 / (r * s));
+        d.v += q * w;
+        for i in 3..9 {
+            d.g[i] += wt * gt[i] + ws * md.grad[i];
+        }
+        d.rank2(&[1, 2], &gt, &md.grad, wtt, wts, wss);
+        md.add_hessian(jet, d, ws);
+        d.add_block(1, 2, skew3(self.f), -wt);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hand_derivatives_match_the_generic_oracle() {
+        let j: Jet = [
+            [0.3, -0.2, 0.9],
+            [0.8, 0.1, -0.3],
+            [-0.2, 0.7, 0.25],
+            [0.4, -0.6, 0.2],
+            [-0.1, 0.3, 0.5],
+            [0.2, 0.2, -0.7],
+        ];
+        let fl = Flexo::new(-2.5, [0.3, 0.4, -0.5]);
+        let (r1, r2) = (fl.integrand::<D1>(&j), fl.integrand::<D2>(&j));
+        let (h1, h2) = (fl.d1(&j), fl.d2(&j));
+        assert!((h1.v - r1.v).abs() < 1e-14);
+        for i in 0..NV {
+            assert!((h1.g[i] - r1.g[i]).abs() < 1e-13, "g {i}");
+            for k in 0..NV {
+                assert!((h2.h[i][k] - r2.h[i][k]).abs() < 1e-13, "h {i} {k}");
+            }
+        }
+    }
+}

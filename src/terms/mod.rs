@@ -39,6 +39,17 @@ pub trait Term: Sync + Send {
     fn d1(&self, jet: &Jet) -> D1;
     /// `W(q)`, `∂W/∂q` and `∂²W/∂q²`.
     fn d2(&self, jet: &Jet) -> D2;
+    /// Adds `w·W`, `w·∂W/∂q`, `w·∂²W/∂q²` into `acc` (override to avoid the temporary).
+    fn add_d2(&self, jet: &Jet, w: f64, acc: &mut D2) {
+        let d = self.d2(jet);
+        acc.v += w * d.v;
+        for i in 0..dual::NV {
+            acc.g[i] += w * d.g[i];
+            for j in 0..dual::NV {
+                acc.h[i][j] += w * d.h[i][j];
+            }
+        }
+    }
 }
 
 /// Implements [`Term`] for a type with a generic method `fn integrand<T: Dual>(&self, &Jet) -> T`.
