@@ -170,7 +170,11 @@ fn parse_off(text: &str, name: &str) -> Result<Raw> {
             .ok_or_else(|| perr(name, lc, format!("file ends before {nf} faces")))?;
         let k: usize = num(t[0], name, l, "a vertex count")?;
         if k != 3 || t.len() < 4 {
-            return Err(perr(name, l, format!("face with {k} vertices: only triangles are supported")));
+            return Err(perr(
+                name,
+                l,
+                format!("face with {k} vertices: only triangles are supported"),
+            ));
         }
         faces.push([
             num(t[1], name, l, "a vertex index")?,
@@ -201,7 +205,10 @@ fn parse_obj(text: &str, name: &str) -> Result<Raw> {
                     return Err(perr(
                         name,
                         l,
-                        format!("face with {} vertices: only triangles are supported", t.len() - 1),
+                        format!(
+                            "face with {} vertices: only triangles are supported",
+                            t.len() - 1
+                        ),
                     ));
                 }
                 let mut f = [0usize; 3];
@@ -239,10 +246,8 @@ fn parse_ply(text: &str, name: &str) -> Result<Raw> {
     let mut header_end = 0;
     for (l, t) in it.by_ref() {
         match t[0] {
-            "format" => {
-                if t.get(1) != Some(&"ascii") {
-                    return Err(perr(name, l, "only ASCII PLY is supported"));
-                }
+            "format" if t.get(1) != Some(&"ascii") => {
+                return Err(perr(name, l, "only ASCII PLY is supported"));
             }
             "element" if t.len() >= 3 => {
                 elements.push((t[1].to_string(), num(t[2], name, l, "a count")?, Vec::new()));
@@ -267,24 +272,33 @@ fn parse_ply(text: &str, name: &str) -> Result<Raw> {
     let mut faces = Vec::new();
     for (ename, count, props) in &elements {
         for _ in 0..*count {
-            let (l, t) = it
-                .next()
-                .ok_or_else(|| perr(name, header_end, format!("file ends inside element {ename}")))?;
+            let (l, t) = it.next().ok_or_else(|| {
+                perr(
+                    name,
+                    header_end,
+                    format!("file ends inside element {ename}"),
+                )
+            })?;
             if ename == "vertex" {
                 let mut p = [0.0; 3];
                 for (k, c) in ["x", "y", "z"].iter().enumerate() {
-                    let j = props
-                        .iter()
-                        .position(|q| q == c)
-                        .ok_or_else(|| perr(name, header_end, format!("vertex has no property {c}")))?;
-                    let tok = t.get(j).ok_or_else(|| perr(name, l, "too few vertex values"))?;
+                    let j = props.iter().position(|q| q == c).ok_or_else(|| {
+                        perr(name, header_end, format!("vertex has no property {c}"))
+                    })?;
+                    let tok = t
+                        .get(j)
+                        .ok_or_else(|| perr(name, l, "too few vertex values"))?;
                     p[k] = num(tok, name, l, "a number")?;
                 }
                 pos.push(p);
             } else if ename == "face" {
                 let k: usize = num(t[0], name, l, "a vertex count")?;
                 if k != 3 || t.len() < 4 {
-                    return Err(perr(name, l, format!("face with {k} vertices: only triangles are supported")));
+                    return Err(perr(
+                        name,
+                        l,
+                        format!("face with {k} vertices: only triangles are supported"),
+                    ));
                 }
                 faces.push([
                     num(t[1], name, l, "a vertex index")?,

@@ -42,7 +42,11 @@ fn errors(a: f64, c: f64, levels: &[usize], fit: bool) -> Vec<[f64; 4]> {
         .map(|&l| {
             let (mesh, p) = icosphere(l).unwrap();
             let targets: Vec<[f64; 3]> = p.iter().map(|q| [a * q[0], a * q[1], c * q[2]]).collect();
-            let x = if fit { fit_limit_positions(&mesh, &targets).unwrap() } else { targets };
+            let x = if fit {
+                fit_limit_positions(&mesh, &targets).unwrap()
+            } else {
+                targets
+            };
             let r = score_mesh(&mesh, &x, E, [0.0, 0.0, 1.0]).unwrap();
             let got = [r.area_abs, r.volume_abs, r.bending, r.flexo];
             let mut e = [0.0; 4];
@@ -61,17 +65,32 @@ const NAMES: [&str; 4] = ["area", "volume", "bending", "flexo"];
 fn report(label: &str, levels: &[usize], err: &[[f64; 4]], ranges: [(f64, f64); 4]) {
     for k in 0..4 {
         let e: Vec<f64> = err.iter().map(|r| r[k]).collect();
-        eprintln!("{label} {}: errors {:?} at levels {:?}; orders {:?}", NAMES[k],
-            e.iter().map(|v| format!("{v:.2e}")).collect::<Vec<_>>(), levels,
-            orders(&e).iter().map(|v| format!("{v:.2}")).collect::<Vec<_>>());
+        eprintln!(
+            "{label} {}: errors {:?} at levels {:?}; orders {:?}",
+            NAMES[k],
+            e.iter().map(|v| format!("{v:.2e}")).collect::<Vec<_>>(),
+            levels,
+            orders(&e)
+                .iter()
+                .map(|v| format!("{v:.2}"))
+                .collect::<Vec<_>>()
+        );
     }
     for k in 0..4 {
         let e: Vec<f64> = err.iter().map(|r| r[k]).collect();
         let o = orders(&e);
-        assert!(e.windows(2).all(|w| w[1] < w[0]), "{label} {}: errors do not decrease", NAMES[k]);
+        assert!(
+            e.windows(2).all(|w| w[1] < w[0]),
+            "{label} {}: errors do not decrease",
+            NAMES[k]
+        );
         let last = *o.last().unwrap();
         let (lo, hi) = ranges[k];
-        assert!((lo..=hi).contains(&last), "{label} {}: order {last} not in [{lo}, {hi}]", NAMES[k]);
+        assert!(
+            (lo..=hi).contains(&last),
+            "{label} {}: order {last} not in [{lo}, {hi}]",
+            NAMES[k]
+        );
     }
 }
 
@@ -87,28 +106,48 @@ fn spheroid_reference_is_the_sphere_for_a_equal_c() {
 fn sphere_with_limit_points_on_the_sphere_converges() {
     let levels = [2, 3, 4, 5];
     let err = errors(1.0, 1.0, &levels, true);
-    report("fitted sphere", &levels, &err, [(2.7, 3.3), (2.7, 3.3), (0.9, 1.3), (2.7, 3.3)]);
+    report(
+        "fitted sphere",
+        &levels,
+        &err,
+        [(2.7, 3.3), (2.7, 3.3), (0.9, 1.3), (2.7, 3.3)],
+    );
 }
 
 #[test]
 fn plain_icosphere_for_comparison() {
     let levels = [2, 3, 4, 5];
     let err = errors(1.0, 1.0, &levels, false);
-    report("plain icosphere", &levels, &err, [(1.8, 2.2), (1.8, 2.2), (0.9, 1.3), (1.8, 2.2)]);
+    report(
+        "plain icosphere",
+        &levels,
+        &err,
+        [(1.8, 2.2), (1.8, 2.2), (0.9, 1.3), (1.8, 2.2)],
+    );
 }
 
 #[test]
 fn prolate_spheroid_converges() {
     let levels = [2, 3, 4, 5];
     let err = errors(0.8, 1.25, &levels, true);
-    report("prolate 0.8:1.25", &levels, &err, [(2.7, 3.3), (2.7, 3.3), (0.9, 1.3), (2.7, 3.3)]);
+    report(
+        "prolate 0.8:1.25",
+        &levels,
+        &err,
+        [(2.7, 3.3), (2.7, 3.3), (0.9, 1.3), (2.7, 3.3)],
+    );
 }
 
 #[test]
 fn oblate_spheroid_converges() {
     let levels = [2, 3, 4, 5];
     let err = errors(1.2, 0.7, &levels, true);
-    report("oblate 1.2:0.7", &levels, &err, [(2.7, 3.3), (2.7, 3.3), (0.9, 1.3), (2.7, 3.3)]);
+    report(
+        "oblate 1.2:0.7",
+        &levels,
+        &err,
+        [(2.7, 3.3), (2.7, 3.3), (0.9, 1.3), (2.7, 3.3)],
+    );
 }
 
 /// Control meshes with a smooth vertex distribution ([`refined_sphere`]): the same
@@ -130,7 +169,12 @@ fn sphere_on_loop_refined_control_meshes_converges_faster() {
             ]
         })
         .collect();
-    report("refined sphere", &levels, &err, [(3.6, 4.4), (3.6, 4.4), (2.0, 2.8), (3.6, 4.4)]);
+    report(
+        "refined sphere",
+        &levels,
+        &err,
+        [(3.6, 4.4), (3.6, 4.4), (2.0, 2.8), (3.6, 4.4)],
+    );
 }
 
 /// Spheroids on smoothly distributed control meshes: refined sphere meshes mapped by
@@ -156,6 +200,11 @@ fn spheroids_on_loop_refined_control_meshes_converge_faster() {
                 e
             })
             .collect();
-        report(&format!("refined spheroid {a}:{c}"), &levels, &err, [(3.0, 4.6), (3.0, 4.6), (1.8, 3.0), (3.0, 4.6)]);
+        report(
+            &format!("refined spheroid {a}:{c}"),
+            &levels,
+            &err,
+            [(3.0, 4.6), (3.0, 4.6), (1.8, 3.0), (3.0, 4.6)],
+        );
     }
 }

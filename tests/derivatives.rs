@@ -1,5 +1,6 @@
 //! Exactness of gradients and Hessians (Taylor tests), the Hessian-vector product, and
 //! thread-count independence of the assembly.
+#![allow(clippy::needless_range_loop)]
 
 mod common;
 use common::{perturbed, slope, Rng};
@@ -36,7 +37,13 @@ fn taylor(terms: &[&dyn Term], seed: u64) -> (f64, f64) {
         let xt: Vec<[f64; 3]> = x
             .iter()
             .enumerate()
-            .map(|(v, q)| [q[0] + t * p[3 * v], q[1] + t * p[3 * v + 1], q[2] + t * p[3 * v + 2]])
+            .map(|(v, q)| {
+                [
+                    q[0] + t * p[3 * v],
+                    q[1] + t * p[3 * v + 1],
+                    q[2] + t * p[3 * v + 2],
+                ]
+            })
             .collect();
         let e = energy(&disc, &xt, terms).unwrap();
         r1.push((e - e0 - t * gp).abs());
@@ -49,8 +56,14 @@ fn taylor(terms: &[&dyn Term], seed: u64) -> (f64, f64) {
 fn check(name: &str, terms: &[&dyn Term], seed: u64) {
     let (s1, s2) = taylor(terms, seed);
     eprintln!("{name}: first-order slope {s1:.3}, second-order slope {s2:.3}");
-    assert!((1.8..=2.2).contains(&s1), "{name}: first-order remainder slope {s1}");
-    assert!((2.7..=3.3).contains(&s2), "{name}: second-order remainder slope {s2}");
+    assert!(
+        (1.8..=2.2).contains(&s1),
+        "{name}: first-order remainder slope {s1}"
+    );
+    assert!(
+        (2.7..=3.3).contains(&s2),
+        "{name}: second-order remainder slope {s2}"
+    );
 }
 
 #[test]
@@ -77,8 +90,14 @@ fn taylor_bending() {
 #[test]
 fn taylor_sum_of_all_terms() {
     let f = Flexo::new(10.0, [0.0, 0.0, 1.0]);
-    let sa = Scaled { term: &Area, factor: 0.7 };
-    let sv = Scaled { term: &Volume, factor: -1.3 };
+    let sa = Scaled {
+        term: &Area,
+        factor: 0.7,
+    };
+    let sv = Scaled {
+        term: &Volume,
+        factor: -1.3,
+    };
     check("sum", &[&Bending, &f, &sa, &sv], 5);
 }
 
@@ -109,7 +128,10 @@ fn assembly_is_bit_identical_for_1_and_2_threads() {
     let f = Flexo::new(1.5, [0.0, 0.6, 0.8]);
     let terms: [&dyn Term; 4] = [&Bending, &f, &Area, &Volume];
     let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         pool.install(|| {
             let (e, g) = energy_gradient(&disc, &x, &terms).unwrap();
             let h = hessian(&disc, &x, &terms, &pat).unwrap();
@@ -119,7 +141,19 @@ fn assembly_is_bit_identical_for_1_and_2_threads() {
     };
     let (a, b) = (run(1), run(2));
     assert_eq!(a.0.to_bits(), b.0.to_bits());
-    assert!(a.1.iter().zip(&b.1).all(|(x, y)| x.to_bits() == y.to_bits()));
-    assert!(a.2.iter().zip(&b.2).all(|(x, y)| x.to_bits() == y.to_bits()));
-    assert!(a.3.iter().zip(&b.3).all(|(x, y)| x.to_bits() == y.to_bits()));
+    assert!(a
+        .1
+        .iter()
+        .zip(&b.1)
+        .all(|(x, y)| x.to_bits() == y.to_bits()));
+    assert!(a
+        .2
+        .iter()
+        .zip(&b.2)
+        .all(|(x, y)| x.to_bits() == y.to_bits()));
+    assert!(a
+        .3
+        .iter()
+        .zip(&b.3)
+        .all(|(x, y)| x.to_bits() == y.to_bits()));
 }

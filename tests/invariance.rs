@@ -52,14 +52,21 @@ const F: [f64; 3] = [0.36, 0.48, 0.8];
 #[test]
 fn all_terms_are_translation_invariant() {
     let s = setup();
-    let y: Vec<[f64; 3]> = s.x.iter().map(|p| [p[0] + 0.7, p[1] - 1.9, p[2] + 3.1]).collect();
+    let y: Vec<[f64; 3]> =
+        s.x.iter()
+            .map(|p| [p[0] + 0.7, p[1] - 1.9, p[2] + 3.1])
+            .collect();
     let fl = Flexo::new(2.5, F);
     for t in [&Area as &dyn Term, &Volume, &Bending, &fl] {
         let (a, b) = (e(&s, &s.x, t), e(&s, &y, t));
         // The volume integrand (1/3) x·n changes by (1/3) c·n, whose integral vanishes
         // exactly only for exact integration: invariant to quadrature accuracy.
         let tol = if t.name() == "volume" { 1e-6 } else { 1e-12 };
-        assert!((a - b).abs() < tol * a.abs().max(1.0), "{}: {a} vs {b}", t.name());
+        assert!(
+            (a - b).abs() < tol * a.abs().max(1.0),
+            "{}: {a} vs {b}",
+            t.name()
+        );
     }
 }
 
@@ -74,7 +81,10 @@ fn area_volume_bending_are_rotation_invariant_flexo_only_about_f() {
     }
     let fl = Flexo::new(2.5, F);
     let (a, b) = (e(&s, &s.x, &fl), e(&s, &y, &fl));
-    assert!((a - b).abs() > 1e-4 * a.abs(), "flexo must change under a general rotation");
+    assert!(
+        (a - b).abs() > 1e-4 * a.abs(),
+        "flexo must change under a general rotation"
+    );
     let yf = apply(&rot(F, 1.3), &s.x);
     let c = e(&s, &yf, &fl);
     assert!((a - c).abs() < 1e-12 * a.abs(), "flexo about f: {a} vs {c}");
@@ -115,7 +125,11 @@ fn gradient_of_rigid_motions_vanishes() {
         for c in 0..3 {
             let sum: f64 = (0..s.x.len()).map(|v| g[3 * v + c]).sum();
             let tol = if t.name() == "volume" { 1e-6 } else { 1e-11 };
-            assert!(sum.abs() < tol * norm, "{} translation {c}: {sum}", t.name());
+            assert!(
+                sum.abs() < tol * norm,
+                "{} translation {c}: {sum}",
+                t.name()
+            );
         }
     }
 }

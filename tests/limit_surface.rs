@@ -1,6 +1,7 @@
 //! The Loop limit surface: exact evaluation at extraordinary vertices (agreement with the
 //! box spline, with the subdivided control mesh, C¹ continuity), quadrature, Gauss–Bonnet,
 //! limit stencils.
+#![allow(clippy::needless_range_loop)]
 
 mod common;
 use common::perturbed;
@@ -41,7 +42,11 @@ fn subdivision_evaluation_reproduces_the_box_spline_on_regular_faces() {
             continue;
         }
         for s in [[0.2, 0.3], [0.05, 0.9], [0.6, 0.35], [0.01, 0.02]] {
-            close(&jet_at(&mesh, &pos, f, s, false), &jet_at(&mesh, &pos, f, s, true), 1e-11);
+            close(
+                &jet_at(&mesh, &pos, f, s, false),
+                &jet_at(&mesh, &pos, f, s, true),
+                1e-11,
+            );
             checked += 1;
         }
     }
@@ -60,7 +65,14 @@ fn extraordinary_patch_agrees_with_its_subdivided_control_mesh() {
         if regular_stencil(&mesh, f).is_some() {
             continue;
         }
-        for s in [[0.1, 0.15], [0.3, 0.1], [0.7, 0.2], [0.1, 0.6], [0.3, 0.3], [0.02, 0.01]] {
+        for s in [
+            [0.1, 0.15],
+            [0.3, 0.1],
+            [0.7, 0.2],
+            [0.1, 0.6],
+            [0.3, 0.3],
+            [0.02, 0.01],
+        ] {
             let (child, t, sign) = if s[0] + s[1] <= 0.5 {
                 (0, [2.0 * s[0], 2.0 * s[1]], 1.0)
             } else if s[0] >= 0.5 {
@@ -119,7 +131,11 @@ fn patches_next_to_an_extraordinary_vertex_are_c1_across_shared_edges() {
 #[test]
 fn quadrature_rules_integrate_polynomials_to_their_degree() {
     let fact = |n: usize| (1..=n).map(|k| k as f64).product::<f64>();
-    for rule in [Rule::strang_fix6(), Rule::radon7(), Rule::collapsed_gauss(6)] {
+    for rule in [
+        Rule::strang_fix6(),
+        Rule::radon7(),
+        Rule::collapsed_gauss(6),
+    ] {
         let d = rule.degree;
         for a in 0..=d + 1 {
             for b in 0..=d + 1 - a {
@@ -131,9 +147,15 @@ fn quadrature_rules_integrate_polynomials_to_their_degree() {
                     .map(|(p, w)| w * p[0].powi(a as i32) * p[1].powi(b as i32))
                     .sum();
                 if a + b <= d {
-                    assert!((q - exact).abs() < 1e-14, "degree {d}: x^{a} y^{b}: {q} vs {exact}");
+                    assert!(
+                        (q - exact).abs() < 1e-14,
+                        "degree {d}: x^{a} y^{b}: {q} vs {exact}"
+                    );
                 } else if a + b == d + 1 && a == d + 1 {
-                    assert!((q - exact).abs() > 1e-12, "degree {d} is not the exact degree");
+                    assert!(
+                        (q - exact).abs() > 1e-12,
+                        "degree {d} is not the exact degree"
+                    );
                 }
             }
         }
@@ -156,19 +178,36 @@ fn quadrature_error_is_below_the_discretisation_error() {
     for level in [2, 3, 4] {
         let (mesh, p) = icosphere(level).unwrap();
         let x = fit_limit_positions(&mesh, &p).unwrap();
-        let lo = score_mesh_with(&mesh, &x, 1.0, [0.0, 0.0, 1.0], &QuadratureSpec::default()).unwrap();
+        let lo =
+            score_mesh_with(&mesh, &x, 1.0, [0.0, 0.0, 1.0], &QuadratureSpec::default()).unwrap();
         let mid = score_mesh_with(&mesh, &x, 1.0, [0.0, 0.0, 1.0], &spec(Rule::radon7())).unwrap();
-        let hi = score_mesh_with(&mesh, &x, 1.0, [0.0, 0.0, 1.0], &spec(Rule::collapsed_gauss(10))).unwrap();
+        let hi = score_mesh_with(
+            &mesh,
+            &x,
+            1.0,
+            [0.0, 0.0, 1.0],
+            &spec(Rule::collapsed_gauss(10)),
+        )
+        .unwrap();
         let rows = [
             ("area", lo.area_abs, mid.area_abs, hi.area_abs, 4.0 * PI),
-            ("volume", lo.volume_abs, mid.volume_abs, hi.volume_abs, 4.0 * PI / 3.0),
+            (
+                "volume",
+                lo.volume_abs,
+                mid.volume_abs,
+                hi.volume_abs,
+                4.0 * PI / 3.0,
+            ),
             ("bending", lo.bending, mid.bending, hi.bending, 8.0 * PI),
             ("flexo", lo.flexo, mid.flexo, hi.flexo, -4.0 * PI / 3.0),
         ];
         for (name, l, m, h, exact) in rows {
             let (q, q7, d) = ((l - h).abs(), (m - h).abs(), (h - exact).abs());
             eprintln!("level {level} {name}: quadrature 6-pt {q:.2e}, 7-pt {q7:.2e}, discretisation {d:.2e}");
-            assert!(q < 0.1 * d, "level {level} {name}: quadrature error {q} vs discretisation {d}");
+            assert!(
+                q < 0.1 * d,
+                "level {level} {name}: quadrature error {q} vs discretisation {d}"
+            );
         }
     }
 }
@@ -177,9 +216,20 @@ fn quadrature_error_is_below_the_discretisation_error() {
 fn gauss_bonnet_on_perturbed_meshes() {
     for (level, amp, tol) in [(2usize, 0.2, 3e-3), (3, 0.2, 3e-3), (4, 0.1, 1e-3)] {
         let (mesh, x) = perturbed(level, amp, 100 + level as u64);
-        let r = score_mesh_with(&mesh, &x, 0.0, [0.0, 0.0, 1.0], &QuadratureSpec::default()).unwrap();
-        let hi = score_mesh_with(&mesh, &x, 0.0, [0.0, 0.0, 1.0], &spec(Rule::collapsed_gauss(10))).unwrap();
-        let (e, eh) = (r.gaussian_curvature_integral - 4.0 * PI, hi.gaussian_curvature_integral - 4.0 * PI);
+        let r =
+            score_mesh_with(&mesh, &x, 0.0, [0.0, 0.0, 1.0], &QuadratureSpec::default()).unwrap();
+        let hi = score_mesh_with(
+            &mesh,
+            &x,
+            0.0,
+            [0.0, 0.0, 1.0],
+            &spec(Rule::collapsed_gauss(10)),
+        )
+        .unwrap();
+        let (e, eh) = (
+            r.gaussian_curvature_integral - 4.0 * PI,
+            hi.gaussian_curvature_integral - 4.0 * PI,
+        );
         eprintln!("Gauss–Bonnet level {level}: 6-pt error {e:.2e}, degree-18 error {eh:.2e}");
         assert!(e.abs() < tol, "level {level}: {e}");
         assert!(eh.abs() < 1e-5, "level {level}: {eh}");
@@ -204,15 +254,31 @@ fn gauss_bonnet_with_singular_valences_3_and_7() {
     let (m, pos) = loop_subdivide(&m, &pos).unwrap();
     let (m, pos) = loop_subdivide(&m, &pos).unwrap();
     let tet = Mesh::new(4, vec![[0, 1, 2], [0, 2, 3], [0, 3, 1], [1, 3, 2]]).unwrap();
-    let tp = vec![[1.0, 1.0, 1.0], [1.0, -1.0, -1.0], [-1.0, 1.0, -1.0], [-1.0, -1.0, 1.0]];
+    let tp = vec![
+        [1.0, 1.0, 1.0],
+        [1.0, -1.0, -1.0],
+        [-1.0, 1.0, -1.0],
+        [-1.0, -1.0, 1.0],
+    ];
     let (t2, tp2) = loop_subdivide(&tet, &tp).unwrap();
     let (t3, tp3) = loop_subdivide(&t2, &tp2).unwrap();
     let (t4, tp4) = loop_subdivide(&t3, &tp3).unwrap();
     for (mesh, x) in [(m, pos), (t4, tp4)] {
-        let r = score_mesh_with(&mesh, &x, 0.0, [0.0, 0.0, 1.0], &QuadratureSpec::default()).unwrap();
-        let hi = score_mesh_with(&mesh, &x, 0.0, [0.0, 0.0, 1.0], &spec(Rule::collapsed_gauss(8))).unwrap();
+        let r =
+            score_mesh_with(&mesh, &x, 0.0, [0.0, 0.0, 1.0], &QuadratureSpec::default()).unwrap();
+        let hi = score_mesh_with(
+            &mesh,
+            &x,
+            0.0,
+            [0.0, 0.0, 1.0],
+            &spec(Rule::collapsed_gauss(8)),
+        )
+        .unwrap();
         assert!(!r.warnings.is_empty());
-        let (e, eh) = (r.gaussian_curvature_integral - 4.0 * PI, hi.gaussian_curvature_integral - 4.0 * PI);
+        let (e, eh) = (
+            r.gaussian_curvature_integral - 4.0 * PI,
+            hi.gaussian_curvature_integral - 4.0 * PI,
+        );
         eprintln!("Gauss–Bonnet with singular vertices ({} warnings): 6-pt error {e:.2e}, degree-14 error {eh:.2e}", r.warnings.len());
         assert!(e.abs() < 5e-4, "{e}");
         assert!(eh.abs() < 1e-6, "{eh}");

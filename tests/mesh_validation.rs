@@ -69,7 +69,10 @@ fn inconsistent_orientation_refused_naming_faces() {
     let (n, mut f) = ico_faces();
     f[3].swap(1, 2);
     let e = mesh_err(Mesh::new(n, f));
-    assert!(e.contains("inconsistent orientation") && e.contains("faces"), "{e}");
+    assert!(
+        e.contains("inconsistent orientation") && e.contains("faces"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -180,7 +183,10 @@ fn bad_files_refused_with_line_numbers() {
         r => panic!("{:?}", r.map(|_| ())),
     }
     let bin = "ply\nformat binary_little_endian 1.0\nend_header\n";
-    assert!(matches!(parse_mesh(bin, Format::Ply, "b.ply"), Err(Error::Parse { .. })));
+    assert!(matches!(
+        parse_mesh(bin, Format::Ply, "b.ply"),
+        Err(Error::Parse { .. })
+    ));
     let (m, p) = icosphere(0).unwrap();
     let text = format_mesh(&m, &p, Format::Off);
     let mut lines: Vec<&str> = text.lines().collect();
@@ -216,8 +222,9 @@ fn singular_valences_give_warnings() {
     for k in [3usize, 7] {
         let (m, _) = bipyramid(k);
         let d = Discretization::new(&m, &QuadratureSpec::default()).unwrap();
-        assert!(d
-            .warnings()
-            .contains(&Warning::SingularCurvature { vertex: 0, valence: k }));
+        assert!(d.warnings().contains(&Warning::SingularCurvature {
+            vertex: 0,
+            valence: k
+        }));
     }
 }

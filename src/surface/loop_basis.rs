@@ -190,7 +190,8 @@ pub fn loop_subdivide(mesh: &Mesh, positions: &[[f64; 3]]) -> Result<(Mesh, Vec<
             let c = 1.0 - ring.len() as f64 * beta;
             let mut p = [0.0; 3];
             for d in 0..3 {
-                p[d] = c * positions[v][d] + beta * ring.iter().map(|&w| positions[w][d]).sum::<f64>();
+                p[d] =
+                    c * positions[v][d] + beta * ring.iter().map(|&w| positions[w][d]).sum::<f64>();
             }
             p
         })
@@ -203,8 +204,12 @@ pub fn loop_subdivide(mesh: &Mesh, positions: &[[f64; 3]]) -> Result<(Mesh, Vec<
             let (a, b) = (f[e], f[(e + 1) % 3]);
             let k = if a < b { (a, b) } else { (b, a) };
             m[e] = *mid.entry(k).or_insert_with(|| {
-                let c = mesh.face_of_edge(a, b).map(|fi| third(mesh.faces()[fi], a, b));
-                let d = mesh.face_of_edge(b, a).map(|fi| third(mesh.faces()[fi], a, b));
+                let c = mesh
+                    .face_of_edge(a, b)
+                    .map(|fi| third(mesh.faces()[fi], a, b));
+                let d = mesh
+                    .face_of_edge(b, a)
+                    .map(|fi| third(mesh.faces()[fi], a, b));
                 let (c, d) = (c.unwrap_or(a), d.unwrap_or(b));
                 let mut p = [0.0; 3];
                 for k in 0..3 {
@@ -288,7 +293,10 @@ fn fit_box_spline() -> [[f64; 15]; 12] {
     }
     for i in -R..=R {
         for j in -R..=R {
-            let tri = [[(i, j), (i + 1, j), (i, j + 1)], [(i + 1, j), (i + 1, j + 1), (i, j + 1)]];
+            let tri = [
+                [(i, j), (i + 1, j), (i, j + 1)],
+                [(i + 1, j), (i + 1, j + 1), (i, j + 1)],
+            ];
             for t in tri {
                 if t.iter().all(|&(a, b)| inside(a, b)) {
                     lm.faces.push([index[&t[0]], index[&t[1]], index[&t[2]]]);
@@ -317,7 +325,10 @@ fn fit_box_spline() -> [[f64; 15]; 12] {
     assert_eq!(rows.len(), 15);
     let m = nalgebra::DMatrix::from_fn(15, 15, |r, c| rows[r][c]);
     let b = nalgebra::DMatrix::from_fn(15, 12, |r, c| vals[r][c]);
-    let sol = m.lu().solve(&b).expect("monomial collocation on 15 points is regular");
+    let sol = m
+        .lu()
+        .solve(&b)
+        .expect("monomial collocation on 15 points is regular");
     let mut coef = [[0.0; 15]; 12];
     for j in 0..12 {
         for k in 0..15 {
@@ -359,7 +370,9 @@ fn regular_stencil_with(
     if r.len() != 6 || q.len() != 6 || t.len() != 6 {
         return None;
     }
-    Some([p0, p1, p2, r[2], r[3], r[4], r[5], q[3], q[4], q[5], t[3], t[4]])
+    Some([
+        p0, p1, p2, r[2], r[3], r[4], r[5], q[3], q[4], q[5], t[3], t[4],
+    ])
 }
 
 /// Regular stencil of a face of the global mesh (`None` unless all three valences are 6).
@@ -468,7 +481,8 @@ impl LocalMesh {
                                 w[i] = 0.375 * (self.w[a][i] + self.w[b][i])
                                     + 0.125 * (self.w[c][i] + self.w[d][i]);
                             }
-                            exact = self.exact[a] && self.exact[b] && self.exact[c] && self.exact[d];
+                            exact =
+                                self.exact[a] && self.exact[b] && self.exact[c] && self.exact[d];
                         }
                         _ => {
                             for i in 0..m {
@@ -481,7 +495,8 @@ impl LocalMesh {
                     fine.exact.push(exact);
                     if has_pos {
                         let (pa, pb) = (self.pos[a], self.pos[b]);
-                        fine.pos.push([0.5 * (pa[0] + pb[0]), 0.5 * (pa[1] + pb[1])]);
+                        fine.pos
+                            .push([0.5 * (pa[0] + pb[0]), 0.5 * (pa[1] + pb[1])]);
                     }
                     fine.w.len() - 1
                 });

@@ -91,9 +91,9 @@ impl Mesh {
             match fs.len() {
                 1 => {
                     return Err(Error::Mesh(format!(
-                        "edge ({a}, {b}) belongs only to face {}: the mesh is open (has a boundary)",
-                        fs[0]
-                    )))
+                    "edge ({a}, {b}) belongs only to face {}: the mesh is open (has a boundary)",
+                    fs[0]
+                )))
                 }
                 2 => {}
                 _ => {

@@ -5,6 +5,7 @@
 //! J. Stam, *Evaluation of Loop subdivision surfaces* (1998); F. Cirak, M. Ortiz &
 //! P. Schröder, *Subdivision surfaces: a new paradigm for thin-shell finite-element
 //! analysis*, IJNME 47 (2000).
+#![allow(clippy::needless_range_loop)] // index loops mirror the formulas (i, j, c, slot)
 
 pub mod geometry;
 pub mod icosphere;
@@ -15,8 +16,9 @@ pub mod quadrature;
 pub use geometry::{point_geometry, Discretization, Jet, PointGeometry, QuadratureSpec, Warning};
 pub use icosphere::{icosphere, refined_sphere};
 pub use loop_basis::{
-    face_basis, face_basis_by_subdivision, fit_limit_positions, loop_subdivide, limit_normals, limit_position_matrix,
-    limit_position_stencil, limit_position_weights, limit_positions,
+    face_basis, face_basis_by_subdivision, fit_limit_positions, limit_normals,
+    limit_position_matrix, limit_position_stencil, limit_position_weights, limit_positions,
+    loop_subdivide,
 };
 pub use mesh::Mesh;
 pub use quadrature::Rule;

@@ -92,7 +92,13 @@ pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
                 p0 = p1;
                 p1 = p2;
             }
-            let pn = if n == 0 { 1.0 } else if n == 1 { z } else { p1 };
+            let pn = if n == 0 {
+                1.0
+            } else if n == 1 {
+                z
+            } else {
+                p1
+            };
             let pm = if n == 1 { 1.0 } else { p0 };
             dp = nf * (z * pn - pm) / (z * z - 1.0);
             let dz = pn / dp;
@@ -138,12 +144,7 @@ fn refine(
         }
         return;
     }
-    let mid = |i: usize, j: usize| {
-        [
-            0.5 * (tri[i][0] + tri[j][0]),
-            0.5 * (tri[i][1] + tri[j][1]),
-        ]
-    };
+    let mid = |i: usize, j: usize| [0.5 * (tri[i][0] + tri[j][0]), 0.5 * (tri[i][1] + tri[j][1])];
     let (m01, m12, m20) = (mid(0, 1), mid(1, 2), mid(2, 0));
     let s = scale * 0.25;
     let dec = |d: usize| d.saturating_sub(1);

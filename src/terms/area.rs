@@ -47,7 +47,14 @@ impl Term for Area {
         for i in 3..9 {
             d.g[i] += w * 0.5 / r * md.grad[i];
         }
-        d.rank2(&[1, 2], &md.grad, &md.grad, -0.25 * w / (r * md.s), 0.0, 0.0);
+        d.rank2(
+            &[1, 2],
+            &md.grad,
+            &md.grad,
+            -0.25 * w / (r * md.s),
+            0.0,
+            0.0,
+        );
         md.add_hessian(jet, d, 0.5 * w / r);
     }
 }
@@ -58,7 +65,14 @@ mod tests {
 
     #[test]
     fn hand_derivatives_match_the_generic_oracle() {
-        let j: Jet = [[0.0; 3], [0.8, 0.1, -0.3], [-0.2, 0.7, 0.25], [0.0; 3], [0.0; 3], [0.0; 3]];
+        let j: Jet = [
+            [0.0; 3],
+            [0.8, 0.1, -0.3],
+            [-0.2, 0.7, 0.25],
+            [0.0; 3],
+            [0.0; 3],
+            [0.0; 3],
+        ];
         let (r2, h2) = (Area.integrand::<D2>(&j), Area.d2(&j));
         let h1 = Area.d1(&j);
         for i in 0..NV {

@@ -73,10 +73,20 @@ pub fn local(
     order: Order,
 ) -> Local {
     let m = 3 * disc.stencil(f).len();
-    let mut grad = if order >= Order::Gradient { vec![0.0; m] } else { Vec::new() };
-    let mut hess = if order == Order::Hessian { vec![0.0; m * m] } else { Vec::new() };
+    let mut grad = if order >= Order::Gradient {
+        vec![0.0; m]
+    } else {
+        Vec::new()
+    };
+    let mut hess = if order == Order::Hessian {
+        vec![0.0; m * m]
+    } else {
+        Vec::new()
+    };
     let mut sc = Scratch::default();
-    let value = local_into(disc, f, positions, terms, order, &mut sc, &mut grad, &mut hess);
+    let value = local_into(
+        disc, f, positions, terms, order, &mut sc, &mut grad, &mut hess,
+    );
     Local { value, grad, hess }
 }
 
@@ -108,7 +118,11 @@ fn local_into(
         let mut jet = [[0.0; 3]; SLOTS];
         for (k, jk) in jet.iter_mut().enumerate() {
             let r = &rows[k * n..(k + 1) * n];
-            *jk = [dot4(r, &sc.xyz[0]), dot4(r, &sc.xyz[1]), dot4(r, &sc.xyz[2])];
+            *jk = [
+                dot4(r, &sc.xyz[0]),
+                dot4(r, &sc.xyz[1]),
+                dot4(r, &sc.xyz[2]),
+            ];
         }
         match order {
             Order::Value => {
@@ -238,11 +252,11 @@ pub fn energy(disc: &Discretization, positions: &[[f64; 3]], terms: &[&dyn Term]
 }
 
 /// Splits `buf` into per-face chunks of lengths `len(f)`.
-fn face_chunks<'a>(
-    buf: &'a mut [f64],
+fn face_chunks(
+    buf: &mut [f64],
     faces: std::ops::Range<usize>,
     len: impl Fn(usize) -> usize,
-) -> Vec<(usize, &'a mut [f64])> {
+) -> Vec<(usize, &mut [f64])> {
     let mut out = Vec::with_capacity(faces.len());
     let mut rest = buf;
     for f in faces {

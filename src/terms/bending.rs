@@ -113,7 +113,11 @@ impl Term for Bending {
         let s = md.s;
         let s52 = 1.0 / (s * s * s.sqrt());
         let (wp, ws) = (w * p * s52, -1.25 * w * p * p * s52 / s);
-        let (wpp, wps, wss) = (w * s52, -2.5 * w * p * s52 / s, 4.375 * w * p * p * s52 / (s * s));
+        let (wpp, wps, wss) = (
+            w * s52,
+            -2.5 * w * p * s52 / s,
+            4.375 * w * p * p * s52 / (s * s),
+        );
         d.v += w * 0.5 * p * p * s52;
         for i in 3..NV {
             d.g[i] += wp * gp[i] + ws * md.grad[i];
@@ -184,7 +188,12 @@ mod tests {
             assert!((h1.g[i] - r1.g[i]).abs() < 1e-12 * sc, "g {i}");
             assert!((h2.g[i] - r2.g[i]).abs() < 1e-12 * sc, "g {i}");
             for k in 0..NV {
-                assert!((h2.h[i][k] - r2.h[i][k]).abs() < 1e-12 * sc, "h {i} {k}: {} vs {}", h2.h[i][k], r2.h[i][k]);
+                assert!(
+                    (h2.h[i][k] - r2.h[i][k]).abs() < 1e-12 * sc,
+                    "h {i} {k}: {} vs {}",
+                    h2.h[i][k],
+                    r2.h[i][k]
+                );
             }
         }
     }

@@ -282,7 +282,15 @@ impl D2 {
         D2::zero()
     }
     /// `h += α p pᵀ + β (p qᵀ + q pᵀ) + γ q qᵀ` over the slots in `slots`.
-    pub(crate) fn rank2(&mut self, slots: &[usize], p: &[f64; NV], q: &[f64; NV], al: f64, be: f64, ga: f64) {
+    pub(crate) fn rank2(
+        &mut self,
+        slots: &[usize],
+        p: &[f64; NV],
+        q: &[f64; NV],
+        al: f64,
+        be: f64,
+        ga: f64,
+    ) {
         for &si in slots {
             for i in 3 * si..3 * si + 3 {
                 let (pi, qi) = (p[i], q[i]);
@@ -371,12 +379,26 @@ impl MetricDet {
     /// Adds `α ∇²s`.
     pub(crate) fn add_hessian(&self, jet: &Jet, d: &mut D2, a: f64) {
         let (u, v) = (jet[1], jet[2]);
-        d.add_block(1, 1, comb(&[(2.0 * self.g22, EYE), (-2.0, outer3(v, v))]), a);
-        d.add_block(2, 2, comb(&[(2.0 * self.g11, EYE), (-2.0, outer3(u, u))]), a);
+        d.add_block(
+            1,
+            1,
+            comb(&[(2.0 * self.g22, EYE), (-2.0, outer3(v, v))]),
+            a,
+        );
+        d.add_block(
+            2,
+            2,
+            comb(&[(2.0 * self.g11, EYE), (-2.0, outer3(u, u))]),
+            a,
+        );
         d.add_block(
             1,
             2,
-            comb(&[(4.0, outer3(u, v)), (-2.0, outer3(v, u)), (-2.0 * self.g12, EYE)]),
+            comb(&[
+                (4.0, outer3(u, v)),
+                (-2.0, outer3(v, u)),
+                (-2.0 * self.g12, EYE),
+            ]),
             a,
         );
     }

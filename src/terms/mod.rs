@@ -7,6 +7,7 @@
 //! stencil gradient and Hessian follow exactly from the integrand's by the chain rule
 //! (`∂E/∂x_j = Σ_slot N_{j,slot} ∂W/∂q_slot`, `∂²E/∂x_i∂x_j = Σ N_{i,s} N_{j,t} ∂²W/∂q_s∂q_t`).
 //! The integrand derivatives are exact (hand-derived invariants + product and chain rules).
+#![allow(clippy::needless_range_loop)] // index loops mirror the formulas (i, j, c, slot)
 
 pub mod area;
 pub mod assembly;

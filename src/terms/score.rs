@@ -42,7 +42,13 @@ pub fn score_mesh(
     field: f64,
     field_dir: [f64; 3],
 ) -> Result<EnergyReport> {
-    score_mesh_with(mesh, positions, field, field_dir, &QuadratureSpec::default())
+    score_mesh_with(
+        mesh,
+        positions,
+        field,
+        field_dir,
+        &QuadratureSpec::default(),
+    )
 }
 
 /// [`score_mesh`] with a given quadrature.

@@ -42,5 +42,7 @@ pub fn slope(x: &[f64], y: &[f64]) -> f64 {
 
 /// Observed order between successive levels (h halves): log2(err_L / err_{L+1}).
 pub fn orders(err: &[f64]) -> Vec<f64> {
-    err.windows(2).map(|w| (w[0].abs() / w[1].abs()).log2()).collect()
+    err.windows(2)
+        .map(|w| (w[0].abs() / w[1].abs()).log2())
+        .collect()
 }
