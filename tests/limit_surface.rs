@@ -55,10 +55,19 @@ fn subdivision_evaluation_reproduces_the_box_spline_on_regular_faces() {
 
 /// The subdivided control mesh has the same limit surface: compare jets at corresponding
 /// points of a face at a valence-5 vertex and of its children (first derivatives scale by
-/// ±2, second by 4).
+/// ±2, second by 4). Level 0 (the icosahedron) has three extraordinary vertices per face.
 #[test]
 fn extraordinary_patch_agrees_with_its_subdivided_control_mesh() {
-    let (mesh, pos) = perturbed(1, 0.2, 5);
+    subdivided_agreement(1);
+}
+
+#[test]
+fn faces_with_three_extraordinary_vertices_agree_with_the_subdivided_mesh() {
+    subdivided_agreement(0);
+}
+
+fn subdivided_agreement(level: usize) {
+    let (mesh, pos) = perturbed(level, 0.2, 5);
     let (fine, fpos) = loop_subdivide(&mesh, &pos).unwrap();
     let mut n = 0;
     for f in 0..mesh.n_faces() {
