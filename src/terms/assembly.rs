@@ -43,6 +43,9 @@ struct Scratch {
     gxyz: [Vec<f64>; 3],
     m: Vec<f64>,
     acc: Box<D2>,
+    /// Kernel Hessians of the face's quadrature points, `#Q × NV × NV`.
+    kh: Vec<f64>,
+    row: Vec<f64>,
 }
 
 /// `Σ_j a_j b_j` with four partial sums (fixed order: deterministic).
@@ -113,6 +116,7 @@ fn local_into(
     }
     let table = disc.table(f);
     let mut value = 0.0;
+    sc.kh.clear();
     for (q, &w) in table.weights.iter().enumerate() {
         let rows = &table.values[q * SLOTS * n..(q + 1) * SLOTS * n];
         let mut jet = [[0.0; 3]; SLOTS];
@@ -151,9 +155,12 @@ fn local_into(
                 }
                 value += acc.v;
                 chain_grad_soa(rows, n, &acc.g, &mut sc.gxyz);
-                chain_hess(rows, n, &acc.h, &mut sc.m, hess);
+                sc.kh.extend(acc.h.iter().flatten());
             }
         }
+    }
+    if order == Order::Hessian {
+        chain_hess_face(&table.values, n, table.weights.len(), sc, hess);
     }
     if order >= Order::Gradient {
         for j in 0..n {
@@ -182,47 +189,73 @@ fn chain_grad_soa(rows: &[f64], n: usize, g: &[f64; NV], out: &mut [Vec<f64>; 3]
     }
 }
 
-/// `hess[(3i+c)(3j+d)] += Σ_{s,t} N[s][i] N[t][j] h[3s+c][3t+d]`, per component pair
-/// (c, d): `H_cd = Nᵀ K_cd N` with the 6 × 6 slot matrix `K_cd`; `H_dc = H_cdᵀ`.
-#[inline]
-fn chain_hess(rows: &[f64], n: usize, h: &[[f64; NV]; NV], mbuf: &mut Vec<f64>, hess: &mut [f64]) {
+/// `hess[(3i+c)(3j+d)] += Σ_q Σ_{s,t} N_q[s][i] N_q[t][j] h_q[3s+c][3t+d]` for a whole face,
+/// per component pair (c ≤ d): `M_{q,s} = Σ_t K_q[s][t] N_q[t]` for every point, then
+/// `H_cd = Σ_{(q,s)} N_q[s] M_{q,s}ᵀ` (one write per entry and face); `H_dc = H_cdᵀ`, and
+/// `H_cc` is symmetric (upper triangle computed, mirrored).
+fn chain_hess_face(values: &[f64], n: usize, nq: usize, sc: &mut Scratch, hess: &mut [f64]) {
     let m = 3 * n;
-    let active: Vec<usize> = (0..SLOTS)
-        .filter(|&s| (3 * s..3 * s + 3).any(|i| h[i].iter().any(|&x| x != 0.0)))
-        .collect();
-    mbuf.resize(SLOTS * n, 0.0);
+    let kh = &sc.kh;
+    let mut active = [false; SLOTS];
+    for q in 0..nq {
+        let h = &kh[q * NV * NV..(q + 1) * NV * NV];
+        for s in 0..SLOTS {
+            if !active[s] && h[3 * s * NV..(3 * s + 3) * NV].iter().any(|&x| x != 0.0) {
+                active[s] = true;
+            }
+        }
+    }
+    let act: Vec<usize> = (0..SLOTS).filter(|&s| active[s]).collect();
+    let na = act.len();
+    if na == 0 {
+        return;
+    }
+    let nk = nq * na;
+    sc.m.resize(nk * n, 0.0);
+    sc.row.resize(n, 0.0);
+    let rows_of = |q: usize, s: usize| &values[(q * SLOTS + s) * n..(q * SLOTS + s + 1) * n];
     for c in 0..3 {
         for d in c..3 {
-            // M[s][j] = Σ_t K[s][t] N[t][j]
-            for &s in &active {
-                let ms = &mut mbuf[s * n..(s + 1) * n];
-                ms.iter_mut().for_each(|x| *x = 0.0);
-                for &t in &active {
-                    let k = h[3 * s + c][3 * t + d];
-                    let r = &rows[t * n..(t + 1) * n];
-                    for j in 0..n {
-                        ms[j] += k * r[j];
+            // Stage 1: M[k = q·na + si][j].
+            for q in 0..nq {
+                let h = &kh[q * NV * NV..(q + 1) * NV * NV];
+                for (si, &s) in act.iter().enumerate() {
+                    let mk = &mut sc.m[(q * na + si) * n..(q * na + si + 1) * n];
+                    mk.iter_mut().for_each(|x| *x = 0.0);
+                    for &t in &act {
+                        let k = h[(3 * s + c) * NV + 3 * t + d];
+                        if k == 0.0 {
+                            continue;
+                        }
+                        for (x, &r) in mk.iter_mut().zip(rows_of(q, t)) {
+                            *x += k * r;
+                        }
                     }
                 }
             }
-            let mut acc_buf = [0.0f64; 64];
+            // Stage 2: rows of H_cd.
             for i in 0..n {
-                let acc = &mut acc_buf[..n];
+                let j0 = if c == d { i } else { 0 };
+                let acc = &mut sc.row[j0..n];
                 acc.iter_mut().for_each(|x| *x = 0.0);
-                for &s in &active {
-                    let ni = rows[s * n + i];
-                    let ms = &mbuf[s * n..(s + 1) * n];
-                    for j in 0..n {
-                        acc[j] += ni * ms[j];
+                for q in 0..nq {
+                    for (si, &s) in act.iter().enumerate() {
+                        let ni = values[(q * SLOTS + s) * n + i];
+                        if ni == 0.0 {
+                            continue;
+                        }
+                        let mk = &sc.m[(q * na + si) * n + j0..(q * na + si + 1) * n];
+                        for (x, &y) in acc.iter_mut().zip(mk) {
+                            *x += ni * y;
+                        }
                     }
                 }
                 let row = (3 * i + c) * m;
-                for j in 0..n {
-                    hess[row + 3 * j + d] += acc[j];
-                }
-                if c != d {
-                    for j in 0..n {
-                        hess[(3 * j + d) * m + 3 * i + c] += acc[j];
+                for (jj, &v) in acc.iter().enumerate() {
+                    let j = j0 + jj;
+                    hess[row + 3 * j + d] += v;
+                    if c != d || j != i {
+                        hess[(3 * j + d) * m + 3 * i + c] += v;
                     }
                 }
             }
