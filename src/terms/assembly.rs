@@ -194,6 +194,85 @@ fn chain_grad_soa(rows: &[f64], n: usize, g: &[f64; NV], out: &mut [Vec<f64>; 3]
 /// `H_cd = Σ_{(q,s)} N_q[s] M_{q,s}ᵀ` (one write per entry and face); `H_dc = H_cdᵀ`, and
 /// `H_cc` is symmetric (upper triangle computed, mirrored).
 fn chain_hess_face(values: &[f64], n: usize, nq: usize, sc: &mut Scratch, hess: &mut [f64]) {
+    if n == 12 {
+        chain_hess_face_n::<12>(values, nq, sc, hess)
+    } else {
+        chain_hess_face_dyn(values, n, nq, sc, hess)
+    }
+}
+
+/// [`chain_hess_face`] for a fixed stencil size (fully unrolled inner loops).
+fn chain_hess_face_n<const N: usize>(values: &[f64], nq: usize, sc: &mut Scratch, hess: &mut [f64]) {
+    let m = 3 * N;
+    let kh = &sc.kh;
+    let mut active = [false; SLOTS];
+    for q in 0..nq {
+        let h = &kh[q * NV * NV..(q + 1) * NV * NV];
+        for s in 0..SLOTS {
+            if !active[s] && h[3 * s * NV..(3 * s + 3) * NV].iter().any(|&x| x != 0.0) {
+                active[s] = true;
+            }
+        }
+    }
+    let act: Vec<usize> = (0..SLOTS).filter(|&s| active[s]).collect();
+    let na = act.len();
+    if na == 0 {
+        return;
+    }
+    let row = |q: usize, s: usize| -> &[f64; N] {
+        values[(q * SLOTS + s) * N..(q * SLOTS + s + 1) * N]
+            .try_into()
+            .expect("row of length N")
+    };
+    let mut mst: Vec<[f64; N]> = vec![[0.0; N]; nq * na];
+    let mut nst: Vec<[f64; N]> = Vec::with_capacity(nq * na);
+    for q in 0..nq {
+        for &s in &act {
+            nst.push(*row(q, s));
+        }
+    }
+    for c in 0..3 {
+        for d in c..3 {
+            for q in 0..nq {
+                let h = &kh[q * NV * NV..(q + 1) * NV * NV];
+                for (si, &s) in act.iter().enumerate() {
+                    let mut mk = [0.0; N];
+                    for &t in &act {
+                        let k = h[(3 * s + c) * NV + 3 * t + d];
+                        let r = row(q, t);
+                        for j in 0..N {
+                            mk[j] += k * r[j];
+                        }
+                    }
+                    mst[q * na + si] = mk;
+                }
+            }
+            let mut hcd = [[0.0; N]; N];
+            for (nk, mk) in nst.iter().zip(&mst) {
+                for i in 0..N {
+                    let ni = nk[i];
+                    let hi = &mut hcd[i];
+                    for j in 0..N {
+                        hi[j] += ni * mk[j];
+                    }
+                }
+            }
+            for i in 0..N {
+                let r = (3 * i + c) * m;
+                for j in 0..N {
+                    hess[r + 3 * j + d] += hcd[i][j];
+                }
+                if c != d {
+                    for j in 0..N {
+                        hess[(3 * j + d) * m + 3 * i + c] += hcd[i][j];
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn chain_hess_face_dyn(values: &[f64], n: usize, nq: usize, sc: &mut Scratch, hess: &mut [f64]) {
     let m = 3 * n;
     let kh = &sc.kh;
     let mut active = [false; SLOTS];
