@@ -108,6 +108,9 @@ fn local_into(
 ) -> f64 {
     let st = disc.stencil(f);
     let n = st.len();
+    if n == 12 && order == Order::Gradient {
+        return local_grad_n::<12>(disc, f, positions, terms, grad);
+    }
     for c in 0..3 {
         sc.xyz[c].clear();
         sc.xyz[c].extend(st.iter().map(|&v| positions[v][c]));
@@ -167,6 +170,65 @@ fn local_into(
             for c in 0..3 {
                 grad[3 * j + c] += sc.gxyz[c][j];
             }
+        }
+    }
+    value
+}
+
+/// Value and gradient of face `f` for a fixed stencil size (unrolled loops).
+fn local_grad_n<const N: usize>(
+    disc: &Discretization,
+    f: usize,
+    positions: &[[f64; 3]],
+    terms: &[&dyn Term],
+    grad: &mut [f64],
+) -> f64 {
+    let st = disc.stencil(f);
+    let mut xyz = [[0.0; N]; 3];
+    for (j, &v) in st.iter().enumerate() {
+        for c in 0..3 {
+            xyz[c][j] = positions[v][c];
+        }
+    }
+    let mut gxyz = [[0.0; N]; 3];
+    let table = disc.table(f);
+    let mut value = 0.0;
+    for (q, &w) in table.weights.iter().enumerate() {
+        let rows = &table.values[q * SLOTS * N..(q + 1) * SLOTS * N];
+        let mut jet = [[0.0; 3]; SLOTS];
+        for (k, jk) in jet.iter_mut().enumerate() {
+            let r: &[f64; N] = rows[k * N..(k + 1) * N].try_into().expect("row of length N");
+            for c in 0..3 {
+                let mut acc = [0.0; 4];
+                for j in 0..N {
+                    acc[j % 4] += r[j] * xyz[c][j];
+                }
+                jk[c] = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+            }
+        }
+        let mut g = [0.0; NV];
+        for t in terms {
+            let d = t.d1(&jet);
+            value += w * d.v;
+            for i in 0..NV {
+                g[i] += w * d.g[i];
+            }
+        }
+        for s in 0..SLOTS {
+            let r: &[f64; N] = rows[s * N..(s + 1) * N].try_into().expect("row of length N");
+            for c in 0..3 {
+                let gc = g[3 * s + c];
+                if gc != 0.0 {
+                    for j in 0..N {
+                        gxyz[c][j] += r[j] * gc;
+                    }
+                }
+            }
+        }
+    }
+    for j in 0..N {
+        for c in 0..3 {
+            grad[3 * j + c] += gxyz[c][j];
         }
     }
     value
