@@ -11,9 +11,9 @@
 //! Layers, from the ground up (a layer imports only layers below it):
 //! 1. [`model`], [`error`]: parameters, validation, conventions.
 //! 2. `axisym`: method (i), the Hamiltonian shape equations with shooting and
-//!    continuation; `surface`: Loop subdivision limit surfaces.
-//! 3. `terms`: energy terms with exact gradients and Hessians.
-//! 4. `solve`, `io`, `render`.
+//!    continuation; [`surface`]: Loop subdivision limit surfaces.
+//! 3. [`terms`]: energy terms with exact gradients and Hessians, and their assembly.
+//! 4. `solve`, `io` ([`meshio`]: OFF / OBJ / PLY), `render`.
 //! 5. The CLI (`src/main.rs`).
 #![warn(missing_docs)]
 

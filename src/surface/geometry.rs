@@ -98,7 +98,9 @@ pub struct QuadratureSpec {
     /// like a power `r^α`, α ≠ 0, of the distance to the vertex). Default 4.
     pub extraordinary_depth: usize,
     /// Levels of geometric refinement towards vertices of valence 3 or ≥ 7 (unbounded
-    /// curvature). Default 8.
+    /// curvature). Default 8. Keep it ≤ 12: a point ℓ levels deep is evaluated on a
+    /// sub-patch whose derivatives are scaled by 2^ℓ (second by 4^ℓ), and cancellation
+    /// then costs about 0.6·ℓ digits of the second derivatives.
     pub singular_depth: usize,
 }
 

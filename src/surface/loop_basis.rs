@@ -46,7 +46,7 @@ pub const REGULAR_LATTICE: [(i32, i32); 12] = [
 ];
 
 /// Exponents `(a, b)` of the 15 monomials `(s¹)^a (s²)^b`, `a + b ≤ 4`.
-const MONOMIALS: [(usize, usize); 15] = [
+pub const MONOMIALS: [(usize, usize); 15] = [
     (0, 0),
     (1, 0),
     (0, 1),

@@ -197,7 +197,9 @@ fn local_grad_n<const N: usize>(
         let rows = &table.values[q * SLOTS * N..(q + 1) * SLOTS * N];
         let mut jet = [[0.0; 3]; SLOTS];
         for (k, jk) in jet.iter_mut().enumerate() {
-            let r: &[f64; N] = rows[k * N..(k + 1) * N].try_into().expect("row of length N");
+            let r: &[f64; N] = rows[k * N..(k + 1) * N]
+                .try_into()
+                .expect("row of length N");
             for c in 0..3 {
                 let mut acc = [0.0; 4];
                 for j in 0..N {
@@ -215,7 +217,9 @@ fn local_grad_n<const N: usize>(
             }
         }
         for s in 0..SLOTS {
-            let r: &[f64; N] = rows[s * N..(s + 1) * N].try_into().expect("row of length N");
+            let r: &[f64; N] = rows[s * N..(s + 1) * N]
+                .try_into()
+                .expect("row of length N");
             for c in 0..3 {
                 let gc = g[3 * s + c];
                 if gc != 0.0 {
@@ -264,7 +268,12 @@ fn chain_hess_face(values: &[f64], n: usize, nq: usize, sc: &mut Scratch, hess: 
 }
 
 /// [`chain_hess_face`] for a fixed stencil size (fully unrolled inner loops).
-fn chain_hess_face_n<const N: usize>(values: &[f64], nq: usize, sc: &mut Scratch, hess: &mut [f64]) {
+fn chain_hess_face_n<const N: usize>(
+    values: &[f64],
+    nq: usize,
+    sc: &mut Scratch,
+    hess: &mut [f64],
+) {
     let m = 3 * N;
     let kh = &sc.kh;
     let mut active = [false; SLOTS];
