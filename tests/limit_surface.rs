@@ -184,9 +184,15 @@ fn spec(rule: Rule) -> QuadratureSpec {
 /// error (against the exact sphere) for every quantity.
 #[test]
 fn quadrature_error_is_below_the_discretisation_error() {
+    let mut meshes = Vec::new();
     for level in [2, 3, 4] {
         let (mesh, p) = icosphere(level).unwrap();
         let x = fit_limit_positions(&mesh, &p).unwrap();
+        meshes.push((format!("icosphere {level}"), mesh, x));
+        let (mesh, x) = refined_sphere(level).unwrap();
+        meshes.push((format!("refined sphere {level}"), mesh, x));
+    }
+    for (level, mesh, x) in meshes {
         let lo =
             score_mesh_with(&mesh, &x, 1.0, [0.0, 0.0, 1.0], &QuadratureSpec::default()).unwrap();
         let mid = score_mesh_with(&mesh, &x, 1.0, [0.0, 0.0, 1.0], &spec(Rule::radon7())).unwrap();
