@@ -1,0 +1,655 @@
+//! Generic assembly of energy terms into the global value, gradient (`3#V`, ordered
+//! `x₀, y₀, z₀, x₁, …`) and sparse Hessian (`3#V × 3#V`, faer CSC).
+//!
+//! Parallel over faces with rayon; every face's local result is computed independently and
+//! the results are summed sequentially in face order, so the output is bit-identical for
+//! any number of threads.
+
+use super::dual::{D2, NV};
+use super::Term;
+use crate::error::{Error, Result};
+use crate::surface::loop_basis::SLOTS;
+use crate::surface::Discretization;
+use faer::sparse::{Argsort, Pair, SparseColMat, SymbolicSparseColMat};
+use rayon::prelude::*;
+
+/// Which derivatives to compute.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Order {
+    /// Value only.
+    Value,
+    /// Value and gradient.
+    Gradient,
+    /// Value, gradient and Hessian.
+    Hessian,
+}
+
+/// A face's contribution on its stencil (`n` control points).
+#[derive(Debug, Clone)]
+pub struct Local {
+    /// Energy.
+    pub value: f64,
+    /// Gradient, `3n` (stencil point j, component c at `3j + c`); empty for `Order::Value`.
+    pub grad: Vec<f64>,
+    /// Hessian, `3n × 3n` row-major; empty unless `Order::Hessian`.
+    pub hess: Vec<f64>,
+}
+
+/// Reusable per-thread buffers (stencil positions and gradient in structure-of-arrays
+/// form, so that the jet sums and the gradient chain rule vectorise).
+#[derive(Debug, Default)]
+struct Scratch {
+    xyz: [Vec<f64>; 3],
+    gxyz: [Vec<f64>; 3],
+    m: Vec<f64>,
+    acc: Box<D2>,
+    /// Kernel Hessians of the face's quadrature points, `#Q × NV × NV`.
+    kh: Vec<f64>,
+    row: Vec<f64>,
+}
+
+/// `Σ_j a_j b_j` with four partial sums (fixed order: deterministic).
+#[inline]
+fn dot4(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let ca = a.chunks_exact(4);
+    let cb = b.chunks_exact(4);
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for k in 0..4 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    let mut r = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for (x, y) in ra.iter().zip(rb) {
+        r += x * y;
+    }
+    r
+}
+
+/// The contribution of face `f` of `terms` (summed) on its stencil.
+pub fn local(
+    disc: &Discretization,
+    f: usize,
+    positions: &[[f64; 3]],
+    terms: &[&dyn Term],
+    order: Order,
+) -> Local {
+    let m = 3 * disc.stencil(f).len();
+    let mut grad = if order >= Order::Gradient {
+        vec![0.0; m]
+    } else {
+        Vec::new()
+    };
+    let mut hess = if order == Order::Hessian {
+        vec![0.0; m * m]
+    } else {
+        Vec::new()
+    };
+    let mut sc = Scratch::default();
+    let value = local_into(
+        disc, f, positions, terms, order, &mut sc, &mut grad, &mut hess,
+    );
+    Local { value, grad, hess }
+}
+
+/// As [`local`], adding into caller buffers (`grad`: 3n interleaved, `hess`: 3n × 3n,
+/// zeroed by the caller); returns the value.
+#[allow(clippy::too_many_arguments)]
+fn local_into(
+    disc: &Discretization,
+    f: usize,
+    positions: &[[f64; 3]],
+    terms: &[&dyn Term],
+    order: Order,
+    sc: &mut Scratch,
+    grad: &mut [f64],
+    hess: &mut [f64],
+) -> f64 {
+    let st = disc.stencil(f);
+    let n = st.len();
+    if n == 12 && order == Order::Gradient {
+        return local_grad_n::<12>(disc, f, positions, terms, grad);
+    }
+    for c in 0..3 {
+        sc.xyz[c].clear();
+        sc.xyz[c].extend(st.iter().map(|&v| positions[v][c]));
+        sc.gxyz[c].clear();
+        sc.gxyz[c].resize(n, 0.0);
+    }
+    let table = disc.table(f);
+    let mut value = 0.0;
+    sc.kh.clear();
+    for (q, &w) in table.weights.iter().enumerate() {
+        let rows = &table.values[q * SLOTS * n..(q + 1) * SLOTS * n];
+        let mut jet = [[0.0; 3]; SLOTS];
+        for (k, jk) in jet.iter_mut().enumerate() {
+            let r = &rows[k * n..(k + 1) * n];
+            *jk = [
+                dot4(r, &sc.xyz[0]),
+                dot4(r, &sc.xyz[1]),
+                dot4(r, &sc.xyz[2]),
+            ];
+        }
+        match order {
+            Order::Value => {
+                for t in terms {
+                    value += w * t.value(&jet);
+                }
+            }
+            Order::Gradient => {
+                let mut g = [0.0; NV];
+                for t in terms {
+                    let d = t.d1(&jet);
+                    value += w * d.v;
+                    for i in 0..NV {
+                        g[i] += w * d.g[i];
+                    }
+                }
+                chain_grad_soa(rows, n, &g, &mut sc.gxyz);
+            }
+            Order::Hessian => {
+                let acc = &mut sc.acc;
+                acc.v = 0.0;
+                acc.g = [0.0; NV];
+                acc.h = [[0.0; NV]; NV];
+                for t in terms {
+                    t.add_d2(&jet, w, acc);
+                }
+                value += acc.v;
+                chain_grad_soa(rows, n, &acc.g, &mut sc.gxyz);
+                sc.kh.extend(acc.h.iter().flatten());
+            }
+        }
+    }
+    if order == Order::Hessian {
+        chain_hess_face(&table.values, n, table.weights.len(), sc, hess);
+    }
+    if order >= Order::Gradient {
+        for j in 0..n {
+            for c in 0..3 {
+                grad[3 * j + c] += sc.gxyz[c][j];
+            }
+        }
+    }
+    value
+}
+
+/// Value and gradient of face `f` for a fixed stencil size (unrolled loops).
+fn local_grad_n<const N: usize>(
+    disc: &Discretization,
+    f: usize,
+    positions: &[[f64; 3]],
+    terms: &[&dyn Term],
+    grad: &mut [f64],
+) -> f64 {
+    let st = disc.stencil(f);
+    let mut xyz = [[0.0; N]; 3];
+    for (j, &v) in st.iter().enumerate() {
+        for c in 0..3 {
+            xyz[c][j] = positions[v][c];
+        }
+    }
+    let mut gxyz = [[0.0; N]; 3];
+    let table = disc.table(f);
+    let mut value = 0.0;
+    for (q, &w) in table.weights.iter().enumerate() {
+        let rows = &table.values[q * SLOTS * N..(q + 1) * SLOTS * N];
+        let mut jet = [[0.0; 3]; SLOTS];
+        for (k, jk) in jet.iter_mut().enumerate() {
+            let r: &[f64; N] = rows[k * N..(k + 1) * N]
+                .try_into()
+                .expect("row of length N");
+            for c in 0..3 {
+                let mut acc = [0.0; 4];
+                for j in 0..N {
+                    acc[j % 4] += r[j] * xyz[c][j];
+                }
+                jk[c] = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+            }
+        }
+        let mut g = [0.0; NV];
+        for t in terms {
+            let d = t.d1(&jet);
+            value += w * d.v;
+            for i in 0..NV {
+                g[i] += w * d.g[i];
+            }
+        }
+        for s in 0..SLOTS {
+            let r: &[f64; N] = rows[s * N..(s + 1) * N]
+                .try_into()
+                .expect("row of length N");
+            for c in 0..3 {
+                let gc = g[3 * s + c];
+                if gc != 0.0 {
+                    for j in 0..N {
+                        gxyz[c][j] += r[j] * gc;
+                    }
+                }
+            }
+        }
+    }
+    for j in 0..N {
+        for c in 0..3 {
+            grad[3 * j + c] += gxyz[c][j];
+        }
+    }
+    value
+}
+
+/// `g_c[j] += Σ_slot N[slot][j] g[3 slot + c]` (structure of arrays).
+#[inline]
+fn chain_grad_soa(rows: &[f64], n: usize, g: &[f64; NV], out: &mut [Vec<f64>; 3]) {
+    for s in 0..SLOTS {
+        let r = &rows[s * n..(s + 1) * n];
+        for c in 0..3 {
+            let gc = g[3 * s + c];
+            if gc == 0.0 {
+                continue;
+            }
+            for (o, &rj) in out[c].iter_mut().zip(r) {
+                *o += rj * gc;
+            }
+        }
+    }
+}
+
+/// `hess[(3i+c)(3j+d)] += Σ_q Σ_{s,t} N_q[s][i] N_q[t][j] h_q[3s+c][3t+d]` for a whole face,
+/// per component pair (c ≤ d): `M_{q,s} = Σ_t K_q[s][t] N_q[t]` for every point, then
+/// `H_cd = Σ_{(q,s)} N_q[s] M_{q,s}ᵀ` (one write per entry and face); `H_dc = H_cdᵀ`, and
+/// `H_cc` is symmetric (upper triangle computed, mirrored).
+fn chain_hess_face(values: &[f64], n: usize, nq: usize, sc: &mut Scratch, hess: &mut [f64]) {
+    if n == 12 {
+        chain_hess_face_n::<12>(values, nq, sc, hess)
+    } else {
+        chain_hess_face_dyn(values, n, nq, sc, hess)
+    }
+}
+
+/// [`chain_hess_face`] for a fixed stencil size (fully unrolled inner loops).
+fn chain_hess_face_n<const N: usize>(
+    values: &[f64],
+    nq: usize,
+    sc: &mut Scratch,
+    hess: &mut [f64],
+) {
+    let m = 3 * N;
+    let kh = &sc.kh;
+    let mut active = [false; SLOTS];
+    for q in 0..nq {
+        let h = &kh[q * NV * NV..(q + 1) * NV * NV];
+        for s in 0..SLOTS {
+            if !active[s] && h[3 * s * NV..(3 * s + 3) * NV].iter().any(|&x| x != 0.0) {
+                active[s] = true;
+            }
+        }
+    }
+    let act: Vec<usize> = (0..SLOTS).filter(|&s| active[s]).collect();
+    let na = act.len();
+    if na == 0 {
+        return;
+    }
+    let row = |q: usize, s: usize| -> &[f64; N] {
+        values[(q * SLOTS + s) * N..(q * SLOTS + s + 1) * N]
+            .try_into()
+            .expect("row of length N")
+    };
+    let mut mst: Vec<[f64; N]> = vec![[0.0; N]; nq * na];
+    let mut nst: Vec<[f64; N]> = Vec::with_capacity(nq * na);
+    for q in 0..nq {
+        for &s in &act {
+            nst.push(*row(q, s));
+        }
+    }
+    for c in 0..3 {
+        for d in c..3 {
+            for q in 0..nq {
+                let h = &kh[q * NV * NV..(q + 1) * NV * NV];
+                for (si, &s) in act.iter().enumerate() {
+                    let mut mk = [0.0; N];
+                    for &t in &act {
+                        let k = h[(3 * s + c) * NV + 3 * t + d];
+                        let r = row(q, t);
+                        for j in 0..N {
+                            mk[j] += k * r[j];
+                        }
+                    }
+                    mst[q * na + si] = mk;
+                }
+            }
+            let mut hcd = [[0.0; N]; N];
+            for (nk, mk) in nst.iter().zip(&mst) {
+                for i in 0..N {
+                    let ni = nk[i];
+                    let hi = &mut hcd[i];
+                    for j in 0..N {
+                        hi[j] += ni * mk[j];
+                    }
+                }
+            }
+            for i in 0..N {
+                let r = (3 * i + c) * m;
+                for j in 0..N {
+                    hess[r + 3 * j + d] += hcd[i][j];
+                }
+                if c != d {
+                    for j in 0..N {
+                        hess[(3 * j + d) * m + 3 * i + c] += hcd[i][j];
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn chain_hess_face_dyn(values: &[f64], n: usize, nq: usize, sc: &mut Scratch, hess: &mut [f64]) {
+    let m = 3 * n;
+    let kh = &sc.kh;
+    let mut active = [false; SLOTS];
+    for q in 0..nq {
+        let h = &kh[q * NV * NV..(q + 1) * NV * NV];
+        for s in 0..SLOTS {
+            if !active[s] && h[3 * s * NV..(3 * s + 3) * NV].iter().any(|&x| x != 0.0) {
+                active[s] = true;
+            }
+        }
+    }
+    let act: Vec<usize> = (0..SLOTS).filter(|&s| active[s]).collect();
+    let na = act.len();
+    if na == 0 {
+        return;
+    }
+    let nk = nq * na;
+    sc.m.resize(nk * n, 0.0);
+    sc.row.resize(n, 0.0);
+    let rows_of = |q: usize, s: usize| &values[(q * SLOTS + s) * n..(q * SLOTS + s + 1) * n];
+    for c in 0..3 {
+        for d in c..3 {
+            // Stage 1: M[k = q·na + si][j].
+            for q in 0..nq {
+                let h = &kh[q * NV * NV..(q + 1) * NV * NV];
+                for (si, &s) in act.iter().enumerate() {
+                    let mk = &mut sc.m[(q * na + si) * n..(q * na + si + 1) * n];
+                    mk.iter_mut().for_each(|x| *x = 0.0);
+                    for &t in &act {
+                        let k = h[(3 * s + c) * NV + 3 * t + d];
+                        if k == 0.0 {
+                            continue;
+                        }
+                        for (x, &r) in mk.iter_mut().zip(rows_of(q, t)) {
+                            *x += k * r;
+                        }
+                    }
+                }
+            }
+            // Stage 2: rows of H_cd.
+            for i in 0..n {
+                let j0 = if c == d { i } else { 0 };
+                let acc = &mut sc.row[j0..n];
+                acc.iter_mut().for_each(|x| *x = 0.0);
+                for q in 0..nq {
+                    for (si, &s) in act.iter().enumerate() {
+                        let ni = values[(q * SLOTS + s) * n + i];
+                        if ni == 0.0 {
+                            continue;
+                        }
+                        let mk = &sc.m[(q * na + si) * n + j0..(q * na + si + 1) * n];
+                        for (x, &y) in acc.iter_mut().zip(mk) {
+                            *x += ni * y;
+                        }
+                    }
+                }
+                let row = (3 * i + c) * m;
+                for (jj, &v) in acc.iter().enumerate() {
+                    let j = j0 + jj;
+                    hess[row + 3 * j + d] += v;
+                    if c != d || j != i {
+                        hess[(3 * j + d) * m + 3 * i + c] += v;
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn check(disc: &Discretization, positions: &[[f64; 3]]) -> Result<()> {
+    if positions.len() != disc.n_vertices() {
+        return Err(Error::Mesh(format!(
+            "{} positions for a discretisation of {} vertices",
+            positions.len(),
+            disc.n_vertices()
+        )));
+    }
+    Ok(())
+}
+
+/// Total energy `Σ_terms E_term`.
+pub fn energy(disc: &Discretization, positions: &[[f64; 3]], terms: &[&dyn Term]) -> Result<f64> {
+    check(disc, positions)?;
+    let vals: Vec<f64> = (0..disc.n_faces())
+        .into_par_iter()
+        .map(|f| local(disc, f, positions, terms, Order::Value).value)
+        .collect();
+    Ok(vals.iter().sum())
+}
+
+/// Splits `buf` into per-face chunks of lengths `len(f)`.
+fn face_chunks(
+    buf: &mut [f64],
+    faces: std::ops::Range<usize>,
+    len: impl Fn(usize) -> usize,
+) -> Vec<(usize, &mut [f64])> {
+    let mut out = Vec::with_capacity(faces.len());
+    let mut rest = buf;
+    for f in faces {
+        let (a, b) = rest.split_at_mut(len(f));
+        out.push((f, a));
+        rest = b;
+    }
+    out
+}
+
+/// Energy and gradient (`3#V`).
+pub fn energy_gradient(
+    disc: &Discretization,
+    positions: &[[f64; 3]],
+    terms: &[&dyn Term],
+) -> Result<(f64, Vec<f64>)> {
+    check(disc, positions)?;
+    let nf = disc.n_faces();
+    let total: usize = (0..nf).map(|f| 3 * disc.stencil(f).len()).sum();
+    let mut buf = vec![0.0; total];
+    let chunks = face_chunks(&mut buf, 0..nf, |f| 3 * disc.stencil(f).len());
+    let vals: Vec<f64> = chunks
+        .into_par_iter()
+        .map_init(Scratch::default, |sc, (f, g)| {
+            local_into(disc, f, positions, terms, Order::Gradient, sc, g, &mut [])
+        })
+        .collect();
+    let mut e = 0.0;
+    let mut g = vec![0.0; 3 * disc.n_vertices()];
+    let mut off = 0;
+    for (f, v) in vals.iter().enumerate() {
+        e += v;
+        for &vtx in disc.stencil(f) {
+            for c in 0..3 {
+                g[3 * vtx + c] += buf[off + c];
+            }
+            off += 3;
+        }
+    }
+    Ok((e, g))
+}
+
+/// The sparsity pattern of the Hessian of a discretisation (`3#V × 3#V`, full symmetric
+/// storage), built once per mesh with `SymbolicSparseColMat::try_new_from_indices` and
+/// reused by every numeric assembly.
+///
+/// The numeric assembly scatters each face's dense `3n × 3n` block into the CSC values
+/// through a precomputed map (one index per pair of stencil vertices: the three rows of a
+/// vertex block are consecutive in every column), in face order. This gives the same sums
+/// as `SparseColMat::new_from_argsort` without its `8·Σ(3n)²`-byte value buffer.
+#[derive(Debug, Clone)]
+pub struct HessianPattern {
+    symbolic: SymbolicSparseColMat<usize>,
+    /// Per face, per stencil pair (a, b) (row-major, `n²`): offset of row `3·st[a]` within
+    /// column `3·st[b]` (the same in columns `3·st[b] + 1, + 2`).
+    map: Vec<u32>,
+    map_offsets: Vec<usize>,
+}
+
+/// Faces per block of the numeric Hessian assembly (bounded memory, fixed order).
+const BLOCK: usize = 256;
+
+impl HessianPattern {
+    /// Builds the pattern: every face contributes its dense `3n × 3n` stencil block.
+    pub fn new(disc: &Discretization) -> Result<HessianPattern> {
+        let nf = disc.n_faces();
+        let mut idx = Vec::new();
+        for f in 0..nf {
+            let st = disc.stencil(f);
+            for &a in st {
+                for &b in st {
+                    for c in 0..3 {
+                        for d in 0..3 {
+                            idx.push(Pair {
+                                row: 3 * a + c,
+                                col: 3 * b + d,
+                            });
+                        }
+                    }
+                }
+            }
+            // Deduplicate per face batch to keep the index list small.
+            if idx.len() > 1 << 22 {
+                idx.sort_unstable_by_key(|p| (p.col, p.row));
+                idx.dedup_by_key(|p| (p.col, p.row));
+            }
+        }
+        let n = 3 * disc.n_vertices();
+        let (symbolic, _argsort): (SymbolicSparseColMat<usize>, Argsort<usize>) =
+            SymbolicSparseColMat::try_new_from_indices(n, n, &idx)
+                .map_err(|e| Error::Mesh(format!("Hessian pattern: {e:?}")))?;
+        drop(idx);
+        let mut map = Vec::new();
+        let mut map_offsets = vec![0];
+        {
+            let cp = symbolic.col_ptr();
+            let ri = symbolic.row_idx();
+            for f in 0..nf {
+                let st = disc.stencil(f);
+                for &a in st {
+                    for &b in st {
+                        let col = 3 * b;
+                        let rows = &ri[cp[col]..cp[col + 1]];
+                        let k = rows
+                            .binary_search(&(3 * a))
+                            .map_err(|_| Error::Mesh("Hessian pattern: missing entry".into()))?;
+                        map.push(k as u32);
+                    }
+                }
+                map_offsets.push(map.len());
+            }
+        }
+        Ok(HessianPattern {
+            symbolic,
+            map,
+            map_offsets,
+        })
+    }
+
+    /// The symbolic structure.
+    pub fn symbolic(&self) -> &SymbolicSparseColMat<usize> {
+        &self.symbolic
+    }
+}
+
+/// Sparse Hessian `3#V × 3#V` of the summed terms, on a pattern from [`HessianPattern::new`].
+pub fn hessian(
+    disc: &Discretization,
+    positions: &[[f64; 3]],
+    terms: &[&dyn Term],
+    pattern: &HessianPattern,
+) -> Result<SparseColMat<usize, f64>> {
+    check(disc, positions)?;
+    let nf = disc.n_faces();
+    let cp = pattern.symbolic.col_ptr();
+    let mut values = vec![0.0; pattern.symbolic.row_idx().len()];
+    let len = |f: usize| {
+        let m = 3 * disc.stencil(f).len();
+        m * m
+    };
+    let mut buf: Vec<f64> = Vec::new();
+    let mut start = 0;
+    while start < nf {
+        let end = (start + BLOCK).min(nf);
+        let total: usize = (start..end).map(len).sum();
+        buf.clear();
+        buf.resize(total, 0.0);
+        let chunks = face_chunks(&mut buf, start..end, len);
+        chunks
+            .into_par_iter()
+            .for_each_init(Scratch::default, |sc, (f, h)| {
+                let mut g = vec![0.0; 3 * disc.stencil(f).len()];
+                local_into(disc, f, positions, terms, Order::Hessian, sc, &mut g, h);
+            });
+        let mut off = 0;
+        for f in start..end {
+            let st = disc.stencil(f);
+            let n = st.len();
+            let m = 3 * n;
+            let map = &pattern.map[pattern.map_offsets[f]..pattern.map_offsets[f + 1]];
+            for a in 0..n {
+                for b in 0..n {
+                    let k = map[a * n + b] as usize;
+                    for d in 0..3 {
+                        let base = cp[3 * st[b] + d] + k;
+                        for c in 0..3 {
+                            values[base + c] += buf[off + (3 * a + c) * m + 3 * b + d];
+                        }
+                    }
+                }
+            }
+            off += m * m;
+        }
+        start = end;
+    }
+    Ok(SparseColMat::new(pattern.symbolic.clone(), values))
+}
+
+/// Hessian-vector product `H p` (`p`, result: `3#V`) without assembling `H`.
+pub fn hessian_vector_product(
+    disc: &Discretization,
+    positions: &[[f64; 3]],
+    terms: &[&dyn Term],
+    p: &[f64],
+) -> Result<Vec<f64>> {
+    check(disc, positions)?;
+    if p.len() != 3 * disc.n_vertices() {
+        return Err(Error::Mesh(format!(
+            "direction of length {} for {} unknowns",
+            p.len(),
+            3 * disc.n_vertices()
+        )));
+    }
+    let locals: Vec<Vec<f64>> = (0..disc.n_faces())
+        .into_par_iter()
+        .map(|f| {
+            let st = disc.stencil(f);
+            let m = 3 * st.len();
+            let l = local(disc, f, positions, terms, Order::Hessian);
+            let pl: Vec<f64> = (0..m).map(|a| p[3 * st[a / 3] + a % 3]).collect();
+            (0..m)
+                .map(|a| (0..m).map(|b| l.hess[a * m + b] * pl[b]).sum())
+                .collect()
+        })
+        .collect();
+    let mut out = vec![0.0; p.len()];
+    for (f, l) in locals.iter().enumerate() {
+        for (a, &v) in l.iter().enumerate() {
+            out[3 * disc.stencil(f)[a / 3] + a % 3] += v;
+        }
+    }
+    Ok(out)
+}
