@@ -37,6 +37,24 @@ enum BranchArg {
 
 #[derive(Subcommand)]
 enum Cmd {
+    /// Score the limit surface of a control mesh as it is (no solving).
+    Energy {
+        /// Control mesh file (.off, .obj, .ply).
+        #[arg(long, conflicts_with = "level", required_unless_present = "level")]
+        mesh: Option<PathBuf>,
+        /// Icosphere level 0..6 as the control mesh (vertices on the unit sphere).
+        #[arg(long)]
+        level: Option<usize>,
+        /// Field parameter e.
+        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+        field: f64,
+        /// Field direction x,y,z (normalised).
+        #[arg(long, value_delimiter = ',', num_args = 3, allow_hyphen_values = true, default_values_t = [0.0, 0.0, 1.0])]
+        field_dir: Vec<f64>,
+        /// Print the JSON object (DESIGN.md §5) on stdout.
+        #[arg(long)]
+        json: bool,
+    },
     /// Run the validation studies and write REPORT.md with plots.
     Validate {
         /// The quick subset (also run by `cargo test`).
@@ -92,6 +110,52 @@ fn main() -> ExitCode {
 fn run(cli: Cli) -> Result<ExitCode, Error> {
     match cli.cmd {
         None => paper_table(),
+        Some(Cmd::Energy {
+            mesh,
+            level,
+            field,
+            field_dir,
+            json,
+        }) => {
+            // validates e and the direction (a, v are irrelevant here)
+            let fd = [field_dir[0], field_dir[1], field_dir[2]];
+            Params::with_direction(1.0, None, field, fd, Confinement::Free)?;
+            let (m, pos) = match (mesh, level) {
+                (Some(path), _) => flexovesicle::meshio::load_mesh(&path)?,
+                (None, Some(l)) => {
+                    if l > 6 {
+                        return Err(Error::InvalidParameter {
+                            name: "level",
+                            value: l as f64,
+                            allowed: "icosphere levels are 0..6".into(),
+                        });
+                    }
+                    flexovesicle::surface::icosphere::icosphere(l)?
+                }
+                (None, None) => unreachable!("clap requires --mesh or --level"),
+            };
+            let r = flexovesicle::terms::score::score_mesh(&m, &pos, field, fd)?;
+            for w in &r.warnings {
+                eprintln!("warning: {w}");
+            }
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r).unwrap());
+            } else {
+                println!("vertices   {}  faces {}", pos.len(), m.n_faces());
+                println!("area       {:.12} (A = {:.12})", r.area, r.area_abs);
+                println!("volume     {:.12} (V = {:.12})", r.volume, r.volume_abs);
+                println!("bending    {:.12}", r.bending);
+                println!("flexo      {:.12}", r.flexo);
+                println!("energy     {:.12}", r.energy);
+                println!(
+                    "∫K dA      {:.12}  (4π = {:.12})",
+                    r.gaussian_curvature_integral,
+                    4.0 * std::f64::consts::PI
+                );
+                println!("max |x|    {:.12}", r.max_radius);
+            }
+            Ok(ExitCode::SUCCESS)
+        }
         Some(Cmd::Validate { quick, out }) => {
             let opts = flexovesicle::validate::ValidateOptions { quick };
             flexovesicle::validate::run(&opts, &out, |what| eprintln!("[validate] {what} ..."))?;
