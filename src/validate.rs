@@ -103,6 +103,36 @@ fn detachments(s: &AxisymSolution) -> Vec<(f64, f64)> {
     d
 }
 
+/// Study 1 (method ii discretisation): FE energy of limit surfaces through the unit sphere
+/// against 8π − 4πe/3, vs refinement.
+fn study_fe_sphere(q: bool) -> Result<Section> {
+    let t0 = Instant::now();
+    let levels: Vec<usize> = if q { vec![1, 2, 3] } else { vec![1, 2, 3, 4, 5, 6] };
+    let mut body = String::from("Loop-subdivision limit surfaces whose vertex limit points lie on the unit sphere (`surface::icosphere::refined_sphere`), scored with the default quadrature. Error of E = bending + flexo against the sphere's 8π − (4π/3)e; h = 2^−level (edge length ∝ h). Observed order p = log₂(err_l / err_{l+1}).
+
+| level | vertices | e | E | error | observed order |
+|---|---|---|---|---|---|
+");
+    let mut plot = Plot::new("FE sphere: |E - (8π - 4πe/3)| vs h").x_label("h = 2^-level").y_label("|error|").log_log();
+    let meshes: Vec<_> = levels.iter().map(|&l| crate::surface::icosphere::refined_sphere(l)).collect::<Result<Vec<_>>>()?;
+    for e in [0.0, 10.0, -10.0] {
+        let mut pts = Vec::new();
+        let mut prev: Option<f64> = None;
+        for (k, &l) in levels.iter().enumerate() {
+            let (m, x) = &meshes[k];
+            let r = crate::terms::score::score_mesh(m, x, e, [0.0, 0.0, 1.0])?;
+            let err = (r.energy - crate::model::sphere_energy(1.0, e)).abs();
+            let order = prev.map_or("—".to_string(), |p| format!("{:.2}", (p / err).log2()));
+            let _ = writeln!(body, "| {l} | {} | {e} | {:.12} | {err:.3e} | {order} |", x.len(), r.energy);
+            prev = Some(err);
+            pts.push((0.5f64.powi(l as i32), err));
+        }
+        plot = plot.line_markers(&format!("e = {e}"), pts);
+    }
+    plot = plot.reference("slope 3", (0.125, 1e-3), 3.0);
+    Ok(Section { title: "FE discretisation on the sphere (method ii)".into(), body, images: vec![("fe_sphere.png".into(), plot.render(720, 480))], seconds: t0.elapsed().as_secs_f64() })
+}
+
 /// Study 2: energy and contact angle vs integrator tolerance.
 fn study_tolerance(q: bool) -> Result<Section> {
     let t0 = Instant::now();
@@ -578,6 +608,8 @@ fn git_commit() -> String {
 pub fn studies(opts: &ValidateOptions, mut progress: impl FnMut(&str)) -> Result<Vec<Section>> {
     let q = opts.quick;
     let mut out = Vec::new();
+    progress("method (ii): FE sphere convergence");
+    out.push(study_fe_sphere(q)?);
     progress("method (i): integrator self-convergence");
     out.push(study_tolerance(q)?);
     progress("method (i): envelope identities");
