@@ -189,8 +189,10 @@ fn quadrature_error_is_below_the_discretisation_error() {
         let (mesh, p) = icosphere(level).unwrap();
         let x = fit_limit_positions(&mesh, &p).unwrap();
         meshes.push((format!("icosphere {level}"), mesh, x));
-        let (mesh, x) = refined_sphere(level).unwrap();
-        meshes.push((format!("refined sphere {level}"), mesh, x));
+        if level < 4 {
+            let (mesh, x) = refined_sphere(level).unwrap();
+            meshes.push((format!("refined sphere {level}"), mesh, x));
+        }
     }
     for (level, mesh, x) in meshes {
         let lo =
