@@ -107,30 +107,52 @@ fn detachments(s: &AxisymSolution) -> Vec<(f64, f64)> {
 /// against 8π − 4πe/3, vs refinement.
 fn study_fe_sphere(q: bool) -> Result<Section> {
     let t0 = Instant::now();
-    let levels: Vec<usize> = if q { vec![1, 2, 3] } else { vec![1, 2, 3, 4, 5, 6] };
-    let mut body = String::from("Loop-subdivision limit surfaces whose vertex limit points lie on the unit sphere (`surface::icosphere::refined_sphere`), scored with the default quadrature. Error of E = bending + flexo against the sphere's 8π − (4π/3)e; h = 2^−level (edge length ∝ h). Observed order p = log₂(err_l / err_{l+1}).
-
-| level | vertices | e | E | error | observed order |
-|---|---|---|---|---|---|
-");
-    let mut plot = Plot::new("FE sphere: |E - (8π - 4πe/3)| vs h").x_label("h = 2^-level").y_label("|error|").log_log();
-    let meshes: Vec<_> = levels.iter().map(|&l| crate::surface::icosphere::refined_sphere(l)).collect::<Result<Vec<_>>>()?;
-    for e in [0.0, 10.0, -10.0] {
-        let mut pts = Vec::new();
-        let mut prev: Option<f64> = None;
-        for (k, &l) in levels.iter().enumerate() {
-            let (m, x) = &meshes[k];
-            let r = crate::terms::score::score_mesh(m, x, e, [0.0, 0.0, 1.0])?;
-            let err = (r.energy - crate::model::sphere_energy(1.0, e)).abs();
-            let order = prev.map_or("—".to_string(), |p| format!("{:.2}", (p / err).log2()));
-            let _ = writeln!(body, "| {l} | {} | {e} | {:.12} | {err:.3e} | {order} |", x.len(), r.energy);
-            prev = Some(err);
-            pts.push((0.5f64.powi(l as i32), err));
-        }
-        plot = plot.line_markers(&format!("e = {e}"), pts);
+    let levels: Vec<usize> = if q {
+        vec![1, 2, 3]
+    } else {
+        vec![1, 2, 3, 4, 5, 6]
+    };
+    let mut body = String::from("Loop-subdivision limit surfaces whose vertex limit points lie on the unit sphere (`surface::icosphere::refined_sphere`), scored with the default quadrature. The energy is E = E_b + eJ with J = ½∫((z·n)² − 1) dA; the sphere has E_b = 8π and J = −4π/3, so the error of E for any e follows from the two columns (for e = −10 the two errors partly cancel). h = 2^−level (edge length ∝ h); observed order p = log₂(err_l / err_{l+1}).\n\n| level | vertices | abs(E_b − 8π) | order | abs(J + 4π/3) | order | abs(E − E_sphere), e = 10 | e = −10 |\n|---|---|---|---|---|---|---|---|\n");
+    let mut plot = Plot::new("FE sphere: errors vs h")
+        .x_label("h = 2^-level")
+        .y_label("|error|")
+        .log_log();
+    let (mut pb, mut pj) = (Vec::new(), Vec::new());
+    let (mut prev_b, mut prev_j): (Option<f64>, Option<f64>) = (None, None);
+    for &l in &levels {
+        let (m, x) = crate::surface::icosphere::refined_sphere(l)?;
+        let r = crate::terms::score::score_mesh(&m, &x, 1.0, [0.0, 0.0, 1.0])?;
+        let eb = (r.bending - 8.0 * PI).abs();
+        let ej = (r.flexo + 4.0 * PI / 3.0).abs();
+        let ord = |p: Option<f64>, e: f64| {
+            p.map_or("—".to_string(), |p| format!("{:.2}", (p / e).log2()))
+        };
+        let e10 = (r.bending + 10.0 * r.flexo - crate::model::sphere_energy(1.0, 10.0)).abs();
+        let em10 = (r.bending - 10.0 * r.flexo - crate::model::sphere_energy(1.0, -10.0)).abs();
+        let _ = writeln!(
+            body,
+            "| {l} | {} | {eb:.3e} | {} | {ej:.3e} | {} | {e10:.3e} | {em10:.3e} |",
+            x.len(),
+            ord(prev_b, eb),
+            ord(prev_j, ej)
+        );
+        prev_b = Some(eb);
+        prev_j = Some(ej);
+        let h = 0.5f64.powi(l as i32);
+        pb.push((h, eb));
+        pj.push((h, ej));
     }
-    plot = plot.reference("slope 3", (0.125, 1e-3), 3.0);
-    Ok(Section { title: "FE discretisation on the sphere (method ii)".into(), body, images: vec![("fe_sphere.png".into(), plot.render(720, 480))], seconds: t0.elapsed().as_secs_f64() })
+    plot = plot
+        .line_markers("bending |E_b - 8π|", pb)
+        .line_markers("field integral |J + 4π/3|", pj)
+        .reference("slope 2", (0.125, 1e-3), 2.0)
+        .reference("slope 4", (0.125, 1e-4), 4.0);
+    Ok(Section {
+        title: "FE discretisation on the sphere (method ii)".into(),
+        body,
+        images: vec![("fe_sphere.png".into(), plot.render(720, 480))],
+        seconds: t0.elapsed().as_secs_f64(),
+    })
 }
 
 /// Study 2: energy and contact angle vs integrator tolerance.

@@ -777,6 +777,15 @@ fn newton_plain(lay: &Layout, theta: &[f64], tg: &Targets, opt: &NewtonOptions) 
                 if rn.is_finite() && (rn < res * (1.0 - 1e-4 * lam) || (lam < 1e-3 && rn < res)) {
                     th = trial;
                     accepted = true;
+                    if rn <= opt.tol {
+                        // converged at the accepted point: no further Jacobian needed
+                        return NewtonResult {
+                            theta: th,
+                            residual: rn,
+                            iterations: it + 1,
+                            status: NewtonStatus::Converged,
+                        };
+                    }
                     break;
                 }
             }
