@@ -164,6 +164,11 @@ pub fn seed_topology(dp: &DiscreteProfile, topo: &Topology, e: f64) -> (Topology
                 Run { i0: i, i1: i }
             }
         };
+        let i0 = r.i0.min(n);
+        let r = Run {
+            i0,
+            i1: r.i1.clamp(i0, n),
+        };
         cursor = r.i1;
         runs.push(r);
     }

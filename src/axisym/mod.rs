@@ -327,7 +327,19 @@ pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
             &initial_shape(Branch::Stomatocyte, p.area, v, true),
             N_COARSE,
         );
-        let dp = discrete_min(&init, p, true);
+        // the discrete minimiser is continued in e from 0 in a few warm-started stages, so
+        // that a strong field deforms the shape gradually instead of from the start shape
+        let stages = (p.field.abs() / 2.5).ceil().max(1.0) as usize;
+        let mut dp = discrete_min(&init, &Params { field: 0.0, ..*p }, true);
+        if p.field != 0.0 {
+            for k in 1..=stages {
+                let pk = Params {
+                    field: p.field * k as f64 / stages as f64,
+                    ..*p
+                };
+                dp = discrete_min(&discrete::from_polyline(&dp.nodes(), N_COARSE), &pk, true);
+            }
+        }
         let mut tried: Vec<Topology> = Vec::new();
         let mut attempts: Vec<(Topology, Vec<f64>)> = Vec::new();
         match opts.contact {
@@ -388,29 +400,39 @@ pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
             attempts = next;
         }
     }
-    // far from e = 0, or when nothing valid was found: come from the e = 0 state by
-    // continuation (topology switches on events) and rediscover where it stops
+    // when nothing valid was found: come from an anchor (e = 0, and e = ±10 on the same
+    // side) by continuation with topology switches, and rediscover where it stops
     if confined
         && opts.contact == ContactMode::Auto
-        && (p.field.abs() > 1.5 || !cands.iter().any(|s| s.status.is_valid()))
         && p.field != 0.0
+        && !cands.iter().any(|s| s.status.is_valid())
     {
-        let mut p0 = *p;
-        p0.field = 0.0;
-        if let Ok(s0) = solve(&p0, opts) {
-            if s0.status.is_valid() {
-                let c = continuation::continue_to(&s0, continuation::Param::Field, p.field, opts);
-                if c.reached {
-                    cands.push(c.solution);
-                } else {
-                    let mut last = c.solution;
-                    last.params.field = p.field;
-                    let nl = last.theta.len() - 1;
-                    last.theta[nl] = p.field;
-                    if let Some(s) = rediscover(&last, opts) {
-                        cands.push(s);
-                    }
-                }
+        let far = 10.0 * p.field.signum();
+        let anchors: Vec<f64> = [0.0, far]
+            .into_iter()
+            .filter(|&a| a != p.field && (a == 0.0 || p.field.abs() < 10.0))
+            .collect();
+        for anchor in anchors {
+            let pa = Params {
+                field: anchor,
+                ..*p
+            };
+            let Ok(sa) = solve(&pa, opts) else { continue };
+            if !sa.status.is_valid() {
+                continue;
+            }
+            let c = continuation::continue_to(&sa, continuation::Param::Field, p.field, opts);
+            if c.reached {
+                cands.push(c.solution);
+                break;
+            }
+            let mut last = c.solution;
+            last.params.field = p.field;
+            let nl = last.theta.len() - 1;
+            last.theta[nl] = p.field;
+            if let Some(s) = rediscover(&last, opts) {
+                cands.push(s);
+                break;
             }
         }
     }
