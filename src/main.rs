@@ -356,6 +356,7 @@ fn paper_table() -> Result<ExitCode, Error> {
     );
     let mut all_ok = true;
     for e in [0.0, 1.0, -1.0, 10.0, -10.0] {
+        eprintln!("  solving e = {e} (contact-set discovery) ...");
         let p = Params::new(1.2, Some(0.8), e, Confinement::Confined)?;
         let s = axisym::solve(&p, &AxisymOptions::default())?;
         let st = serde_json::to_value(s.status).unwrap();

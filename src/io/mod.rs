@@ -1,5 +1,6 @@
 //! Output: the JSON of DESIGN.md §5, CSV profiles, and atomic file writing.
 pub mod report;
+pub mod vtu;
 
 use crate::error::{Error, Result};
 use std::path::Path;
