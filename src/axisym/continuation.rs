@@ -95,8 +95,12 @@ fn at(s: &AxisymSolution, p: Param, x: f64, opts: &AxisymOptions) -> Option<Axis
     s.resolve(a, v, e, opts)
 }
 
+/// A topology switch: the new topology, candidate contact angles to seed it with, and a
+/// description of the event.
+type Switch = (Topology, Vec<Vec<(f64, f64)>>, String);
+
 /// A topology switch suggested by an invalid (but converged) state.
-fn switch_for(s: &AxisymSolution) -> Option<(Topology, Vec<Vec<(f64, f64)>>, String)> {
+fn switch_for(s: &AxisymSolution) -> Option<Switch> {
     let ev = &s.eval;
     let topo = &s.topology;
     let angles: Vec<(f64, f64)> = ev.contacts.iter().map(|c| (c[0], c[1])).collect();
@@ -190,7 +194,7 @@ fn switch_for(s: &AxisymSolution) -> Option<(Topology, Vec<Vec<(f64, f64)>>, Str
                 "the south pole reached the wall: a cap opened".to_string(),
             ));
         }
-        if t < 0.05 || t > PI - 0.05 {
+        if !(0.05..=PI - 0.05).contains(&t) {
             return None;
         }
         // position in the contact order: count the contacts that lie before sample imax

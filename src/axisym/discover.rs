@@ -72,7 +72,7 @@ pub fn seed(dp: &DiscreteProfile, e: f64) -> (Topology, Vec<f64>) {
         merged.push(r);
     }
     let mut runs = merged;
-    runs.retain(|r| !(r.i0 == 0 && r.i1 < 2) && !(r.i1 == n && r.i1 - r.i0 < 2));
+    runs.retain(|r| !((r.i0 == 0 && r.i1 < 2) || (r.i1 == n && r.i1 - r.i0 < 2)));
     // drop rings too close to the axis (their line force is ill-defined there)
     runs.retain(|r| {
         let t = polar(nodes[(r.i0 + r.i1) / 2]);
@@ -205,7 +205,7 @@ fn fill(dp: &DiscreteProfile, topo: &Topology, runs: &[Run], e: f64) -> Vec<f64>
     let n = dp.psi.len();
     let h = dp.length / n as f64;
     let kinds = &topo.contacts;
-    let lay = Layout::new(&topo, dp.z0);
+    let lay = Layout::new(topo, dp.z0);
     let mut th = vec![0.0; lay.n + 1];
     th[lay.n] = e;
     th[I_SIGMA] = dp.sigma;

@@ -7,6 +7,10 @@
 //! itself — with every other stationary state it found and why it is invalid. With
 //! [`ContactMode::Cap`] it solves the paper's single-cap family instead, whatever the sign
 //! of the wall reaction, and reports the reactions.
+// Numerical kernels below index several arrays in lock-step; index loops read closer to the
+// formulas than iterator chains.
+#![allow(clippy::needless_range_loop)]
+
 pub mod continuation;
 pub mod discover;
 pub mod discrete;
