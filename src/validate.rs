@@ -392,6 +392,8 @@ fn study_cap(q: bool) -> Result<Section> {
         ..o
     };
     let mut cap_pts: Vec<(f64, f64)> = Vec::new();
+    let mut gap_pts: Vec<(f64, f64)> = Vec::new();
+    let mut react_pts: Vec<(f64, f64)> = Vec::new();
     let mut body = String::from("The paper's model (one cap at the south pole, whatever the sign of the wall reaction) against the lowest-energy valid non-adhesive equilibrium at (a, v) = (1.2, 0.8), as e varies (continuation with topology switches; the cap family by pseudo-arclength).\n\n| e | true: topology | true: E | contacts | cap model: status | cap: E | cap: α | cap: min reaction per area |\n|---|---|---|---|---|---|---|---|\n");
     let es: Vec<f64> = if q {
         vec![-1.0, 0.0, 0.3, 1.0]
@@ -407,6 +409,10 @@ fn study_cap(q: bool) -> Result<Section> {
         let cap_ok = c.status != crate::model::Status::NoSolutionOnBranch;
         if cap_ok {
             cap_pts.push((e, c.eval.energy));
+            gap_pts.push((e, c.eval.energy - t.eval.energy));
+            if let Some(f) = c.eval.contact_pressure_min {
+                react_pts.push((e, f));
+            }
         }
         let _ = writeln!(
             body,
@@ -451,6 +457,14 @@ fn study_cap(q: bool) -> Result<Section> {
         .y_label("E / κ")
         .line("non-adhesive equilibrium", true_pts)
         .markers("single-cap model (paper)", cap_pts);
+    let pg = Plot::new("single-cap model: E_cap - E_true and its smallest wall reaction")
+        .x_label("e")
+        .y_label("E_cap - E_true  /  min reaction per area")
+        .line_markers("E_cap - E_true", gap_pts)
+        .line_markers(
+            "min reaction per area on the cap (< 0: the wall pulls)",
+            react_pts,
+        );
     let pa = Plot::new("(1.2, 0.8): contact polar angles vs e")
         .x_label("e")
         .y_label("polar angle from the south pole (deg)")
