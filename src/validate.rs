@@ -475,6 +475,7 @@ fn study_cap(q: bool) -> Result<Section> {
         body,
         images: vec![
             ("energy_vs_field.png".into(), pe.render(720, 480)),
+            ("cap_vs_true.png".into(), pg.render(720, 480)),
             ("contact_angles.png".into(), pa.render(720, 480)),
         ],
         seconds: t0.elapsed().as_secs_f64(),
