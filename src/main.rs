@@ -35,8 +35,46 @@ enum BranchArg {
     Stomatocyte,
 }
 
+#[derive(Clone, Copy, ValueEnum)]
+enum SweepParam {
+    /// The field e.
+    Field,
+    /// The reduced area a.
+    Area,
+    /// The reduced volume v.
+    Volume,
+}
+
 #[derive(Subcommand)]
 enum Cmd {
+    /// Continuation of the axisymmetric equilibrium in one parameter (method i), with
+    /// contact-topology switches on events; a table (or CSV) of the path.
+    Sweep {
+        /// Which parameter to vary.
+        #[arg(long, value_enum)]
+        param: SweepParam,
+        /// Start value.
+        #[arg(long, allow_hyphen_values = true)]
+        from: f64,
+        /// End value.
+        #[arg(long, allow_hyphen_values = true)]
+        to: f64,
+        /// Reduced area (fixed unless swept).
+        #[arg(long, default_value_t = 1.2, allow_hyphen_values = true)]
+        area: f64,
+        /// Reduced volume (fixed unless swept).
+        #[arg(long, default_value_t = 0.8, allow_hyphen_values = true)]
+        volume: f64,
+        /// Field (fixed unless swept).
+        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+        field: f64,
+        /// No container.
+        #[arg(long)]
+        free: bool,
+        /// Write the path as CSV to this file (atomically).
+        #[arg(long)]
+        csv: Option<PathBuf>,
+    },
     /// Score the limit surface of a control mesh as it is (no solving).
     Energy {
         /// Control mesh file (.off, .obj, .ply).
@@ -110,6 +148,96 @@ fn main() -> ExitCode {
 fn run(cli: Cli) -> Result<ExitCode, Error> {
     match cli.cmd {
         None => paper_table(),
+        Some(Cmd::Sweep {
+            param,
+            from,
+            to,
+            area,
+            volume,
+            field,
+            free,
+            csv,
+        }) => {
+            let (mut a, mut v, mut e) = (area, volume, field);
+            let cp = match param {
+                SweepParam::Field => {
+                    e = from;
+                    axisym::continuation::Param::Field
+                }
+                SweepParam::Area => {
+                    a = from;
+                    axisym::continuation::Param::Area
+                }
+                SweepParam::Volume => {
+                    v = from;
+                    axisym::continuation::Param::Volume
+                }
+            };
+            let conf = if free {
+                Confinement::Free
+            } else {
+                Confinement::Confined
+            };
+            // validate both ends before any work
+            let end = match param {
+                SweepParam::Field => Params::new(a, Some(v), to, conf),
+                SweepParam::Area => Params::new(to, Some(v), e, conf),
+                SweepParam::Volume => Params::new(a, Some(to), e, conf),
+            };
+            end?;
+            let p = Params::new(a, Some(v), e, conf)?;
+            eprintln!("solving the start point ...");
+            let s = axisym::solve(&p, &AxisymOptions::default())?;
+            if !s.status.is_valid() {
+                eprintln!(
+                    "error: no valid equilibrium at the start point: {}",
+                    s.reason
+                );
+                return Ok(ExitCode::from(1));
+            }
+            eprintln!("continuing ...");
+            let c = axisym::continuation::continue_to(&s, cp, to, &AxisymOptions::default());
+            let mut text = String::from("value,energy,sigma,pressure,flexo_integral,topology,contacts_deg,contact_pressure_min,line_force_min\n");
+            for q in &c.path {
+                let ang: Vec<String> = q
+                    .contacts
+                    .iter()
+                    .map(|x| format!("{:.6}-{:.6}", x[0].to_degrees(), x[1].to_degrees()))
+                    .collect();
+                let opt = |x: Option<f64>| x.map_or(String::new(), |y| format!("{y:.10e}"));
+                text.push_str(&format!(
+                    "{:.10e},{:.12e},{:.10e},{:.10e},{:.10e},{},{},{},{}\n",
+                    q.value,
+                    q.energy,
+                    q.sigma,
+                    q.pressure,
+                    q.flexo_integral,
+                    q.topology,
+                    ang.join(" "),
+                    opt(q.contact_pressure_min),
+                    opt(q.line_force_min)
+                ));
+            }
+            for ev in &c.events {
+                eprintln!("event: {ev}");
+            }
+            match csv {
+                Some(path) => {
+                    write_atomic(&path, text.as_bytes())?;
+                    eprintln!("wrote {} ({} points)", path.display(), c.path.len());
+                }
+                None => print!("{text}"),
+            }
+            Ok(if c.reached {
+                ExitCode::SUCCESS
+            } else {
+                eprintln!(
+                    "the path stopped before the end value ({})",
+                    c.solution.reason
+                );
+                ExitCode::from(1)
+            })
+        }
         Some(Cmd::Energy {
             mesh,
             level,

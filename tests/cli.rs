@@ -71,3 +71,37 @@ fn json_output_has_the_design_keys() {
     assert_eq!(v["method"], "axisym");
     assert_eq!(v["converged"], true);
 }
+
+/// `sweep` continues the equilibrium in e and writes the path; on the way from 0 to −2 at
+/// (1.2, 0.8) the equatorial ring opens into a band (the event is reported).
+#[test]
+fn sweep_writes_the_path_with_topology_switches() {
+    let path = std::env::temp_dir().join(format!("fv-sweep-{}.csv", std::process::id()));
+    let (code, _, err) = run(&[
+        "sweep",
+        "--param",
+        "field",
+        "--from",
+        "0",
+        "--to",
+        "-2",
+        "--csv",
+        path.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("opened into a band"), "{err}");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let rows: Vec<&str> = text.lines().skip(1).collect();
+    assert!(rows.len() > 3);
+    assert!(rows.first().unwrap().contains(",ring,") && rows.last().unwrap().contains(",band,"));
+    let last: f64 = rows
+        .last()
+        .unwrap()
+        .split(',')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!((last + 2.0).abs() < 1e-12);
+    std::fs::remove_file(&path).ok();
+}
