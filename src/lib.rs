@@ -22,6 +22,7 @@ pub mod error;
 pub mod io;
 pub mod model;
 pub mod render;
+pub mod solve;
 pub mod validate;
 
 pub use error::{Error, Result};

@@ -1,0 +1,2 @@
+//! Layer 4: solvers of method (ii).
+pub mod container;
