@@ -330,7 +330,22 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
                 "solving a = {area}, v = {volume}, e = {field} ({}) ...",
                 if free { "free" } else { "confined" }
             );
-            let s = axisym::solve(&p, &opts)?;
+            let s = match axisym::solve(&p, &opts) {
+                Ok(s) => s,
+                Err(Error::NotFound(why)) => {
+                    // a solver outcome, not bad input: report it in the JSON contract
+                    let js = serde_json::json!({
+                        "method": "axisym", "area": area, "volume": volume, "field": field,
+                        "converged": false, "status": "not_found", "reason": why,
+                    });
+                    if json {
+                        println!("{}", serde_json::to_string_pretty(&js).unwrap());
+                    }
+                    eprintln!("no equilibrium found: {why}");
+                    return Ok(ExitCode::from(1));
+                }
+                Err(e) => return Err(e),
+            };
             let js = report::axisym_json(&s);
             if let Some(dir) = out {
                 write_outputs(&dir, &s, &js)?;

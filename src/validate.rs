@@ -155,6 +155,63 @@ fn study_fe_sphere(q: bool) -> Result<Section> {
     })
 }
 
+/// Coverage of the (a, v) plane at e = 0 by method (i): the status of the cold solve
+/// (contact-set discovery) on a grid, so that users see where the axisymmetric solver
+/// does and does not deliver a valid equilibrium.
+fn study_coverage(q: bool) -> Result<Section> {
+    let t0 = Instant::now();
+    let (areas, vols): (Vec<f64>, Vec<f64>) = if q {
+        (vec![1.1, 1.2], vec![0.8])
+    } else {
+        (vec![1.05, 1.1, 1.2, 1.3, 1.4], vec![0.6, 0.7, 0.8, 0.9])
+    };
+    let mut body = String::from("Cold solves (contact-set discovery, no continuation from a neighbour) at e = 0. A cell gives the status, the contact topology and E/8π; anything but `converged` is a state the solver refused to report as an equilibrium (see the reason in `axisym --json`). Continuation from a solved neighbour (`flexovesicle sweep`) often succeeds where a cold solve does not.\n\n");
+    let _ = write!(body, "| a \\ v |");
+    for v in &vols {
+        let _ = write!(body, " {v} |");
+    }
+    body.push_str("\n|---|");
+    for _ in &vols {
+        body.push_str("---|");
+    }
+    body.push('\n');
+    let mut ok = 0;
+    let mut total = 0;
+    for &a in &areas {
+        let _ = write!(body, "| {a} |");
+        for &v in &vols {
+            if v > a.powf(1.5) {
+                body.push_str(" — |");
+                continue;
+            }
+            total += 1;
+            let cell = match confined(a, v, 0.0) {
+                Ok(s) => {
+                    if s.status.is_valid() {
+                        ok += 1;
+                    }
+                    format!(
+                        " {} {} {:.4} |",
+                        status_str(&s),
+                        s.topology.name(),
+                        s.eval.energy / (8.0 * PI)
+                    )
+                }
+                Err(e) => format!(" not found ({e}) |"),
+            };
+            body.push_str(&cell);
+        }
+        body.push('\n');
+    }
+    let _ = writeln!(body, "\nValid equilibria found in {ok} of {total} cells.");
+    Ok(Section {
+        title: "Coverage of the (a, v) plane (method i, e = 0)".into(),
+        body,
+        images: vec![],
+        seconds: t0.elapsed().as_secs_f64(),
+    })
+}
+
 /// Study 2: energy and contact angle vs integrator tolerance.
 fn study_tolerance(q: bool) -> Result<Section> {
     let t0 = Instant::now();
@@ -655,6 +712,10 @@ pub fn studies(opts: &ValidateOptions, mut progress: impl FnMut(&str)) -> Result
     out.push(study_free(q)?);
     progress("method (i): single-cap model vs the non-adhesive equilibrium");
     out.push(study_cap(q)?);
+    if !q {
+        progress("method (i): coverage of the (a, v) plane");
+        out.push(study_coverage(q)?);
+    }
     progress("method (i): Fig. 1 profiles and force balance");
     let (f1, f9) = study_fig1(q)?;
     out.push(f1);

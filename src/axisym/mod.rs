@@ -262,7 +262,24 @@ fn initial_shape(branch: Branch, a: f64, v: f64, confined: bool) -> Vec<[f64; 2]
             // for a free vesicle the construction is made at reference area 1.2 and scaled
             let scale = if confined { 1.0 } else { (a / 1.2).sqrt() };
             let a_ref = a / (scale * scale);
-            let ro = 0.97;
+            let v_ref = v / scale.powi(3);
+            // outer radius such that the two spheres hold the volume: r_o³ − r_i³ = v with
+            // r_o² + r_i² = a (bisection on [0.5, 0.97]; the top end when v is too large)
+            let vol = |ro: f64| ro.powi(3) - (a_ref - ro * ro).max(0.0).powf(1.5);
+            let (mut lo, mut hi) = (0.5f64.min(a_ref.sqrt() * 0.7), 0.97f64.min(a_ref.sqrt()));
+            let ro = if vol(hi) <= v_ref {
+                hi
+            } else {
+                for _ in 0..60 {
+                    let mid = 0.5 * (lo + hi);
+                    if vol(mid) < v_ref {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                0.5 * (lo + hi)
+            };
             let ri = (a_ref - ro * ro).max(0.02 * a_ref).sqrt();
             shapes::stomatocyte(ro, ri)
                 .into_iter()
@@ -484,8 +501,8 @@ pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
             s.candidates = candidates;
             Ok(s)
         }
-        None => Err(Error::Infeasible(
-            "no stationary state could be started".into(),
+        None => Err(Error::NotFound(
+            "no stationary state could be started from any candidate contact set".into(),
         )),
     }
 }
