@@ -12,9 +12,17 @@ use crate::model::Status;
 use std::f64::consts::PI;
 
 /// The continuation parameter.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Param {
+    /// The vesicle's size λ at fixed shape parameters: (a, v) = (λ² a₀, λ³ v₀) at fixed
+    /// e — the vesicle grown inside the container (λ = 1: the target).
+    Size {
+        /// Target reduced area.
+        a0: f64,
+        /// Target reduced volume.
+        v0: f64,
+    },
     /// The field e.
     Field,
     /// The reduced area a.
@@ -75,6 +83,7 @@ fn point(s: &AxisymSolution, value: f64) -> PathPoint {
 
 fn value_of(s: &AxisymSolution, p: Param) -> f64 {
     match p {
+        Param::Size { a0, .. } => (s.params.area / a0).sqrt(),
         Param::Field => s.params.field,
         Param::Area => s.params.area,
         Param::Volume => s.params.volume.unwrap_or(f64::NAN),
@@ -88,6 +97,10 @@ fn at(s: &AxisymSolution, p: Param, x: f64, opts: &AxisymOptions) -> Option<Axis
         s.params.field,
     );
     match p {
+        Param::Size { a0, v0 } => {
+            a = a0 * x * x;
+            v = v0 * x * x * x;
+        }
         Param::Field => e = x,
         Param::Area => a = x,
         Param::Volume => v = x,

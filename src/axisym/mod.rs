@@ -457,6 +457,14 @@ pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
             }
         }
     }
+    // still nothing valid: grow the vesicle inside the container from a size at which its
+    // free shape fits (continuation in the size λ, (a, v) = (λ²a, λ³v), with topology
+    // switches as it meets the wall)
+    if confined && opts.contact == ContactMode::Auto && !cands.iter().any(|s| s.status.is_valid()) {
+        if let Some(s) = grow_into_container(p, opts) {
+            cands.push(s);
+        }
+    }
     let candidates: Vec<Candidate> = cands
         .iter()
         .map(|s| Candidate {
@@ -539,6 +547,42 @@ pub(crate) fn rediscover(s: &AxisymSolution, opts: &AxisymOptions) -> Option<Axi
             if c.status.is_valid() && best.as_ref().is_none_or(|b| c.eval.energy < b.eval.energy) {
                 best = Some(c);
             }
+        }
+    }
+    best
+}
+
+/// Grows a free vesicle into the container: the free equilibria (all branches) at the
+/// target (v_red, e), rescaled to fit inside with a margin, are continued in the size λ up
+/// to λ = 1; returns the lowest-energy valid state reached.
+fn grow_into_container(p: &Params, opts: &AxisymOptions) -> Option<AxisymSolution> {
+    let v = p.volume?;
+    let mut best: Option<AxisymSolution> = None;
+    for b in [Branch::Stomatocyte, Branch::Oblate, Branch::Prolate] {
+        // free shape at the target parameters, its size, and the scale at which it fits
+        let pf = Params { confinement: Confinement::Free, ..*p };
+        let Ok(sf) = solve(&pf, &AxisymOptions { branch: Some(b), ..*opts }) else { continue };
+        if !sf.status.is_valid() {
+            continue;
+        }
+        let zmin = sf.eval.samples.iter().map(|q| q.z).fold(f64::INFINITY, f64::min);
+        let zmax = sf.eval.samples.iter().map(|q| q.z).fold(f64::NEG_INFINITY, f64::max);
+        let zc = 0.5 * (zmin + zmax);
+        let rmax = sf.eval.samples.iter().map(|q| q.rho.hypot(q.z - zc)).fold(0.0, f64::max);
+        let lam = (0.97 / rmax).min(1.0);
+        // the confined problem at (λ²a, λ³v, e): seed it with the rescaled free profile
+        let pc = Params { area: p.area * lam * lam, volume: Some(v * lam.powi(3)), ..*p };
+        let pts: Vec<[f64; 2]> = sf.eval.samples.iter().map(|q| [q.rho * lam, (q.z - zc) * lam]).collect();
+        let topo = Topology::none();
+        let th = discover::seed_with_angles(&pts, &topo, &[], sf.sigma / (lam * lam), sf.pressure / lam.powi(3), p.field);
+        let lay = Layout::new(&topo, pts[0][1]);
+        let Some(s0) = polish(&pc, &lay, &th, None, opts) else { continue };
+        if !s0.status.is_valid() {
+            continue;
+        }
+        let c = continuation::continue_to(&s0, continuation::Param::Size { a0: p.area, v0: v }, 1.0, opts);
+        if c.reached && best.as_ref().is_none_or(|bb| c.solution.eval.energy < bb.eval.energy) {
+            best = Some(c.solution);
         }
     }
     best
