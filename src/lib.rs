@@ -17,8 +17,11 @@
 //! 5. The CLI (`src/main.rs`).
 #![warn(missing_docs)]
 
+pub mod axisym;
 pub mod error;
+pub mod io;
 pub mod model;
+pub mod render;
 
 pub use error::{Error, Result};
 pub mod meshio;
