@@ -22,6 +22,7 @@ pub mod error;
 pub mod io;
 pub mod model;
 pub mod render;
+pub mod solve;
 
 pub use error::{Error, Result};
 pub mod meshio;

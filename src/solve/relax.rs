@@ -1,0 +1,586 @@
+//! `relax`: the equilibrium shape of a free vesicle at fixed area (and, optionally, volume)
+//! by an augmented Lagrangian with Newton inner iterations (DESIGN.md §3).
+//!
+//! Outer loop (Bertsekas, *Constrained optimization and Lagrange multiplier methods*, 1982,
+//! §2): minimise `Φ(x; ν, ρ)` of [`super::augmented`] to a tolerance `ω`, then
+//! `ν ← ν + ρ c(x)`; `ρ ← 10ρ` when `max|c|` fell by less than a factor 4; `ω ← ω/100`.
+//!
+//! Inner loop: Newton on `Φ` with the exact Hessian. The sparse part is factorised by
+//! sparse Cholesky (symbolic analysis once per mesh) with a shift,
+//! `K = ∇²E + Σ μ_k ∇²Q_k + τ s I` (`s` = mean |diagonal|), the rank-`m` part `ρ C Cᵀ` by
+//! Sherman–Morrison–Woodbury. The shift is the Hessian of a proximal term
+//! `(τ s/2)|x − x_k|²` re-centred at every iterate: it changes the step, never the
+//! stationary point, so the converged shape and energy do not depend on it. `τ` is raised
+//! ×10 until `K` is positive definite (and after a failed line search) and lowered ÷10 after
+//! each full step, down to `shift_min`. It damps the soft tangential modes of the control
+//! points far from the solution and vanishes (relative to them) near it.
+//!
+//! Rigid modes: translations, and rotations about the field axis (all rotations at e = 0)
+//! leave `Φ` exactly invariant; they are projected out of every step (so the shape does not
+//! drift and `K` needs no shift for them beyond `shift_min`).
+//!
+//! Stopping: the scaled optimality residual `‖∇E + σ∇A + P∇V‖_{M⁻¹} · A / E_ref ≤ tolerance`
+//! (`M` = lumped limit-surface areas `m_i = ∫ N_i dA`, `E_ref = 8π + |e| A`, σ and P the
+//! reported multipliers) and every relative constraint violation `≤ constraint_tolerance`.
+//! Otherwise the status says why the solver stopped.
+
+use super::augmented::{AugmentedLagrangian, Evaluation, Quantity};
+use super::linalg::ShiftedCholesky;
+use crate::error::{Error, Result};
+use crate::model::{Confinement, Params, Status};
+use crate::surface::{Discretization, Mesh, QuadratureSpec};
+use crate::terms::HessianPattern;
+use std::f64::consts::PI;
+
+/// Options of [`relax`] (defaults in brackets).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RelaxOptions {
+    /// Scaled optimality residual to reach [1e-8].
+    pub tolerance: f64,
+    /// Largest relative area / volume error [1e-10].
+    pub constraint_tolerance: f64,
+    /// Largest number of Newton steps in total [300].
+    pub max_iterations: usize,
+    /// Largest number of multiplier updates [40].
+    pub max_outer_iterations: usize,
+    /// Initial penalty ρ on the relative constraint violations [1e3].
+    pub penalty: f64,
+    /// Largest penalty [1e12].
+    pub penalty_max: f64,
+    /// Initial proximal shift τ, relative to the mean Hessian diagonal [1e-3].
+    pub shift_init: f64,
+    /// Smallest shift [1e-10].
+    pub shift_min: f64,
+    /// Largest shift before the solver reports `Stalled` [1e10].
+    pub shift_max: f64,
+    /// Largest displacement of a control point per step, relative to `√(A/4π)` [0.2].
+    pub max_step: f64,
+}
+
+impl Default for RelaxOptions {
+    fn default() -> Self {
+        RelaxOptions {
+            tolerance: 1e-8,
+            constraint_tolerance: 1e-10,
+            max_iterations: 300,
+            max_outer_iterations: 40,
+            penalty: 1e3,
+            penalty_max: 1e12,
+            shift_init: 1e-3,
+            shift_min: 1e-10,
+            shift_max: 1e10,
+            max_step: 0.2,
+        }
+    }
+}
+
+impl RelaxOptions {
+    fn validate(&self) -> Result<()> {
+        let pos = |name: &'static str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(Error::InvalidParameter {
+                    name,
+                    value: v,
+                    allowed: "must be a finite number > 0".into(),
+                })
+            }
+        };
+        pos("tolerance", self.tolerance)?;
+        pos("constraint_tolerance", self.constraint_tolerance)?;
+        pos("penalty", self.penalty)?;
+        pos("penalty_max", self.penalty_max)?;
+        pos("shift_init", self.shift_init)?;
+        pos("shift_min", self.shift_min)?;
+        pos("shift_max", self.shift_max)?;
+        pos("max_step", self.max_step)?;
+        if self.shift_min > self.shift_max {
+            return Err(Error::InvalidParameter {
+                name: "shift_min",
+                value: self.shift_min,
+                allowed: "must be ≤ shift_max".into(),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// One line of progress, passed to the observer after every Newton step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Progress {
+    /// Newton steps so far.
+    pub iteration: usize,
+    /// Multiplier updates so far.
+    pub outer: usize,
+    /// Energy E (no penalty or regulariser).
+    pub energy: f64,
+    /// Scaled optimality residual with the current multipliers.
+    pub residual: f64,
+    /// Relative area error.
+    pub area_error: f64,
+    /// Relative volume error (0 when the volume is free).
+    pub volume_error: f64,
+    /// Current σ.
+    pub sigma: f64,
+    /// Current P.
+    pub pressure: f64,
+    /// Proximal shift τ of the last step.
+    pub shift: f64,
+    /// Line-search step length of the last step.
+    pub step: f64,
+}
+
+/// A relaxed shape.
+#[derive(Debug, Clone)]
+pub struct Relaxed {
+    /// Control points `#V × 3`.
+    pub positions: Vec<[f64; 3]>,
+    /// Energy E/κ = bending + flexo (no penalty or regulariser).
+    pub energy: f64,
+    /// `∫ 2H² dA`.
+    pub bending: f64,
+    /// `∫ (e/2)((f·n)² − 1) dA`.
+    pub flexo: f64,
+    /// Reduced area reached, A/4π.
+    pub area: f64,
+    /// Reduced volume reached, V/(4π/3).
+    pub volume: f64,
+    /// Tension σ (κ/R²): `∇E + σ∇A + P∇V = 0`.
+    pub sigma: f64,
+    /// Pressure multiplier P (κ/R³); 0 when the volume is free.
+    pub pressure: f64,
+    /// Final scaled optimality residual.
+    pub residual: f64,
+    /// |A − Ā|/Ā.
+    pub area_error: f64,
+    /// |V − V̄|/V̄ (None when the volume is free).
+    pub volume_error: Option<f64>,
+    /// Newton steps.
+    pub iterations: usize,
+    /// Multiplier updates.
+    pub outer_iterations: usize,
+    /// Numeric Cholesky factorisations (including rejected shifts).
+    pub factorizations: usize,
+    /// How the solve ended (only `Converged` meets the tolerances).
+    pub status: Status,
+    /// Why it stopped, in words.
+    pub reason: String,
+}
+
+/// A reusable solver for one control mesh: discretisation, Hessian pattern and symbolic
+/// Cholesky analysis are built once (for continuation and warm starts).
+#[derive(Debug)]
+pub struct Relaxer {
+    mesh: Mesh,
+    disc: Discretization,
+    pattern: HessianPattern,
+    chol: ShiftedCholesky,
+}
+
+/// Scaled residual `‖r‖_{M⁻¹} · A / E_ref`.
+fn scaled_norm(r: &[f64], mass: &[f64], area: f64, e_ref: f64) -> f64 {
+    let s: f64 = mass
+        .iter()
+        .enumerate()
+        .map(|(i, &m)| (r[3 * i].powi(2) + r[3 * i + 1].powi(2) + r[3 * i + 2].powi(2)) / m)
+        .sum();
+    s.sqrt() * area / e_ref
+}
+
+/// Lumped limit-surface areas `m_i = ∫ N_i dA` (`Σ m_i = A`).
+pub fn lumped_areas(disc: &Discretization, x: &[[f64; 3]]) -> Vec<f64> {
+    let mut m = vec![0.0; disc.n_vertices()];
+    let mut local = Vec::new();
+    for f in 0..disc.n_faces() {
+        disc.gather(f, x, &mut local);
+        let st = disc.stencil(f);
+        let n = st.len();
+        disc.for_each_point(f, &local, |_, w, rows, jet| {
+            let c = crate::surface::mesh::cross(jet[1], jet[2]);
+            let j = crate::surface::mesh::dot(c, c).sqrt();
+            for k in 0..n {
+                m[st[k]] += w * j * rows[k];
+            }
+        });
+    }
+    m
+}
+
+/// Orthonormal basis (`3#V` each) of the rigid motions that leave the energy invariant:
+/// translations, and rotations about `axis` (every rotation when `axis` is None).
+pub fn rigid_modes(x: &[[f64; 3]], axis: Option<[f64; 3]>) -> Vec<Vec<f64>> {
+    let n = x.len();
+    let mut c = [0.0; 3];
+    for p in x {
+        for d in 0..3 {
+            c[d] += p[d] / n as f64;
+        }
+    }
+    let mut modes: Vec<Vec<f64>> = Vec::new();
+    for d in 0..3 {
+        let mut t = vec![0.0; 3 * n];
+        for i in 0..n {
+            t[3 * i + d] = 1.0;
+        }
+        modes.push(t);
+    }
+    let axes: Vec<[f64; 3]> = match axis {
+        Some(a) => vec![a],
+        None => vec![[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+    };
+    for w in axes {
+        let mut r = vec![0.0; 3 * n];
+        for i in 0..n {
+            let p = [x[i][0] - c[0], x[i][1] - c[1], x[i][2] - c[2]];
+            let v = crate::surface::mesh::cross(w, p);
+            r[3 * i..3 * i + 3].copy_from_slice(&v);
+        }
+        modes.push(r);
+    }
+    // Modified Gram–Schmidt (twice), dropping dependent vectors (e.g. a shape on the axis).
+    let mut out: Vec<Vec<f64>> = Vec::new();
+    for mut v in modes {
+        let norm0 = dotv(&v, &v).sqrt();
+        for _ in 0..2 {
+            for q in &out {
+                let a = dotv(q, &v);
+                axpy(-a, q, &mut v);
+            }
+        }
+        let nv = dotv(&v, &v).sqrt();
+        if nv > 1e-8 * norm0 {
+            v.iter_mut().for_each(|x| *x /= nv);
+            out.push(v);
+        }
+    }
+    out
+}
+
+fn dotv(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += a * xi;
+    }
+}
+
+fn project_out(modes: &[Vec<f64>], v: &mut [f64]) {
+    for q in modes {
+        let a = dotv(q, v);
+        axpy(-a, q, v);
+    }
+}
+
+/// Solves the small dense system `S z = b` (m ≤ 2 in practice) by Gaussian elimination
+/// with partial pivoting.
+fn solve_small(mut s: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
+    let m = b.len();
+    for k in 0..m {
+        let p = (k..m).max_by(|&i, &j| s[i][k].abs().total_cmp(&s[j][k].abs()))?;
+        if s[p][k] == 0.0 || !s[p][k].is_finite() {
+            return None;
+        }
+        s.swap(k, p);
+        b.swap(k, p);
+        for i in k + 1..m {
+            let f = s[i][k] / s[k][k];
+            for j in k..m {
+                s[i][j] -= f * s[k][j];
+            }
+            b[i] -= f * b[k];
+        }
+    }
+    let mut z = vec![0.0; m];
+    for k in (0..m).rev() {
+        let mut r = b[k];
+        for j in k + 1..m {
+            r -= s[k][j] * z[j];
+        }
+        z[k] = r / s[k][k];
+    }
+    Some(z)
+}
+
+fn shifted(x: &[[f64; 3]], d: &[f64], alpha: f64) -> Vec<[f64; 3]> {
+    x.iter()
+        .enumerate()
+        .map(|(i, p)| {
+            [
+                p[0] + alpha * d[3 * i],
+                p[1] + alpha * d[3 * i + 1],
+                p[2] + alpha * d[3 * i + 2],
+            ]
+        })
+        .collect()
+}
+
+impl Relaxer {
+    /// Prepares the solver for `mesh` with the default quadrature.
+    pub fn new(mesh: &Mesh) -> Result<Relaxer> {
+        Relaxer::with_quadrature(mesh, &QuadratureSpec::default())
+    }
+
+    /// Prepares the solver for `mesh` with a given quadrature.
+    pub fn with_quadrature(mesh: &Mesh, spec: &QuadratureSpec) -> Result<Relaxer> {
+        let disc = Discretization::new(mesh, spec)?;
+        let pattern = HessianPattern::new(&disc)?;
+        let chol = ShiftedCholesky::new(pattern.symbolic())?;
+        Ok(Relaxer {
+            mesh: mesh.clone(),
+            disc,
+            pattern,
+            chol,
+        })
+    }
+
+    /// The discretisation in use.
+    pub fn discretization(&self) -> &Discretization {
+        &self.disc
+    }
+
+    /// The control mesh.
+    pub fn mesh(&self) -> &Mesh {
+        &self.mesh
+    }
+
+    /// Relaxes from control points `x0` (`#V × 3`) to an equilibrium at `params` (free
+    /// vesicles only: area, optional volume, field e along f). `observer` is called after
+    /// every Newton step.
+    ///
+    /// Errors: bad input (wrong number of points, non-finite values, a confined problem,
+    /// invalid options). Outcomes that miss the tolerances are not errors: see `status`.
+    pub fn relax(
+        &mut self,
+        x0: &[[f64; 3]],
+        params: &Params,
+        opts: &RelaxOptions,
+        mut observer: Option<&mut dyn FnMut(&Progress)>,
+    ) -> Result<Relaxed> {
+        opts.validate()?;
+        self.mesh.check_positions(x0)?;
+        if params.confinement == Confinement::Confined {
+            return Err(Error::Infeasible(
+                "solve::relax handles free vesicles only (container contact is not implemented yet); use Confinement::Free".into(),
+            ));
+        }
+        let a_bar = params.area_abs();
+        let mut constraints = vec![(Quantity::Area, a_bar)];
+        if let Some(v) = params.volume_abs() {
+            constraints.push((Quantity::Volume, v));
+        }
+        let e_ref = 8.0 * PI + params.field.abs() * a_bar;
+        let length = (a_bar / (4.0 * PI)).sqrt();
+        let axis = if params.field == 0.0 { None } else { Some(params.field_dir) };
+        let mut al = AugmentedLagrangian::new(&self.disc, params.field, params.field_dir, constraints, opts.penalty);
+
+        let mut x = x0.to_vec();
+        let mut ev: Evaluation = al.evaluate(&x)?;
+        let mut shift = opts.shift_init;
+        let mut omega = (1e-2f64).max(opts.tolerance);
+        let mut prev_viol = f64::INFINITY;
+        let (mut newton, mut outer, mut nfact) = (0usize, 0usize, 0usize);
+        let mut last_step = 0.0;
+        let (status, reason);
+
+        'outer: loop {
+            // ---- inner minimisation of Φ(·; ν, ρ) ----
+            loop {
+                let mu = al.first_order_multipliers(&ev);
+                let viol = al.violations(&ev);
+                let g = al.gradient(&ev);
+                let mass = lumped_areas(&self.disc, &x);
+                let area_now = ev.values[0];
+                let res = scaled_norm(&g, &mass, area_now, e_ref);
+                let vmax = viol.iter().fold(0.0f64, |m, c| m.max(c.abs()));
+                if let Some(obs) = observer.as_deref_mut() {
+                    obs(&Progress {
+                        iteration: newton,
+                        outer,
+                        energy: ev.energy,
+                        residual: res,
+                        area_error: viol[0].abs(),
+                        volume_error: viol.get(1).map_or(0.0, |c| c.abs()),
+                        sigma: mu[0],
+                        pressure: mu.get(1).copied().unwrap_or(0.0),
+                        shift,
+                        step: last_step,
+                    });
+                }
+                if !res.is_finite() || !ev.energy.is_finite() {
+                    status = Status::NumericalError;
+                    reason = "non-finite energy or gradient".to_string();
+                    break 'outer;
+                }
+                if res <= opts.tolerance && vmax <= opts.constraint_tolerance {
+                    status = Status::Converged;
+                    reason = String::new();
+                    break 'outer;
+                }
+                if res <= omega {
+                    break;
+                }
+                if newton >= opts.max_iterations {
+                    status = Status::MaxIterations;
+                    reason = format!(
+                        "{newton} Newton steps: residual {res:.3e}, constraint error {vmax:.3e}"
+                    );
+                    break 'outer;
+                }
+                // Newton step on Φ.
+                let mut h = al.sparse_hessian(&x, &mu, &self.pattern)?;
+                let scale = self.chol.mean_diagonal(&h).max(f64::MIN_POSITIVE);
+                let cols = al.constraint_columns(&ev);
+                let modes = rigid_modes(&x, axis);
+                let mut gp = g.clone();
+                project_out(&modes, &mut gp);
+                let phi0 = al.phi(&ev);
+                let mut accepted = None;
+                while accepted.is_none() {
+                    if shift > opts.shift_max {
+                        status = Status::Stalled;
+                        reason = format!(
+                            "no descent step with proximal shift up to {:.1e}: residual {res:.3e}, constraint error {vmax:.3e}",
+                            opts.shift_max
+                        );
+                        break 'outer;
+                    }
+                    nfact += 1;
+                    if !self.chol.factor(&mut h, shift * scale) {
+                        // Not positive definite: raise the shift gently, so that it stays
+                        // close to the smallest one that works (long steps along the
+                        // weakly concave soft modes).
+                        shift = (shift * 3.0).max(1e-8);
+                        continue;
+                    }
+                    // Woodbury: (K + ρ C Cᵀ) d = −g.
+                    let mut rhs: Vec<Vec<f64>> = vec![gp.iter().map(|v| -v).collect()];
+                    rhs.extend(cols.iter().cloned());
+                    self.chol.solve(&mut rhs);
+                    let y0 = rhs[0].clone();
+                    let m = cols.len();
+                    let mut s = vec![vec![0.0; m]; m];
+                    let mut b = vec![0.0; m];
+                    for i in 0..m {
+                        for j in 0..m {
+                            s[i][j] = dotv(&cols[i], &rhs[1 + j]);
+                        }
+                        s[i][i] += 1.0 / al.penalty;
+                        b[i] = dotv(&cols[i], &y0);
+                    }
+                    let z = match solve_small(s, b) {
+                        Some(z) => z,
+                        None => {
+                            shift = (shift * 10.0).max(1e-8);
+                            continue;
+                        }
+                    };
+                    let mut d = y0;
+                    for j in 0..m {
+                        axpy(-z[j], &rhs[1 + j], &mut d);
+                    }
+                    project_out(&modes, &mut d);
+                    let gd = dotv(&gp, &d);
+                    if !(gd < 0.0) {
+                        shift = (shift * 10.0).max(1e-8);
+                        continue;
+                    }
+                    let dmax = (0..x.len())
+                        .map(|i| (d[3 * i].powi(2) + d[3 * i + 1].powi(2) + d[3 * i + 2].powi(2)).sqrt())
+                        .fold(0.0f64, f64::max);
+                    let mut alpha = (opts.max_step * length / dmax).min(1.0);
+                    // Near convergence Φ's change is at rounding level: accept full steps
+                    // whose predicted decrease is below what Φ can resolve.
+                    let tiny = gd.abs() <= 1e-12 * phi0.abs().max(1.0);
+                    for _ in 0..30 {
+                        let xt = shifted(&x, &d, alpha);
+                        let phit = al.value(&xt);
+                        let ok = match phit {
+                            Ok(p) if p.is_finite() => {
+                                p <= phi0 + 1e-4 * alpha * gd
+                                    || (tiny && p <= phi0 + 1e-13 * phi0.abs().max(1.0))
+                            }
+                            _ => false,
+                        };
+                        if ok {
+                            accepted = Some((xt, alpha));
+                            break;
+                        }
+                        alpha *= 0.5;
+                    }
+                    if accepted.is_none() {
+                        shift = (shift * 10.0).max(1e-8);
+                    }
+                }
+                let (xt, alpha) = accepted.expect("loop exits with a step");
+                x = xt;
+                ev = al.evaluate(&x)?;
+                newton += 1;
+                last_step = alpha;
+                if alpha >= 1.0 {
+                    shift = (shift / 5.0).max(opts.shift_min);
+                }
+            }
+            // ---- multiplier update ----
+            let viol = al.violations(&ev);
+            let vmax = viol.iter().fold(0.0f64, |m, c| m.max(c.abs()));
+            for (nu, c) in al.multipliers.iter_mut().zip(&viol) {
+                *nu += al.penalty * c;
+            }
+            if vmax > 0.25 * prev_viol && vmax > opts.constraint_tolerance {
+                al.penalty = (al.penalty * 10.0).min(opts.penalty_max);
+            }
+            prev_viol = vmax;
+            omega = (omega * 1e-2).max(opts.tolerance);
+            outer += 1;
+            if outer > opts.max_outer_iterations {
+                status = Status::MaxIterations;
+                reason = format!("{outer} multiplier updates: constraint error {vmax:.3e}");
+                break;
+            }
+        }
+
+        let mu = al.first_order_multipliers(&ev);
+        let viol = al.violations(&ev);
+        let g = al.gradient(&ev);
+        let mass = lumped_areas(&self.disc, &x);
+        let residual = scaled_norm(&g, &mass, ev.values[0], e_ref);
+        let (bending, flexo) = al.energy_parts(&x)?;
+        let area_abs = ev.values[0];
+        let volume_abs = match ev.values.get(1) {
+            Some(&v) => v,
+            None => crate::terms::energy(&self.disc, &x, &[&crate::terms::Volume])?,
+        };
+        Ok(Relaxed {
+            positions: x,
+            energy: bending + flexo,
+            bending,
+            flexo,
+            area: area_abs / (4.0 * PI),
+            volume: volume_abs / (4.0 * PI / 3.0),
+            sigma: mu[0],
+            pressure: mu.get(1).copied().unwrap_or(0.0),
+            residual,
+            area_error: viol[0].abs(),
+            volume_error: viol.get(1).map(|c| c.abs()),
+            iterations: newton,
+            outer_iterations: outer,
+            factorizations: nfact,
+            status,
+            reason,
+        })
+    }
+}
+
+/// One-off [`Relaxer::relax`] on `mesh` with the default quadrature.
+pub fn relax(
+    mesh: &Mesh,
+    x0: &[[f64; 3]],
+    params: &Params,
+    opts: &RelaxOptions,
+    observer: Option<&mut dyn FnMut(&Progress)>,
+) -> Result<Relaxed> {
+    Relaxer::new(mesh)?.relax(x0, params, opts, observer)
+}
