@@ -1,79 +1,190 @@
 //! Free vesicles relaxed by `solve::relax` (augmented Lagrangian + Newton on the exact
-//! Hessian): the round sphere as the area-only minimum at e = 0 (Willmore), convergence with
-//! refinement, independence of the regulariser and of the thread count.
+//! Hessian): the round sphere as the area-only minimum at e = 0 (Willmore) with its rate of
+//! convergence, the prolate branch at reduced volume 0.8 against the axisymmetric shooting
+//! method, independence of the regulariser and of the thread count.
 
+use flexovesicle::axisym::{self, AxisymOptions, AxisymSolution, Branch};
 use flexovesicle::model::{Confinement, Params, Status};
-use flexovesicle::solve::{relax, start, RelaxOptions, Relaxed};
+use flexovesicle::solve::{relax, start, Motion, RelaxOptions, Relaxed};
 use flexovesicle::surface::{Mesh, QuadratureSpec, Rule};
 use flexovesicle::terms::score_mesh_with;
 use std::f64::consts::PI;
 
-fn free_area_only(level: usize, opts: &RelaxOptions) -> (Mesh, Relaxed) {
+fn fine_rule() -> QuadratureSpec {
+    QuadratureSpec {
+        rule: Rule::collapsed_gauss(8),
+        extraordinary_depth: 8,
+        singular_depth: 10,
+    }
+}
+
+fn orders(err: &[f64]) -> Vec<f64> {
+    err.windows(2).map(|w| (w[0] / w[1]).log2()).collect()
+}
+
+fn area_only(level: usize, opts: &RelaxOptions) -> (Mesh, Relaxed) {
     let (mesh, x0) = start::spheroid(level, 1.0, 1.3).unwrap();
     let p = Params::new(1.0, None, 0.0, Confinement::Free).unwrap();
     let r = relax(&mesh, &x0, &p, opts, None).unwrap();
     (mesh, r)
 }
 
-/// A free vesicle with only its area fixed, at e = 0, from a spheroid 1 : 1.3, relaxes to
-/// the round sphere: converged to the tolerances, σ ≈ 0, E ≥ 8π (Willmore) also when
-/// re-evaluated with a higher-degree rule and deeper refinement at the extraordinary
-/// vertices, E − 8π small.
-#[test]
-fn free_vesicle_with_fixed_area_relaxes_to_the_round_sphere() {
-    let (mesh, r) = free_area_only(2, &RelaxOptions::default());
-    eprintln!(
-        "level 2: {:?} E − 8π = {:.4e}, σ = {:.2e}, residual {:.2e}, area error {:.1e}, {} Newton steps, {} outer",
-        r.status, r.energy - 8.0 * PI, r.sigma, r.residual, r.area_error, r.iterations, r.outer_iterations
-    );
+fn converged(r: &Relaxed) {
     assert_eq!(r.status, Status::Converged, "{}", r.reason);
-    assert!(r.residual <= 1e-8 && r.area_error <= 1e-10);
-    assert!((r.area - 1.0).abs() <= 1e-10);
-    assert!(r.energy >= 8.0 * PI - 1e-10);
-    assert!(r.energy - 8.0 * PI < 1e-3, "E − 8π = {}", r.energy - 8.0 * PI);
-    assert!(r.sigma.abs() < 1e-6, "σ = {}", r.sigma);
-    // Re-evaluate with a finer rule.
-    let fine = QuadratureSpec {
-        rule: Rule::collapsed_gauss(8),
-        extraordinary_depth: 8,
-        singular_depth: 10,
-    };
-    let s = score_mesh_with(&mesh, &r.positions, 0.0, [0.0, 0.0, 1.0], &fine).unwrap();
-    eprintln!("fine rule: E − 8π = {:.4e} (default rule {:.4e})", s.energy - 8.0 * PI, r.energy - 8.0 * PI);
-    assert!(s.energy >= 8.0 * PI - 1e-10);
-    assert!((s.energy - r.energy).abs() < 1e-4);
+    assert!(r.residual <= 1e-8, "residual {}", r.residual);
+    assert!(r.area_error <= 1e-10, "area error {}", r.area_error);
+    assert!(r.volume_error.is_none_or(|e| e <= 1e-10), "volume error {:?}", r.volume_error);
 }
 
-/// The converged energy does not depend on the proximal shift (the regulariser): initial
-/// shifts 1e-1 and 1e-5, floors 1e-8 and 1e-12.
+/// A free vesicle with only its area fixed, at e = 0, from a spheroid 1 : 1.3, relaxes to
+/// the round sphere at levels 2, 3, 4: converged to the tolerances; E ≥ 8π (Willmore) also
+/// when re-evaluated with a degree-15 rule and deeper refinement at the extraordinary
+/// vertices; E − 8π → 0 at order ≥ 2.3 (measured 3.20e-3, 4.21e-4, 7.33e-5: orders 2.9,
+/// 2.5) and σ → 0 (5.4e-5, 7.7e-6, 1.4e-6).
+#[test]
+fn free_vesicle_with_fixed_area_relaxes_to_the_round_sphere() {
+    let levels = [2usize, 3, 4];
+    let (mut de, mut sig) = (Vec::new(), Vec::new());
+    for &l in &levels {
+        let (mesh, r) = area_only(l, &RelaxOptions::default());
+        converged(&r);
+        assert!((r.area - 1.0).abs() <= 1e-10);
+        assert!(r.energy >= 8.0 * PI - 1e-10);
+        let s = score_mesh_with(&mesh, &r.positions, 0.0, [0.0, 0.0, 1.0], &fine_rule()).unwrap();
+        assert!(s.energy >= 8.0 * PI - 1e-10, "fine rule: E − 8π = {}", s.energy - 8.0 * PI);
+        eprintln!(
+            "level {l}: E − 8π = {:.3e} (fine rule {:.3e}), σ = {:.2e}, residual {:.1e}, tangential {:.1e}, {} Newton steps",
+            r.energy - 8.0 * PI, s.energy - 8.0 * PI, r.sigma, r.residual, r.tangential_residual, r.iterations
+        );
+        de.push(r.energy - 8.0 * PI);
+        sig.push(r.sigma.abs());
+    }
+    let o = orders(&de);
+    eprintln!("orders of E − 8π: {o:.2?}; of σ: {:.2?}", orders(&sig));
+    assert!(de.windows(2).all(|w| w[1] < w[0]) && sig.windows(2).all(|w| w[1] < w[0]));
+    assert!(o.iter().all(|&x| x >= 2.3), "orders {o:?}");
+    assert!(*sig.last().unwrap() < 1e-5);
+}
+
+/// With unrestricted motion of the control points (`Motion::Full`, 3#V unknowns) the same
+/// problem converges too, the full residual (tangential components included) below 1e-8,
+/// to a lower energy than with normal motion (the vertex distribution relaxes as well).
+#[test]
+fn full_motion_reaches_the_full_discrete_stationary_point() {
+    let (mesh, r) = area_only(2, &RelaxOptions { motion: Motion::Full, ..Default::default() });
+    converged(&r);
+    assert!(r.tangential_residual <= 1e-8);
+    let s = score_mesh_with(&mesh, &r.positions, 0.0, [0.0, 0.0, 1.0], &fine_rule()).unwrap();
+    eprintln!("full motion, level 2: E − 8π = {:.3e} (fine {:.3e}), σ = {:.1e}", r.energy - 8.0 * PI, s.energy - 8.0 * PI, r.sigma);
+    assert!(r.energy >= 8.0 * PI - 1e-10 && s.energy >= 8.0 * PI - 1e-10);
+    let normal = area_only(2, &RelaxOptions::default()).1;
+    assert!(r.energy < normal.energy);
+    assert!(r.sigma.abs() < 1e-8);
+}
+
+fn prolate() -> (Params, AxisymSolution) {
+    let p = Params::new(1.0, Some(0.8), 0.0, Confinement::Free).unwrap();
+    let ax = axisym::solve(&p, &AxisymOptions { branch: Some(Branch::Prolate), ..Default::default() }).unwrap();
+    assert_eq!(ax.status, Status::Converged);
+    (p, ax)
+}
+
+fn prolate_fem(level: usize, p: &Params, ax: &AxisymSolution, opts: &RelaxOptions) -> Relaxed {
+    let (mesh, x0) = start::revolve(level, &ax.eval.samples).unwrap();
+    relax(&mesh, &x0, p, opts, None).unwrap()
+}
+
+/// Free vesicle, e = 0, a = 1, v = 0.8, prolate: from the revolved axisymmetric profile,
+/// relaxed at fixed area and volume, against `axisym::solve` (E = 34.87018): relative
+/// energy difference 8.4e-4 at level 2, 1.0e-4 at level 3 (order 3.1; 1.8e-5 at level 4,
+/// not run here); σ and P agree to the same order.
+#[test]
+fn prolate_free_vesicle_at_reduced_volume_0_8_matches_the_axisymmetric_solution() {
+    let (p, ax) = prolate();
+    let mut rel = Vec::new();
+    for l in [2usize, 3] {
+        let r = prolate_fem(l, &p, &ax, &RelaxOptions::default());
+        converged(&r);
+        let d = (r.energy - ax.eval.energy) / ax.eval.energy;
+        eprintln!(
+            "level {l}: E = {:.8} vs {:.8} (rel {:.2e}); σ = {:.5} vs {:.5}; P = {:.5} vs {:.5}; {} Newton steps",
+            r.energy, ax.eval.energy, d, r.sigma, ax.sigma, r.pressure, ax.pressure, r.iterations
+        );
+        assert!((r.volume - 0.8).abs() <= 1e-10 * 0.8 + 1e-14);
+        assert!((r.sigma - ax.sigma).abs() <= 0.02 * ax.sigma.abs());
+        assert!((r.pressure - ax.pressure).abs() <= 0.02 * ax.pressure.abs());
+        rel.push(d.abs());
+    }
+    assert!(rel[1] < rel[0] / 4.0, "{rel:?}");
+    assert!(rel[1] < 2e-4, "{rel:?}");
+}
+
+/// The converged energy does not depend on the proximal shift (the regulariser) when the
+/// stationary point is that of the discrete problem (`Motion::Full`): initial shifts 1e-1
+/// and 1e-5, floors 1e-8 and 1e-12, area-only sphere at level 2 (measured ΔE ≈ 1e-14).
 #[test]
 fn reported_energy_is_independent_of_the_regulariser() {
-    let a = free_area_only(2, &RelaxOptions { shift_init: 1e-1, shift_min: 1e-8, ..Default::default() }).1;
-    let b = free_area_only(2, &RelaxOptions { shift_init: 1e-5, shift_min: 1e-12, ..Default::default() }).1;
+    let full = |init: f64, min: f64| {
+        area_only(2, &RelaxOptions { motion: Motion::Full, shift_init: init, shift_min: min, ..Default::default() }).1
+    };
+    let (a, b) = (full(1e-1, 1e-8), full(1e-5, 1e-12));
     eprintln!(
-        "E = {:.15} ({} steps) vs {:.15} ({} steps): ΔE = {:.2e}",
+        "full motion: E = {:.15} ({} steps) vs {:.15} ({} steps): ΔE = {:.2e}",
         a.energy, a.iterations, b.energy, b.iterations, a.energy - b.energy
     );
-    assert_eq!(a.status, Status::Converged, "{}", a.reason);
-    assert_eq!(b.status, Status::Converged, "{}", b.reason);
+    converged(&a);
+    converged(&b);
     assert!((a.energy - b.energy).abs() <= 1e-10 * a.energy);
     assert!((a.sigma - b.sigma).abs() <= 1e-8);
+}
+
+/// With normal motion the stationary shape is that of the vertex distribution the path
+/// leads to, so the shift changes it, but far below the discretisation error: prolate
+/// v = 0.8 at level 2, |ΔE| ≤ 1e-2 |E − E_axisym| (measured ΔE = 2.1e-5 against an error
+/// of 2.9e-2, i.e. ΔE/E = 6e-7).
+#[test]
+fn normal_motion_depends_on_the_regulariser_only_below_the_discretisation_error() {
+    let (p, ax) = prolate();
+    let a = prolate_fem(2, &p, &ax, &RelaxOptions { shift_init: 1e-1, shift_min: 1e-8, ..Default::default() });
+    let b = prolate_fem(2, &p, &ax, &RelaxOptions { shift_init: 1e-5, shift_min: 1e-12, ..Default::default() });
+    eprintln!(
+        "normal motion: E = {:.12} vs {:.12}: ΔE = {:.2e}; discretisation error {:.2e}",
+        a.energy, b.energy, a.energy - b.energy, a.energy - ax.eval.energy
+    );
+    converged(&a);
+    converged(&b);
+    assert!((a.energy - b.energy).abs() <= 1e-2 * (a.energy - ax.eval.energy).abs());
 }
 
 /// The same relaxation on 1 and 2 threads gives bit-identical results.
 #[test]
 fn relax_is_independent_of_the_thread_count() {
+    let (p, ax) = prolate();
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| free_area_only(2, &RelaxOptions::default()).1)
+        pool.install(|| prolate_fem(2, &p, &ax, &RelaxOptions::default()))
     };
     let (a, b) = (run(1), run(2));
+    converged(&a);
     assert_eq!(a.energy.to_bits(), b.energy.to_bits());
     assert_eq!(a.sigma.to_bits(), b.sigma.to_bits());
+    assert_eq!(a.pressure.to_bits(), b.pressure.to_bits());
     assert_eq!(a.iterations, b.iterations);
     assert!(a
         .positions
         .iter()
         .zip(&b.positions)
         .all(|(p, q)| (0..3).all(|c| p[c].to_bits() == q[c].to_bits())));
+}
+
+/// Bad input is an error, not a status: a confined problem (not implemented here), wrong
+/// number of control points.
+#[test]
+fn bad_input_is_rejected() {
+    let (mesh, x0) = start::sphere(1, 1.0).unwrap();
+    let confined = Params::new(1.0, Some(0.9), 0.0, Confinement::Confined).unwrap();
+    assert!(relax(&mesh, &x0, &confined, &RelaxOptions::default(), None).is_err());
+    let free = Params::new(1.0, None, 0.0, Confinement::Free).unwrap();
+    assert!(relax(&mesh, &x0[1..], &free, &RelaxOptions::default(), None).is_err());
+    assert!(relax(&mesh, &x0, &free, &RelaxOptions { tolerance: -1.0, ..Default::default() }, None).is_err());
 }

@@ -1,16 +1,20 @@
 //! The one place where the solver touches faer's sparse Cholesky (faer's API moves at every
-//! minor release): a shifted factorisation `K = H + τ s I`, symbolic analysis once per mesh,
-//! numeric factorisation per Newton step, always sequential (`Par::Seq`) so that results do
-//! not depend on the thread count.
+//! minor release): a shifted factorisation `K = H + shift·I = L D Lᵀ`, symbolic analysis once
+//! per mesh, numeric factorisation per Newton step, always sequential (`Par::Seq`) so that
+//! results do not depend on the thread count. The signs of `D` give the inertia of `K`
+//! (Sylvester), which the solver needs because only `K + ρ C Cᵀ` must be positive definite.
 
 use crate::error::{Error, Result};
 use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::linalg::cholesky::llt::factor::LltRegularization;
-use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, LltRef, SymbolicCholesky};
+use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
+use faer::sparse::linalg::cholesky::supernodal::SupernodalLdltRef;
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, LdltRef, SymbolicCholesky, SymbolicCholeskyRaw,
+};
 use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par, Side};
 
-/// A sparse symmetric positive-definite factorisation of `H + shift·I` on a fixed pattern.
+/// A sparse symmetric `L D Lᵀ` factorisation (no pivoting) of `H + shift·I` on a fixed pattern.
 pub struct ShiftedCholesky {
     symbolic: SymbolicCholesky<usize>,
     /// Position of the diagonal entry of every column in the CSC values.
@@ -53,8 +57,8 @@ impl ShiftedCholesky {
         )
         .map_err(|e| Error::Mesh(format!("symbolic Cholesky: {e:?}")))?;
         let req = symbolic
-            .factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default())
-            .or(symbolic.solve_in_place_scratch::<f64>(8, Par::Seq));
+            .factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default())
+            .or(symbolic.solve_in_place_scratch::<f64>(16, Par::Seq));
         let l_values = vec![0.0; symbolic.len_val()];
         Ok(ShiftedCholesky {
             symbolic,
@@ -73,8 +77,9 @@ impl ShiftedCholesky {
     }
 
     /// Factorises `h + shift·I` (`h` on the pattern given to [`ShiftedCholesky::new`]).
-    /// Returns false if it is not numerically positive definite.
-    pub fn factor(&mut self, h: &mut SparseColMat<usize, f64>, shift: f64) -> bool {
+    /// Returns the inertia `(negative, zero)` pivot counts of `D`, or None on breakdown
+    /// (a zero pivot, non-finite values).
+    pub fn factor(&mut self, h: &mut SparseColMat<usize, f64>, shift: f64) -> Option<(usize, usize)> {
         {
             let v = h.val_mut();
             for &k in &self.diag {
@@ -84,11 +89,11 @@ impl ShiftedCholesky {
         let ok = {
             let stack = MemStack::new(&mut self.buf);
             self.symbolic
-                .factorize_numeric_llt::<f64>(
+                .factorize_numeric_ldlt::<f64>(
                     &mut self.l_values,
                     h.as_ref(),
                     Side::Lower,
-                    LltRegularization::default(),
+                    LdltRegularization::default(),
                     Par::Seq,
                     stack,
                     Default::default(),
@@ -99,8 +104,44 @@ impl ShiftedCholesky {
         for &k in &self.diag {
             v[k] -= shift;
         }
-        self.factored = ok && self.l_values.iter().all(|x| x.is_finite());
-        self.factored
+        self.factored = false;
+        if !ok || !self.l_values.iter().all(|x| x.is_finite()) {
+            return None;
+        }
+        let d = self.pivots();
+        let scale = d.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let neg = d.iter().filter(|&&x| x < 0.0).count();
+        let zero = d.iter().filter(|&&x| x.abs() <= 1e-14 * scale).count();
+        self.factored = true;
+        Some((neg, zero))
+    }
+
+    /// The pivots `D` of the last factorisation (in elimination order).
+    fn pivots(&self) -> Vec<f64> {
+        match self.symbolic.raw() {
+            SymbolicCholeskyRaw::Supernodal(sym) => {
+                let l = SupernodalLdltRef::new(sym, &self.l_values);
+                let mut d = Vec::with_capacity(sym.nrows());
+                for s in 0..sym.n_supernodes() {
+                    let node = l.supernode(s).val();
+                    for i in 0..node.ncols() {
+                        d.push(node[(i, i)]);
+                    }
+                }
+                d
+            }
+            SymbolicCholeskyRaw::Simplicial(sym) => {
+                let f = sym.factor();
+                let (cp, ri) = (f.col_ptr(), f.row_idx());
+                (0..sym.nrows())
+                    .map(|j| {
+                        (cp[j]..cp[j + 1])
+                            .find(|&k| ri[k] == j)
+                            .map_or(0.0, |k| self.l_values[k])
+                    })
+                    .collect()
+            }
+        }
     }
 
     /// Solves `K y = b` in place for each of the columns `b` (after a successful factor).
@@ -116,9 +157,9 @@ impl ShiftedCholesky {
         }
         {
             let stack = MemStack::new(&mut self.buf);
-            let llt = LltRef::<'_, usize, f64>::new(&self.symbolic, &self.l_values);
+            let ldlt = LdltRef::<'_, usize, f64>::new(&self.symbolic, &self.l_values);
             let m: MatMut<'_, f64> = rhs.as_mut();
-            llt.solve_in_place_with_conj(Conj::No, m, Par::Seq, stack);
+            ldlt.solve_in_place_with_conj(Conj::No, m, Par::Seq, stack);
         }
         for (j, c) in cols.iter_mut().enumerate() {
             for i in 0..n {

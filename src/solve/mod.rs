@@ -14,4 +14,4 @@ pub mod relax;
 pub mod start;
 
 pub use augmented::{AugmentedLagrangian, Quantity};
-pub use relax::{lumped_areas, relax, rigid_modes, Progress, RelaxOptions, Relaxed, Relaxer};
+pub use relax::{lumped_areas, relax, rigid_modes, Motion, Progress, RelaxOptions, Relaxed, Relaxer};

@@ -28,13 +28,34 @@ use super::augmented::{AugmentedLagrangian, Evaluation, Quantity};
 use super::linalg::ShiftedCholesky;
 use crate::error::{Error, Result};
 use crate::model::{Confinement, Params, Status};
-use crate::surface::{Discretization, Mesh, QuadratureSpec};
+use crate::surface::{limit_normals, Discretization, Mesh, QuadratureSpec};
+use faer::sparse::SparseColMat;
 use crate::terms::HessianPattern;
 use std::f64::consts::PI;
+
+/// Which motions of the control points a Newton step may use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Motion {
+    /// Every step moves each control point along its vertex's limit normal (recomputed at
+    /// every iterate): one unknown per vertex. Converged means the *normal* components of
+    /// the optimality residual vanish; the tangential ones (soft modes of the control
+    /// points, a discretisation effect) are reported in `tangential_residual`. The
+    /// stationary shape depends on the start's vertex distribution at the level of the
+    /// discretisation error. Default: with unrestricted motion the minimiser can drift
+    /// tangentially into distorted control meshes whose quadrature underestimates the
+    /// bending energy (observed at v = 0.8).
+    Normal,
+    /// Every coordinate of every control point (`3#V` unknowns): the discrete problem as
+    /// it is; converged means the full residual vanishes.
+    Full,
+}
 
 /// Options of [`relax`] (defaults in brackets).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RelaxOptions {
+    /// Step space [`Motion::Normal`].
+    pub motion: Motion,
     /// Scaled optimality residual to reach [1e-8].
     pub tolerance: f64,
     /// Largest relative area / volume error [1e-10].
@@ -43,7 +64,7 @@ pub struct RelaxOptions {
     pub max_iterations: usize,
     /// Largest number of multiplier updates [40].
     pub max_outer_iterations: usize,
-    /// Initial penalty ρ on the relative constraint violations [1e3].
+    /// Initial penalty ρ on the relative constraint violations [1e4].
     pub penalty: f64,
     /// Largest penalty [1e12].
     pub penalty_max: f64,
@@ -60,11 +81,12 @@ pub struct RelaxOptions {
 impl Default for RelaxOptions {
     fn default() -> Self {
         RelaxOptions {
+            motion: Motion::Normal,
             tolerance: 1e-8,
             constraint_tolerance: 1e-10,
             max_iterations: 300,
             max_outer_iterations: 40,
-            penalty: 1e3,
+            penalty: 1e4,
             penalty_max: 1e12,
             shift_init: 1e-3,
             shift_min: 1e-10,
@@ -150,8 +172,13 @@ pub struct Relaxed {
     pub sigma: f64,
     /// Pressure multiplier P (κ/R³); 0 when the volume is free.
     pub pressure: f64,
-    /// Final scaled optimality residual.
+    /// Final scaled optimality residual (its normal components for [`Motion::Normal`]).
     pub residual: f64,
+    /// Scaled norm of the tangential components of the optimality residual (the soft
+    /// modes of the control points).
+    pub tangential_residual: f64,
+    /// The step space used.
+    pub motion: Motion,
     /// |A − Ā|/Ā.
     pub area_error: f64,
     /// |V − V̄|/V̄ (None when the volume is free).
@@ -176,6 +203,165 @@ pub struct Relaxer {
     disc: Discretization,
     pattern: HessianPattern,
     chol: ShiftedCholesky,
+    normal: NormalPattern,
+    chol_normal: ShiftedCholesky,
+}
+
+/// The vertex-level pattern (`#V × #V`) of `Nᵀ H N` (N: one unit normal per vertex) and,
+/// for every entry of the `3#V` pattern, the index of its vertex block in it.
+#[derive(Debug)]
+struct NormalPattern {
+    symbolic: faer::sparse::SymbolicSparseColMat<usize>,
+    /// For every stored entry of the full Hessian: the index of its (row vertex, column
+    /// vertex) entry in the reduced values.
+    target: Vec<usize>,
+}
+
+impl NormalPattern {
+    fn new(full: &faer::sparse::SymbolicSparseColMat<usize>) -> Result<NormalPattern> {
+        let cp = full.col_ptr();
+        let ri = full.row_idx();
+        let nv = full.ncols() / 3;
+        let mut col_ptr = vec![0usize];
+        let mut rows = Vec::new();
+        for b in 0..nv {
+            for &r in &ri[cp[3 * b]..cp[3 * b + 1]] {
+                if r % 3 == 0 {
+                    rows.push(r / 3);
+                }
+            }
+            col_ptr.push(rows.len());
+        }
+        let mut target = vec![0usize; ri.len()];
+        for j in 0..full.ncols() {
+            let b = j / 3;
+            let vr = &rows[col_ptr[b]..col_ptr[b + 1]];
+            for k in cp[j]..cp[j + 1] {
+                let a = ri[k] / 3;
+                let t = vr
+                    .binary_search(&a)
+                    .map_err(|_| Error::Mesh("Hessian pattern: vertex blocks are not dense".into()))?;
+                target[k] = col_ptr[b] + t;
+            }
+        }
+        let symbolic = faer::sparse::SymbolicSparseColMat::new_checked(nv, nv, col_ptr, None, rows);
+        Ok(NormalPattern { symbolic, target })
+    }
+
+    /// `Nᵀ H N` with unit normals `n` (`#V`).
+    fn reduce(&self, h: &SparseColMat<usize, f64>, n: &[[f64; 3]]) -> SparseColMat<usize, f64> {
+        let hr = h.as_ref();
+        let mut vals = vec![0.0; self.symbolic.row_idx().len()];
+        let hv = hr.val();
+        let cp = hr.symbolic().col_ptr();
+        let ri = hr.symbolic().row_idx();
+        for j in 0..hr.ncols() {
+            let nb = n[j / 3][j % 3];
+            for k in cp[j]..cp[j + 1] {
+                let r = ri[k];
+                vals[self.target[k]] += n[r / 3][r % 3] * hv[k] * nb;
+            }
+        }
+        SparseColMat::new(self.symbolic.clone(), vals)
+    }
+}
+
+/// Why a trial shift gave no step.
+enum StepFailure {
+    /// The factorisation broke down or the model `K + U W Uᵀ` is not convex.
+    NotConvex,
+}
+
+/// Newton direction of a convex model `(K + Σ_k w_k u_k u_kᵀ) d = −g`, `K = h + shift·I`
+/// factorised sparsely, the rank-m part by Sherman–Morrison–Woodbury. Convexity is checked
+/// through the inertia (Haynsworth): `neg(K + UWUᵀ) = neg(K) − neg(W⁻¹ + UᵀK⁻¹U)`.
+fn model_step(
+    chol: &mut ShiftedCholesky,
+    h: &mut SparseColMat<usize, f64>,
+    shift: f64,
+    g: &[f64],
+    cols: &[(Vec<f64>, f64)],
+) -> std::result::Result<Vec<f64>, StepFailure> {
+    let (neg, zero) = chol.factor(h, shift).ok_or(StepFailure::NotConvex)?;
+    if zero > 0 {
+        return Err(StepFailure::NotConvex);
+    }
+    let mut rhs: Vec<Vec<f64>> = vec![g.iter().map(|v| -v).collect()];
+    rhs.extend(cols.iter().map(|c| c.0.clone()));
+    chol.solve(&mut rhs);
+    let m = cols.len();
+    let mut s = vec![vec![0.0; m]; m];
+    let mut b = vec![0.0; m];
+    for i in 0..m {
+        for j in 0..m {
+            s[i][j] = 0.5 * (dotv(&cols[i].0, &rhs[1 + j]) + dotv(&cols[j].0, &rhs[1 + i]));
+        }
+        s[i][i] += 1.0 / cols[i].1;
+        b[i] = dotv(&cols[i].0, &rhs[0]);
+    }
+    if small_negative_count(&s) != Some(neg) {
+        return Err(StepFailure::NotConvex);
+    }
+    let z = solve_small(s, b).ok_or(StepFailure::NotConvex)?;
+    let mut d = rhs[0].clone();
+    for j in 0..m {
+        axpy(-z[j], &rhs[1 + j], &mut d);
+    }
+    if d.iter().all(|v| v.is_finite()) {
+        Ok(d)
+    } else {
+        Err(StepFailure::NotConvex)
+    }
+}
+
+/// `Nᵀ v`: the normal component of `v` (`3#V`) at every vertex.
+fn normal_part(v: &[f64], n: &[[f64; 3]]) -> Vec<f64> {
+    n.iter()
+        .enumerate()
+        .map(|(i, n)| v[3 * i] * n[0] + v[3 * i + 1] * n[1] + v[3 * i + 2] * n[2])
+        .collect()
+}
+
+/// Orthonormal basis of the normal traces `Nᵀ r` of the rigid modes `r`.
+fn normal_traces(modes: &[Vec<f64>], n: &[[f64; 3]]) -> Vec<Vec<f64>> {
+    let mut out: Vec<Vec<f64>> = Vec::new();
+    for r in modes {
+        let mut v = normal_part(r, n);
+        let n0 = dotv(&v, &v).sqrt();
+        for _ in 0..2 {
+            for q in &out {
+                let a = dotv(q, &v);
+                axpy(-a, q, &mut v);
+            }
+        }
+        let nv = dotv(&v, &v).sqrt();
+        if nv > 1e-8 * n0.max(1e-300) && nv > 0.0 {
+            v.iter_mut().for_each(|x| *x /= nv);
+            out.push(v);
+        }
+    }
+    out
+}
+
+/// Scaled norms of the normal part of `r` (`3#V`) — without its components along the
+/// normal traces of the rigid motions, which a normal step cannot change — and of the
+/// tangential part.
+fn split_norms(
+    r: &[f64],
+    n: &[[f64; 3]],
+    modes: &[Vec<f64>],
+    mass: &[f64],
+    area: f64,
+    e_ref: f64,
+) -> (f64, f64) {
+    let mut rn = normal_part(r, n);
+    let full: Vec<f64> = (0..mass.len())
+        .map(|i| r[3 * i].powi(2) + r[3 * i + 1].powi(2) + r[3 * i + 2].powi(2))
+        .collect();
+    let st: f64 = (0..mass.len()).map(|i| (full[i] - rn[i] * rn[i]).max(0.0) / mass[i]).sum();
+    project_out(&normal_traces(modes, n), &mut rn);
+    let sn: f64 = (0..mass.len()).map(|i| rn[i] * rn[i] / mass[i]).sum();
+    (sn.sqrt() * area / e_ref, st.sqrt() * area / e_ref)
 }
 
 /// Scaled residual `‖r‖_{M⁻¹} · A / E_ref`.
@@ -304,6 +490,30 @@ fn solve_small(mut s: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
     Some(z)
 }
 
+/// Number of negative eigenvalues of a small symmetric matrix (m ≤ 2 here; general m by
+/// symmetric Gaussian elimination without pivoting, None if a pivot vanishes).
+fn small_negative_count(s: &[Vec<f64>]) -> Option<usize> {
+    let m = s.len();
+    let mut a: Vec<Vec<f64>> = s.to_vec();
+    let mut neg = 0;
+    for k in 0..m {
+        let p = a[k][k];
+        if p == 0.0 || !p.is_finite() {
+            return None;
+        }
+        if p < 0.0 {
+            neg += 1;
+        }
+        for i in k + 1..m {
+            let f = a[i][k] / p;
+            for j in k..m {
+                a[i][j] -= f * a[k][j];
+            }
+        }
+    }
+    Some(neg)
+}
+
 fn shifted(x: &[[f64; 3]], d: &[f64], alpha: f64) -> Vec<[f64; 3]> {
     x.iter()
         .enumerate()
@@ -328,11 +538,15 @@ impl Relaxer {
         let disc = Discretization::new(mesh, spec)?;
         let pattern = HessianPattern::new(&disc)?;
         let chol = ShiftedCholesky::new(pattern.symbolic())?;
+        let normal = NormalPattern::new(pattern.symbolic())?;
+        let chol_normal = ShiftedCholesky::new(&normal.symbolic)?;
         Ok(Relaxer {
             mesh: mesh.clone(),
             disc,
             pattern,
             chol,
+            normal,
+            chol_normal,
         })
     }
 
@@ -393,7 +607,12 @@ impl Relaxer {
                 let g = al.gradient(&ev);
                 let mass = lumped_areas(&self.disc, &x);
                 let area_now = ev.values[0];
-                let res = scaled_norm(&g, &mass, area_now, e_ref);
+                let normals = limit_normals(&self.mesh, &x);
+                let modes = rigid_modes(&x, axis);
+                let res = match opts.motion {
+                    Motion::Full => scaled_norm(&g, &mass, area_now, e_ref),
+                    Motion::Normal => split_norms(&g, &normals, &modes, &mass, area_now, e_ref).0,
+                };
                 let vmax = viol.iter().fold(0.0f64, |m, c| m.max(c.abs()));
                 if let Some(obs) = observer.as_deref_mut() {
                     obs(&Progress {
@@ -432,8 +651,14 @@ impl Relaxer {
                 // Newton step on Φ.
                 let mut h = al.sparse_hessian(&x, &mu, &self.pattern)?;
                 let scale = self.chol.mean_diagonal(&h).max(f64::MIN_POSITIVE);
+                let mut hn = match opts.motion {
+                    Motion::Normal => Some(self.normal.reduce(&h, &normals)),
+                    Motion::Full => None,
+                };
+                let scale_n = hn
+                    .as_ref()
+                    .map_or(scale, |m| self.chol_normal.mean_diagonal(m).max(f64::MIN_POSITIVE));
                 let cols = al.constraint_columns(&ev);
-                let modes = rigid_modes(&x, axis);
                 let mut gp = g.clone();
                 project_out(&modes, &mut gp);
                 let phi0 = al.phi(&ev);
@@ -448,39 +673,43 @@ impl Relaxer {
                         break 'outer;
                     }
                     nfact += 1;
-                    if !self.chol.factor(&mut h, shift * scale) {
-                        // Not positive definite: raise the shift gently, so that it stays
-                        // close to the smallest one that works (long steps along the
-                        // weakly concave soft modes).
-                        shift = (shift * 3.0).max(1e-8);
-                        continue;
-                    }
-                    // Woodbury: (K + ρ C Cᵀ) d = −g.
-                    let mut rhs: Vec<Vec<f64>> = vec![gp.iter().map(|v| -v).collect()];
-                    rhs.extend(cols.iter().cloned());
-                    self.chol.solve(&mut rhs);
-                    let y0 = rhs[0].clone();
-                    let m = cols.len();
-                    let mut s = vec![vec![0.0; m]; m];
-                    let mut b = vec![0.0; m];
-                    for i in 0..m {
-                        for j in 0..m {
-                            s[i][j] = dotv(&cols[i], &rhs[1 + j]);
+                    let step = match opts.motion {
+                        Motion::Full => {
+                            let wc: Vec<(Vec<f64>, f64)> =
+                                cols.iter().map(|c| (c.clone(), al.penalty)).collect();
+                            model_step(&mut self.chol, &mut h, shift * scale, &gp, &wc)
                         }
-                        s[i][i] += 1.0 / al.penalty;
-                        b[i] = dotv(&cols[i], &y0);
-                    }
-                    let z = match solve_small(s, b) {
-                        Some(z) => z,
-                        None => {
-                            shift = (shift * 10.0).max(1e-8);
+                        Motion::Normal => {
+                            let hn = hn.as_mut().expect("reduced Hessian");
+                            let red = |v: &[f64]| normal_part(v, &normals);
+                            let mut wc: Vec<(Vec<f64>, f64)> =
+                                cols.iter().map(|c| (red(c), al.penalty)).collect();
+                            // Pin the normal parts of the rigid motions (near-zero modes of
+                            // Nᵀ H N) with a stiff rank-one term each.
+                            for q in normal_traces(&modes, &normals) {
+                                wc.push((q, 1e3 * scale_n));
+                            }
+                            model_step(&mut self.chol_normal, hn, shift * scale_n, &red(&gp), &wc).map(|u| {
+                                let mut d = vec![0.0; 3 * u.len()];
+                                for (i, ui) in u.iter().enumerate() {
+                                    for c in 0..3 {
+                                        d[3 * i + c] = ui * normals[i][c];
+                                    }
+                                }
+                                d
+                            })
+                        }
+                    };
+                    let mut d = match step {
+                        Ok(d) => d,
+                        Err(StepFailure::NotConvex) => {
+                            // Not positive definite: raise the shift gently, so that it stays
+                            // close to the smallest one that works (long steps along the
+                            // weakly concave soft modes).
+                            shift = (shift * 3.0).max(1e-8);
                             continue;
                         }
                     };
-                    let mut d = y0;
-                    for j in 0..m {
-                        axpy(-z[j], &rhs[1 + j], &mut d);
-                    }
                     project_out(&modes, &mut d);
                     let gd = dotv(&gp, &d);
                     if !(gd < 0.0) {
@@ -546,7 +775,13 @@ impl Relaxer {
         let viol = al.violations(&ev);
         let g = al.gradient(&ev);
         let mass = lumped_areas(&self.disc, &x);
-        let residual = scaled_norm(&g, &mass, ev.values[0], e_ref);
+        let normals = limit_normals(&self.mesh, &x);
+        let modes = rigid_modes(&x, axis);
+        let (res_n, res_t) = split_norms(&g, &normals, &modes, &mass, ev.values[0], e_ref);
+        let residual = match opts.motion {
+            Motion::Full => scaled_norm(&g, &mass, ev.values[0], e_ref),
+            Motion::Normal => res_n,
+        };
         let (bending, flexo) = al.energy_parts(&x)?;
         let area_abs = ev.values[0];
         let volume_abs = match ev.values.get(1) {
@@ -563,6 +798,8 @@ impl Relaxer {
             sigma: mu[0],
             pressure: mu.get(1).copied().unwrap_or(0.0),
             residual,
+            tangential_residual: res_t,
+            motion: opts.motion,
             area_error: viol[0].abs(),
             volume_error: viol.get(1).map(|c| c.abs()),
             iterations: newton,
