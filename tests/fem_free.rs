@@ -188,3 +188,56 @@ fn bad_input_is_rejected() {
     assert!(relax(&mesh, &x0[1..], &free, &RelaxOptions::default(), None).is_err());
     assert!(relax(&mesh, &x0, &free, &RelaxOptions { tolerance: -1.0, ..Default::default() }, None).is_err());
 }
+
+/// In a field e = ±1 (along z, the axis), the prolate vesicle at a = 1, v = 0.8 against
+/// `axisym::solve`: relative energy difference 6.6e-4 → 8.2e-5 (e = 1) and 1.2e-3 → 1.4e-4
+/// (e = −1) from level 2 to 3 (order ≈ 3).
+#[test]
+fn prolate_in_a_field_matches_the_axisymmetric_solution() {
+    for e in [1.0, -1.0] {
+        let p = Params::new(1.0, Some(0.8), e, Confinement::Free).unwrap();
+        let ax = axisym::solve(&p, &AxisymOptions { branch: Some(Branch::Prolate), ..Default::default() }).unwrap();
+        assert_eq!(ax.status, Status::Converged);
+        let mut rel = Vec::new();
+        for l in [2usize, 3] {
+            let r = prolate_fem(l, &p, &ax, &RelaxOptions::default());
+            converged(&r);
+            let d = (r.energy - ax.eval.energy) / ax.eval.energy;
+            eprintln!("e = {e}, level {l}: E = {:.8} vs {:.8} (rel {d:.2e}), flexo {:.6} vs {:.6}", r.energy, ax.eval.energy, r.flexo, ax.eval.flexo);
+            rel.push(d.abs());
+        }
+        assert!(rel[1] < rel[0] / 4.0 && rel[1] < 3e-4, "e = {e}: {rel:?}");
+    }
+}
+
+/// Envelope identities of DESIGN.md §1 for the discrete solution (level 2, e = 1, warm
+/// starts from the converged state with a reusable `Relaxer`): central differences of E*
+/// in a, v, e (h = 1e-4) against −4πσ, −(4π/3)P and ½∫((f·n)² − 1) dA = flexo/e
+/// (measured relative differences 3e-6, 4e-5, 9e-6; with normal motion the warm-started
+/// path adds a little tangential noise).
+#[test]
+fn envelope_identities_hold_for_the_discrete_solution() {
+    let e = 1.0;
+    let p = Params::new(1.0, Some(0.8), e, Confinement::Free).unwrap();
+    let ax = axisym::solve(&p, &AxisymOptions { branch: Some(Branch::Prolate), ..Default::default() }).unwrap();
+    let (mesh, x0) = start::revolve(2, &ax.eval.samples).unwrap();
+    let mut solver = flexovesicle::solve::Relaxer::new(&mesh).unwrap();
+    let opts = RelaxOptions::default();
+    let r0 = solver.relax(&x0, &p, &opts, None).unwrap();
+    converged(&r0);
+    let h = 1e-4;
+    let mut at = |a: f64, v: f64, f: f64| {
+        let q = Params::new(a, Some(v), f, Confinement::Free).unwrap();
+        let r = solver.relax(&r0.positions, &q, &opts, None).unwrap();
+        converged(&r);
+        r.energy
+    };
+    let de_da = (at(1.0 + h, 0.8, e) - at(1.0 - h, 0.8, e)) / (2.0 * h);
+    let de_dv = (at(1.0, 0.8 + h, e) - at(1.0, 0.8 - h, e)) / (2.0 * h);
+    let de_de = (at(1.0, 0.8, e + h) - at(1.0, 0.8, e - h)) / (2.0 * h);
+    let (ea, ev, ee) = (-4.0 * PI * r0.sigma, -4.0 * PI / 3.0 * r0.pressure, r0.flexo / e);
+    eprintln!("∂E/∂a {de_da:.6} vs {ea:.6}; ∂E/∂v {de_dv:.6} vs {ev:.6}; ∂E/∂e {de_de:.6} vs {ee:.6}");
+    assert!((de_da - ea).abs() <= 1e-4 * ea.abs());
+    assert!((de_dv - ev).abs() <= 1e-4 * ev.abs());
+    assert!((de_de - ee).abs() <= 1e-4 * ee.abs());
+}
