@@ -89,7 +89,7 @@ fn prolate() -> (Params, AxisymSolution) {
     (p, ax)
 }
 
-fn prolate_fem(level: usize, p: &Params, ax: &AxisymSolution, opts: &RelaxOptions) -> Relaxed {
+fn revolved_fem(level: usize, p: &Params, ax: &AxisymSolution, opts: &RelaxOptions) -> Relaxed {
     let (mesh, x0) = start::revolve(level, &ax.eval.samples).unwrap();
     relax(&mesh, &x0, p, opts, None).unwrap()
 }
@@ -103,7 +103,7 @@ fn prolate_free_vesicle_at_reduced_volume_0_8_matches_the_axisymmetric_solution(
     let (p, ax) = prolate();
     let mut rel = Vec::new();
     for l in [2usize, 3] {
-        let r = prolate_fem(l, &p, &ax, &RelaxOptions::default());
+        let r = revolved_fem(l, &p, &ax, &RelaxOptions::default());
         converged(&r);
         let d = (r.energy - ax.eval.energy) / ax.eval.energy;
         eprintln!(
@@ -145,8 +145,8 @@ fn reported_energy_is_independent_of_the_regulariser() {
 #[test]
 fn normal_motion_depends_on_the_regulariser_only_below_the_discretisation_error() {
     let (p, ax) = prolate();
-    let a = prolate_fem(2, &p, &ax, &RelaxOptions { shift_init: 1e-1, shift_min: 1e-8, ..Default::default() });
-    let b = prolate_fem(2, &p, &ax, &RelaxOptions { shift_init: 1e-5, shift_min: 1e-12, ..Default::default() });
+    let a = revolved_fem(2, &p, &ax, &RelaxOptions { shift_init: 1e-1, shift_min: 1e-8, ..Default::default() });
+    let b = revolved_fem(2, &p, &ax, &RelaxOptions { shift_init: 1e-5, shift_min: 1e-12, ..Default::default() });
     eprintln!(
         "normal motion: E = {:.12} vs {:.12}: ΔE = {:.2e}; discretisation error {:.2e}",
         a.energy, b.energy, a.energy - b.energy, a.energy - ax.eval.energy
@@ -162,7 +162,7 @@ fn relax_is_independent_of_the_thread_count() {
     let (p, ax) = prolate();
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| prolate_fem(2, &p, &ax, &RelaxOptions::default()))
+        pool.install(|| revolved_fem(2, &p, &ax, &RelaxOptions::default()))
     };
     let (a, b) = (run(1), run(2));
     converged(&a);
@@ -200,7 +200,7 @@ fn prolate_in_a_field_matches_the_axisymmetric_solution() {
         assert_eq!(ax.status, Status::Converged);
         let mut rel = Vec::new();
         for l in [2usize, 3] {
-            let r = prolate_fem(l, &p, &ax, &RelaxOptions::default());
+            let r = revolved_fem(l, &p, &ax, &RelaxOptions::default());
             converged(&r);
             let d = (r.energy - ax.eval.energy) / ax.eval.energy;
             eprintln!("e = {e}, level {l}: E = {:.8} vs {:.8} (rel {d:.2e}), flexo {:.6} vs {:.6}", r.energy, ax.eval.energy, r.flexo, ax.eval.flexo);
@@ -240,4 +240,43 @@ fn envelope_identities_hold_for_the_discrete_solution() {
     assert!((de_da - ea).abs() <= 1e-4 * ea.abs());
     assert!((de_dv - ev).abs() <= 1e-4 * ev.abs());
     assert!((de_de - ee).abs() <= 1e-4 * ee.abs());
+}
+
+/// Free vesicle, e = 0, a = 1, v = 0.65, oblate (discocyte) branch, from the revolved
+/// profile, against `axisym::solve` (E = 45.89825): relative energy difference 4.9e-4 at
+/// level 2, 5.0e-5 at level 3 (order 3.3).
+#[test]
+fn oblate_free_vesicle_at_reduced_volume_0_65_matches_the_axisymmetric_solution() {
+    let p = Params::new(1.0, Some(0.65), 0.0, Confinement::Free).unwrap();
+    let ax = axisym::solve(&p, &AxisymOptions { branch: Some(Branch::Oblate), ..Default::default() }).unwrap();
+    assert_eq!(ax.status, Status::Converged);
+    let mut rel = Vec::new();
+    for l in [2usize, 3] {
+        let r = revolved_fem(l, &p, &ax, &RelaxOptions::default());
+        converged(&r);
+        let d = (r.energy - ax.eval.energy) / ax.eval.energy;
+        eprintln!("oblate level {l}: E = {:.8} vs {:.8} (rel {d:.2e}); σ = {:.5} vs {:.5}; P = {:.5} vs {:.5}", r.energy, ax.eval.energy, r.sigma, ax.sigma, r.pressure, ax.pressure);
+        rel.push(d.abs());
+    }
+    assert!(rel[1] < rel[0] / 4.0 && rel[1] < 1e-4, "{rel:?}");
+}
+
+/// The JSON summary carries the keys of DESIGN.md §5 with the solution's values.
+#[test]
+fn json_summary_has_the_design_keys() {
+    let (mesh, r) = area_only(2, &RelaxOptions::default());
+    let p = Params::new(1.0, None, 0.0, Confinement::Free).unwrap();
+    let j = r.json(&p, &mesh);
+    for k in [
+        "method", "area", "volume", "field", "energy", "bending", "flexo", "sigma", "pressure", "converged",
+        "residual", "contact_pressure_min", "line_force_min", "wall_force_total", "delta_p", "status",
+        "reduced_volume", "field_area", "vertices", "faces", "contact_fraction", "lowest_eigenvalues",
+    ] {
+        assert!(j.get(k).is_some(), "missing key {k}");
+    }
+    assert_eq!(j["method"], "fem");
+    assert_eq!(j["status"], "converged");
+    assert_eq!(j["converged"], true);
+    assert_eq!(j["energy"].as_f64().unwrap(), r.energy);
+    assert_eq!(j["vertices"].as_u64().unwrap(), 162);
 }

@@ -811,6 +811,50 @@ impl Relaxer {
     }
 }
 
+impl Relaxed {
+    /// The `relax --json` object with the keys of DESIGN.md §5 (free vesicles: no contact
+    /// keys' values, `lowest_eigenvalues` not computed yet → null), plus `iterations`,
+    /// `outer_iterations`, `tangential_residual`, `motion`, `area_error`, `volume_error`
+    /// and `reason`.
+    pub fn json(&self, params: &Params, mesh: &Mesh) -> serde_json::Value {
+        let free = params.confinement == Confinement::Free;
+        let mut v = serde_json::json!({
+            "method": "fem",
+            "area": self.area,
+            "volume": self.volume,
+            "field": params.field,
+            "energy": self.energy,
+            "bending": self.bending,
+            "flexo": self.flexo,
+            "sigma": self.sigma,
+            "pressure": self.pressure,
+            "delta_p": -self.pressure,
+            "converged": self.status.is_valid(),
+            "status": self.status,
+            "reason": self.reason,
+            "residual": self.residual,
+            "tangential_residual": self.tangential_residual,
+            "motion": self.motion,
+            "area_error": self.area_error,
+            "volume_error": self.volume_error,
+            "iterations": self.iterations,
+            "outer_iterations": self.outer_iterations,
+            "contact_pressure_min": serde_json::Value::Null,
+            "line_force_min": serde_json::Value::Null,
+            "wall_force_total": serde_json::Value::Null,
+            "contact_fraction": if free { serde_json::json!(0.0) } else { serde_json::Value::Null },
+            "lowest_eigenvalues": serde_json::Value::Null,
+            "vertices": mesh.n_vertices(),
+            "faces": mesh.n_faces(),
+        });
+        if free {
+            v["reduced_volume"] = serde_json::json!(self.volume / self.area.powf(1.5));
+            v["field_area"] = serde_json::json!(params.field * self.area);
+        }
+        v
+    }
+}
+
 /// One-off [`Relaxer::relax`] on `mesh` with the default quadrature.
 pub fn relax(
     mesh: &Mesh,
