@@ -204,6 +204,7 @@ impl<'a> AugmentedLagrangian<'a> {
     }
 
     /// `∇²Φ p` (sparse part assembled, plus the rank-`m` part): for derivative tests.
+    #[allow(clippy::needless_range_loop)]
     pub fn hessian_vector(
         &self,
         x: &[[f64; 3]],

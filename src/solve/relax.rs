@@ -462,6 +462,7 @@ fn project_out(modes: &[Vec<f64>], v: &mut [f64]) {
 
 /// Solves the small dense system `S z = b` (m ≤ 2 in practice) by Gaussian elimination
 /// with partial pivoting.
+#[allow(clippy::needless_range_loop)]
 fn solve_small(mut s: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
     let m = b.len();
     for k in 0..m {
@@ -492,6 +493,7 @@ fn solve_small(mut s: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
 
 /// Number of negative eigenvalues of a small symmetric matrix (m ≤ 2 here; general m by
 /// symmetric Gaussian elimination without pivoting, None if a pivot vanishes).
+#[allow(clippy::needless_range_loop)]
 fn small_negative_count(s: &[Vec<f64>]) -> Option<usize> {
     let m = s.len();
     let mut a: Vec<Vec<f64>> = s.to_vec();
@@ -712,7 +714,7 @@ impl Relaxer {
                     };
                     project_out(&modes, &mut d);
                     let gd = dotv(&gp, &d);
-                    if !(gd < 0.0) {
+                    if gd.is_nan() || gd >= 0.0 {
                         shift = (shift * 10.0).max(1e-8);
                         continue;
                     }

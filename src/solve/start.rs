@@ -80,9 +80,9 @@ pub fn spheroid_aspect(v_red: f64, prolate: bool) -> Result<f64> {
             allowed: "must lie in (0, 1]".into(),
         });
     }
-    let (mut lo, mut hi) = if prolate { (1.0, 1e6) } else { (1e-6, 1.0) };
+    let (mut lo, mut hi): (f64, f64) = if prolate { (1.0, 1e6) } else { (1e-6, 1.0) };
     for _ in 0..200 {
-        let mid = if prolate { (lo * hi as f64).sqrt() } else { 0.5 * (lo + hi) };
+        let mid = if prolate { (lo * hi).sqrt() } else { 0.5 * (lo + hi) };
         let v = spheroid_reduced_volume(mid);
         // v decreases away from k = 1 on both sides.
         if (v > v_red) == prolate {
@@ -134,7 +134,7 @@ pub fn revolve(level: usize, samples: &[ProfileSample]) -> Result<(Mesh, Vec<[f6
         cum[i] = cum[i - 1] + PI * (s[i].rho.abs() + s[i - 1].rho.abs()) * dl;
     }
     let total = *cum.last().expect("non-empty");
-    if !(total > 0.0) {
+    if total.is_nan() || total <= 0.0 {
         return Err(Error::Infeasible("the profile encloses no area".into()));
     }
     let (mesh, dirs) = directions(level)?;
