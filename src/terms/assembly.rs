@@ -43,6 +43,9 @@ struct Scratch {
     gxyz: [Vec<f64>; 3],
     m: Vec<f64>,
     acc: Box<D2>,
+    /// Kernel Hessians of the face's quadrature points, `#Q × NV × NV`.
+    kh: Vec<f64>,
+    row: Vec<f64>,
 }
 
 /// `Σ_j a_j b_j` with four partial sums (fixed order: deterministic).
@@ -73,10 +76,20 @@ pub fn local(
     order: Order,
 ) -> Local {
     let m = 3 * disc.stencil(f).len();
-    let mut grad = if order >= Order::Gradient { vec![0.0; m] } else { Vec::new() };
-    let mut hess = if order == Order::Hessian { vec![0.0; m * m] } else { Vec::new() };
+    let mut grad = if order >= Order::Gradient {
+        vec![0.0; m]
+    } else {
+        Vec::new()
+    };
+    let mut hess = if order == Order::Hessian {
+        vec![0.0; m * m]
+    } else {
+        Vec::new()
+    };
     let mut sc = Scratch::default();
-    let value = local_into(disc, f, positions, terms, order, &mut sc, &mut grad, &mut hess);
+    let value = local_into(
+        disc, f, positions, terms, order, &mut sc, &mut grad, &mut hess,
+    );
     Local { value, grad, hess }
 }
 
@@ -95,6 +108,9 @@ fn local_into(
 ) -> f64 {
     let st = disc.stencil(f);
     let n = st.len();
+    if n == 12 && order == Order::Gradient {
+        return local_grad_n::<12>(disc, f, positions, terms, grad);
+    }
     for c in 0..3 {
         sc.xyz[c].clear();
         sc.xyz[c].extend(st.iter().map(|&v| positions[v][c]));
@@ -103,12 +119,17 @@ fn local_into(
     }
     let table = disc.table(f);
     let mut value = 0.0;
+    sc.kh.clear();
     for (q, &w) in table.weights.iter().enumerate() {
         let rows = &table.values[q * SLOTS * n..(q + 1) * SLOTS * n];
         let mut jet = [[0.0; 3]; SLOTS];
         for (k, jk) in jet.iter_mut().enumerate() {
             let r = &rows[k * n..(k + 1) * n];
-            *jk = [dot4(r, &sc.xyz[0]), dot4(r, &sc.xyz[1]), dot4(r, &sc.xyz[2])];
+            *jk = [
+                dot4(r, &sc.xyz[0]),
+                dot4(r, &sc.xyz[1]),
+                dot4(r, &sc.xyz[2]),
+            ];
         }
         match order {
             Order::Value => {
@@ -137,15 +158,81 @@ fn local_into(
                 }
                 value += acc.v;
                 chain_grad_soa(rows, n, &acc.g, &mut sc.gxyz);
-                chain_hess(rows, n, &acc.h, &mut sc.m, hess);
+                sc.kh.extend(acc.h.iter().flatten());
             }
         }
+    }
+    if order == Order::Hessian {
+        chain_hess_face(&table.values, n, table.weights.len(), sc, hess);
     }
     if order >= Order::Gradient {
         for j in 0..n {
             for c in 0..3 {
                 grad[3 * j + c] += sc.gxyz[c][j];
             }
+        }
+    }
+    value
+}
+
+/// Value and gradient of face `f` for a fixed stencil size (unrolled loops).
+fn local_grad_n<const N: usize>(
+    disc: &Discretization,
+    f: usize,
+    positions: &[[f64; 3]],
+    terms: &[&dyn Term],
+    grad: &mut [f64],
+) -> f64 {
+    let st = disc.stencil(f);
+    let mut xyz = [[0.0; N]; 3];
+    for (j, &v) in st.iter().enumerate() {
+        for c in 0..3 {
+            xyz[c][j] = positions[v][c];
+        }
+    }
+    let mut gxyz = [[0.0; N]; 3];
+    let table = disc.table(f);
+    let mut value = 0.0;
+    for (q, &w) in table.weights.iter().enumerate() {
+        let rows = &table.values[q * SLOTS * N..(q + 1) * SLOTS * N];
+        let mut jet = [[0.0; 3]; SLOTS];
+        for (k, jk) in jet.iter_mut().enumerate() {
+            let r: &[f64; N] = rows[k * N..(k + 1) * N]
+                .try_into()
+                .expect("row of length N");
+            for c in 0..3 {
+                let mut acc = [0.0; 4];
+                for j in 0..N {
+                    acc[j % 4] += r[j] * xyz[c][j];
+                }
+                jk[c] = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+            }
+        }
+        let mut g = [0.0; NV];
+        for t in terms {
+            let d = t.d1(&jet);
+            value += w * d.v;
+            for i in 0..NV {
+                g[i] += w * d.g[i];
+            }
+        }
+        for s in 0..SLOTS {
+            let r: &[f64; N] = rows[s * N..(s + 1) * N]
+                .try_into()
+                .expect("row of length N");
+            for c in 0..3 {
+                let gc = g[3 * s + c];
+                if gc != 0.0 {
+                    for j in 0..N {
+                        gxyz[c][j] += r[j] * gc;
+                    }
+                }
+            }
+        }
+    }
+    for j in 0..N {
+        for c in 0..3 {
+            grad[3 * j + c] += gxyz[c][j];
         }
     }
     value
@@ -168,47 +255,157 @@ fn chain_grad_soa(rows: &[f64], n: usize, g: &[f64; NV], out: &mut [Vec<f64>; 3]
     }
 }
 
-/// `hess[(3i+c)(3j+d)] += Σ_{s,t} N[s][i] N[t][j] h[3s+c][3t+d]`, per component pair
-/// (c, d): `H_cd = Nᵀ K_cd N` with the 6 × 6 slot matrix `K_cd`; `H_dc = H_cdᵀ`.
-#[inline]
-fn chain_hess(rows: &[f64], n: usize, h: &[[f64; NV]; NV], mbuf: &mut Vec<f64>, hess: &mut [f64]) {
-    let m = 3 * n;
-    let active: Vec<usize> = (0..SLOTS)
-        .filter(|&s| (3 * s..3 * s + 3).any(|i| h[i].iter().any(|&x| x != 0.0)))
-        .collect();
-    mbuf.resize(SLOTS * n, 0.0);
+/// `hess[(3i+c)(3j+d)] += Σ_q Σ_{s,t} N_q[s][i] N_q[t][j] h_q[3s+c][3t+d]` for a whole face,
+/// per component pair (c ≤ d): `M_{q,s} = Σ_t K_q[s][t] N_q[t]` for every point, then
+/// `H_cd = Σ_{(q,s)} N_q[s] M_{q,s}ᵀ` (one write per entry and face); `H_dc = H_cdᵀ`, and
+/// `H_cc` is symmetric (upper triangle computed, mirrored).
+fn chain_hess_face(values: &[f64], n: usize, nq: usize, sc: &mut Scratch, hess: &mut [f64]) {
+    if n == 12 {
+        chain_hess_face_n::<12>(values, nq, sc, hess)
+    } else {
+        chain_hess_face_dyn(values, n, nq, sc, hess)
+    }
+}
+
+/// [`chain_hess_face`] for a fixed stencil size (fully unrolled inner loops).
+fn chain_hess_face_n<const N: usize>(
+    values: &[f64],
+    nq: usize,
+    sc: &mut Scratch,
+    hess: &mut [f64],
+) {
+    let m = 3 * N;
+    let kh = &sc.kh;
+    let mut active = [false; SLOTS];
+    for q in 0..nq {
+        let h = &kh[q * NV * NV..(q + 1) * NV * NV];
+        for s in 0..SLOTS {
+            if !active[s] && h[3 * s * NV..(3 * s + 3) * NV].iter().any(|&x| x != 0.0) {
+                active[s] = true;
+            }
+        }
+    }
+    let act: Vec<usize> = (0..SLOTS).filter(|&s| active[s]).collect();
+    let na = act.len();
+    if na == 0 {
+        return;
+    }
+    let row = |q: usize, s: usize| -> &[f64; N] {
+        values[(q * SLOTS + s) * N..(q * SLOTS + s + 1) * N]
+            .try_into()
+            .expect("row of length N")
+    };
+    let mut mst: Vec<[f64; N]> = vec![[0.0; N]; nq * na];
+    let mut nst: Vec<[f64; N]> = Vec::with_capacity(nq * na);
+    for q in 0..nq {
+        for &s in &act {
+            nst.push(*row(q, s));
+        }
+    }
     for c in 0..3 {
         for d in c..3 {
-            // M[s][j] = Σ_t K[s][t] N[t][j]
-            for &s in &active {
-                let ms = &mut mbuf[s * n..(s + 1) * n];
-                ms.iter_mut().for_each(|x| *x = 0.0);
-                for &t in &active {
-                    let k = h[3 * s + c][3 * t + d];
-                    let r = &rows[t * n..(t + 1) * n];
-                    for j in 0..n {
-                        ms[j] += k * r[j];
+            for q in 0..nq {
+                let h = &kh[q * NV * NV..(q + 1) * NV * NV];
+                for (si, &s) in act.iter().enumerate() {
+                    let mut mk = [0.0; N];
+                    for &t in &act {
+                        let k = h[(3 * s + c) * NV + 3 * t + d];
+                        let r = row(q, t);
+                        for j in 0..N {
+                            mk[j] += k * r[j];
+                        }
+                    }
+                    mst[q * na + si] = mk;
+                }
+            }
+            let mut hcd = [[0.0; N]; N];
+            for (nk, mk) in nst.iter().zip(&mst) {
+                for i in 0..N {
+                    let ni = nk[i];
+                    let hi = &mut hcd[i];
+                    for j in 0..N {
+                        hi[j] += ni * mk[j];
                     }
                 }
             }
-            let mut acc_buf = [0.0f64; 64];
+            for i in 0..N {
+                let r = (3 * i + c) * m;
+                for j in 0..N {
+                    hess[r + 3 * j + d] += hcd[i][j];
+                }
+                if c != d {
+                    for j in 0..N {
+                        hess[(3 * j + d) * m + 3 * i + c] += hcd[i][j];
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn chain_hess_face_dyn(values: &[f64], n: usize, nq: usize, sc: &mut Scratch, hess: &mut [f64]) {
+    let m = 3 * n;
+    let kh = &sc.kh;
+    let mut active = [false; SLOTS];
+    for q in 0..nq {
+        let h = &kh[q * NV * NV..(q + 1) * NV * NV];
+        for s in 0..SLOTS {
+            if !active[s] && h[3 * s * NV..(3 * s + 3) * NV].iter().any(|&x| x != 0.0) {
+                active[s] = true;
+            }
+        }
+    }
+    let act: Vec<usize> = (0..SLOTS).filter(|&s| active[s]).collect();
+    let na = act.len();
+    if na == 0 {
+        return;
+    }
+    let nk = nq * na;
+    sc.m.resize(nk * n, 0.0);
+    sc.row.resize(n, 0.0);
+    let rows_of = |q: usize, s: usize| &values[(q * SLOTS + s) * n..(q * SLOTS + s + 1) * n];
+    for c in 0..3 {
+        for d in c..3 {
+            // Stage 1: M[k = q·na + si][j].
+            for q in 0..nq {
+                let h = &kh[q * NV * NV..(q + 1) * NV * NV];
+                for (si, &s) in act.iter().enumerate() {
+                    let mk = &mut sc.m[(q * na + si) * n..(q * na + si + 1) * n];
+                    mk.iter_mut().for_each(|x| *x = 0.0);
+                    for &t in &act {
+                        let k = h[(3 * s + c) * NV + 3 * t + d];
+                        if k == 0.0 {
+                            continue;
+                        }
+                        for (x, &r) in mk.iter_mut().zip(rows_of(q, t)) {
+                            *x += k * r;
+                        }
+                    }
+                }
+            }
+            // Stage 2: rows of H_cd.
             for i in 0..n {
-                let acc = &mut acc_buf[..n];
+                let j0 = if c == d { i } else { 0 };
+                let acc = &mut sc.row[j0..n];
                 acc.iter_mut().for_each(|x| *x = 0.0);
-                for &s in &active {
-                    let ni = rows[s * n + i];
-                    let ms = &mbuf[s * n..(s + 1) * n];
-                    for j in 0..n {
-                        acc[j] += ni * ms[j];
+                for q in 0..nq {
+                    for (si, &s) in act.iter().enumerate() {
+                        let ni = values[(q * SLOTS + s) * n + i];
+                        if ni == 0.0 {
+                            continue;
+                        }
+                        let mk = &sc.m[(q * na + si) * n + j0..(q * na + si + 1) * n];
+                        for (x, &y) in acc.iter_mut().zip(mk) {
+                            *x += ni * y;
+                        }
                     }
                 }
                 let row = (3 * i + c) * m;
-                for j in 0..n {
-                    hess[row + 3 * j + d] += acc[j];
-                }
-                if c != d {
-                    for j in 0..n {
-                        hess[(3 * j + d) * m + 3 * i + c] += acc[j];
+                for (jj, &v) in acc.iter().enumerate() {
+                    let j = j0 + jj;
+                    hess[row + 3 * j + d] += v;
+                    if c != d || j != i {
+                        hess[(3 * j + d) * m + 3 * i + c] += v;
                     }
                 }
             }
@@ -238,11 +435,11 @@ pub fn energy(disc: &Discretization, positions: &[[f64; 3]], terms: &[&dyn Term]
 }
 
 /// Splits `buf` into per-face chunks of lengths `len(f)`.
-fn face_chunks<'a>(
-    buf: &'a mut [f64],
+fn face_chunks(
+    buf: &mut [f64],
     faces: std::ops::Range<usize>,
     len: impl Fn(usize) -> usize,
-) -> Vec<(usize, &'a mut [f64])> {
+) -> Vec<(usize, &mut [f64])> {
     let mut out = Vec::with_capacity(faces.len());
     let mut rest = buf;
     for f in faces {
