@@ -280,3 +280,40 @@ fn json_summary_has_the_design_keys() {
     assert_eq!(j["energy"].as_f64().unwrap(), r.energy);
     assert_eq!(j["vertices"].as_u64().unwrap(), 162);
 }
+
+/// Stability: the lowest eigenvalues of the constrained second variation (normal
+/// displacements, lumped mass, tangent space of A and V, rigid motions deflated). Round
+/// sphere at fixed area (σ = 0): the continuum values are (l−1)l(l+1)(l+2) for l ≥ 2,
+/// i.e. 24 (5-fold) and 120 (7-fold); measured 20.08 / 87.6 at level 2 and 22.94 / 110.8
+/// at level 3 (errors falling by 3.7 and 2.8), multiplets complete (the rotations of the
+/// round shape are tangential and not deflated). Prolate minimum at v = 0.8: positive.
+#[test]
+fn lowest_eigenvalues_match_the_sphere_spectrum_and_are_positive_at_minima() {
+    let p = Params::new(1.0, None, 0.0, Confinement::Free).unwrap();
+    let mut err2 = Vec::new();
+    let mut err3 = Vec::new();
+    for level in [2usize, 3] {
+        let (mesh, x0) = start::sphere(level, 1.0).unwrap();
+        let mut solver = flexovesicle::solve::Relaxer::new(&mesh).unwrap();
+        let r = solver.relax(&x0, &p, &RelaxOptions::default(), None).unwrap();
+        converged(&r);
+        let l = solver.lowest_eigenvalues(&r, &p, 13).unwrap();
+        eprintln!("sphere, level {level}: lowest eigenvalues {l:.3?}");
+        let (l2, l3) = (&l[0..5], &l[5..12]);
+        assert!(l2.iter().all(|v| (v - l2[0]).abs() < 0.02 * l2[0]), "l = 2 multiplet {l2:?}");
+        assert!(l3.iter().all(|v| (v - l3[0]).abs() < 0.02 * l3[0]), "l = 3 multiplet {l3:?}");
+        assert!(l[12] > 1.5 * l3[6]);
+        err2.push((l2[0] - 24.0).abs() / 24.0);
+        err3.push((l3[0] - 120.0).abs() / 120.0);
+    }
+    assert!(err2[1] < err2[0] / 2.0 && err2[1] < 0.06, "{err2:?}");
+    assert!(err3[1] < err3[0] / 2.0 && err3[1] < 0.1, "{err3:?}");
+    let (p, ax) = prolate();
+    let (mesh, x0) = start::revolve(2, &ax.eval.samples).unwrap();
+    let mut solver = flexovesicle::solve::Relaxer::new(&mesh).unwrap();
+    let r = solver.relax(&x0, &p, &RelaxOptions::default(), None).unwrap();
+    converged(&r);
+    let l = solver.lowest_eigenvalues(&r, &p, 6).unwrap();
+    eprintln!("prolate v = 0.8, level 2: lowest eigenvalues {l:.4?}");
+    assert!(l[0] > 0.0);
+}

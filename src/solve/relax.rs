@@ -322,12 +322,21 @@ fn normal_part(v: &[f64], n: &[[f64; 3]]) -> Vec<f64> {
         .collect()
 }
 
-/// Orthonormal basis of the normal traces `Nᵀ r` of the rigid modes `r`.
+/// Smallest `|Nᵀ r|` (of a unit rigid mode `r`) for which its normal trace counts as a
+/// mode: rotations of a (nearly) rotation-invariant shape about its axis are tangential,
+/// their traces are noise and must not be pinned or deflated.
+const MIN_TRACE: f64 = 1e-2;
+
+/// Orthonormal basis of the normal traces `Nᵀ r` of the (unit) rigid modes `r`, skipping
+/// those with `|Nᵀ r| < MIN_TRACE`.
 fn normal_traces(modes: &[Vec<f64>], n: &[[f64; 3]]) -> Vec<Vec<f64>> {
     let mut out: Vec<Vec<f64>> = Vec::new();
     for r in modes {
         let mut v = normal_part(r, n);
         let n0 = dotv(&v, &v).sqrt();
+        if n0 < MIN_TRACE * dotv(r, r).sqrt() {
+            continue;
+        }
         for _ in 0..2 {
             for q in &out {
                 let a = dotv(q, &v);
@@ -810,6 +819,93 @@ impl Relaxer {
             status,
             reason,
         })
+    }
+}
+
+/// Largest number of vertices for [`Relaxer::lowest_eigenvalues`] (dense eigensolver).
+pub const MAX_DENSE_EIGEN_VERTICES: usize = 3000;
+
+impl Relaxer {
+    /// The lowest `count` eigenvalues of the constrained second variation at a relaxed
+    /// state (DESIGN.md §3): the Hessian of the Lagrangian `∇²E + σ∇²A + P∇²V` on normal
+    /// displacements `v` (one per vertex, along the limit normals), generalised with the
+    /// lumped area mass matrix (`K v = λ M v`, λ in κ/R⁴), restricted to the tangent space
+    /// of the constraints (`∇Aᵀ N v = 0`, `∇Vᵀ N v = 0`) and M-orthogonal to the normal
+    /// traces of the rigid motions (deflated). A negative value marks a saddle.
+    ///
+    /// Dense (O(#V³)): an error above [`MAX_DENSE_EIGEN_VERTICES`] vertices.
+    pub fn lowest_eigenvalues(&self, r: &Relaxed, params: &Params, count: usize) -> Result<Vec<f64>> {
+        let nv = self.mesh.n_vertices();
+        if nv > MAX_DENSE_EIGEN_VERTICES {
+            return Err(Error::InvalidParameter {
+                name: "vertices",
+                value: nv as f64,
+                allowed: format!("the dense stability analysis takes at most {MAX_DENSE_EIGEN_VERTICES} vertices (level ≤ 4)"),
+            });
+        }
+        self.mesh.check_positions(&r.positions)?;
+        let x = &r.positions;
+        let mut constraints = vec![(Quantity::Area, params.area_abs())];
+        let mut mu = vec![r.sigma];
+        if let Some(v) = params.volume_abs() {
+            constraints.push((Quantity::Volume, v));
+            mu.push(r.pressure);
+        }
+        let al = AugmentedLagrangian::new(&self.disc, params.field, params.field_dir, constraints, 1.0);
+        let h = al.sparse_hessian(x, &mu, &self.pattern)?;
+        let normals = limit_normals(&self.mesh, x);
+        let k = self.normal.reduce(&h, &normals);
+        let ev = al.evaluate(x)?;
+        let mass = lumped_areas(&self.disc, x);
+        let axis = if params.field == 0.0 { None } else { Some(params.field_dir) };
+        let modes = rigid_modes(x, axis);
+        // w = M^{1/2} v: K̃ = M^{-1/2} K M^{-1/2}; constraints (M^{-1/2} Nᵀ∇Q)ᵀ w = 0,
+        // deflation (M^{1/2} Nᵀ r)ᵀ w = 0.
+        let sq: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
+        let mut kt = nalgebra::DMatrix::<f64>::zeros(nv, nv);
+        {
+            let kr = k.as_ref();
+            for j in 0..nv {
+                for (i, v) in kr.row_idx_of_col(j).zip(kr.val_of_col(j)) {
+                    kt[(i, j)] = v / (sq[i] * sq[j]);
+                }
+            }
+        }
+        let kt = (&kt + kt.transpose()) * 0.5;
+        let mut basis: Vec<nalgebra::DVector<f64>> = Vec::new();
+        let mut cands: Vec<Vec<f64>> = Vec::new();
+        for g in &ev.gradients {
+            cands.push(normal_part(g, &normals).iter().zip(&sq).map(|(c, s)| c / s).collect());
+        }
+        for t in normal_traces(&modes, &normals) {
+            cands.push(t.iter().zip(&sq).map(|(c, s)| c * s).collect());
+        }
+        for c in cands {
+            let mut v = nalgebra::DVector::from_vec(c);
+            let n0 = v.norm();
+            for _ in 0..2 {
+                for q in &basis {
+                    let a = q.dot(&v);
+                    v -= q * a;
+                }
+            }
+            let nn = v.norm();
+            if nn > 1e-8 * n0 && nn > 0.0 {
+                basis.push(v / nn);
+            }
+        }
+        let nb = basis.len();
+        let b = nalgebra::DMatrix::from_columns(&basis);
+        let kb = &kt * &b;
+        let btkb = b.transpose() * &kb;
+        let alpha = 1e3 * (0..nv).map(|i| kt[(i, i)].abs()).fold(0.0, f64::max) + 1.0;
+        let proj = &kt - &kb * b.transpose() - &b * kb.transpose() + &b * &btkb * b.transpose()
+            + &b * b.transpose() * alpha;
+        let mut eig: Vec<f64> = proj.symmetric_eigenvalues().iter().copied().collect();
+        eig.sort_by(|a, b| a.total_cmp(b));
+        eig.truncate(nv - nb);
+        eig.truncate(count);
+        Ok(eig)
     }
 }
 
