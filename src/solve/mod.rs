@@ -1,10 +1,18 @@
 //! Method (ii): equilibrium shapes on Loop-subdivision surfaces by true constrained
 //! minimisation (DESIGN.md §3, layer 4).
 //!
-//! - [`relax()`]/[`Relaxer`]: free vesicles at fixed area (and optionally volume) in a field,
-//!   by an augmented Lagrangian ([`augmented`]) with Newton inner iterations on the exact
-//!   sparse Hessian.
+//! - [`relax()`] / [`Relaxer`]: free vesicles at fixed area (and optionally volume) in a
+//!   field, by an augmented Lagrangian ([`augmented`]) with Newton inner iterations on the
+//!   exact sparse Hessian (faer LDLᵀ with an inertia check, proximal shift, Woodbury for the
+//!   penalty's rank-m part, rigid modes projected out). Steps move the control points along
+//!   their limit normals by default ([`Motion::Normal`]); [`Motion::Full`] uses all 3#V
+//!   coordinates.
+//! - [`Relaxer::lowest_eigenvalues`]: stability of a relaxed state (dense, level ≤ 4).
+//! - [`Relaxed::json`]: the `relax --json` object (DESIGN.md §5 keys).
 //! - [`start`]: starting shapes (sphere, spheroid, revolved axisymmetric profile).
+//!
+//! Not here yet: the container (confined problems are rejected with an error), L-BFGS
+//! warm-up, checkpoints.
 //!
 //! No I/O here: progress goes to an optional observer closure.
 
@@ -14,4 +22,7 @@ pub mod relax;
 pub mod start;
 
 pub use augmented::{AugmentedLagrangian, Quantity};
-pub use relax::{lumped_areas, relax, rigid_modes, Motion, Progress, RelaxOptions, Relaxed, Relaxer};
+pub use relax::{
+    lumped_areas, relax, rigid_modes, Motion, Progress, RelaxOptions, Relaxed, Relaxer,
+    MAX_DENSE_EIGEN_VERTICES,
+};

@@ -51,30 +51,30 @@ pub enum Motion {
     Full,
 }
 
-/// Options of [`relax`] (defaults in brackets).
+/// Options of [`relax`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct RelaxOptions {
-    /// Step space [`Motion::Normal`].
+    /// Step space (default [`Motion::Normal`]).
     pub motion: Motion,
-    /// Scaled optimality residual to reach [1e-8].
+    /// Scaled optimality residual to reach (default 1e-8).
     pub tolerance: f64,
-    /// Largest relative area / volume error [1e-10].
+    /// Largest relative area / volume error (default 1e-10).
     pub constraint_tolerance: f64,
-    /// Largest number of Newton steps in total [300].
+    /// Largest number of Newton steps in total (default 300).
     pub max_iterations: usize,
-    /// Largest number of multiplier updates [40].
+    /// Largest number of multiplier updates (default 40).
     pub max_outer_iterations: usize,
-    /// Initial penalty ρ on the relative constraint violations [1e4].
+    /// Initial penalty ρ on the relative constraint violations (default 1e4).
     pub penalty: f64,
-    /// Largest penalty [1e12].
+    /// Largest penalty (default 1e12).
     pub penalty_max: f64,
-    /// Initial proximal shift τ, relative to the mean Hessian diagonal [1e-3].
+    /// Initial proximal shift τ, relative to the mean Hessian diagonal (default 1e-3).
     pub shift_init: f64,
-    /// Smallest shift [1e-10].
+    /// Smallest shift (default 1e-10).
     pub shift_min: f64,
-    /// Largest shift before the solver reports `Stalled` [1e10].
+    /// Largest shift before the solver reports `Stalled` (default 1e10).
     pub shift_max: f64,
-    /// Largest displacement of a control point per step, relative to `√(A/4π)` [0.2].
+    /// Largest displacement of a control point per step, relative to `√(A/4π)` (default 0.2).
     pub max_step: f64,
 }
 

@@ -1,4 +1,4 @@
-//! Starting shapes for [`super::relax`]: a sphere or spheroid of a given area on a smooth
+//! Starting shapes for [`super::relax()`]: a sphere or spheroid of a given area on a smooth
 //! icosphere-connectivity control mesh, and an axisymmetric profile of method (i) revolved
 //! into a control mesh (the natural warm start).
 //!
