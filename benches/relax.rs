@@ -16,9 +16,18 @@ use std::time::Duration;
 
 fn bench(c: &mut Criterion) {
     let p = Params::new(1.0, Some(0.8), 0.0, Confinement::Free).unwrap();
-    let ax = axisym::solve(&p, &AxisymOptions { branch: Some(Branch::Prolate), ..Default::default() }).unwrap();
+    let ax = axisym::solve(
+        &p,
+        &AxisymOptions {
+            branch: Some(Branch::Prolate),
+            ..Default::default()
+        },
+    )
+    .unwrap();
     let mut g = c.benchmark_group("relax_free_a1_v0.8");
-    g.sample_size(10).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(20));
+    g.sample_size(10)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(20));
     for level in [3usize, 4] {
         let (mesh, x0) = start::revolve(level, &ax.eval.samples).unwrap();
         let mut solver = Relaxer::new(&mesh).unwrap();

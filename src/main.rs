@@ -45,8 +45,46 @@ enum SweepParam {
     Volume,
 }
 
+#[derive(Clone, ValueEnum)]
+enum InitArg {
+    /// A sphere of the requested area.
+    Sphere,
+    /// The axisymmetric solution of method (i), revolved into a mesh.
+    Axisym,
+}
+
 #[derive(Subcommand)]
 enum Cmd {
+    /// 3D equilibrium by finite elements on Loop subdivision surfaces (method ii).
+    Relax {
+        /// Reduced area a = A/4π.
+        #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
+        area: f64,
+        /// Reduced volume v = V/(4π/3); omit (with --free) to leave the volume free.
+        #[arg(long, allow_hyphen_values = true)]
+        volume: Option<f64>,
+        /// Field parameter e.
+        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+        field: f64,
+        /// Field direction x,y,z (normalised).
+        #[arg(long, value_delimiter = ',', num_args = 3, allow_hyphen_values = true, default_values_t = [0.0, 0.0, 1.0])]
+        field_dir: Vec<f64>,
+        /// Mesh level (icosphere connectivity: 10·4^L + 2 vertices), 1..6.
+        #[arg(long, default_value_t = 3)]
+        level: usize,
+        /// Starting shape: sphere, axisym (revolved method-(i) solution), or a mesh file.
+        #[arg(long)]
+        init: Option<String>,
+        /// No container.
+        #[arg(long)]
+        free: bool,
+        /// Print the JSON object of DESIGN.md §5 on stdout.
+        #[arg(long)]
+        json: bool,
+        /// Write summary.json, shape.vtu and shape.png into this directory.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Continuation of the axisymmetric equilibrium in one parameter (method i), with
     /// contact-topology switches on events; a table (or CSV) of the path.
     Sweep {
@@ -148,6 +186,27 @@ fn main() -> ExitCode {
 fn run(cli: Cli) -> Result<ExitCode, Error> {
     match cli.cmd {
         None => paper_table(),
+        Some(Cmd::Relax {
+            area,
+            volume,
+            field,
+            field_dir,
+            level,
+            init,
+            free,
+            json,
+            out,
+        }) => run_relax(
+            area,
+            volume,
+            field,
+            [field_dir[0], field_dir[1], field_dir[2]],
+            level,
+            init,
+            free,
+            json,
+            out,
+        ),
         Some(Cmd::Sweep {
             param,
             from,
@@ -366,6 +425,138 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             })
         }
     }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_relax(
+    area: f64,
+    volume: Option<f64>,
+    field: f64,
+    fd: [f64; 3],
+    level: usize,
+    init: Option<String>,
+    free: bool,
+    json: bool,
+    out: Option<PathBuf>,
+) -> Result<ExitCode, Error> {
+    use flexovesicle::solve::{self, RelaxOptions};
+    if !free {
+        // validate first, so that bad input gets its own error
+        Params::with_direction(area, volume, field, fd, Confinement::Confined)?;
+        return Err(Error::Infeasible(
+            "the 3D solver does not handle the container yet (issue 4: contact subproblem); use --free, or `flexovesicle axisym` for confined shapes".into(),
+        ));
+    }
+    let p = Params::with_direction(area, volume, field, fd, Confinement::Free)?;
+    if !(1..=6).contains(&level) {
+        return Err(Error::InvalidParameter {
+            name: "level",
+            value: level as f64,
+            allowed: "mesh levels are 1..6".into(),
+        });
+    }
+    let init = init.unwrap_or_else(|| {
+        if volume.is_some() {
+            "axisym".into()
+        } else {
+            "sphere".into()
+        }
+    });
+    let (mesh, x0) = match init.as_str() {
+        "sphere" => solve::start::sphere(level, area)?,
+        "axisym" => {
+            let v =
+                volume.ok_or_else(|| Error::Infeasible("--init axisym needs --volume".into()))?;
+            let pa = Params::new(area, Some(v), field, Confinement::Free)?;
+            eprintln!(
+                "starting shape: method (i) free vesicle at a = {area}, v = {v}, e = {field} ..."
+            );
+            let s = axisym::solve(&pa, &AxisymOptions::default())?;
+            if !s.status.is_valid() {
+                return Err(Error::Infeasible(format!(
+                    "method (i) found no valid start shape: {}",
+                    s.reason
+                )));
+            }
+            solve::start::revolve(level, &s.eval.samples)?
+        }
+        path => flexovesicle::meshio::load_mesh(path)?,
+    };
+    eprintln!("relaxing {} vertices ...", x0.len());
+    let mut last_print = std::time::Instant::now();
+    let mut obs = |pr: &solve::Progress| {
+        if last_print.elapsed().as_secs_f64() > 0.5 {
+            eprintln!(
+                "  iter {:>4}  E = {:.10}  residual {:.2e}  |ΔA|/A {:.1e}",
+                pr.iteration, pr.energy, pr.residual, pr.area_error
+            );
+            last_print = std::time::Instant::now();
+        }
+    };
+    let r = solve::relax(&mesh, &x0, &p, &RelaxOptions::default(), Some(&mut obs))?;
+    let js = r.json(&p, &mesh);
+    if let Some(dir) = out {
+        std::fs::create_dir_all(&dir).map_err(|e| Error::Io {
+            path: dir.display().to_string(),
+            source: e,
+        })?;
+        flexovesicle::io::vtu::write_limit_surface_vtu(
+            &dir.join("shape.vtu"),
+            &mesh,
+            &r.positions,
+            field,
+            p.field_dir,
+            1,
+            &[],
+        )?;
+        let lim = flexovesicle::surface::limit_positions(&mesh, &r.positions);
+        let (_, u) = flexovesicle::io::vtu::vertex_fields(&mesh, &r.positions, field, p.field_dir)?;
+        let mut mo = flexovesicle::render::MeshOptions::new(&lim, mesh.faces());
+        mo.values = Some(&u);
+        mo.value_label = "u".into();
+        mo.title = format!(
+            "a={area} v={:.4} e={field} E={:.6} ({} vertices)",
+            r.volume,
+            r.energy,
+            lim.len()
+        );
+        let clip = flexovesicle::render::ClipPlane::facing(mo.view_from);
+        let pic = flexovesicle::render::render_mesh_panels(&mo, clip);
+        let png = dir.join("shape.png");
+        pic.save_png(&png).map_err(|e| Error::Io {
+            path: png.display().to_string(),
+            source: e,
+        })?;
+        write_atomic(
+            &dir.join("summary.json"),
+            serde_json::to_string_pretty(&js).unwrap().as_bytes(),
+        )?;
+        eprintln!("wrote {}/summary.json, shape.vtu, shape.png", dir.display());
+    }
+    if json {
+        println!("{}", serde_json::to_string_pretty(&js).unwrap());
+    } else {
+        println!("method     fem (free), {} vertices", r.positions.len());
+        println!("status     {:?} ({})", r.status, r.reason);
+        println!("a, v, e    {:.12} {:.12} {}", r.area, r.volume, field);
+        println!(
+            "energy     {:.12}  (bending {:.12}, flexo {:.12}; E/8π = {:.8})",
+            r.energy,
+            r.bending,
+            r.flexo,
+            r.energy / (8.0 * std::f64::consts::PI)
+        );
+        println!("sigma, P   {:.10} {:.10}", r.sigma, r.pressure);
+        println!(
+            "residual   {:.2e} (tangential {:.2e}), {} Newton steps",
+            r.residual, r.tangential_residual, r.iterations
+        );
+    }
+    Ok(if r.status.is_valid() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
 }
 
 fn write_outputs(dir: &Path, s: &AxisymSolution, js: &serde_json::Value) -> Result<(), Error> {

@@ -212,6 +212,74 @@ fn study_coverage(q: bool) -> Result<Section> {
     })
 }
 
+/// Study 3 (free part): method (ii) against method (i) for free vesicles, vs mesh level;
+/// and the relaxed free vesicle with only its area fixed against 8π.
+fn study_fe_free(q: bool) -> Result<Section> {
+    use crate::solve::{self, RelaxOptions};
+    let t0 = Instant::now();
+    let levels: Vec<usize> = if q { vec![2, 3] } else { vec![2, 3, 4] };
+    let mut body = String::from("Free vesicles relaxed by method (ii) (augmented Lagrangian, Newton with the exact sparse Hessian) from the revolved method-(i) shape, against method (i). Confined cases need the FE container contact, which is not implemented yet (issue 4), so the FE side of the (1.2, 0.8) comparison is not in this report.\n\n| case | level | vertices | E (FE) | E (method i) | relative difference | observed order | status |\n|---|---|---|---|---|---|---|---|\n");
+    let mut plot = Plot::new("FE vs method (i), free vesicles")
+        .x_label("h = 2^-level")
+        .y_label("|E_FE - E_axisym| / E_axisym")
+        .log_log();
+    for (label, v, b, e) in [
+        ("prolate v=0.8", 0.8, Branch::Prolate, 0.0),
+        ("oblate v=0.65", 0.65, Branch::Oblate, 0.0),
+        ("prolate v=0.8, e=1", 0.8, Branch::Prolate, 1.0),
+    ] {
+        if q && e != 0.0 {
+            continue;
+        }
+        let p = Params::new(1.0, Some(v), e, Confinement::Free)?;
+        let ax = axisym::solve(
+            &p,
+            &AxisymOptions {
+                branch: Some(b),
+                ..Default::default()
+            },
+        )?;
+        let mut pts = Vec::new();
+        let mut prev: Option<f64> = None;
+        for &l in &levels {
+            let (mesh, x0) = solve::start::revolve(l, &ax.eval.samples)?;
+            let r = solve::relax(&mesh, &x0, &p, &RelaxOptions::default(), None)?;
+            let d = (r.energy - ax.eval.energy).abs() / ax.eval.energy.abs();
+            let ord = prev.map_or("—".to_string(), |pv| format!("{:.2}", (pv / d).log2()));
+            prev = Some(d);
+            let _ = writeln!(
+                body,
+                "| {label} | {l} | {} | {:.10} | {:.10} | {d:.3e} | {ord} | {:?} |",
+                x0.len(),
+                r.energy,
+                ax.eval.energy,
+                r.status
+            );
+            pts.push((0.5f64.powi(l as i32), d));
+        }
+        plot = plot.line_markers(label, pts);
+    }
+    body.push_str("\nSphere with only the area fixed (volume free), relaxed from a sphere start: Willmore's inequality E ≥ 8π and E → 8π.\n\n| level | E − 8π | σ | status |\n|---|---|---|---|\n");
+    for &l in &levels {
+        let p = Params::new(1.0, None, 0.0, Confinement::Free)?;
+        let (mesh, x0) = solve::start::sphere(l, 1.0)?;
+        let r = solve::relax(&mesh, &x0, &p, &RelaxOptions::default(), None)?;
+        let _ = writeln!(
+            body,
+            "| {l} | {:.3e} | {:.2e} | {:?} |",
+            r.energy - 8.0 * PI,
+            r.sigma,
+            r.status
+        );
+    }
+    Ok(Section {
+        title: "Method (ii) against method (i): free vesicles".into(),
+        body,
+        images: vec![("fe_vs_axisym_free.png".into(), plot.render(720, 480))],
+        seconds: t0.elapsed().as_secs_f64(),
+    })
+}
+
 /// Study 2: energy and contact angle vs integrator tolerance.
 fn study_tolerance(q: bool) -> Result<Section> {
     let t0 = Instant::now();
@@ -704,6 +772,8 @@ pub fn studies(opts: &ValidateOptions, mut progress: impl FnMut(&str)) -> Result
     let mut out = Vec::new();
     progress("method (ii): FE sphere convergence");
     out.push(study_fe_sphere(q)?);
+    progress("method (ii) against method (i): free vesicles");
+    out.push(study_fe_free(q)?);
     progress("method (i): integrator self-convergence");
     out.push(study_tolerance(q)?);
     progress("method (i): envelope identities");

@@ -105,3 +105,33 @@ fn sweep_writes_the_path_with_topology_switches() {
     assert!((last + 2.0).abs() < 1e-12);
     std::fs::remove_file(&path).ok();
 }
+
+/// `relax --free`: a free vesicle with only its area fixed relaxes to the round sphere
+/// (E → 8π from above, Willmore), JSON with the fem keys; a confined request is refused
+/// with a clear error (the FE container is not implemented yet).
+#[test]
+fn relax_free_sphere_and_refusal_of_confined() {
+    let (code, out, err) = run(&["relax", "--free", "--area", "1", "--level", "2", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["method"], "fem");
+    let e = v["energy"].as_f64().unwrap();
+    assert!(
+        e >= 8.0 * std::f64::consts::PI - 1e-10 && e < 8.0 * std::f64::consts::PI + 1e-2,
+        "{e}"
+    );
+    for k in [
+        "vertices",
+        "faces",
+        "sigma",
+        "pressure",
+        "residual",
+        "status",
+        "converged",
+    ] {
+        assert!(v.get(k).is_some(), "missing {k}");
+    }
+    let (code, _, err) = run(&["relax", "--area", "1.2", "--volume", "0.8"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("container"), "{err}");
+}

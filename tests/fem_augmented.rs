@@ -51,7 +51,10 @@ fn augmented_lagrangian_gradient_and_hessian_pass_the_taylor_test() {
         &disc,
         1.5,
         [0.3, 0.4, 0.8],
-        vec![(Quantity::Area, 4.0 * PI * 1.1), (Quantity::Volume, 4.0 * PI / 3.0 * 0.9)],
+        vec![
+            (Quantity::Area, 4.0 * PI * 1.1),
+            (Quantity::Volume, 4.0 * PI / 3.0 * 0.9),
+        ],
         50.0,
     );
     al.multipliers = vec![0.7, -0.4];
@@ -70,7 +73,13 @@ fn augmented_lagrangian_gradient_and_hessian_pass_the_taylor_test() {
         let xt: Vec<[f64; 3]> = x
             .iter()
             .enumerate()
-            .map(|(v, q)| [q[0] + t * p[3 * v], q[1] + t * p[3 * v + 1], q[2] + t * p[3 * v + 2]])
+            .map(|(v, q)| {
+                [
+                    q[0] + t * p[3 * v],
+                    q[1] + t * p[3 * v + 1],
+                    q[2] + t * p[3 * v + 2],
+                ]
+            })
             .collect();
         let phi = al.value(&xt).unwrap();
         r1.push((phi - phi0 - t * gp).abs());
@@ -78,8 +87,14 @@ fn augmented_lagrangian_gradient_and_hessian_pass_the_taylor_test() {
     }
     let (s1, s2) = (slope(&ts, &r1), slope(&ts, &r2));
     eprintln!("Taylor slopes: first order {s1:.3}, second order {s2:.3}");
-    assert!((1.8..=2.2).contains(&s1), "first-order remainder slope {s1}");
-    assert!((2.7..=3.3).contains(&s2), "second-order remainder slope {s2}");
+    assert!(
+        (1.8..=2.2).contains(&s1),
+        "first-order remainder slope {s1}"
+    );
+    assert!(
+        (2.7..=3.3).contains(&s2),
+        "second-order remainder slope {s2}"
+    );
 }
 
 /// Translations and rotations about the field axis are invariances of Φ (its gradient is
@@ -90,7 +105,13 @@ fn rigid_modes_are_invariances_of_the_augmented_lagrangian() {
     let (mesh, x) = perturbed(2, 0.15, 5);
     let disc = Discretization::new(&mesh, &QuadratureSpec::default()).unwrap();
     let f = [0.0, 0.6, 0.8];
-    let al = AugmentedLagrangian::new(&disc, 2.0, f, vec![(Quantity::Area, 4.0 * PI), (Quantity::Volume, 4.0)], 10.0);
+    let al = AugmentedLagrangian::new(
+        &disc,
+        2.0,
+        f,
+        vec![(Quantity::Area, 4.0 * PI), (Quantity::Volume, 4.0)],
+        10.0,
+    );
     let ev = al.evaluate(&x).unwrap();
     let g = al.gradient(&ev);
     let gn = g.iter().map(|v| v * v).sum::<f64>().sqrt();
@@ -98,7 +119,10 @@ fn rigid_modes_are_invariances_of_the_augmented_lagrangian() {
     assert_eq!(modes.len(), 4);
     for m in &modes {
         let d: f64 = m.iter().zip(&g).map(|(a, b)| a * b).sum();
-        assert!(d.abs() <= 1e-9 * gn, "gradient along a rigid mode: {d} (|g| = {gn})");
+        assert!(
+            d.abs() <= 1e-9 * gn,
+            "gradient along a rigid mode: {d} (|g| = {gn})"
+        );
     }
     let all = rigid_modes(&x, None);
     assert_eq!(all.len(), 6);
@@ -106,5 +130,8 @@ fn rigid_modes_are_invariances_of_the_augmented_lagrangian() {
         .iter()
         .map(|m| m.iter().zip(&g).map(|(a, b)| a * b).sum::<f64>().abs())
         .fold(0.0f64, f64::max);
-    assert!(worst > 1e-6 * gn, "rotations off the field axis should change the flexo energy");
+    assert!(
+        worst > 1e-6 * gn,
+        "rotations off the field axis should change the flexo energy"
+    );
 }

@@ -33,7 +33,11 @@ fn converged(r: &Relaxed) {
     assert_eq!(r.status, Status::Converged, "{}", r.reason);
     assert!(r.residual <= 1e-8, "residual {}", r.residual);
     assert!(r.area_error <= 1e-10, "area error {}", r.area_error);
-    assert!(r.volume_error.is_none_or(|e| e <= 1e-10), "volume error {:?}", r.volume_error);
+    assert!(
+        r.volume_error.is_none_or(|e| e <= 1e-10),
+        "volume error {:?}",
+        r.volume_error
+    );
 }
 
 /// A free vesicle with only its area fixed, at e = 0, from a spheroid 1 : 1.3, relaxes to
@@ -51,7 +55,11 @@ fn free_vesicle_with_fixed_area_relaxes_to_the_round_sphere() {
         assert!((r.area - 1.0).abs() <= 1e-10);
         assert!(r.energy >= 8.0 * PI - 1e-10);
         let s = score_mesh_with(&mesh, &r.positions, 0.0, [0.0, 0.0, 1.0], &fine_rule()).unwrap();
-        assert!(s.energy >= 8.0 * PI - 1e-10, "fine rule: E − 8π = {}", s.energy - 8.0 * PI);
+        assert!(
+            s.energy >= 8.0 * PI - 1e-10,
+            "fine rule: E − 8π = {}",
+            s.energy - 8.0 * PI
+        );
         eprintln!(
             "level {l}: E − 8π = {:.3e} (fine rule {:.3e}), σ = {:.2e}, residual {:.1e}, tangential {:.1e}, {} Newton steps",
             r.energy - 8.0 * PI, s.energy - 8.0 * PI, r.sigma, r.residual, r.tangential_residual, r.iterations
@@ -71,11 +79,22 @@ fn free_vesicle_with_fixed_area_relaxes_to_the_round_sphere() {
 /// to a lower energy than with normal motion (the vertex distribution relaxes as well).
 #[test]
 fn full_motion_reaches_the_full_discrete_stationary_point() {
-    let (mesh, r) = area_only(2, &RelaxOptions { motion: Motion::Full, ..Default::default() });
+    let (mesh, r) = area_only(
+        2,
+        &RelaxOptions {
+            motion: Motion::Full,
+            ..Default::default()
+        },
+    );
     converged(&r);
     assert!(r.tangential_residual <= 1e-8);
     let s = score_mesh_with(&mesh, &r.positions, 0.0, [0.0, 0.0, 1.0], &fine_rule()).unwrap();
-    eprintln!("full motion, level 2: E − 8π = {:.3e} (fine {:.3e}), σ = {:.1e}", r.energy - 8.0 * PI, s.energy - 8.0 * PI, r.sigma);
+    eprintln!(
+        "full motion, level 2: E − 8π = {:.3e} (fine {:.3e}), σ = {:.1e}",
+        r.energy - 8.0 * PI,
+        s.energy - 8.0 * PI,
+        r.sigma
+    );
     assert!(r.energy >= 8.0 * PI - 1e-10 && s.energy >= 8.0 * PI - 1e-10);
     let normal = area_only(2, &RelaxOptions::default()).1;
     assert!(r.energy < normal.energy);
@@ -84,7 +103,14 @@ fn full_motion_reaches_the_full_discrete_stationary_point() {
 
 fn prolate() -> (Params, AxisymSolution) {
     let p = Params::new(1.0, Some(0.8), 0.0, Confinement::Free).unwrap();
-    let ax = axisym::solve(&p, &AxisymOptions { branch: Some(Branch::Prolate), ..Default::default() }).unwrap();
+    let ax = axisym::solve(
+        &p,
+        &AxisymOptions {
+            branch: Some(Branch::Prolate),
+            ..Default::default()
+        },
+    )
+    .unwrap();
     assert_eq!(ax.status, Status::Converged);
     (p, ax)
 }
@@ -125,12 +151,25 @@ fn prolate_free_vesicle_at_reduced_volume_0_8_matches_the_axisymmetric_solution(
 #[test]
 fn reported_energy_is_independent_of_the_regulariser() {
     let full = |init: f64, min: f64| {
-        area_only(2, &RelaxOptions { motion: Motion::Full, shift_init: init, shift_min: min, ..Default::default() }).1
+        area_only(
+            2,
+            &RelaxOptions {
+                motion: Motion::Full,
+                shift_init: init,
+                shift_min: min,
+                ..Default::default()
+            },
+        )
+        .1
     };
     let (a, b) = (full(1e-1, 1e-8), full(1e-5, 1e-12));
     eprintln!(
         "full motion: E = {:.15} ({} steps) vs {:.15} ({} steps): ΔE = {:.2e}",
-        a.energy, a.iterations, b.energy, b.iterations, a.energy - b.energy
+        a.energy,
+        a.iterations,
+        b.energy,
+        b.iterations,
+        a.energy - b.energy
     );
     converged(&a);
     converged(&b);
@@ -145,11 +184,32 @@ fn reported_energy_is_independent_of_the_regulariser() {
 #[test]
 fn normal_motion_depends_on_the_regulariser_only_below_the_discretisation_error() {
     let (p, ax) = prolate();
-    let a = revolved_fem(2, &p, &ax, &RelaxOptions { shift_init: 1e-1, shift_min: 1e-8, ..Default::default() });
-    let b = revolved_fem(2, &p, &ax, &RelaxOptions { shift_init: 1e-5, shift_min: 1e-12, ..Default::default() });
+    let a = revolved_fem(
+        2,
+        &p,
+        &ax,
+        &RelaxOptions {
+            shift_init: 1e-1,
+            shift_min: 1e-8,
+            ..Default::default()
+        },
+    );
+    let b = revolved_fem(
+        2,
+        &p,
+        &ax,
+        &RelaxOptions {
+            shift_init: 1e-5,
+            shift_min: 1e-12,
+            ..Default::default()
+        },
+    );
     eprintln!(
         "normal motion: E = {:.12} vs {:.12}: ΔE = {:.2e}; discretisation error {:.2e}",
-        a.energy, b.energy, a.energy - b.energy, a.energy - ax.eval.energy
+        a.energy,
+        b.energy,
+        a.energy - b.energy,
+        a.energy - ax.eval.energy
     );
     converged(&a);
     converged(&b);
@@ -161,7 +221,10 @@ fn normal_motion_depends_on_the_regulariser_only_below_the_discretisation_error(
 fn relax_is_independent_of_the_thread_count() {
     let (p, ax) = prolate();
     let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         pool.install(|| revolved_fem(2, &p, &ax, &RelaxOptions::default()))
     };
     let (a, b) = (run(1), run(2));
@@ -186,7 +249,17 @@ fn bad_input_is_rejected() {
     assert!(relax(&mesh, &x0, &confined, &RelaxOptions::default(), None).is_err());
     let free = Params::new(1.0, None, 0.0, Confinement::Free).unwrap();
     assert!(relax(&mesh, &x0[1..], &free, &RelaxOptions::default(), None).is_err());
-    assert!(relax(&mesh, &x0, &free, &RelaxOptions { tolerance: -1.0, ..Default::default() }, None).is_err());
+    assert!(relax(
+        &mesh,
+        &x0,
+        &free,
+        &RelaxOptions {
+            tolerance: -1.0,
+            ..Default::default()
+        },
+        None
+    )
+    .is_err());
 }
 
 /// In a field e = ±1 (along z, the axis), the prolate vesicle at a = 1, v = 0.8 against
@@ -196,14 +269,24 @@ fn bad_input_is_rejected() {
 fn prolate_in_a_field_matches_the_axisymmetric_solution() {
     for e in [1.0, -1.0] {
         let p = Params::new(1.0, Some(0.8), e, Confinement::Free).unwrap();
-        let ax = axisym::solve(&p, &AxisymOptions { branch: Some(Branch::Prolate), ..Default::default() }).unwrap();
+        let ax = axisym::solve(
+            &p,
+            &AxisymOptions {
+                branch: Some(Branch::Prolate),
+                ..Default::default()
+            },
+        )
+        .unwrap();
         assert_eq!(ax.status, Status::Converged);
         let mut rel = Vec::new();
         for l in [2usize, 3] {
             let r = revolved_fem(l, &p, &ax, &RelaxOptions::default());
             converged(&r);
             let d = (r.energy - ax.eval.energy) / ax.eval.energy;
-            eprintln!("e = {e}, level {l}: E = {:.8} vs {:.8} (rel {d:.2e}), flexo {:.6} vs {:.6}", r.energy, ax.eval.energy, r.flexo, ax.eval.flexo);
+            eprintln!(
+                "e = {e}, level {l}: E = {:.8} vs {:.8} (rel {d:.2e}), flexo {:.6} vs {:.6}",
+                r.energy, ax.eval.energy, r.flexo, ax.eval.flexo
+            );
             rel.push(d.abs());
         }
         assert!(rel[1] < rel[0] / 4.0 && rel[1] < 3e-4, "e = {e}: {rel:?}");
@@ -219,7 +302,14 @@ fn prolate_in_a_field_matches_the_axisymmetric_solution() {
 fn envelope_identities_hold_for_the_discrete_solution() {
     let e = 1.0;
     let p = Params::new(1.0, Some(0.8), e, Confinement::Free).unwrap();
-    let ax = axisym::solve(&p, &AxisymOptions { branch: Some(Branch::Prolate), ..Default::default() }).unwrap();
+    let ax = axisym::solve(
+        &p,
+        &AxisymOptions {
+            branch: Some(Branch::Prolate),
+            ..Default::default()
+        },
+    )
+    .unwrap();
     let (mesh, x0) = start::revolve(2, &ax.eval.samples).unwrap();
     let mut solver = flexovesicle::solve::Relaxer::new(&mesh).unwrap();
     let opts = RelaxOptions::default();
@@ -235,8 +325,14 @@ fn envelope_identities_hold_for_the_discrete_solution() {
     let de_da = (at(1.0 + h, 0.8, e) - at(1.0 - h, 0.8, e)) / (2.0 * h);
     let de_dv = (at(1.0, 0.8 + h, e) - at(1.0, 0.8 - h, e)) / (2.0 * h);
     let de_de = (at(1.0, 0.8, e + h) - at(1.0, 0.8, e - h)) / (2.0 * h);
-    let (ea, ev, ee) = (-4.0 * PI * r0.sigma, -4.0 * PI / 3.0 * r0.pressure, r0.flexo / e);
-    eprintln!("∂E/∂a {de_da:.6} vs {ea:.6}; ∂E/∂v {de_dv:.6} vs {ev:.6}; ∂E/∂e {de_de:.6} vs {ee:.6}");
+    let (ea, ev, ee) = (
+        -4.0 * PI * r0.sigma,
+        -4.0 * PI / 3.0 * r0.pressure,
+        r0.flexo / e,
+    );
+    eprintln!(
+        "∂E/∂a {de_da:.6} vs {ea:.6}; ∂E/∂v {de_dv:.6} vs {ev:.6}; ∂E/∂e {de_de:.6} vs {ee:.6}"
+    );
     assert!((de_da - ea).abs() <= 1e-4 * ea.abs());
     assert!((de_dv - ev).abs() <= 1e-4 * ev.abs());
     assert!((de_de - ee).abs() <= 1e-4 * ee.abs());
@@ -248,7 +344,14 @@ fn envelope_identities_hold_for_the_discrete_solution() {
 #[test]
 fn oblate_free_vesicle_at_reduced_volume_0_65_matches_the_axisymmetric_solution() {
     let p = Params::new(1.0, Some(0.65), 0.0, Confinement::Free).unwrap();
-    let ax = axisym::solve(&p, &AxisymOptions { branch: Some(Branch::Oblate), ..Default::default() }).unwrap();
+    let ax = axisym::solve(
+        &p,
+        &AxisymOptions {
+            branch: Some(Branch::Oblate),
+            ..Default::default()
+        },
+    )
+    .unwrap();
     assert_eq!(ax.status, Status::Converged);
     let mut rel = Vec::new();
     for l in [2usize, 3] {
@@ -268,9 +371,28 @@ fn json_summary_has_the_design_keys() {
     let p = Params::new(1.0, None, 0.0, Confinement::Free).unwrap();
     let j = r.json(&p, &mesh);
     for k in [
-        "method", "area", "volume", "field", "energy", "bending", "flexo", "sigma", "pressure", "converged",
-        "residual", "contact_pressure_min", "line_force_min", "wall_force_total", "delta_p", "status",
-        "reduced_volume", "field_area", "vertices", "faces", "contact_fraction", "lowest_eigenvalues",
+        "method",
+        "area",
+        "volume",
+        "field",
+        "energy",
+        "bending",
+        "flexo",
+        "sigma",
+        "pressure",
+        "converged",
+        "residual",
+        "contact_pressure_min",
+        "line_force_min",
+        "wall_force_total",
+        "delta_p",
+        "status",
+        "reduced_volume",
+        "field_area",
+        "vertices",
+        "faces",
+        "contact_fraction",
+        "lowest_eigenvalues",
     ] {
         assert!(j.get(k).is_some(), "missing key {k}");
     }
@@ -295,13 +417,21 @@ fn lowest_eigenvalues_match_the_sphere_spectrum_and_are_positive_at_minima() {
     for level in [2usize, 3] {
         let (mesh, x0) = start::sphere(level, 1.0).unwrap();
         let mut solver = flexovesicle::solve::Relaxer::new(&mesh).unwrap();
-        let r = solver.relax(&x0, &p, &RelaxOptions::default(), None).unwrap();
+        let r = solver
+            .relax(&x0, &p, &RelaxOptions::default(), None)
+            .unwrap();
         converged(&r);
         let l = solver.lowest_eigenvalues(&r, &p, 13).unwrap();
         eprintln!("sphere, level {level}: lowest eigenvalues {l:.3?}");
         let (l2, l3) = (&l[0..5], &l[5..12]);
-        assert!(l2.iter().all(|v| (v - l2[0]).abs() < 0.02 * l2[0]), "l = 2 multiplet {l2:?}");
-        assert!(l3.iter().all(|v| (v - l3[0]).abs() < 0.02 * l3[0]), "l = 3 multiplet {l3:?}");
+        assert!(
+            l2.iter().all(|v| (v - l2[0]).abs() < 0.02 * l2[0]),
+            "l = 2 multiplet {l2:?}"
+        );
+        assert!(
+            l3.iter().all(|v| (v - l3[0]).abs() < 0.02 * l3[0]),
+            "l = 3 multiplet {l3:?}"
+        );
         assert!(l[12] > 1.5 * l3[6]);
         err2.push((l2[0] - 24.0).abs() / 24.0);
         err3.push((l3[0] - 120.0).abs() / 120.0);
@@ -311,7 +441,9 @@ fn lowest_eigenvalues_match_the_sphere_spectrum_and_are_positive_at_minima() {
     let (p, ax) = prolate();
     let (mesh, x0) = start::revolve(2, &ax.eval.samples).unwrap();
     let mut solver = flexovesicle::solve::Relaxer::new(&mesh).unwrap();
-    let r = solver.relax(&x0, &p, &RelaxOptions::default(), None).unwrap();
+    let r = solver
+        .relax(&x0, &p, &RelaxOptions::default(), None)
+        .unwrap();
     converged(&r);
     let l = solver.lowest_eigenvalues(&r, &p, 6).unwrap();
     eprintln!("prolate v = 0.8, level 2: lowest eigenvalues {l:.4?}");

@@ -12,7 +12,10 @@ fn spheroid_aspect_inverts_the_reduced_volume() {
     for v in [0.95, 0.8, 0.65] {
         for prolate in [true, false] {
             let k = start::spheroid_aspect(v, prolate).unwrap();
-            assert!((start::spheroid_reduced_volume(k) - v).abs() < 1e-12, "v {v} prolate {prolate}");
+            assert!(
+                (start::spheroid_reduced_volume(k) - v).abs() < 1e-12,
+                "v {v} prolate {prolate}"
+            );
             assert_eq!(k > 1.0, prolate);
         }
     }
@@ -42,12 +45,22 @@ fn sphere_and_spheroid_starts_have_the_requested_area() {
 #[test]
 fn revolved_profile_reproduces_the_axisymmetric_shape() {
     let p = Params::new(1.0, Some(0.8), 0.0, Confinement::Free).unwrap();
-    let ax = axisym::solve(&p, &AxisymOptions { branch: Some(Branch::Prolate), ..Default::default() }).unwrap();
+    let ax = axisym::solve(
+        &p,
+        &AxisymOptions {
+            branch: Some(Branch::Prolate),
+            ..Default::default()
+        },
+    )
+    .unwrap();
     let mut e = Vec::new();
     for l in [2usize, 3] {
         let (mesh, x) = start::revolve(l, &ax.eval.samples).unwrap();
         let r = score_mesh(&mesh, &x, 0.0, [0.0, 0.0, 1.0]).unwrap();
-        eprintln!("level {l}: a {:.6} v {:.6} E {:.6} (axisym {:.6})", r.area, r.volume, r.energy, ax.eval.energy);
+        eprintln!(
+            "level {l}: a {:.6} v {:.6} E {:.6} (axisym {:.6})",
+            r.area, r.volume, r.energy, ax.eval.energy
+        );
         assert!((r.area - 1.0).abs() < 1e-3 && (r.volume - 0.8).abs() < 1e-3);
         e.push((r.energy - ax.eval.energy).abs() / ax.eval.energy);
     }

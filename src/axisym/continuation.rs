@@ -91,6 +91,10 @@ fn value_of(s: &AxisymSolution, p: Param) -> f64 {
 }
 
 fn at(s: &AxisymSolution, p: Param, x: f64, opts: &AxisymOptions) -> Option<AxisymSolution> {
+    // continuation steps are short: no Levenberg–Marquardt, a failed step is shortened
+    let mut opts = *opts;
+    opts.newton.lm_fallback = false;
+    let opts = &opts;
     let (mut a, mut v, mut e) = (
         s.params.area,
         s.params.volume.unwrap_or(f64::NAN),
@@ -285,7 +289,15 @@ pub fn continue_to(
     let mut step = (span / 8.0).clamp(1e-3, 0.5);
     let min_step = 1e-7 * span.max(1.0);
     let mut switches = 0;
+    let mut trials = 0usize;
     while (target - x).abs() > 1e-14 {
+        trials += 1;
+        if trials > 400 {
+            events.push(format!(
+                "continuation gave up after 400 trial steps at {param:?} = {x:.6}"
+            ));
+            break;
+        }
         let dx = step.min((target - x).abs()) * dir;
         let xn = x + dx;
         let trial = at(&cur, param, xn, opts);
@@ -304,8 +316,8 @@ pub fn continue_to(
                 let (mut lo, mut hi) = (x, xn);
                 let mut good = cur.clone();
                 let mut bad = s;
-                for _ in 0..30 {
-                    if (hi - lo).abs() < 1e-9 * span.max(1.0) {
+                for _ in 0..24 {
+                    if (hi - lo).abs() < 1e-8 * span.max(1.0) {
                         break;
                     }
                     let mid = 0.5 * (lo + hi);

@@ -56,6 +56,10 @@ pub struct AxisymOptions {
     pub contact: ContactMode,
     /// Branch (free only; None: the lowest energy found).
     pub branch: Option<Branch>,
+    /// Set by the solver for its own nested solves (anchors, seeds): disables the
+    /// expensive fallbacks (continuation from anchors, growing into the container) there,
+    /// so that a cold solve stays bounded. Leave `false`.
+    pub nested: bool,
 }
 
 impl Default for AxisymOptions {
@@ -64,6 +68,7 @@ impl Default for AxisymOptions {
             newton: NewtonOptions::default(),
             contact: ContactMode::Auto,
             branch: None,
+            nested: false,
         }
     }
 }
@@ -423,7 +428,12 @@ pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
     }
     // when nothing valid was found: come from an anchor (e = 0, and e = ±10 on the same
     // side) by continuation with topology switches, and rediscover where it stops
+    let nested = AxisymOptions {
+        nested: true,
+        ..*opts
+    };
     if confined
+        && !opts.nested
         && opts.contact == ContactMode::Auto
         && p.field != 0.0
         && !cands.iter().any(|s| s.status.is_valid())
@@ -438,7 +448,9 @@ pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
                 field: anchor,
                 ..*p
             };
-            let Ok(sa) = solve(&pa, opts) else { continue };
+            let Ok(sa) = solve(&pa, &nested) else {
+                continue;
+            };
             if !sa.status.is_valid() {
                 continue;
             }
@@ -460,8 +472,12 @@ pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
     // still nothing valid: grow the vesicle inside the container from a size at which its
     // free shape fits (continuation in the size λ, (a, v) = (λ²a, λ³v), with topology
     // switches as it meets the wall)
-    if confined && opts.contact == ContactMode::Auto && !cands.iter().any(|s| s.status.is_valid()) {
-        if let Some(s) = grow_into_container(p, opts) {
+    if confined
+        && !opts.nested
+        && opts.contact == ContactMode::Auto
+        && !cands.iter().any(|s| s.status.is_valid())
+    {
+        if let Some(s) = grow_into_container(p, &nested) {
             cands.push(s);
         }
     }
@@ -560,28 +576,82 @@ fn grow_into_container(p: &Params, opts: &AxisymOptions) -> Option<AxisymSolutio
     let mut best: Option<AxisymSolution> = None;
     for b in [Branch::Stomatocyte, Branch::Oblate, Branch::Prolate] {
         // free shape at the target parameters, its size, and the scale at which it fits
-        let pf = Params { confinement: Confinement::Free, ..*p };
-        let Ok(sf) = solve(&pf, &AxisymOptions { branch: Some(b), ..*opts }) else { continue };
+        let pf = Params {
+            confinement: Confinement::Free,
+            ..*p
+        };
+        let Ok(sf) = solve(
+            &pf,
+            &AxisymOptions {
+                branch: Some(b),
+                nested: true,
+                ..*opts
+            },
+        ) else {
+            continue;
+        };
         if !sf.status.is_valid() {
             continue;
         }
-        let zmin = sf.eval.samples.iter().map(|q| q.z).fold(f64::INFINITY, f64::min);
-        let zmax = sf.eval.samples.iter().map(|q| q.z).fold(f64::NEG_INFINITY, f64::max);
+        let zmin = sf
+            .eval
+            .samples
+            .iter()
+            .map(|q| q.z)
+            .fold(f64::INFINITY, f64::min);
+        let zmax = sf
+            .eval
+            .samples
+            .iter()
+            .map(|q| q.z)
+            .fold(f64::NEG_INFINITY, f64::max);
         let zc = 0.5 * (zmin + zmax);
-        let rmax = sf.eval.samples.iter().map(|q| q.rho.hypot(q.z - zc)).fold(0.0, f64::max);
+        let rmax = sf
+            .eval
+            .samples
+            .iter()
+            .map(|q| q.rho.hypot(q.z - zc))
+            .fold(0.0, f64::max);
         let lam = (0.97 / rmax).min(1.0);
         // the confined problem at (λ²a, λ³v, e): seed it with the rescaled free profile
-        let pc = Params { area: p.area * lam * lam, volume: Some(v * lam.powi(3)), ..*p };
-        let pts: Vec<[f64; 2]> = sf.eval.samples.iter().map(|q| [q.rho * lam, (q.z - zc) * lam]).collect();
+        let pc = Params {
+            area: p.area * lam * lam,
+            volume: Some(v * lam.powi(3)),
+            ..*p
+        };
+        let pts: Vec<[f64; 2]> = sf
+            .eval
+            .samples
+            .iter()
+            .map(|q| [q.rho * lam, (q.z - zc) * lam])
+            .collect();
         let topo = Topology::none();
-        let th = discover::seed_with_angles(&pts, &topo, &[], sf.sigma / (lam * lam), sf.pressure / lam.powi(3), p.field);
+        let th = discover::seed_with_angles(
+            &pts,
+            &topo,
+            &[],
+            sf.sigma / (lam * lam),
+            sf.pressure / lam.powi(3),
+            p.field,
+        );
         let lay = Layout::new(&topo, pts[0][1]);
-        let Some(s0) = polish(&pc, &lay, &th, None, opts) else { continue };
+        let Some(s0) = polish(&pc, &lay, &th, None, opts) else {
+            continue;
+        };
         if !s0.status.is_valid() {
             continue;
         }
-        let c = continuation::continue_to(&s0, continuation::Param::Size { a0: p.area, v0: v }, 1.0, opts);
-        if c.reached && best.as_ref().is_none_or(|bb| c.solution.eval.energy < bb.eval.energy) {
+        let c = continuation::continue_to(
+            &s0,
+            continuation::Param::Size { a0: p.area, v0: v },
+            1.0,
+            opts,
+        );
+        if c.reached
+            && best
+                .as_ref()
+                .is_none_or(|bb| c.solution.eval.energy < bb.eval.energy)
+        {
             best = Some(c.solution);
         }
     }
@@ -605,6 +675,7 @@ fn free_stomatocyte(p: &Params, opts: &AxisymOptions) -> Option<AxisymSolution> 
             &pc,
             &AxisymOptions {
                 contact: ContactMode::Auto,
+                nested: true,
                 ..*opts
             },
         ) else {

@@ -586,6 +586,9 @@ pub struct NewtonOptions {
     pub tol: f64,
     /// Iteration limit.
     pub max_iter: usize,
+    /// Fall back to Levenberg–Marquardt when Newton's method stalls (cold starts); off
+    /// for continuation steps, where a failed step is simply shortened.
+    pub lm_fallback: bool,
 }
 
 impl Default for NewtonOptions {
@@ -594,6 +597,7 @@ impl Default for NewtonOptions {
             ode: OdeOptions::default(),
             tol: 1e-11,
             max_iter: 60,
+            lm_fallback: true,
         }
     }
 }
@@ -702,7 +706,7 @@ pub fn levenberg_marquardt(
 /// Levenberg–Marquardt takes over and Newton finishes.
 pub fn newton(lay: &Layout, theta: &[f64], tg: &Targets, opt: &NewtonOptions) -> NewtonResult {
     let r = newton_plain(lay, theta, tg, opt);
-    if r.status == NewtonStatus::Converged {
+    if r.status == NewtonStatus::Converged || !opt.lm_fallback {
         return r;
     }
     let th = levenberg_marquardt(lay, theta, tg, opt, 120);

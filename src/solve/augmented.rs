@@ -18,7 +18,9 @@
 
 use crate::error::Result;
 use crate::surface::Discretization;
-use crate::terms::{energy, energy_gradient, hessian, Area, Bending, Flexo, HessianPattern, Scaled, Term, Volume};
+use crate::terms::{
+    energy, energy_gradient, hessian, Area, Bending, Flexo, HessianPattern, Scaled, Term, Volume,
+};
 use faer::sparse::SparseColMat;
 
 /// A constrained global quantity.
@@ -96,7 +98,11 @@ impl<'a> AugmentedLagrangian<'a> {
     /// Bending and flexoelectric energies separately.
     pub fn energy_parts(&self, x: &[[f64; 3]]) -> Result<(f64, f64)> {
         let b = energy(self.disc, x, &[&Bending])?;
-        let f = if self.flexo.e != 0.0 { energy(self.disc, x, &[&self.flexo])? } else { 0.0 };
+        let f = if self.flexo.e != 0.0 {
+            energy(self.disc, x, &[&self.flexo])?
+        } else {
+            0.0
+        };
         Ok((b, f))
     }
 
@@ -194,7 +200,10 @@ impl<'a> AugmentedLagrangian<'a> {
             .constraints
             .iter()
             .zip(mu)
-            .map(|(&(q, _), &m)| Scaled { term: q.term(), factor: m })
+            .map(|(&(q, _), &m)| Scaled {
+                term: q.term(),
+                factor: m,
+            })
             .collect();
         let mut terms = self.energy_terms();
         for s in &scaled {

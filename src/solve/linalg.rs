@@ -79,7 +79,11 @@ impl ShiftedCholesky {
     /// Factorises `h + shift·I` (`h` on the pattern given to [`ShiftedCholesky::new`]).
     /// Returns the inertia `(negative, zero)` pivot counts of `D`, or None on breakdown
     /// (a zero pivot, non-finite values).
-    pub fn factor(&mut self, h: &mut SparseColMat<usize, f64>, shift: f64) -> Option<(usize, usize)> {
+    pub fn factor(
+        &mut self,
+        h: &mut SparseColMat<usize, f64>,
+        shift: f64,
+    ) -> Option<(usize, usize)> {
         {
             let v = h.val_mut();
             for &k in &self.diag {

@@ -29,8 +29,8 @@ use super::linalg::ShiftedCholesky;
 use crate::error::{Error, Result};
 use crate::model::{Confinement, Params, Status};
 use crate::surface::{limit_normals, Discretization, Mesh, QuadratureSpec};
-use faer::sparse::SparseColMat;
 use crate::terms::HessianPattern;
+use faer::sparse::SparseColMat;
 use std::f64::consts::PI;
 
 /// Which motions of the control points a Newton step may use.
@@ -238,9 +238,9 @@ impl NormalPattern {
             let vr = &rows[col_ptr[b]..col_ptr[b + 1]];
             for k in cp[j]..cp[j + 1] {
                 let a = ri[k] / 3;
-                let t = vr
-                    .binary_search(&a)
-                    .map_err(|_| Error::Mesh("Hessian pattern: vertex blocks are not dense".into()))?;
+                let t = vr.binary_search(&a).map_err(|_| {
+                    Error::Mesh("Hessian pattern: vertex blocks are not dense".into())
+                })?;
                 target[k] = col_ptr[b] + t;
             }
         }
@@ -367,7 +367,9 @@ fn split_norms(
     let full: Vec<f64> = (0..mass.len())
         .map(|i| r[3 * i].powi(2) + r[3 * i + 1].powi(2) + r[3 * i + 2].powi(2))
         .collect();
-    let st: f64 = (0..mass.len()).map(|i| (full[i] - rn[i] * rn[i]).max(0.0) / mass[i]).sum();
+    let st: f64 = (0..mass.len())
+        .map(|i| (full[i] - rn[i] * rn[i]).max(0.0) / mass[i])
+        .sum();
     project_out(&normal_traces(modes, n), &mut rn);
     let sn: f64 = (0..mass.len()).map(|i| rn[i] * rn[i] / mass[i]).sum();
     (sn.sqrt() * area / e_ref, st.sqrt() * area / e_ref)
@@ -598,8 +600,18 @@ impl Relaxer {
         }
         let e_ref = 8.0 * PI + params.field.abs() * a_bar;
         let length = (a_bar / (4.0 * PI)).sqrt();
-        let axis = if params.field == 0.0 { None } else { Some(params.field_dir) };
-        let mut al = AugmentedLagrangian::new(&self.disc, params.field, params.field_dir, constraints, opts.penalty);
+        let axis = if params.field == 0.0 {
+            None
+        } else {
+            Some(params.field_dir)
+        };
+        let mut al = AugmentedLagrangian::new(
+            &self.disc,
+            params.field,
+            params.field_dir,
+            constraints,
+            opts.penalty,
+        );
 
         let mut x = x0.to_vec();
         let mut ev: Evaluation = al.evaluate(&x)?;
@@ -666,9 +678,9 @@ impl Relaxer {
                     Motion::Normal => Some(self.normal.reduce(&h, &normals)),
                     Motion::Full => None,
                 };
-                let scale_n = hn
-                    .as_ref()
-                    .map_or(scale, |m| self.chol_normal.mean_diagonal(m).max(f64::MIN_POSITIVE));
+                let scale_n = hn.as_ref().map_or(scale, |m| {
+                    self.chol_normal.mean_diagonal(m).max(f64::MIN_POSITIVE)
+                });
                 let cols = al.constraint_columns(&ev);
                 let mut gp = g.clone();
                 project_out(&modes, &mut gp);
@@ -700,15 +712,16 @@ impl Relaxer {
                             for q in normal_traces(&modes, &normals) {
                                 wc.push((q, 1e3 * scale_n));
                             }
-                            model_step(&mut self.chol_normal, hn, shift * scale_n, &red(&gp), &wc).map(|u| {
-                                let mut d = vec![0.0; 3 * u.len()];
-                                for (i, ui) in u.iter().enumerate() {
-                                    for c in 0..3 {
-                                        d[3 * i + c] = ui * normals[i][c];
+                            model_step(&mut self.chol_normal, hn, shift * scale_n, &red(&gp), &wc)
+                                .map(|u| {
+                                    let mut d = vec![0.0; 3 * u.len()];
+                                    for (i, ui) in u.iter().enumerate() {
+                                        for c in 0..3 {
+                                            d[3 * i + c] = ui * normals[i][c];
+                                        }
                                     }
-                                }
-                                d
-                            })
+                                    d
+                                })
                         }
                     };
                     let mut d = match step {
@@ -728,7 +741,9 @@ impl Relaxer {
                         continue;
                     }
                     let dmax = (0..x.len())
-                        .map(|i| (d[3 * i].powi(2) + d[3 * i + 1].powi(2) + d[3 * i + 2].powi(2)).sqrt())
+                        .map(|i| {
+                            (d[3 * i].powi(2) + d[3 * i + 1].powi(2) + d[3 * i + 2].powi(2)).sqrt()
+                        })
                         .fold(0.0f64, f64::max);
                     let mut alpha = (opts.max_step * length / dmax).min(1.0);
                     // Near convergence Φ's change is at rounding level: accept full steps
@@ -834,7 +849,12 @@ impl Relaxer {
     /// traces of the rigid motions (deflated). A negative value marks a saddle.
     ///
     /// Dense (O(#V³)): an error above [`MAX_DENSE_EIGEN_VERTICES`] vertices.
-    pub fn lowest_eigenvalues(&self, r: &Relaxed, params: &Params, count: usize) -> Result<Vec<f64>> {
+    pub fn lowest_eigenvalues(
+        &self,
+        r: &Relaxed,
+        params: &Params,
+        count: usize,
+    ) -> Result<Vec<f64>> {
         let nv = self.mesh.n_vertices();
         if nv > MAX_DENSE_EIGEN_VERTICES {
             return Err(Error::InvalidParameter {
@@ -851,13 +871,18 @@ impl Relaxer {
             constraints.push((Quantity::Volume, v));
             mu.push(r.pressure);
         }
-        let al = AugmentedLagrangian::new(&self.disc, params.field, params.field_dir, constraints, 1.0);
+        let al =
+            AugmentedLagrangian::new(&self.disc, params.field, params.field_dir, constraints, 1.0);
         let h = al.sparse_hessian(x, &mu, &self.pattern)?;
         let normals = limit_normals(&self.mesh, x);
         let k = self.normal.reduce(&h, &normals);
         let ev = al.evaluate(x)?;
         let mass = lumped_areas(&self.disc, x);
-        let axis = if params.field == 0.0 { None } else { Some(params.field_dir) };
+        let axis = if params.field == 0.0 {
+            None
+        } else {
+            Some(params.field_dir)
+        };
         let modes = rigid_modes(x, axis);
         // w = M^{1/2} v: K̃ = M^{-1/2} K M^{-1/2}; constraints (M^{-1/2} Nᵀ∇Q)ᵀ w = 0,
         // deflation (M^{1/2} Nᵀ r)ᵀ w = 0.
@@ -875,7 +900,13 @@ impl Relaxer {
         let mut basis: Vec<nalgebra::DVector<f64>> = Vec::new();
         let mut cands: Vec<Vec<f64>> = Vec::new();
         for g in &ev.gradients {
-            cands.push(normal_part(g, &normals).iter().zip(&sq).map(|(c, s)| c / s).collect());
+            cands.push(
+                normal_part(g, &normals)
+                    .iter()
+                    .zip(&sq)
+                    .map(|(c, s)| c / s)
+                    .collect(),
+            );
         }
         for t in normal_traces(&modes, &normals) {
             cands.push(t.iter().zip(&sq).map(|(c, s)| c * s).collect());
@@ -899,7 +930,8 @@ impl Relaxer {
         let kb = &kt * &b;
         let btkb = b.transpose() * &kb;
         let alpha = 1e3 * (0..nv).map(|i| kt[(i, i)].abs()).fold(0.0, f64::max) + 1.0;
-        let proj = &kt - &kb * b.transpose() - &b * kb.transpose() + &b * &btkb * b.transpose()
+        let proj = &kt - &kb * b.transpose() - &b * kb.transpose()
+            + &b * &btkb * b.transpose()
             + &b * b.transpose() * alpha;
         let mut eig: Vec<f64> = proj.symmetric_eigenvalues().iter().copied().collect();
         eig.sort_by(|a, b| a.total_cmp(b));

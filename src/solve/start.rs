@@ -82,7 +82,11 @@ pub fn spheroid_aspect(v_red: f64, prolate: bool) -> Result<f64> {
     }
     let (mut lo, mut hi): (f64, f64) = if prolate { (1.0, 1e6) } else { (1e-6, 1.0) };
     for _ in 0..200 {
-        let mid = if prolate { (lo * hi).sqrt() } else { 0.5 * (lo + hi) };
+        let mid = if prolate {
+            (lo * hi).sqrt()
+        } else {
+            0.5 * (lo + hi)
+        };
         let v = spheroid_reduced_volume(mid);
         // v decreases away from k = 1 on both sides.
         if (v > v_red) == prolate {
@@ -107,7 +111,10 @@ pub fn spheroid(level: usize, area: f64, k: f64) -> Result<(Mesh, Vec<[f64; 3]>)
     }
     let (mesh, dirs) = directions(level)?;
     let b = (4.0 * PI * area / spheroid_area(1.0, k)).sqrt();
-    let targets: Vec<[f64; 3]> = dirs.iter().map(|d| [b * d[0], b * d[1], b * k * d[2]]).collect();
+    let targets: Vec<[f64; 3]> = dirs
+        .iter()
+        .map(|d| [b * d[0], b * d[1], b * k * d[2]])
+        .collect();
     let x = fit_limit_positions(&mesh, &targets)?;
     Ok((mesh, x))
 }
@@ -122,7 +129,10 @@ pub fn revolve(level: usize, samples: &[ProfileSample]) -> Result<(Mesh, Vec<[f6
     let mut s: Vec<ProfileSample> = samples.to_vec();
     s.sort_by(|a, b| a.s.total_cmp(&b.s));
     s.dedup_by(|a, b| (a.s - b.s).abs() <= 1e-15 * b.s.abs().max(1.0));
-    if s.len() < 3 || s.iter().any(|p| !(p.rho.is_finite() && p.z.is_finite() && p.s.is_finite())) {
+    if s.len() < 3
+        || s.iter()
+            .any(|p| !(p.rho.is_finite() && p.z.is_finite() && p.s.is_finite()))
+    {
         return Err(Error::Infeasible(
             "the profile needs at least 3 finite samples to revolve".into(),
         ));
@@ -148,14 +158,22 @@ pub fn revolve(level: usize, samples: &[ProfileSample]) -> Result<(Mesh, Vec<[f6
                 Err(i) => i.clamp(1, s.len() - 1) - 1,
             };
             let span = cum[i + 1] - cum[i];
-            let t = if span > 0.0 { ((want - cum[i]) / span).clamp(0.0, 1.0) } else { 0.0 };
+            let t = if span > 0.0 {
+                ((want - cum[i]) / span).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
             // Area grows like ρ² near the axis: interpolate in √area there for accuracy.
             let (rho, z) = (
                 s[i].rho + t * (s[i + 1].rho - s[i].rho),
                 s[i].z + t * (s[i + 1].z - s[i].z),
             );
             let rxy = (d[0] * d[0] + d[1] * d[1]).sqrt();
-            let (c, sn) = if rxy > 0.0 { (d[0] / rxy, d[1] / rxy) } else { (1.0, 0.0) };
+            let (c, sn) = if rxy > 0.0 {
+                (d[0] / rxy, d[1] / rxy)
+            } else {
+                (1.0, 0.0)
+            };
             [rho.abs() * c, rho.abs() * sn, z]
         })
         .collect();
