@@ -165,7 +165,7 @@ fn study_coverage(q: bool) -> Result<Section> {
     } else {
         (vec![1.05, 1.1, 1.2, 1.3, 1.4], vec![0.6, 0.7, 0.8, 0.9])
     };
-    let mut body = String::from("Cold solves (contact-set discovery, no continuation from a neighbour) at e = 0. A cell gives the status, the contact topology and E/8π; anything but `converged` is a state the solver refused to report as an equilibrium (see the reason in `axisym --json`). Continuation from a solved neighbour (`flexovesicle sweep`) often succeeds where a cold solve does not.\n\n");
+    let mut body = String::from("Cold solves at e = 0 (`flexovesicle axisym --area a --volume v`: contact-set discovery and its fallbacks — continuation from anchors, growing the free shape into the container). A cell gives the status, the contact topology and E/8π of the lowest-energy valid state found; anything but `converged` is a state the solver refused to report as an equilibrium (see the reason in `axisym --json`). A valid state far above its neighbours in energy is a higher stationary state: the solver returns the lowest valid one it found, which need not be the global minimum. Continuation from a solved neighbour (`flexovesicle sweep`) can succeed where a cold solve does not.\n\n");
     let _ = write!(body, "| a \\ v |");
     for v in &vols {
         let _ = write!(body, " {v} |");
@@ -697,33 +697,38 @@ fn study_fig1(q: bool) -> Result<(Section, Section)> {
 }
 
 fn criterion_medians(root: &Path) -> String {
-    let mut out = String::new();
-    let dir = root.join("target/criterion");
-    let Ok(groups) = std::fs::read_dir(&dir) else {
-        return "No criterion results found (run `cargo bench`).\n".into();
-    };
-    out.push_str("| benchmark | median |\n|---|---|\n");
-    let mut rows = Vec::new();
-    for g in groups.flatten() {
-        if let Ok(benches) = std::fs::read_dir(g.path()) {
-            for b in benches.flatten() {
-                let est = b.path().join("new/estimates.json");
-                if let Ok(txt) = std::fs::read_to_string(&est) {
-                    if let Ok(v) = serde_json::from_str::<serde_json::Value>(&txt) {
-                        if let Some(m) = v["median"]["point_estimate"].as_f64() {
-                            rows.push(format!(
-                                "| {}/{} | {:.4} ms |",
-                                g.file_name().to_string_lossy(),
-                                b.file_name().to_string_lossy(),
-                                m / 1e6
-                            ));
-                        }
-                    }
+    fn walk(dir: &Path, rel: &str, rows: &mut Vec<String>) {
+        let est = dir.join("new/estimates.json");
+        if let Ok(txt) = std::fs::read_to_string(&est) {
+            if let Ok(v) = serde_json::from_str::<serde_json::Value>(&txt) {
+                if let Some(m) = v["median"]["point_estimate"].as_f64() {
+                    rows.push(format!("| {rel} | {:.4} ms |", m / 1e6));
+                }
+            }
+            return;
+        }
+        if let Ok(entries) = std::fs::read_dir(dir) {
+            for e in entries.flatten() {
+                let name = e.file_name().to_string_lossy().to_string();
+                if e.path().is_dir() && name != "report" {
+                    let r = if rel.is_empty() {
+                        name
+                    } else {
+                        format!("{rel}/{name}")
+                    };
+                    walk(&e.path(), &r, rows);
                 }
             }
         }
     }
+    let dir = root.join("target/criterion");
+    if !dir.is_dir() {
+        return "No criterion results found (run `cargo bench`).\n".into();
+    }
+    let mut rows = Vec::new();
+    walk(&dir, "", &mut rows);
     rows.sort();
+    let mut out = String::from("| benchmark | median |\n|---|---|\n");
     for r in rows {
         out.push_str(&r);
         out.push('\n');
