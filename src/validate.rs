@@ -582,14 +582,11 @@ fn study_cap(q: bool) -> Result<Section> {
         .y_label("E / κ")
         .line("non-adhesive equilibrium", true_pts)
         .markers("single-cap model (paper)", cap_pts);
-    let pg = Plot::new("single-cap model: E_cap - E_true and its smallest wall reaction")
+    let pg = Plot::new("single-cap model vs the true equilibrium")
         .x_label("e")
-        .y_label("E_cap - E_true  /  min reaction per area")
+        .y_label("energy excess, wall reaction")
         .line_markers("E_cap - E_true", gap_pts)
-        .line_markers(
-            "min reaction per area on the cap (< 0: the wall pulls)",
-            react_pts,
-        );
+        .line_markers("min reaction on the cap", react_pts);
     let pa = Plot::new("(1.2, 0.8): contact polar angles vs e")
         .x_label("e")
         .y_label("polar angle from the south pole (deg)")
