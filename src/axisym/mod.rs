@@ -402,23 +402,7 @@ pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
                         && s.residual < 1e-8
                         && s.status == Status::OutsideContainer
                     {
-                        let pts: Vec<[f64; 2]> = s
-                            .eval
-                            .samples
-                            .iter()
-                            .map(|q| {
-                                let r = (q.rho * q.rho + q.z * q.z).sqrt();
-                                let f = if r > 0.999 { 0.999 / r } else { 1.0 };
-                                [q.rho * f, q.z * f]
-                            })
-                            .collect();
-                        let init = discrete::from_polyline(&pts, N_COARSE);
-                        let dp2 = discrete_min(&init, p, true);
-                        let (t2, th2) = discover::seed(&dp2, p.field);
-                        next.push((t2.clone(), th2));
-                        for alt in discover::neighbours(&t2) {
-                            next.push(discover::seed_topology(&dp2, &alt, p.field));
-                        }
+                        next.extend(clipped_attempts(&s, p).1);
                     }
                     cands.push(s);
                 }
@@ -531,11 +515,12 @@ pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
     }
 }
 
-/// Re-discovers the contact set around an invalid converged state: its profile is clipped
-/// onto the wall, the discrete energy re-minimised from there, and the read-off topology
-/// (and its neighbours) polished. Returns the lowest-energy valid state, if any.
-pub(crate) fn rediscover(s: &AxisymSolution, opts: &AxisymOptions) -> Option<AxisymSolution> {
-    let p = &s.params;
+/// The shape of `s` clipped just inside the wall, the discrete energy re-minimised from it at
+/// `p`, and the topology read off it with its neighbours, seeded for shooting.
+fn clipped_attempts(
+    s: &AxisymSolution,
+    p: &Params,
+) -> (DiscreteProfile, Vec<(Topology, Vec<f64>)>) {
     let pts: Vec<[f64; 2]> = s
         .eval
         .samples
@@ -546,13 +531,21 @@ pub(crate) fn rediscover(s: &AxisymSolution, opts: &AxisymOptions) -> Option<Axi
             [q.rho * f, q.z * f]
         })
         .collect();
-    let init = discrete::from_polyline(&pts, N_COARSE);
-    let dp = discrete_min(&init, p, true);
+    let dp = discrete_min(&discrete::from_polyline(&pts, N_COARSE), p, true);
     let (t0, th0) = discover::seed(&dp, p.field);
     let mut attempts = vec![(t0.clone(), th0)];
     for alt in discover::neighbours(&t0) {
         attempts.push(discover::seed_topology(&dp, &alt, p.field));
     }
+    (dp, attempts)
+}
+
+/// Re-discovers the contact set around an invalid converged state: its profile is clipped
+/// onto the wall, the discrete energy re-minimised from there, and the read-off topology
+/// (and its neighbours) polished. Returns the lowest-energy valid state, if any.
+pub(crate) fn rediscover(s: &AxisymSolution, opts: &AxisymOptions) -> Option<AxisymSolution> {
+    let p = &s.params;
+    let (dp, attempts) = clipped_attempts(s, p);
     let mut best: Option<AxisymSolution> = None;
     for (topo, th) in attempts {
         if !topo.is_well_formed() {
