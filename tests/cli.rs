@@ -135,3 +135,40 @@ fn relax_free_sphere_and_refusal_of_confined() {
     assert_eq!(code, 2);
     assert!(err.contains("container"), "{err}");
 }
+
+/// `energy` scores a limit surface as it is: the DESIGN §5 keys, ∫K dA = 4π on an
+/// icosphere, and a broken mesh refused with the offending element named.
+#[test]
+fn energy_scores_a_mesh_and_refuses_a_broken_one() {
+    let (code, out, err) = run(&["energy", "--level", "2", "--field", "3", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    for k in [
+        "area",
+        "volume",
+        "area_abs",
+        "volume_abs",
+        "bending",
+        "flexo",
+        "energy",
+        "gaussian_curvature_integral",
+        "max_radius",
+    ] {
+        assert!(v.get(k).and_then(|x| x.as_f64()).is_some(), "missing {k}");
+    }
+    let gb = v["gaussian_curvature_integral"].as_f64().unwrap();
+    assert!((gb - 4.0 * std::f64::consts::PI).abs() < 1e-2, "{gb}");
+    let e = v["energy"].as_f64().unwrap()
+        - v["bending"].as_f64().unwrap()
+        - v["flexo"].as_f64().unwrap();
+    assert!(e.abs() < 1e-12);
+    let dir = std::env::temp_dir().join(format!("fv-open-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("open.off");
+    std::fs::write(&path, "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n").unwrap();
+    let (code, out, err) = run(&["energy", "--mesh", path.to_str().unwrap(), "--json"]);
+    assert_eq!(code, 2);
+    assert!(out.is_empty());
+    assert!(err.contains("edge (0, 1)") && err.contains("open"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
