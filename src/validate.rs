@@ -15,7 +15,7 @@ use crate::render::profile::{
     render_profile, render_profiles_overlay, OverlayOptions, OverlayProfile, ProfileOptions,
     ProfilePoint,
 };
-use crate::render::{Canvas, Plot, Scale};
+use crate::render::{Canvas, Plot};
 use std::f64::consts::PI;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -591,7 +591,6 @@ fn study_cap(q: bool) -> Result<Section> {
         .x_label("e")
         .y_label("polar angle from the south pole (deg)")
         .markers("contact edges and rings", angle_pts);
-    let _ = Scale::Linear;
     Ok(Section {
         title: "The paper's single-cap model against the non-adhesive equilibrium".into(),
         body,

@@ -117,7 +117,7 @@ fn relax_free_sphere_and_refusal_of_confined() {
     assert_eq!(v["method"], "fem");
     let e = v["energy"].as_f64().unwrap();
     assert!(
-        e >= 8.0 * std::f64::consts::PI - 1e-10 && e < 8.0 * std::f64::consts::PI + 1e-2,
+        (8.0 * std::f64::consts::PI - 1e-10..8.0 * std::f64::consts::PI + 1e-2).contains(&e),
         "{e}"
     );
     for k in [

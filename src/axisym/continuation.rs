@@ -124,14 +124,13 @@ fn switch_for(s: &AxisymSolution) -> Option<Switch> {
     // (b) a ring whose line force is negative: release it
     let mut lf_iter = ev.line_forces.iter();
     let mut per_contact_lf: Vec<Vec<f64>> = Vec::new();
-    for (k, c) in topo.contacts.iter().enumerate() {
+    for c in &topo.contacts {
         let mut v = Vec::new();
         let edges = match c {
             ContactKind::Ring => 1,
             ContactKind::Band => 2,
             ContactKind::SouthCap | ContactKind::NorthCap => 1,
         };
-        let _ = k;
         for _ in 0..edges {
             if let Some(f) = lf_iter.next() {
                 v.push(f[1]);
@@ -218,12 +217,6 @@ fn switch_for(s: &AxisymSolution) -> Option<Switch> {
         let s_at = ev.samples[imax].s;
         let mut pos = 0;
         let mut seen = 0;
-        for (i, smp) in ev.samples.iter().enumerate() {
-            if i >= imax {
-                break;
-            }
-            let _ = smp;
-        }
         // contacts are ordered along s; compare their arc-length positions
         let mut contact_s: Vec<f64> = Vec::new();
         let mut last_contact = false;

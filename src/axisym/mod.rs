@@ -21,8 +21,7 @@ pub mod shoot;
 use crate::error::{Error, Result};
 use crate::model::{Confinement, Params, Status};
 use discrete::{shapes, DiscreteProfile, N_COARSE};
-use shoot::{ContactKind, Evaluation, Layout, NewtonOptions, NewtonStatus, Targets, Topology};
-use std::f64::consts::PI;
+use shoot::{Evaluation, Layout, NewtonOptions, NewtonStatus, Targets, Topology};
 
 /// Which contact model to use for a confined vesicle.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -157,7 +156,7 @@ impl AxisymSolution {
 }
 
 /// Judges a converged state: inside the container, no self-crossing, reactions ≥ 0.
-fn judge(p: &Params, ev: &Evaluation, confined: bool) -> (Status, String) {
+fn judge(ev: &Evaluation, confined: bool) -> (Status, String) {
     const TOL: f64 = 1e-8;
     if ev.self_intersecting {
         return (
@@ -200,7 +199,6 @@ fn judge(p: &Params, ev: &Evaluation, confined: bool) -> (Status, String) {
             }
         }
     }
-    let _ = p;
     (Status::Converged, String::new())
 }
 
@@ -219,7 +217,7 @@ pub(crate) fn polish(
     let ev = shoot::evaluate(lay, &res.theta, &tg, &opts.newton.ode).ok()?;
     let confined = p.confinement == Confinement::Confined;
     let (mut status, mut reason) = match res.status {
-        NewtonStatus::Converged => judge(p, &ev, confined),
+        NewtonStatus::Converged => judge(&ev, confined),
         NewtonStatus::MaxIterations => (
             Status::MaxIterations,
             format!("Newton stopped at max |R| = {:.2e}", res.residual),
@@ -807,11 +805,6 @@ fn th_z0(dp: &DiscreteProfile) -> f64 {
 /// Polar angle helper re-exported for reports.
 pub fn polar_angle(rho: f64, z: f64) -> f64 {
     rho.atan2(-z)
-}
-
-#[allow(dead_code)]
-fn _unused() -> (ContactKind, f64) {
-    (ContactKind::Band, PI)
 }
 
 /// Re-discovery from a given state at its (possibly changed) parameters: see

@@ -87,7 +87,8 @@ pub fn container_step(
     }
     for (k, c) in points.iter().enumerate() {
         let r = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
-        if !(r <= 1.0 + 1e-12) {
+        // NaN coordinates fail this test as well
+        if r.is_nan() || r > 1.0 + 1e-12 {
             return Err(Error::Infeasible(format!(
                 "container_step: limit point {k} is outside the container (|x| = {r})"
             )));
