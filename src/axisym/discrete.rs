@@ -518,19 +518,26 @@ mod tests {
         assert!((t.volume - 4.0 * PI / 3.0).abs() < 1e-2);
     }
 
+    /// A point x = (ψ, L, z₀ + dz) from a polyline with `n` segments, and multipliers with
+    /// the wall active at every node (so that every term of the objective is exercised).
+    fn test_point(pts: &[[f64; 2]], n: usize, dz: f64) -> (Vec<f64>, Alm) {
+        let p = from_polyline(pts, n);
+        let mut x = p.psi.clone();
+        x.push(p.length);
+        x.push(p.z0 + dz);
+        let alm = Alm {
+            lam: [0.3, -1.0, 2.0],
+            lam_w: vec![0.5; n + 1],
+            mu: 10.0,
+        };
+        (x, alm)
+    }
+
     /// The adjoint gradient equals the forward-mode one.
     #[test]
     fn adjoint_gradient_matches_forward_mode() {
         const M: usize = 26;
-        let p = from_polyline(&shapes::stomatocyte(0.95, 0.4), M - 2);
-        let mut x = p.psi.clone();
-        x.push(p.length);
-        x.push(p.z0 + 0.01);
-        let alm = Alm {
-            lam: [0.3, -1.0, 2.0],
-            lam_w: vec![0.5; M - 1],
-            mu: 10.0,
-        };
+        let (x, alm) = test_point(&shapes::stomatocyte(0.95, 0.4), M - 2, 0.01);
         let (f1, g1) = value_grad::<M>(&x, 1.2, 0.8, 3.0, true, &alm);
         let (f2, g2) = value_grad_adjoint(&x, 1.2, 0.8, 3.0, true, &alm);
         assert!((f1 - f2).abs() < 1e-12 * f1.abs().max(1.0));
@@ -548,15 +555,7 @@ mod tests {
     #[test]
     fn discrete_gradient() {
         const M: usize = 18;
-        let p = from_polyline(&shapes::ellipsoid(0.8, 1.1), M - 2);
-        let mut x = p.psi.clone();
-        x.push(p.length);
-        x.push(p.z0 + 0.3);
-        let alm = Alm {
-            lam: [0.3, -1.0, 2.0],
-            lam_w: vec![0.5; M - 1],
-            mu: 10.0,
-        };
+        let (x, alm) = test_point(&shapes::ellipsoid(0.8, 1.1), M - 2, 0.3);
         let (_, g) = value_grad::<M>(&x, 1.0, 0.8, 2.0, true, &alm);
         for i in 0..M {
             let h = 1e-6;

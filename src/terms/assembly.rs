@@ -267,6 +267,22 @@ fn chain_hess_face(values: &[f64], n: usize, nq: usize, sc: &mut Scratch, hess: 
     }
 }
 
+/// The jet slots (x, a₁, a₂, a₁₁, a₁₂, a₂₂) whose rows of the local Hessians `kh` (one
+/// NV × NV block per quadrature point) are non-zero at some point: only those enter the
+/// chain rule.
+fn active_slots(kh: &[f64], nq: usize) -> Vec<usize> {
+    let mut active = [false; SLOTS];
+    for q in 0..nq {
+        let h = &kh[q * NV * NV..(q + 1) * NV * NV];
+        for (s, a) in active.iter_mut().enumerate() {
+            if !*a && h[3 * s * NV..(3 * s + 3) * NV].iter().any(|&x| x != 0.0) {
+                *a = true;
+            }
+        }
+    }
+    (0..SLOTS).filter(|&s| active[s]).collect()
+}
+
 /// [`chain_hess_face`] for a fixed stencil size (fully unrolled inner loops).
 fn chain_hess_face_n<const N: usize>(
     values: &[f64],
@@ -276,16 +292,7 @@ fn chain_hess_face_n<const N: usize>(
 ) {
     let m = 3 * N;
     let kh = &sc.kh;
-    let mut active = [false; SLOTS];
-    for q in 0..nq {
-        let h = &kh[q * NV * NV..(q + 1) * NV * NV];
-        for s in 0..SLOTS {
-            if !active[s] && h[3 * s * NV..(3 * s + 3) * NV].iter().any(|&x| x != 0.0) {
-                active[s] = true;
-            }
-        }
-    }
-    let act: Vec<usize> = (0..SLOTS).filter(|&s| active[s]).collect();
+    let act = active_slots(kh, nq);
     let na = act.len();
     if na == 0 {
         return;
@@ -346,16 +353,7 @@ fn chain_hess_face_n<const N: usize>(
 fn chain_hess_face_dyn(values: &[f64], n: usize, nq: usize, sc: &mut Scratch, hess: &mut [f64]) {
     let m = 3 * n;
     let kh = &sc.kh;
-    let mut active = [false; SLOTS];
-    for q in 0..nq {
-        let h = &kh[q * NV * NV..(q + 1) * NV * NV];
-        for s in 0..SLOTS {
-            if !active[s] && h[3 * s * NV..(3 * s + 3) * NV].iter().any(|&x| x != 0.0) {
-                active[s] = true;
-            }
-        }
-    }
-    let act: Vec<usize> = (0..SLOTS).filter(|&s| active[s]).collect();
+    let act = active_slots(kh, nq);
     let na = act.len();
     if na == 0 {
         return;
