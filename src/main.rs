@@ -440,14 +440,12 @@ fn run_relax(
     out: Option<PathBuf>,
 ) -> Result<ExitCode, Error> {
     use flexovesicle::solve::{self, RelaxOptions};
-    if !free {
-        // validate first, so that bad input gets its own error
-        Params::with_direction(area, volume, field, fd, Confinement::Confined)?;
-        return Err(Error::Infeasible(
-            "the 3D solver does not handle the container yet (issue 4: contact subproblem); use --free, or `flexovesicle axisym` for confined shapes".into(),
-        ));
-    }
-    let p = Params::with_direction(area, volume, field, fd, Confinement::Free)?;
+    let conf = if free {
+        Confinement::Free
+    } else {
+        Confinement::Confined
+    };
+    let p = Params::with_direction(area, volume, field, fd, conf)?;
     if !(1..=6).contains(&level) {
         return Err(Error::InvalidParameter {
             name: "level",
@@ -463,13 +461,17 @@ fn run_relax(
         }
     });
     let (mesh, x0) = match init.as_str() {
-        "sphere" => solve::start::sphere(level, area)?,
+        "sphere" if free => solve::start::sphere(level, area)?,
+        // In the container: the sphere of area a pushed inside (radius 0.98); the
+        // augmented Lagrangian then brings area and volume to their targets.
+        "sphere" => solve::start::sphere(level, 4.0 * std::f64::consts::PI * 0.98f64.powi(2))?,
         "axisym" => {
             let v =
                 volume.ok_or_else(|| Error::Infeasible("--init axisym needs --volume".into()))?;
-            let pa = Params::new(area, Some(v), field, Confinement::Free)?;
+            let pa = Params::new(area, Some(v), field, conf)?;
             eprintln!(
-                "starting shape: method (i) free vesicle at a = {area}, v = {v}, e = {field} ..."
+                "starting shape: method (i) {} vesicle at a = {area}, v = {v}, e = {field} ...",
+                if free { "free" } else { "confined" }
             );
             let s = axisym::solve(&pa, &AxisymOptions::default())?;
             if !s.status.is_valid() {
@@ -478,7 +480,9 @@ fn run_relax(
                     s.reason
                 )));
             }
-            solve::start::revolve(level, &s.eval.samples)?
+            let (mesh, x) = solve::start::revolve(level, &s.eval.samples)?;
+            // The profile runs along z; the field direction may differ.
+            (mesh, solve::start::rotate_z_to(&x, p.field_dir))
         }
         path => flexovesicle::meshio::load_mesh(path)?,
     };
@@ -487,8 +491,14 @@ fn run_relax(
     let mut obs = |pr: &solve::Progress| {
         if last_print.elapsed().as_secs_f64() > 0.5 {
             eprintln!(
-                "  iter {:>4}  E = {:.10}  residual {:.2e}  |ΔA|/A {:.1e}",
-                pr.iteration, pr.energy, pr.residual, pr.area_error
+                "  iter {:>4}  E = {:.10}  residual {:.2e}  |ΔA|/A {:.1e}  |ΔV|/V {:.1e}  contacts {}{}",
+                pr.iteration,
+                pr.energy,
+                pr.residual,
+                pr.area_error,
+                pr.volume_error,
+                pr.contacts,
+                if pr.polishing { " (active set fixed)" } else { "" }
             );
             last_print = std::time::Instant::now();
         }
@@ -500,14 +510,23 @@ fn run_relax(
             path: dir.display().to_string(),
             source: e,
         })?;
+        // Confined: the limit points of the control vertices with the contact pressure
+        // and wall force per vertex (extra data need the unrefined surface).
+        let extra: Vec<(&str, Vec<f64>)> = match &r.contact {
+            Some(c) => vec![
+                ("contact_pressure", c.pressures.clone()),
+                ("wall_force", c.forces.clone()),
+            ],
+            None => Vec::new(),
+        };
         flexovesicle::io::vtu::write_limit_surface_vtu(
             &dir.join("shape.vtu"),
             &mesh,
             &r.positions,
             field,
             p.field_dir,
-            1,
-            &[],
+            if extra.is_empty() { 1 } else { 0 },
+            &extra,
         )?;
         let lim = flexovesicle::surface::limit_positions(&mesh, &r.positions);
         let (_, u) = flexovesicle::io::vtu::vertex_fields(&mesh, &r.positions, field, p.field_dir)?;
@@ -536,7 +555,11 @@ fn run_relax(
     if json {
         println!("{}", serde_json::to_string_pretty(&js).unwrap());
     } else {
-        println!("method     fem (free), {} vertices", r.positions.len());
+        println!(
+            "method     fem ({}), {} vertices",
+            if free { "free" } else { "confined" },
+            r.positions.len()
+        );
         println!("status     {:?} ({})", r.status, r.reason);
         println!("a, v, e    {:.12} {:.12} {}", r.area, r.volume, field);
         println!(
@@ -551,6 +574,42 @@ fn run_relax(
             "residual   {:.2e} (tangential {:.2e}), {} Newton steps",
             r.residual, r.tangential_residual, r.iterations
         );
+        if let Some(c) = &r.contact {
+            let segs: Vec<String> = c
+                .segments
+                .iter()
+                .map(|s| format!("[{:.2}°, {:.2}°]", s[0].to_degrees(), s[1].to_degrees()))
+                .collect();
+            let pmin = c
+                .pressures
+                .iter()
+                .zip(&c.forces)
+                .filter(|(_, f)| **f > 0.0)
+                .map(|(p, _)| *p)
+                .fold(f64::INFINITY, f64::min);
+            let ft =
+                (c.total_force[0].powi(2) + c.total_force[1].powi(2) + c.total_force[2].powi(2))
+                    .sqrt();
+            println!(
+                "contact    {} vertices, polar angles {}",
+                c.contact_vertices,
+                if segs.is_empty() {
+                    "none".to_string()
+                } else {
+                    segs.join(" ")
+                }
+            );
+            if c.contact_vertices > 0 {
+                println!(
+                    "wall       Σ forces {:.6e}, |total force| {:.2e}, min pressure {:.4e}",
+                    c.force_sum, ft, pmin
+                );
+            }
+            println!(
+                "bulge      limit surface up to |x| − 1 = {:.2e} between vertices; {} Clarabel + {} active-set steps",
+                c.bulge, c.cone_steps, c.polish_steps
+            );
+        }
     }
     Ok(if r.status.is_valid() {
         ExitCode::SUCCESS

@@ -115,7 +115,7 @@ fn rigid_modes_are_invariances_of_the_augmented_lagrangian() {
     let ev = al.evaluate(&x).unwrap();
     let g = al.gradient(&ev);
     let gn = g.iter().map(|v| v * v).sum::<f64>().sqrt();
-    let modes = rigid_modes(&x, Some(f));
+    let modes = rigid_modes(&x, Some(f), false);
     assert_eq!(modes.len(), 4);
     for m in &modes {
         let d: f64 = m.iter().zip(&g).map(|(a, b)| a * b).sum();
@@ -124,7 +124,7 @@ fn rigid_modes_are_invariances_of_the_augmented_lagrangian() {
             "gradient along a rigid mode: {d} (|g| = {gn})"
         );
     }
-    let all = rigid_modes(&x, None);
+    let all = rigid_modes(&x, None, false);
     assert_eq!(all.len(), 6);
     let worst = all
         .iter()

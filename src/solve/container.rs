@@ -37,7 +37,208 @@ pub enum ContactStatus {
     Failed,
 }
 
-/// Result of one contact subproblem.
+/// One ball constraint `‖c + Σ_j v_j y_j‖ ≤ 1` on the variables `y` of a [`ConeQp`]: `c` is
+/// the current limit point, `map` the sparse 3-vector coefficients `(j, v_j)` of the
+/// linear map from the step to the limit point's displacement.
+#[derive(Clone, Debug)]
+pub struct BallConstraint {
+    /// Current limit point c.
+    pub center: [f64; 3],
+    /// `(variable, coefficient)`: the displacement is `Σ_j v_j y_j`.
+    pub map: Vec<(usize, [f64; 3])>,
+}
+
+impl BallConstraint {
+    /// `c + Σ_j v_j y_j`.
+    pub fn point(&self, y: &[f64]) -> [f64; 3] {
+        let mut p = self.center;
+        for &(j, v) in &self.map {
+            for c in 0..3 {
+                p[c] += v[c] * y[j];
+            }
+        }
+        p
+    }
+}
+
+/// A convex quadratic program with linear equalities and ball constraints:
+///
+/// ```text
+/// min_y ½ yᵀ P y + qᵀ y   s.t.  a_iᵀ y = b_i,   ‖c_k + V_k y‖ ≤ 1.
+/// ```
+#[derive(Clone, Debug)]
+pub struct ConeQp<'a> {
+    /// Number of variables.
+    pub n: usize,
+    /// Upper triangle of P as (row, col, value), row ≤ col, duplicates summed; P ⪰ 0.
+    pub p_upper: &'a [(usize, usize, f64)],
+    /// Linear term q (n).
+    pub q: &'a [f64],
+    /// Equalities `(a_i as sparse (index, value), b_i)`.
+    pub equalities: &'a [(Vec<(usize, f64)>, f64)],
+    /// Ball constraints.
+    pub balls: &'a [BallConstraint],
+}
+
+/// Solution of a [`ConeQp`].
+#[derive(Clone, Debug)]
+pub struct ConeQpSolution {
+    /// The minimiser y.
+    pub y: Vec<f64>,
+    /// Force z⃗_k on each ball's point (the dual vector: `P y + q = Σ_k V_kᵀ z⃗_k − Σ_i ζ_i a_i`);
+    /// at an active constraint it points inwards.
+    pub forces: Vec<[f64; 3]>,
+    /// Magnitude z₀ of each ball dual (≥ 0; = |z⃗| at an active constraint).
+    pub magnitudes: Vec<f64>,
+    /// `‖c_k + V_k y‖` at the solution.
+    pub radii: Vec<f64>,
+    /// Duals ζ_i of the equalities.
+    pub equality_duals: Vec<f64>,
+    /// max |P y + q − Σ V_kᵀ z⃗_k + Σ ζ_i a_i| (the KKT stationarity residual).
+    pub kkt_residual: f64,
+    /// How it ended.
+    pub status: ContactStatus,
+}
+
+/// Solves a [`ConeQp`] with Clarabel: the equalities as a zero cone, each ball as a
+/// second-order cone of dimension 4 (`s = b − A y`, first row A = 0, b = 1; then
+/// A = −V_k, b = c_k). `tol`: Clarabel's gap and feasibility tolerances (about 1e-10 to
+/// 1e-12 for this project; CRATES.md).
+pub fn solve_cone_qp(qp: &ConeQp, tol: f64) -> Result<ConeQpSolution> {
+    let n = qp.n;
+    if qp.q.len() != n {
+        return Err(Error::Infeasible(format!(
+            "cone QP: linear term has {} entries for {n} variables",
+            qp.q.len()
+        )));
+    }
+    for b in qp.balls {
+        let r = norm3(b.center);
+        if r.is_nan() {
+            return Err(Error::Infeasible(
+                "cone QP: a ball constraint has a non-finite point".into(),
+            ));
+        }
+    }
+    let (mut pi, mut pj, mut pv) = (Vec::new(), Vec::new(), Vec::new());
+    for &(i, j, v) in qp.p_upper {
+        if i > j || j >= n {
+            return Err(Error::Infeasible(format!(
+                "cone QP: P entry ({i}, {j}) is not in the upper triangle of {n} × {n}"
+            )));
+        }
+        pi.push(i);
+        pj.push(j);
+        pv.push(v);
+    }
+    let p = CscMatrix::new_from_triplets(n, n, pi, pj, pv);
+    let ne = qp.equalities.len();
+    let m = ne + 4 * qp.balls.len();
+    let (mut ai, mut aj, mut av) = (Vec::new(), Vec::new(), Vec::new());
+    let mut b = vec![0.0; m];
+    for (i, (row, rhs)) in qp.equalities.iter().enumerate() {
+        b[i] = *rhs;
+        for &(j, v) in row {
+            if j >= n {
+                return Err(Error::Infeasible(format!(
+                    "cone QP: equality {i} refers to variable {j} of {n}"
+                )));
+            }
+            ai.push(i);
+            aj.push(j);
+            av.push(v);
+        }
+    }
+    for (k, ball) in qp.balls.iter().enumerate() {
+        let r0 = ne + 4 * k;
+        b[r0] = 1.0;
+        for c in 0..3 {
+            b[r0 + 1 + c] = ball.center[c];
+            for &(j, v) in &ball.map {
+                if j >= n {
+                    return Err(Error::Infeasible(format!(
+                        "cone QP: ball {k} refers to variable {j} of {n}"
+                    )));
+                }
+                if v[c] != 0.0 {
+                    ai.push(r0 + 1 + c);
+                    aj.push(j);
+                    av.push(-v[c]);
+                }
+            }
+        }
+    }
+    let a = CscMatrix::new_from_triplets(m, n, ai, aj, av);
+    let mut cones: Vec<SupportedConeT<f64>> = Vec::new();
+    if ne > 0 {
+        cones.push(SupportedConeT::ZeroConeT(ne));
+    }
+    cones.extend((0..qp.balls.len()).map(|_| SupportedConeT::SecondOrderConeT(4)));
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .tol_gap_abs(tol)
+        .tol_gap_rel(tol)
+        .tol_feas(tol)
+        .max_iter(200)
+        .build()
+        .map_err(|e| Error::Infeasible(format!("clarabel settings: {e:?}")))?;
+    let mut solver = DefaultSolver::new(&p, qp.q, &a, &b, &cones, settings)
+        .map_err(|e| Error::Infeasible(format!("clarabel: {e:?}")))?;
+    solver.solve();
+    let sol = &solver.solution;
+    let status = match sol.status {
+        SolverStatus::Solved => ContactStatus::Solved,
+        SolverStatus::AlmostSolved => ContactStatus::AlmostSolved,
+        _ => ContactStatus::Failed,
+    };
+    let y = sol.x.clone();
+    let equality_duals = sol.z[..ne].to_vec();
+    let mut forces = Vec::with_capacity(qp.balls.len());
+    let mut magnitudes = Vec::with_capacity(qp.balls.len());
+    let mut radii = Vec::with_capacity(qp.balls.len());
+    for (k, ball) in qp.balls.iter().enumerate() {
+        let z = &sol.z[ne + 4 * k..ne + 4 * k + 4];
+        forces.push([z[1], z[2], z[3]]);
+        magnitudes.push(z[0]);
+        radii.push(norm3(ball.point(&y)));
+    }
+    // KKT stationarity: P y + q + Aᵀ z = P y + q + Σ ζ_i a_i − Σ V_kᵀ z⃗_k
+    let mut r = qp.q.to_vec();
+    for &(i, j, v) in qp.p_upper {
+        r[i] += v * y[j];
+        if i != j {
+            r[j] += v * y[i];
+        }
+    }
+    for ((row, _), z) in qp.equalities.iter().zip(&equality_duals) {
+        for &(j, v) in row {
+            r[j] += z * v;
+        }
+    }
+    for (k, ball) in qp.balls.iter().enumerate() {
+        for &(j, v) in &ball.map {
+            for c in 0..3 {
+                r[j] -= v[c] * forces[k][c];
+            }
+        }
+    }
+    let kkt_residual = r.iter().fold(0.0f64, |acc, x| acc.max(x.abs()));
+    Ok(ConeQpSolution {
+        y,
+        forces,
+        magnitudes,
+        radii,
+        equality_duals,
+        kkt_residual,
+        status,
+    })
+}
+
+fn norm3(p: [f64; 3]) -> f64 {
+    (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt()
+}
+
+/// Result of one contact subproblem in control-point coordinates ([`container_step`]).
 #[derive(Clone, Debug)]
 pub struct ContainerStep {
     /// The step d (3n, x-major per control point).
@@ -54,20 +255,10 @@ pub struct ContainerStep {
     pub status: ContactStatus,
 }
 
-fn limit_of(st: &[StencilEntry], d: &[f64]) -> [f64; 3] {
-    let mut y = [0.0; 3];
-    for &(j, w) in st {
-        for c in 0..3 {
-            y[c] += w * d[3 * j + c];
-        }
-    }
-    y
-}
-
-/// Solves the subproblem. `p_upper`: the upper triangle of P as (row, col, value) with
-/// row ≤ col (duplicates are summed); `g`: gradient (3n); `points`: current limit points
-/// c_k of the constrained vertices; `stencils`: their limit-position stencils. `tol`: the
-/// solver tolerances (about 1e-12 for this project's accuracy; CRATES.md).
+/// The subproblem of the module documentation in control-point coordinates: `p_upper`
+/// the upper triangle of P (3n × 3n), `g` the gradient, `points` the current limit points
+/// c_k of the constrained vertices, `stencils` their limit-position stencils
+/// (L_k = w_k ⊗ I₃). A start outside the container is refused.
 pub fn container_step(
     n_ctrl: usize,
     p_upper: &[(usize, usize, f64)],
@@ -86,7 +277,7 @@ pub fn container_step(
         )));
     }
     for (k, c) in points.iter().enumerate() {
-        let r = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
+        let r = norm3(*c);
         // NaN coordinates fail this test as well
         if r.is_nan() || r > 1.0 + 1e-12 {
             return Err(Error::Infeasible(format!(
@@ -94,92 +285,40 @@ pub fn container_step(
             )));
         }
     }
-    let (mut pi, mut pj, mut pv) = (Vec::new(), Vec::new(), Vec::new());
-    for &(i, j, v) in p_upper {
-        if i > j || j >= n {
-            return Err(Error::Infeasible(format!(
-                "container_step: P entry ({i}, {j}) is not in the upper triangle of {n} × {n}"
-            )));
-        }
-        pi.push(i);
-        pj.push(j);
-        pv.push(v);
-    }
-    let p = CscMatrix::new_from_triplets(n, n, pi, pj, pv);
-    let m = 4 * points.len();
-    let (mut ai, mut aj, mut av) = (Vec::new(), Vec::new(), Vec::new());
-    let mut b = vec![0.0; m];
-    for (k, st) in stencils.iter().enumerate() {
-        b[4 * k] = 1.0;
-        for c in 0..3 {
-            b[4 * k + 1 + c] = points[k][c];
-            for &(j, w) in st {
-                ai.push(4 * k + 1 + c);
-                aj.push(3 * j + c);
-                av.push(-w);
-            }
-        }
-    }
-    let a = CscMatrix::new_from_triplets(m, n, ai, aj, av);
-    let cones: Vec<SupportedConeT<f64>> = (0..points.len())
-        .map(|_| SupportedConeT::SecondOrderConeT(4))
+    let balls: Vec<BallConstraint> = stencils
+        .iter()
+        .zip(points)
+        .map(|(st, &c)| BallConstraint {
+            center: c,
+            map: st
+                .iter()
+                .flat_map(|&(j, w)| {
+                    [
+                        (3 * j, [w, 0.0, 0.0]),
+                        (3 * j + 1, [0.0, w, 0.0]),
+                        (3 * j + 2, [0.0, 0.0, w]),
+                    ]
+                })
+                .collect(),
+        })
         .collect();
-    let settings = DefaultSettingsBuilder::default()
-        .verbose(false)
-        .tol_gap_abs(tol)
-        .tol_gap_rel(tol)
-        .tol_feas(tol)
-        .max_iter(200)
-        .build()
-        .map_err(|e| Error::Infeasible(format!("clarabel settings: {e:?}")))?;
-    let mut solver = DefaultSolver::new(&p, g, &a, &b, &cones, settings)
-        .map_err(|e| Error::Infeasible(format!("clarabel: {e:?}")))?;
-    solver.solve();
-    let sol = &solver.solution;
-    let status = match sol.status {
-        SolverStatus::Solved => ContactStatus::Solved,
-        SolverStatus::AlmostSolved => ContactStatus::AlmostSolved,
-        _ => ContactStatus::Failed,
-    };
-    let d = sol.x.clone();
-    let mut forces = Vec::with_capacity(points.len());
-    let mut magnitudes = Vec::with_capacity(points.len());
-    let mut radii = Vec::with_capacity(points.len());
-    for (k, st) in stencils.iter().enumerate() {
-        let z = &sol.z[4 * k..4 * k + 4];
-        forces.push([z[1], z[2], z[3]]);
-        magnitudes.push(z[0]);
-        let y = limit_of(st, &d);
-        let q = [
-            points[k][0] + y[0],
-            points[k][1] + y[1],
-            points[k][2] + y[2],
-        ];
-        radii.push((q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).sqrt());
-    }
-    // KKT stationarity: P d + g − Σ L_kᵀ z⃗_k
-    let mut r = g.to_vec();
-    for &(i, j, v) in p_upper {
-        r[i] += v * d[j];
-        if i != j {
-            r[j] += v * d[i];
-        }
-    }
-    for (k, st) in stencils.iter().enumerate() {
-        for &(j, w) in st {
-            for c in 0..3 {
-                r[3 * j + c] -= w * forces[k][c];
-            }
-        }
-    }
-    let kkt_residual = r.iter().fold(0.0f64, |acc, x| acc.max(x.abs()));
+    let s = solve_cone_qp(
+        &ConeQp {
+            n,
+            p_upper,
+            q: g,
+            equalities: &[],
+            balls: &balls,
+        },
+        tol,
+    )?;
     Ok(ContainerStep {
-        d,
-        forces,
-        magnitudes,
-        radii,
-        kkt_residual,
-        status,
+        d: s.y,
+        forces: s.forces,
+        magnitudes: s.magnitudes,
+        radii: s.radii,
+        kkt_residual: s.kkt_residual,
+        status: s.status,
     })
 }
 

@@ -58,7 +58,7 @@ impl ShiftedCholesky {
         .map_err(|e| Error::Mesh(format!("symbolic Cholesky: {e:?}")))?;
         let req = symbolic
             .factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default())
-            .or(symbolic.solve_in_place_scratch::<f64>(16, Par::Seq));
+            .or(symbolic.solve_in_place_scratch::<f64>(SOLVE_BLOCK, Par::Seq));
         let l_values = vec![0.0; symbolic.len_val()];
         Ok(ShiftedCholesky {
             symbolic,
@@ -148,27 +148,33 @@ impl ShiftedCholesky {
         }
     }
 
-    /// Solves `K y = b` in place for each of the columns `b` (after a successful factor).
+    /// Solves `K y = b` in place for each of the columns `b` (after a successful factor),
+    /// in blocks of [`SOLVE_BLOCK`] columns (the scratch space is sized for one block).
     pub fn solve(&mut self, cols: &mut [Vec<f64>]) {
         assert!(self.factored, "solve before a successful factorisation");
         let n = self.diag.len();
-        let k = cols.len();
-        let mut rhs = faer::Mat::<f64>::zeros(n, k);
-        for (j, c) in cols.iter().enumerate() {
-            for i in 0..n {
-                rhs[(i, j)] = c[i];
+        for block in cols.chunks_mut(SOLVE_BLOCK) {
+            let k = block.len();
+            let mut rhs = faer::Mat::<f64>::zeros(n, k);
+            for (j, c) in block.iter().enumerate() {
+                for i in 0..n {
+                    rhs[(i, j)] = c[i];
+                }
             }
-        }
-        {
-            let stack = MemStack::new(&mut self.buf);
-            let ldlt = LdltRef::<'_, usize, f64>::new(&self.symbolic, &self.l_values);
-            let m: MatMut<'_, f64> = rhs.as_mut();
-            ldlt.solve_in_place_with_conj(Conj::No, m, Par::Seq, stack);
-        }
-        for (j, c) in cols.iter_mut().enumerate() {
-            for i in 0..n {
-                c[i] = rhs[(i, j)];
+            {
+                let stack = MemStack::new(&mut self.buf);
+                let ldlt = LdltRef::<'_, usize, f64>::new(&self.symbolic, &self.l_values);
+                let m: MatMut<'_, f64> = rhs.as_mut();
+                ldlt.solve_in_place_with_conj(Conj::No, m, Par::Seq, stack);
+            }
+            for (j, c) in block.iter_mut().enumerate() {
+                for i in 0..n {
+                    c[i] = rhs[(i, j)];
+                }
             }
         }
     }
 }
+
+/// Right-hand sides per triangular solve (the scratch space of [`ShiftedCholesky`]).
+pub const SOLVE_BLOCK: usize = 16;

@@ -19,6 +19,7 @@
 //! No I/O here: progress goes to an optional observer closure.
 
 pub mod augmented;
+pub mod contact;
 pub mod container;
 mod linalg;
 pub mod relax;
@@ -26,6 +27,6 @@ pub mod start;
 
 pub use augmented::{AugmentedLagrangian, Quantity};
 pub use relax::{
-    lumped_areas, relax, rigid_modes, Motion, Progress, RelaxOptions, Relaxed, Relaxer,
-    MAX_DENSE_EIGEN_VERTICES,
+    lumped_areas, relax, rigid_modes, ContactReport, Motion, Progress, RelaxOptions, Relaxed,
+    Relaxer, MAX_DENSE_EIGEN_VERTICES,
 };

@@ -25,6 +25,8 @@
 //! Otherwise the status says why the solver stopped.
 
 use super::augmented::{AugmentedLagrangian, Evaluation, Quantity};
+use super::contact::{angle_segments, blocking_step, normal_gradient, polar_angle, Wall};
+use super::container::{solve_cone_qp, BallConstraint, ConeQp, ContactStatus};
 use super::linalg::ShiftedCholesky;
 use crate::error::{Error, Result};
 use crate::model::{Confinement, Params, Status};
@@ -76,6 +78,9 @@ pub struct RelaxOptions {
     pub shift_max: f64,
     /// Largest displacement of a control point per step, relative to `√(A/4π)` (default 0.2).
     pub max_step: f64,
+    /// Largest distance of a vertex limit point outside the container at convergence
+    /// (default 1e-9).
+    pub wall_tolerance: f64,
 }
 
 impl Default for RelaxOptions {
@@ -92,6 +97,7 @@ impl Default for RelaxOptions {
             shift_min: 1e-10,
             shift_max: 1e10,
             max_step: 0.2,
+            wall_tolerance: 1e-9,
         }
     }
 }
@@ -117,6 +123,7 @@ impl RelaxOptions {
         pos("shift_min", self.shift_min)?;
         pos("shift_max", self.shift_max)?;
         pos("max_step", self.max_step)?;
+        pos("wall_tolerance", self.wall_tolerance)?;
         if self.shift_min > self.shift_max {
             return Err(Error::InvalidParameter {
                 name: "shift_min",
@@ -151,6 +158,10 @@ pub struct Progress {
     pub shift: f64,
     /// Line-search step length of the last step.
     pub step: f64,
+    /// Vertices in contact with the container (multiplier > 0).
+    pub contacts: usize,
+    /// The contact set is fixed (active-set Newton) rather than chosen by Clarabel.
+    pub polishing: bool,
 }
 
 /// A relaxed shape.
@@ -189,10 +200,42 @@ pub struct Relaxed {
     pub outer_iterations: usize,
     /// Numeric Cholesky factorisations (including rejected shifts).
     pub factorizations: usize,
+    /// Container contact (None for a free vesicle).
+    pub contact: Option<ContactReport>,
     /// How the solve ended (only `Converged` meets the tolerances).
     pub status: Status,
     /// Why it stopped, in words.
     pub reason: String,
+}
+
+/// The container's reactions at a relaxed confined state (module [`super::contact`]).
+#[derive(Debug, Clone)]
+pub struct ContactReport {
+    /// Wall force magnitude λ_k on every vertex limit point (κ/R; 0 off contact); the
+    /// force is `−λ_k p_k`, inward.
+    pub forces: Vec<f64>,
+    /// Contact pressure `λ_k / m_k` per vertex (κ/R³).
+    pub pressures: Vec<f64>,
+    /// `|p_k|` of every vertex limit point.
+    pub radii: Vec<f64>,
+    /// Total wall force `−Σ λ_k p_k` (≈ 0 at equilibrium, to discretisation accuracy).
+    pub total_force: [f64; 3],
+    /// `Σ λ_k` (the scale for `total_force`).
+    pub force_sum: f64,
+    /// Number of vertices in contact.
+    pub contact_vertices: usize,
+    /// Lumped area of the contact vertices over the total area.
+    pub contact_fraction: f64,
+    /// Contact segments as polar angles `[θ_min, θ_max]` of the contact vertices (radians,
+    /// from the south pole of the field direction).
+    pub segments: Vec<[f64; 2]>,
+    /// Largest `|x| − 1` of the limit surface at the quadrature points (the bulge between
+    /// constrained vertex limit points: a discretisation error).
+    pub bulge: f64,
+    /// Clarabel subproblem steps and active-set Newton steps taken.
+    pub cone_steps: usize,
+    /// Active-set Newton steps.
+    pub polish_steps: usize,
 }
 
 /// A reusable solver for one control mesh: discretisation, Hessian pattern and symbolic
@@ -205,6 +248,7 @@ pub struct Relaxer {
     chol: ShiftedCholesky,
     normal: NormalPattern,
     chol_normal: ShiftedCholesky,
+    wall: Wall,
 }
 
 /// The vertex-level pattern (`#V × #V`) of `Nᵀ H N` (N: one unit normal per vertex) and,
@@ -270,48 +314,280 @@ impl NormalPattern {
 enum StepFailure {
     /// The factorisation broke down or the model `K + U W Uᵀ` is not convex.
     NotConvex,
+    /// An active-set step found a contact to release (a negative multiplier): the contact
+    /// set changes, which is Clarabel's job.
+    ActiveSetChanged,
 }
 
 /// Newton direction of a convex model `(K + Σ_k w_k u_k u_kᵀ) d = −g`, `K = h + shift·I`
 /// factorised sparsely, the rank-m part by Sherman–Morrison–Woodbury. Convexity is checked
 /// through the inertia (Haynsworth): `neg(K + UWUᵀ) = neg(K) − neg(W⁻¹ + UᵀK⁻¹U)`.
+///
+/// With equality rows `eq = [(b_i, h_i)]` it solves the bordered (KKT) system of
+/// `min ½dᵀ(K + UWUᵀ)d + gᵀd  s.t.  b_iᵀd = h_i` instead: with `Y = [U G]`,
+///
+/// ```text
+/// [W⁻¹ + UᵀK⁻¹U   UᵀK⁻¹G] [z]   [−UᵀK⁻¹g    ]
+/// [GᵀK⁻¹U         GᵀK⁻¹G] [λ] = [−GᵀK⁻¹g − h],   d = −K⁻¹(g + U z + G λ),
+/// ```
+///
+/// and returns the multipliers λ of `K̃d + g + Gλ = 0` as well.
 fn model_step(
     chol: &mut ShiftedCholesky,
     h: &mut SparseColMat<usize, f64>,
     shift: f64,
     g: &[f64],
     cols: &[(Vec<f64>, f64)],
-) -> std::result::Result<Vec<f64>, StepFailure> {
+    eq: &[(Vec<f64>, f64)],
+) -> std::result::Result<(Vec<f64>, Vec<f64>), StepFailure> {
     let (neg, zero) = chol.factor(h, shift).ok_or(StepFailure::NotConvex)?;
     if zero > 0 {
         return Err(StepFailure::NotConvex);
     }
     let mut rhs: Vec<Vec<f64>> = vec![g.iter().map(|v| -v).collect()];
     rhs.extend(cols.iter().map(|c| c.0.clone()));
+    rhs.extend(eq.iter().map(|c| c.0.clone()));
     chol.solve(&mut rhs);
     let m = cols.len();
+    let na = eq.len();
+    let y = |i: usize| -> &[f64] {
+        if i < m {
+            &cols[i].0
+        } else {
+            &eq[i - m].0
+        }
+    };
     let mut s = vec![vec![0.0; m]; m];
-    let mut b = vec![0.0; m];
     for i in 0..m {
         for j in 0..m {
-            s[i][j] = 0.5 * (dotv(&cols[i].0, &rhs[1 + j]) + dotv(&cols[j].0, &rhs[1 + i]));
+            s[i][j] = 0.5 * (dotv(y(i), &rhs[1 + j]) + dotv(y(j), &rhs[1 + i]));
         }
         s[i][i] += 1.0 / cols[i].1;
-        b[i] = dotv(&cols[i].0, &rhs[0]);
     }
     if small_negative_count(&s) != Some(neg) {
         return Err(StepFailure::NotConvex);
     }
-    let z = solve_small(s, b).ok_or(StepFailure::NotConvex)?;
+    let t = m + na;
+    let mut big = nalgebra::DMatrix::<f64>::zeros(t, t);
+    let mut b = nalgebra::DVector::<f64>::zeros(t);
+    for i in 0..t {
+        for j in 0..t {
+            big[(i, j)] = if i < m && j < m {
+                s[i][j]
+            } else {
+                0.5 * (dotv(y(i), &rhs[1 + j]) + dotv(y(j), &rhs[1 + i]))
+            };
+        }
+        b[i] = dotv(y(i), &rhs[0]);
+        if i >= m {
+            b[i] -= eq[i - m].1;
+        }
+    }
+    let z = big.lu().solve(&b).ok_or(StepFailure::NotConvex)?;
     let mut d = rhs[0].clone();
-    for j in 0..m {
+    for j in 0..t {
         axpy(-z[j], &rhs[1 + j], &mut d);
     }
-    if d.iter().all(|v| v.is_finite()) {
-        Ok(d)
+    if d.iter().all(|v| v.is_finite()) && z.iter().all(|v| v.is_finite()) {
+        Ok((d, z.iter().skip(m).copied().collect()))
     } else {
         Err(StepFailure::NotConvex)
     }
+}
+
+/// Candidates of a Clarabel step: vertices whose limit point lies within this distance of
+/// the wall (others that would leave are added on the fly).
+const CANDIDATE_BAND: f64 = 0.03;
+/// A candidate whose limit point ends within this distance of the wall is active.
+const ACTIVE_BAND: f64 = 1e-7;
+/// Clarabel's tolerances for the contact subproblem.
+const CONE_TOL: f64 = 1e-11;
+
+fn norm3(p: [f64; 3]) -> f64 {
+    (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt()
+}
+
+/// One step of the confined solver in the normal step space.
+struct ContactStep {
+    /// Normal displacements.
+    u: Vec<f64>,
+    /// The active contacts after the step and their multipliers λ_k.
+    active: Vec<usize>,
+    lambda: Vec<f64>,
+    /// On a fixed contact set (else on the working set Clarabel just chose).
+    polish: bool,
+}
+
+/// Adds `λ V_kᵀ V_k` (the Hessian of `λ c_k` in the normal step space) to `h`; its entries
+/// lie in the pattern (the one-ring of k is inside the stencil of every face at k).
+fn add_gram(h: &mut SparseColMat<usize, f64>, map: &[(usize, [f64; 3])], lambda: f64) {
+    if lambda == 0.0 {
+        return;
+    }
+    let (cp, ri) = {
+        let s = h.symbolic();
+        (s.col_ptr().to_vec(), s.row_idx().to_vec())
+    };
+    let vals = h.val_mut();
+    for &(j, vj) in map {
+        let rows = &ri[cp[j]..cp[j + 1]];
+        for &(i, vi) in map {
+            if let Ok(t) = rows.binary_search(&i) {
+                vals[cp[j] + t] += lambda * (vi[0] * vj[0] + vi[1] * vj[1] + vi[2] * vj[2]);
+            }
+        }
+    }
+}
+
+/// The working contact set from Clarabel: the candidates active at the solution of
+/// `min ½uᵀ(K + UWUᵀ)u + gᵀu` subject to `‖p_k + V_k u‖ ≤ 1`, with `t = Uᵀu` as
+/// auxiliary variables. Clarabel needs `K = hn + shift·s·I` positive semidefinite on its
+/// own: `cone_shift` (relative to `s`) is raised until the factorisation shows it, and
+/// lowered after. If Clarabel fails: the candidates now at the wall.
+#[allow(clippy::too_many_arguments)]
+fn identify_contacts(
+    chol: &mut ShiftedCholesky,
+    hn: &mut SparseColMat<usize, f64>,
+    cone_shift: &mut f64,
+    scale: f64,
+    g: &[f64],
+    wc: &[(Vec<f64>, f64)],
+    cands: &[usize],
+    maps: &[Vec<(usize, [f64; 3])>],
+    points: &[[f64; 3]],
+) -> Vec<usize> {
+    let at_wall = || -> Vec<usize> {
+        cands
+            .iter()
+            .copied()
+            .filter(|&k| norm3(points[k]) >= 1.0 - ACTIVE_BAND)
+            .collect()
+    };
+    let mut ok = false;
+    for _ in 0..60 {
+        if let Some((0, 0)) = chol.factor(hn, *cone_shift * scale) {
+            ok = true;
+            break;
+        }
+        *cone_shift = (*cone_shift * 3.0).max(1e-10);
+    }
+    if !ok {
+        return at_wall();
+    }
+    let shift = *cone_shift * scale;
+    *cone_shift /= 2.0;
+    let nv = g.len();
+    let m = wc.len();
+    let hr = hn.as_ref();
+    let (cp, ri, val) = (hr.symbolic().col_ptr(), hr.symbolic().row_idx(), hr.val());
+    let mut p_upper = Vec::with_capacity(val.len() / 2 + nv + m);
+    for j in 0..nv {
+        for k in cp[j]..cp[j + 1] {
+            let i = ri[k];
+            if i < j {
+                p_upper.push((i, j, val[k]));
+            } else if i == j {
+                p_upper.push((i, j, val[k] + shift));
+            }
+        }
+    }
+    for (r, c) in wc.iter().enumerate() {
+        p_upper.push((nv + r, nv + r, c.1));
+    }
+    let mut q = g.to_vec();
+    q.extend(std::iter::repeat_n(0.0, m));
+    let equalities: Vec<(Vec<(usize, f64)>, f64)> = wc
+        .iter()
+        .enumerate()
+        .map(|(r, c)| {
+            let mut row: Vec<(usize, f64)> =
+                c.0.iter()
+                    .enumerate()
+                    .filter(|(_, v)| **v != 0.0)
+                    .map(|(j, v)| (j, -v))
+                    .collect();
+            row.push((nv + r, 1.0));
+            (row, 0.0)
+        })
+        .collect();
+    let balls: Vec<BallConstraint> = cands
+        .iter()
+        .map(|&k| BallConstraint {
+            center: points[k],
+            map: maps[k].clone(),
+        })
+        .collect();
+    let sol = match solve_cone_qp(
+        &ConeQp {
+            n: nv + m,
+            p_upper: &p_upper,
+            q: &q,
+            equalities: &equalities,
+            balls: &balls,
+        },
+        CONE_TOL,
+    ) {
+        Ok(s) if s.status != ContactStatus::Failed && s.y.iter().all(|v| v.is_finite()) => s,
+        _ => return at_wall(),
+    };
+    cands
+        .iter()
+        .zip(&sol.radii)
+        .filter(|(_, &r)| r >= 1.0 - ACTIVE_BAND)
+        .map(|(&k, _)| k)
+        .collect()
+}
+
+/// An active-set Newton step: [`model_step`] with the working contacts as linearised
+/// equalities `∇c_kᵀu = −c_k`. A negative multiplier means the contact set must change:
+/// with `release` the contact is dropped and the step recomputed, otherwise
+/// [`StepFailure::ActiveSetChanged`].
+#[allow(clippy::too_many_arguments)]
+fn polish_step(
+    chol: &mut ShiftedCholesky,
+    hn: &mut SparseColMat<usize, f64>,
+    shift: f64,
+    g: &[f64],
+    wc: &[(Vec<f64>, f64)],
+    working: &[usize],
+    maps: &[Vec<(usize, [f64; 3])>],
+    points: &[[f64; 3]],
+    release: bool,
+) -> std::result::Result<ContactStep, StepFailure> {
+    let nv = g.len();
+    let mut act = working.to_vec();
+    for _ in 0..10 {
+        let eq: Vec<(Vec<f64>, f64)> = act
+            .iter()
+            .map(|&k| {
+                let mut b = vec![0.0; nv];
+                for (j, v) in normal_gradient(&maps[k], points[k]) {
+                    b[j] += v;
+                }
+                let p = points[k];
+                (b, 0.5 * (1.0 - (p[0] * p[0] + p[1] * p[1] + p[2] * p[2])))
+            })
+            .collect();
+        let (u, lam) = model_step(chol, hn, shift, g, wc, &eq)?;
+        if lam.iter().all(|&l| l >= 0.0) {
+            return Ok(ContactStep {
+                u,
+                active: act,
+                lambda: lam,
+                polish: !release,
+            });
+        }
+        if !release {
+            return Err(StepFailure::ActiveSetChanged);
+        }
+        act = act
+            .iter()
+            .zip(&lam)
+            .filter(|(_, &l)| l >= 0.0)
+            .map(|(&k, _)| k)
+            .collect();
+    }
+    Err(StepFailure::NotConvex)
 }
 
 /// `Nᵀ v`: the normal component of `v` (`3#V`) at every vertex.
@@ -405,17 +681,23 @@ pub fn lumped_areas(disc: &Discretization, x: &[[f64; 3]]) -> Vec<f64> {
 }
 
 /// Orthonormal basis (`3#V` each) of the rigid motions that leave the energy invariant:
-/// translations, and rotations about `axis` (every rotation when `axis` is None).
-pub fn rigid_modes(x: &[[f64; 3]], axis: Option<[f64; 3]>) -> Vec<Vec<f64>> {
+/// translations and rotations about the centroid about `axis` (every rotation when `axis`
+/// is None); in the container (`confined`), only rotations about its centre.
+pub fn rigid_modes(x: &[[f64; 3]], axis: Option<[f64; 3]>, confined: bool) -> Vec<Vec<f64>> {
     let n = x.len();
     let mut c = [0.0; 3];
-    for p in x {
-        for d in 0..3 {
-            c[d] += p[d] / n as f64;
+    if !confined {
+        for p in x {
+            for d in 0..3 {
+                c[d] += p[d] / n as f64;
+            }
         }
     }
     let mut modes: Vec<Vec<f64>> = Vec::new();
     for d in 0..3 {
+        if confined {
+            break;
+        }
         let mut t = vec![0.0; 3 * n];
         for i in 0..n {
             t[3 * i + d] = 1.0;
@@ -469,37 +751,6 @@ fn project_out(modes: &[Vec<f64>], v: &mut [f64]) {
         let a = dotv(q, v);
         axpy(-a, q, v);
     }
-}
-
-/// Solves the small dense system `S z = b` (m ≤ 2 in practice) by Gaussian elimination
-/// with partial pivoting.
-#[allow(clippy::needless_range_loop)]
-fn solve_small(mut s: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
-    let m = b.len();
-    for k in 0..m {
-        let p = (k..m).max_by(|&i, &j| s[i][k].abs().total_cmp(&s[j][k].abs()))?;
-        if s[p][k] == 0.0 || !s[p][k].is_finite() {
-            return None;
-        }
-        s.swap(k, p);
-        b.swap(k, p);
-        for i in k + 1..m {
-            let f = s[i][k] / s[k][k];
-            for j in k..m {
-                s[i][j] -= f * s[k][j];
-            }
-            b[i] -= f * b[k];
-        }
-    }
-    let mut z = vec![0.0; m];
-    for k in (0..m).rev() {
-        let mut r = b[k];
-        for j in k + 1..m {
-            r -= s[k][j] * z[j];
-        }
-        z[k] = r / s[k][k];
-    }
-    Some(z)
 }
 
 /// Number of negative eigenvalues of a small symmetric matrix (m ≤ 2 here; general m by
@@ -560,6 +811,7 @@ impl Relaxer {
             chol,
             normal,
             chol_normal,
+            wall: Wall::new(mesh),
         })
     }
 
@@ -573,12 +825,25 @@ impl Relaxer {
         &self.mesh
     }
 
-    /// Relaxes from control points `x0` (`#V × 3`) to an equilibrium at `params` (free
-    /// vesicles only: area, optional volume, field e along f). `observer` is called after
-    /// every Newton step.
+    /// Relaxes from control points `x0` (`#V × 3`) to an equilibrium at `params`: area,
+    /// optional volume, field e along f; inside the unit-sphere container when
+    /// `params.confinement` is `Confined` (then only [`Motion::Normal`]). `observer` is
+    /// called after every Newton step.
     ///
-    /// Errors: bad input (wrong number of points, non-finite values, a confined problem,
-    /// invalid options). Outcomes that miss the tolerances are not errors: see `status`.
+    /// Container (module [`super::contact`]): every vertex limit point stays in the ball.
+    /// While the contact set may change, a step is the solution of the convex subproblem
+    /// `min ½uᵀ(K + UWUᵀ)u + gᵀu, ‖p_k + V_k u‖ ≤ 1` by Clarabel (the ALM's rank-m part and
+    /// the rigid-mode pins enter through auxiliary variables `t = Uᵀu` with weights W).
+    /// When two consecutive full subproblem steps identify the same active set, the solver
+    /// switches to a primal active-set Newton ("polish"): the bordered KKT system of
+    /// [`model_step`] with the contacts as linearised equalities and `Σ λ_k V_kᵀV_k` (the
+    /// constraints' curvature) in the Hessian; a negative multiplier releases its contact,
+    /// a free point that reaches the wall blocks the step and joins the active set, a
+    /// failed line search (on `Φ + Σ λ_k c_k`) returns to Clarabel.
+    ///
+    /// Errors: bad input (wrong number of points, non-finite values, a start outside the
+    /// container, invalid options). Outcomes that miss the tolerances are not errors: see
+    /// `status`.
     pub fn relax(
         &mut self,
         x0: &[[f64; 3]],
@@ -588,10 +853,25 @@ impl Relaxer {
     ) -> Result<Relaxed> {
         opts.validate()?;
         self.mesh.check_positions(x0)?;
-        if params.confinement == Confinement::Confined {
+        let confined = params.confinement == Confinement::Confined;
+        if confined && opts.motion != Motion::Normal {
             return Err(Error::Infeasible(
-                "solve::relax handles free vesicles only (container contact is not implemented yet); use Confinement::Free".into(),
+                "a confined vesicle is relaxed with normal steps only (Motion::Normal)".into(),
             ));
+        }
+        let nv = x0.len();
+        if confined {
+            let p = self.wall.points(x0);
+            if let Some((k, r)) = p
+                .iter()
+                .map(|q| norm3(*q))
+                .enumerate()
+                .find(|&(_, r)| r > 1.0 + opts.wall_tolerance)
+            {
+                return Err(Error::Infeasible(format!(
+                    "the start shape leaves the container: vertex {k} has its limit point at |x| = {r:.12} > 1"
+                )));
+            }
         }
         let a_bar = params.area_abs();
         let mut constraints = vec![(Quantity::Area, a_bar)];
@@ -621,6 +901,13 @@ impl Relaxer {
         let (mut newton, mut outer, mut nfact) = (0usize, 0usize, 0usize);
         let mut last_step = 0.0;
         let (status, reason);
+        // Contact state: multipliers per vertex, the polish active set (None: Clarabel
+        // chooses the working set), candidates forced into Clarabel's subproblem.
+        let mut lambda = vec![0.0; nv];
+        let mut polish: Option<Vec<usize>> = None;
+        let mut forced = vec![false; nv];
+        let mut cone_shift = opts.shift_init;
+        let (mut n_cone, mut n_polish) = (0usize, 0usize);
 
         'outer: loop {
             // ---- inner minimisation of Φ(·; ν, ρ) ----
@@ -628,13 +915,33 @@ impl Relaxer {
                 let mu = al.first_order_multipliers(&ev);
                 let viol = al.violations(&ev);
                 let g = al.gradient(&ev);
+                let points = if confined {
+                    self.wall.points(&x)
+                } else {
+                    Vec::new()
+                };
+                // Optimality residual of the Lagrangian, contact forces included.
+                let mut gres = g.clone();
+                if confined {
+                    axpy(
+                        1.0,
+                        &self.wall.constraint_gradient(&points, &lambda),
+                        &mut gres,
+                    );
+                }
+                let outside = points
+                    .iter()
+                    .map(|p| norm3(*p) - 1.0)
+                    .fold(0.0f64, f64::max);
                 let mass = lumped_areas(&self.disc, &x);
                 let area_now = ev.values[0];
                 let normals = limit_normals(&self.mesh, &x);
-                let modes = rigid_modes(&x, axis);
+                let modes = rigid_modes(&x, axis, confined);
                 let res = match opts.motion {
-                    Motion::Full => scaled_norm(&g, &mass, area_now, e_ref),
-                    Motion::Normal => split_norms(&g, &normals, &modes, &mass, area_now, e_ref).0,
+                    Motion::Full => scaled_norm(&gres, &mass, area_now, e_ref),
+                    Motion::Normal => {
+                        split_norms(&gres, &normals, &modes, &mass, area_now, e_ref).0
+                    }
                 };
                 let vmax = viol.iter().fold(0.0f64, |m, c| m.max(c.abs()));
                 if let Some(obs) = observer.as_deref_mut() {
@@ -649,6 +956,8 @@ impl Relaxer {
                         pressure: mu.get(1).copied().unwrap_or(0.0),
                         shift,
                         step: last_step,
+                        contacts: lambda.iter().filter(|&&l| l > 0.0).count(),
+                        polishing: polish.is_some(),
                     });
                 }
                 if !res.is_finite() || !ev.energy.is_finite() {
@@ -656,18 +965,21 @@ impl Relaxer {
                     reason = "non-finite energy or gradient".to_string();
                     break 'outer;
                 }
-                if res <= opts.tolerance && vmax <= opts.constraint_tolerance {
+                if res <= opts.tolerance
+                    && vmax <= opts.constraint_tolerance
+                    && outside <= opts.wall_tolerance
+                {
                     status = Status::Converged;
                     reason = String::new();
                     break 'outer;
                 }
-                if res <= omega {
+                if res <= omega && outside <= opts.wall_tolerance {
                     break;
                 }
                 if newton >= opts.max_iterations {
                     status = Status::MaxIterations;
                     reason = format!(
-                        "{newton} Newton steps: residual {res:.3e}, constraint error {vmax:.3e}"
+                        "{newton} Newton steps: residual {res:.3e}, constraint error {vmax:.3e}, largest |x| − 1 of a limit point {outside:.3e}"
                     );
                     break 'outer;
                 }
@@ -681,11 +993,29 @@ impl Relaxer {
                 let scale_n = hn.as_ref().map_or(scale, |m| {
                     self.chol_normal.mean_diagonal(m).max(f64::MIN_POSITIVE)
                 });
+                let maps: Vec<Vec<(usize, [f64; 3])>> = if confined {
+                    (0..nv).map(|k| self.wall.normal_map(k, &normals)).collect()
+                } else {
+                    Vec::new()
+                };
+                if let (Some(hn), Some(active)) = (hn.as_mut(), polish.as_ref()) {
+                    // The curvature of the active contacts: Σ λ_k V_kᵀ V_k.
+                    for &k in active {
+                        add_gram(hn, &maps[k], lambda[k]);
+                    }
+                }
                 let cols = al.constraint_columns(&ev);
                 let mut gp = g.clone();
-                project_out(&modes, &mut gp);
+                if !confined {
+                    project_out(&modes, &mut gp);
+                }
                 let phi0 = al.phi(&ev);
                 let mut accepted = None;
+                // This iteration's Clarabel working set, and points added to it because
+                // they blocked the step.
+                let mut cone_ws: Option<Vec<usize>> = None;
+                let mut extra: Vec<usize> = Vec::new();
+                let mut passes = 0usize;
                 while accepted.is_none() {
                     if shift > opts.shift_max {
                         status = Status::Stalled;
@@ -696,11 +1026,13 @@ impl Relaxer {
                         break 'outer;
                     }
                     nfact += 1;
+                    let mut contact_step: Option<ContactStep> = None;
                     let step = match opts.motion {
                         Motion::Full => {
                             let wc: Vec<(Vec<f64>, f64)> =
                                 cols.iter().map(|c| (c.clone(), al.penalty)).collect();
-                            model_step(&mut self.chol, &mut h, shift * scale, &gp, &wc)
+                            model_step(&mut self.chol, &mut h, shift * scale, &gp, &wc, &[])
+                                .map(|r| r.0)
                         }
                         Motion::Normal => {
                             let hn = hn.as_mut().expect("reduced Hessian");
@@ -712,20 +1044,90 @@ impl Relaxer {
                             for q in normal_traces(&modes, &normals) {
                                 wc.push((q, 1e3 * scale_n));
                             }
-                            model_step(&mut self.chol_normal, hn, shift * scale_n, &red(&gp), &wc)
-                                .map(|u| {
-                                    let mut d = vec![0.0; 3 * u.len()];
-                                    for (i, ui) in u.iter().enumerate() {
-                                        for c in 0..3 {
-                                            d[3 * i + c] = ui * normals[i][c];
+                            let gr = red(&gp);
+                            let reduced = if !confined {
+                                model_step(
+                                    &mut self.chol_normal,
+                                    hn,
+                                    shift * scale_n,
+                                    &gr,
+                                    &wc,
+                                    &[],
+                                )
+                                .map(|r| r.0)
+                            } else {
+                                let cands: Vec<usize> = (0..nv)
+                                    .filter(|&k| {
+                                        forced[k] || norm3(points[k]) >= 1.0 - CANDIDATE_BAND
+                                    })
+                                    .collect();
+                                let r = match polish.as_ref() {
+                                    Some(active) => polish_step(
+                                        &mut self.chol_normal,
+                                        hn,
+                                        shift * scale_n,
+                                        &gr,
+                                        &wc,
+                                        active,
+                                        &maps,
+                                        &points,
+                                        false,
+                                    ),
+                                    None => {
+                                        if cone_ws.is_none() && !cands.is_empty() {
+                                            n_cone += 1;
+                                            cone_ws = Some(identify_contacts(
+                                                &mut self.chol_normal,
+                                                hn,
+                                                &mut cone_shift,
+                                                scale_n,
+                                                &gr,
+                                                &wc,
+                                                &cands,
+                                                &maps,
+                                                &points,
+                                            ));
                                         }
+                                        let mut working = cone_ws.clone().unwrap_or_default();
+                                        working.extend(extra.iter().copied());
+                                        working.sort_unstable();
+                                        working.dedup();
+                                        polish_step(
+                                            &mut self.chol_normal,
+                                            hn,
+                                            shift * scale_n,
+                                            &gr,
+                                            &wc,
+                                            &working,
+                                            &maps,
+                                            &points,
+                                            true,
+                                        )
                                     }
-                                    d
+                                };
+                                r.map(|s| {
+                                    let u = s.u.clone();
+                                    contact_step = Some(s);
+                                    u
                                 })
+                            };
+                            reduced.map(|u| {
+                                let mut d = vec![0.0; 3 * u.len()];
+                                for (i, ui) in u.iter().enumerate() {
+                                    for c in 0..3 {
+                                        d[3 * i + c] = ui * normals[i][c];
+                                    }
+                                }
+                                d
+                            })
                         }
                     };
                     let mut d = match step {
                         Ok(d) => d,
+                        Err(StepFailure::ActiveSetChanged) => {
+                            polish = None;
+                            continue;
+                        }
                         Err(StepFailure::NotConvex) => {
                             // Not positive definite: raise the shift gently, so that it stays
                             // close to the smallest one that works (long steps along the
@@ -734,10 +1136,46 @@ impl Relaxer {
                             continue;
                         }
                     };
-                    project_out(&modes, &mut d);
-                    let gd = dotv(&gp, &d);
+                    if !confined {
+                        project_out(&modes, &mut d);
+                    }
+                    let mut gd = dotv(&gp, &d);
+                    // Contact steps descend on the merit Φ + Σ λ_k c_k (λ of the step).
+                    let merit_lambda: Vec<(usize, f64)> = match &contact_step {
+                        Some(s) => s
+                            .active
+                            .iter()
+                            .copied()
+                            .zip(s.lambda.iter().copied())
+                            .collect(),
+                        None => Vec::new(),
+                    };
+                    if let Some(s) = &contact_step {
+                        for &(k, l) in &merit_lambda {
+                            let bu = normal_gradient(&maps[k], points[k]);
+                            gd += l * bu.iter().map(|&(j, b)| b * s.u[j]).sum::<f64>();
+                        }
+                    }
+                    let merit = |xt: &[[f64; 3]], p: f64| -> f64 {
+                        if merit_lambda.is_empty() {
+                            return p;
+                        }
+                        let pts = self.wall.points(xt);
+                        p + merit_lambda
+                            .iter()
+                            .map(|&(k, l)| {
+                                let q = pts[k];
+                                l * 0.5 * (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] - 1.0)
+                            })
+                            .sum::<f64>()
+                    };
+                    let m0 = merit(&x, phi0);
                     if gd.is_nan() || gd >= 0.0 {
-                        shift = (shift * 10.0).max(1e-8);
+                        if polish.is_some() {
+                            polish = None;
+                        } else {
+                            shift = (shift * 10.0).max(1e-8);
+                        }
                         continue;
                     }
                     let dmax = (0..x.len())
@@ -746,6 +1184,52 @@ impl Relaxer {
                         })
                         .fold(0.0f64, f64::max);
                     let mut alpha = (opts.max_step * length / dmax).min(1.0);
+                    let alpha_cap = alpha;
+                    // Free points that would leave the container block the step.
+                    let mut blockers: Vec<usize> = Vec::new();
+                    if let Some(s) = contact_step.as_ref() {
+                        let mut act = vec![false; nv];
+                        s.active.iter().for_each(|&k| act[k] = true);
+                        for k in (0..nv).filter(|&k| !act[k]) {
+                            let q = maps[k].iter().fold([0.0; 3], |mut q, &(j, v)| {
+                                for c in 0..3 {
+                                    q[c] += v[c] * s.u[j];
+                                }
+                                q
+                            });
+                            let ab = blocking_step(points[k], q, alpha);
+                            if ab < alpha * (1.0 - 1e-12) {
+                                alpha = ab;
+                                blockers = vec![k];
+                            } else if ab < alpha {
+                                blockers.push(k);
+                            }
+                        }
+                        if !blockers.is_empty() && s.polish {
+                            // A free point reaches the wall: the contact set changes,
+                            // Clarabel's job.
+                            polish = None;
+                            continue;
+                        }
+                        if !blockers.is_empty() && alpha < 0.5 * alpha_cap && passes < 5 {
+                            // Blocked early: every point the full step would push out
+                            // joins the working set.
+                            passes += 1;
+                            for k in (0..nv).filter(|&k| !act[k]) {
+                                let q = maps[k].iter().fold(points[k], |mut q, &(j, v)| {
+                                    for c in 0..3 {
+                                        q[c] += alpha_cap * v[c] * s.u[j];
+                                    }
+                                    q
+                                });
+                                if norm3(q) > 1.0 {
+                                    extra.push(k);
+                                }
+                            }
+                            continue;
+                        }
+                    }
+                    let alpha_full = alpha;
                     // Near convergence Φ's change is at rounding level: accept full steps
                     // whose predicted decrease is below what Φ can resolve.
                     let tiny = gd.abs() <= 1e-12 * phi0.abs().max(1.0);
@@ -754,8 +1238,10 @@ impl Relaxer {
                         let phit = al.value(&xt);
                         let ok = match phit {
                             Ok(p) if p.is_finite() => {
-                                p <= phi0 + 1e-4 * alpha * gd
-                                    || (tiny && p <= phi0 + 1e-13 * phi0.abs().max(1.0))
+                                let mt = merit(&xt, p);
+                                alpha == 0.0
+                                    || mt <= m0 + 1e-4 * alpha * gd
+                                    || (tiny && mt <= m0 + 1e-13 * m0.abs().max(1.0))
                             }
                             _ => false,
                         };
@@ -764,9 +1250,35 @@ impl Relaxer {
                             break;
                         }
                         alpha *= 0.5;
+                        blockers.clear();
                     }
                     if accepted.is_none() {
-                        shift = (shift * 10.0).max(1e-8);
+                        if polish.is_some() {
+                            // The active-set model failed: back to Clarabel.
+                            polish = None;
+                        } else {
+                            shift = (shift * 10.0).max(1e-8);
+                        }
+                        continue;
+                    }
+                    if let Some(s) = contact_step {
+                        lambda.iter_mut().for_each(|l| *l = 0.0);
+                        for (&k, &l) in s.active.iter().zip(&s.lambda) {
+                            lambda[k] = l.max(0.0);
+                        }
+                        let full = blockers.is_empty() && alpha >= alpha_full && alpha_full >= 1.0;
+                        if s.polish {
+                            n_polish += 1;
+                        } else {
+                            // A full step on Clarabel's contact set: fix it (the active-set
+                            // Newton returns here when the set has to change).
+                            if full {
+                                polish = Some(s.active.clone());
+                            }
+                            for &k in &blockers {
+                                forced[k] = true;
+                            }
+                        }
                     }
                 }
                 let (xt, alpha) = accepted.expect("loop exits with a step");
@@ -799,10 +1311,21 @@ impl Relaxer {
 
         let mu = al.first_order_multipliers(&ev);
         let viol = al.violations(&ev);
-        let g = al.gradient(&ev);
+        let mut g = al.gradient(&ev);
         let mass = lumped_areas(&self.disc, &x);
         let normals = limit_normals(&self.mesh, &x);
-        let modes = rigid_modes(&x, axis);
+        let modes = rigid_modes(&x, axis, confined);
+        let contact = if confined {
+            let points = self.wall.points(&x);
+            axpy(
+                1.0,
+                &self.wall.constraint_gradient(&points, &lambda),
+                &mut g,
+            );
+            Some(self.contact_report(&x, &points, &lambda, &mass, params, n_cone, n_polish))
+        } else {
+            None
+        };
         let (res_n, res_t) = split_norms(&g, &normals, &modes, &mass, ev.values[0], e_ref);
         let residual = match opts.motion {
             Motion::Full => scaled_norm(&g, &mass, ev.values[0], e_ref),
@@ -831,9 +1354,61 @@ impl Relaxer {
             iterations: newton,
             outer_iterations: outer,
             factorizations: nfact,
+            contact,
             status,
             reason,
         })
+    }
+
+    /// The wall forces of a relaxed confined state.
+    #[allow(clippy::too_many_arguments)]
+    fn contact_report(
+        &self,
+        x: &[[f64; 3]],
+        points: &[[f64; 3]],
+        lambda: &[f64],
+        mass: &[f64],
+        params: &Params,
+        cone_steps: usize,
+        polish_steps: usize,
+    ) -> ContactReport {
+        let nv = points.len();
+        let mut total = [0.0; 3];
+        let mut sum = 0.0;
+        for k in 0..nv {
+            for c in 0..3 {
+                total[c] -= lambda[k] * points[k][c];
+            }
+            sum += lambda[k];
+        }
+        let radii: Vec<f64> = points.iter().map(|p| norm3(*p)).collect();
+        let contact: Vec<usize> = (0..nv).filter(|&k| lambda[k] > 0.0).collect();
+        let axis = params.field_dir;
+        let angles: Vec<f64> = contact
+            .iter()
+            .map(|&k| polar_angle(points[k], axis))
+            .collect();
+        // Vertices closer than about two mesh spacings belong to one segment.
+        let spacing = (4.0 * PI / nv as f64).sqrt();
+        let segments = angle_segments(angles, 2.5 * spacing);
+        let mut bulge = 0.0f64;
+        self.disc
+            .for_each_geometry(x, |_, _, g| bulge = bulge.max(norm3(g.x) - 1.0));
+        let contact_area: f64 = contact.iter().map(|&k| mass[k]).sum();
+        let total_area: f64 = mass.iter().sum();
+        ContactReport {
+            forces: lambda.to_vec(),
+            pressures: (0..nv).map(|k| lambda[k] / mass[k]).collect(),
+            radii,
+            total_force: total,
+            force_sum: sum,
+            contact_vertices: contact.len(),
+            contact_fraction: contact_area / total_area,
+            segments,
+            bulge,
+            cone_steps,
+            polish_steps,
+        }
     }
 }
 
@@ -883,7 +1458,7 @@ impl Relaxer {
         } else {
             Some(params.field_dir)
         };
-        let modes = rigid_modes(x, axis);
+        let modes = rigid_modes(x, axis, params.confinement == Confinement::Confined);
         // w = M^{1/2} v: K̃ = M^{-1/2} K M^{-1/2}; constraints (M^{-1/2} Nᵀ∇Q)ᵀ w = 0,
         // deflation (M^{1/2} Nᵀ r)ᵀ w = 0.
         let sq: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
@@ -942,8 +1517,11 @@ impl Relaxer {
 }
 
 impl Relaxed {
-    /// The `relax --json` object with the keys of DESIGN.md §5 (free vesicles: no contact
-    /// keys' values, `lowest_eigenvalues` not computed yet → null), plus `iterations`,
+    /// The `relax --json` object with the keys of DESIGN.md §5 (`lowest_eigenvalues` →
+    /// null here; `line_force_min` → null: the discrete wall forces are per vertex, a line
+    /// force shows as a row of large pressures), for a confined state `contacts` (polar-angle
+    /// segments of the contact vertices, rad), `alpha`, `wall_force_sum` (Σ λ_k, the scale of
+    /// `wall_force_total`), `contact_vertices`, `bulge`, the step counts; plus `iterations`,
     /// `outer_iterations`, `tangential_residual`, `motion`, `area_error`, `volume_error`
     /// and `reason`.
     pub fn json(&self, params: &Params, mesh: &Mesh) -> serde_json::Value {
@@ -977,6 +1555,34 @@ impl Relaxed {
             "vertices": mesh.n_vertices(),
             "faces": mesh.n_faces(),
         });
+        if let Some(c) = &self.contact {
+            let pmin = c
+                .pressures
+                .iter()
+                .zip(&c.forces)
+                .filter(|(_, f)| **f > 0.0)
+                .map(|(p, _)| *p)
+                .fold(f64::INFINITY, f64::min);
+            let t = c.total_force;
+            v["contact_pressure_min"] = if pmin.is_finite() {
+                serde_json::json!(pmin)
+            } else {
+                serde_json::Value::Null
+            };
+            v["wall_force_total"] =
+                serde_json::json!((t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt());
+            v["wall_force_sum"] = serde_json::json!(c.force_sum);
+            v["contact_fraction"] = serde_json::json!(c.contact_fraction);
+            v["contact_vertices"] = serde_json::json!(c.contact_vertices);
+            v["contacts"] = serde_json::json!(c.segments);
+            v["alpha"] = c
+                .segments
+                .last()
+                .map_or(serde_json::Value::Null, |s| serde_json::json!(s[1]));
+            v["bulge"] = serde_json::json!(c.bulge);
+            v["clarabel_steps"] = serde_json::json!(c.cone_steps);
+            v["active_set_steps"] = serde_json::json!(c.polish_steps);
+        }
         if free {
             v["reduced_volume"] = serde_json::json!(self.volume / self.area.powf(1.5));
             v["field_area"] = serde_json::json!(params.field * self.area);
