@@ -107,10 +107,10 @@ fn sweep_writes_the_path_with_topology_switches() {
 }
 
 /// `relax --free`: a free vesicle with only its area fixed relaxes to the round sphere
-/// (E → 8π from above, Willmore), JSON with the fem keys; a confined request is refused
-/// with a clear error (the FE container is not implemented yet).
+/// (E → 8π from above, Willmore), JSON with the fem keys; a confined vesicle with the
+/// contact keys (a converged state, pressures ≥ 0, one contact segment).
 #[test]
-fn relax_free_sphere_and_refusal_of_confined() {
+fn relax_free_sphere_and_a_confined_vesicle() {
     let (code, out, err) = run(&["relax", "--free", "--area", "1", "--level", "2", "--json"]);
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
@@ -131,9 +131,19 @@ fn relax_free_sphere_and_refusal_of_confined() {
     ] {
         assert!(v.get(k).is_some(), "missing {k}");
     }
-    let (code, _, err) = run(&["relax", "--area", "1.2", "--volume", "0.8"]);
-    assert_eq!(code, 2);
-    assert!(err.contains("container"), "{err}");
+    // In the container (level 2 from the revolved method-(i) shape): the contact keys.
+    let (code, out, err) = run(&[
+        "relax", "--area", "1.2", "--volume", "0.8", "--field", "-1", "--level", "2", "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["status"], "converged");
+    assert!(v["contact_pressure_min"].as_f64().unwrap() >= 0.0);
+    assert!(v["wall_force_total"].as_f64().unwrap() < v["wall_force_sum"].as_f64().unwrap());
+    let c = v["contacts"].as_array().unwrap();
+    assert_eq!(c.len(), 1);
+    let frac = v["contact_fraction"].as_f64().unwrap();
+    assert!(frac > 0.0 && frac < 0.5, "{frac}");
 }
 
 /// `energy` scores a limit surface as it is: the DESIGN §5 keys, ∫K dA = 4π on an

@@ -240,13 +240,19 @@ fn relax_is_independent_of_the_thread_count() {
         .all(|(p, q)| (0..3).all(|c| p[c].to_bits() == q[c].to_bits())));
 }
 
-/// Bad input is an error, not a status: a confined problem (not implemented here), wrong
-/// number of control points.
+/// Bad input is an error, not a status: full motion in the container (not implemented),
+/// a wrong number of control points.
 #[test]
 fn bad_input_is_rejected() {
     let (mesh, x0) = start::sphere(1, 1.0).unwrap();
+    // In the container only normal steps are implemented: full motion is refused.
     let confined = Params::new(1.0, Some(0.9), 0.0, Confinement::Confined).unwrap();
-    assert!(relax(&mesh, &x0, &confined, &RelaxOptions::default(), None).is_err());
+    let full = RelaxOptions {
+        motion: Motion::Full,
+        ..Default::default()
+    };
+    let err = relax(&mesh, &x0, &confined, &full, None).unwrap_err();
+    assert!(err.to_string().contains("normal steps"), "{err}");
     let free = Params::new(1.0, None, 0.0, Confinement::Free).unwrap();
     assert!(relax(&mesh, &x0[1..], &free, &RelaxOptions::default(), None).is_err());
     assert!(relax(

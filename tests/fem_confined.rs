@@ -1,0 +1,221 @@
+//! Method (ii) in the container: the (1.2, 0.8) vesicle against method (i)'s non-adhesive
+//! equilibria, the wall forces, exact symmetries and the envelope identities of the
+//! discrete solution. Small meshes (levels 2–3) keep this fast; the level-4 numbers are in
+//! validation/REPORT.md.
+
+use flexovesicle::axisym::{self, AxisymOptions, AxisymSolution};
+use flexovesicle::model::{Confinement, Params, Status};
+use flexovesicle::solve::{relax, start, RelaxOptions, Relaxed};
+use flexovesicle::surface::{limit_positions, Mesh};
+use std::f64::consts::PI;
+
+fn params(a: f64, v: f64, e: f64) -> Params {
+    Params::new(a, Some(v), e, Confinement::Confined).unwrap()
+}
+
+fn axisym_at(p: &Params) -> AxisymSolution {
+    let s = axisym::solve(p, &AxisymOptions::default()).unwrap();
+    assert_eq!(s.status, Status::Converged, "{}", s.reason);
+    s
+}
+
+fn fem(level: usize, p: &Params, ax: &AxisymSolution) -> (Mesh, Relaxed) {
+    let (mesh, x0) = start::revolve(level, &ax.eval.samples).unwrap();
+    let r = relax(&mesh, &x0, p, &RelaxOptions::default(), None).unwrap();
+    (mesh, r)
+}
+
+/// Converged, inside the container, every multiplier ≥ 0 and only on the wall.
+fn valid(mesh: &Mesh, r: &Relaxed) {
+    assert_eq!(r.status, Status::Converged, "{}", r.reason);
+    assert!(r.residual <= 1e-8 && r.area_error <= 1e-10 && r.volume_error.unwrap() <= 1e-10);
+    let c = r
+        .contact
+        .as_ref()
+        .expect("confined state has a contact report");
+    let lim = limit_positions(mesh, &r.positions);
+    for (k, p) in lim.iter().enumerate() {
+        let rad = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
+        assert!(rad <= 1.0 + 1e-9, "vertex {k} outside: {rad}");
+        assert!(c.forces[k] >= 0.0, "vertex {k}: the wall pulls");
+        if c.forces[k] > 0.0 {
+            assert!(
+                rad >= 1.0 - 1e-9,
+                "vertex {k} feels the wall at |x| = {rad}"
+            );
+            assert!(c.pressures[k] >= 0.0);
+        }
+    }
+}
+
+fn total_force_ratio(r: &Relaxed) -> f64 {
+    let c = r.contact.as_ref().unwrap();
+    let t = c.total_force;
+    (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt() / c.force_sum
+}
+
+/// e = 0 and e = −1 (a ring at the equator in method (i)): the FE energy approaches
+/// method (i)'s from level 2 to 3, the contact vertices straddle the ring's polar angle,
+/// the total wall force falls relative to the summed forces.
+#[test]
+fn ring_contacts_match_the_axisymmetric_equilibrium() {
+    for e in [0.0, -1.0] {
+        let p = params(1.2, 0.8, e);
+        let ax = axisym_at(&p);
+        assert_eq!(ax.eval.contacts.len(), 1, "method (i): one ring");
+        let ring = ax.eval.contacts[0][0];
+        let mut err = Vec::new();
+        let mut balance = Vec::new();
+        for level in [2usize, 3] {
+            let (mesh, r) = fem(level, &p, &ax);
+            valid(&mesh, &r);
+            err.push((r.energy - ax.eval.energy).abs() / ax.eval.energy);
+            balance.push(total_force_ratio(&r));
+            let c = r.contact.as_ref().unwrap();
+            assert_eq!(
+                c.segments.len(),
+                1,
+                "e = {e}, level {level}: {:?}",
+                c.segments
+            );
+            let [lo, hi] = c.segments[0];
+            let tol = if level == 3 { 0.1 } else { 0.25 };
+            assert!(
+                lo - tol <= ring && ring <= hi + tol,
+                "e = {e}, level {level}: contact [{lo}, {hi}] vs ring at {ring}"
+            );
+            if level == 3 {
+                assert!(
+                    (r.sigma - ax.sigma).abs() < 0.05,
+                    "σ {} vs {}",
+                    r.sigma,
+                    ax.sigma
+                );
+                assert!(
+                    (r.pressure - ax.pressure).abs() < 0.1,
+                    "P {} vs {}",
+                    r.pressure,
+                    ax.pressure
+                );
+            }
+        }
+        assert!(err[1] < err[0] && err[1] < 1e-2, "e = {e}: {err:?}");
+        assert!(
+            balance[1] < balance[0] && balance[1] < 0.1,
+            "e = {e}: {balance:?}"
+        );
+    }
+}
+
+/// e = 1: method (i)'s stomatocyte just fits without touching; so does the FE shape.
+#[test]
+fn contact_free_equilibrium_stays_off_the_wall() {
+    let p = params(1.2, 0.8, 1.0);
+    let ax = axisym_at(&p);
+    assert!(ax.eval.contacts.is_empty());
+    let (mesh, r) = fem(3, &p, &ax);
+    valid(&mesh, &r);
+    let c = r.contact.as_ref().unwrap();
+    assert_eq!(c.contact_vertices, 0);
+    assert!((r.energy - ax.eval.energy).abs() / ax.eval.energy < 1e-2);
+}
+
+/// The container is a sphere: at e = 0, rotating the start mesh is an exact symmetry of
+/// the discrete problem, so E, σ, P and the contact polar angles about the rotated axis
+/// agree to solver accuracy.
+#[test]
+fn rotating_the_start_mesh_changes_nothing_at_zero_field() {
+    let p = params(1.2, 0.8, 0.0);
+    let ax = axisym_at(&p);
+    let (mesh, x0) = start::revolve(2, &ax.eval.samples).unwrap();
+    let a = relax(&mesh, &x0, &p, &RelaxOptions::default(), None).unwrap();
+    let axis = [0.48, -0.6, 0.64];
+    let xr = start::rotate_z_to(&x0, axis);
+    let b = relax(&mesh, &xr, &p, &RelaxOptions::default(), None).unwrap();
+    valid(&mesh, &a);
+    valid(&mesh, &b);
+    assert!(
+        (a.energy - b.energy).abs() < 1e-8 * a.energy,
+        "{} vs {}",
+        a.energy,
+        b.energy
+    );
+    assert!((a.sigma - b.sigma).abs() < 1e-6 && (a.pressure - b.pressure).abs() < 1e-6);
+    let (ca, cb) = (a.contact.unwrap(), b.contact.unwrap());
+    assert_eq!(ca.contact_vertices, cb.contact_vertices);
+    let lb = limit_positions(&mesh, &b.positions);
+    let mut angles_b: Vec<f64> = (0..lb.len())
+        .filter(|&k| cb.forces[k] > 0.0)
+        .map(|k| flexovesicle::solve::contact::polar_angle(lb[k], axis))
+        .collect();
+    angles_b.sort_by(|x, y| x.total_cmp(y));
+    let (lo, hi) = (angles_b[0], *angles_b.last().unwrap());
+    assert!((lo - ca.segments[0][0]).abs() < 1e-6 && (hi - ca.segments[0][1]).abs() < 1e-6);
+}
+
+/// Envelope identities of the discrete problem (DESIGN.md §1): with E*(a, v, e) the relaxed
+/// energy on a fixed mesh, dE*/da = −4πσ and dE*/dv = −(4π/3)P, by central differences
+/// (the contact set is the same at both sides), to 5e-4 relative. The floor is set by the
+/// normal step space: the relaxed state keeps the start's tangential distribution of
+/// control points, so E* moves by ~1e-8 with the path, which 2h amplifies (free vesicles:
+/// 7e-6 at h = 1e-3; here the tangential residual is larger: 6.5e-5 for a, 2.2e-4 for v).
+#[test]
+fn envelope_identities_hold_for_the_discrete_solution() {
+    let e = -1.0;
+    let p = params(1.2, 0.8, e);
+    let ax = axisym_at(&p);
+    let (mesh, x0) = start::revolve(2, &ax.eval.samples).unwrap();
+    let opts = RelaxOptions::default();
+    let r0 = relax(&mesh, &x0, &p, &opts, None).unwrap();
+    valid(&mesh, &r0);
+    let n0 = r0.contact.as_ref().unwrap().contact_vertices;
+    let h = 1e-3;
+    let solve = |a: f64, v: f64| {
+        let r = relax(&mesh, &r0.positions, &params(a, v, e), &opts, None).unwrap();
+        assert_eq!(r.status, Status::Converged, "{}", r.reason);
+        assert_eq!(r.contact.as_ref().unwrap().contact_vertices, n0);
+        r.energy
+    };
+    let dea = (solve(1.2 + h, 0.8) - solve(1.2 - h, 0.8)) / (2.0 * h);
+    let dev = (solve(1.2, 0.8 + h) - solve(1.2, 0.8 - h)) / (2.0 * h);
+    let (wa, wv) = (-4.0 * PI * r0.sigma, -4.0 * PI / 3.0 * r0.pressure);
+    assert!(
+        (dea - wa).abs() <= 5e-4 * wa.abs().max(1.0),
+        "dE/da {dea} vs {wa}"
+    );
+    assert!(
+        (dev - wv).abs() <= 5e-4 * wv.abs().max(1.0),
+        "dE/dv {dev} vs {wv}"
+    );
+}
+
+/// The same run on one and on two threads gives the same bits.
+#[test]
+fn confined_relax_is_independent_of_the_thread_count() {
+    let p = params(1.2, 0.8, -1.0);
+    let ax = axisym_at(&p);
+    let (mesh, x0) = start::revolve(2, &ax.eval.samples).unwrap();
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| relax(&mesh, &x0, &p, &RelaxOptions::default(), None).unwrap())
+    };
+    let (a, b) = (run(1), run(2));
+    assert_eq!(a.energy.to_bits(), b.energy.to_bits());
+    assert_eq!(a.sigma.to_bits(), b.sigma.to_bits());
+}
+
+/// A start that pokes out of the container is refused with the vertex named.
+#[test]
+fn a_start_outside_the_container_is_refused() {
+    let p = params(1.2, 0.8, 0.0);
+    let (mesh, x0) = start::sphere(2, 1.2).unwrap();
+    let err = relax(&mesh, &x0, &p, &RelaxOptions::default(), None).unwrap_err();
+    let msg = err.to_string();
+    assert!(
+        msg.contains("leaves the container") && msg.contains("vertex"),
+        "{msg}"
+    );
+}
