@@ -156,18 +156,83 @@ fn value_grad_adjoint(
     confined: bool,
     alm: &Alm,
 ) -> (f64, Vec<f64>) {
+    let trig = Trig::new(&x[..x.len() - 2]);
+    value_grad_trig(x, a, v, e, confined, alm, &trig)
+}
+
+/// sin and cos of the segment angles ψ_j and of the node midpoint angles
+/// m_i = ½(ψ_{i−1} + ψ_i) (i = 1..N−1; index 0 unused): the transcendental part of
+/// [`value_grad_adjoint`], shared by the perturbed points of a finite-difference Hessian,
+/// which change one ψ_k and so only the entries j = k and i = k, k + 1.
+#[derive(Clone)]
+struct Trig {
+    sn: Vec<f64>,
+    cs: Vec<f64>,
+    sm: Vec<f64>,
+    cm: Vec<f64>,
+}
+
+impl Trig {
+    fn new(psi: &[f64]) -> Trig {
+        let n = psi.len();
+        let mut t = Trig {
+            sn: vec![0.0; n],
+            cs: vec![0.0; n],
+            sm: vec![0.0; n],
+            cm: vec![0.0; n],
+        };
+        for j in 0..n {
+            t.set(psi, j);
+        }
+        t
+    }
+    /// Recomputes the entries that depend on ψ_k.
+    fn set(&mut self, psi: &[f64], k: usize) {
+        let n = psi.len();
+        let (s, c) = psi[k].sin_cos();
+        self.sn[k] = s;
+        self.cs[k] = c;
+        for i in [k, k + 1] {
+            if i >= 1 && i < n {
+                let (s, c) = (0.5 * (psi[i] + psi[i - 1])).sin_cos();
+                self.sm[i] = s;
+                self.cm[i] = c;
+            }
+        }
+    }
+    /// Copies the entries that depend on ψ_k from `base`.
+    fn restore(&mut self, base: &Trig, k: usize) {
+        let n = self.sn.len();
+        self.sn[k] = base.sn[k];
+        self.cs[k] = base.cs[k];
+        for i in [k, k + 1] {
+            if i >= 1 && i < n {
+                self.sm[i] = base.sm[i];
+                self.cm[i] = base.cm[i];
+            }
+        }
+    }
+}
+
+/// [`value_grad_adjoint`] with the trigonometric values of x's angles given.
+fn value_grad_trig(
+    x: &[f64],
+    a: f64,
+    v: f64,
+    e: f64,
+    confined: bool,
+    alm: &Alm,
+    trig: &Trig,
+) -> (f64, Vec<f64>) {
     let n = x.len() - 2;
     let (psi, l, z0) = (&x[..n], x[n], x[n + 1]);
     let h = l / n as f64;
     let mut rho = vec![0.0; n + 1];
     let mut z = vec![z0; n + 1];
-    let (mut sn, mut cs) = (vec![0.0; n], vec![0.0; n]);
+    let (sn, cs) = (&trig.sn, &trig.cs);
     for j in 0..n {
-        let (s, c) = psi[j].sin_cos();
-        sn[j] = s;
-        cs[j] = c;
-        rho[j + 1] = rho[j] + h * c;
-        z[j + 1] = z[j] + h * s;
+        rho[j + 1] = rho[j] + h * cs[j];
+        z[j + 1] = z[j] + h * sn[j];
     }
     if rho[1..n].iter().any(|&r| r <= 0.0) || l <= 0.0 {
         return (f64::NAN, vec![0.0; n + 2]);
@@ -181,7 +246,7 @@ fn value_grad_adjoint(
     }
     for i in 1..n {
         let km = (psi[i] - psi[i - 1]) / h;
-        let kp = (0.5 * (psi[i] + psi[i - 1])).sin() / rho[i];
+        let kp = trig.sm[i] / rho[i];
         eb += PI * h * rho[i] * (km + kp).powi(2);
     }
     let c = [rho[n], area / (4.0 * PI) - a, vol / (4.0 * PI / 3.0) - v];
@@ -215,8 +280,7 @@ fn value_grad_adjoint(
     d_h += (w_a * area + w_v * vol + ef) / h;
     for i in 1..n {
         let km = (psi[i] - psi[i - 1]) / h;
-        let m = 0.5 * (psi[i] + psi[i - 1]);
-        let (sm, cm) = m.sin_cos();
+        let (sm, cm) = (trig.sm[i], trig.cm[i]);
         let kp = sm / rho[i];
         let w = km + kp;
         let g = 2.0 * PI * h * rho[i] * w;
@@ -348,20 +412,33 @@ fn newton_inner(x: &mut Vec<f64>, a: f64, v: f64, e: f64, confined: bool, alm: &
     let m = x.len();
     let n = m - 2;
     let (mut f, mut g) = value_grad_adjoint(x, a, v, e, confined, alm);
+    let mut stall = 0;
     for _ in 0..200 {
         let gn = g.iter().fold(0.0f64, |acc, y| acc.max(y.abs()));
         if !f.is_finite() || gn < 1e-9 {
             break;
         }
         let mut hm = DMatrix::<f64>::zeros(m, m);
+        let base = Trig::new(&x[..n]);
+        let mut tp = base.clone();
         for k in 0..m {
             let hk = 1e-6 * x[k].abs().max(1.0);
             let mut xp = x.clone();
             xp[k] += hk;
             let mut xm = x.clone();
             xm[k] -= hk;
-            let (_, gp) = value_grad_adjoint(&xp, a, v, e, confined, alm);
-            let (_, gm) = value_grad_adjoint(&xm, a, v, e, confined, alm);
+            // the angle perturbed (k < n) changes three trigonometric entries at most
+            if k < n {
+                tp.set(&xp[..n], k);
+            }
+            let (_, gp) = value_grad_trig(&xp, a, v, e, confined, alm, &tp);
+            if k < n {
+                tp.set(&xm[..n], k);
+            }
+            let (_, gm) = value_grad_trig(&xm, a, v, e, confined, alm, &tp);
+            if k < n {
+                tp.restore(&base, k);
+            }
             for i in 0..m {
                 hm[(i, k)] = (gp[i] - gm[i]) / (2.0 * hk);
             }
@@ -402,6 +479,13 @@ fn newton_inner(x: &mut Vec<f64>, a: f64, v: f64, e: f64, confined: bool, alm: &
             let xn: Vec<f64> = (0..m).map(|i| x[i] + step * dx[i]).collect();
             let (fnew, gnew) = value_grad_adjoint(&xn, a, v, e, confined, alm);
             if fnew.is_finite() && fnew <= f + 1e-4 * step * slope {
+                // a decrease at the round-off level of f: the gradient cannot be reduced
+                // further (it stalls at ~1e-7..1e-9 near a contact set); stop after a few
+                stall = if f - fnew <= 1e-13 * f.abs().max(1.0) {
+                    stall + 1
+                } else {
+                    0
+                };
                 *x = xn;
                 f = fnew;
                 g = gnew;
@@ -410,7 +494,7 @@ fn newton_inner(x: &mut Vec<f64>, a: f64, v: f64, e: f64, confined: bool, alm: &
             }
             step *= 0.5;
         }
-        if !accepted {
+        if !accepted || stall >= 3 {
             break;
         }
     }
