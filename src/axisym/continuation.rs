@@ -296,7 +296,8 @@ pub fn continue_to(
         let trial = at(&cur, param, xn, opts);
         match trial {
             Some(s) if s.status.is_valid() => {
-                let fast = s.iterations <= 4;
+                // easy: few Newton iterations, or chord steps with at most one fresh Jacobian
+                let fast = s.iterations <= 4 || s.jacobians <= 1;
                 cur = s;
                 x = xn;
                 path.push(point(&cur, x));

@@ -22,6 +22,16 @@ use crate::error::{Error, Result};
 use crate::model::{Confinement, Params, Status};
 use discrete::{shapes, DiscreteProfile, N_COARSE};
 use shoot::{Evaluation, Layout, NewtonOptions, NewtonStatus, Targets, Topology};
+use std::collections::VecDeque;
+
+/// Newton iterations allowed for the remaining candidate topologies of a cold solve once a
+/// valid state has been found.
+const SHORT_NEWTON_ITERS: usize = 20;
+/// A candidate of a cold solve: topology, seed θ_ext, clipping depth, and whether it is a
+/// generic fallback rather than read off the discrete profile.
+type Attempt = (Topology, Vec<f64>, usize, bool);
+/// Rounds of "converged outside the container → clip onto the wall → read off again".
+const MAX_CLIP_DEPTH: usize = 3;
 
 /// Which contact model to use for a confined vesicle.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -114,11 +124,17 @@ pub struct AxisymSolution {
     pub reason: String,
     /// Final max residual.
     pub residual: f64,
-    /// Newton iterations of the final polish.
+    /// Newton iterations of the final polish (corrections, chord steps included).
     pub iterations: usize,
+    /// Jacobians evaluated in the final polish (0: chord / Broyden steps from the previous
+    /// solution's Jacobian sufficed).
+    pub jacobians: usize,
     /// Every stationary state found, including this one.
     pub candidates: Vec<Candidate>,
     layout: Layout,
+    /// The last Jacobian of the final polish (at or near `theta`), which starts the chord /
+    /// Broyden corrections of the next solve nearby ([`AxisymSolution::resolve`]).
+    jacobian: Option<nalgebra::DMatrix<f64>>,
 }
 
 impl AxisymSolution {
@@ -140,12 +156,36 @@ impl AxisymSolution {
         field: f64,
         opts: &AxisymOptions,
     ) -> Option<AxisymSolution> {
+        let n = self.layout.n;
         let mut th = self.theta.clone();
-        th[self.layout.n] = field;
+        th[n] = field;
         let mut p = self.params;
         p.area = area;
         p.volume = Some(volume);
         p.field = field;
+        // tangent predictor from the stored Jacobian: J_θ δθ = −(∂R/∂e δe + ∂R/∂a δa +
+        // ∂R/∂v δv), with ∂R/∂a = −e₀, ∂R/∂v = −e₁ (the area and volume rows), then chord /
+        // Broyden corrections; a fresh Newton solve from the old θ if that fails
+        if let Some(j) = self.jacobian.as_ref().filter(|j| j.ncols() == n + 1) {
+            let mut d: Vec<f64> = (j.column(n) * (field - self.params.field))
+                .iter()
+                .copied()
+                .collect();
+            d[0] -= area - self.params.area;
+            d[1] -= volume - self.params.volume.unwrap_or(volume);
+            if let Some(dth) = shoot::solve_step(&j.columns(0, n).into_owned(), &d) {
+                let mut thp = th.clone();
+                for i in 0..n {
+                    thp[i] += dth[i];
+                }
+                if thp.iter().all(|x| x.is_finite()) {
+                    let s = polish_from(&p, &self.layout, &thp, Some(j), self.branch, opts);
+                    if s.as_ref().is_some_and(|s| s.residual <= opts.newton.tol) {
+                        return s;
+                    }
+                }
+            }
+        }
         polish(&p, &self.layout, &th, self.branch, opts)
     }
 
@@ -209,12 +249,31 @@ pub(crate) fn polish(
     branch: Option<Branch>,
     opts: &AxisymOptions,
 ) -> Option<AxisymSolution> {
+    polish_from(p, lay, th0, None, branch, opts)
+}
+
+/// [`polish`] with a starting Jacobian of a nearby point (see [`shoot::newton_from`]).
+fn polish_from(
+    p: &Params,
+    lay: &Layout,
+    th0: &[f64],
+    jac0: Option<&nalgebra::DMatrix<f64>>,
+    branch: Option<Branch>,
+    opts: &AxisymOptions,
+) -> Option<AxisymSolution> {
     let tg = Targets {
         area: p.area,
         volume: p.volume.unwrap_or(f64::NAN),
     };
-    let res = shoot::newton(lay, th0, &tg, &opts.newton);
-    let ev = shoot::evaluate(lay, &res.theta, &tg, &opts.newton.ode).ok()?;
+    let res = shoot::newton_from(lay, th0, &tg, &opts.newton, jac0);
+    let ev = shoot::evaluate_recorded(
+        lay,
+        &res.theta,
+        &tg,
+        &opts.newton.ode,
+        res.recorded.as_ref(),
+    )
+    .ok()?;
     let confined = p.confinement == Confinement::Confined;
     let (mut status, mut reason) = match res.status {
         NewtonStatus::Converged => judge(&ev, confined),
@@ -250,8 +309,10 @@ pub(crate) fn polish(
         reason,
         residual: res.residual,
         iterations: res.iterations,
+        jacobians: res.jacobians,
         candidates: vec![],
         layout: lay.clone(),
+        jacobian: res.jacobian,
     })
 }
 
@@ -365,47 +426,66 @@ pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
             }
         }
         let mut tried: Vec<Topology> = Vec::new();
-        let mut attempts: Vec<(Topology, Vec<f64>)> = Vec::new();
+        // (topology, seed, clipping depth, generic): the read-off topology and its neighbours
+        // first, then what clipping their converged outside-the-container states suggests,
+        // and the generic fallbacks (the paper's single cap, no contact) last
+        let mut attempts: VecDeque<Attempt> = VecDeque::new();
+        let mut fallbacks: Vec<Attempt> = Vec::new();
         match opts.contact {
             ContactMode::Cap => return solve_cap(p, opts),
             ContactMode::Auto => {
                 let (topo, th) = discover::seed(&dp, p.field);
-                attempts.push((topo.clone(), th));
+                attempts.push_back((topo.clone(), th, 0, false));
                 for alt in discover::neighbours(&topo) {
-                    attempts.push(discover::seed_topology(&dp, &alt, p.field));
+                    let (t, th) = discover::seed_topology(&dp, &alt, p.field);
+                    attempts.push_back((t, th, 0, false));
                 }
-                attempts.push(discover::seed_topology(
-                    &dp,
-                    &Topology::south_cap(),
-                    p.field,
-                ));
-                attempts.push(discover::seed_topology(&dp, &Topology::none(), p.field));
+                for t in [Topology::south_cap(), Topology::none()] {
+                    let (t, th) = discover::seed_topology(&dp, &t, p.field);
+                    fallbacks.push((t, th, 0, true));
+                }
             }
         }
-        let mut round = 0;
-        while !attempts.is_empty() && round < 3 {
-            round += 1;
-            let mut next: Vec<(Topology, Vec<f64>)> = Vec::new();
-            for (topo, th) in attempts.drain(..) {
-                if tried.contains(&topo) || !topo.is_well_formed() {
-                    continue;
-                }
-                tried.push(topo.clone());
-                let lay = Layout::new(&topo, th_z0(&dp));
-                if let Some(s) = polish(p, &lay, &th, None, opts) {
-                    // a converged state that leaves the container: clip it onto the wall,
-                    // re-minimise the discrete energy from there and read the contact set
-                    // off again (the event "a free segment touches the wall")
-                    if opts.contact == ContactMode::Auto
-                        && s.residual < 1e-8
-                        && s.status == Status::OutsideContainer
-                    {
-                        next.extend(clipped_attempts(&s, p).1);
-                    }
-                    cands.push(s);
-                }
+        // once a valid state is known, the remaining candidates get a short Newton budget
+        // without the Levenberg–Marquardt fallback, and so do the generic fallbacks always:
+        // a candidate that needs more is far from its seed and, in every case seen, was not
+        // valid (when nothing valid is found, the anchors below take over); the long budget
+        // made up most of the time of a cold solve
+        let mut short = *opts;
+        short.newton.lm_fallback = false;
+        short.newton.max_iter = short.newton.max_iter.min(SHORT_NEWTON_ITERS);
+        while let Some((topo, th, depth, generic)) = attempts.pop_front().or_else(|| {
+            let f = std::mem::take(&mut fallbacks);
+            attempts.extend(f);
+            attempts.pop_front()
+        }) {
+            if tried.contains(&topo) || !topo.is_well_formed() {
+                continue;
             }
-            attempts = next;
+            tried.push(topo.clone());
+            let lay = Layout::new(&topo, th_z0(&dp));
+            let o = if generic || cands.iter().any(|s| s.status.is_valid()) {
+                &short
+            } else {
+                opts
+            };
+            if let Some(s) = polish(p, &lay, &th, None, o) {
+                // a converged state that leaves the container: clip it onto the wall,
+                // re-minimise the discrete energy from there and read the contact set
+                // off again (the event "a free segment touches the wall")
+                if depth + 1 < MAX_CLIP_DEPTH
+                    && s.residual < 1e-8
+                    && s.status == Status::OutsideContainer
+                {
+                    attempts.extend(
+                        clipped_attempts(&s, p)
+                            .1
+                            .into_iter()
+                            .map(|(t, th)| (t, th, depth + 1, false)),
+                    );
+                }
+                cands.push(s);
+            }
         }
     }
     // when nothing valid was found: come from an anchor (e = 0, and e = ±10 on the same

@@ -157,7 +157,7 @@ impl Default for OdeOptions {
         OdeOptions {
             rtol: 1e-12,
             atol: 1e-12,
-            max_steps: 200_000,
+            max_steps: 20_000,
         }
     }
 }

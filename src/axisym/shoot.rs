@@ -34,7 +34,6 @@ use std::f64::consts::PI;
 const NL: usize = 8;
 /// Maximum number of global unknowns (plus the field e).
 pub const NG: usize = 32;
-type D8 = Dual<NL>;
 type DG = Dual<NG>;
 
 /// Arc length of the axis series pieces.
@@ -532,22 +531,76 @@ pub fn residual(
     Ok(assemble(lay, th, &outs, tg))
 }
 
-fn lift_out(spec: &SegSpec, o: SegOut<D8>) -> SegOut<DG> {
-    let lift = |d: D8| {
+/// The free segments integrated at one θ_ext, with their samples: what [`evaluate`]
+/// integrates again when it is not handed this.
+#[derive(Clone, Debug)]
+pub struct Recorded {
+    theta: Vec<f64>,
+    outs: Vec<SegOut<f64>>,
+    recs: Vec<Vec<Sample>>,
+}
+
+/// [`residual`] keeping the segment outputs and samples for [`evaluate_recorded`].
+fn residual_recorded(
+    lay: &Layout,
+    th: &[f64],
+    tg: &Targets,
+    opt: &OdeOptions,
+) -> Result<(Vec<f64>, Recorded), OdeFailure> {
+    let mut outs = Vec::with_capacity(lay.segs.len());
+    let mut recs = Vec::with_capacity(lay.segs.len());
+    for spec in &lay.segs {
+        let lp = local_params::<f64>(spec, th, |x, _| x);
+        let mut rec = Vec::new();
+        outs.push(eval_segment(spec.kind, &lp, opt, Some(&mut rec))?);
+        recs.push(rec);
+    }
+    let r = assemble(lay, th, &outs, tg);
+    Ok((
+        r,
+        Recorded {
+            theta: th.to_vec(),
+            outs,
+            recs,
+        },
+    ))
+}
+
+/// One free segment on dual numbers with `K` derivative directions, one per local
+/// parameter that maps to an unknown (in slot order; ≤ 6 except at a ring), its outputs
+/// lifted to derivatives with respect to θ_ext. Only the number of carried components
+/// depends on `K`: the values and derivatives are those of the full [`NL`]-slot version.
+fn segment_lifted<const K: usize>(
+    spec: &SegSpec,
+    th: &[f64],
+    opt: &OdeOptions,
+) -> Result<SegOut<DG>, OdeFailure> {
+    let mut slot = [usize::MAX; NL];
+    let mut k = 0;
+    for i in 0..NL {
+        if spec.map[i].is_some() {
+            slot[i] = k;
+            k += 1;
+        }
+    }
+    assert!(k <= K, "segment has more parameters than dual directions");
+    let lp = local_params::<Dual<K>>(spec, th, |x, i| Dual::variable(x, slot[i]));
+    let o = eval_segment(spec.kind, &lp, opt, None)?;
+    let lift = |d: Dual<K>| {
         let mut g = DG::constant(d.re);
         for i in 0..NL {
             if let Some(gi) = spec.map[i] {
-                g.eps[gi] += d.eps[i] * spec.scale[i];
+                g.eps[gi] += d.eps[slot[i]] * spec.scale[i];
             }
         }
         g
     };
-    SegOut {
+    Ok(SegOut {
         first: o.first.map(lift),
         last: o.last.map(lift),
         integrals: o.integrals.map(lift),
         pz: lift(o.pz),
-    }
+    })
 }
 
 /// Residuals and the Jacobian with respect to θ_ext (n rows × (n + 1) columns, the last
@@ -561,9 +614,14 @@ pub fn residual_jacobian(
     assert!(lay.n < NG, "topology has too many unknowns");
     let mut outs = Vec::with_capacity(lay.segs.len());
     for spec in &lay.segs {
-        let lp = local_params::<D8>(spec, th, D8::variable);
-        let o = eval_segment(spec.kind, &lp, opt, None)?;
-        outs.push(lift_out(spec, o));
+        // the segment's own parameters only (axis and band-edge launches have 6 of the 8
+        // slots: ~20 % less arithmetic than carrying all 8)
+        let active = spec.map.iter().filter(|m| m.is_some()).count();
+        outs.push(if active <= 6 {
+            segment_lifted::<6>(spec, th, opt)?
+        } else {
+            segment_lifted::<NL>(spec, th, opt)?
+        });
     }
     let thg: Vec<DG> = (0..=lay.n).map(|i| DG::variable(th[i], i)).collect();
     let r = assemble(lay, &thg, &outs, tg);
@@ -622,10 +680,18 @@ pub struct NewtonResult {
     pub theta: Vec<f64>,
     /// Final max |R|.
     pub residual: f64,
-    /// Iterations taken.
+    /// Iterations taken (corrections, with or without a fresh Jacobian).
     pub iterations: usize,
+    /// Jacobians evaluated (the rest of the corrections were chord / Broyden steps).
+    pub jacobians: usize,
     /// How it ended.
     pub status: NewtonStatus,
+    /// The last Jacobian used (n × (n + 1), the last column ∂R/∂e), taken at or near the
+    /// final θ: a starting Jacobian for the next solve nearby ([`newton_from`]).
+    pub jacobian: Option<DMatrix<f64>>,
+    /// The integration of the last residual evaluation, if it was at the final θ (for
+    /// [`evaluate_recorded`]).
+    pub recorded: Option<Recorded>,
 }
 
 fn norm_inf(r: &[f64]) -> f64 {
@@ -705,12 +771,27 @@ pub fn levenberg_marquardt(
 /// Damped Newton on R(θ) = 0 at fixed e (θ_ext[n]); when it stalls far from a solution,
 /// Levenberg–Marquardt takes over and Newton finishes.
 pub fn newton(lay: &Layout, theta: &[f64], tg: &Targets, opt: &NewtonOptions) -> NewtonResult {
-    let r = newton_plain(lay, theta, tg, opt);
+    newton_from(lay, theta, tg, opt, None)
+}
+
+/// [`newton`] started with a Jacobian `jac0` (n × (n + 1)) of a nearby point, e.g. the
+/// previous continuation step's: chord steps with Broyden's rank-one updates come first,
+/// while each at least halves max |R|; then Newton's method with fresh Jacobians
+/// takes over from the best point. The solution is the same (max |R| ≤ tol); only the
+/// number of Jacobian evaluations (each ~5 residual evaluations) changes.
+pub fn newton_from(
+    lay: &Layout,
+    theta: &[f64],
+    tg: &Targets,
+    opt: &NewtonOptions,
+    jac0: Option<&DMatrix<f64>>,
+) -> NewtonResult {
+    let r = newton_plain(lay, theta, tg, opt, jac0);
     if r.status == NewtonStatus::Converged || !opt.lm_fallback {
         return r;
     }
     let th = levenberg_marquardt(lay, theta, tg, opt, 120);
-    let r2 = newton_plain(lay, &th, tg, opt);
+    let r2 = newton_plain(lay, &th, tg, opt, None);
     if r2.status == NewtonStatus::Converged || r2.residual < r.residual {
         r2
     } else {
@@ -718,19 +799,142 @@ pub fn newton(lay: &Layout, theta: &[f64], tg: &Targets, opt: &NewtonOptions) ->
     }
 }
 
-fn newton_plain(lay: &Layout, theta: &[f64], tg: &Targets, opt: &NewtonOptions) -> NewtonResult {
+/// Chord / Broyden corrections from `th` with the Jacobian `jac` (updated in place), each
+/// accepted while it at least halves max |R|: returns the number of steps taken and whether
+/// max |R| ≤ tol was reached. `th`, `res` (and `rec`, the integration at `th`) end at the
+/// best point reached. `r_th` is R(th) when already known.
+#[allow(clippy::too_many_arguments)]
+fn broyden_steps(
+    lay: &Layout,
+    th: &mut Vec<f64>,
+    res: &mut f64,
+    r_th: Option<Vec<f64>>,
+    tg: &Targets,
+    opt: &NewtonOptions,
+    jac: &mut DMatrix<f64>,
+    rec: &mut Option<Recorded>,
+) -> (usize, bool) {
+    const MAX_STEPS: usize = 10;
+    const CONTRACTION: f64 = 0.5;
+    let n = lay.n;
+    let mut r = match r_th {
+        Some(r) => r,
+        None => {
+            let Ok((r, r0)) = residual_recorded(lay, th, tg, &opt.ode) else {
+                return (0, false);
+            };
+            *rec = Some(r0);
+            r
+        }
+    };
+    *res = norm_inf(&r);
+    if *res <= opt.tol {
+        return (0, true);
+    }
+    let mut j = jac.columns(0, n).into_owned();
+    let mut steps = 0;
+    while steps < MAX_STEPS {
+        let Some(dx) = solve_step(&j, &r) else {
+            break;
+        };
+        let trial: Vec<f64> = (0..th.len())
+            .map(|i| if i < n { th[i] + dx[i] } else { th[i] })
+            .collect();
+        let Ok((rt, rect)) = residual_recorded(lay, &trial, tg, &opt.ode) else {
+            break;
+        };
+        let rn = norm_inf(&rt);
+        if !rn.is_finite() || rn > CONTRACTION * *res {
+            break;
+        }
+        *rec = Some(rect);
+        steps += 1;
+        // Broyden's ("good") update: J ← J + (ΔR − J Δθ) Δθᵀ / (Δθᵀ Δθ)
+        let dd = dx.dot(&dx);
+        if dd > 0.0 {
+            let dr = DVector::from_iterator(r.len(), (0..r.len()).map(|i| rt[i] - r[i]));
+            let u = (dr - &j * &dx) / dd;
+            j += &u * dx.transpose();
+        }
+        *th = trial;
+        r = rt;
+        *res = rn;
+        if rn <= opt.tol {
+            break;
+        }
+    }
+    jac.columns_mut(0, n).copy_from(&j);
+    (steps, *res <= opt.tol)
+}
+
+/// The Newton step δ with J δ = −R: by LU when J is square, else in the least-squares sense
+/// (the consistent overdetermined system of a no-contact profile). None if it fails.
+pub fn solve_step(j: &DMatrix<f64>, r: &[f64]) -> Option<DVector<f64>> {
+    let rhs = DVector::from_vec(r.iter().map(|x| -x).collect());
+    let sol = if j.nrows() == j.ncols() {
+        j.clone().lu().solve(&rhs)
+    } else {
+        j.clone().svd(true, true).solve(&rhs, 1e-14).ok()
+    };
+    sol.filter(|d| d.iter().all(|x| x.is_finite()))
+}
+
+/// Window (iterations) of the stall test of Newton's method.
+const STALL_WINDOW: usize = 15;
+/// The stall test applies only above this max |R| (slow but steady convergence near a
+/// singular point, e.g. a free vesicle close to the sphere, is left alone).
+const STALL_FLOOR: f64 = 1e-2;
+
+fn newton_plain(
+    lay: &Layout,
+    theta: &[f64],
+    tg: &Targets,
+    opt: &NewtonOptions,
+    jac0: Option<&DMatrix<f64>>,
+) -> NewtonResult {
     let n = lay.n;
     let mut th = theta.to_vec();
     let mut res = f64::INFINITY;
-    for it in 0..opt.max_iter {
-        let (r, jac) = match residual_jacobian(lay, &th, tg, &opt.ode) {
-            Ok(x) => x,
+    let mut jacobians = 0;
+    let mut last_jac: Option<DMatrix<f64>> = None;
+    let mut recorded: Option<Recorded> = None;
+    let mut first = 0;
+    if let Some(j0) = jac0.filter(|j| j.ncols() == n + 1) {
+        let mut j = j0.clone();
+        let (steps, done) =
+            broyden_steps(lay, &mut th, &mut res, None, tg, opt, &mut j, &mut recorded);
+        if done {
+            return NewtonResult {
+                theta: th,
+                residual: res,
+                iterations: steps,
+                jacobians,
+                status: NewtonStatus::Converged,
+                jacobian: Some(j),
+                recorded,
+            };
+        }
+        first = steps;
+        last_jac = Some(j);
+    }
+    // corrections taken (Newton and chord steps)
+    let mut taken = first;
+    let mut history: Vec<f64> = Vec::new();
+    for _ in first..opt.max_iter {
+        let (r, mut jac) = match residual_jacobian(lay, &th, tg, &opt.ode) {
+            Ok(x) => {
+                jacobians += 1;
+                x
+            }
             Err(_) => {
                 return NewtonResult {
                     theta: th,
                     residual: res,
-                    iterations: it,
+                    iterations: taken,
+                    jacobians,
                     status: NewtonStatus::Stalled,
+                    recorded,
+                    jacobian: last_jac,
                 }
             }
         };
@@ -739,25 +943,40 @@ fn newton_plain(lay: &Layout, theta: &[f64], tg: &Targets, opt: &NewtonOptions) 
             return NewtonResult {
                 theta: th,
                 residual: res,
-                iterations: it,
+                iterations: taken,
+                jacobians,
                 status: NewtonStatus::Converged,
+                recorded,
+                jacobian: Some(jac),
             };
         }
-        let j = jac.columns(0, n).into_owned();
-        let rhs = DVector::from_vec(r.iter().map(|x| -x).collect());
-        let sol = if j.nrows() == j.ncols() {
-            j.lu().solve(&rhs)
-        } else {
-            j.svd(true, true).solve(&rhs, 1e-14).ok()
-        };
-        let dx = match sol {
-            Some(d) if d.iter().all(|x| x.is_finite()) => d,
-            _ => {
+        // no tenfold decrease over the last STALL_WINDOW iterations at a large residual:
+        // stalled (damped steps that keep max |R| at O(1) for dozens of iterations never
+        // converged in the cases seen; they made up much of the time of a cold solve)
+        history.push(res);
+        let k = history.len();
+        if k > STALL_WINDOW && res > STALL_FLOOR && res > 0.1 * history[k - 1 - STALL_WINDOW] {
+            return NewtonResult {
+                theta: th,
+                residual: res,
+                iterations: taken,
+                jacobians,
+                status: NewtonStatus::Stalled,
+                recorded,
+                jacobian: Some(jac),
+            };
+        }
+        let dx = match solve_step(&jac.columns(0, n).into_owned(), &r) {
+            Some(d) => d,
+            None => {
                 return NewtonResult {
                     theta: th,
                     residual: res,
-                    iterations: it,
+                    iterations: taken,
+                    jacobians,
                     status: NewtonStatus::Singular,
+                    recorded,
+                    jacobian: last_jac,
                 }
             }
         };
@@ -770,26 +989,21 @@ fn newton_plain(lay: &Layout, theta: &[f64], tg: &Targets, opt: &NewtonOptions) 
             }
         }
         let mut accepted = false;
+        let mut r_acc: Option<Vec<f64>> = None;
         for _ in 0..30 {
             let trial: Vec<f64> = th
                 .iter()
                 .enumerate()
                 .map(|(i, &x)| if i < n { x + lam * dx[i] } else { x })
                 .collect();
-            if let Ok(rt) = residual(lay, &trial, tg, &opt.ode, None) {
+            if let Ok((rt, rect)) = residual_recorded(lay, &trial, tg, &opt.ode) {
                 let rn = norm_inf(&rt);
                 if rn.is_finite() && (rn < res * (1.0 - 1e-4 * lam) || (lam < 1e-3 && rn < res)) {
+                    recorded = Some(rect);
+                    r_acc = Some(rt);
                     th = trial;
+                    res = rn;
                     accepted = true;
-                    if rn <= opt.tol {
-                        // converged at the accepted point: no further Jacobian needed
-                        return NewtonResult {
-                            theta: th,
-                            residual: rn,
-                            iterations: it + 1,
-                            status: NewtonStatus::Converged,
-                        };
-                    }
                     break;
                 }
             }
@@ -799,10 +1013,53 @@ fn newton_plain(lay: &Layout, theta: &[f64], tg: &Targets, opt: &NewtonOptions) 
             return NewtonResult {
                 theta: th,
                 residual: res,
-                iterations: it,
+                iterations: taken,
+                jacobians,
                 status: NewtonStatus::Stalled,
+                recorded,
+                jacobian: Some(jac),
             };
         }
+        taken += 1;
+        if res <= opt.tol {
+            // converged at the accepted point: no further Jacobian needed
+            return NewtonResult {
+                theta: th,
+                residual: res,
+                iterations: taken,
+                jacobians,
+                status: NewtonStatus::Converged,
+                recorded,
+                jacobian: Some(jac),
+            };
+        }
+        if lam == 1.0 {
+            // a full step: in Newton's region of fast convergence, where chord / Broyden
+            // steps with this Jacobian are much cheaper than a fresh one
+            let (steps, done) = broyden_steps(
+                lay,
+                &mut th,
+                &mut res,
+                r_acc.take(),
+                tg,
+                opt,
+                &mut jac,
+                &mut recorded,
+            );
+            taken += steps;
+            if done {
+                return NewtonResult {
+                    theta: th,
+                    residual: res,
+                    iterations: taken,
+                    jacobians,
+                    status: NewtonStatus::Converged,
+                    recorded,
+                    jacobian: Some(jac),
+                };
+            }
+        }
+        last_jac = Some(jac);
     }
     let r = residual(lay, &th, tg, &opt.ode, None)
         .map(|r| norm_inf(&r))
@@ -816,7 +1073,10 @@ fn newton_plain(lay: &Layout, theta: &[f64], tg: &Targets, opt: &NewtonOptions) 
         theta: th,
         residual: r,
         iterations: opt.max_iter,
+        jacobians,
         status,
+        recorded,
+        jacobian: last_jac,
     }
 }
 
@@ -884,20 +1144,33 @@ pub fn evaluate(
     tg: &Targets,
     opt: &OdeOptions,
 ) -> Result<Evaluation, OdeFailure> {
-    let mut recs: Vec<Vec<Sample>> = Vec::new();
-    let mut outs = Vec::new();
-    for spec in &lay.segs {
-        let lp = local_params::<f64>(spec, th, |x, _| x);
-        let mut rec = Vec::new();
-        outs.push(eval_segment(spec.kind, &lp, opt, Some(&mut rec))?);
-        recs.push(rec);
-    }
+    evaluate_recorded(lay, th, tg, opt, None)
+}
+
+/// [`evaluate`], reusing the integration `rec` of the last residual evaluation when it was
+/// made at this very θ_ext (a Newton solve's final point: see [`NewtonResult::recorded`]).
+pub fn evaluate_recorded(
+    lay: &Layout,
+    th: &[f64],
+    tg: &Targets,
+    opt: &OdeOptions,
+    rec: Option<&Recorded>,
+) -> Result<Evaluation, OdeFailure> {
+    let fresh;
+    let rec = match rec.filter(|r| r.theta == th) {
+        Some(r) => r,
+        None => {
+            fresh = residual_recorded(lay, th, tg, opt)?.1;
+            &fresh
+        }
+    };
+    let (outs, recs) = (&rec.outs, &rec.recs);
     let (sigma, p, e) = (th[I_SIGMA], th[I_P], th[lay.n]);
     let mut area = 0.0;
     let mut vol = 0.0;
     let mut eb = 0.0;
     let mut ef = 0.0;
-    for o in &outs {
+    for o in outs {
         area += o.integrals[0];
         vol += o.integrals[1];
         eb += o.integrals[2];
