@@ -5,7 +5,7 @@
 //! the results are summed sequentially in face order, so the output is bit-identical for
 //! any number of threads.
 
-use super::dual::{D2, NV};
+use super::dual::{D1, D2, NV};
 use super::Term;
 use crate::error::{Error, Result};
 use crate::surface::loop_basis::SLOTS;
@@ -67,6 +67,21 @@ fn dot4(a: &[f64], b: &[f64]) -> f64 {
     r
 }
 
+/// [`dot4`] for a fixed length (the same order of operations).
+#[inline(always)]
+fn dot4_n<const N: usize>(a: &[f64; N], b: &[f64; N]) -> f64 {
+    let m = N / 4 * 4;
+    let mut acc = [0.0f64; 4];
+    for j in 0..m {
+        acc[j % 4] += a[j] * b[j];
+    }
+    let mut r = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for j in m..N {
+        r += a[j] * b[j];
+    }
+    r
+}
+
 /// The contribution of face `f` of `terms` (summed) on its stencil.
 pub fn local(
     disc: &Discretization,
@@ -93,8 +108,8 @@ pub fn local(
     Local { value, grad, hess }
 }
 
-/// As [`local`], adding into caller buffers (`grad`: 3n interleaved, `hess`: 3n × 3n,
-/// zeroed by the caller); returns the value.
+/// As [`local`], into caller buffers: adds the gradient into `grad` (3n interleaved) and
+/// writes (overwrites) the Hessian into `hess` (3n × 3n); returns the value.
 #[allow(clippy::too_many_arguments)]
 fn local_into(
     disc: &Discretization,
@@ -108,8 +123,15 @@ fn local_into(
 ) -> f64 {
     let st = disc.stencil(f);
     let n = st.len();
-    if n == 12 && order == Order::Gradient {
-        return local_grad_n::<12>(disc, f, positions, terms, grad);
+    if order == Order::Gradient {
+        // Fixed sizes: regular faces (12) and faces at one vertex of valence 4, 5 or 7.
+        match n {
+            10 => return local_grad_n::<10>(disc, f, positions, terms, grad),
+            11 => return local_grad_n::<11>(disc, f, positions, terms, grad),
+            12 => return local_grad_n::<12>(disc, f, positions, terms, grad),
+            13 => return local_grad_n::<13>(disc, f, positions, terms, grad),
+            _ => {}
+        }
     }
     for c in 0..3 {
         sc.xyz[c].clear();
@@ -175,6 +197,28 @@ fn local_into(
     value
 }
 
+/// The basis rows (one per slot) of point `q` of a table with stencil size `N`.
+#[inline(always)]
+fn rows_of<const N: usize>(values: &[f64], q: usize) -> [&[f64; N]; SLOTS] {
+    std::array::from_fn(|s| {
+        values[(q * SLOTS + s) * N..(q * SLOTS + s + 1) * N]
+            .try_into()
+            .expect("row of length N")
+    })
+}
+
+/// Stencil positions of face `f` in structure-of-arrays form.
+#[inline(always)]
+fn gather_soa<const N: usize>(st: &[usize], positions: &[[f64; 3]]) -> [[f64; N]; 3] {
+    let mut xyz = [[0.0; N]; 3];
+    for (j, &v) in st.iter().enumerate() {
+        for c in 0..3 {
+            xyz[c][j] = positions[v][c];
+        }
+    }
+    xyz
+}
+
 /// Value and gradient of face `f` for a fixed stencil size (unrolled loops).
 fn local_grad_n<const N: usize>(
     disc: &Discretization,
@@ -183,51 +227,39 @@ fn local_grad_n<const N: usize>(
     terms: &[&dyn Term],
     grad: &mut [f64],
 ) -> f64 {
-    let st = disc.stencil(f);
-    let mut xyz = [[0.0; N]; 3];
-    for (j, &v) in st.iter().enumerate() {
-        for c in 0..3 {
-            xyz[c][j] = positions[v][c];
-        }
-    }
+    let xyz = gather_soa::<N>(disc.stencil(f), positions);
     let mut gxyz = [[0.0; N]; 3];
     let table = disc.table(f);
     let mut value = 0.0;
     for (q, &w) in table.weights.iter().enumerate() {
-        let rows = &table.values[q * SLOTS * N..(q + 1) * SLOTS * N];
+        let rows = rows_of::<N>(&table.values, q);
         let mut jet = [[0.0; 3]; SLOTS];
-        for (k, jk) in jet.iter_mut().enumerate() {
-            let r: &[f64; N] = rows[k * N..(k + 1) * N]
-                .try_into()
-                .expect("row of length N");
+        for (jk, r) in jet.iter_mut().zip(rows) {
             for c in 0..3 {
-                let mut acc = [0.0; 4];
-                for j in 0..N {
-                    acc[j % 4] += r[j] * xyz[c][j];
-                }
-                jk[c] = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+                jk[c] = dot4_n(r, &xyz[c]);
             }
         }
-        let mut g = [0.0; NV];
+        let mut acc = D1 {
+            v: 0.0,
+            g: [0.0; NV],
+        };
         for t in terms {
-            let d = t.d1(&jet);
-            value += w * d.v;
-            for i in 0..NV {
-                g[i] += w * d.g[i];
-            }
+            t.add_d1(&jet, w, &mut acc);
         }
-        for s in 0..SLOTS {
-            let r: &[f64; N] = rows[s * N..(s + 1) * N]
-                .try_into()
-                .expect("row of length N");
-            for c in 0..3 {
-                let gc = g[3 * s + c];
+        value += acc.v;
+        // Component-major: each gradient row stays in registers over the slots (the
+        // sum for every entry still runs over the slots in order).
+        for c in 0..3 {
+            let mut out = gxyz[c];
+            for s in 0..SLOTS {
+                let gc = acc.g[3 * s + c];
                 if gc != 0.0 {
                     for j in 0..N {
-                        gxyz[c][j] += r[j] * gc;
+                        out[j] += rows[s][j] * gc;
                     }
                 }
             }
+            gxyz[c] = out;
         }
     }
     for j in 0..N {
@@ -260,10 +292,12 @@ fn chain_grad_soa(rows: &[f64], n: usize, g: &[f64; NV], out: &mut [Vec<f64>; 3]
 /// `H_cd = Σ_{(q,s)} N_q[s] M_{q,s}ᵀ` (one write per entry and face); `H_dc = H_cdᵀ`, and
 /// `H_cc` is symmetric (upper triangle computed, mirrored).
 fn chain_hess_face(values: &[f64], n: usize, nq: usize, sc: &mut Scratch, hess: &mut [f64]) {
-    if n == 12 {
-        chain_hess_face_n::<12>(values, nq, sc, hess)
-    } else {
-        chain_hess_face_dyn(values, n, nq, sc, hess)
+    match n {
+        10 => chain_hess_face_n::<10>(values, nq, sc, hess),
+        11 => chain_hess_face_n::<11>(values, nq, sc, hess),
+        12 => chain_hess_face_n::<12>(values, nq, sc, hess),
+        13 => chain_hess_face_n::<13>(values, nq, sc, hess),
+        _ => chain_hess_face_dyn(values, n, nq, sc, hess),
     }
 }
 
@@ -295,6 +329,7 @@ fn chain_hess_face_n<const N: usize>(
     let act = active_slots(kh, nq);
     let na = act.len();
     if na == 0 {
+        hess.fill(0.0);
         return;
     }
     let row = |q: usize, s: usize| -> &[f64; N] {
@@ -326,7 +361,7 @@ fn chain_hess_face_n<const N: usize>(
                 }
             }
             let mut hcd = [[0.0; N]; N];
-            for (nk, mk) in nst.iter().zip(&mst) {
+            for (nk, mk) in nst.iter().zip(mst.iter()) {
                 for i in 0..N {
                     let ni = nk[i];
                     let hi = &mut hcd[i];
@@ -336,13 +371,14 @@ fn chain_hess_face_n<const N: usize>(
                 }
             }
             for i in 0..N {
+                let hi = hcd[i];
                 let r = (3 * i + c) * m;
                 for j in 0..N {
-                    hess[r + 3 * j + d] += hcd[i][j];
+                    hess[r + 3 * j + d] = hi[j];
                 }
                 if c != d {
                     for j in 0..N {
-                        hess[(3 * j + d) * m + 3 * i + c] += hcd[i][j];
+                        hess[(3 * j + d) * m + 3 * i + c] = hi[j];
                     }
                 }
             }
@@ -356,6 +392,7 @@ fn chain_hess_face_dyn(values: &[f64], n: usize, nq: usize, sc: &mut Scratch, he
     let act = active_slots(kh, nq);
     let na = act.len();
     if na == 0 {
+        hess.fill(0.0);
         return;
     }
     let nk = nq * na;
@@ -401,9 +438,9 @@ fn chain_hess_face_dyn(values: &[f64], n: usize, nq: usize, sc: &mut Scratch, he
                 let row = (3 * i + c) * m;
                 for (jj, &v) in acc.iter().enumerate() {
                     let j = j0 + jj;
-                    hess[row + 3 * j + d] += v;
+                    hess[row + 3 * j + d] = v;
                     if c != d || j != i {
-                        hess[(3 * j + d) * m + 3 * i + c] += v;
+                        hess[(3 * j + d) * m + 3 * i + c] = v;
                     }
                 }
             }
@@ -448,6 +485,40 @@ fn face_chunks(
     out
 }
 
+/// Faces per block of the gradient assembly: the block's face gradients (`≤ 36` numbers per
+/// regular face) stay in the core's cache between their computation and their summation.
+const GRADIENT_BLOCK: usize = 256;
+
+/// Runs `compute` on consecutive blocks of `block` faces (each in parallel inside) and
+/// `consume` on every computed block in face order, the consumption of block k overlapping
+/// the computation of block k + 1 (`rayon::join`, two buffers). The order of everything
+/// `consume` does is fixed, so the result does not depend on the number of threads.
+fn pipelined<B: Send>(
+    nf: usize,
+    block: usize,
+    bufs: [B; 2],
+    compute: impl Fn(std::ops::Range<usize>, &mut B) + Sync,
+    mut consume: impl FnMut(std::ops::Range<usize>, &mut B) + Send,
+) {
+    let range = |k: usize| k * block..((k + 1) * block).min(nf);
+    let nb = nf.div_ceil(block);
+    let [mut cur, mut next] = bufs;
+    if nb > 0 {
+        compute(range(0), &mut cur);
+    }
+    for k in 0..nb {
+        rayon::join(
+            || consume(range(k), &mut cur),
+            || {
+                if k + 1 < nb {
+                    compute(range(k + 1), &mut next)
+                }
+            },
+        );
+        std::mem::swap(&mut cur, &mut next);
+    }
+}
+
 /// Energy and gradient (`3#V`).
 pub fn energy_gradient(
     disc: &Discretization,
@@ -456,27 +527,41 @@ pub fn energy_gradient(
 ) -> Result<(f64, Vec<f64>)> {
     check(disc, positions)?;
     let nf = disc.n_faces();
-    let total: usize = (0..nf).map(|f| 3 * disc.stencil(f).len()).sum();
-    let mut buf = vec![0.0; total];
-    let chunks = face_chunks(&mut buf, 0..nf, |f| 3 * disc.stencil(f).len());
-    let vals: Vec<f64> = chunks
-        .into_par_iter()
-        .map_init(Scratch::default, |sc, (f, g)| {
-            local_into(disc, f, positions, terms, Order::Gradient, sc, g, &mut [])
-        })
-        .collect();
+    let len = |f: usize| 3 * disc.stencil(f).len();
     let mut e = 0.0;
     let mut g = vec![0.0; 3 * disc.n_vertices()];
-    let mut off = 0;
-    for (f, v) in vals.iter().enumerate() {
-        e += v;
-        for &vtx in disc.stencil(f) {
-            for c in 0..3 {
-                g[3 * vtx + c] += buf[off + c];
+    // Per block: the faces' values and their stencil gradients, concatenated.
+    let bufs: [(Vec<f64>, Vec<f64>); 2] = Default::default();
+    pipelined(
+        nf,
+        GRADIENT_BLOCK,
+        bufs,
+        |faces, (vals, buf)| {
+            let total: usize = faces.clone().map(len).sum();
+            buf.clear();
+            buf.resize(total, 0.0);
+            let chunks = face_chunks(buf, faces, len);
+            vals.clear();
+            chunks
+                .into_par_iter()
+                .map_init(Scratch::default, |sc, (f, gf)| {
+                    local_into(disc, f, positions, terms, Order::Gradient, sc, gf, &mut [])
+                })
+                .collect_into_vec(vals);
+        },
+        |faces, (vals, buf)| {
+            let mut off = 0;
+            for (f, v) in faces.zip(vals.iter()) {
+                e += v;
+                for &vtx in disc.stencil(f) {
+                    for c in 0..3 {
+                        g[3 * vtx + c] += buf[off + c];
+                    }
+                    off += 3;
+                }
             }
-            off += 3;
-        }
-    }
+        },
+    );
     Ok((e, g))
 }
 
@@ -497,8 +582,9 @@ pub struct HessianPattern {
     map_offsets: Vec<usize>,
 }
 
-/// Faces per block of the numeric Hessian assembly (bounded memory, fixed order).
-const BLOCK: usize = 256;
+/// Faces per block of the numeric Hessian assembly (bounded memory, fixed order; a block's
+/// dense face Hessians, `≈ 10 kB` per regular face, stay in the cache until scattered).
+const HESSIAN_BLOCK: usize = 64;
 
 impl HessianPattern {
     /// Builds the pattern: every face contributes its dense `3n × 3n` stencil block.
@@ -578,41 +664,46 @@ pub fn hessian(
         let m = 3 * disc.stencil(f).len();
         m * m
     };
-    let mut buf: Vec<f64> = Vec::new();
-    let mut start = 0;
-    while start < nf {
-        let end = (start + BLOCK).min(nf);
-        let total: usize = (start..end).map(len).sum();
-        buf.clear();
-        buf.resize(total, 0.0);
-        let chunks = face_chunks(&mut buf, start..end, len);
-        chunks
-            .into_par_iter()
-            .for_each_init(Scratch::default, |sc, (f, h)| {
-                let mut g = vec![0.0; 3 * disc.stencil(f).len()];
-                local_into(disc, f, positions, terms, Order::Hessian, sc, &mut g, h);
-            });
-        let mut off = 0;
-        for f in start..end {
-            let st = disc.stencil(f);
-            let n = st.len();
-            let m = 3 * n;
-            let map = &pattern.map[pattern.map_offsets[f]..pattern.map_offsets[f + 1]];
-            for a in 0..n {
-                for b in 0..n {
-                    let k = map[a * n + b] as usize;
-                    for d in 0..3 {
-                        let base = cp[3 * st[b] + d] + k;
-                        for c in 0..3 {
-                            values[base + c] += buf[off + (3 * a + c) * m + 3 * b + d];
+    pipelined(
+        nf,
+        HESSIAN_BLOCK,
+        Default::default(),
+        |faces, buf: &mut Vec<f64>| {
+            let total: usize = faces.clone().map(len).sum();
+            // No zeroing: `local_into` overwrites every entry of a face's Hessian.
+            buf.resize(total, 0.0);
+            let chunks = face_chunks(buf, faces, len);
+            chunks.into_par_iter().for_each_init(
+                || (Scratch::default(), Vec::new()),
+                |(sc, g), (f, h)| {
+                    g.clear();
+                    g.resize(3 * disc.stencil(f).len(), 0.0);
+                    local_into(disc, f, positions, terms, Order::Hessian, sc, g, h);
+                },
+            );
+        },
+        |faces, buf| {
+            let mut off = 0;
+            for f in faces {
+                let st = disc.stencil(f);
+                let n = st.len();
+                let m = 3 * n;
+                let map = &pattern.map[pattern.map_offsets[f]..pattern.map_offsets[f + 1]];
+                for a in 0..n {
+                    for b in 0..n {
+                        let k = map[a * n + b] as usize;
+                        for d in 0..3 {
+                            let base = cp[3 * st[b] + d] + k;
+                            for c in 0..3 {
+                                values[base + c] += buf[off + (3 * a + c) * m + 3 * b + d];
+                            }
                         }
                     }
                 }
+                off += m * m;
             }
-            off += m * m;
-        }
-        start = end;
-    }
+        },
+    );
     Ok(SparseColMat::new(pattern.symbolic.clone(), values))
 }
 

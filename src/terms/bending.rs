@@ -81,18 +81,23 @@ impl Term for Bending {
         self.integrand::<f64>(jet)
     }
     fn d1(&self, jet: &Jet) -> D1 {
+        let mut d = D1 {
+            v: 0.0,
+            g: [0.0; NV],
+        };
+        self.add_d1(jet, 1.0, &mut d);
+        d
+    }
+    /// `∇W = W_P ∇P + W_s ∇s` with `W_P = P s^{-5/2}`, `W_s = −(5/4) P² s^{-7/2}`.
+    fn add_d1(&self, jet: &Jet, w: f64, d: &mut D1) {
         let (md, p, gp, ..) = Bending::parts(jet);
         let s = md.s;
         let s52 = 1.0 / (s * s * s.sqrt());
-        let wp = p * s52;
-        let ws = -1.25 * p * p * s52 / s;
-        let mut g = [0.0; NV];
+        let wp = w * p * s52;
+        let ws = -1.25 * w * p * p * s52 / s;
+        d.v += w * 0.5 * p * p * s52;
         for i in 3..NV {
-            g[i] = wp * gp[i] + ws * md.grad[i];
-        }
-        D1 {
-            v: 0.5 * p * p * s52,
-            g,
+            d.g[i] += wp * gp[i] + ws * md.grad[i];
         }
     }
     /// `∇²W = W_PP ∇P∇Pᵀ + W_Ps(∇P∇sᵀ + ∇s∇Pᵀ) + W_ss ∇s∇sᵀ + W_P ∇²P + W_s ∇²s` with

@@ -68,12 +68,20 @@ impl Term for Flexo {
         self.integrand::<f64>(jet)
     }
     fn d1(&self, jet: &Jet) -> D1 {
+        let mut d = D1 {
+            v: 0.0,
+            g: [0.0; NV],
+        };
+        self.add_d1(jet, 1.0, &mut d);
+        d
+    }
+    fn add_d1(&self, jet: &Jet, q: f64, d: &mut D1) {
         let (md, _, gt, [w, wt, ws, ..]) = self.parts(jet);
-        let mut g = [0.0; NV];
+        let (wt, ws) = (q * wt, q * ws);
+        d.v += q * w;
         for i in 3..9 {
-            g[i] = wt * gt[i] + ws * md.grad[i];
+            d.g[i] += wt * gt[i] + ws * md.grad[i];
         }
-        D1 { v: w, g }
     }
     fn d2(&self, jet: &Jet) -> D2 {
         let mut d = D2::zeros();

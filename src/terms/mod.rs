@@ -40,6 +40,14 @@ pub trait Term: Sync + Send {
     fn d1(&self, jet: &Jet) -> D1;
     /// `W(q)`, `∂W/∂q` and `∂²W/∂q²`.
     fn d2(&self, jet: &Jet) -> D2;
+    /// Adds `w·W` and `w·∂W/∂q` into `acc` (override to avoid the temporary).
+    fn add_d1(&self, jet: &Jet, w: f64, acc: &mut D1) {
+        let d = self.d1(jet);
+        acc.v += w * d.v;
+        for i in 0..dual::NV {
+            acc.g[i] += w * d.g[i];
+        }
+    }
     /// Adds `w·W`, `w·∂W/∂q`, `w·∂²W/∂q²` into `acc` (override to avoid the temporary).
     fn add_d2(&self, jet: &Jet, w: f64, acc: &mut D2) {
         let d = self.d2(jet);
