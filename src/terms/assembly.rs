@@ -42,9 +42,8 @@ struct Scratch {
     xyz: [Vec<f64>; 3],
     gxyz: [Vec<f64>; 3],
     m: Vec<f64>,
-    acc: Box<D2>,
-    /// Kernel Hessians of the face's quadrature points, `#Q × NV × NV`.
-    kh: Vec<f64>,
+    /// Kernel derivatives `Σ_terms w ∂ᵏW` of the face's quadrature points, `#Q`.
+    kh: Vec<D2>,
     row: Vec<f64>,
 }
 
@@ -171,16 +170,13 @@ fn local_into(
                 chain_grad_soa(rows, n, &g, &mut sc.gxyz);
             }
             Order::Hessian => {
-                let acc = &mut sc.acc;
-                acc.v = 0.0;
-                acc.g = [0.0; NV];
-                acc.h = [[0.0; NV]; NV];
+                sc.kh.push(D2::default());
+                let acc = sc.kh.last_mut().expect("just pushed");
                 for t in terms {
                     t.add_d2(&jet, w, acc);
                 }
                 value += acc.v;
                 chain_grad_soa(rows, n, &acc.g, &mut sc.gxyz);
-                sc.kh.extend(acc.h.iter().flatten());
             }
         }
     }
@@ -304,10 +300,10 @@ fn chain_hess_face(values: &[f64], n: usize, nq: usize, sc: &mut Scratch, hess: 
 /// The jet slots (x, a₁, a₂, a₁₁, a₁₂, a₂₂) whose rows of the local Hessians `kh` (one
 /// NV × NV block per quadrature point) are non-zero at some point: only those enter the
 /// chain rule.
-fn active_slots(kh: &[f64], nq: usize) -> Vec<usize> {
+fn active_slots(kh: &[D2], nq: usize) -> Vec<usize> {
     let mut active = [false; SLOTS];
     for q in 0..nq {
-        let h = &kh[q * NV * NV..(q + 1) * NV * NV];
+        let h = kh[q].h.as_flattened();
         for (s, a) in active.iter_mut().enumerate() {
             if !*a && h[3 * s * NV..(3 * s + 3) * NV].iter().any(|&x| x != 0.0) {
                 *a = true;
@@ -347,7 +343,7 @@ fn chain_hess_face_n<const N: usize>(
     for c in 0..3 {
         for d in c..3 {
             for q in 0..nq {
-                let h = &kh[q * NV * NV..(q + 1) * NV * NV];
+                let h = kh[q].h.as_flattened();
                 for (si, &s) in act.iter().enumerate() {
                     let mut mk = [0.0; N];
                     for &t in &act {
@@ -360,15 +356,32 @@ fn chain_hess_face_n<const N: usize>(
                     mst[q * na + si] = mk;
                 }
             }
+            // Two rows at a time, kept in registers over (q, s); per entry the sum over
+            // (q, s) runs in the same order.
             let mut hcd = [[0.0; N]; N];
-            for (nk, mk) in nst.iter().zip(mst.iter()) {
-                for i in 0..N {
-                    let ni = nk[i];
-                    let hi = &mut hcd[i];
+            let mut i = 0;
+            while i + 1 < N {
+                let (mut h0, mut h1) = ([0.0; N], [0.0; N]);
+                for (nk, mk) in nst.iter().zip(mst.iter()) {
+                    let (n0, n1) = (nk[i], nk[i + 1]);
                     for j in 0..N {
-                        hi[j] += ni * mk[j];
+                        h0[j] += n0 * mk[j];
+                        h1[j] += n1 * mk[j];
                     }
                 }
+                hcd[i] = h0;
+                hcd[i + 1] = h1;
+                i += 2;
+            }
+            if i < N {
+                let mut h0 = [0.0; N];
+                for (nk, mk) in nst.iter().zip(mst.iter()) {
+                    let n0 = nk[i];
+                    for j in 0..N {
+                        h0[j] += n0 * mk[j];
+                    }
+                }
+                hcd[i] = h0;
             }
             for i in 0..N {
                 let hi = hcd[i];
@@ -403,7 +416,7 @@ fn chain_hess_face_dyn(values: &[f64], n: usize, nq: usize, sc: &mut Scratch, he
         for d in c..3 {
             // Stage 1: M[k = q·na + si][j].
             for q in 0..nq {
-                let h = &kh[q * NV * NV..(q + 1) * NV * NV];
+                let h = kh[q].h.as_flattened();
                 for (si, &s) in act.iter().enumerate() {
                     let mk = &mut sc.m[(q * na + si) * n..(q * na + si + 1) * n];
                     mk.iter_mut().for_each(|x| *x = 0.0);
