@@ -595,9 +595,10 @@ pub struct HessianPattern {
     map_offsets: Vec<usize>,
 }
 
-/// Faces per block of the numeric Hessian assembly (bounded memory, fixed order; a block's
-/// dense face Hessians, `≈ 10 kB` per regular face, stay in the cache until scattered).
-const HESSIAN_BLOCK: usize = 64;
+/// Faces per block of the numeric Hessian assembly (bounded memory, `≈ 10 kB` of dense face
+/// Hessian per regular face; fixed order). Large enough that the two threads of a
+/// two-core machine rarely wait for each other at the end of a block.
+const HESSIAN_BLOCK: usize = 256;
 
 impl HessianPattern {
     /// Builds the pattern: every face contributes its dense `3n × 3n` stencil block.
