@@ -84,6 +84,17 @@ enum Cmd {
         /// Write summary.json, shape.vtu and shape.png into this directory.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Write the solver state to this file every --checkpoint-every Newton steps
+        /// (atomically; default DIR/checkpoint.json with --out).
+        #[arg(long)]
+        checkpoint: Option<PathBuf>,
+        /// Newton steps between checkpoints.
+        #[arg(long, default_value_t = 10)]
+        checkpoint_every: usize,
+        /// Continue from a checkpoint written by --checkpoint (same parameters and level);
+        /// the result is the one the uninterrupted run gives.
+        #[arg(long)]
+        resume: Option<PathBuf>,
     },
     /// Continuation of the axisymmetric equilibrium in one parameter (method i), with
     /// contact-topology switches on events; a table (or CSV) of the path.
@@ -196,6 +207,9 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             free,
             json,
             out,
+            checkpoint,
+            checkpoint_every,
+            resume,
         }) => run_relax(
             area,
             volume,
@@ -206,6 +220,7 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             free,
             json,
             out,
+            (checkpoint, checkpoint_every, resume),
         ),
         Some(Cmd::Sweep {
             param,
@@ -438,8 +453,9 @@ fn run_relax(
     free: bool,
     json: bool,
     out: Option<PathBuf>,
+    (checkpoint, checkpoint_every, resume): (Option<PathBuf>, usize, Option<PathBuf>),
 ) -> Result<ExitCode, Error> {
-    use flexovesicle::solve::{self, RelaxOptions};
+    use flexovesicle::solve::{self, RelaxOptions, RelaxState};
     let conf = if free {
         Confinement::Free
     } else {
@@ -460,7 +476,26 @@ fn run_relax(
             "sphere".into()
         }
     });
+    let state: Option<RelaxState> = match &resume {
+        Some(path) => {
+            let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
+                path: path.display().to_string(),
+                source: e,
+            })?;
+            Some(serde_json::from_str(&text).map_err(|e| Error::Parse {
+                path: path.display().to_string(),
+                line: e.line(),
+                msg: format!("not a relax checkpoint: {e}"),
+            })?)
+        }
+        None => None,
+    };
     let (mesh, x0) = match init.as_str() {
+        // Resuming: the mesh of the level; the positions come from the checkpoint.
+        _ if state.is_some() => {
+            let (mesh, x) = flexovesicle::surface::refined_sphere(level)?;
+            (mesh, x)
+        }
         "sphere" if free => solve::start::sphere(level, area)?,
         // In the container: the sphere of area a pushed inside (radius 0.98); the
         // augmented Lagrangian then brings area and volume to their targets.
@@ -503,8 +538,51 @@ fn run_relax(
             last_print = std::time::Instant::now();
         }
     };
-    let r = solve::relax(&mesh, &x0, &p, &RelaxOptions::default(), Some(&mut obs))?;
-    let js = r.json(&p, &mesh);
+    let mut relaxer = solve::Relaxer::new(&mesh)?;
+    let ckpt_path = checkpoint.or_else(|| out.as_ref().map(|d| d.join("checkpoint.json")));
+    if let Some(path) = &ckpt_path {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| Error::Io {
+                path: dir.display().to_string(),
+                source: e,
+            })?;
+        }
+    }
+    let mut ckpt_error: Option<Error> = None;
+    let mut save = |st: &RelaxState| {
+        if let (Some(path), None) = (&ckpt_path, &ckpt_error) {
+            let text = serde_json::to_string(st).expect("a state serialises");
+            if let Err(e) = write_atomic(path, text.as_bytes()) {
+                ckpt_error = Some(e);
+            }
+        }
+    };
+    let opts = RelaxOptions {
+        checkpoint_every,
+        ..Default::default()
+    };
+    let r = relaxer.relax_with(
+        &x0,
+        &p,
+        &opts,
+        Some(&mut obs),
+        state.as_ref(),
+        Some(&mut save),
+    )?;
+    if let Some(e) = ckpt_error {
+        return Err(e);
+    }
+    let mut js = r.json(&p, &mesh);
+    // Stability: the lowest eigenvalues of the constrained second variation (dense; up to
+    // level 3 by default, the dense solve at level 4 takes tens of seconds).
+    let eig = if r.status.is_valid() && mesh.n_vertices() <= 1000 {
+        Some(relaxer.lowest_eigenvalues(&r, &p, 6)?)
+    } else {
+        None
+    };
+    if let Some(ev) = &eig {
+        js["lowest_eigenvalues"] = serde_json::json!(ev);
+    }
     if let Some(dir) = out {
         std::fs::create_dir_all(&dir).map_err(|e| Error::Io {
             path: dir.display().to_string(),
@@ -574,6 +652,21 @@ fn run_relax(
             "residual   {:.2e} (tangential {:.2e}), {} Newton steps",
             r.residual, r.tangential_residual, r.iterations
         );
+        match &eig {
+            Some(ev) => println!(
+                "stability  lowest eigenvalues {}{}",
+                ev.iter()
+                    .map(|v| format!("{v:.4e}"))
+                    .collect::<Vec<_>>()
+                    .join(" "),
+                if ev.first().is_some_and(|v| *v < 0.0) {
+                    "  (negative: a saddle)"
+                } else {
+                    ""
+                }
+            ),
+            None => println!("stability  not computed (dense analysis up to 1000 vertices)"),
+        }
         if let Some(c) = &r.contact {
             let segs: Vec<String> = c
                 .segments

@@ -182,3 +182,36 @@ fn energy_scores_a_mesh_and_refuses_a_broken_one() {
     assert!(err.contains("edge (0, 1)") && err.contains("open"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `relax --checkpoint` writes the solver state; `--resume` continues from it to the same
+/// energy; a file that is not a checkpoint is refused with its name and no output.
+#[test]
+fn relax_checkpoint_and_resume() {
+    let dir = std::env::temp_dir().join(format!("flexo-ckpt-{}", std::process::id()));
+    let ck = dir.join("state.json");
+    let ck_s = ck.to_str().unwrap();
+    let base = [
+        "relax", "--area", "1.2", "--volume", "0.8", "--field", "1", "--level", "2", "--json",
+    ];
+    let mut a: Vec<&str> = base.to_vec();
+    a.extend(["--checkpoint", ck_s, "--checkpoint-every", "3"]);
+    let (code, out, err) = run(&a);
+    assert_eq!(code, 0, "{err}");
+    let e1 = serde_json::from_str::<serde_json::Value>(&out).unwrap()["energy"]
+        .as_f64()
+        .unwrap();
+    assert!(ck.exists());
+    let mut b: Vec<&str> = base.to_vec();
+    b.extend(["--resume", ck_s]);
+    let (code, out, err) = run(&b);
+    assert_eq!(code, 0, "{err}");
+    let e2 = serde_json::from_str::<serde_json::Value>(&out).unwrap()["energy"]
+        .as_f64()
+        .unwrap();
+    assert_eq!(e1.to_bits(), e2.to_bits());
+    std::fs::write(&ck, "{\"not\": \"a checkpoint\"}").unwrap();
+    let (code, out, err) = run(&b);
+    assert_eq!(code, 2, "{err}");
+    assert!(out.is_empty() && err.contains("state.json"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}

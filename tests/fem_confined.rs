@@ -5,7 +5,7 @@
 
 use flexovesicle::axisym::{self, AxisymOptions, AxisymSolution};
 use flexovesicle::model::{Confinement, Params, Status};
-use flexovesicle::solve::{relax, start, RelaxOptions, Relaxed};
+use flexovesicle::solve::{relax, start, RelaxOptions, RelaxState, Relaxed, Relaxer};
 use flexovesicle::surface::{limit_positions, Mesh};
 use std::f64::consts::PI;
 
@@ -218,4 +218,70 @@ fn a_start_outside_the_container_is_refused() {
         msg.contains("leaves the container") && msg.contains("vertex"),
         "{msg}"
     );
+}
+
+/// Checkpoints: resuming from the state saved at Newton step 10 ends in the same bits as
+/// the uninterrupted run; a state for other parameters is refused.
+#[test]
+fn resuming_from_a_checkpoint_gives_the_same_result() {
+    let p = params(1.2, 0.8, -1.0);
+    let ax = axisym_at(&p);
+    let (mesh, x0) = start::revolve(2, &ax.eval.samples).unwrap();
+    let opts = RelaxOptions {
+        checkpoint_every: 5,
+        ..Default::default()
+    };
+    let mut states = Vec::new();
+    let mut save = |s: &RelaxState| states.push(s.clone());
+    let mut relaxer = Relaxer::new(&mesh).unwrap();
+    let full = relaxer
+        .relax_with(&x0, &p, &opts, None, None, Some(&mut save))
+        .unwrap();
+    assert_eq!(full.status, Status::Converged);
+    let mid = states
+        .iter()
+        .find(|s| s.newton == 10)
+        .expect("a checkpoint at step 10");
+    // through JSON, as the CLI stores it
+    let text = serde_json::to_string(mid).unwrap();
+    let mid: RelaxState = serde_json::from_str(&text).unwrap();
+    let again = Relaxer::new(&mesh)
+        .unwrap()
+        .relax_with(&x0, &p, &opts, None, Some(&mid), None)
+        .unwrap();
+    assert_eq!(again.energy.to_bits(), full.energy.to_bits());
+    assert_eq!(again.iterations, full.iterations);
+    assert!(again
+        .positions
+        .iter()
+        .zip(&full.positions)
+        .all(|(a, b)| (0..3).all(|c| a[c].to_bits() == b[c].to_bits())));
+    let other = params(1.2, 0.8, 1.0);
+    let err = Relaxer::new(&mesh)
+        .unwrap()
+        .relax_with(&x0, &other, &opts, None, Some(&mid), None)
+        .unwrap_err();
+    assert!(err.to_string().contains("checkpoint"), "{err}");
+}
+
+/// The relaxed confined states are stable: the lowest eigenvalues of the constrained
+/// second variation (contacts' tangent space and curvature included) are positive.
+#[test]
+fn confined_minimisers_are_stable() {
+    for e in [-1.0, 1.0] {
+        let p = params(1.2, 0.8, e);
+        let ax = axisym_at(&p);
+        let (mesh, x0) = start::revolve(2, &ax.eval.samples).unwrap();
+        let mut relaxer = Relaxer::new(&mesh).unwrap();
+        let r = relaxer
+            .relax(&x0, &p, &RelaxOptions::default(), None)
+            .unwrap();
+        valid(&mesh, &r);
+        let ev = relaxer.lowest_eigenvalues(&r, &p, 4).unwrap();
+        assert_eq!(ev.len(), 4);
+        assert!(
+            ev[0] > 0.0 && ev.windows(2).all(|w| w[0] <= w[1]),
+            "e = {e}: {ev:?}"
+        );
+    }
 }

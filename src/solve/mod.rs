@@ -27,6 +27,6 @@ pub mod start;
 
 pub use augmented::{AugmentedLagrangian, Quantity};
 pub use relax::{
-    lumped_areas, relax, rigid_modes, ContactReport, Motion, Progress, RelaxOptions, Relaxed,
-    Relaxer, MAX_DENSE_EIGEN_VERTICES,
+    lumped_areas, relax, rigid_modes, ContactReport, Motion, Progress, RelaxOptions, RelaxState,
+    Relaxed, Relaxer, MAX_DENSE_EIGEN_VERTICES,
 };

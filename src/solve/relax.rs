@@ -81,6 +81,8 @@ pub struct RelaxOptions {
     /// Largest distance of a vertex limit point outside the container at convergence
     /// (default 1e-9).
     pub wall_tolerance: f64,
+    /// Newton steps between checkpoints of [`Relaxer::relax_with`] (default 10; 0: never).
+    pub checkpoint_every: usize,
 }
 
 impl Default for RelaxOptions {
@@ -98,6 +100,7 @@ impl Default for RelaxOptions {
             shift_max: 1e10,
             max_step: 0.2,
             wall_tolerance: 1e-9,
+            checkpoint_every: 10,
         }
     }
 }
@@ -206,6 +209,83 @@ pub struct Relaxed {
     pub status: Status,
     /// Why it stopped, in words.
     pub reason: String,
+}
+
+/// The complete state of [`Relaxer::relax_with`] at the top of a Newton step: enough to
+/// resume the run exactly (JSON via serde; floats round-trip exactly).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RelaxState {
+    /// The problem it belongs to: a, v, e, f, container.
+    pub area: f64,
+    /// Reduced volume (None: free).
+    pub volume: Option<f64>,
+    /// Field e.
+    pub field: f64,
+    /// Field direction.
+    pub field_dir: [f64; 3],
+    /// In the container.
+    pub confined: bool,
+    /// Control points.
+    pub positions: Vec<[f64; 3]>,
+    /// Augmented-Lagrangian multipliers ν and penalty ρ.
+    pub multipliers: Vec<f64>,
+    /// Penalty ρ.
+    pub penalty: f64,
+    /// Proximal shift τ.
+    pub shift: f64,
+    /// Inner tolerance ω.
+    pub omega: f64,
+    /// Constraint violation at the last multiplier update (None before the first).
+    pub prev_violation: Option<f64>,
+    /// Newton steps, multiplier updates, factorisations so far.
+    pub newton: usize,
+    /// Multiplier updates so far.
+    pub outer: usize,
+    /// Factorisations so far.
+    pub factorizations: usize,
+    /// Last line-search step.
+    pub last_step: f64,
+    /// Contact multipliers per vertex.
+    pub lambda: Vec<f64>,
+    /// The fixed contact set, if any.
+    pub polish: Option<Vec<usize>>,
+    /// Candidates forced into Clarabel's subproblem.
+    pub forced: Vec<bool>,
+    /// Clarabel's convexifying shift.
+    pub cone_shift: f64,
+    /// Clarabel and active-set step counts.
+    pub cone_steps: usize,
+    /// Active-set steps.
+    pub polish_steps: usize,
+}
+
+impl RelaxState {
+    /// Refuses a state made for other parameters or another mesh.
+    fn check(&self, p: &Params, n_vertices: usize) -> Result<()> {
+        let same = self.area == p.area
+            && self.volume == p.volume
+            && self.field == p.field
+            && self.field_dir == p.field_dir
+            && self.confined == (p.confinement == Confinement::Confined);
+        if !same {
+            return Err(Error::Infeasible(format!(
+                "the checkpoint is for a = {}, v = {:?}, e = {}, f = {:?}, {}; not for this run",
+                self.area,
+                self.volume,
+                self.field,
+                self.field_dir,
+                if self.confined { "confined" } else { "free" }
+            )));
+        }
+        let n = n_vertices;
+        if self.positions.len() != n || self.lambda.len() != n || self.forced.len() != n {
+            return Err(Error::Infeasible(format!(
+                "the checkpoint has {} control points; the mesh has {n}",
+                self.positions.len()
+            )));
+        }
+        Ok(())
+    }
 }
 
 /// The container's reactions at a relaxed confined state (module [`super::contact`]).
@@ -849,9 +929,34 @@ impl Relaxer {
         x0: &[[f64; 3]],
         params: &Params,
         opts: &RelaxOptions,
+        observer: Option<&mut dyn FnMut(&Progress)>,
+    ) -> Result<Relaxed> {
+        self.relax_with(x0, params, opts, observer, None, None)
+    }
+
+    /// [`Relaxer::relax`] with checkpoints: `checkpoint` receives the complete solver state
+    /// every `opts.checkpoint_every` Newton steps (at the top of an iteration), and
+    /// `resume` restarts from such a state (then `x0` is ignored). A resumed run repeats
+    /// the uninterrupted one bit for bit: the state holds every quantity the iteration
+    /// reads (positions, multipliers, penalty, shifts, tolerances, counters, the contact
+    /// set). A state made for other parameters or another mesh size is refused.
+    pub fn relax_with(
+        &mut self,
+        x0: &[[f64; 3]],
+        params: &Params,
+        opts: &RelaxOptions,
         mut observer: Option<&mut dyn FnMut(&Progress)>,
+        resume: Option<&RelaxState>,
+        mut checkpoint: Option<&mut dyn FnMut(&RelaxState)>,
     ) -> Result<Relaxed> {
         opts.validate()?;
+        let x0: &[[f64; 3]] = match resume {
+            Some(st) => {
+                st.check(params, self.mesh.n_vertices())?;
+                &st.positions
+            }
+            None => x0,
+        };
         self.mesh.check_positions(x0)?;
         let confined = params.confinement == Confinement::Confined;
         if confined && opts.motion != Motion::Normal {
@@ -908,10 +1013,58 @@ impl Relaxer {
         let mut forced = vec![false; nv];
         let mut cone_shift = opts.shift_init;
         let (mut n_cone, mut n_polish) = (0usize, 0usize);
+        let mut resumed_at = None;
+        if let Some(st) = resume {
+            al.multipliers = st.multipliers.clone();
+            al.penalty = st.penalty;
+            ev = al.evaluate(&x)?;
+            shift = st.shift;
+            omega = st.omega;
+            prev_viol = st.prev_violation.unwrap_or(f64::INFINITY);
+            (newton, outer, nfact) = (st.newton, st.outer, st.factorizations);
+            last_step = st.last_step;
+            lambda = st.lambda.clone();
+            polish = st.polish.clone();
+            forced = st.forced.clone();
+            cone_shift = st.cone_shift;
+            (n_cone, n_polish) = (st.cone_steps, st.polish_steps);
+            resumed_at = Some(st.newton);
+        }
 
         'outer: loop {
             // ---- inner minimisation of Φ(·; ν, ρ) ----
             loop {
+                if let Some(cb) = checkpoint.as_deref_mut() {
+                    if opts.checkpoint_every > 0
+                        && newton % opts.checkpoint_every == 0
+                        && resumed_at != Some(newton)
+                    {
+                        cb(&RelaxState {
+                            area: params.area,
+                            volume: params.volume,
+                            field: params.field,
+                            field_dir: params.field_dir,
+                            confined,
+                            positions: x.clone(),
+                            multipliers: al.multipliers.clone(),
+                            penalty: al.penalty,
+                            shift,
+                            omega,
+                            prev_violation: prev_viol.is_finite().then_some(prev_viol),
+                            newton,
+                            outer,
+                            factorizations: nfact,
+                            last_step,
+                            lambda: lambda.clone(),
+                            polish: polish.clone(),
+                            forced: forced.clone(),
+                            cone_shift,
+                            cone_steps: n_cone,
+                            polish_steps: n_polish,
+                        });
+                    }
+                }
+                resumed_at = None;
                 let mu = al.first_order_multipliers(&ev);
                 let viol = al.violations(&ev);
                 let g = al.gradient(&ev);
@@ -1421,7 +1574,9 @@ impl Relaxer {
     /// displacements `v` (one per vertex, along the limit normals), generalised with the
     /// lumped area mass matrix (`K v = λ M v`, λ in κ/R⁴), restricted to the tangent space
     /// of the constraints (`∇Aᵀ N v = 0`, `∇Vᵀ N v = 0`) and M-orthogonal to the normal
-    /// traces of the rigid motions (deflated). A negative value marks a saddle.
+    /// traces of the rigid motions (deflated). In the container, the active contacts add
+    /// their curvature `Σ λ_k V_kᵀV_k` to K and their gradients to the constraints (the
+    /// tangent space of the contact set). A negative value marks a saddle.
     ///
     /// Dense (O(#V³)): an error above [`MAX_DENSE_EIGEN_VERTICES`] vertices.
     pub fn lowest_eigenvalues(
@@ -1450,7 +1605,24 @@ impl Relaxer {
             AugmentedLagrangian::new(&self.disc, params.field, params.field_dir, constraints, 1.0);
         let h = al.sparse_hessian(x, &mu, &self.pattern)?;
         let normals = limit_normals(&self.mesh, x);
-        let k = self.normal.reduce(&h, &normals);
+        let mut k = self.normal.reduce(&h, &normals);
+        // In contact: the active contacts' curvature Σ λ_k V_kᵀV_k joins the Hessian and
+        // their gradients the constraints whose tangent space is kept.
+        let mut contact_grads: Vec<Vec<f64>> = Vec::new();
+        if let Some(c) = &r.contact {
+            let points = self.wall.points(x);
+            for (kk, &l) in c.forces.iter().enumerate() {
+                if l > 0.0 {
+                    let map = self.wall.normal_map(kk, &normals);
+                    add_gram(&mut k, &map, l);
+                    let mut b = vec![0.0; nv];
+                    for (j, v) in normal_gradient(&map, points[kk]) {
+                        b[j] += v;
+                    }
+                    contact_grads.push(b);
+                }
+            }
+        }
         let ev = al.evaluate(x)?;
         let mass = lumped_areas(&self.disc, x);
         let axis = if params.field == 0.0 {
@@ -1482,6 +1654,9 @@ impl Relaxer {
                     .map(|(c, s)| c / s)
                     .collect(),
             );
+        }
+        for b in &contact_grads {
+            cands.push(b.iter().zip(&sq).map(|(c, s)| c / s).collect());
         }
         for t in normal_traces(&modes, &normals) {
             cands.push(t.iter().zip(&sq).map(|(c, s)| c * s).collect());
