@@ -91,6 +91,10 @@ enum Cmd {
         /// Newton steps between checkpoints.
         #[arg(long, default_value_t = 10)]
         checkpoint_every: usize,
+        /// L-BFGS warm-up iterations before Newton (free vesicles; default 20 from a
+        /// sphere, 0 from a revolved method-(i) shape or a file).
+        #[arg(long)]
+        lbfgs: Option<u64>,
         /// Continue from a checkpoint written by --checkpoint (same parameters and level);
         /// the result is the one the uninterrupted run gives.
         #[arg(long)]
@@ -210,6 +214,7 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             checkpoint,
             checkpoint_every,
             resume,
+            lbfgs,
         }) => run_relax(
             area,
             volume,
@@ -220,7 +225,7 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             free,
             json,
             out,
-            (checkpoint, checkpoint_every, resume),
+            (checkpoint, checkpoint_every, resume, lbfgs),
         ),
         Some(Cmd::Sweep {
             param,
@@ -453,7 +458,12 @@ fn run_relax(
     free: bool,
     json: bool,
     out: Option<PathBuf>,
-    (checkpoint, checkpoint_every, resume): (Option<PathBuf>, usize, Option<PathBuf>),
+    (checkpoint, checkpoint_every, resume, lbfgs): (
+        Option<PathBuf>,
+        usize,
+        Option<PathBuf>,
+        Option<u64>,
+    ),
 ) -> Result<ExitCode, Error> {
     use flexovesicle::solve::{self, RelaxOptions, RelaxState};
     let conf = if free {
@@ -559,6 +569,7 @@ fn run_relax(
     };
     let opts = RelaxOptions {
         checkpoint_every,
+        lbfgs_iterations: lbfgs.unwrap_or(if init == "sphere" { 20 } else { 0 }),
         ..Default::default()
     };
     let r = relaxer.relax_with(

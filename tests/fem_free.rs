@@ -455,3 +455,30 @@ fn lowest_eigenvalues_match_the_sphere_spectrum_and_are_positive_at_minima() {
     eprintln!("prolate v = 0.8, level 2: lowest eigenvalues {l:.4?}");
     assert!(l[0] > 0.0);
 }
+
+/// The argmin L-BFGS warm-up far from the solution: from a crude spheroid start
+/// (Φ ≈ 287 against E ≈ 34.9 at the end) 20 quasi-Newton steps lower Φ and save Newton
+/// steps; the run still converges to the tolerances (measured at level 3: 22 → 13 Newton
+/// steps).
+#[test]
+fn lbfgs_warmup_saves_newton_steps_from_a_far_start() {
+    let p = Params::new(1.0, Some(0.8), 0.0, Confinement::Free).unwrap();
+    let (mesh, x0) = start::spheroid(2, 1.0, 1.3).unwrap();
+    let cold = relax(&mesh, &x0, &p, &RelaxOptions::default(), None).unwrap();
+    let opts = RelaxOptions {
+        lbfgs_iterations: 20,
+        ..Default::default()
+    };
+    let warm = relax(&mesh, &x0, &p, &opts, None).unwrap();
+    converged(&cold);
+    converged(&warm);
+    let w = warm.warmup.as_ref().expect("warm-up ran");
+    assert!(w.iterations > 0 && w.phi_end < 0.5 * w.phi_start, "{w:?}");
+    assert!(
+        warm.iterations < cold.iterations,
+        "{} vs {}",
+        warm.iterations,
+        cold.iterations
+    );
+    assert!(cold.warmup.is_none());
+}

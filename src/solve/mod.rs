@@ -24,6 +24,7 @@ pub mod container;
 mod linalg;
 pub mod relax;
 pub mod start;
+pub mod warmup;
 
 pub use augmented::{AugmentedLagrangian, Quantity};
 pub use relax::{

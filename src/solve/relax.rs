@@ -28,6 +28,7 @@ use super::augmented::{AugmentedLagrangian, Evaluation, Quantity};
 use super::contact::{angle_segments, blocking_step, normal_gradient, polar_angle, Wall};
 use super::container::{solve_cone_qp, BallConstraint, ConeQp, ContactStatus};
 use super::linalg::ShiftedCholesky;
+use super::warmup::{lbfgs_warmup, Warmup};
 use crate::error::{Error, Result};
 use crate::model::{Confinement, Params, Status};
 use crate::surface::{limit_normals, Discretization, Mesh, QuadratureSpec};
@@ -83,6 +84,9 @@ pub struct RelaxOptions {
     pub wall_tolerance: f64,
     /// Newton steps between checkpoints of [`Relaxer::relax_with`] (default 10; 0: never).
     pub checkpoint_every: usize,
+    /// L-BFGS iterations (argmin, module [`super::warmup`]) before the Newton steps, free
+    /// vesicles only (default 0: off).
+    pub lbfgs_iterations: u64,
 }
 
 impl Default for RelaxOptions {
@@ -101,6 +105,7 @@ impl Default for RelaxOptions {
             max_step: 0.2,
             wall_tolerance: 1e-9,
             checkpoint_every: 10,
+            lbfgs_iterations: 0,
         }
     }
 }
@@ -205,6 +210,8 @@ pub struct Relaxed {
     pub factorizations: usize,
     /// Container contact (None for a free vesicle).
     pub contact: Option<ContactReport>,
+    /// The L-BFGS warm-up, if one ran.
+    pub warmup: Option<Warmup>,
     /// How the solve ended (only `Converged` meets the tolerances).
     pub status: Status,
     /// Why it stopped, in words.
@@ -999,6 +1006,13 @@ impl Relaxer {
         );
 
         let mut x = x0.to_vec();
+        let mut warmup = None;
+        if !confined && resume.is_none() && opts.lbfgs_iterations > 0 {
+            let n0 = limit_normals(&self.mesh, &x);
+            let (xw, w) = lbfgs_warmup(&al, &x, &n0, opts.lbfgs_iterations)?;
+            x = xw;
+            warmup = Some(w);
+        }
         let mut ev: Evaluation = al.evaluate(&x)?;
         let mut shift = opts.shift_init;
         let mut omega = (1e-2f64).max(opts.tolerance);
@@ -1508,6 +1522,7 @@ impl Relaxer {
             outer_iterations: outer,
             factorizations: nfact,
             contact,
+            warmup,
             status,
             reason,
         })

@@ -1,0 +1,56 @@
+//! One confined `solve::relax` at the paper's (a, v, e) = (1.2, 0.8, 1), from the revolved
+//! method-(i) equilibrium, to the default tolerances (scaled residual 1e-8, constraints
+//! 1e-10, limit points inside to 1e-9), at icosphere levels 3 (642 vertices) and 4 (2,562);
+//! and e = −1 (a ring contact: Clarabel chooses the contact set, the active-set Newton
+//! polishes it) at level 3. Set-up (discretisation, patterns, symbolic factorisations)
+//! outside the timed region. The target: level 4 from the revolved start ≤ 10 s on
+//! one core.
+//!
+//! Run: `RAYON_NUM_THREADS=1 cargo bench --bench confined`.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use flexovesicle::axisym::{self, AxisymOptions};
+use flexovesicle::model::{Confinement, Params, Status};
+use flexovesicle::solve::{start, RelaxOptions, Relaxer};
+use std::hint::black_box;
+use std::time::Duration;
+
+fn bench(c: &mut Criterion) {
+    let mut g = c.benchmark_group("relax_confined_a1.2_v0.8");
+    g.sample_size(10)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(30));
+    for (e, levels) in [(1.0, vec![3usize, 4]), (-1.0, vec![3])] {
+        let p = Params::new(1.2, Some(0.8), e, Confinement::Confined).unwrap();
+        let ax = axisym::solve(&p, &AxisymOptions::default()).unwrap();
+        assert_eq!(ax.status, Status::Converged);
+        for level in levels {
+            let (mesh, x0) = start::revolve(level, &ax.eval.samples).unwrap();
+            let mut solver = Relaxer::new(&mesh).unwrap();
+            let opts = RelaxOptions::default();
+            let t = std::time::Instant::now();
+            let r = solver.relax(&x0, &p, &opts, None).unwrap();
+            assert_eq!(r.status, Status::Converged, "{}", r.reason);
+            let c = r.contact.as_ref().unwrap();
+            eprintln!(
+                "e = {e}, level {level}: {} vertices, {} Newton steps ({} Clarabel, {} active-set), {} contact vertices, E = {:.10} (axisym {:.10}, rel {:.2e}), one run {:.2} s",
+                mesh.n_vertices(),
+                r.iterations,
+                c.cone_steps,
+                c.polish_steps,
+                c.contact_vertices,
+                r.energy,
+                ax.eval.energy,
+                (r.energy - ax.eval.energy) / ax.eval.energy,
+                t.elapsed().as_secs_f64()
+            );
+            g.bench_function(format!("e{e}_level{level}"), |b| {
+                b.iter(|| black_box(solver.relax(&x0, &p, &opts, None).unwrap().energy))
+            });
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
