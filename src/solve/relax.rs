@@ -1023,7 +1023,17 @@ impl Relaxer {
         // Contact state: multipliers per vertex, the polish active set (None: Clarabel
         // chooses the working set), candidates forced into Clarabel's subproblem.
         let mut lambda = vec![0.0; nv];
-        let mut polish: Option<Vec<usize>> = None;
+        // Start on the active-set Newton with the points now at the wall: Clarabel is
+        // called only when that set has to change.
+        let mut polish: Option<Vec<usize>> = confined.then(|| {
+            self.wall
+                .points(x0)
+                .iter()
+                .enumerate()
+                .filter(|(_, p)| norm3(**p) >= 1.0 - ACTIVE_BAND)
+                .map(|(k, _)| k)
+                .collect()
+        });
         let mut forced = vec![false; nv];
         let mut cone_shift = opts.shift_init;
         let (mut n_cone, mut n_polish) = (0usize, 0usize);
