@@ -401,9 +401,6 @@ impl NormalPattern {
 enum StepFailure {
     /// The factorisation broke down or the model `K + U W Uᵀ` is not convex.
     NotConvex,
-    /// An active-set step found a contact to release (a negative multiplier): the contact
-    /// set changes, which is Clarabel's job.
-    ActiveSetChanged,
 }
 
 /// Newton direction of a convex model `(K + Σ_k w_k u_k u_kᵀ) d = −g`, `K = h + shift·I`
@@ -626,9 +623,9 @@ fn identify_contacts(
 }
 
 /// An active-set Newton step: [`model_step`] with the working contacts as linearised
-/// equalities `∇c_kᵀu = −c_k`. A negative multiplier means the contact set must change:
-/// with `release` the contact is dropped and the step recomputed, otherwise
-/// [`StepFailure::ActiveSetChanged`].
+/// equalities `∇c_kᵀu = −c_k`. A contact with a negative multiplier is released and the
+/// step recomputed (at most 10 times). `fixed`: the working set is the fixed set of the
+/// previous steps; the step counts as on a fixed set only if nothing was released.
 #[allow(clippy::too_many_arguments)]
 fn polish_step(
     chol: &mut ShiftedCholesky,
@@ -639,10 +636,11 @@ fn polish_step(
     working: &[usize],
     maps: &[Vec<(usize, [f64; 3])>],
     points: &[[f64; 3]],
-    release: bool,
+    fixed: bool,
 ) -> std::result::Result<ContactStep, StepFailure> {
     let nv = g.len();
     let mut act = working.to_vec();
+    let mut released = false;
     for _ in 0..10 {
         let eq: Vec<(Vec<f64>, f64)> = act
             .iter()
@@ -661,12 +659,10 @@ fn polish_step(
                 u,
                 active: act,
                 lambda: lam,
-                polish: !release,
+                polish: fixed && !released,
             });
         }
-        if !release {
-            return Err(StepFailure::ActiveSetChanged);
-        }
+        released = true;
         act = act
             .iter()
             .zip(&lam)
@@ -1248,7 +1244,7 @@ impl Relaxer {
                                         active,
                                         &maps,
                                         &points,
-                                        false,
+                                        true,
                                     ),
                                     None => {
                                         if cone_ws.is_none() && !cands.is_empty() {
@@ -1278,7 +1274,7 @@ impl Relaxer {
                                             &working,
                                             &maps,
                                             &points,
-                                            true,
+                                            false,
                                         )
                                     }
                                 };
@@ -1301,10 +1297,6 @@ impl Relaxer {
                     };
                     let mut d = match step {
                         Ok(d) => d,
-                        Err(StepFailure::ActiveSetChanged) => {
-                            polish = None;
-                            continue;
-                        }
                         Err(StepFailure::NotConvex) => {
                             // Not positive definite: raise the shift gently, so that it stays
                             // close to the smallest one that works (long steps along the
@@ -1382,9 +1374,9 @@ impl Relaxer {
                                 blockers.push(k);
                             }
                         }
-                        if !blockers.is_empty() && s.polish {
-                            // A free point reaches the wall: the contact set changes,
-                            // Clarabel's job.
+                        if !blockers.is_empty() && s.polish && alpha < 0.5 * alpha_cap {
+                            // Free points reach the wall early: the contact set changes
+                            // much, Clarabel's job.
                             polish = None;
                             continue;
                         }
@@ -1446,10 +1438,19 @@ impl Relaxer {
                         let full = blockers.is_empty() && alpha >= alpha_full && alpha_full >= 1.0;
                         if s.polish {
                             n_polish += 1;
+                            // Points that stopped the step at the wall join the fixed set.
+                            if !blockers.is_empty() {
+                                let mut act = s.active.clone();
+                                act.extend(blockers.iter().copied());
+                                act.sort_unstable();
+                                act.dedup();
+                                polish = Some(act);
+                            }
                         } else {
                             // A full step on Clarabel's contact set: fix it (the active-set
                             // Newton returns here when the set has to change).
-                            if full {
+                            // (or after releases on the fixed set, which stays fixed)
+                            if full || polish.is_some() {
                                 polish = Some(s.active.clone());
                             }
                             for &k in &blockers {
