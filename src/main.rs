@@ -45,6 +45,15 @@ enum SweepParam {
     Volume,
 }
 
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum MethodArg {
+    /// Augmented Lagrangian with Newton steps on the exact Hessian (ours).
+    Newton,
+    /// The paper's damped Newtonian dynamics with fixed penalties (a baseline; stops at
+    /// --time-cap).
+    Damped,
+}
+
 #[derive(Clone, ValueEnum)]
 enum InitArg {
     /// A sphere of the requested area.
@@ -84,6 +93,13 @@ enum Cmd {
         /// Write summary.json, shape.vtu and shape.png into this directory.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Solver: newton (augmented Lagrangian + Newton) or damped (the paper's damped
+        /// dynamics with fixed penalties, as a baseline).
+        #[arg(long, value_enum, default_value = "newton")]
+        method: MethodArg,
+        /// Wall-clock cap in seconds for --method damped (set-up included; default 60).
+        #[arg(long, allow_hyphen_values = true)]
+        time_cap: Option<f64>,
     },
     /// Continuation of the axisymmetric equilibrium in one parameter (method i), with
     /// contact-topology switches on events; a table (or CSV) of the path.
@@ -196,6 +212,8 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             free,
             json,
             out,
+            method,
+            time_cap,
         }) => run_relax(
             area,
             volume,
@@ -206,6 +224,8 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             free,
             json,
             out,
+            method,
+            time_cap,
         ),
         Some(Cmd::Sweep {
             param,
@@ -438,8 +458,19 @@ fn run_relax(
     free: bool,
     json: bool,
     out: Option<PathBuf>,
+    method: MethodArg,
+    time_cap: Option<f64>,
 ) -> Result<ExitCode, Error> {
     use flexovesicle::solve::{self, RelaxOptions};
+    if method == MethodArg::Newton && time_cap.is_some() {
+        return Err(Error::Infeasible(
+            "--time-cap applies to --method damped only".into(),
+        ));
+    }
+    let mut damped_opts = solve::DampedOptions::default();
+    if let Some(t) = time_cap {
+        damped_opts.time_cap = t;
+    }
     let conf = if free {
         Confinement::Free
     } else {
@@ -486,6 +517,9 @@ fn run_relax(
         }
         path => flexovesicle::meshio::load_mesh(path)?,
     };
+    if method == MethodArg::Damped {
+        return run_damped(&mesh, &x0, &p, &damped_opts, json, out);
+    }
     eprintln!("relaxing {} vertices ...", x0.len());
     let mut last_print = std::time::Instant::now();
     let mut obs = |pr: &solve::Progress| {
@@ -612,6 +646,105 @@ fn run_relax(
         }
     }
     Ok(if r.status.is_valid() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}
+
+/// `relax --method damped`: the baseline's summary / JSON (and summary.json, shape.vtu with
+/// `--out`).
+fn run_damped(
+    mesh: &flexovesicle::surface::Mesh,
+    x0: &[[f64; 3]],
+    p: &Params,
+    opts: &flexovesicle::solve::DampedOptions,
+    json: bool,
+    out: Option<PathBuf>,
+) -> Result<ExitCode, Error> {
+    use flexovesicle::solve;
+    eprintln!(
+        "damped dynamics on {} vertices (cap {} s) ...",
+        x0.len(),
+        opts.time_cap
+    );
+    let mut last_print = std::time::Instant::now();
+    let mut obs = |s: &solve::DampedSample| {
+        if last_print.elapsed().as_secs_f64() > 0.5 {
+            eprintln!(
+                "  {:>7.2} s  step {:>7}  E = {:.10}  residual {:.2e}  kinetic {:.1e}  ΔA/A {:.1e}  ΔV/V {:.1e}",
+                s.wall_time, s.step, s.energy, s.residual, s.kinetic, s.area_error, s.volume_error
+            );
+            last_print = std::time::Instant::now();
+        }
+    };
+    let r = solve::relax_damped(mesh, x0, p, opts, Some(&mut obs))?;
+    let js = r.json(p, mesh);
+    if let Some(dir) = out {
+        std::fs::create_dir_all(&dir).map_err(|e| Error::Io {
+            path: dir.display().to_string(),
+            source: e,
+        })?;
+        flexovesicle::io::vtu::write_limit_surface_vtu(
+            &dir.join("shape.vtu"),
+            mesh,
+            &r.positions,
+            p.field,
+            p.field_dir,
+            1,
+            &[],
+        )?;
+        write_atomic(
+            &dir.join("summary.json"),
+            serde_json::to_string_pretty(&js).unwrap().as_bytes(),
+        )?;
+        eprintln!("wrote {}/summary.json, shape.vtu", dir.display());
+    }
+    if json {
+        println!("{}", serde_json::to_string_pretty(&js).unwrap());
+    } else {
+        let free = p.confinement == Confinement::Free;
+        println!(
+            "method     fem, damped dynamics with fixed penalties ({}), {} vertices",
+            if free { "free" } else { "confined" },
+            r.positions.len()
+        );
+        println!("status     {:?} ({})", r.status, r.reason);
+        println!("a, v, e    {:.12} {:.12} {}", r.area, r.volume, p.field);
+        println!(
+            "energy     {:.12}  (bending {:.12}, flexo {:.12}; no penalty)",
+            r.energy, r.bending, r.flexo
+        );
+        println!(
+            "errors     ΔA/A {:.3e}  ΔV/V {}",
+            r.area_error,
+            r.volume_error
+                .map_or("free".to_string(), |e| format!("{e:.3e}"))
+        );
+        println!(
+            "sigma, P   {:.10} {:.10}  (penalty estimates k_A ΔA/Ā², k_V ΔV/V̄²)",
+            r.sigma, r.pressure
+        );
+        println!(
+            "steps      {} in {:.3} s wall (cap {} s), Δt {:.3e} → {:.3e}, γ = {}, {} restarts",
+            r.steps, r.wall_time, r.time_cap, r.dt[0], r.dt[1], r.damping, r.restarts
+        );
+        println!(
+            "residual   {:.2e}, kinetic energy {:.2e}",
+            r.residual, r.kinetic
+        );
+        if let Some(w) = &r.wall {
+            println!(
+                "wall       max penetration {:.2e}, {} vertices outside, Σ forces {:.4e}, |total force| {:.2e}",
+                w.max_penetration,
+                w.contact_vertices,
+                w.force_sum,
+                (w.total_force[0].powi(2) + w.total_force[1].powi(2) + w.total_force[2].powi(2))
+                    .sqrt()
+            );
+        }
+    }
+    Ok(if r.is_stationary() {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(1)

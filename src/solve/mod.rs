@@ -10,6 +10,9 @@
 //! - [`Relaxer::lowest_eigenvalues`]: stability of a relaxed state (dense, level ≤ 4).
 //! - [`Relaxed::json`]: the `relax --json` object (DESIGN.md §5 keys).
 //! - [`start`]: starting shapes (sphere, spheroid, revolved axisymmetric profile).
+//! - [`relax_damped`] ([`damped`]): the paper's method as a baseline on the same
+//!   discretisation — damped Newtonian dynamics with fixed area / volume penalties and a soft
+//!   container, stopped at a wall-clock cap; for timing comparisons, not for results.
 //!
 //! - [`container`]: the Clarabel contact subproblem (one SOC per vertex limit point), tested
 //!   on its own; not yet wired into [`relax()`], which rejects confined problems.
@@ -21,11 +24,13 @@
 pub mod augmented;
 pub mod contact;
 pub mod container;
+pub mod damped;
 mod linalg;
 pub mod relax;
 pub mod start;
 
 pub use augmented::{AugmentedLagrangian, Quantity};
+pub use damped::{relax_damped, Damped, DampedOptions, DampedSample, DampedStatus, DampedWall};
 pub use relax::{
     lumped_areas, relax, rigid_modes, ContactReport, Motion, Progress, RelaxOptions, Relaxed,
     Relaxer, MAX_DENSE_EIGEN_VERTICES,
