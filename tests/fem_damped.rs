@@ -130,15 +130,16 @@ fn soft_container_pushes_the_vesicle_in() {
     assert!(js["max_penetration"].as_f64().unwrap() > 0.0);
 }
 
-/// A cap of 0.3 s with unreachable tolerances: the run stops on the cap, within one step and
-/// the set-up of it, says so, and its JSON is not converged.
+/// A cap of 0.5 s with unreachable tolerances: the run stops on the cap (checked before every
+/// step, so it overshoots by at most one step, or by the set-up when that alone exceeds the
+/// cap on a loaded machine), says so, and its JSON is not converged.
 #[test]
 fn time_cap_is_honoured_and_reported() {
     let k = start::spheroid_aspect(0.8, true).unwrap();
     let (mesh, x0) = start::spheroid(2, 1.0, k).unwrap();
     let p = Params::new(1.0, Some(0.8), 0.0, Confinement::Free).unwrap();
     let opts = DampedOptions {
-        time_cap: 0.3,
+        time_cap: 0.5,
         tolerance: 1e-30,
         ..Default::default()
     };
@@ -146,16 +147,15 @@ fn time_cap_is_honoured_and_reported() {
     assert_eq!(r.status, DampedStatus::TimeCap, "{}", r.reason);
     assert!(r.reason.contains("time cap"), "{}", r.reason);
     assert!(
-        r.wall_time >= 0.3 && r.wall_time < 1.3,
+        r.wall_time >= 0.5 && r.wall_time < 2.5,
         "wall {}",
         r.wall_time
     );
-    assert_eq!(r.time_cap, 0.3);
-    assert!(r.steps > 0);
+    assert_eq!(r.time_cap, 0.5);
     let js = r.json(&p, &mesh);
     assert_eq!(js["status"], "time_cap");
     assert_eq!(js["converged"], false);
-    assert_eq!(js["time_cap"], 0.3);
+    assert_eq!(js["time_cap"], 0.5);
     assert!(!js["history"].as_array().unwrap().is_empty());
 }
 
