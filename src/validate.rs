@@ -2,10 +2,13 @@
 //! regenerated into one report (`validation/REPORT.md` with PNG plots beside it). Every
 //! number is computed when the report is generated.
 //!
-//! Studies of method (i) (axisymmetric): integrator self-convergence, envelope identities,
-//! free-vesicle branches against Seifert–Berndl–Lipowsky (1991), the paper's single-cap
-//! model against the non-adhesive equilibrium over e, the paper's Fig. 1 profiles, force
-//! balance and reactions, and a timing table.
+//! Studies of method (ii) (finite elements): convergence on the sphere, free vesicles
+//! against method (i), the confined vesicle at (1.2, 0.8) against method (i) (energy,
+//! multipliers, contact set, wall forces, shapes). Studies of method (i) (axisymmetric):
+//! integrator self-convergence, envelope identities, free-vesicle branches against
+//! Seifert–Berndl–Lipowsky (1991), the paper's single-cap model against the non-adhesive
+//! equilibrium over e, the paper's Fig. 1 profiles, force balance and reactions (both
+//! methods), and a timing table.
 
 use crate::axisym::{self, continuation, AxisymOptions, AxisymSolution, Branch, ContactMode};
 use crate::error::{Error, Result};
@@ -218,7 +221,7 @@ fn study_fe_free(q: bool) -> Result<Section> {
     use crate::solve::{self, RelaxOptions};
     let t0 = Instant::now();
     let levels: Vec<usize> = if q { vec![2, 3] } else { vec![2, 3, 4] };
-    let mut body = String::from("Free vesicles relaxed by method (ii) (augmented Lagrangian, Newton with the exact sparse Hessian) from the revolved method-(i) shape, against method (i). Confined cases need the FE container contact, which is not implemented yet (issue 4), so the FE side of the (1.2, 0.8) comparison is not in this report.\n\n| case | level | vertices | E (FE) | E (method i) | relative difference | observed order | status |\n|---|---|---|---|---|---|---|---|\n");
+    let mut body = String::from("Free vesicles relaxed by method (ii) (augmented Lagrangian, Newton with the exact sparse Hessian) from the revolved method-(i) shape, against method (i). Confined vesicles: the next section.\n\n| case | level | vertices | E (FE) | E (method i) | relative difference | observed order | status |\n|---|---|---|---|---|---|---|---|\n");
     let mut plot = Plot::new("FE vs method (i), free vesicles")
         .x_label("h = 2^-level")
         .y_label("|E_FE - E_axisym| / E_axisym")
@@ -277,6 +280,198 @@ fn study_fe_free(q: bool) -> Result<Section> {
         body,
         images: vec![("fe_vs_axisym_free.png".into(), plot.render(720, 480))],
         seconds: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// One confined relaxation by method (ii) at (1.2, 0.8), shared by the FE–method (i)
+/// comparison, the Fig. 1 pictures and the force balance.
+struct FeCase {
+    e: f64,
+    level: usize,
+    mesh: crate::surface::Mesh,
+    relaxed: crate::solve::Relaxed,
+    /// Wall time of the relaxation (revolving the start shape included).
+    seconds: f64,
+}
+
+/// The confined FE relaxations and their method-(i) references.
+struct FeConfined {
+    /// Method (i) at each e (the start shapes and the references).
+    axisym: Vec<(f64, AxisymSolution)>,
+    /// Every (e, level), levels ascending within each e.
+    cases: Vec<FeCase>,
+    /// Wall time of all of it.
+    seconds: f64,
+}
+
+impl FeConfined {
+    fn reference(&self, e: f64) -> &AxisymSolution {
+        &self.axisym.iter().find(|(x, _)| *x == e).unwrap().1
+    }
+
+    /// The finest level of each e.
+    fn finest(&self) -> Vec<&FeCase> {
+        self.axisym
+            .iter()
+            .filter_map(|(e, _)| {
+                self.cases
+                    .iter()
+                    .filter(|c| c.e == *e)
+                    .max_by_key(|c| c.level)
+            })
+            .collect()
+    }
+}
+
+/// Mesh levels of the confined FE study (10·4^L + 2 vertices).
+fn fe_confined_levels(q: bool) -> Vec<usize> {
+    if q {
+        vec![2]
+    } else {
+        vec![2, 3, 4]
+    }
+}
+
+/// Field values of the confined FE study.
+fn fe_confined_fields(q: bool) -> Vec<f64> {
+    if q {
+        vec![0.0]
+    } else {
+        vec![0.0, 1.0, -1.0]
+    }
+}
+
+/// Relaxes the confined (1.2, 0.8) vesicle by method (ii) from the revolved method-(i)
+/// shape at every field value and level of the study.
+fn fe_confined_runs(q: bool) -> Result<FeConfined> {
+    use crate::solve::{self, RelaxOptions};
+    let t0 = Instant::now();
+    let mut axisym = Vec::new();
+    let mut cases = Vec::new();
+    for e in fe_confined_fields(q) {
+        let p = Params::new(1.2, Some(0.8), e, Confinement::Confined)?;
+        let ax = axisym::solve(&p, &AxisymOptions::default())?;
+        if !ax.status.is_valid() {
+            return Err(Error::Infeasible(format!(
+                "method (i) found no valid state at e = {e}: {}",
+                ax.reason
+            )));
+        }
+        for level in fe_confined_levels(q) {
+            let t = Instant::now();
+            let (mesh, x0) = solve::start::revolve(level, &ax.eval.samples)?;
+            let relaxed = solve::relax(&mesh, &x0, &p, &RelaxOptions::default(), None)?;
+            cases.push(FeCase {
+                e,
+                level,
+                mesh,
+                relaxed,
+                seconds: t.elapsed().as_secs_f64(),
+            });
+        }
+        axisym.push((e, ax));
+    }
+    Ok(FeConfined {
+        axisym,
+        cases,
+        seconds: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// Polar-angle segments (radians) as text in degrees.
+fn segments_str(segs: &[[f64; 2]]) -> String {
+    if segs.is_empty() {
+        return "none".into();
+    }
+    segs.iter()
+        .map(|s| format!("[{:.2}°, {:.2}°]", deg(s[0]), deg(s[1])))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Least-squares slope of log y against log x.
+fn loglog_slope(pts: &[(f64, f64)]) -> Option<f64> {
+    let pts: Vec<(f64, f64)> = pts
+        .iter()
+        .filter(|p| p.0 > 0.0 && p.1 > 0.0)
+        .map(|p| (p.0.ln(), p.1.ln()))
+        .collect();
+    if pts.len() < 2 {
+        return None;
+    }
+    let n = pts.len() as f64;
+    let mx = pts.iter().map(|p| p.0).sum::<f64>() / n;
+    let my = pts.iter().map(|p| p.1).sum::<f64>() / n;
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    Some(sxy / sxx)
+}
+
+/// Study 3 (confined part): method (ii) against method (i) at (1.2, 0.8), vs mesh level.
+fn study_fe_confined(fc: &FeConfined) -> Result<Section> {
+    let mut body = String::from("The confined vesicle at (a, v) = (1.2, 0.8) relaxed by method (ii) in the unit container (`solve::relax` with `Confinement::Confined`: every vertex limit point kept inside the wall by a second-order cone, Clarabel subproblems, then Newton on the fixed active set) from the revolved method-(i) shape, against method (i) (`flexovesicle relax --area 1.2 --volume 0.8 --field e --level L` for one case; level 5, 10242 vertices, is left out as too slow for this report). h = 2^−level; observed order p = log₂(d_l / d_{l+1}) of the relative energy difference d between consecutive levels, and the least-squares slope of log d against log h over all levels (the fit). Wall time: revolving the start shape and relaxing, this run.\n\n| e | level | vertices | E (FE) | E (method i) | E_FE − E_i | relative difference | observed order | status | residual | wall time (s) |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+    let mut table2 = String::from("\nMultipliers and contact set. σ: tension (κ/R²), P: pressure (κ/R³); the FE contact vertices are those with a positive wall force λ_k, grouped into polar-angle segments (from the south pole of the field axis; vertices within 2.5 mesh spacings belong to one segment).\n\n| e | level | σ (FE) | σ (method i) | σ_FE − σ_i | P (FE) | P (method i) | P_FE − P_i | FE contact vertices | FE contact polar angles | method (i) contacts |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+    let mut fits = String::from(
+        "\nFitted order of the relative energy difference (slope of log d against log h):\n\n",
+    );
+    let mut plot = Plot::new("FE vs method (i), confined (1.2, 0.8)")
+        .x_label("h = 2^-level")
+        .y_label("|E_FE - E_axisym| / E_axisym")
+        .log_log();
+    for (e, ax) in &fc.axisym {
+        let mut pts = Vec::new();
+        let mut prev: Option<f64> = None;
+        for c in fc.cases.iter().filter(|c| c.e == *e) {
+            let r = &c.relaxed;
+            let d = (r.energy - ax.eval.energy).abs() / ax.eval.energy.abs();
+            let ord = prev.map_or("—".to_string(), |pv| format!("{:.2}", (pv / d).log2()));
+            prev = Some(d);
+            let _ = writeln!(
+                body,
+                "| {e} | {} | {} | {:.8} | {:.8} | {:+.3e} | {d:.3e} | {ord} | {:?} | {:.1e} | {:.1} |",
+                c.level,
+                c.mesh.n_vertices(),
+                r.energy,
+                ax.eval.energy,
+                r.energy - ax.eval.energy,
+                r.status,
+                r.residual,
+                c.seconds
+            );
+            let (nc, segs) = r.contact.as_ref().map_or((0, "none".to_string()), |k| {
+                (k.contact_vertices, segments_str(&k.segments))
+            });
+            let _ = writeln!(
+                table2,
+                "| {e} | {} | {:.6} | {:.6} | {:+.2e} | {:.6} | {:.6} | {:+.2e} | {nc} | {segs} | {} |",
+                c.level,
+                r.sigma,
+                ax.sigma,
+                r.sigma - ax.sigma,
+                r.pressure,
+                ax.pressure,
+                r.pressure - ax.pressure,
+                contacts_str(ax)
+            );
+            pts.push((0.5f64.powi(c.level as i32), d));
+        }
+        let _ = writeln!(
+            fits,
+            "- e = {e}: {}",
+            loglog_slope(&pts).map_or("— (one level)".to_string(), |s| format!("{s:.2}"))
+        );
+        plot = plot.line_markers(&format!("e = {e}"), pts);
+    }
+    plot = plot
+        .reference("slope 2", (0.125, 1e-3), 2.0)
+        .reference("slope 3", (0.125, 3e-3), 3.0);
+    body.push_str(&table2);
+    body.push_str(&fits);
+    Ok(Section {
+        title: "Method (ii) against method (i): confined, (1.2, 0.8)".into(),
+        body,
+        images: vec![("fe_vs_axisym_confined.png".into(), plot.render(720, 480))],
+        seconds: fc.seconds,
     })
 }
 
@@ -603,8 +798,180 @@ fn study_cap(q: bool) -> Result<Section> {
     })
 }
 
+/// Width of the polar-angle bins of the wall-force comparison (degrees; bins centred on
+/// multiples of it).
+const FORCE_BIN_DEG: f64 = 5.0;
+
+/// Method (i)'s inward wall force (magnitude) on the polar angles [lo, hi) (radians):
+/// line force × 2πρ of every ring there (ρ = sin θ on the unit wall). `None` when the
+/// state has bands or caps (their reactions per area are not binned here).
+fn axisym_ring_force(s: &AxisymSolution, lo: f64, hi: f64) -> Option<f64> {
+    if s.eval.contacts.iter().any(|c| (c[1] - c[0]).abs() > 1e-12) {
+        return None;
+    }
+    Some(
+        s.eval
+            .line_forces
+            .iter()
+            .filter(|lf| lf[0] >= lo && lf[0] < hi)
+            .map(|lf| lf[1] * 2.0 * PI * lf[0].sin())
+            .fold(0.0, |a, b| a + b),
+    )
+}
+
+/// The FE side of the force balance (study 9): total wall force, pressures, penetration,
+/// and the radial wall force per polar-angle bin against method (i)'s rings.
+fn fe_force_tables(fc: &FeConfined) -> String {
+    use crate::solve::contact::polar_angle;
+    let mut out = String::from("\n**Method (ii)** (the confined FE relaxations of the method-(ii)/method-(i) comparison above). The wall pushes vertex limit point p_k with the force −λ_k p_k (λ_k ≥ 0); |Σ F| = |Σ λ_k p_k| ≈ 0 at equilibrium up to discretisation error, relative to Σ λ_k. Pressure λ_k/m_k (m_k: lumped vertex area): the smallest over all vertices must be ≥ 0 (0 off contact; negative would be adhesion); smallest and largest over the contact vertices. Penetration: max |p_k| − 1 over the vertex limit points (the constraint, ≤ 0 to solver tolerance) and the bulge, max |x| − 1 over the quadrature points of the limit surface (between the constrained points: discretisation error).\n\n| e | level | contact vertices | Σ λ_k | abs(Σ F) / Σ λ_k | min pressure (all vertices) | pressure on contact: min | max | max abs(p_k) − 1 | bulge | status |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for c in &fc.cases {
+        let r = &c.relaxed;
+        let lim = crate::surface::limit_positions(&c.mesh, &r.positions);
+        let pen = lim
+            .iter()
+            .map(|p| (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt() - 1.0)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let Some(k) = &r.contact else {
+            let _ = writeln!(
+                out,
+                "| {} | {} | no contact report | | | | | | {pen:.2e} | | {:?} |",
+                c.e, c.level, r.status
+            );
+            continue;
+        };
+        let tf = k.total_force;
+        let tfn = (tf[0] * tf[0] + tf[1] * tf[1] + tf[2] * tf[2]).sqrt();
+        let pmin_all = k.pressures.iter().cloned().fold(f64::INFINITY, f64::min);
+        let on: Vec<f64> = (0..k.forces.len())
+            .filter(|&i| k.forces[i] > 0.0)
+            .map(|i| k.pressures[i])
+            .collect();
+        let (pmin, pmax) = if on.is_empty() {
+            ("—".to_string(), "—".to_string())
+        } else {
+            (
+                format!("{:.4}", on.iter().cloned().fold(f64::INFINITY, f64::min)),
+                format!(
+                    "{:.4}",
+                    on.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+                ),
+            )
+        };
+        let rel = if k.force_sum > 0.0 {
+            format!("{:.2e}", tfn / k.force_sum)
+        } else {
+            format!("— (abs(Σ F) = {tfn:.1e})")
+        };
+        let _ = writeln!(
+            out,
+            "| {} | {} | {} | {:.6} | {rel} | {pmin_all:.3e} | {pmin} | {pmax} | {pen:.2e} | {:.2e} | {:?} |",
+            c.e, c.level, k.contact_vertices, k.force_sum, k.bulge, r.status
+        );
+    }
+    out.push_str("\nTotal radial wall force. Method (i): line force f of each ring × 2πρ_ring (ρ_ring = sin θ_ring on the unit wall), the total inward force of the ring. Method (ii): Σ λ_k |p_k| over the contact vertices (the inward radial component of the vertex forces −λ_k p_k). Both point radially inwards, so their magnitudes compare directly.\n\nThe last column locates the FE wall force: its λ-weighted mean polar angle Σ λ_k θ_k / Σ λ_k (θ_k: polar angle of p_k), to compare with the ring angle.\n\n| e | level | method (i) rings (θ, f) | method (i): Σ 2πρ f | method (ii): Σ λ_k abs(p_k) | relative difference | method (ii): mean polar angle |\n|---|---|---|---|---|---|---|\n");
+    let radial = |k: &crate::solve::ContactReport,
+                  lo: f64,
+                  hi: f64,
+                  lim: &[[f64; 3]],
+                  axis: [f64; 3]|
+     -> f64 {
+        (0..k.forces.len())
+            .filter(|&i| k.forces[i] > 0.0)
+            .filter(|&i| {
+                let t = polar_angle(lim[i], axis);
+                t >= lo && t < hi
+            })
+            .map(|i| k.forces[i] * k.radii[i])
+            .fold(0.0, |a, b| a + b)
+    };
+    let axis = [0.0, 0.0, 1.0];
+    for c in &fc.cases {
+        let ax = fc.reference(c.e);
+        let Some(k) = &c.relaxed.contact else {
+            continue;
+        };
+        let lim = crate::surface::limit_positions(&c.mesh, &c.relaxed.positions);
+        let rings: Vec<String> = ax
+            .eval
+            .line_forces
+            .iter()
+            .map(|lf| format!("({:.3}°, {:.6})", deg(lf[0]), lf[1]))
+            .collect();
+        let fi = axisym_ring_force(ax, 0.0, PI + 1e-9);
+        let fe = radial(k, 0.0, PI + 1e-9, &lim, axis);
+        let wsum: f64 = k.forces.iter().filter(|&&f| f > 0.0).sum();
+        let mean = if wsum > 0.0 {
+            let m = (0..k.forces.len())
+                .filter(|&i| k.forces[i] > 0.0)
+                .map(|i| k.forces[i] * polar_angle(lim[i], axis))
+                .sum::<f64>()
+                / wsum;
+            format!("{:.3}°", deg(m))
+        } else {
+            "—".to_string()
+        };
+        let _ = writeln!(
+            out,
+            "| {} | {} | {} | {} | {fe:.6} | {} | {mean} |",
+            c.e,
+            c.level,
+            if rings.is_empty() {
+                "none".to_string()
+            } else {
+                rings.join(", ")
+            },
+            fi.map_or("— (bands)".to_string(), |f| format!("{f:.6}")),
+            match fi {
+                Some(f) if f > 0.0 => format!("{:+.2e}", (fe - f) / f),
+                _ => "—".to_string(),
+            }
+        );
+    }
+    let _ = write!(out, "\nThe same per polar-angle bin of width {FORCE_BIN_DEG}° (centred on multiples of {FORCE_BIN_DEG}°), at the finest level of each e; only bins where either method has a wall force are listed.\n\n| e | level | bin (polar angle) | method (i) | method (ii) | FE contact vertices in the bin |\n|---|---|---|---|---|---|\n");
+    for c in fc.finest() {
+        let ax = fc.reference(c.e);
+        let Some(k) = &c.relaxed.contact else {
+            continue;
+        };
+        let lim = crate::surface::limit_positions(&c.mesh, &c.relaxed.positions);
+        let nb = (180.0 / FORCE_BIN_DEG).round() as i32;
+        let mut any = false;
+        for b in 0..=nb {
+            let lo = ((b as f64 - 0.5) * FORCE_BIN_DEG).max(0.0).to_radians();
+            let hi = ((b as f64 + 0.5) * FORCE_BIN_DEG).min(180.0).to_radians()
+                + if b == nb { 1e-9 } else { 0.0 };
+            let fi = axisym_ring_force(ax, lo, hi);
+            let fe = radial(k, lo, hi, &lim, axis);
+            let n = (0..k.forces.len())
+                .filter(|&i| k.forces[i] > 0.0)
+                .filter(|&i| {
+                    let t = polar_angle(lim[i], axis);
+                    t >= lo && t < hi
+                })
+                .count();
+            if fe == 0.0 && fi.is_none_or(|f| f == 0.0) {
+                continue;
+            }
+            any = true;
+            let _ = writeln!(
+                out,
+                "| {} | {} | [{:.1}°, {:.1}°) | {} | {fe:.6} | {n} |",
+                c.e,
+                c.level,
+                deg(lo),
+                deg(hi).min(180.0),
+                fi.map_or("—".to_string(), |f| format!("{f:.6}"))
+            );
+        }
+        if !any {
+            let _ = writeln!(out, "| {} | {} | no wall force | 0 | 0 | 0 |", c.e, c.level);
+        }
+    }
+    out
+}
+
 /// Study 7 and 9: the paper's Fig. 1 profiles and the force balance of each case.
-fn study_fig1(q: bool) -> Result<(Section, Section)> {
+fn study_fig1(q: bool, fc: &FeConfined) -> Result<(Section, Section)> {
     let t0 = Instant::now();
     let es: Vec<f64> = if q {
         vec![0.0, 1.0, -1.0]
@@ -615,7 +982,7 @@ fn study_fig1(q: bool) -> Result<(Section, Section)> {
     let mut pics: Vec<String> = Vec::new();
     let mut overlay = Vec::new();
     let mut body = String::from("Method (i) profiles at (a, v) = (1.2, 0.8), coloured by the energy density u (as in the paper's Fig. 1b); dots mark detachment points. Where the paper saw an additional detachment at e = ±10 in its FE shapes, method (i) finds (see the table) the contact set of the valid non-adhesive equilibrium.\n\n| e | topology | contacts | E |\n|---|---|---|---|\n");
-    let mut forces = String::from("Total wall force (norm; ≈ 0 for an equilibrium of a translation-invariant energy) and the smallest reactions (≥ 0: the wall only pushes) of every confined case above.\n\n| e | topology | total wall force | min reaction per area | min line force | status |\n|---|---|---|---|---|---|\n");
+    let mut forces = String::from("**Method (i)**: total wall force (norm; ≈ 0 for an equilibrium of a translation-invariant energy) and the smallest reactions (≥ 0: the wall only pushes) of every case of the Fig. 1 study.\n\n| e | topology | total wall force | min reaction per area | min line force | status |\n|---|---|---|---|---|---|\n");
     for e in es {
         let s = confined(1.2, 0.8, e)?;
         let _ = writeln!(
@@ -665,6 +1032,47 @@ fn study_fig1(q: bool) -> Result<(Section, Section)> {
     body.push('\n');
     body.push_str(&pics.join(" "));
     body.push('\n');
+    // the same shapes by method (ii): limit surfaces of the confined FE relaxations
+    let mut fe_pics: Vec<String> = Vec::new();
+    let mut fe_levels: Vec<usize> = Vec::new();
+    for c in fc.finest() {
+        let r = &c.relaxed;
+        let lim = crate::surface::limit_positions(&c.mesh, &r.positions);
+        let (_, u) = crate::io::vtu::vertex_fields(&c.mesh, &r.positions, c.e, [0.0, 0.0, 1.0])?;
+        let mut mo = crate::render::mesh::MeshOptions::new(&lim, c.mesh.faces());
+        mo.values = Some(&u);
+        mo.value_label = "u".into();
+        mo.container = true;
+        mo.title = format!(
+            "method (ii): a=1.2 v=0.8 e={} E={:.6} ({} vertices)",
+            c.e,
+            r.energy,
+            lim.len()
+        );
+        let clip = crate::render::mesh::ClipPlane::facing(mo.view_from);
+        let name = format!("fe_shape_e{}.png", c.e)
+            .replace('-', "m")
+            .replace('.', "_")
+            .replace("_png", ".png");
+        images.push((
+            name.clone(),
+            crate::render::mesh::render_mesh_panels(&mo, clip),
+        ));
+        fe_pics.push(format!("![method (ii), e = {}]({name})", c.e));
+        fe_levels.push(c.level);
+    }
+    if !fe_pics.is_empty() {
+        let _ = write!(
+            body,
+            "\nThe same vesicle relaxed by method (ii) in the container (level {}; the confined FE study above), limit surface coloured by u, the container dashed; each picture shows the whole shape and the near half cut away:\n\n{}\n",
+            fe_levels
+                .iter()
+                .map(|l| l.to_string())
+                .collect::<Vec<_>>()
+                .join("/"),
+            fe_pics.join(" ")
+        );
+    }
     images.push((
         "profiles_overlay.png".into(),
         render_profiles_overlay(
@@ -675,6 +1083,7 @@ fn study_fig1(q: bool) -> Result<(Section, Section)> {
             },
         ),
     ));
+    forces.push_str(&fe_force_tables(fc));
     let secs = t0.elapsed().as_secs_f64();
     Ok((
         Section {
@@ -775,6 +1184,9 @@ pub fn studies(opts: &ValidateOptions, mut progress: impl FnMut(&str)) -> Result
     out.push(study_fe_sphere(q)?);
     progress("method (ii) against method (i): free vesicles");
     out.push(study_fe_free(q)?);
+    progress("method (ii) against method (i): confined (1.2, 0.8)");
+    let fc = fe_confined_runs(q)?;
+    out.push(study_fe_confined(&fc)?);
     progress("method (i): integrator self-convergence");
     out.push(study_tolerance(q)?);
     progress("method (i): envelope identities");
@@ -788,7 +1200,7 @@ pub fn studies(opts: &ValidateOptions, mut progress: impl FnMut(&str)) -> Result
         out.push(study_coverage(q)?);
     }
     progress("method (i): Fig. 1 profiles and force balance");
-    let (f1, f9) = study_fig1(q)?;
+    let (f1, f9) = study_fig1(q, &fc)?;
     out.push(f1);
     out.push(f9);
     Ok(out)
