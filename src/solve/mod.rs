@@ -13,11 +13,15 @@
 //! - [`relax_damped`] ([`damped`]): the paper's method as a baseline on the same
 //!   discretisation — damped Newtonian dynamics with fixed area / volume penalties and a soft
 //!   container, stopped at a wall-clock cap; for timing comparisons, not for results.
+//! - In the container ([`relax()`] with a confined [`crate::model::Params`]): Clarabel
+//!   ([`container`]: one second-order cone per vertex limit point) chooses the contact set
+//!   when it may change, an active-set Newton on the KKT system takes the steps
+//!   ([`contact`]: stencils, forces, polar angles); [`ContactReport`] holds the wall forces.
+//! - [`RelaxState`]: checkpoints and resume ([`Relaxer::relax_with`]).
+//! - [`warmup`]: the argmin L-BFGS warm-up.
 //!
-//! - [`container`]: the Clarabel contact subproblem (one SOC per vertex limit point), tested
-//!   on its own; not yet wired into [`relax()`], which rejects confined problems.
-//!
-//! Not here yet: the container in the minimiser, L-BFGS warm-up, checkpoints.
+//! Not here yet: self-contact, a sparse eigensolver, full (tangential) motion in the
+//! container.
 //!
 //! No I/O here: progress goes to an optional observer closure.
 
