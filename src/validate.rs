@@ -580,12 +580,68 @@ fn study_envelope(q: bool) -> Result<Section> {
             rel(dv, -4.0 * PI / 3.0 * s.pressure)
         );
     }
+    if !q {
+        body.push_str(&fe_envelope_rows()?);
+    }
     Ok(Section {
-        title: "Envelope identities (method i)".into(),
+        title: "Envelope identities (methods i and ii)".into(),
         body,
         images: vec![],
         seconds: t0.elapsed().as_secs_f64(),
     })
+}
+
+/// The envelope identities for method (ii): E*(a, v, e) relaxed on a fixed mesh from the
+/// revolved method-(i) start, the sides warm-started from the centre, central differences.
+fn fe_envelope_rows() -> Result<String> {
+    use crate::model::Status;
+    use crate::solve::{start, RelaxOptions, Relaxer};
+    let o = AxisymOptions::default();
+    let h = 1e-3;
+    let mut out = format!("\nMethod (ii) at (1.2, 0.8) in the container: the discrete solution on a fixed mesh (revolved start, both sides warm-started from the centre, central differences with h = {h}). J = ½∫((z·n)² − 1) dA is evaluated on the relaxed limit surface. Steps move control points along their normals, so E* depends on the path at about 1e-8, which 2h amplifies: a floor of 1e-5 to 1e-4 is expected.\n\n| e | level | contact vertices (centre; same at all sides) | dE/de vs J | dE/da vs −4πσ | dE/dv vs −(4π/3)P |\n|---|---|---|---|---|---|\n");
+    for e in [0.0, -1.0] {
+        for level in [2usize, 3] {
+            let p = Params::new(1.2, Some(0.8), e, Confinement::Confined)?;
+            let ax = axisym::solve(&p, &o)?;
+            let (mesh, x0) = start::revolve(level, &ax.eval.samples)?;
+            let mut rx = Relaxer::new(&mesh)?;
+            let opts = RelaxOptions::default();
+            let r0 = rx.relax(&x0, &p, &opts, None)?;
+            if r0.status != Status::Converged {
+                let _ = writeln!(
+                    out,
+                    "| {e} | {level} | not converged: {} | | | |",
+                    r0.reason
+                );
+                continue;
+            }
+            let n0 = r0.contact.as_ref().map_or(0, |c| c.contact_vertices);
+            let mut same = true;
+            let mut solve = |a: f64, v: f64, ee: f64| -> Result<f64> {
+                let pp = Params::new(a, Some(v), ee, Confinement::Confined)?;
+                let r = rx.relax(&r0.positions, &pp, &opts, None)?;
+                if r.status != Status::Converged {
+                    return Err(Error::Infeasible(format!("FE envelope side: {}", r.reason)));
+                }
+                same &= r.contact.as_ref().map_or(0, |c| c.contact_vertices) == n0;
+                Ok(r.energy)
+            };
+            let de = (solve(1.2, 0.8, e + h)? - solve(1.2, 0.8, e - h)?) / (2.0 * h);
+            let da = (solve(1.2 + h, 0.8, e)? - solve(1.2 - h, 0.8, e)?) / (2.0 * h);
+            let dv = (solve(1.2, 0.8 + h, e)? - solve(1.2, 0.8 - h, e)?) / (2.0 * h);
+            let j = crate::terms::score_mesh(&mesh, &r0.positions, 1.0, p.field_dir)?.flexo;
+            let rel = |x: f64, y: f64| (x - y).abs() / y.abs().max(1.0);
+            let _ = writeln!(
+                out,
+                "| {e} | {level} | {n0}{} | {:.1e} | {:.1e} | {:.1e} |",
+                if same { "" } else { " (differs at a side)" },
+                rel(de, j),
+                rel(da, -4.0 * PI * r0.sigma),
+                rel(dv, -4.0 * PI / 3.0 * r0.pressure)
+            );
+        }
+    }
+    Ok(out)
 }
 
 /// Study 5: free-vesicle branches against SBL 1991 Fig. 8.
