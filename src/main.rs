@@ -718,13 +718,7 @@ fn run_relax(
                 .iter()
                 .map(|s| format!("[{:.2}°, {:.2}°]", s[0].to_degrees(), s[1].to_degrees()))
                 .collect();
-            let pmin = c
-                .pressures
-                .iter()
-                .zip(&c.forces)
-                .filter(|(_, f)| **f > 0.0)
-                .map(|(p, _)| *p)
-                .fold(f64::INFINITY, f64::min);
+            let pmin = c.min_pressure().unwrap_or(f64::NAN);
             let ft =
                 (c.total_force[0].powi(2) + c.total_force[1].powi(2) + c.total_force[2].powi(2))
                     .sqrt();

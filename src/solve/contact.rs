@@ -87,6 +87,15 @@ pub fn normal_gradient(map: &[(usize, [f64; 3])], p: [f64; 3]) -> Vec<(usize, f6
         .collect()
 }
 
+/// `∇c_k = V_kᵀ p_k` as a dense vector of length `n` (the normal step space).
+pub fn dense_normal_gradient(map: &[(usize, [f64; 3])], p: [f64; 3], n: usize) -> Vec<f64> {
+    let mut b = vec![0.0; n];
+    for (j, v) in normal_gradient(map, p) {
+        b[j] += v;
+    }
+    b
+}
+
 /// The largest α ∈ (0, α_max] with `‖p + α q‖ ≤ 1` for a point `p` inside the ball
 /// (`‖p‖ ≤ 1`): the positive root of `|q|²α² + 2(p·q)α + |p|² − 1 = 0`, or α_max.
 pub fn blocking_step(p: [f64; 3], q: [f64; 3], alpha_max: f64) -> f64 {

@@ -122,17 +122,7 @@ impl Default for DampedOptions {
 
 impl DampedOptions {
     fn validate(&self) -> Result<()> {
-        let pos = |name: &'static str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(Error::InvalidParameter {
-                    name,
-                    value: v,
-                    allowed: "must be a finite number > 0".into(),
-                })
-            }
-        };
+        let pos = super::positive_option;
         pos("area_penalty", self.area_penalty)?;
         pos("volume_penalty", self.volume_penalty)?;
         pos("wall_penalty", self.wall_penalty)?;

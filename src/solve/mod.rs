@@ -25,6 +25,20 @@
 //!
 //! No I/O here: progress goes to an optional observer closure.
 
+/// `Ok` if `v` is finite and > 0, else the option's error (shared by the solvers' option
+/// checks).
+pub(crate) fn positive_option(name: &'static str, v: f64) -> crate::error::Result<()> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(crate::error::Error::InvalidParameter {
+            name,
+            value: v,
+            allowed: "must be a finite number > 0".into(),
+        })
+    }
+}
+
 pub mod augmented;
 pub mod contact;
 pub mod container;

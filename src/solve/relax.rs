@@ -25,7 +25,9 @@
 //! Otherwise the status says why the solver stopped.
 
 use super::augmented::{AugmentedLagrangian, Evaluation, Quantity};
-use super::contact::{angle_segments, blocking_step, normal_gradient, polar_angle, Wall};
+use super::contact::{
+    angle_segments, blocking_step, dense_normal_gradient, normal_gradient, polar_angle, Wall,
+};
 use super::container::{solve_cone_qp, BallConstraint, ConeQp, ContactStatus};
 use super::linalg::ShiftedCholesky;
 use super::warmup::{lbfgs_warmup, Warmup};
@@ -112,17 +114,7 @@ impl Default for RelaxOptions {
 
 impl RelaxOptions {
     fn validate(&self) -> Result<()> {
-        let pos = |name: &'static str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(Error::InvalidParameter {
-                    name,
-                    value: v,
-                    allowed: "must be a finite number > 0".into(),
-                })
-            }
-        };
+        let pos = super::positive_option;
         pos("tolerance", self.tolerance)?;
         pos("constraint_tolerance", self.constraint_tolerance)?;
         pos("penalty", self.penalty)?;
@@ -323,6 +315,18 @@ pub struct ContactReport {
     pub cone_steps: usize,
     /// Active-set Newton steps.
     pub polish_steps: usize,
+}
+
+impl ContactReport {
+    /// The smallest pressure over the contact vertices (None without contact).
+    pub fn min_pressure(&self) -> Option<f64> {
+        self.pressures
+            .iter()
+            .zip(&self.forces)
+            .filter(|(_, f)| **f > 0.0)
+            .map(|(p, _)| *p)
+            .reduce(f64::min)
+    }
 }
 
 /// A reusable solver for one control mesh: discretisation, Hessian pattern and symbolic
@@ -645,12 +649,11 @@ fn polish_step(
         let eq: Vec<(Vec<f64>, f64)> = act
             .iter()
             .map(|&k| {
-                let mut b = vec![0.0; nv];
-                for (j, v) in normal_gradient(&maps[k], points[k]) {
-                    b[j] += v;
-                }
                 let p = points[k];
-                (b, 0.5 * (1.0 - (p[0] * p[0] + p[1] * p[1] + p[2] * p[2])))
+                (
+                    dense_normal_gradient(&maps[k], p, nv),
+                    0.5 * (1.0 - (p[0] * p[0] + p[1] * p[1] + p[2] * p[2])),
+                )
             })
             .collect();
         let (u, lam) = model_step(chol, hn, shift, g, wc, &eq)?;
@@ -1641,11 +1644,7 @@ impl Relaxer {
                 if l > 0.0 {
                     let map = self.wall.normal_map(kk, &normals);
                     add_gram(&mut k, &map, l);
-                    let mut b = vec![0.0; nv];
-                    for (j, v) in normal_gradient(&map, points[kk]) {
-                        b[j] += v;
-                    }
-                    contact_grads.push(b);
+                    contact_grads.push(dense_normal_gradient(&map, points[kk], nv));
                 }
             }
         }
@@ -1757,19 +1756,10 @@ impl Relaxed {
             "faces": mesh.n_faces(),
         });
         if let Some(c) = &self.contact {
-            let pmin = c
-                .pressures
-                .iter()
-                .zip(&c.forces)
-                .filter(|(_, f)| **f > 0.0)
-                .map(|(p, _)| *p)
-                .fold(f64::INFINITY, f64::min);
             let t = c.total_force;
-            v["contact_pressure_min"] = if pmin.is_finite() {
-                serde_json::json!(pmin)
-            } else {
-                serde_json::Value::Null
-            };
+            v["contact_pressure_min"] = c
+                .min_pressure()
+                .map_or(serde_json::Value::Null, |p| serde_json::json!(p));
             v["wall_force_total"] =
                 serde_json::json!((t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt());
             v["wall_force_sum"] = serde_json::json!(c.force_sum);
