@@ -101,18 +101,23 @@ fn full_motion_reaches_the_full_discrete_stationary_point() {
     assert!(r.sigma.abs() < 1e-8);
 }
 
-fn prolate() -> (Params, AxisymSolution) {
-    let p = Params::new(1.0, Some(0.8), 0.0, Confinement::Free).unwrap();
+/// Method (i)'s free vesicle at a = 1, reduced volume `v`, field `e` on `branch`.
+fn free_branch(v: f64, e: f64, branch: Branch) -> (Params, AxisymSolution) {
+    let p = Params::new(1.0, Some(v), e, Confinement::Free).unwrap();
     let ax = axisym::solve(
         &p,
         &AxisymOptions {
-            branch: Some(Branch::Prolate),
+            branch: Some(branch),
             ..Default::default()
         },
     )
     .unwrap();
     assert_eq!(ax.status, Status::Converged);
     (p, ax)
+}
+
+fn prolate() -> (Params, AxisymSolution) {
+    free_branch(0.8, 0.0, Branch::Prolate)
 }
 
 fn revolved_fem(level: usize, p: &Params, ax: &AxisymSolution, opts: &RelaxOptions) -> Relaxed {
@@ -274,16 +279,7 @@ fn bad_input_is_rejected() {
 #[test]
 fn prolate_in_a_field_matches_the_axisymmetric_solution() {
     for e in [1.0, -1.0] {
-        let p = Params::new(1.0, Some(0.8), e, Confinement::Free).unwrap();
-        let ax = axisym::solve(
-            &p,
-            &AxisymOptions {
-                branch: Some(Branch::Prolate),
-                ..Default::default()
-            },
-        )
-        .unwrap();
-        assert_eq!(ax.status, Status::Converged);
+        let (p, ax) = free_branch(0.8, e, Branch::Prolate);
         let mut rel = Vec::new();
         for l in [2usize, 3] {
             let r = revolved_fem(l, &p, &ax, &RelaxOptions::default());
@@ -307,15 +303,7 @@ fn prolate_in_a_field_matches_the_axisymmetric_solution() {
 #[test]
 fn envelope_identities_hold_for_the_discrete_solution() {
     let e = 1.0;
-    let p = Params::new(1.0, Some(0.8), e, Confinement::Free).unwrap();
-    let ax = axisym::solve(
-        &p,
-        &AxisymOptions {
-            branch: Some(Branch::Prolate),
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let (p, ax) = free_branch(0.8, e, Branch::Prolate);
     let (mesh, x0) = start::revolve(2, &ax.eval.samples).unwrap();
     let mut solver = flexovesicle::solve::Relaxer::new(&mesh).unwrap();
     let opts = RelaxOptions::default();
@@ -349,16 +337,7 @@ fn envelope_identities_hold_for_the_discrete_solution() {
 /// level 2, 5.0e-5 at level 3 (order 3.3).
 #[test]
 fn oblate_free_vesicle_at_reduced_volume_0_65_matches_the_axisymmetric_solution() {
-    let p = Params::new(1.0, Some(0.65), 0.0, Confinement::Free).unwrap();
-    let ax = axisym::solve(
-        &p,
-        &AxisymOptions {
-            branch: Some(Branch::Oblate),
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    assert_eq!(ax.status, Status::Converged);
+    let (p, ax) = free_branch(0.65, 0.0, Branch::Oblate);
     let mut rel = Vec::new();
     for l in [2usize, 3] {
         let r = revolved_fem(l, &p, &ax, &RelaxOptions::default());
