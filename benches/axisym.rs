@@ -1,6 +1,6 @@
 //! Method (i) timings (single core): a cold solve with contact-set discovery, a shooting
 //! solve on a known topology, one continuation step, and a continuation run with a
-//! topology switch.
+//! topology switch, and a 200-step sweep of e over [−10, 10].
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use flexovesicle::axisym::{self, continuation, AxisymOptions};
@@ -38,6 +38,21 @@ fn benches(c: &mut Criterion) {
             ))
         })
     });
+    // e from -10 to 10 in 200 steps from a solved e = -10 state: band -> ring -> none ->
+    // ring -> south cap + ring (the cap opening at the pole's touch included)
+    let pm = Params::new(1.2, Some(0.8), -10.0, Confinement::Confined).unwrap();
+    let sm = axisym::solve(&pm, &o).unwrap();
+    let grid: Vec<f64> = (1..=200).map(|i| -10.0 + 0.1 * i as f64).collect();
+    g.bench_function(
+        "sweep e -10 -> 10 in 200 steps (4 topology switches)",
+        |b| {
+            b.iter(|| {
+                let c = continuation::sweep(&sm, continuation::Param::Field, &grid, &o);
+                assert!(c.reached);
+                black_box(c)
+            })
+        },
+    );
     g.finish();
 }
 

@@ -143,6 +143,10 @@ enum Cmd {
         /// Write the path as CSV to this file (atomically).
         #[arg(long)]
         csv: Option<PathBuf>,
+        /// Pass through N equal steps from --from to --to, each grid value a point of the
+        /// path (default: adaptive steps, only the event points and the end are certain).
+        #[arg(long)]
+        steps: Option<usize>,
     },
     /// Score the limit surface of a control mesh as it is (no solving).
     Energy {
@@ -256,7 +260,15 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             field,
             free,
             csv,
+            steps,
         }) => {
+            if steps == Some(0) {
+                return Err(flexovesicle::error::Error::InvalidParameter {
+                    name: "--steps",
+                    value: 0.0,
+                    allowed: "the number of steps must be at least 1".into(),
+                });
+            }
             let (mut a, mut v, mut e) = (area, volume, field);
             let cp = match param {
                 SweepParam::Field => {
@@ -295,7 +307,15 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
                 return Ok(ExitCode::from(1));
             }
             eprintln!("continuing ...");
-            let c = axisym::continuation::continue_to(&s, cp, to, &AxisymOptions::default());
+            let c = match steps {
+                Some(n) => {
+                    let grid: Vec<f64> = (1..=n)
+                        .map(|i| from + (to - from) * i as f64 / n as f64)
+                        .collect();
+                    axisym::continuation::sweep(&s, cp, &grid, &AxisymOptions::default())
+                }
+                None => axisym::continuation::continue_to(&s, cp, to, &AxisymOptions::default()),
+            };
             let mut text = String::from("value,energy,sigma,pressure,flexo_integral,topology,contacts_deg,contact_pressure_min,line_force_min\n");
             for q in &c.path {
                 let ang: Vec<String> = q

@@ -275,3 +275,68 @@ fn stomatocyte_oblate_transition_near_v_059() {
     assert!(e(0.58, Branch::Stomatocyte) < e(0.58, Branch::Oblate));
     assert!(e(0.60, Branch::Stomatocyte) > e(0.60, Branch::Oblate));
 }
+
+/// Continuation in e at (1.2, 0.8) through the south pole's touch (e ≈ 1.335): the free
+/// shape touching the wall at a ring (carrying no force: one ring off the equator cannot
+/// balance) meets the wall at the pole too, and a south cap opens whose width is
+/// exponentially small near the touch. The path passes it, every accepted point is a valid
+/// equilibrium, the energy is continuous across the stretch left out (its jump matches
+/// ∫ dE/de de with dE/de = ½∫((z·n)² − 1) dA, the envelope identity, by the trapezoid
+/// rule), and the state reached at e = 2 is the one that continuation down from e = 10
+/// reaches: the same topology and energy to 1e-9.
+#[test]
+fn continuation_in_e_opens_a_south_cap_at_the_pole_touch() {
+    use flexovesicle::axisym::continuation::{self, Param};
+    let o = AxisymOptions::default();
+    let s0 = confined(1.2, 0.8, 1.2);
+    check_valid_confined(&s0);
+    let grid: Vec<f64> = (1..=8).map(|i| 1.2 + 0.1 * i as f64).collect();
+    let c = continuation::sweep(&s0, Param::Field, &grid, &o);
+    assert!(c.reached, "events: {:?}", c.events);
+    check_valid_confined(&c.solution);
+    assert_eq!(c.solution.topology.name(), "south-cap+ring");
+    assert!(
+        c.events
+            .iter()
+            .any(|e| e.contains("south pole reached the wall")),
+        "{:?}",
+        c.events
+    );
+    for q in &c.path {
+        if let Some(f) = q.contact_pressure_min {
+            assert!(f >= -1e-8, "pressure {f} at e = {}", q.value);
+        }
+        if let Some(f) = q.line_force_min {
+            assert!(f >= -1e-8, "line force {f} at e = {}", q.value);
+        }
+    }
+    // the largest gap between consecutive points: the stretch left out
+    let k = (1..c.path.len())
+        .max_by(|&i, &j| {
+            let gi = c.path[i].value - c.path[i - 1].value;
+            let gj = c.path[j].value - c.path[j - 1].value;
+            gi.total_cmp(&gj)
+        })
+        .unwrap();
+    let (l, r) = (&c.path[k - 1], &c.path[k]);
+    let de = r.value - l.value;
+    let trap = 0.5 * de * (l.flexo_integral + r.flexo_integral);
+    assert!(
+        (r.energy - l.energy - trap).abs() <= 1e-3 * de.max(1e-3),
+        "energy jump {} against ∫dE/de {} over [{}, {}]",
+        r.energy - l.energy,
+        trap,
+        l.value,
+        r.value
+    );
+    let s10 = confined(1.2, 0.8, 10.0);
+    let d = continuation::continue_to(&s10, Param::Field, 2.0, &o);
+    assert!(d.reached, "{:?}", d.events);
+    assert_eq!(d.solution.topology.name(), "south-cap+ring");
+    assert!(
+        (d.solution.eval.energy - c.solution.eval.energy).abs() <= 1e-9,
+        "{} vs {}",
+        d.solution.eval.energy,
+        c.solution.eval.energy
+    );
+}

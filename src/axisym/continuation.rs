@@ -65,6 +65,9 @@ pub struct Continuation {
     pub path: Vec<PathPoint>,
     /// Topology switches and failures, in words.
     pub events: Vec<String>,
+    /// When the target lies in a stretch the path had to leave out (a polar cap opening,
+    /// exponentially thin near its touch), the value past it where `solution` sits.
+    pub resume: Option<f64>,
 }
 
 fn point(s: &AxisymSolution, value: f64) -> PathPoint {
@@ -90,10 +93,22 @@ fn value_of(s: &AxisymSolution, p: Param) -> f64 {
     }
 }
 
+/// Below this width (rad) a freshly opened polar cap is not followed further back toward
+/// its touch point: its width falls exponentially there and the steps grow costly.
+const THIN_CAP: f64 = 1e-3;
+
+/// Newton iterations allowed per continuation step: a step that needs more is too long.
+const STEP_NEWTON_ITERS: usize = 25;
+
+/// Line-search halvings allowed per Newton iteration of a continuation step.
+const STEP_BACKTRACKS: usize = 6;
+
 fn at(s: &AxisymSolution, p: Param, x: f64, opts: &AxisymOptions) -> Option<AxisymSolution> {
     // continuation steps are short: no Levenberg–Marquardt, a failed step is shortened
     let mut opts = *opts;
     opts.newton.lm_fallback = false;
+    opts.newton.max_iter = opts.newton.max_iter.min(STEP_NEWTON_ITERS);
+    opts.newton.max_backtracks = opts.newton.max_backtracks.min(STEP_BACKTRACKS);
     let opts = &opts;
     let (mut a, mut v, mut e) = (
         s.params.area,
@@ -110,6 +125,79 @@ fn at(s: &AxisymSolution, p: Param, x: f64, opts: &AxisymOptions) -> Option<Axis
         Param::Volume => v = x,
     }
     s.resolve(a, v, e, opts)
+}
+
+/// Newton options for trial solves from rough seeds: no Levenberg–Marquardt fallback and a
+/// short iteration budget (a seed that needs more is far from any solution of its topology).
+fn short(opts: &AxisymOptions) -> AxisymOptions {
+    let mut o = *opts;
+    o.newton.lm_fallback = false;
+    o.newton.max_iter = o.newton.max_iter.min(super::SHORT_NEWTON_ITERS);
+    o
+}
+
+/// The parameters of `s` with `p` set to `x`.
+fn params_at(s: &AxisymSolution, p: Param, x: f64) -> crate::model::Params {
+    let mut q = s.params;
+    match p {
+        Param::Size { a0, v0 } => {
+            q.area = a0 * x * x;
+            q.volume = Some(v0 * x * x * x);
+        }
+        Param::Field => q.field = x,
+        Param::Area => q.area = x,
+        Param::Volume => q.volume = Some(x),
+    }
+    q
+}
+
+/// Opens a polar cap past the parameter `x` where the pole touched the wall.
+///
+/// The opening is singular: a pole cannot carry a point force (the membrane beside it would
+/// leave the container, DESIGN.md §2), so the wall's push at the pole is carried by a cap
+/// edge whose line force F balances the other contacts; matching ψ' = 1 at an edge of
+/// radius α against the point-force profile (curvature ∝ F ln r) gives
+/// α ∝ exp(−c/F), exponentially small while F grows from 0. Just past the touch the cap is
+/// far below what shooting resolves, so the cap topology `topo` is solved at `x + δ` for
+/// growing δ (seeded from the touching shape with small caps) until it converges to a
+/// valid state. Returns that state and δ.
+#[allow(clippy::too_many_arguments)]
+fn open_cap_ahead(
+    touch: &AxisymSolution,
+    topo: &Topology,
+    base_angles: &[(f64, f64)],
+    cap_first: bool,
+    param: Param,
+    x: f64,
+    target: f64,
+    opts: &AxisymOptions,
+) -> Option<(AxisymSolution, f64)> {
+    let remaining = (target - x).abs();
+    let dir = (target - x).signum();
+    let pts: Vec<[f64; 2]> = touch.eval.samples.iter().map(|q| [q.rho, q.z]).collect();
+    let lay = Layout::new(topo, pts[0][1]);
+    for frac in [0.05, 0.1, 0.2, 0.4, 0.7, 1.0] {
+        let d = frac * remaining;
+        let p = params_at(touch, param, x + dir * d);
+        for al in [0.05, 0.15, 0.01] {
+            let mut a = base_angles.to_vec();
+            if cap_first {
+                a.insert(0, (0.0, al));
+            } else {
+                a.push((PI - al, PI));
+            }
+            let th = seed_with_angles(&pts, topo, &a, touch.sigma, touch.pressure, p.field);
+            if let Some(ns) = super::polish(&p, &lay, &th, touch.branch, opts) {
+                if ns.status.is_valid() {
+                    return Some((ns, d));
+                }
+            }
+        }
+        if d >= remaining {
+            break;
+        }
+    }
+    None
 }
 
 /// A topology switch: the new topology, candidate contact angles to seed it with, and a
@@ -210,6 +298,23 @@ fn switch_for(s: &AxisymSolution) -> Option<Switch> {
                 "the south pole reached the wall: a cap opened".to_string(),
             ));
         }
+        if t > PI - 0.05 && topo.contacts.last() != Some(&ContactKind::NorthCap) {
+            let mut t2 = topo.clone();
+            t2.contacts.push(ContactKind::NorthCap);
+            let opts: Vec<Vec<(f64, f64)>> = [0.05, 0.1, 0.2, 0.3, 0.45, 0.6]
+                .iter()
+                .map(|&al| {
+                    let mut a = angles.clone();
+                    a.push((PI - al, PI));
+                    a
+                })
+                .collect();
+            return Some((
+                t2,
+                opts,
+                "the north pole reached the wall: a cap opened".to_string(),
+            ));
+        }
         if !(0.05..=PI - 0.05).contains(&t) {
             return None;
         }
@@ -273,16 +378,32 @@ pub fn continue_to(
     target: f64,
     opts: &AxisymOptions,
 ) -> Continuation {
+    continue_until(start, param, target, target, None, opts, &|_| false)
+}
+
+/// [`continue_to`], stopping early at the first accepted state for which `stop` holds; a
+/// polar cap that opens may be looked for up to `horizon` (beyond `target`: see
+/// [`open_cap_ahead`]), and the path then comes back to `target`.
+fn continue_until(
+    start: &AxisymSolution,
+    param: Param,
+    target: f64,
+    horizon: f64,
+    step0: Option<f64>,
+    opts: &AxisymOptions,
+    stop: &dyn Fn(&AxisymSolution) -> bool,
+) -> Continuation {
     let mut cur = start.clone();
     let mut x = value_of(&cur, param);
     let mut path = vec![point(&cur, x)];
     let mut events = Vec::new();
     let span = (target - x).abs();
     let dir = (target - x).signum();
-    let mut step = (span / 8.0).clamp(1e-3, 0.5);
+    let mut step = step0.unwrap_or((span / 8.0).clamp(1e-3, 0.5));
     let min_step = 1e-7 * span.max(1.0);
     let mut switches = 0;
     let mut trials = 0usize;
+    let mut resume = None;
     while (target - x).abs() > 1e-14 {
         trials += 1;
         if trials > 400 {
@@ -301,6 +422,9 @@ pub fn continue_to(
                 cur = s;
                 x = xn;
                 path.push(point(&cur, x));
+                if stop(&cur) {
+                    break;
+                }
                 if fast {
                     step *= 1.6;
                 }
@@ -368,10 +492,11 @@ pub fn continue_to(
                 let pts: Vec<[f64; 2]> = bad.eval.samples.iter().map(|q| [q.rho, q.z]).collect();
                 let lay = Layout::new(&topo, pts[0][1]);
                 let mut found: Option<AxisymSolution> = None;
+                let sopts = short(opts);
                 for a in &angles {
                     let th =
                         seed_with_angles(&pts, &topo, a, bad.sigma, bad.pressure, bad.params.field);
-                    if let Some(ns) = super::polish(&bad.params, &lay, &th, bad.branch, opts) {
+                    if let Some(ns) = super::polish(&bad.params, &lay, &th, bad.branch, &sopts) {
                         let better = match &found {
                             None => true,
                             Some(f) => {
@@ -402,6 +527,76 @@ pub fn continue_to(
                         let why = other
                             .map(|o| o.reason)
                             .unwrap_or_else(|| "evaluation failed".into());
+                        // a cap opening at a pole: its width is exponentially small just
+                        // past the touch; solve a little further on
+                        let south = topo.contacts.first() == Some(&ContactKind::SouthCap)
+                            && bad.topology.contacts.first() != Some(&ContactKind::SouthCap);
+                        let north = topo.contacts.last() == Some(&ContactKind::NorthCap)
+                            && bad.topology.contacts.last() != Some(&ContactKind::NorthCap);
+                        if south || north {
+                            let base: Vec<(f64, f64)> =
+                                bad.eval.contacts.iter().map(|c| (c[0], c[1])).collect();
+                            let pr =
+                                open_cap_ahead(&cur, &topo, &base, south, param, x, horizon, opts);
+                            if let Some((ns, d)) = pr {
+                                let xn = x + dir * d;
+                                // fill the gap back toward the touch, as far as the thin
+                                // cap is resolved
+                                let back = continue_until(
+                                    &ns,
+                                    param,
+                                    hi,
+                                    hi,
+                                    None,
+                                    opts,
+                                    &|s: &AxisymSolution| {
+                                        let w = if south {
+                                            s.eval.contacts.first().map_or(0.0, |c| c[1])
+                                        } else {
+                                            PI - s.eval.contacts.last().map_or(PI, |c| c[0])
+                                        };
+                                        w < THIN_CAP
+                                    },
+                                );
+                                let reached_back = back.path.last().map_or(xn, |q| q.value);
+                                let cap_width = |q: &PathPoint| {
+                                    if south {
+                                        q.contacts.first().map_or(0.0, |c| c[1])
+                                    } else {
+                                        PI - q.contacts.last().map_or(PI, |c| c[0])
+                                    }
+                                };
+                                events.push(format!(
+                                    "at {:?} = {hi:.6}: {what}; it is exponentially thin near \
+                                     the touch (α ∝ exp(−c/F), F the line force at its edge): \
+                                     resolved from {:?} = {reached_back:.6} (α = {:.3e} rad) on, \
+                                     found at {xn:.6} (α = {:.3e} rad)",
+                                    param,
+                                    param,
+                                    back.path.last().map_or(f64::NAN, cap_width),
+                                    back.path.first().map_or(f64::NAN, cap_width),
+                                ));
+                                switches += 1;
+                                // go on from the thinnest resolved cap state (its width falls
+                                // off exponentially toward the touch: the values in between
+                                // are left out of the path)
+                                let thin = back.solution;
+                                let xr = reached_back;
+                                if (target - xr) * dir < 0.0 {
+                                    // the target lies in the unresolved stretch
+                                    resume = Some(xr);
+                                    cur = thin;
+                                    x = xr;
+                                    path.push(point(&cur, x));
+                                    break;
+                                }
+                                cur = thin;
+                                x = xr;
+                                path.push(point(&cur, x));
+                                step = (step * 0.5).max(min_step * 10.0);
+                                continue;
+                            }
+                        }
                         if let Some(ns) = super::rediscover(&bad, opts) {
                             events.push(format!(
                                 "at {:?} = {hi:.6}: {what}, but it did not converge ({why}); rediscovered: {}",
@@ -438,6 +633,51 @@ pub fn continue_to(
         reached,
         path,
         events,
+        resume,
+    }
+}
+
+/// Continues `start` through the parameter values `grid` in order (a sweep of N steps):
+/// [`continue_to`] from each value to the next, so that every grid value is a point of the
+/// path (besides the event points between them). Stops at the first value not reached.
+pub fn sweep(
+    start: &AxisymSolution,
+    param: Param,
+    grid: &[f64],
+    opts: &AxisymOptions,
+) -> Continuation {
+    let mut cur = start.clone();
+    let mut path = vec![point(&cur, value_of(&cur, param))];
+    let mut events = Vec::new();
+    let mut reached = true;
+    let end = grid.last().copied().unwrap_or(f64::NAN);
+    let dir = (end - value_of(start, param)).signum();
+    let mut skip_to: Option<f64> = None;
+    for &g in grid {
+        if skip_to.is_some_and(|r| (g - r) * dir <= 0.0) {
+            continue; // inside a stretch left out
+        }
+        // a grid step is tried whole first (it is short)
+        let span = (g - value_of(&cur, param)).abs();
+        let c = continue_until(&cur, param, g, end, Some(span), opts, &|_| false);
+        path.extend(c.path.into_iter().skip(1));
+        events.extend(c.events);
+        cur = c.solution;
+        if !c.reached {
+            if let Some(r) = c.resume {
+                skip_to = Some(r);
+                continue;
+            }
+            reached = false;
+            break;
+        }
+    }
+    Continuation {
+        solution: cur,
+        reached,
+        path,
+        events,
+        resume: None,
     }
 }
 

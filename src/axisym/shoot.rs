@@ -647,6 +647,9 @@ pub struct NewtonOptions {
     /// Fall back to Levenberg–Marquardt when Newton's method stalls (cold starts); off
     /// for continuation steps, where a failed step is simply shortened.
     pub lm_fallback: bool,
+    /// Step halvings of the backtracking line search before the iteration counts as
+    /// stalled (continuation steps use few: a step that needs many is too long).
+    pub max_backtracks: usize,
 }
 
 impl Default for NewtonOptions {
@@ -656,6 +659,7 @@ impl Default for NewtonOptions {
             tol: 1e-11,
             max_iter: 60,
             lm_fallback: true,
+            max_backtracks: 30,
         }
     }
 }
@@ -990,7 +994,7 @@ fn newton_plain(
         }
         let mut accepted = false;
         let mut r_acc: Option<Vec<f64>> = None;
-        for _ in 0..30 {
+        for _ in 0..opt.max_backtracks {
             let trial: Vec<f64> = th
                 .iter()
                 .enumerate()
