@@ -6,9 +6,12 @@
 //! and the new problem is seeded from that shape.
 
 use super::discover::seed_with_angles;
-use super::shoot::{ContactKind, Layout, Topology};
+use super::shoot::{
+    residual, residual_jacobian, solve_step, ContactKind, Layout, Targets, Topology,
+};
 use super::{AxisymOptions, AxisymSolution};
 use crate::model::Status;
+use nalgebra::DMatrix;
 use std::f64::consts::PI;
 
 /// The continuation parameter.
@@ -97,6 +100,13 @@ fn value_of(s: &AxisymSolution, p: Param) -> f64 {
 /// its touch point: its width falls exponentially there and the steps grow costly.
 const THIN_CAP: f64 = 1e-3;
 
+/// Newton iterations allowed from a predicted point of a thin-cap path (a predictor that
+/// needs more was too far: the step is shortened).
+const PREDICTED_NEWTON_ITERS: usize = 8;
+
+/// Newton iterations allowed per seed when a polar cap is looked for past its touch.
+const PROBE_NEWTON_ITERS: usize = 25;
+
 /// Newton iterations allowed per continuation step: a step that needs more is too long.
 const STEP_NEWTON_ITERS: usize = 25;
 
@@ -151,6 +161,238 @@ fn params_at(s: &AxisymSolution, p: Param, x: f64) -> crate::model::Params {
     q
 }
 
+/// Solves R(θ_ext) = 0 on `lay` with the unknown θ[fix] (a cap angle) held and the field
+/// e = θ_ext[n] free instead: Newton's method on the n × n Jacobian without column `fix`,
+/// with backtracking on max |R|. Near a pole's touch the cap angle α is exponentially
+/// sensitive to e (α ∝ exp(−c/(e − e*))), so e(α) is the well-posed direction.
+fn solve_cap_fixed(
+    lay: &Layout,
+    th0: &[f64],
+    fix: usize,
+    tg: &Targets,
+    opts: &AxisymOptions,
+    max_iter: usize,
+) -> Option<Vec<f64>> {
+    let n = lay.n;
+    let norm = |r: &[f64]| r.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+    let cols: Vec<usize> = (0..=n).filter(|&c| c != fix).collect();
+    let mut th = th0.to_vec();
+    for _ in 0..max_iter {
+        let (r, j) = residual_jacobian(lay, &th, tg, &opts.newton.ode).ok()?;
+        let res = norm(&r);
+        if res <= opts.newton.tol {
+            return Some(th);
+        }
+        let a = DMatrix::from_fn(r.len(), n, |i, k| j[(i, cols[k])]);
+        let dx = solve_step(&a, &r)?;
+        let mut lam = 1.0;
+        let mut accepted = false;
+        for _ in 0..12 {
+            let mut t = th.clone();
+            for (k, &c) in cols.iter().enumerate() {
+                t[c] += lam * dx[k];
+            }
+            if residual(lay, &t, tg, &opts.newton.ode, None).is_ok_and(|rt| norm(&rt) < res) {
+                th = t;
+                accepted = true;
+                break;
+            }
+            lam *= 0.5;
+        }
+        if !accepted {
+            return None;
+        }
+    }
+    None
+}
+
+/// Width (rad) below which a polar cap counts as thin: continuation in e then runs through
+/// [`thin_cap_at`] rather than by steps at fixed e, in which Newton's method crawls.
+const THIN: f64 = 0.03;
+
+/// The θ index and the width of the thinnest polar cap of `s`, if it is thinner than
+/// [`THIN`].
+fn thin_cap(s: &AxisymSolution) -> Option<(usize, bool)> {
+    let topo = &s.topology;
+    let c = &s.eval.contacts;
+    let lay = &s.layout;
+    if topo.contacts.first() == Some(&ContactKind::SouthCap) && c[0][1] < THIN {
+        return lay
+            .names
+            .iter()
+            .position(|n| n == "t_b[0]")
+            .map(|i| (i, true));
+    }
+    let m = topo.contacts.len();
+    if m > 0 && topo.contacts[m - 1] == ContactKind::NorthCap && PI - c[m - 1][0] < THIN {
+        let name = format!("t_a[{}]", m - 1);
+        return lay
+            .names
+            .iter()
+            .position(|n| *n == name)
+            .map(|i| (i, false));
+    }
+    None
+}
+
+/// The state at the field `target` on the topology of `s`, which has a thin polar cap
+/// (θ index `fix`): the secant method on ln α for e(α) = target, each e(α) from
+/// [`solve_cap_fixed`], then a polish at fixed e. None if it does not converge or the state
+/// is not a valid equilibrium.
+fn thin_cap_at(
+    s: &AxisymSolution,
+    fix: usize,
+    south: bool,
+    target: f64,
+    opts: &AxisymOptions,
+) -> Option<AxisymSolution> {
+    let lay = &s.layout;
+    let n = lay.n;
+    let tg = Targets {
+        area: s.params.area,
+        volume: s.params.volume.unwrap_or(f64::NAN),
+    };
+    let enc = |t: f64| if south { t.ln() } else { (PI - t).ln() };
+    let dec = |b: f64| if south { b.exp() } else { PI - b.exp() };
+    let (mut t0, mut b0) = (s.theta.clone(), enc(s.theta[fix]));
+    // a second point half a unit of ln α away (toward the wider cap unless it is wide)
+    let mut b1 = if b0 < (0.25f64).ln() {
+        b0 + 0.5
+    } else {
+        b0 - 0.5
+    };
+    let mut th = t0.clone();
+    th[fix] = dec(b1);
+    let mut t1 = solve_cap_fixed(lay, &th, fix, &tg, opts, PREDICTED_NEWTON_ITERS)?;
+    for _ in 0..40 {
+        let (e0, e1) = (t0[n], t1[n]);
+        if (e1 - target).abs() <= 1e-12 * target.abs().max(1.0) {
+            break;
+        }
+        if (e1 - e0).abs() < 1e-300 {
+            return None;
+        }
+        // a secant step, at most one unit of ln α, shortened while its solve fails
+        let mut db = ((target - e1) * (b1 - b0) / (e1 - e0)).clamp(-1.0, 1.0);
+        let mut next = None;
+        for _ in 0..5 {
+            let b2 = b1 + db;
+            if b2 > (0.5f64).ln() {
+                return None; // not a thin cap any more
+            }
+            let w = db / (b1 - b0);
+            let mut th: Vec<f64> = (0..=n).map(|i| t1[i] + w * (t1[i] - t0[i])).collect();
+            th[fix] = dec(b2);
+            if let Some(t2) = solve_cap_fixed(lay, &th, fix, &tg, opts, PREDICTED_NEWTON_ITERS) {
+                next = Some((t2, b2));
+                break;
+            }
+            db *= 0.5;
+        }
+        let (t2, b2) = next?;
+        (t0, b0) = (t1, b1);
+        (t1, b1) = (t2, b2);
+    }
+    t1[n] = target;
+    let mut p = s.params;
+    p.field = target;
+    let r = super::polish(&p, lay, &t1, s.branch, opts)?;
+    r.status.is_valid().then_some(r)
+}
+
+/// Opens a polar cap past the field `x` where the pole touched the wall, by solving for e
+/// at a held cap angle (see [`solve_cap_fixed`]): a cap of a few hundredths of a radian
+/// first, seeded from the touching shape, then ever thinner caps (α falling tenfold per
+/// point down to 1e-10) back toward the touch, each predicted from the previous two. Returns
+/// the states in order of increasing α (decreasing distance from... the touch outward).
+#[allow(clippy::too_many_arguments)]
+fn open_cap_in_field(
+    touch: &AxisymSolution,
+    topo: &Topology,
+    base_angles: &[(f64, f64)],
+    cap_first: bool,
+    x: f64,
+    dir: f64,
+    opts: &AxisymOptions,
+) -> Option<Vec<AxisymSolution>> {
+    let pts: Vec<[f64; 2]> = touch.eval.samples.iter().map(|q| [q.rho, q.z]).collect();
+    let lay = Layout::new(topo, pts[0][1]);
+    let tg = Targets {
+        area: touch.params.area,
+        volume: touch.params.volume.unwrap_or(f64::NAN),
+    };
+    let n = lay.n;
+    let k = if cap_first {
+        0
+    } else {
+        topo.contacts.len() - 1
+    };
+    let name = if cap_first {
+        format!("t_b[{k}]")
+    } else {
+        format!("t_a[{k}]")
+    };
+    let fix = lay.names.iter().position(|s| *s == name)?;
+    let to_state = |th: &[f64]| -> Option<AxisymSolution> {
+        let mut p = touch.params;
+        p.field = th[n];
+        let s = super::polish(&p, &lay, th, touch.branch, opts)?;
+        s.status.is_valid().then_some(s)
+    };
+    for al in [0.03, 0.01, 0.1] {
+        let mut a = base_angles.to_vec();
+        if cap_first {
+            a.insert(0, (0.0, al));
+        } else {
+            a.push((PI - al, PI));
+        }
+        let th = seed_with_angles(&pts, topo, &a, touch.sigma, touch.pressure, x);
+        let Some(t0) = solve_cap_fixed(&lay, &th, fix, &tg, opts, PROBE_NEWTON_ITERS) else {
+            continue;
+        };
+        if (t0[n] - x) * dir <= 0.0 {
+            continue; // a cap on the wrong side of the touch
+        }
+        let Some(s0) = to_state(&t0) else {
+            continue;
+        };
+        // thinner caps toward the touch
+        let mut out = vec![s0];
+        let (mut prev, mut cur) = (t0.clone(), t0);
+        let enc = |t: f64| if cap_first { t.ln() } else { (PI - t).ln() };
+        let dec = |b: f64| if cap_first { b.exp() } else { PI - b.exp() };
+        let mut b = enc(cur[fix]);
+        let mut db = 0.5;
+        while b > (1e-10f64).ln() && db > 0.05 {
+            let bn = b - db;
+            // linear predictor in ln α from the last two points
+            let bp = enc(prev[fix]);
+            let w = if (b - bp).abs() > 1e-12 {
+                (bn - b) / (b - bp)
+            } else {
+                0.0
+            };
+            let mut th: Vec<f64> = (0..=n).map(|i| cur[i] + w * (cur[i] - prev[i])).collect();
+            th[fix] = dec(bn);
+            let next = solve_cap_fixed(&lay, &th, fix, &tg, opts, PREDICTED_NEWTON_ITERS)
+                .filter(|tn| (tn[n] - x) * dir > 0.0)
+                .and_then(|tn| to_state(&tn).map(|sn| (tn, sn)));
+            let Some((tn, sn)) = next else {
+                db *= 0.5;
+                continue;
+            };
+            out.push(sn);
+            prev = cur;
+            cur = tn;
+            b = bn;
+            db = (db * 1.5).min(std::f64::consts::LN_10);
+        }
+        out.reverse();
+        return Some(out);
+    }
+    None
+}
+
 /// Opens a polar cap past the parameter `x` where the pole touched the wall.
 ///
 /// The opening is singular: a pole cannot carry a point force (the membrane beside it would
@@ -176,10 +418,14 @@ fn open_cap_ahead(
     let dir = (target - x).signum();
     let pts: Vec<[f64; 2]> = touch.eval.samples.iter().map(|q| [q.rho, q.z]).collect();
     let lay = Layout::new(topo, pts[0][1]);
-    for frac in [0.05, 0.1, 0.2, 0.4, 0.7, 1.0] {
+    // a seed that does not converge within a short budget is a cap too thin to resolve
+    let mut opts = *opts;
+    opts.newton.max_iter = opts.newton.max_iter.min(PROBE_NEWTON_ITERS);
+    let opts = &opts;
+    for frac in [0.1, 0.2, 0.4, 0.7, 1.0] {
         let d = frac * remaining;
         let p = params_at(touch, param, x + dir * d);
-        for al in [0.05, 0.15, 0.01] {
+        for al in [0.05, 0.15] {
             let mut a = base_angles.to_vec();
             if cap_first {
                 a.insert(0, (0.0, al));
@@ -187,7 +433,20 @@ fn open_cap_ahead(
                 a.push((PI - al, PI));
             }
             let th = seed_with_angles(&pts, topo, &a, touch.sigma, touch.pressure, p.field);
-            if let Some(ns) = super::polish(&p, &lay, &th, touch.branch, opts) {
+            let t0 = std::time::Instant::now();
+            let res = super::polish(&p, &lay, &th, touch.branch, opts);
+            super::trace(|| {
+                format!(
+                    "cap probe at {param:?} = {:.6} from α = {al}: {} in {:.3} s",
+                    x + dir * d,
+                    res.as_ref().map_or("evaluation failed".into(), |s| format!(
+                        "{:?}, max |R| = {:.1e}",
+                        s.status, s.residual
+                    )),
+                    t0.elapsed().as_secs_f64()
+                )
+            });
+            if let Some(ns) = res {
                 if ns.status.is_valid() {
                     return Some((ns, d));
                 }
@@ -404,6 +663,7 @@ fn continue_until(
     let mut switches = 0;
     let mut trials = 0usize;
     let mut resume = None;
+    let mut thin_ok = true;
     while (target - x).abs() > 1e-14 {
         trials += 1;
         if trials > 400 {
@@ -411,6 +671,19 @@ fn continue_until(
                 "continuation gave up after 400 trial steps at {param:?} = {x:.6}"
             ));
             break;
+        }
+        // a thin polar cap: straight to the target by the secant method on its ln α
+        if param == Param::Field && thin_ok {
+            if let Some((fix, south)) = thin_cap(&cur) {
+                if let Some(s) = thin_cap_at(&cur, fix, south, target, opts) {
+                    cur = s;
+                    x = target;
+                    path.push(point(&cur, x));
+                    break;
+                }
+                // an event between here and the target, or no convergence: steps at fixed e
+                thin_ok = false;
+            }
         }
         let dx = step.min((target - x).abs()) * dir;
         let xn = x + dx;
@@ -533,6 +806,48 @@ fn continue_until(
                             && bad.topology.contacts.first() != Some(&ContactKind::SouthCap);
                         let north = topo.contacts.last() == Some(&ContactKind::NorthCap)
                             && bad.topology.contacts.last() != Some(&ContactKind::NorthCap);
+                        if (south || north) && param == Param::Field {
+                            let base: Vec<(f64, f64)> =
+                                bad.eval.contacts.iter().map(|c| (c[0], c[1])).collect();
+                            if let Some(states) =
+                                open_cap_in_field(&cur, &topo, &base, south, x, dir, opts)
+                            {
+                                let width = |s: &AxisymSolution| {
+                                    if south {
+                                        s.eval.contacts.first().map_or(0.0, |c| c[1])
+                                    } else {
+                                        PI - s.eval.contacts.last().map_or(PI, |c| c[0])
+                                    }
+                                };
+                                events.push(format!(
+                                    "at {:?} = {hi:.6}: {what}; it is exponentially thin near \
+                                     the touch (α ∝ exp(−c/(e − e*))): α = {:.1e} rad at e = \
+                                     {:.6}, {:.1e} rad at e = {:.6}",
+                                    param,
+                                    width(&states[0]),
+                                    states[0].params.field,
+                                    width(states.last().unwrap()),
+                                    states.last().unwrap().params.field,
+                                ));
+                                switches += 1;
+                                // the states up to the target, in order; go on from the last
+                                let mut last = None;
+                                for st in states {
+                                    let v = st.params.field;
+                                    if (target - v) * dir < 0.0 {
+                                        break;
+                                    }
+                                    path.push(point(&st, v));
+                                    last = Some(st);
+                                }
+                                if let Some(st) = last {
+                                    x = st.params.field;
+                                    cur = st;
+                                    step = (step * 0.5).max(min_step * 10.0);
+                                    continue;
+                                }
+                            }
+                        }
                         if south || north {
                             let base: Vec<(f64, f64)> =
                                 bad.eval.contacts.iter().map(|c| (c[0], c[1])).collect();
@@ -559,6 +874,13 @@ fn continue_until(
                                     },
                                 );
                                 let reached_back = back.path.last().map_or(xn, |q| q.value);
+                                super::trace(|| {
+                                    format!(
+                                        "thin-cap fill from {xn:.6} back to {reached_back:.6}: \
+                                         {} points",
+                                        back.path.len()
+                                    )
+                                });
                                 let cap_width = |q: &PathPoint| {
                                     if south {
                                         q.contacts.first().map_or(0.0, |c| c[1])
@@ -659,7 +981,16 @@ pub fn sweep(
         }
         // a grid step is tried whole first (it is short)
         let span = (g - value_of(&cur, param)).abs();
+        let t0 = std::time::Instant::now();
         let c = continue_until(&cur, param, g, end, Some(span), opts, &|_| false);
+        super::trace(|| {
+            format!(
+                "sweep to {param:?} = {g}: {} points, {} in {:.4} s",
+                c.path.len(),
+                c.solution.topology.name(),
+                t0.elapsed().as_secs_f64()
+            )
+        });
         path.extend(c.path.into_iter().skip(1));
         events.extend(c.events);
         cur = c.solution;

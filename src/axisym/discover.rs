@@ -200,6 +200,27 @@ pub fn neighbours(topo: &Topology) -> Vec<Topology> {
     out
 }
 
+/// Topologies with a polar cap added where the discrete profile's pole lies on (or
+/// within 3 % of) the wall and the read-off topology has none: a cap opening at a pole is
+/// exponentially thin at first (see `continuation`), below what the coarse profile shows
+/// as contact.
+pub fn with_polar_caps(dp: &DiscreteProfile, topo: &Topology) -> Vec<Topology> {
+    let nodes = dp.nodes();
+    let r = |p: [f64; 2]| (p[0] * p[0] + p[1] * p[1]).sqrt();
+    let mut out = Vec::new();
+    if topo.contacts.first() != Some(&ContactKind::SouthCap) && r(nodes[0]) > 0.97 {
+        let mut t = topo.clone();
+        t.contacts.insert(0, ContactKind::SouthCap);
+        out.push(t);
+    }
+    if topo.contacts.last() != Some(&ContactKind::NorthCap) && r(nodes[nodes.len() - 1]) > 0.97 {
+        let mut t = topo.clone();
+        t.contacts.push(ContactKind::NorthCap);
+        out.push(t);
+    }
+    out
+}
+
 fn fill(dp: &DiscreteProfile, topo: &Topology, runs: &[Run], e: f64) -> Vec<f64> {
     let nodes = dp.nodes();
     let n = dp.psi.len();

@@ -436,7 +436,10 @@ pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
             ContactMode::Auto => {
                 let (topo, th) = discover::seed(&dp, p.field);
                 attempts.push_back((topo.clone(), th, 0, false));
-                for alt in discover::neighbours(&topo) {
+                for alt in discover::neighbours(&topo)
+                    .into_iter()
+                    .chain(discover::with_polar_caps(&dp, &topo))
+                {
                     let (t, th) = discover::seed_topology(&dp, &alt, p.field);
                     attempts.push_back((t, th, 0, false));
                 }
@@ -469,7 +472,22 @@ pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
             } else {
                 opts
             };
-            if let Some(s) = polish(p, &lay, &th, None, o) {
+            let t0 = std::time::Instant::now();
+            let res = polish(p, &lay, &th, None, o);
+            trace(|| {
+                format!(
+                    "e = {}: attempt {} (clip depth {depth}{}): {} in {:.3} s",
+                    p.field,
+                    topo.name(),
+                    if generic { ", generic" } else { "" },
+                    res.as_ref().map_or("evaluation failed".into(), |s| format!(
+                        "{:?}, max |R| = {:.1e}, E = {:.8}",
+                        s.status, s.residual, s.eval.energy
+                    )),
+                    t0.elapsed().as_secs_f64()
+                )
+            });
+            if let Some(s) = res {
                 // a converged state that leaves the container: clip it onto the wall,
                 // re-minimise the discrete energy from there and read the contact set
                 // off again (the event "a free segment touches the wall")
@@ -516,7 +534,17 @@ pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
             if !sa.status.is_valid() {
                 continue;
             }
+            let t0 = std::time::Instant::now();
             let c = continuation::continue_to(&sa, continuation::Param::Field, p.field, opts);
+            trace(|| {
+                format!(
+                    "e = {}: continuation from the anchor e = {anchor}: {} in {:.3} s; {}",
+                    p.field,
+                    if c.reached { "reached" } else { "stopped" },
+                    t0.elapsed().as_secs_f64(),
+                    c.events.join("; ")
+                )
+            });
             if c.reached {
                 cands.push(c.solution);
                 break;
@@ -593,6 +621,15 @@ pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
     }
 }
 
+/// Prints a line of the solver's trace on stderr when `FLEXOVESICLE_TRACE` is set (the
+/// candidates a cold solve tries, with their outcome and time).
+pub(crate) fn trace(line: impl FnOnce() -> String) {
+    static ON: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    if *ON.get_or_init(|| std::env::var_os("FLEXOVESICLE_TRACE").is_some()) {
+        eprintln!("[trace] {}", line());
+    }
+}
+
 /// The shape of `s` clipped just inside the wall, the discrete energy re-minimised from it at
 /// `p`, and the topology read off it with its neighbours, seeded for shooting.
 fn clipped_attempts(
@@ -612,7 +649,10 @@ fn clipped_attempts(
     let dp = discrete_min(&discrete::from_polyline(&pts, N_COARSE), p, true);
     let (t0, th0) = discover::seed(&dp, p.field);
     let mut attempts = vec![(t0.clone(), th0)];
-    for alt in discover::neighbours(&t0) {
+    for alt in discover::neighbours(&t0)
+        .into_iter()
+        .chain(discover::with_polar_caps(&dp, &t0))
+    {
         attempts.push(discover::seed_topology(&dp, &alt, p.field));
     }
     (dp, attempts)
