@@ -463,6 +463,42 @@ fn open_cap_ahead(
 /// description of the event.
 type Switch = (Topology, Vec<Vec<(f64, f64)>>, String);
 
+/// A no-contact state that leaves the container, translated along the axis to fit (a free
+/// shape's position is a zero mode that only the wall fixes): the shift minimising the
+/// largest |x| of its profile (golden section), the problem re-pinned there and polished.
+/// None if no shift fits it inside or the polish fails.
+fn recentre(bad: &AxisymSolution, opts: &AxisymOptions) -> Option<AxisymSolution> {
+    if !bad.topology.contacts.is_empty() {
+        return None;
+    }
+    let pts: Vec<[f64; 2]> = bad.eval.samples.iter().map(|q| [q.rho, q.z]).collect();
+    let rmax = |dz: f64| {
+        pts.iter()
+            .map(|p| p[0].hypot(p[1] + dz))
+            .fold(0.0, f64::max)
+    };
+    let (mut lo, mut hi) = (-0.5f64, 0.5f64);
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    for _ in 0..60 {
+        let (a, b) = (hi - g * (hi - lo), lo + g * (hi - lo));
+        if rmax(a) < rmax(b) {
+            hi = b;
+        } else {
+            lo = a;
+        }
+    }
+    let dz = 0.5 * (lo + hi);
+    if rmax(dz) > 1.0 - 1e-6 {
+        return None;
+    }
+    let lay = Layout::new(&bad.topology, pts[0][1] + dz);
+    let mut th = bad.theta.clone();
+    let iz = lay.names.iter().position(|n| n == "z_end")?;
+    th[iz] += dz;
+    let s = super::polish(&bad.params, &lay, &th, bad.branch, opts)?;
+    s.status.is_valid().then_some(s)
+}
+
 /// A topology switch suggested by an invalid (but converged) state.
 fn switch_for(s: &AxisymSolution) -> Option<Switch> {
     let ev = &s.eval;
@@ -728,6 +764,13 @@ fn continue_until(
                     cur = good.clone();
                     x = lo;
                     path.push(point(&cur, x));
+                }
+                if let Some(ns) = recentre(&bad, opts) {
+                    // a free shape drifted against the wall: translated back inside
+                    cur = ns;
+                    x = hi;
+                    path.push(point(&cur, x));
+                    continue;
                 }
                 let Some((topo, angles, what)) = switch_for(&bad) else {
                     // no local rule applies: rediscover the contact set from the shape

@@ -758,6 +758,13 @@ fn grow_into_container(p: &Params, opts: &AxisymOptions) -> Option<AxisymSolutio
             1.0,
             opts,
         );
+        trace(|| {
+            format!(
+                "growing the free {b:?} shape into the container from λ = {lam:.4}: {}; {}",
+                if c.reached { "reached" } else { "stopped" },
+                c.events.join("; ")
+            )
+        });
         if c.reached
             && best
                 .as_ref()
