@@ -436,12 +436,14 @@ pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
             ContactMode::Auto => {
                 let (topo, th) = discover::seed(&dp, p.field);
                 attempts.push_back((topo.clone(), th, 0, false));
-                for alt in discover::neighbours(&topo)
-                    .into_iter()
-                    .chain(discover::with_polar_caps(&dp, &topo))
-                {
+                for alt in discover::neighbours(&topo) {
                     let (t, th) = discover::seed_topology(&dp, &alt, p.field);
                     attempts.push_back((t, th, 0, false));
+                }
+                // a polar cap too thin for the coarse profile to show: with the fallbacks
+                for alt in discover::with_polar_caps(&dp, &topo) {
+                    let (t, th) = discover::seed_topology(&dp, &alt, p.field);
+                    fallbacks.push((t, th, 0, true));
                 }
                 for t in [Topology::south_cap(), Topology::none()] {
                     let (t, th) = discover::seed_topology(&dp, &t, p.field);
@@ -649,10 +651,7 @@ fn clipped_attempts(
     let dp = discrete_min(&discrete::from_polyline(&pts, N_COARSE), p, true);
     let (t0, th0) = discover::seed(&dp, p.field);
     let mut attempts = vec![(t0.clone(), th0)];
-    for alt in discover::neighbours(&t0)
-        .into_iter()
-        .chain(discover::with_polar_caps(&dp, &t0))
-    {
+    for alt in discover::neighbours(&t0) {
         attempts.push(discover::seed_topology(&dp, &alt, p.field));
     }
     (dp, attempts)
