@@ -419,10 +419,8 @@ fn open_cap_ahead(
     let pts: Vec<[f64; 2]> = touch.eval.samples.iter().map(|q| [q.rho, q.z]).collect();
     let lay = Layout::new(topo, pts[0][1]);
     // a seed that does not converge within a short budget is a cap too thin to resolve
-    let mut opts = *opts;
-    opts.newton.max_iter = opts.newton.max_iter.min(PROBE_NEWTON_ITERS);
-    let opts = &opts;
-    for frac in [0.1, 0.2, 0.4, 0.7, 1.0] {
+    let opts = &short(opts);
+    for frac in [0.2, 0.5, 1.0] {
         let d = frac * remaining;
         let p = params_at(touch, param, x + dir * d);
         for al in [0.05, 0.15] {
