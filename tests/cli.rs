@@ -215,3 +215,36 @@ fn relax_checkpoint_and_resume() {
     assert!(out.is_empty() && err.contains("state.json"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `relax` at (1.2, 0.8, e = −10): method (i)'s neck (radius ≈ 0.004) is narrower than the
+/// mesh, so the revolved start is far off; the command starts from e = −1 and continues
+/// method (ii) in e. The result is a converged equilibrium with a band across the equator,
+/// pushing everywhere, within 5 % of method (i)'s energy at level 2 (4.2 % measured; 1.2 %
+/// at level 3).
+#[test]
+fn relax_at_strong_negative_field_continues_in_e() {
+    let (code, out, err) = run(&[
+        "relax", "--area", "1.2", "--volume", "0.8", "--field", "-10", "--level", "2", "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("continuing in e"), "{err}");
+    let js: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(js["status"], "converged");
+    let (_, ax, _) = run(&[
+        "axisym", "--area", "1.2", "--volume", "0.8", "--field", "-10", "--json",
+    ]);
+    let ax: serde_json::Value = serde_json::from_str(&ax).unwrap();
+    let (e_fe, e_ax) = (
+        js["energy"].as_f64().unwrap(),
+        ax["energy"].as_f64().unwrap(),
+    );
+    assert!(
+        ((e_fe - e_ax) / e_ax).abs() < 0.05,
+        "FE {e_fe} against method (i) {e_ax}"
+    );
+    let c = js["contacts"].as_array().unwrap();
+    assert_eq!(c.len(), 1, "{c:?}");
+    let (lo, hi) = (c[0][0].as_f64().unwrap(), c[0][1].as_f64().unwrap());
+    assert!(lo < std::f64::consts::FRAC_PI_2 && hi > std::f64::consts::FRAC_PI_2);
+    assert!(js["contact_pressure_min"].as_f64().unwrap() >= 0.0);
+}
