@@ -487,22 +487,6 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
     }
 }
 
-/// A revolved start whose bending energy exceeds method (i)'s by this factor is taken as
-/// unresolved by the mesh (the (1.2, 0.8) starts at |e| ≤ 1 and e = 10 are within 4 % at
-/// level 3; e = −10 is 41× off).
-const START_BENDING_TOLERANCE: f64 = 1.25;
-
-/// Largest field step of the continuation in e of method (ii).
-const FIELD_RAMP_STEP: f64 = 1.8;
-
-/// Bending energy of the limit surface of a control mesh (the default quadrature).
-fn revolved_bending(mesh: &flexovesicle::surface::Mesh, x: &[[f64; 3]]) -> Result<f64, Error> {
-    use flexovesicle::surface::{Discretization, QuadratureSpec};
-    use flexovesicle::terms::{energy_gradient, Bending, Term};
-    let disc = Discretization::new(mesh, &QuadratureSpec::default())?;
-    Ok(energy_gradient(&disc, x, &[&Bending as &dyn Term])?.0)
-}
-
 #[allow(clippy::too_many_arguments)]
 fn run_relax(
     area: f64,
@@ -595,35 +579,23 @@ fn run_relax(
                     s.reason
                 )));
             }
-            let (mut mesh, mut x) = solve::start::revolve(level, &s.eval.samples)?;
             // A feature narrower than the mesh (at (1.2, 0.8, e = −10) a neck of radius
-            // 0.004) makes the revolved start's bending energy far too high, and Newton's
-            // method from there far too slow: start instead from a weaker field (e = ±1),
-            // whose shape the mesh resolves, and continue method (ii) in e to the target.
-            let eb = revolved_bending(&mesh, &x)?;
-            if field.abs() > 1.0 && eb > START_BENDING_TOLERANCE * s.eval.bending {
-                let e0 = field.signum();
-                let n = ((field - e0).abs() / FIELD_RAMP_STEP).ceil().max(1.0) as usize;
-                ramp = (0..n)
-                    .map(|k| e0 + (field - e0) * k as f64 / n as f64)
-                    .collect();
+            // 0.004) makes the revolved start far too bent, and Newton's method from there
+            // far too slow: start instead from e = ±1 and continue method (ii) in e.
+            let pz = Params::new(area, Some(v), field, conf)?;
+            let st = solve::start::axisym_start(level, &pz, &s)?;
+            if !st.ramp.is_empty() {
                 eprintln!(
-                    "the revolved start has bending energy {eb:.4} against method (i)'s {:.4} \
-                     (a feature narrower than the mesh): starting from e = {e0} and continuing \
-                     in e through {:?}",
-                    s.eval.bending,
-                    &ramp[1..]
+                    "the revolved start has {:.1}x method (i)'s bending energy (a feature \
+                     narrower than the mesh): starting from e = {} and continuing in e \
+                     through {:?}",
+                    st.bending_ratio,
+                    st.ramp[0],
+                    &st.ramp[1..]
                 );
-                let p0 = Params::new(area, Some(v), e0, conf)?;
-                let s0 = axisym::solve(&p0, &AxisymOptions::default())?;
-                if !s0.status.is_valid() {
-                    return Err(Error::Infeasible(format!(
-                        "method (i) found no valid start shape at e = {e0}: {}",
-                        s0.reason
-                    )));
-                }
-                (mesh, x) = solve::start::revolve(level, &s0.eval.samples)?;
             }
+            ramp = st.ramp;
+            let (mesh, x) = (st.mesh, st.x);
             // The profile runs along z; the field direction may differ.
             (mesh, solve::start::rotate_z_to(&x, p.field_dir))
         }

@@ -221,7 +221,7 @@ fn study_fe_free(q: bool) -> Result<Section> {
     use crate::solve::{self, RelaxOptions};
     let t0 = Instant::now();
     let levels: Vec<usize> = if q { vec![2, 3] } else { vec![2, 3, 4] };
-    let mut body = String::from("Free vesicles relaxed by method (ii) (augmented Lagrangian, Newton with the exact sparse Hessian) from the revolved method-(i) shape, against method (i). Confined vesicles: the next section.\n\n| case | level | vertices | E (FE) | E (method i) | relative difference | observed order | status |\n|---|---|---|---|---|---|---|---|\n");
+    let mut body = String::from("Free vesicles relaxed by method (ii) (augmented Lagrangian, Newton with the exact sparse Hessian) from the revolved method-(i) shape (at e = −10, whose neck of radius ≈ 0.004 the meshes do not resolve, from e = −1 continued in e in steps ≤ 1.8; e = ±10 at levels 2–3 only: at level 4 that continuation stalls at e = −4.6), against method (i). Confined vesicles: the next section.\n\n| case | level | vertices | E (FE) | E (method i) | relative difference | observed order | status |\n|---|---|---|---|---|---|---|---|\n");
     let mut plot = Plot::new("FE vs method (i), free vesicles")
         .x_label("h = 2^-level")
         .y_label("|E_FE - E_axisym| / E_axisym")
@@ -324,9 +324,13 @@ impl FeConfined {
 }
 
 /// Mesh levels of the confined FE study (10·4^L + 2 vertices).
-fn fe_confined_levels(q: bool) -> Vec<usize> {
+fn fe_confined_levels(q: bool, e: f64) -> Vec<usize> {
     if q {
         vec![2]
+    } else if e.abs() > 1.0 {
+        // e = ±10 (e = −10 by continuation in e from −1): level 4 stalls in the
+        // continuation at e = −4.6 (the contact set at 2562 vertices does not settle)
+        vec![2, 3]
     } else {
         vec![2, 3, 4]
     }
@@ -337,7 +341,7 @@ fn fe_confined_fields(q: bool) -> Vec<f64> {
     if q {
         vec![0.0]
     } else {
-        vec![0.0, 1.0, -1.0]
+        vec![0.0, 1.0, -1.0, 10.0, -10.0]
     }
 }
 
@@ -357,9 +361,24 @@ fn fe_confined_runs(q: bool) -> Result<FeConfined> {
                 ax.reason
             )));
         }
-        for level in fe_confined_levels(q) {
+        for level in fe_confined_levels(q, e) {
             let t = Instant::now();
-            let (mesh, x0) = solve::start::revolve(level, &ax.eval.samples)?;
+            // from e = ±1 by continuation in e where the mesh does not resolve the revolved
+            // start (e = −10: a neck of radius ≈ 0.004)
+            let st = solve::start::axisym_start(level, &p, &ax)?;
+            let mut x0 = st.x;
+            for ek in st.ramp {
+                let pk = Params { field: ek, ..p };
+                let rk = solve::relax(&st.mesh, &x0, &pk, &RelaxOptions::default(), None)?;
+                if !rk.status.is_valid() {
+                    return Err(Error::Infeasible(format!(
+                        "method (ii) at e = {ek} (continuation to e = {e}, level {level}): {}",
+                        rk.reason
+                    )));
+                }
+                x0 = rk.positions;
+            }
+            let mesh = st.mesh;
             let relaxed = solve::relax(&mesh, &x0, &p, &RelaxOptions::default(), None)?;
             cases.push(FeCase {
                 e,

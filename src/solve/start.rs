@@ -332,3 +332,74 @@ pub fn rotate_z_to(x: &[[f64; 3]], f: [f64; 3]) -> Vec<[f64; 3]> {
         })
         .collect()
 }
+
+/// A revolved start whose bending energy exceeds method (i)'s by this factor is taken as
+/// unresolved by the mesh (the (1.2, 0.8) starts at |e| ≤ 1 and e = 10 are within 4 % at
+/// level 3; e = −10, with a neck of radius ≈ 0.004, is 41× off).
+pub const START_BENDING_TOLERANCE: f64 = 1.25;
+
+/// Largest field step of the continuation in e of method (ii) ([`axisym_start`]).
+pub const FIELD_RAMP_STEP: f64 = 1.8;
+
+/// The start of method (ii) from method (i) at `params` (solved there as `ax`).
+#[derive(Debug, Clone)]
+pub struct AxisymStart {
+    /// Control mesh.
+    pub mesh: Mesh,
+    /// Control points (field direction +z).
+    pub x: Vec<[f64; 3]>,
+    /// Field values to relax at, in order, before the target (empty: start at the target).
+    pub ramp: Vec<f64>,
+    /// Bending energy of the limit surface of the target's revolved profile over method
+    /// (i)'s: how well the mesh resolves it.
+    pub bending_ratio: f64,
+}
+
+/// The revolved method-(i) shape at the target, or — when the mesh does not resolve it (its
+/// bending energy above [`START_BENDING_TOLERANCE`] × method (i)'s, e.g. a neck narrower
+/// than the mesh spacing) and |e| > 1 — the revolved shape at e = ±1 with the field values
+/// (steps ≤ [`FIELD_RAMP_STEP`]) through which method (ii) is to be continued to the target.
+pub fn axisym_start(
+    level: usize,
+    params: &crate::model::Params,
+    ax: &crate::axisym::AxisymSolution,
+) -> Result<AxisymStart> {
+    use crate::surface::{Discretization, QuadratureSpec};
+    use crate::terms::{energy_gradient, Bending, Term};
+    let (mesh, x) = revolve(level, &ax.eval.samples)?;
+    let disc = Discretization::new(&mesh, &QuadratureSpec::default())?;
+    let eb = energy_gradient(&disc, &x, &[&Bending as &dyn Term])?.0;
+    let bending_ratio = eb / ax.eval.bending;
+    let e = params.field;
+    if e.abs() <= 1.0 || bending_ratio <= START_BENDING_TOLERANCE {
+        return Ok(AxisymStart {
+            mesh,
+            x,
+            ramp: Vec::new(),
+            bending_ratio,
+        });
+    }
+    let e0 = e.signum();
+    let n = ((e - e0).abs() / FIELD_RAMP_STEP).ceil().max(1.0) as usize;
+    let ramp: Vec<f64> = (0..n)
+        .map(|k| e0 + (e - e0) * k as f64 / n as f64)
+        .collect();
+    let p0 = crate::model::Params {
+        field: e0,
+        ..*params
+    };
+    let s0 = crate::axisym::solve(&p0, &crate::axisym::AxisymOptions::default())?;
+    if !s0.status.is_valid() {
+        return Err(Error::Infeasible(format!(
+            "method (i) found no valid start shape at e = {e0}: {}",
+            s0.reason
+        )));
+    }
+    let (mesh, x) = revolve(level, &s0.eval.samples)?;
+    Ok(AxisymStart {
+        mesh,
+        x,
+        ramp,
+        bending_ratio,
+    })
+}
