@@ -135,6 +135,12 @@ impl RelaxOptions {
     }
 }
 
+/// Newton steps without progress after which [`Relaxer::relax_with`] stops as stalled.
+const FROZEN_STEPS: usize = 10;
+/// Relative energy change below which a Newton step counts as making no progress (with a
+/// residual not halved since the streak began).
+const FROZEN_ENERGY_TOLERANCE: f64 = 1e-13;
+
 /// One line of progress, passed to the observer after every Newton step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Progress {
@@ -1018,6 +1024,11 @@ impl Relaxer {
         let mut prev_viol = f64::INFINITY;
         let (mut newton, mut outer, mut nfact) = (0usize, 0usize, 0usize);
         let mut last_step = 0.0;
+        // Newton steps in a row that left the energy unchanged (to round-off) without
+        // halving the residual: a frozen iteration (e.g. a contact set that does not
+        // settle), stopped as stalled instead of running to the iteration limit.
+        let mut frozen = 0usize;
+        let mut frozen_ref = (f64::NAN, f64::INFINITY);
         let (status, reason);
         // Contact state: multipliers per vertex, the polish active set (None: Clarabel
         // chooses the working set), candidates forced into Clarabel's subproblem.
@@ -1151,6 +1162,22 @@ impl Relaxer {
                 }
                 if res <= omega && outside <= opts.wall_tolerance {
                     break;
+                }
+                let unchanged = (ev.energy - frozen_ref.0).abs()
+                    <= FROZEN_ENERGY_TOLERANCE * ev.energy.abs().max(1.0);
+                if unchanged && res > 0.5 * frozen_ref.1 {
+                    frozen += 1;
+                } else {
+                    frozen = 0;
+                    frozen_ref = (ev.energy, res);
+                }
+                if frozen >= FROZEN_STEPS {
+                    status = Status::Stalled;
+                    reason = format!(
+                        "no progress in {FROZEN_STEPS} Newton steps (energy unchanged, residual {res:.3e}, constraint error {vmax:.3e}, {} contact points): the contact set does not settle",
+                        lambda.iter().filter(|&&l| l > 0.0).count()
+                    );
+                    break 'outer;
                 }
                 if newton >= opts.max_iterations {
                     status = Status::MaxIterations;
