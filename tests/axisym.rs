@@ -277,8 +277,9 @@ fn stomatocyte_oblate_transition_near_v_059() {
 }
 
 /// Continuation in e at (1.2, 0.8) through the south pole's touch (e ≈ 1.335): the free
-/// shape touching the wall at a ring (carrying no force: one ring off the equator cannot
-/// balance) meets the wall at the pole too, and a south cap opens whose width is
+/// shape, translated inside as it grows against the wall (one ring off the equator cannot
+/// carry force, so a lone off-equator ring on the path must carry none), meets the wall at the
+/// pole and at t ≈ 131° at once, and a south cap opens whose width is
 /// exponentially small near the touch. The path passes it, every accepted point is a valid
 /// equilibrium, the energy is continuous across the stretch left out (its jump matches
 /// ∫ dE/de de with dE/de = ½∫((z·n)² − 1) dA, the envelope identity, by the trapezoid
@@ -303,6 +304,17 @@ fn continuation_in_e_opens_a_south_cap_at_the_pole_touch() {
         c.events
     );
     for q in &c.path {
+        // a single ring off the equator cannot carry force (force balance): it is only the
+        // free shape touching the wall, within the last 1e-6 of fitting inside
+        if q.topology == "ring" && (q.contacts[0][0] - PI / 2.0).abs() > 1e-6 {
+            let f = q.line_force_min.unwrap();
+            assert!(
+                f.abs() <= 1e-8,
+                "a lone ring at {}° carrying {f} at e = {}",
+                q.contacts[0][0].to_degrees(),
+                q.value
+            );
+        }
         if let Some(f) = q.contact_pressure_min {
             assert!(f >= -1e-8, "pressure {f} at e = {}", q.value);
         }
