@@ -302,9 +302,10 @@ fn thin_cap_at(
 
 /// Opens a polar cap past the field `x` where the pole touched the wall, by solving for e
 /// at a held cap angle (see [`solve_cap_fixed`]): a cap of a few hundredths of a radian
-/// first, seeded from the touching shape, then ever thinner caps (α falling tenfold per
-/// point down to 1e-10) back toward the touch, each predicted from the previous two. Returns
-/// the states in order of increasing α (decreasing distance from... the touch outward).
+/// first, seeded from the touching shape, then ever thinner caps back toward the touch
+/// (ln α falling by 0.5 per point at first, up to ln 10, down to α = 1e-10; a failed point
+/// halves the step), each predicted from the previous two. Returns
+/// the states in order of increasing α, i.e. from the touch outward.
 #[allow(clippy::too_many_arguments)]
 fn open_cap_in_field(
     touch: &AxisymSolution,
@@ -393,7 +394,8 @@ fn open_cap_in_field(
     None
 }
 
-/// Opens a polar cap past the parameter `x` where the pole touched the wall.
+/// Opens a polar cap past the parameter `x` where the pole touched the wall, for the
+/// continuations in size, area or volume (in e, [`open_cap_in_field`] is used first).
 ///
 /// The opening is singular: a pole cannot carry a point force (the membrane beside it would
 /// leave the container, DESIGN.md §2), so the wall's push at the pole is carried by a cap
