@@ -174,36 +174,70 @@ fn solve_cap_fixed(
     max_iter: usize,
 ) -> Option<Vec<f64>> {
     let n = lay.n;
+    let ode = &opts.newton.ode;
     let norm = |r: &[f64]| r.iter().fold(0.0f64, |a, b| a.max(b.abs()));
     let cols: Vec<usize> = (0..=n).filter(|&c| c != fix).collect();
+    let step = |th: &[f64], dx: &nalgebra::DVector<f64>, lam: f64| -> Vec<f64> {
+        let mut t = th.to_vec();
+        for (k, &c) in cols.iter().enumerate() {
+            t[c] += lam * dx[k];
+        }
+        t
+    };
     let mut th = th0.to_vec();
-    for _ in 0..max_iter {
-        let (r, j) = residual_jacobian(lay, &th, tg, &opts.newton.ode).ok()?;
+    let mut r = residual(lay, &th, tg, ode, None).ok()?;
+    // Newton steps with a fresh Jacobian, and chord steps with the last one while they
+    // contract (the Jacobian costs several residuals)
+    let mut jac: Option<DMatrix<f64>> = None;
+    let mut jacobians = 0;
+    loop {
         let res = norm(&r);
         if res <= opts.newton.tol {
             return Some(th);
         }
-        let a = DMatrix::from_fn(r.len(), n, |i, k| j[(i, cols[k])]);
-        let dx = solve_step(&a, &r)?;
-        let mut lam = 1.0;
-        let mut accepted = false;
-        for _ in 0..12 {
-            let mut t = th.clone();
-            for (k, &c) in cols.iter().enumerate() {
-                t[c] += lam * dx[k];
+        let Some(a) = jac.as_ref() else {
+            if jacobians == max_iter {
+                return None;
             }
-            if residual(lay, &t, tg, &opts.newton.ode, None).is_ok_and(|rt| norm(&rt) < res) {
+            let (_, j) = residual_jacobian(lay, &th, tg, ode).ok()?;
+            jacobians += 1;
+            jac = Some(DMatrix::from_fn(r.len(), n, |i, k| j[(i, cols[k])]));
+            // a fresh Newton step with backtracking on max |R|
+            let dx = solve_step(jac.as_ref().unwrap(), &r)?;
+            let mut lam = 1.0;
+            let mut accepted = false;
+            for _ in 0..12 {
+                let t = step(&th, &dx, lam);
+                if let Some(rt) = residual(lay, &t, tg, ode, None)
+                    .ok()
+                    .filter(|rt| norm(rt) < res)
+                {
+                    th = t;
+                    r = rt;
+                    accepted = true;
+                    break;
+                }
+                lam *= 0.5;
+            }
+            if !accepted {
+                return None;
+            }
+            if lam < 1.0 {
+                jac = None; // far from the solution: keep Newton
+            }
+            continue;
+        };
+        // a chord step: kept while it cuts max |R| at least in half
+        let dx = solve_step(a, &r)?;
+        let t = step(&th, &dx, 1.0);
+        match residual(lay, &t, tg, ode, None) {
+            Ok(rt) if norm(&rt) < 0.5 * res => {
                 th = t;
-                accepted = true;
-                break;
+                r = rt;
             }
-            lam *= 0.5;
-        }
-        if !accepted {
-            return None;
+            _ => jac = None,
         }
     }
-    None
 }
 
 /// Width (rad) below which a polar cap counts as thin: continuation in e then runs through
