@@ -64,6 +64,8 @@ pub trait Scalar:
     fn cos(self) -> Self;
     /// sqrt.
     fn sqrt(self) -> Self;
+    /// (sin, cos) with one evaluation of both.
+    fn sin_cos(self) -> (Self, Self);
     /// Square.
     #[inline]
     fn sq(self) -> Self {
@@ -92,6 +94,10 @@ impl Scalar for f64 {
     fn sqrt(self) -> Self {
         f64::sqrt(self)
     }
+    #[inline]
+    fn sin_cos(self) -> (Self, Self) {
+        f64::sin_cos(self)
+    }
 }
 
 impl<const N: usize> Scalar for Dual<N> {
@@ -117,6 +123,11 @@ impl<const N: usize> Scalar for Dual<N> {
     fn sqrt(self) -> Self {
         let r = self.re.sqrt();
         self.chain(r, 0.5 / r)
+    }
+    #[inline]
+    fn sin_cos(self) -> (Self, Self) {
+        let (s, c) = self.re.sin_cos();
+        (self.chain(s, c), self.chain(c, -s))
     }
 }
 

@@ -61,7 +61,7 @@ pub struct Coeffs<T> {
 #[inline]
 pub fn rhs<T: Scalar>(y: &[T; NY], k: &Coeffs<T>) -> [T; NY] {
     let rho = y[RHO];
-    let (s, c) = (y[PSI].sin(), y[PSI].cos());
+    let (s, c) = y[PSI].sin_cos();
     let ppsi = y[PPSI];
     let inv = T::cst(1.0) / rho;
     let a = ppsi * inv; // p_ψ/ρ
@@ -85,7 +85,7 @@ pub fn rhs<T: Scalar>(y: &[T; NY], k: &Coeffs<T>) -> [T; NY] {
 /// The Hamiltonian ℋ at a state (must vanish on every free segment).
 pub fn hamiltonian<T: Scalar>(y: &[T; NY], k: &Coeffs<T>) -> T {
     let rho = y[RHO];
-    let (s, c) = (y[PSI].sin(), y[PSI].cos());
+    let (s, c) = y[PSI].sin_cos();
     let ppsi = y[PPSI];
     ppsi * ppsi / (rho * 4.0) - ppsi * s / rho - k.sigma * rho * 2.0 + y[PRHO] * c + k.pz * s
         - k.p * rho * rho * s
