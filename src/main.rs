@@ -645,24 +645,26 @@ fn run_relax(
         lbfgs_iterations: lbfgs.unwrap_or(if init == "sphere" { 20 } else { 0 }),
         ..Default::default()
     };
-    let mut x0 = x0;
-    for &ek in &ramp {
-        let pk = Params::with_direction(area, volume, ek, fd, conf)?;
-        eprintln!("relaxing at e = {ek} (continuation in e) ...");
-        let rk = relaxer.relax_with(&x0, &pk, &opts, Some(&mut obs), None, None)?;
-        if !rk.status.is_valid() {
+    if !ramp.is_empty() {
+        eprintln!("relaxing at e = {ramp:?} first (continuation in e) ...");
+    }
+    let x0 = match relaxer.relax_through_fields(&x0, &p, &ramp, &opts, Some(&mut obs))? {
+        Ok(x) => x,
+        Err((ek, rk)) => {
             eprintln!(
                 "error: the continuation in e stopped at e = {ek}: {:?} ({})",
                 rk.status, rk.reason
             );
-            let js = rk.json(&pk, &mesh);
             if json {
-                println!("{}", serde_json::to_string_pretty(&js).unwrap());
+                let pk = Params { field: ek, ..p };
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&rk.json(&pk, &mesh)).unwrap()
+                );
             }
             return Ok(ExitCode::from(1));
         }
-        x0 = rk.positions;
-    }
+    };
     let r = relaxer.relax_with(
         &x0,
         &p,

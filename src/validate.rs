@@ -366,20 +366,19 @@ fn fe_confined_runs(q: bool) -> Result<FeConfined> {
             // from e = ±1 by continuation in e where the mesh does not resolve the revolved
             // start (e = −10: a neck of radius ≈ 0.004)
             let st = solve::start::axisym_start(level, &p, &ax)?;
-            let mut x0 = st.x;
-            for ek in st.ramp {
-                let pk = Params { field: ek, ..p };
-                let rk = solve::relax(&st.mesh, &x0, &pk, &RelaxOptions::default(), None)?;
-                if !rk.status.is_valid() {
+            let mut rl = solve::Relaxer::new(&st.mesh)?;
+            let o = RelaxOptions::default();
+            let x0 = match rl.relax_through_fields(&st.x, &p, &st.ramp, &o, None)? {
+                Ok(x) => x,
+                Err((ek, rk)) => {
                     return Err(Error::Infeasible(format!(
                         "method (ii) at e = {ek} (continuation to e = {e}, level {level}): {}",
                         rk.reason
-                    )));
+                    )))
                 }
-                x0 = rk.positions;
-            }
+            };
+            let relaxed = rl.relax(&x0, &p, &o, None)?;
             let mesh = st.mesh;
-            let relaxed = solve::relax(&mesh, &x0, &p, &RelaxOptions::default(), None)?;
             cases.push(FeCase {
                 e,
                 level,

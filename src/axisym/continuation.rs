@@ -96,10 +96,6 @@ fn value_of(s: &AxisymSolution, p: Param) -> f64 {
     }
 }
 
-/// Below this width (rad) a freshly opened polar cap is not followed further back toward
-/// its touch point: its width falls exponentially there and the steps grow costly.
-const THIN_CAP: f64 = 1e-3;
-
 /// Newton iterations allowed from a predicted point of a thin-cap path (a predictor that
 /// needs more was too far: the step is shortened).
 const PREDICTED_NEWTON_ITERS: usize = 8;
@@ -119,36 +115,13 @@ fn at(s: &AxisymSolution, p: Param, x: f64, opts: &AxisymOptions) -> Option<Axis
     opts.newton.lm_fallback = false;
     opts.newton.max_iter = opts.newton.max_iter.min(STEP_NEWTON_ITERS);
     opts.newton.max_backtracks = opts.newton.max_backtracks.min(STEP_BACKTRACKS);
-    let opts = &opts;
-    let (mut a, mut v, mut e) = (
-        s.params.area,
-        s.params.volume.unwrap_or(f64::NAN),
-        s.params.field,
-    );
-    match p {
-        Param::Size { a0, v0 } => {
-            a = a0 * x * x;
-            v = v0 * x * x * x;
-        }
-        Param::Field => e = x,
-        Param::Area => a = x,
-        Param::Volume => v = x,
-    }
-    s.resolve(a, v, e, opts)
+    let q = params_at(&s.params, p, x);
+    s.resolve(q.area, q.volume.unwrap_or(f64::NAN), q.field, &opts)
 }
 
-/// Newton options for trial solves from rough seeds: no Levenberg–Marquardt fallback and a
-/// short iteration budget (a seed that needs more is far from any solution of its topology).
-fn short(opts: &AxisymOptions) -> AxisymOptions {
-    let mut o = *opts;
-    o.newton.lm_fallback = false;
-    o.newton.max_iter = o.newton.max_iter.min(super::SHORT_NEWTON_ITERS);
-    o
-}
-
-/// The parameters of `s` with `p` set to `x`.
-fn params_at(s: &AxisymSolution, p: Param, x: f64) -> crate::model::Params {
-    let mut q = s.params;
+/// `params` with the continuation parameter `p` set to `x`.
+fn params_at(params: &crate::model::Params, p: Param, x: f64) -> crate::model::Params {
+    let mut q = *params;
     match p {
         Param::Size { a0, v0 } => {
             q.area = a0 * x * x;
@@ -161,59 +134,104 @@ fn params_at(s: &AxisymSolution, p: Param, x: f64) -> crate::model::Params {
     q
 }
 
-/// Solves R(θ_ext) = 0 on `lay` with the unknown θ[fix] (a cap angle) held and the field
-/// e = θ_ext[n] free instead: Newton's method on the n × n Jacobian without column `fix`,
-/// with backtracking on max |R|. Near a pole's touch the cap angle α is exponentially
-/// sensitive to e (α ∝ exp(−c/(e − e*))), so e(α) is the well-posed direction.
+/// The shooting problem of a layout with the continuation parameter as an unknown: θ_ext
+/// (its field entry set from x) and the targets at x, and ∂R/∂x.
+struct FreeParam<'a> {
+    lay: &'a Layout,
+    params: crate::model::Params,
+    param: Param,
+}
+
+impl FreeParam<'_> {
+    fn at(&self, th: &[f64], x: f64) -> (Vec<f64>, Targets) {
+        let q = params_at(&self.params, self.param, x);
+        let mut t = th.to_vec();
+        t[self.lay.n] = q.field;
+        (
+            t,
+            Targets {
+                area: q.area,
+                volume: q.volume.unwrap_or(f64::NAN),
+            },
+        )
+    }
+
+    /// ∂R/∂x from the Jacobian J (last column ∂R/∂e): the field column, or the area and
+    /// volume rows' −∂a/∂x, −∂v/∂x.
+    fn column(&self, j: &DMatrix<f64>, x: f64) -> Vec<f64> {
+        let mut c = vec![0.0; j.nrows()];
+        match self.param {
+            Param::Field => c
+                .iter_mut()
+                .enumerate()
+                .for_each(|(i, ci)| *ci = j[(i, self.lay.n)]),
+            Param::Area => c[0] = -1.0,
+            Param::Volume => c[1] = -1.0,
+            Param::Size { a0, v0 } => {
+                c[0] = -2.0 * a0 * x;
+                c[1] = -3.0 * v0 * x * x;
+            }
+        }
+        c
+    }
+}
+
+/// Solves R = 0 on the layout of `fp` with the unknown θ[fix] (a cap angle) held and the
+/// continuation parameter x free instead, from (θ, x): Newton steps on the Jacobian with
+/// column `fix` replaced by ∂R/∂x (backtracking on max |R|), and chord steps with the last
+/// Jacobian while they halve max |R|. Near a pole's touch the cap angle α is exponentially
+/// sensitive to x (α ∝ exp(−c/(x − x*))), so x(α) is the well-posed direction. Returns the
+/// solution (θ_ext, x); at most `max_jac` Jacobians.
 fn solve_cap_fixed(
-    lay: &Layout,
+    fp: &FreeParam,
     th0: &[f64],
+    x0: f64,
     fix: usize,
-    tg: &Targets,
     opts: &AxisymOptions,
-    max_iter: usize,
-) -> Option<Vec<f64>> {
-    let n = lay.n;
+    max_jac: usize,
+) -> Option<(Vec<f64>, f64)> {
+    let (lay, n) = (fp.lay, fp.lay.n);
     let ode = &opts.newton.ode;
     let norm = |r: &[f64]| r.iter().fold(0.0f64, |a, b| a.max(b.abs()));
-    let cols: Vec<usize> = (0..=n).filter(|&c| c != fix).collect();
-    let step = |th: &[f64], dx: &nalgebra::DVector<f64>, lam: f64| -> Vec<f64> {
+    // the unknowns: θ[i] for i < n, i ≠ fix, and x in the slot of `fix`
+    let step = |th: &[f64], x: f64, dx: &nalgebra::DVector<f64>, lam: f64| -> (Vec<f64>, f64) {
         let mut t = th.to_vec();
-        for (k, &c) in cols.iter().enumerate() {
-            t[c] += lam * dx[k];
+        for i in (0..n).filter(|&i| i != fix) {
+            t[i] += lam * dx[i];
         }
-        t
+        (t, x + lam * dx[fix])
     };
-    let mut th = th0.to_vec();
-    let mut r = residual(lay, &th, tg, ode, None).ok()?;
-    // Newton steps with a fresh Jacobian, and chord steps with the last one while they
-    // contract (the Jacobian costs several residuals)
+    let eval = |th: &[f64], x: f64| {
+        let (t, tg) = fp.at(th, x);
+        residual(lay, &t, &tg, ode, None).ok().map(|r| (t, r))
+    };
+    let (mut th, mut r) = eval(th0, x0)?;
+    let mut x = x0;
     let mut jac: Option<DMatrix<f64>> = None;
     let mut jacobians = 0;
     loop {
         let res = norm(&r);
         if res <= opts.newton.tol {
-            return Some(th);
+            return Some((th, x));
         }
         let Some(a) = jac.as_ref() else {
-            if jacobians == max_iter {
+            if jacobians == max_jac {
                 return None;
             }
-            let (_, j) = residual_jacobian(lay, &th, tg, ode).ok()?;
+            let (t, tg) = fp.at(&th, x);
+            let (_, j) = residual_jacobian(lay, &t, &tg, ode).ok()?;
             jacobians += 1;
-            jac = Some(DMatrix::from_fn(r.len(), n, |i, k| j[(i, cols[k])]));
+            let cx = fp.column(&j, x);
+            let a = DMatrix::from_fn(r.len(), n, |i, k| if k == fix { cx[i] } else { j[(i, k)] });
             // a fresh Newton step with backtracking on max |R|
-            let dx = solve_step(jac.as_ref().unwrap(), &r)?;
+            let dx = solve_step(&a, &r)?;
+            jac = Some(a);
             let mut lam = 1.0;
             let mut accepted = false;
             for _ in 0..12 {
-                let t = step(&th, &dx, lam);
-                if let Some(rt) = residual(lay, &t, tg, ode, None)
-                    .ok()
-                    .filter(|rt| norm(rt) < res)
-                {
-                    th = t;
-                    r = rt;
+                let (t, xt) = step(&th, x, &dx, lam);
+                if let Some((t, rt)) = eval(&t, xt).filter(|(_, rt)| norm(rt) < res) {
+                    (th, x, r) = (t, xt, rt);
                     accepted = true;
                     break;
                 }
@@ -229,66 +247,94 @@ fn solve_cap_fixed(
         };
         // a chord step: kept while it cuts max |R| at least in half
         let dx = solve_step(a, &r)?;
-        let t = step(&th, &dx, 1.0);
-        match residual(lay, &t, tg, ode, None) {
-            Ok(rt) if norm(&rt) < 0.5 * res => {
-                th = t;
-                r = rt;
-            }
+        let (t, xt) = step(&th, x, &dx, 1.0);
+        match eval(&t, xt) {
+            Some((t, rt)) if norm(&rt) < 0.5 * res => (th, x, r) = (t, xt, rt),
             _ => jac = None,
         }
     }
 }
 
-/// Width (rad) below which a polar cap counts as thin: continuation in e then runs through
-/// [`thin_cap_at`] rather than by steps at fixed e, in which Newton's method crawls.
+/// Width (rad) below which a polar cap counts as thin: continuation then runs through
+/// [`thin_cap_at`] rather than by steps at a fixed parameter, in which Newton's method
+/// crawls.
 const THIN: f64 = 0.03;
 
-/// The θ index and the width of the thinnest polar cap of `s`, if it is thinner than
-/// [`THIN`].
-fn thin_cap(s: &AxisymSolution) -> Option<(usize, bool)> {
-    let topo = &s.topology;
-    let c = &s.eval.contacts;
-    let lay = &s.layout;
-    if topo.contacts.first() == Some(&ContactKind::SouthCap) && c[0][1] < THIN {
-        return lay
-            .names
-            .iter()
-            .position(|n| n == "t_b[0]")
-            .map(|i| (i, true));
-    }
-    let m = topo.contacts.len();
-    if m > 0 && topo.contacts[m - 1] == ContactKind::NorthCap && PI - c[m - 1][0] < THIN {
-        let name = format!("t_a[{}]", m - 1);
-        return lay
-            .names
-            .iter()
-            .position(|n| *n == name)
-            .map(|i| (i, false));
-    }
-    None
+/// The θ index of the angle of the south (`south`) or north cap of a layout.
+fn cap_index(lay: &Layout, south: bool) -> Option<usize> {
+    let name = if south {
+        "t_b[0]".to_string()
+    } else {
+        format!("t_a[{}]", lay.topo.contacts.len().checked_sub(1)?)
+    };
+    lay.names.iter().position(|s| *s == name)
 }
 
-/// The state at the field `target` on the topology of `s`, which has a thin polar cap
-/// (θ index `fix`): the secant method on ln α for e(α) = target, each e(α) from
-/// [`solve_cap_fixed`], then a polish at fixed e. None if it does not converge or the state
-/// is not a valid equilibrium.
+/// The width of the south or north cap of contact intervals `c` (0 without one).
+fn cap_width(c: &[[f64; 2]], south: bool) -> f64 {
+    if south {
+        c.first().map_or(0.0, |c| c[1])
+    } else {
+        PI - c.last().map_or(PI, |c| c[0])
+    }
+}
+
+/// ln of a cap's width from its edge angle t, and back.
+fn ln_width(t: f64, south: bool) -> f64 {
+    if south {
+        t.ln()
+    } else {
+        (PI - t).ln()
+    }
+}
+
+fn edge_of(b: f64, south: bool) -> f64 {
+    if south {
+        b.exp()
+    } else {
+        PI - b.exp()
+    }
+}
+
+/// The θ index of the thinnest polar cap of `s` and whether it is the south one, if it is
+/// thinner than [`THIN`].
+fn thin_cap(s: &AxisymSolution) -> Option<(usize, bool)> {
+    let topo = &s.topology.contacts;
+    [
+        (true, ContactKind::SouthCap),
+        (false, ContactKind::NorthCap),
+    ]
+    .into_iter()
+    .find(|&(south, kind)| {
+        let end = if south { topo.first() } else { topo.last() };
+        end == Some(&kind) && cap_width(&s.eval.contacts, south) < THIN
+    })
+    .and_then(|(south, _)| cap_index(&s.layout, south).map(|i| (i, south)))
+}
+
+/// The state at `target` of the continuation parameter on the topology of `s`, which has
+/// a thin polar cap (θ index `fix`): the secant method on ln α for x(α) = target, each x(α)
+/// from [`solve_cap_fixed`], then a polish at fixed x. None if it does not converge or the
+/// state is not a valid equilibrium.
 fn thin_cap_at(
     s: &AxisymSolution,
+    param: Param,
     fix: usize,
     south: bool,
     target: f64,
     opts: &AxisymOptions,
 ) -> Option<AxisymSolution> {
-    let lay = &s.layout;
-    let n = lay.n;
-    let tg = Targets {
-        area: s.params.area,
-        volume: s.params.volume.unwrap_or(f64::NAN),
+    let fp = FreeParam {
+        lay: &s.layout,
+        params: s.params,
+        param,
     };
-    let enc = |t: f64| if south { t.ln() } else { (PI - t).ln() };
-    let dec = |b: f64| if south { b.exp() } else { PI - b.exp() };
-    let (mut t0, mut b0) = (s.theta.clone(), enc(s.theta[fix]));
+    let n = fp.lay.n;
+    let (mut t0, mut x0, mut b0) = (
+        s.theta.clone(),
+        value_of(s, param),
+        ln_width(s.theta[fix], south),
+    );
     // a second point half a unit of ln α away (toward the wider cap unless it is wide)
     let mut b1 = if b0 < (0.25f64).ln() {
         b0 + 0.5
@@ -296,18 +342,17 @@ fn thin_cap_at(
         b0 - 0.5
     };
     let mut th = t0.clone();
-    th[fix] = dec(b1);
-    let mut t1 = solve_cap_fixed(lay, &th, fix, &tg, opts, PREDICTED_NEWTON_ITERS)?;
+    th[fix] = edge_of(b1, south);
+    let (mut t1, mut x1) = solve_cap_fixed(&fp, &th, x0, fix, opts, PREDICTED_NEWTON_ITERS)?;
     for _ in 0..40 {
-        let (e0, e1) = (t0[n], t1[n]);
-        if (e1 - target).abs() <= 1e-12 * target.abs().max(1.0) {
+        if (x1 - target).abs() <= 1e-12 * target.abs().max(1.0) {
             break;
         }
-        if (e1 - e0).abs() < 1e-300 {
+        if (x1 - x0).abs() < 1e-300 {
             return None;
         }
         // a secant step, at most one unit of ln α, shortened while its solve fails
-        let mut db = ((target - e1) * (b1 - b0) / (e1 - e0)).clamp(-1.0, 1.0);
+        let mut db = ((target - x1) * (b1 - b0) / (x1 - x0)).clamp(-1.0, 1.0);
         let mut next = None;
         for _ in 0..5 {
             let b2 = b1 + db;
@@ -316,179 +361,132 @@ fn thin_cap_at(
             }
             let w = db / (b1 - b0);
             let mut th: Vec<f64> = (0..=n).map(|i| t1[i] + w * (t1[i] - t0[i])).collect();
-            th[fix] = dec(b2);
-            if let Some(t2) = solve_cap_fixed(lay, &th, fix, &tg, opts, PREDICTED_NEWTON_ITERS) {
-                next = Some((t2, b2));
+            th[fix] = edge_of(b2, south);
+            let xp = x1 + w * (x1 - x0);
+            if let Some((t2, x2)) = solve_cap_fixed(&fp, &th, xp, fix, opts, PREDICTED_NEWTON_ITERS)
+            {
+                next = Some((t2, x2, b2));
                 break;
             }
             db *= 0.5;
         }
-        let (t2, b2) = next?;
-        (t0, b0) = (t1, b1);
-        (t1, b1) = (t2, b2);
+        let (t2, x2, b2) = next?;
+        (t0, x0, b0) = (t1, x1, b1);
+        (t1, x1, b1) = (t2, x2, b2);
     }
-    t1[n] = target;
-    let mut p = s.params;
-    p.field = target;
-    let r = super::polish(&p, lay, &t1, s.branch, opts)?;
+    let (t, _) = fp.at(&t1, target);
+    let r = super::polish(
+        &params_at(&s.params, param, target),
+        fp.lay,
+        &t,
+        s.branch,
+        opts,
+    )?;
     r.status.is_valid().then_some(r)
 }
 
-/// Opens a polar cap past the field `x` where the pole touched the wall, by solving for e
-/// at a held cap angle (see [`solve_cap_fixed`]): a cap of a few hundredths of a radian
-/// first, seeded from the touching shape, then ever thinner caps back toward the touch
-/// (ln α falling by 0.5 per point at first, up to ln 10, down to α = 1e-10; a failed point
-/// halves the step), each predicted from the previous two. Returns
-/// the states in order of increasing α, i.e. from the touch outward.
+/// Opens a polar cap past the value `x` of the continuation parameter where the pole
+/// touched the wall.
+///
+/// The opening is singular: a pole cannot carry a point force (the membrane beside it would
+/// leave the container, DESIGN.md §2), so the wall's push at the pole is carried by a cap
+/// edge whose line force F balances the other contacts; matching ψ' = 1 at an edge of
+/// radius α against the point-force profile (curvature ∝ F ln r) gives α ∝ exp(−c/F),
+/// exponentially small while F grows from 0, i.e. α ∝ exp(−c/(x − x*)). So the cap is
+/// solved with its angle held and x free ([`solve_cap_fixed`]): a cap of a few hundredths
+/// of a radian first, seeded from the touching shape, then ever thinner caps back toward
+/// the touch (ln α falling by 0.5 per point at first, up to ln 10, down to α = 1e-10; a
+/// failed point halves the step), each predicted from the previous two. Returns the valid
+/// states in order of increasing α, i.e. from the touch outward.
 #[allow(clippy::too_many_arguments)]
-fn open_cap_in_field(
+fn open_cap(
     touch: &AxisymSolution,
     topo: &Topology,
     base_angles: &[(f64, f64)],
-    cap_first: bool,
+    south: bool,
+    param: Param,
     x: f64,
     dir: f64,
     opts: &AxisymOptions,
 ) -> Option<Vec<AxisymSolution>> {
     let pts: Vec<[f64; 2]> = touch.eval.samples.iter().map(|q| [q.rho, q.z]).collect();
     let lay = Layout::new(topo, pts[0][1]);
-    let tg = Targets {
-        area: touch.params.area,
-        volume: touch.params.volume.unwrap_or(f64::NAN),
+    let fp = FreeParam {
+        lay: &lay,
+        params: touch.params,
+        param,
     };
     let n = lay.n;
-    let k = if cap_first {
-        0
-    } else {
-        topo.contacts.len() - 1
-    };
-    let name = if cap_first {
-        format!("t_b[{k}]")
-    } else {
-        format!("t_a[{k}]")
-    };
-    let fix = lay.names.iter().position(|s| *s == name)?;
-    let to_state = |th: &[f64]| -> Option<AxisymSolution> {
-        let mut p = touch.params;
-        p.field = th[n];
-        let s = super::polish(&p, &lay, th, touch.branch, opts)?;
+    let fix = cap_index(&lay, south)?;
+    let to_state = |th: &[f64], x: f64| -> Option<AxisymSolution> {
+        let (t, _) = fp.at(th, x);
+        let s = super::polish(
+            &params_at(&touch.params, param, x),
+            &lay,
+            &t,
+            touch.branch,
+            opts,
+        )?;
         s.status.is_valid().then_some(s)
     };
     for al in [0.03, 0.01, 0.1] {
         let mut a = base_angles.to_vec();
-        if cap_first {
+        if south {
             a.insert(0, (0.0, al));
         } else {
             a.push((PI - al, PI));
         }
-        let th = seed_with_angles(&pts, topo, &a, touch.sigma, touch.pressure, x);
-        let Some(t0) = solve_cap_fixed(&lay, &th, fix, &tg, opts, PROBE_NEWTON_ITERS) else {
+        let th = seed_with_angles(
+            &pts,
+            topo,
+            &a,
+            touch.sigma,
+            touch.pressure,
+            touch.params.field,
+        );
+        let Some((t0, x0)) = solve_cap_fixed(&fp, &th, x, fix, opts, PROBE_NEWTON_ITERS) else {
             continue;
         };
-        if (t0[n] - x) * dir <= 0.0 {
+        if (x0 - x) * dir <= 0.0 {
             continue; // a cap on the wrong side of the touch
         }
-        let Some(s0) = to_state(&t0) else {
+        let Some(s0) = to_state(&t0, x0) else {
             continue;
         };
         // thinner caps toward the touch
         let mut out = vec![s0];
-        let (mut prev, mut cur) = (t0.clone(), t0);
-        let enc = |t: f64| if cap_first { t.ln() } else { (PI - t).ln() };
-        let dec = |b: f64| if cap_first { b.exp() } else { PI - b.exp() };
-        let mut b = enc(cur[fix]);
+        let (mut prev, mut cur) = ((t0.clone(), x0), (t0, x0));
+        let mut b = ln_width(cur.0[fix], south);
         let mut db = 0.5;
         while b > (1e-10f64).ln() && db > 0.05 {
             let bn = b - db;
             // linear predictor in ln α from the last two points
-            let bp = enc(prev[fix]);
+            let bp = ln_width(prev.0[fix], south);
             let w = if (b - bp).abs() > 1e-12 {
                 (bn - b) / (b - bp)
             } else {
                 0.0
             };
-            let mut th: Vec<f64> = (0..=n).map(|i| cur[i] + w * (cur[i] - prev[i])).collect();
-            th[fix] = dec(bn);
-            let next = solve_cap_fixed(&lay, &th, fix, &tg, opts, PREDICTED_NEWTON_ITERS)
-                .filter(|tn| (tn[n] - x) * dir > 0.0)
-                .and_then(|tn| to_state(&tn).map(|sn| (tn, sn)));
-            let Some((tn, sn)) = next else {
+            let mut th: Vec<f64> = (0..=n)
+                .map(|i| cur.0[i] + w * (cur.0[i] - prev.0[i]))
+                .collect();
+            th[fix] = edge_of(bn, south);
+            let xp = cur.1 + w * (cur.1 - prev.1);
+            let next = solve_cap_fixed(&fp, &th, xp, fix, opts, PREDICTED_NEWTON_ITERS)
+                .filter(|(_, xn)| (xn - x) * dir > 0.0)
+                .and_then(|(tn, xn)| to_state(&tn, xn).map(|sn| (tn, xn, sn)));
+            let Some((tn, xn, sn)) = next else {
                 db *= 0.5;
                 continue;
             };
             out.push(sn);
             prev = cur;
-            cur = tn;
+            cur = (tn, xn);
             b = bn;
             db = (db * 1.5).min(std::f64::consts::LN_10);
         }
         out.reverse();
         return Some(out);
-    }
-    None
-}
-
-/// Opens a polar cap past the parameter `x` where the pole touched the wall, for the
-/// continuations in size, area or volume (in e, [`open_cap_in_field`] is used first).
-///
-/// The opening is singular: a pole cannot carry a point force (the membrane beside it would
-/// leave the container, DESIGN.md §2), so the wall's push at the pole is carried by a cap
-/// edge whose line force F balances the other contacts; matching ψ' = 1 at an edge of
-/// radius α against the point-force profile (curvature ∝ F ln r) gives
-/// α ∝ exp(−c/F), exponentially small while F grows from 0. Just past the touch the cap is
-/// far below what shooting resolves, so the cap topology `topo` is solved at `x + δ` for
-/// growing δ (seeded from the touching shape with small caps) until it converges to a
-/// valid state. Returns that state and δ.
-#[allow(clippy::too_many_arguments)]
-fn open_cap_ahead(
-    touch: &AxisymSolution,
-    topo: &Topology,
-    base_angles: &[(f64, f64)],
-    cap_first: bool,
-    param: Param,
-    x: f64,
-    target: f64,
-    opts: &AxisymOptions,
-) -> Option<(AxisymSolution, f64)> {
-    let remaining = (target - x).abs();
-    let dir = (target - x).signum();
-    let pts: Vec<[f64; 2]> = touch.eval.samples.iter().map(|q| [q.rho, q.z]).collect();
-    let lay = Layout::new(topo, pts[0][1]);
-    // a seed that does not converge within a short budget is a cap too thin to resolve
-    let opts = &short(opts);
-    for frac in [0.2, 0.5, 1.0] {
-        let d = frac * remaining;
-        let p = params_at(touch, param, x + dir * d);
-        for al in [0.05, 0.15] {
-            let mut a = base_angles.to_vec();
-            if cap_first {
-                a.insert(0, (0.0, al));
-            } else {
-                a.push((PI - al, PI));
-            }
-            let th = seed_with_angles(&pts, topo, &a, touch.sigma, touch.pressure, p.field);
-            let t0 = std::time::Instant::now();
-            let res = super::polish(&p, &lay, &th, touch.branch, opts);
-            super::trace(|| {
-                format!(
-                    "cap probe at {param:?} = {:.6} from α = {al}: {} in {:.3} s",
-                    x + dir * d,
-                    res.as_ref().map_or("evaluation failed".into(), |s| format!(
-                        "{:?}, max |R| = {:.1e}",
-                        s.status, s.residual
-                    )),
-                    t0.elapsed().as_secs_f64()
-                )
-            });
-            if let Some(ns) = res {
-                if ns.status.is_valid() {
-                    return Some((ns, d));
-                }
-            }
-        }
-        if d >= remaining {
-            break;
-        }
     }
     None
 }
@@ -707,20 +705,16 @@ pub fn continue_to(
     target: f64,
     opts: &AxisymOptions,
 ) -> Continuation {
-    continue_until(start, param, target, target, None, opts, &|_| false)
+    continue_from(start, param, target, None, opts)
 }
 
-/// [`continue_to`], stopping early at the first accepted state for which `stop` holds; a
-/// polar cap that opens may be looked for up to `horizon` (beyond `target`: see
-/// [`open_cap_ahead`]), and the path then comes back to `target`.
-fn continue_until(
+/// [`continue_to`] with a first step `step0` (default: an eighth of the span).
+fn continue_from(
     start: &AxisymSolution,
     param: Param,
     target: f64,
-    horizon: f64,
     step0: Option<f64>,
     opts: &AxisymOptions,
-    stop: &dyn Fn(&AxisymSolution) -> bool,
 ) -> Continuation {
     let mut cur = start.clone();
     let mut x = value_of(&cur, param);
@@ -743,15 +737,15 @@ fn continue_until(
             break;
         }
         // a thin polar cap: straight to the target by the secant method on its ln α
-        if param == Param::Field && thin_ok {
+        if thin_ok {
             if let Some((fix, south)) = thin_cap(&cur) {
-                if let Some(s) = thin_cap_at(&cur, fix, south, target, opts) {
+                if let Some(s) = thin_cap_at(&cur, param, fix, south, target, opts) {
                     cur = s;
                     x = target;
                     path.push(point(&cur, x));
                     break;
                 }
-                // an event between here and the target, or no convergence: steps at fixed e
+                // an event between here and the target, or no convergence: fixed-x steps
                 thin_ok = false;
             }
         }
@@ -765,9 +759,6 @@ fn continue_until(
                 cur = s;
                 x = xn;
                 path.push(point(&cur, x));
-                if stop(&cur) {
-                    break;
-                }
                 if fast {
                     step *= 1.6;
                 }
@@ -842,7 +833,7 @@ fn continue_until(
                 let pts: Vec<[f64; 2]> = bad.eval.samples.iter().map(|q| [q.rho, q.z]).collect();
                 let lay = Layout::new(&topo, pts[0][1]);
                 let mut found: Option<AxisymSolution> = None;
-                let sopts = short(opts);
+                let sopts = super::short_options(opts);
                 for a in &angles {
                     let th =
                         seed_with_angles(&pts, &topo, a, bad.sigma, bad.pressure, bad.params.field);
@@ -878,123 +869,52 @@ fn continue_until(
                             .map(|o| o.reason)
                             .unwrap_or_else(|| "evaluation failed".into());
                         // a cap opening at a pole: its width is exponentially small just
-                        // past the touch; solve a little further on
+                        // past the touch, so it is solved at held widths instead
                         let south = topo.contacts.first() == Some(&ContactKind::SouthCap)
                             && bad.topology.contacts.first() != Some(&ContactKind::SouthCap);
                         let north = topo.contacts.last() == Some(&ContactKind::NorthCap)
                             && bad.topology.contacts.last() != Some(&ContactKind::NorthCap);
-                        if (south || north) && param == Param::Field {
-                            let base: Vec<(f64, f64)> =
-                                bad.eval.contacts.iter().map(|c| (c[0], c[1])).collect();
-                            if let Some(states) =
-                                open_cap_in_field(&cur, &topo, &base, south, x, dir, opts)
-                            {
-                                let width = |s: &AxisymSolution| {
-                                    if south {
-                                        s.eval.contacts.first().map_or(0.0, |c| c[1])
-                                    } else {
-                                        PI - s.eval.contacts.last().map_or(PI, |c| c[0])
-                                    }
-                                };
-                                events.push(format!(
-                                    "at {:?} = {hi:.6}: {what}; it is exponentially thin near \
-                                     the touch (α ∝ exp(−c/(e − e*))): α = {:.1e} rad at e = \
-                                     {:.6}, {:.1e} rad at e = {:.6}",
-                                    param,
-                                    width(&states[0]),
-                                    states[0].params.field,
-                                    width(states.last().unwrap()),
-                                    states.last().unwrap().params.field,
-                                ));
-                                switches += 1;
-                                // the states up to the target, in order; go on from the last
-                                let mut last = None;
-                                for st in states {
-                                    let v = st.params.field;
-                                    if (target - v) * dir < 0.0 {
-                                        break;
-                                    }
-                                    path.push(point(&st, v));
-                                    last = Some(st);
-                                }
-                                if let Some(st) = last {
-                                    x = st.params.field;
-                                    cur = st;
-                                    step = (step * 0.5).max(min_step * 10.0);
-                                    continue;
-                                }
-                            }
-                        }
-                        if south || north {
-                            let base: Vec<(f64, f64)> =
-                                bad.eval.contacts.iter().map(|c| (c[0], c[1])).collect();
-                            let pr =
-                                open_cap_ahead(&cur, &topo, &base, south, param, x, horizon, opts);
-                            if let Some((ns, d)) = pr {
-                                let xn = x + dir * d;
-                                // fill the gap back toward the touch, as far as the thin
-                                // cap is resolved
-                                let back = continue_until(
-                                    &ns,
-                                    param,
-                                    hi,
-                                    hi,
-                                    None,
-                                    opts,
-                                    &|s: &AxisymSolution| {
-                                        let w = if south {
-                                            s.eval.contacts.first().map_or(0.0, |c| c[1])
-                                        } else {
-                                            PI - s.eval.contacts.last().map_or(PI, |c| c[0])
-                                        };
-                                        w < THIN_CAP
-                                    },
-                                );
-                                let reached_back = back.path.last().map_or(xn, |q| q.value);
-                                super::trace(|| {
-                                    format!(
-                                        "thin-cap fill from {xn:.6} back to {reached_back:.6}: \
-                                         {} points",
-                                        back.path.len()
-                                    )
-                                });
-                                let cap_width = |q: &PathPoint| {
-                                    if south {
-                                        q.contacts.first().map_or(0.0, |c| c[1])
-                                    } else {
-                                        PI - q.contacts.last().map_or(PI, |c| c[0])
-                                    }
-                                };
-                                events.push(format!(
-                                    "at {:?} = {hi:.6}: {what}; it is exponentially thin near \
-                                     the touch (α ∝ exp(−c/F), F the line force at its edge): \
-                                     resolved from {:?} = {reached_back:.6} (α = {:.3e} rad) on, \
-                                     found at {xn:.6} (α = {:.3e} rad)",
-                                    param,
-                                    param,
-                                    back.path.last().map_or(f64::NAN, cap_width),
-                                    back.path.first().map_or(f64::NAN, cap_width),
-                                ));
-                                switches += 1;
-                                // go on from the thinnest resolved cap state (its width falls
-                                // off exponentially toward the touch: the values in between
-                                // are left out of the path)
-                                let thin = back.solution;
-                                let xr = reached_back;
-                                if (target - xr) * dir < 0.0 {
-                                    // the target lies in the unresolved stretch
-                                    resume = Some(xr);
-                                    cur = thin;
-                                    x = xr;
-                                    path.push(point(&cur, x));
+                        let base: Vec<(f64, f64)> =
+                            bad.eval.contacts.iter().map(|c| (c[0], c[1])).collect();
+                        if let Some(states) = (south || north)
+                            .then(|| open_cap(&cur, &topo, &base, south, param, x, dir, opts))
+                            .flatten()
+                        {
+                            let (first, last) = (&states[0], states.last().unwrap());
+                            events.push(format!(
+                                "at {param:?} = {hi:.6}: {what}; it is exponentially thin near \
+                                 the touch (α ∝ exp(−c/(x − x*))): α = {:.1e} rad at {:.6}, \
+                                 {:.1e} rad at {:.6}",
+                                cap_width(&first.eval.contacts, south),
+                                value_of(first, param),
+                                cap_width(&last.eval.contacts, south),
+                                value_of(last, param),
+                            ));
+                            switches += 1;
+                            // the states up to the target, in order; go on from the last
+                            let n_before = path.len();
+                            let mut next = None;
+                            for st in &states {
+                                let v = value_of(st, param);
+                                if (target - v) * dir < 0.0 {
                                     break;
                                 }
-                                cur = thin;
-                                x = xr;
-                                path.push(point(&cur, x));
-                                step = (step * 0.5).max(min_step * 10.0);
-                                continue;
+                                path.push(point(st, v));
+                                next = Some(st);
                             }
+                            if path.len() == n_before {
+                                // the target lies between the touch and the thinnest cap
+                                // resolved: the path resumes past it
+                                cur = states[0].clone();
+                                x = value_of(&cur, param);
+                                path.push(point(&cur, x));
+                                resume = Some(x);
+                                break;
+                            }
+                            cur = next.unwrap().clone();
+                            x = value_of(&cur, param);
+                            step = (step * 0.5).max(min_step * 10.0);
+                            continue;
                         }
                         if let Some(ns) = super::rediscover(&bad, opts) {
                             events.push(format!(
@@ -1059,7 +979,7 @@ pub fn sweep(
         // a grid step is tried whole first (it is short)
         let span = (g - value_of(&cur, param)).abs();
         let t0 = std::time::Instant::now();
-        let c = continue_until(&cur, param, g, end, Some(span), opts, &|_| false);
+        let c = continue_from(&cur, param, g, Some(span), opts);
         super::trace(|| {
             format!(
                 "sweep to {param:?} = {g}: {} points, {} in {:.4} s",

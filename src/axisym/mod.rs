@@ -456,9 +456,7 @@ pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
         // a candidate that needs more is far from its seed and, in every case seen, was not
         // valid (when nothing valid is found, the anchors below take over); the long budget
         // made up most of the time of a cold solve
-        let mut short = *opts;
-        short.newton.lm_fallback = false;
-        short.newton.max_iter = short.newton.max_iter.min(SHORT_NEWTON_ITERS);
+        let short = short_options(opts);
         while let Some((topo, th, depth, generic)) = attempts.pop_front().or_else(|| {
             let f = std::mem::take(&mut fallbacks);
             attempts.extend(f);
@@ -621,6 +619,16 @@ pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
             "no stationary state could be started from any candidate contact set".into(),
         )),
     }
+}
+
+/// Newton options for trial solves from rough seeds: no Levenberg–Marquardt fallback and a
+/// budget of [`SHORT_NEWTON_ITERS`] (a seed that needs more is far from any solution of its
+/// topology).
+pub(crate) fn short_options(opts: &AxisymOptions) -> AxisymOptions {
+    let mut o = *opts;
+    o.newton.lm_fallback = false;
+    o.newton.max_iter = o.newton.max_iter.min(SHORT_NEWTON_ITERS);
+    o
 }
 
 /// Prints a line of the solver's trace on stderr when `FLEXOVESICLE_TRACE` is set (the

@@ -135,6 +135,10 @@ impl RelaxOptions {
     }
 }
 
+/// Outcome of [`Relaxer::relax_through_fields`]: the last positions, or the field at which
+/// the continuation stopped with that relaxation.
+pub type FieldContinuation = std::result::Result<Vec<[f64; 3]>, (f64, Relaxed)>;
+
 /// Newton steps without progress after which [`Relaxer::relax_with`] stops as stalled.
 const FROZEN_STEPS: usize = 10;
 /// Relative energy change below which a Newton step counts as making no progress (with a
@@ -944,6 +948,37 @@ impl Relaxer {
         observer: Option<&mut dyn FnMut(&Progress)>,
     ) -> Result<Relaxed> {
         self.relax_with(x0, params, opts, observer, None, None)
+    }
+
+    /// Continuation of method (ii) in the field: relaxes at each value of `fields` in turn
+    /// (the other parameters those of `params`), each from the last result, starting from
+    /// `x0`. Returns the last positions, or the first relaxation that did not end in a
+    /// valid equilibrium together with its field.
+    pub fn relax_through_fields(
+        &mut self,
+        x0: &[[f64; 3]],
+        params: &Params,
+        fields: &[f64],
+        opts: &RelaxOptions,
+        mut observer: Option<&mut dyn FnMut(&Progress)>,
+    ) -> Result<FieldContinuation> {
+        let mut x = x0.to_vec();
+        for &e in fields {
+            let pk = Params {
+                field: e,
+                ..*params
+            };
+            let obs: Option<&mut dyn FnMut(&Progress)> = match observer.as_mut() {
+                Some(o) => Some(&mut **o),
+                None => None,
+            };
+            let r = self.relax_with(&x, &pk, opts, obs, None, None)?;
+            if !r.status.is_valid() {
+                return Ok(Err((e, r)));
+            }
+            x = r.positions;
+        }
+        Ok(Ok(x))
     }
 
     /// [`Relaxer::relax`] with checkpoints: `checkpoint` receives the complete solver state
