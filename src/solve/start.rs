@@ -365,10 +365,10 @@ pub fn axisym_start(
     ax: &crate::axisym::AxisymSolution,
 ) -> Result<AxisymStart> {
     use crate::surface::{Discretization, QuadratureSpec};
-    use crate::terms::{energy_gradient, Bending, Term};
+    use crate::terms::{energy, Bending, Term};
     let (mesh, x) = revolve(level, &ax.eval.samples)?;
     let disc = Discretization::new(&mesh, &QuadratureSpec::default())?;
-    let eb = energy_gradient(&disc, &x, &[&Bending as &dyn Term])?.0;
+    let eb = energy(&disc, &x, &[&Bending as &dyn Term])?;
     let bending_ratio = eb / ax.eval.bending;
     let e = params.field;
     if e.abs() <= 1.0 || bending_ratio <= START_BENDING_TOLERANCE {
