@@ -123,6 +123,40 @@ pub struct BasisTable {
     pub weights: Vec<f64>,
     /// `values[(q · SLOTS + slot) · n + j]`.
     pub values: Vec<f64>,
+    /// The same values in blocks of [`BLOCK`] points, transposed so that one stencil point's
+    /// values for all slots and points of a block are contiguous:
+    /// `blocked[((b · n + j) · SLOTS + slot) · BLOCK + k]` for point `q = b·BLOCK + k`
+    /// (zero past the last point). The jets of a block are then axpy's over contiguous
+    /// rows (vectorised, no horizontal sums).
+    pub blocked: Vec<f64>,
+}
+
+/// Points per block of [`BasisTable::blocked`].
+pub const BLOCK: usize = 6;
+
+impl BasisTable {
+    /// A table from its point-major values (builds the blocked layout).
+    pub fn new(n: usize, weights: Vec<f64>, values: Vec<f64>) -> BasisTable {
+        let nq = weights.len();
+        assert_eq!(values.len(), nq * SLOTS * n, "basis table size");
+        let nb = nq.div_ceil(BLOCK);
+        let mut blocked = vec![0.0; nb * n * SLOTS * BLOCK];
+        for q in 0..nq {
+            let (b, k) = (q / BLOCK, q % BLOCK);
+            for s in 0..SLOTS {
+                for j in 0..n {
+                    blocked[((b * n + j) * SLOTS + s) * BLOCK + k] =
+                        values[(q * SLOTS + s) * n + j];
+                }
+            }
+        }
+        BasisTable {
+            n,
+            weights,
+            values,
+            blocked,
+        }
+    }
 }
 
 /// The discretised limit surface of a control mesh: per face its stencil and the basis
@@ -161,11 +195,7 @@ impl Discretization {
                     values.extend_from_slice(row);
                 }
             }
-            BasisTable {
-                n: 12,
-                weights: spec.rule.weights.clone(),
-                values,
-            }
+            BasisTable::new(12, spec.rule.weights.clone(), values)
         };
         let per_face: Vec<Result<(Vec<usize>, Option<BasisTable>)>> = (0..mesh.n_faces())
             .into_par_iter()
@@ -183,14 +213,7 @@ impl Discretization {
                     adaptive_points(&spec.rule, [depth(fv[0]), depth(fv[1]), depth(fv[2])]);
                 let fb = face_basis(mesh, f, &pts)?;
                 let n = fb.stencil.len();
-                Ok((
-                    fb.stencil,
-                    Some(BasisTable {
-                        n,
-                        weights: ws,
-                        values: fb.values,
-                    }),
-                ))
+                Ok((fb.stencil, Some(BasisTable::new(n, ws, fb.values))))
             })
             .collect();
         let mut offsets = vec![0];

@@ -1,8 +1,9 @@
 //! Area `A = ∫ dA = ∫∫ |a₁ × a₂| ds¹ds²`, integrand `W = s^{1/2}`, `s = g₁₁g₂₂ − g₁₂²`:
 //! `∇W = ∇s / (2√s)`, `∇²W = ∇²s / (2√s) − ∇s∇sᵀ / (4 s^{3/2})`.
 
-use super::dual::{MetricDet, D1, D2, NV};
+use super::dual::{MetricDet, PointGeom, D1, D2, NV};
 use super::{metric_det, Dual, Term};
+use crate::surface::loop_basis::SLOTS;
 use crate::surface::Jet;
 
 /// The area term `∫ dA`.
@@ -27,13 +28,26 @@ impl Term for Area {
         self.integrand::<f64>(jet)
     }
     fn d1(&self, jet: &Jet) -> D1 {
-        let md = MetricDet::new(jet);
-        let r = md.s.sqrt();
-        let mut g = [0.0; NV];
+        let mut d = D1 {
+            v: 0.0,
+            g: [0.0; NV],
+        };
+        self.add_d1(jet, 1.0, &mut d);
+        d
+    }
+    fn add_d1(&self, jet: &Jet, w: f64, d: &mut D1) {
+        self.add_d1_at(jet, &PointGeom::new(jet), w, d);
+    }
+    /// `W = √s`, `∇W = ∇s / (2√s)`.
+    fn add_d1_at(&self, _jet: &Jet, geom: &PointGeom, w: f64, d: &mut D1) {
+        let c = 0.5 * w / geom.r;
+        d.v += w * geom.r;
         for i in 3..9 {
-            g[i] = 0.5 / r * md.grad[i];
+            d.g[i] += c * geom.md.grad[i];
         }
-        D1 { v: r, g }
+    }
+    fn slots(&self) -> [bool; SLOTS] {
+        [false, true, true, false, false, false]
     }
     fn d2(&self, jet: &Jet) -> D2 {
         let mut d = D2::zeros();

@@ -5,9 +5,10 @@
 //! the results are summed sequentially in face order, so the output is bit-identical for
 //! any number of threads.
 
-use super::dual::{D1, D2, NV};
+use super::dual::{PointGeom, D1, D2, NV};
 use super::Term;
 use crate::error::{Error, Result};
+use crate::surface::geometry::BLOCK;
 use crate::surface::loop_basis::SLOTS;
 use crate::surface::Discretization;
 use faer::sparse::{Argsort, Pair, SparseColMat, SymbolicSparseColMat};
@@ -66,21 +67,6 @@ fn dot4(a: &[f64], b: &[f64]) -> f64 {
     r
 }
 
-/// [`dot4`] for a fixed length (the same order of operations).
-#[inline(always)]
-fn dot4_n<const N: usize>(a: &[f64; N], b: &[f64; N]) -> f64 {
-    let m = N / 4 * 4;
-    let mut acc = [0.0f64; 4];
-    for j in 0..m {
-        acc[j % 4] += a[j] * b[j];
-    }
-    let mut r = (acc[0] + acc[1]) + (acc[2] + acc[3]);
-    for j in m..N {
-        r += a[j] * b[j];
-    }
-    r
-}
-
 /// The contribution of face `f` of `terms` (summed) on its stencil.
 pub fn local(
     disc: &Discretization,
@@ -125,10 +111,19 @@ fn local_into(
     if order == Order::Gradient {
         // Fixed sizes: regular faces (12) and faces at one vertex of valence 4, 5 or 7.
         match n {
-            10 => return local_grad_n::<10>(disc, f, positions, terms, grad),
-            11 => return local_grad_n::<11>(disc, f, positions, terms, grad),
-            12 => return local_grad_n::<12>(disc, f, positions, terms, grad),
-            13 => return local_grad_n::<13>(disc, f, positions, terms, grad),
+            10 => return local_grad_n::<10, true>(disc, f, positions, terms, grad),
+            11 => return local_grad_n::<11, true>(disc, f, positions, terms, grad),
+            12 => return local_grad_n::<12, true>(disc, f, positions, terms, grad),
+            13 => return local_grad_n::<13, true>(disc, f, positions, terms, grad),
+            _ => {}
+        }
+    }
+    if order == Order::Value {
+        match n {
+            10 => return local_grad_n::<10, false>(disc, f, positions, terms, grad),
+            11 => return local_grad_n::<11, false>(disc, f, positions, terms, grad),
+            12 => return local_grad_n::<12, false>(disc, f, positions, terms, grad),
+            13 => return local_grad_n::<13, false>(disc, f, positions, terms, grad),
             _ => {}
         }
     }
@@ -215,8 +210,52 @@ fn gather_soa<const N: usize>(st: &[usize], positions: &[[f64; 3]]) -> [[f64; N]
     xyz
 }
 
-/// Value and gradient of face `f` for a fixed stencil size (unrolled loops).
-fn local_grad_n<const N: usize>(
+/// The jet slots that some term of `terms` depends on ([`Term::slots`]).
+fn used_slots(terms: &[&dyn Term]) -> [bool; SLOTS] {
+    let mut used = [false; SLOTS];
+    for t in terms {
+        for (u, s) in used.iter_mut().zip(t.slots()) {
+            *u |= s;
+        }
+    }
+    used
+}
+
+/// Value and gradient of face `f` for a fixed stencil size (unrolled loops); the jet only
+/// in the slots the terms use. On x86-64 CPUs with AVX2 the same code compiled for it (4-wide
+/// vectors; the same operations in the same order, so the same bits as the baseline
+/// SSE2 build: no FMA contraction).
+fn local_grad_n<const N: usize, const GRAD: bool>(
+    disc: &Discretization,
+    f: usize,
+    positions: &[[f64; 3]],
+    terms: &[&dyn Term],
+    grad: &mut [f64],
+) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        return unsafe { local_grad_avx2::<N, GRAD>(disc, f, positions, terms, grad) };
+    }
+    local_grad_body::<N, GRAD>(disc, f, positions, terms, grad)
+}
+
+/// [`local_grad_body`] compiled with AVX2 enabled.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn local_grad_avx2<const N: usize, const GRAD: bool>(
+    disc: &Discretization,
+    f: usize,
+    positions: &[[f64; 3]],
+    terms: &[&dyn Term],
+    grad: &mut [f64],
+) -> f64 {
+    local_grad_body::<N, GRAD>(disc, f, positions, terms, grad)
+}
+
+/// The body of [`local_grad_n`].
+#[inline(always)]
+fn local_grad_body<const N: usize, const GRAD: bool>(
     disc: &Discretization,
     f: usize,
     positions: &[[f64; 3]],
@@ -226,21 +265,58 @@ fn local_grad_n<const N: usize>(
     let xyz = gather_soa::<N>(disc.stencil(f), positions);
     let mut gxyz = [[0.0; N]; 3];
     let table = disc.table(f);
+    let used = used_slots(terms);
+    let nq = table.weights.len();
     let mut value = 0.0;
+    let mut jb = [[0.0; SLOTS * BLOCK]; 3];
     for (q, &w) in table.weights.iter().enumerate() {
-        let rows = rows_of::<N>(&table.values, q);
-        let mut jet = [[0.0; 3]; SLOTS];
-        for (jk, r) in jet.iter_mut().zip(rows) {
-            for c in 0..3 {
-                jk[c] = dot4_n(r, &xyz[c]);
+        let k = q % BLOCK;
+        if k == 0 {
+            // the jets of the block's points: per slot, Σ_j N_j x_j in stencil order with
+            // the block's 3 × BLOCK sums in registers
+            let tb = &table.blocked[(q / BLOCK) * N * SLOTS * BLOCK..];
+            for s in 0..SLOTS {
+                if !used[s] {
+                    continue;
+                }
+                let mut acc = [[0.0; BLOCK]; 3];
+                for j in 0..N {
+                    let o = (j * SLOTS + s) * BLOCK;
+                    let row: &[f64; BLOCK] = tb[o..o + BLOCK].try_into().expect("block row");
+                    for c in 0..3 {
+                        let x = xyz[c][j];
+                        for i in 0..BLOCK {
+                            acc[c][i] += row[i] * x;
+                        }
+                    }
+                }
+                for c in 0..3 {
+                    jb[c][s * BLOCK..(s + 1) * BLOCK].copy_from_slice(&acc[c]);
+                }
             }
         }
+        debug_assert!(q < nq);
+        let rows = rows_of::<N>(&table.values, q);
+        let mut jet = [[0.0; 3]; SLOTS];
+        for (s, jk) in jet.iter_mut().enumerate() {
+            for c in 0..3 {
+                jk[c] = jb[c][s * BLOCK + k];
+            }
+        }
+        if !GRAD {
+            for t in terms {
+                value += w * t.value(&jet);
+            }
+            continue;
+        }
+        // the metric, normal and area element once per point for all terms
+        let geom = PointGeom::new(&jet);
         let mut acc = D1 {
             v: 0.0,
             g: [0.0; NV],
         };
         for t in terms {
-            t.add_d1(&jet, w, &mut acc);
+            t.add_d1_at(&jet, &geom, w, &mut acc);
         }
         value += acc.v;
         // Component-major: each gradient row stays in registers over the slots (the
@@ -258,9 +334,11 @@ fn local_grad_n<const N: usize>(
             gxyz[c] = out;
         }
     }
-    for j in 0..N {
-        for c in 0..3 {
-            grad[3 * j + c] += gxyz[c][j];
+    if GRAD {
+        for j in 0..N {
+            for c in 0..3 {
+                grad[3 * j + c] += gxyz[c][j];
+            }
         }
     }
     value
@@ -313,8 +391,37 @@ fn active_slots(kh: &[D2], nq: usize) -> Vec<usize> {
     (0..SLOTS).filter(|&s| active[s]).collect()
 }
 
-/// [`chain_hess_face`] for a fixed stencil size (fully unrolled inner loops).
+/// [`chain_hess_face`] for a fixed stencil size (fully unrolled inner loops); with AVX2
+/// where the CPU has it (the same operations in the same order: the same bits).
 fn chain_hess_face_n<const N: usize>(
+    values: &[f64],
+    nq: usize,
+    sc: &mut Scratch,
+    hess: &mut [f64],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        return unsafe { chain_hess_face_avx2::<N>(values, nq, sc, hess) };
+    }
+    chain_hess_face_body::<N>(values, nq, sc, hess)
+}
+
+/// [`chain_hess_face_body`] compiled with AVX2 enabled.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn chain_hess_face_avx2<const N: usize>(
+    values: &[f64],
+    nq: usize,
+    sc: &mut Scratch,
+    hess: &mut [f64],
+) {
+    chain_hess_face_body::<N>(values, nq, sc, hess)
+}
+
+/// The body of [`chain_hess_face_n`].
+#[inline(always)]
+fn chain_hess_face_body<const N: usize>(
     values: &[f64],
     nq: usize,
     sc: &mut Scratch,
@@ -755,4 +862,60 @@ pub fn hessian_vector_product(
         }
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::surface::{icosphere, QuadratureSpec};
+    use crate::terms::{Area, Bending, Flexo, Volume};
+
+    /// The fixed-size gradient path (AVX2 where the CPU has it) gives the same bits as its
+    /// baseline build, and agrees with the generic path (other summation order) to rounding.
+    #[test]
+    fn fixed_size_gradient_paths_agree() {
+        let (mesh, mut x) = icosphere(2).unwrap();
+        for (i, p) in x.iter_mut().enumerate() {
+            let t = i as f64;
+            p[0] *= 1.0 + 0.05 * (1.3 * t).sin();
+            p[1] *= 1.0 + 0.04 * (0.7 * t).cos();
+            p[2] *= 0.9 + 0.03 * (2.1 * t).sin();
+        }
+        let disc = Discretization::new(&mesh, &QuadratureSpec::default()).unwrap();
+        let fl = Flexo::new(-3.0, [0.2, 0.3, 0.9]);
+        let terms: [&dyn Term; 4] = [&Bending, &fl, &Area, &Volume];
+        let mut seen = [false; 2];
+        for f in 0..disc.n_faces() {
+            let n = disc.stencil(f).len();
+            let (mut g1, mut g2) = (vec![0.0; 3 * n], vec![0.0; 3 * n]);
+            let (v1, v2) = match n {
+                12 => (
+                    local_grad_n::<12, true>(&disc, f, &x, &terms, &mut g1),
+                    local_grad_body::<12, true>(&disc, f, &x, &terms, &mut g2),
+                ),
+                11 => (
+                    local_grad_n::<11, true>(&disc, f, &x, &terms, &mut g1),
+                    local_grad_body::<11, true>(&disc, f, &x, &terms, &mut g2),
+                ),
+                _ => unreachable!("icospheres have valences 5 and 6"),
+            };
+            seen[12 - n] = true;
+            assert_eq!(v1.to_bits(), v2.to_bits(), "face {f}");
+            assert!(g1.iter().zip(&g2).all(|(a, b)| a.to_bits() == b.to_bits()));
+            // the generic path (taken for Hessians): the same sums in another order
+            let gen = local(&disc, f, &x, &terms, Order::Hessian);
+            let (v3, g3) = (gen.value, gen.grad);
+            let v4 = match n {
+                12 => local_grad_n::<12, false>(&disc, f, &x, &terms, &mut []),
+                _ => local_grad_n::<11, false>(&disc, f, &x, &terms, &mut []),
+            };
+            assert!((v4 - v2).abs() <= 1e-13 * v2.abs().max(1.0), "face {f}");
+            let scale = g2.iter().fold(1e-300f64, |m, a| m.max(a.abs()));
+            assert!((v3 - v2).abs() <= 1e-13 * v2.abs().max(1.0), "face {f}");
+            for (a, b) in g3.iter().zip(&g2) {
+                assert!((a - b).abs() <= 1e-12 * scale, "face {f}: {a} vs {b}");
+            }
+        }
+        assert_eq!(seen, [true, true]);
+    }
 }

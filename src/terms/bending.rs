@@ -13,8 +13,9 @@
 //! [`Bending::d2`]. The generic [`Bending::integrand`] (product/chain rules on the
 //! invariants) is the oracle they are tested against.
 
-use super::dual::{comb, cr, dt, outer3, put, skew3, MetricDet, D1, D2, I3, NV};
+use super::dual::{comb, cr, dt, outer3, put, skew3, MetricDet, PointGeom, D1, D2, I3, NV};
 use super::{metric_det, Dual, Term};
+use crate::surface::loop_basis::SLOTS;
 use crate::surface::Jet;
 
 /// The bending term `∫ 2H² dA`.
@@ -44,10 +45,13 @@ impl Bending {
 
     /// Common quantities: (metric, P, ∇P, a, m, c₁, c₂, c₃).
     #[allow(clippy::type_complexity)]
-    fn parts(jet: &Jet) -> (MetricDet, f64, [f64; NV], [f64; 3], [f64; 3], [f64; 3]) {
-        let md = MetricDet::new(jet);
+    fn parts(
+        jet: &Jet,
+        geom: &PointGeom,
+    ) -> (MetricDet, f64, [f64; NV], [f64; 3], [f64; 3], [f64; 3]) {
+        let md = geom.md;
         let [_, u, v, a11, a12, a22] = *jet;
-        let a = cr(u, v);
+        let a = geom.a;
         let (c1, c2, c3) = (dt(a11, a), dt(a12, a), dt(a22, a));
         let mut m = [0.0; 3];
         for k in 0..3 {
@@ -77,6 +81,9 @@ impl Term for Bending {
     fn name(&self) -> &'static str {
         "bending"
     }
+    fn slots(&self) -> [bool; SLOTS] {
+        [false, true, true, true, true, true]
+    }
     fn value(&self, jet: &Jet) -> f64 {
         self.integrand::<f64>(jet)
     }
@@ -88,11 +95,14 @@ impl Term for Bending {
         self.add_d1(jet, 1.0, &mut d);
         d
     }
-    /// `∇W = W_P ∇P + W_s ∇s` with `W_P = P s^{-5/2}`, `W_s = −(5/4) P² s^{-7/2}`.
     fn add_d1(&self, jet: &Jet, w: f64, d: &mut D1) {
-        let (md, p, gp, ..) = Bending::parts(jet);
+        self.add_d1_at(jet, &PointGeom::new(jet), w, d);
+    }
+    /// `∇W = W_P ∇P + W_s ∇s` with `W_P = P s^{-5/2}`, `W_s = −(5/4) P² s^{-7/2}`.
+    fn add_d1_at(&self, jet: &Jet, geom: &PointGeom, w: f64, d: &mut D1) {
+        let (md, p, gp, ..) = Bending::parts(jet, geom);
         let s = md.s;
-        let s52 = 1.0 / (s * s * s.sqrt());
+        let s52 = 1.0 / (s * s * geom.r);
         let wp = w * p * s52;
         let ws = -1.25 * w * p * p * s52 / s;
         d.v += w * 0.5 * p * p * s52;
@@ -113,7 +123,8 @@ impl Term for Bending {
         d
     }
     fn add_d2(&self, jet: &Jet, w: f64, d: &mut D2) {
-        let (md, p, gp, a, m, [c1, c2, c3]) = Bending::parts(jet);
+        let geom = PointGeom::new(jet);
+        let (md, p, gp, a, m, [c1, c2, c3]) = Bending::parts(jet, &geom);
         let [_, u, v, aa, bb, cc] = *jet;
         let s = md.s;
         let s52 = 1.0 / (s * s * s.sqrt());

@@ -351,16 +351,50 @@ pub(crate) const I3: [[f64; 3]; 3] = EYE;
 
 /// `s = |a₁ × a₂|² = g₁₁g₂₂ − g₁₂²` with its gradient (slots 1, 2) and Hessian blocks
 /// `(uu, vv, uv)`: `2g₂₂I − 2vvᵀ`, `2g₁₁I − 2uuᵀ`, `4uvᵀ − 2vuᵀ − 2g₁₂I`.
-pub(crate) struct MetricDet {
+#[derive(Debug, Clone, Copy)]
+pub struct MetricDet {
+    /// `s = det g`.
     pub s: f64,
+    /// `g₁₁ = a₁·a₁`.
     pub g11: f64,
+    /// `g₁₂ = a₁·a₂`.
     pub g12: f64,
+    /// `g₂₂ = a₂·a₂`.
     pub g22: f64,
+    /// `∇s` (non-zero in slots 1 and 2 only).
     pub grad: [f64; NV],
 }
 
+/// The geometry of one quadrature point that several terms share (computed once per point
+/// by the assembly): the metric determinant with its gradient, `a = a₁ × a₂` (`|a| = √s`,
+/// `n = a/√s`) and `√s`.
+#[derive(Debug, Clone, Copy)]
+pub struct PointGeom {
+    /// `s = det g`, `g_αβ` and `∇s`.
+    pub md: MetricDet,
+    /// `a = a₁ × a₂`.
+    pub a: [f64; 3],
+    /// `√s = |a|`, the area element.
+    pub r: f64,
+}
+
+impl PointGeom {
+    /// The geometry of `jet`.
+    #[inline]
+    pub fn new(jet: &Jet) -> PointGeom {
+        let md = MetricDet::new(jet);
+        PointGeom {
+            md,
+            a: cr(jet[1], jet[2]),
+            r: md.s.sqrt(),
+        }
+    }
+}
+
 impl MetricDet {
-    pub(crate) fn new(jet: &Jet) -> MetricDet {
+    /// `s`, `g` and `∇s` of `jet`.
+    #[inline]
+    pub fn new(jet: &Jet) -> MetricDet {
         let (u, v) = (jet[1], jet[2]);
         let (g11, g12, g22) = (dot3(u, u), dot3(u, v), dot3(v, v));
         let mut grad = [0.0; NV];

@@ -5,8 +5,9 @@
 //! Hand-derived: `∂t/∂a₁ = a₂ × f`, `∂t/∂a₂ = f × a₁`, `∂²t/∂a₁∂a₂ = −[f]×`, and
 //! `∇²W = W_tt ∇t∇tᵀ + W_ts(∇t∇sᵀ + ∇s∇tᵀ) + W_ss ∇s∇sᵀ + W_t ∇²t + W_s ∇²s`.
 
-use super::dual::{cr, dt, put, skew3, MetricDet, D1, D2, NV};
+use super::dual::{cr, dt, put, skew3, MetricDet, PointGeom, D1, D2, NV};
 use super::{metric_det, Dual, Term};
+use crate::surface::loop_basis::SLOTS;
 use crate::surface::Jet;
 
 /// The flexoelectric term with field parameter `e` and unit direction `f`.
@@ -42,15 +43,15 @@ impl Flexo {
     }
 
     /// (metric, t, ∇t, W, W_t, W_s).
-    fn parts(&self, jet: &Jet) -> (MetricDet, f64, [f64; NV], [f64; 5]) {
-        let md = MetricDet::new(jet);
+    fn parts(&self, jet: &Jet, geom: &PointGeom) -> (MetricDet, f64, [f64; NV], [f64; 5]) {
+        let md = geom.md;
         let (u, v) = (jet[1], jet[2]);
-        let t = dt(self.f, cr(u, v));
+        let t = dt(self.f, geom.a);
         let mut gt = [0.0; NV];
         put(&mut gt, 1, cr(v, self.f));
         put(&mut gt, 2, cr(self.f, u));
         let s = md.s;
-        let r = s.sqrt();
+        let r = geom.r;
         let e = self.e;
         let w = 0.5 * e * (t * t / r - r);
         let wt = e * t / r;
@@ -64,6 +65,9 @@ impl Term for Flexo {
     fn name(&self) -> &'static str {
         "flexo"
     }
+    fn slots(&self) -> [bool; SLOTS] {
+        [false, true, true, false, false, false]
+    }
     fn value(&self, jet: &Jet) -> f64 {
         self.integrand::<f64>(jet)
     }
@@ -76,7 +80,10 @@ impl Term for Flexo {
         d
     }
     fn add_d1(&self, jet: &Jet, q: f64, d: &mut D1) {
-        let (md, _, gt, [w, wt, ws, ..]) = self.parts(jet);
+        self.add_d1_at(jet, &PointGeom::new(jet), q, d);
+    }
+    fn add_d1_at(&self, jet: &Jet, geom: &PointGeom, q: f64, d: &mut D1) {
+        let (md, _, gt, [w, wt, ws, ..]) = self.parts(jet, geom);
         let (wt, ws) = (q * wt, q * ws);
         d.v += q * w;
         for i in 3..9 {
@@ -89,7 +96,7 @@ impl Term for Flexo {
         d
     }
     fn add_d2(&self, jet: &Jet, q: f64, d: &mut D2) {
-        let (md, t, gt, [w, wt, ws, r, s]) = self.parts(jet);
+        let (md, t, gt, [w, wt, ws, r, s]) = self.parts(jet, &PointGeom::new(jet));
         let e = q * self.e;
         let (wt, ws) = (q * wt, q * ws);
         let wtt = e / r;

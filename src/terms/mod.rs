@@ -22,11 +22,12 @@ pub use assembly::{
     energy, energy_gradient, hessian, hessian_vector_product, local, HessianPattern, Local, Order,
 };
 pub use bending::Bending;
-pub use dual::{Dual, D1, D2};
+pub use dual::{Dual, MetricDet, PointGeom, D1, D2};
 pub use flexo::Flexo;
 pub use score::{score_mesh, score_mesh_with, EnergyReport};
 pub use volume::Volume;
 
+use crate::surface::loop_basis::SLOTS;
 use crate::surface::Jet;
 
 /// An energy term: the integrand `W(q)` per unit parameter area (area element included),
@@ -48,6 +49,17 @@ pub trait Term: Sync + Send {
             acc.g[i] += w * d.g[i];
         }
     }
+    /// [`Term::add_d1`] with the point's shared geometry `geom` (= `PointGeom::new(jet)`)
+    /// already computed by the caller (override to reuse it).
+    fn add_d1_at(&self, jet: &Jet, geom: &PointGeom, w: f64, acc: &mut D1) {
+        let _ = geom;
+        self.add_d1(jet, w, acc);
+    }
+    /// The jet slots (x, a₁, a₂, a₁₁, a₁₂, a₂₂) that `W` depends on: the assembly computes
+    /// only the slots some term needs (a term must not read the others).
+    fn slots(&self) -> [bool; SLOTS] {
+        [true; SLOTS]
+    }
     /// Adds `w·W`, `w·∂W/∂q`, `w·∂²W/∂q²` into `acc` (override to avoid the temporary).
     fn add_d2(&self, jet: &Jet, w: f64, acc: &mut D2) {
         let d = self.d2(jet);
@@ -60,27 +72,6 @@ pub trait Term: Sync + Send {
         }
     }
 }
-
-/// Implements [`Term`] for a type with a generic method `fn integrand<T: Dual>(&self, &Jet) -> T`.
-macro_rules! impl_term {
-    ($t:ty, $name:expr) => {
-        impl $crate::terms::Term for $t {
-            fn name(&self) -> &'static str {
-                $name
-            }
-            fn value(&self, jet: &$crate::surface::Jet) -> f64 {
-                self.integrand::<f64>(jet)
-            }
-            fn d1(&self, jet: &$crate::surface::Jet) -> $crate::terms::D1 {
-                self.integrand::<$crate::terms::D1>(jet)
-            }
-            fn d2(&self, jet: &$crate::surface::Jet) -> $crate::terms::D2 {
-                self.integrand::<$crate::terms::D2>(jet)
-            }
-        }
-    };
-}
-pub(crate) use impl_term;
 
 /// A term multiplied by a constant: `c · E_term` (for multipliers and penalties).
 pub struct Scaled<'a> {
@@ -104,6 +95,18 @@ impl Term for Scaled<'_> {
     fn d2(&self, jet: &Jet) -> D2 {
         let d = self.term.d2(jet);
         d.compose(self.factor * d.v, self.factor, 0.0)
+    }
+    fn add_d1(&self, jet: &Jet, w: f64, acc: &mut D1) {
+        self.term.add_d1(jet, w * self.factor, acc);
+    }
+    fn add_d1_at(&self, jet: &Jet, geom: &PointGeom, w: f64, acc: &mut D1) {
+        self.term.add_d1_at(jet, geom, w * self.factor, acc);
+    }
+    fn add_d2(&self, jet: &Jet, w: f64, acc: &mut D2) {
+        self.term.add_d2(jet, w * self.factor, acc);
+    }
+    fn slots(&self) -> [bool; SLOTS] {
+        self.term.slots()
     }
 }
 
