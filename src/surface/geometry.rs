@@ -135,6 +135,38 @@ pub struct BasisTable {
 pub const BLOCK: usize = 6;
 
 impl BasisTable {
+    /// `p` with column `j` of `self` equal to column `p[j]` of `other` to rounding (1e-12 of
+    /// the largest value), and bitwise equal weights: the same table for a stencil in
+    /// another order (faces at vertices of the same valence, the vertex at the same corner;
+    /// their tables are computed along different paths and differ at the 1e-13 level).
+    fn permutation_to(&self, other: &BasisTable) -> Option<Vec<usize>> {
+        let n = self.n;
+        if n != other.n
+            || self.weights.len() != other.weights.len()
+            || self
+                .weights
+                .iter()
+                .zip(&other.weights)
+                .any(|(a, b)| a.to_bits() != b.to_bits())
+        {
+            return None;
+        }
+        let rows = self.values.len() / n;
+        let big = self.values.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let tol = 1e-12 * big;
+        let col_eq = |j: usize, k: usize| {
+            (0..rows).all(|r| (self.values[r * n + j] - other.values[r * n + k]).abs() <= tol)
+        };
+        let mut perm = Vec::with_capacity(n);
+        let mut taken = vec![false; n];
+        for j in 0..n {
+            let k = (0..n).find(|&k| !taken[k] && col_eq(j, k))?;
+            taken[k] = true;
+            perm.push(k);
+        }
+        Some(perm)
+    }
+
     /// A table from its point-major values (builds the blocked layout).
     pub fn new(n: usize, weights: Vec<f64>, values: Vec<f64>) -> BasisTable {
         let nq = weights.len();
@@ -174,6 +206,12 @@ pub struct Discretization {
 impl Discretization {
     /// Precomputes the stencils and basis tables of `mesh` for the quadrature `spec`.
     pub fn new(mesh: &Mesh, spec: &QuadratureSpec) -> Result<Discretization> {
+        Discretization::build(mesh, spec, true)
+    }
+
+    /// [`Discretization::new`]; `share`: faces with the same table up to their stencil order
+    /// share one.
+    fn build(mesh: &Mesh, spec: &QuadratureSpec, share: bool) -> Result<Discretization> {
         let singular_v: Vec<bool> = (0..mesh.n_vertices())
             .map(|v| {
                 let k = mesh.valence(v);
@@ -227,8 +265,28 @@ impl Discretization {
             match table {
                 None => face_table.push(0),
                 Some(t) => {
-                    face_table.push(tables.len());
-                    tables.push(t);
+                    // faces with the same local structure (valence, corner) have the same
+                    // table up to the order of their stencil: share it, the stencil
+                    // reordered (fewer bytes streamed per evaluation)
+                    let shared = tables
+                        .iter()
+                        .enumerate()
+                        .skip(1)
+                        .filter(|_| share)
+                        .find_map(|(i, u)| t.permutation_to(u).map(|p| (i, p)));
+                    match shared {
+                        Some((i, perm)) => {
+                            let k = stencils.len() - st.len();
+                            for (slot, &p) in perm.iter().enumerate() {
+                                stencils[k + p] = st[slot];
+                            }
+                            face_table.push(i);
+                        }
+                        None => {
+                            face_table.push(tables.len());
+                            tables.push(t);
+                        }
+                    }
                 }
             }
         }
@@ -255,6 +313,12 @@ impl Discretization {
     /// Stencil (global control-vertex indices) of face `f`.
     pub fn stencil(&self, f: usize) -> &[usize] {
         &self.stencils[self.offsets[f]..self.offsets[f + 1]]
+    }
+
+    /// Number of distinct basis tables (the regular one first; faces at extraordinary
+    /// vertices with the same local structure share theirs).
+    pub fn n_tables(&self) -> usize {
+        self.tables.len()
     }
 
     /// Basis table of face `f`.
@@ -327,4 +391,44 @@ pub fn jet_from(rows: &[f64], n: usize, local: &[[f64; 3]]) -> Jet {
         *jq = [a, b, c];
     }
     jet
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::surface::icosphere;
+
+    /// Shared tables (stencils reordered) give the same limit surface as one table per face.
+    #[test]
+    fn shared_basis_tables_give_the_same_jets() {
+        let (mesh, mut x) = icosphere(2).unwrap();
+        for (i, p) in x.iter_mut().enumerate() {
+            let t = i as f64;
+            p[0] *= 1.0 + 0.1 * (1.7 * t).sin();
+            p[2] *= 1.0 + 0.1 * (0.3 * t).cos();
+        }
+        let spec = QuadratureSpec::default();
+        let shared = Discretization::build(&mesh, &spec, true).unwrap();
+        let own = Discretization::build(&mesh, &spec, false).unwrap();
+        assert_eq!(shared.n_tables(), 4, "the regular table and one per corner");
+        assert_eq!(own.n_tables(), 1 + 12 * 5);
+        let (a, b) = (shared.point_geometries(&x), own.point_geometries(&x));
+        assert_eq!(a.len(), b.len());
+        for ((fa, wa, ga), (fb, wb, gb)) in a.iter().zip(&b) {
+            assert_eq!((fa, wa.to_bits()), (fb, wb.to_bits()));
+            for (p, q) in [(ga.x, gb.x), (ga.n, gb.n)] {
+                for c in 0..3 {
+                    assert!((p[c] - q[c]).abs() < 1e-12, "face {fa}");
+                }
+            }
+            assert!(
+                (ga.h - gb.h).abs() < 1e-10 * gb.h.abs().max(1.0),
+                "face {fa}"
+            );
+            assert!(
+                (ga.k - gb.k).abs() < 1e-10 * gb.k.abs().max(1.0),
+                "face {fa}"
+            );
+        }
+    }
 }

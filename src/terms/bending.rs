@@ -98,25 +98,35 @@ impl Term for Bending {
     fn add_d1(&self, jet: &Jet, w: f64, d: &mut D1) {
         self.add_d1_at(jet, &PointGeom::new(jet), w, d);
     }
-    /// `∇W = W_P ∇P + W_s ∇s` with `W_P = P s^{-5/2}`, `W_s = −(5/4) P² s^{-7/2}`.
+    /// `∇W = W_P ∇P + W_s ∇s` with `W_P = P s^{-5/2}`, `W_s = −(5/4) P² s^{-7/2}` (the
+    /// blocks of ∇P of the module header, written out: no temporaries).
     fn add_d1_at(&self, jet: &Jet, geom: &PointGeom, w: f64, d: &mut D1) {
-        let (md, p, gp, ..) = Bending::parts(jet, geom);
+        let md = &geom.md;
+        let [_, u, v, a11, a12, a22] = *jet;
+        let a = geom.a;
+        let (c1, c2, c3) = (dt(a11, a), dt(a12, a), dt(a22, a));
+        let mut m = [0.0; 3];
+        for k in 0..3 {
+            m[k] = md.g22 * a11[k] - 2.0 * md.g12 * a12[k] + md.g11 * a22[k];
+        }
+        let p = dt(m, a);
         let s = md.s;
         let s52 = 1.0 / (s * s * geom.r);
         let wp = w * p * s52;
         let ws = -1.25 * w * p * p * s52 / s;
         d.v += w * 0.5 * p * p * s52;
-        for i in 3..NV {
-            d.g[i] += wp * gp[i] + ws * md.grad[i];
+        let (vm, mu) = (cr(v, m), cr(m, u));
+        let (b22, b12, b11) = (wp * md.g22, -2.0 * wp * md.g12, wp * md.g11);
+        for k in 0..3 {
+            let pu = vm[k] - 2.0 * c2 * v[k] + 2.0 * c3 * u[k];
+            let pv = mu[k] + 2.0 * c1 * v[k] - 2.0 * c2 * u[k];
+            d.g[3 + k] += wp * pu + ws * md.grad[3 + k];
+            d.g[6 + k] += wp * pv + ws * md.grad[6 + k];
+            d.g[9 + k] += b22 * a[k];
+            d.g[12 + k] += b12 * a[k];
+            d.g[15 + k] += b11 * a[k];
         }
     }
-    /// `∇²W = W_PP ∇P∇Pᵀ + W_Ps(∇P∇sᵀ + ∇s∇Pᵀ) + W_ss ∇s∇sᵀ + W_P ∇²P + W_s ∇²s` with
-    /// the blocks of `∇²P`:
-    /// `uu = −2(v×B)vᵀ − 2v(v×B)ᵀ + 2(v×C)uᵀ + 2u(v×C)ᵀ + 2c₃I`,
-    /// `vv = 2(A×u)vᵀ + 2v(A×u)ᵀ − 2(B×u)uᵀ − 2u(B×u)ᵀ + 2c₁I`,
-    /// `uv = −[m]× + 2(v×A)vᵀ − 2(v×B)uᵀ − 2c₂I − 2v(B×u)ᵀ + 2u(C×u)ᵀ`,
-    /// `uA = g₂₂[v]×`, `uB = −2g₁₂[v]× − 2vaᵀ`, `uC = g₁₁[v]× + 2uaᵀ`,
-    /// `vA = −g₂₂[u]× + 2vaᵀ`, `vB = 2g₁₂[u]× − 2uaᵀ`, `vC = −g₁₁[u]×`.
     fn d2(&self, jet: &Jet) -> D2 {
         let mut d = D2::zeros();
         self.add_d2(jet, 1.0, &mut d);

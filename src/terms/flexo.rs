@@ -82,12 +82,19 @@ impl Term for Flexo {
     fn add_d1(&self, jet: &Jet, q: f64, d: &mut D1) {
         self.add_d1_at(jet, &PointGeom::new(jet), q, d);
     }
+    /// `∇W = W_t ∇t + W_s ∇s`, `W_t = e t/√s`, `W_s = −(e/4)(t²/s + 1)/√s`.
     fn add_d1_at(&self, jet: &Jet, geom: &PointGeom, q: f64, d: &mut D1) {
-        let (md, _, gt, [w, wt, ws, ..]) = self.parts(jet, geom);
-        let (wt, ws) = (q * wt, q * ws);
-        d.v += q * w;
-        for i in 3..9 {
-            d.g[i] += wt * gt[i] + ws * md.grad[i];
+        let (u, v) = (jet[1], jet[2]);
+        let md = &geom.md;
+        let t = dt(self.f, geom.a);
+        let (s, r, e) = (md.s, geom.r, self.e);
+        let wt = q * e * t / r;
+        let ws = q * 0.5 * e * (-0.5 * t * t / (r * s) - 0.5 / r);
+        d.v += q * 0.5 * e * (t * t / r - r);
+        let (vf, fu) = (cr(v, self.f), cr(self.f, u));
+        for k in 0..3 {
+            d.g[3 + k] += wt * vf[k] + ws * md.grad[3 + k];
+            d.g[6 + k] += wt * fu[k] + ws * md.grad[6 + k];
         }
     }
     fn d2(&self, jet: &Jet) -> D2 {
