@@ -351,4 +351,27 @@ fn continuation_in_e_opens_a_south_cap_at_the_pole_touch() {
         d.solution.eval.energy,
         c.solution.eval.energy
     );
+    // the grid point e = 1.6, a thin cap (α ≈ 0.007 rad) that the sweep interpolates between
+    // two states of the cap opening, is the state continued down to it from e = 2
+    let at16 = c
+        .path
+        .iter()
+        .find(|q| (q.value - 1.6).abs() < 1e-12)
+        .expect("the grid point e = 1.6 on the path");
+    let down = continuation::continue_to(&d.solution, Param::Field, 1.6, &o);
+    assert!(down.reached, "{:?}", down.events);
+    check_valid_confined(&down.solution);
+    assert!(
+        (down.solution.eval.energy - at16.energy).abs() <= 1e-9,
+        "{} vs {}",
+        down.solution.eval.energy,
+        at16.energy
+    );
+    let width = |c: &[[f64; 2]]| c[0][1];
+    assert!(
+        (width(&down.solution.eval.contacts) - width(&at16.contacts)).abs() <= 1e-8,
+        "cap {} vs {}",
+        width(&down.solution.eval.contacts),
+        width(&at16.contacts)
+    );
 }

@@ -71,6 +71,69 @@ pub struct Continuation {
     /// When the target lies in a stretch the path had to leave out (a polar cap opening,
     /// exponentially thin near its touch), the value past it where `solution` sits.
     pub resume: Option<f64>,
+    /// The states of the last polar cap opened, from its touch outward (thin caps: later
+    /// targets between two of them are interpolated from that pair).
+    pub thin_states: Vec<AxisymSolution>,
+    /// The states before `solution` on its layout (at most two, oldest first), for the
+    /// predictor of a next step.
+    pub(crate) history: Vec<Past>,
+}
+
+/// An accepted state of a path: its unknowns θ and the parameter value x, on the layout
+/// with unknowns `names`.
+#[derive(Clone, Debug)]
+pub(crate) struct Past {
+    names: Vec<String>,
+    theta: Vec<f64>,
+    x: f64,
+}
+
+/// [`at`] from a predictor through the past states of the path and `s`: the polynomial in
+/// x through them (up to quadratic, O(Δx³) off the path where it is smooth), corrected by
+/// chord/Broyden steps on the stored Jacobian; [`at`] (tangent predictor) if that fails or
+/// there is no past on this layout.
+fn at_predicted(
+    s: &AxisymSolution,
+    hist: &[Past],
+    p: Param,
+    x: f64,
+    opts: &AxisymOptions,
+) -> Option<AxisymSolution> {
+    let pts: Vec<(&[f64], f64)> = hist
+        .iter()
+        .filter(|h| h.names == s.layout.names && h.theta.len() == s.theta.len())
+        .map(|h| (h.theta.as_slice(), h.x))
+        .chain(std::iter::once((s.theta.as_slice(), value_of(s, p))))
+        .collect();
+    let distinct = pts
+        .windows(2)
+        .all(|w| (w[1].1 - w[0].1).abs() > 1e-12 * w[1].1.abs().max(1.0));
+    if pts.len() >= 2 && distinct {
+        // Lagrange weights of the points at x
+        let w: Vec<f64> = (0..pts.len())
+            .map(|i| {
+                (0..pts.len())
+                    .filter(|&j| j != i)
+                    .map(|j| (x - pts[j].1) / (pts[i].1 - pts[j].1))
+                    .product()
+            })
+            .collect();
+        let th: Vec<f64> = (0..s.theta.len())
+            .map(|k| pts.iter().zip(&w).map(|((t, _), wi)| wi * t[k]).sum())
+            .collect();
+        let mut o = *opts;
+        o.newton.lm_fallback = false;
+        o.newton.max_iter = o.newton.max_iter.min(STEP_NEWTON_ITERS);
+        o.newton.max_backtracks = o.newton.max_backtracks.min(STEP_BACKTRACKS);
+        let q = params_at(&s.params, p, x);
+        if let Some(r) = s
+            .resolve_predicted(&q, &th, &o)
+            .filter(|r| r.residual <= o.newton.tol)
+        {
+            return Some(r);
+        }
+    }
+    at(s, p, x, opts)
 }
 
 fn point(s: &AxisymSolution, value: f64) -> PathPoint {
@@ -117,6 +180,20 @@ fn at(s: &AxisymSolution, p: Param, x: f64, opts: &AxisymOptions) -> Option<Axis
     opts.newton.max_backtracks = opts.newton.max_backtracks.min(STEP_BACKTRACKS);
     let q = params_at(&s.params, p, x);
     s.resolve(q.area, q.volume.unwrap_or(f64::NAN), q.field, &opts)
+}
+
+/// A converged state that is not a valid equilibrium (it leaves the container, the wall
+/// pulls, it crosses itself, a band has negative width): an event of the path. A Newton
+/// run that stalled or ran out of iterations is not one, whatever its residual.
+fn is_event(s: &AxisymSolution) -> bool {
+    s.residual < 1e-9
+        && matches!(
+            s.status,
+            Status::NegativeReaction
+                | Status::OutsideContainer
+                | Status::SelfIntersecting
+                | Status::NoSolutionOnBranch
+        )
 }
 
 /// `params` with the continuation parameter `p` set to `x`.
@@ -324,6 +401,21 @@ fn thin_cap_at(
     target: f64,
     opts: &AxisymOptions,
 ) -> Option<AxisymSolution> {
+    thin_cap_from(s, None, param, fix, south, target, opts)
+}
+
+/// [`thin_cap_at`] with the secant started from `s` and `other` (a second state on the same
+/// layout, e.g. the two states of a cap opening that bracket the target) rather than from
+/// `s` and a point half a unit of ln α away.
+fn thin_cap_from(
+    s: &AxisymSolution,
+    other: Option<&AxisymSolution>,
+    param: Param,
+    fix: usize,
+    south: bool,
+    target: f64,
+    opts: &AxisymOptions,
+) -> Option<AxisymSolution> {
     let fp = FreeParam {
         lay: &s.layout,
         params: s.params,
@@ -335,15 +427,24 @@ fn thin_cap_at(
         value_of(s, param),
         ln_width(s.theta[fix], south),
     );
-    // a second point half a unit of ln α away (toward the wider cap unless it is wide)
-    let mut b1 = if b0 < (0.25f64).ln() {
-        b0 + 0.5
+    let (mut t1, mut x1, mut b1);
+    if let Some(o) = other.filter(|o| o.layout.names == s.layout.names) {
+        (t1, x1, b1) = (
+            o.theta.clone(),
+            value_of(o, param),
+            ln_width(o.theta[fix], south),
+        );
     } else {
-        b0 - 0.5
-    };
-    let mut th = t0.clone();
-    th[fix] = edge_of(b1, south);
-    let (mut t1, mut x1) = solve_cap_fixed(&fp, &th, x0, fix, opts, PREDICTED_NEWTON_ITERS)?;
+        // a second point half a unit of ln α away (toward the wider cap unless it is wide)
+        b1 = if b0 < (0.25f64).ln() {
+            b0 + 0.5
+        } else {
+            b0 - 0.5
+        };
+        let mut th = t0.clone();
+        th[fix] = edge_of(b1, south);
+        (t1, x1) = solve_cap_fixed(&fp, &th, x0, fix, opts, PREDICTED_NEWTON_ITERS)?;
+    }
     for _ in 0..40 {
         if (x1 - target).abs() <= 1e-12 * target.abs().max(1.0) {
             break;
@@ -371,6 +472,7 @@ fn thin_cap_at(
             db *= 0.5;
         }
         let (t2, x2, b2) = next?;
+        super::trace(|| format!("  secant: ln α = {b2:.4}, x = {x2:.8}"));
         (t0, x0, b0) = (t1, x1, b1);
         (t1, x1, b1) = (t2, x2, b2);
     }
@@ -444,7 +546,16 @@ fn open_cap(
             touch.pressure,
             touch.params.field,
         );
-        let Some((t0, x0)) = solve_cap_fixed(&fp, &th, x, fix, opts, PROBE_NEWTON_ITERS) else {
+        let tp = std::time::Instant::now();
+        let probe = solve_cap_fixed(&fp, &th, x, fix, opts, PROBE_NEWTON_ITERS);
+        super::trace(|| {
+            format!(
+                "open_cap: probe α = {al}: {:?} in {:.4} s",
+                probe.as_ref().map(|p| p.1),
+                tp.elapsed().as_secs_f64()
+            )
+        });
+        let Some((t0, x0)) = probe else {
             continue;
         };
         if (x0 - x) * dir <= 0.0 {
@@ -455,33 +566,48 @@ fn open_cap(
         };
         // thinner caps toward the touch
         let mut out = vec![s0];
-        let (mut prev, mut cur) = ((t0.clone(), x0), (t0, x0));
-        let mut b = ln_width(cur.0[fix], south);
+        let mut b = ln_width(t0[fix], south);
+        // the last (up to three) points (ln α, θ, x): the predictor is the polynomial in
+        // ln α through them
+        let mut past: Vec<(f64, Vec<f64>, f64)> = vec![(b, t0, x0)];
         let mut db = 0.5;
         while b > (1e-10f64).ln() && db > 0.05 {
             let bn = b - db;
-            // linear predictor in ln α from the last two points
-            let bp = ln_width(prev.0[fix], south);
-            let w = if (b - bp).abs() > 1e-12 {
-                (bn - b) / (b - bp)
-            } else {
-                0.0
-            };
+            let w: Vec<f64> = (0..past.len())
+                .map(|i| {
+                    (0..past.len())
+                        .filter(|&j| j != i)
+                        .map(|j| (bn - past[j].0) / (past[i].0 - past[j].0))
+                        .product()
+                })
+                .collect();
             let mut th: Vec<f64> = (0..=n)
-                .map(|i| cur.0[i] + w * (cur.0[i] - prev.0[i]))
+                .map(|i| past.iter().zip(&w).map(|(p, wi)| wi * p.1[i]).sum())
                 .collect();
             th[fix] = edge_of(bn, south);
-            let xp = cur.1 + w * (cur.1 - prev.1);
-            let next = solve_cap_fixed(&fp, &th, xp, fix, opts, PREDICTED_NEWTON_ITERS)
-                .filter(|(_, xn)| (xn - x) * dir > 0.0)
-                .and_then(|(tn, xn)| to_state(&tn, xn).map(|sn| (tn, xn, sn)));
+            let xp: f64 = past.iter().zip(&w).map(|(p, wi)| wi * p.2).sum();
+            let t0 = std::time::Instant::now();
+            let solved = solve_cap_fixed(&fp, &th, xp, fix, opts, PREDICTED_NEWTON_ITERS)
+                .filter(|(_, xn)| (xn - x) * dir > 0.0);
+            let t1 = t0.elapsed().as_secs_f64();
+            let next = solved.and_then(|(tn, xn)| to_state(&tn, xn).map(|sn| (tn, xn, sn)));
+            super::trace(|| {
+                format!(
+                    "open_cap: ln α = {bn:.3}: {} in {t1:.4} s + state {:.4} s",
+                    next.as_ref()
+                        .map_or("failed".to_string(), |n| format!("x = {:.6}", n.1)),
+                    t0.elapsed().as_secs_f64() - t1
+                )
+            });
             let Some((tn, xn, sn)) = next else {
                 db *= 0.5;
                 continue;
             };
             out.push(sn);
-            prev = cur;
-            cur = (tn, xn);
+            past.push((bn, tn, xn));
+            if past.len() > 3 {
+                past.remove(0);
+            }
             b = bn;
             db = (db * 1.5).min(std::f64::consts::LN_10);
         }
@@ -705,7 +831,7 @@ pub fn continue_to(
     target: f64,
     opts: &AxisymOptions,
 ) -> Continuation {
-    continue_from(start, param, target, None, opts)
+    continue_from(start, param, target, None, &[], opts)
 }
 
 /// [`continue_to`] with a first step `step0` (default: an eighth of the span).
@@ -714,9 +840,15 @@ fn continue_from(
     param: Param,
     target: f64,
     step0: Option<f64>,
+    history: &[Past],
     opts: &AxisymOptions,
 ) -> Continuation {
     let mut cur = start.clone();
+    let mut hist: Vec<Past> = history
+        .iter()
+        .filter(|h| h.names == cur.layout.names)
+        .cloned()
+        .collect();
     let mut x = value_of(&cur, param);
     let mut path = vec![point(&cur, x)];
     let mut events = Vec::new();
@@ -727,6 +859,7 @@ fn continue_from(
     let mut switches = 0;
     let mut trials = 0usize;
     let mut resume = None;
+    let mut thin_states = Vec::new();
     let mut thin_ok = true;
     while (target - x).abs() > 1e-14 {
         trials += 1;
@@ -739,7 +872,16 @@ fn continue_from(
         // a thin polar cap: straight to the target by the secant method on its ln α
         if thin_ok {
             if let Some((fix, south)) = thin_cap(&cur) {
-                if let Some(s) = thin_cap_at(&cur, param, fix, south, target, opts) {
+                let tt = std::time::Instant::now();
+                let r = thin_cap_at(&cur, param, fix, south, target, opts);
+                super::trace(|| {
+                    format!(
+                        "thin cap to {target}: {} in {:.4} s",
+                        r.is_some(),
+                        tt.elapsed().as_secs_f64()
+                    )
+                });
+                if let Some(s) = r {
                     cur = s;
                     x = target;
                     path.push(point(&cur, x));
@@ -751,11 +893,23 @@ fn continue_from(
         }
         let dx = step.min((target - x).abs()) * dir;
         let xn = x + dx;
-        let trial = at(&cur, param, xn, opts);
+        let trial = at_predicted(&cur, &hist, param, xn, opts);
         match trial {
             Some(s) if s.status.is_valid() => {
                 // easy: few Newton iterations, or chord steps with at most one fresh Jacobian
                 let fast = s.iterations <= 4 || s.jacobians <= 1;
+                if s.layout.names == cur.layout.names {
+                    hist.push(Past {
+                        names: cur.layout.names.clone(),
+                        theta: cur.theta.clone(),
+                        x,
+                    });
+                    if hist.len() > 2 {
+                        hist.remove(0);
+                    }
+                } else {
+                    hist.clear();
+                }
                 cur = s;
                 x = xn;
                 path.push(point(&cur, x));
@@ -763,8 +917,11 @@ fn continue_from(
                     step *= 1.6;
                 }
             }
-            Some(s) if s.residual < 1e-9 => {
+            Some(s) if is_event(&s) => {
                 // converged but invalid: locate the event between x and xn, then switch
+                // (the path's past does not predict across it)
+                hist.clear();
+                let tev = std::time::Instant::now();
                 let (mut lo, mut hi) = (x, xn);
                 let mut good = cur.clone();
                 let mut bad = s;
@@ -778,13 +935,19 @@ fn continue_from(
                             good = m;
                             lo = mid;
                         }
-                        Some(m) if m.residual < 1e-9 => {
+                        Some(m) if is_event(&m) => {
                             bad = m;
                             hi = mid;
                         }
                         _ => break,
                     }
                 }
+                super::trace(|| {
+                    format!(
+                        "event located at {hi:.8} in {:.4} s",
+                        tev.elapsed().as_secs_f64()
+                    )
+                });
                 if lo != x {
                     cur = good.clone();
                     x = lo;
@@ -830,6 +993,56 @@ fn continue_from(
                     events.push("too many topology switches".into());
                     break;
                 }
+                // a cap opening at a pole: its width is exponentially small just past
+                // the touch, so it is solved at held widths (a polish at fixed x from
+                // seeded angles would crawl: only tried if this fails)
+                let south = topo.contacts.first() == Some(&ContactKind::SouthCap)
+                    && bad.topology.contacts.first() != Some(&ContactKind::SouthCap);
+                let north = topo.contacts.last() == Some(&ContactKind::NorthCap)
+                    && bad.topology.contacts.last() != Some(&ContactKind::NorthCap);
+                let base: Vec<(f64, f64)> =
+                    bad.eval.contacts.iter().map(|c| (c[0], c[1])).collect();
+                if let Some(states) = (south || north)
+                    .then(|| open_cap(&cur, &topo, &base, south, param, x, dir, opts))
+                    .flatten()
+                {
+                    let (first, last) = (&states[0], states.last().unwrap());
+                    events.push(format!(
+                        "at {param:?} = {hi:.6}: {what}; it is exponentially thin near \
+                         the touch (α ∝ exp(−c/(x − x*))): α = {:.1e} rad at {:.6}, \
+                         {:.1e} rad at {:.6}",
+                        cap_width(&first.eval.contacts, south),
+                        value_of(first, param),
+                        cap_width(&last.eval.contacts, south),
+                        value_of(last, param),
+                    ));
+                    switches += 1;
+                    thin_states = states.clone();
+                    // the states up to the target, in order; go on from the last
+                    let n_before = path.len();
+                    let mut next = None;
+                    for st in &states {
+                        let v = value_of(st, param);
+                        if (target - v) * dir < 0.0 {
+                            break;
+                        }
+                        path.push(point(st, v));
+                        next = Some(st);
+                    }
+                    if path.len() == n_before {
+                        // the target lies between the touch and the thinnest cap
+                        // resolved: the path resumes past it
+                        cur = states[0].clone();
+                        x = value_of(&cur, param);
+                        path.push(point(&cur, x));
+                        resume = Some(x);
+                        break;
+                    }
+                    cur = next.unwrap().clone();
+                    x = value_of(&cur, param);
+                    step = (step * 0.5).max(min_step * 10.0);
+                    continue;
+                }
                 let pts: Vec<[f64; 2]> = bad.eval.samples.iter().map(|q| [q.rho, q.z]).collect();
                 let lay = Layout::new(&topo, pts[0][1]);
                 let mut found: Option<AxisymSolution> = None;
@@ -851,6 +1064,13 @@ fn continue_from(
                         }
                     }
                 }
+                super::trace(|| {
+                    format!(
+                        "switch to {} tried in {:.4} s",
+                        topo.name(),
+                        tev.elapsed().as_secs_f64()
+                    )
+                });
                 match found {
                     Some(ns) if ns.status.is_valid() || ns.residual < 1e-9 => {
                         events.push(format!("at {:?} = {hi:.6}: {what}", param));
@@ -868,54 +1088,6 @@ fn continue_from(
                         let why = other
                             .map(|o| o.reason)
                             .unwrap_or_else(|| "evaluation failed".into());
-                        // a cap opening at a pole: its width is exponentially small just
-                        // past the touch, so it is solved at held widths instead
-                        let south = topo.contacts.first() == Some(&ContactKind::SouthCap)
-                            && bad.topology.contacts.first() != Some(&ContactKind::SouthCap);
-                        let north = topo.contacts.last() == Some(&ContactKind::NorthCap)
-                            && bad.topology.contacts.last() != Some(&ContactKind::NorthCap);
-                        let base: Vec<(f64, f64)> =
-                            bad.eval.contacts.iter().map(|c| (c[0], c[1])).collect();
-                        if let Some(states) = (south || north)
-                            .then(|| open_cap(&cur, &topo, &base, south, param, x, dir, opts))
-                            .flatten()
-                        {
-                            let (first, last) = (&states[0], states.last().unwrap());
-                            events.push(format!(
-                                "at {param:?} = {hi:.6}: {what}; it is exponentially thin near \
-                                 the touch (α ∝ exp(−c/(x − x*))): α = {:.1e} rad at {:.6}, \
-                                 {:.1e} rad at {:.6}",
-                                cap_width(&first.eval.contacts, south),
-                                value_of(first, param),
-                                cap_width(&last.eval.contacts, south),
-                                value_of(last, param),
-                            ));
-                            switches += 1;
-                            // the states up to the target, in order; go on from the last
-                            let n_before = path.len();
-                            let mut next = None;
-                            for st in &states {
-                                let v = value_of(st, param);
-                                if (target - v) * dir < 0.0 {
-                                    break;
-                                }
-                                path.push(point(st, v));
-                                next = Some(st);
-                            }
-                            if path.len() == n_before {
-                                // the target lies between the touch and the thinnest cap
-                                // resolved: the path resumes past it
-                                cur = states[0].clone();
-                                x = value_of(&cur, param);
-                                path.push(point(&cur, x));
-                                resume = Some(x);
-                                break;
-                            }
-                            cur = next.unwrap().clone();
-                            x = value_of(&cur, param);
-                            step = (step * 0.5).max(min_step * 10.0);
-                            continue;
-                        }
                         if let Some(ns) = super::rediscover(&bad, opts) {
                             events.push(format!(
                                 "at {:?} = {hi:.6}: {what}, but it did not converge ({why}); rediscovered: {}",
@@ -947,12 +1119,15 @@ fn continue_from(
         // stopped early at a valid state: say so in the solution
         cur.reason = format!("continuation stopped at {param:?} = {x}");
     }
+    hist.retain(|h| h.names == cur.layout.names);
     Continuation {
         solution: cur,
         reached,
         path,
         events,
         resume,
+        thin_states,
+        history: hist,
     }
 }
 
@@ -972,24 +1147,54 @@ pub fn sweep(
     let end = grid.last().copied().unwrap_or(f64::NAN);
     let dir = (end - value_of(start, param)).signum();
     let mut skip_to: Option<f64> = None;
+    let mut thin_states: Vec<AxisymSolution> = Vec::new();
+    let mut history: Vec<Past> = Vec::new();
     for &g in grid {
         if skip_to.is_some_and(|r| (g - r) * dir <= 0.0) {
             continue; // inside a stretch left out
         }
+        // a target between two states of the last cap opening: interpolated from them
+        if let Some((fix, south)) = thin_cap(&cur) {
+            let pair = thin_states.windows(2).find(|w| {
+                let (a, b) = (value_of(&w[0], param), value_of(&w[1], param));
+                (g - a) * (g - b) <= 0.0
+            });
+            let t0 = std::time::Instant::now();
+            if let Some(s) =
+                pair.and_then(|w| thin_cap_from(&w[0], Some(&w[1]), param, fix, south, g, opts))
+            {
+                super::trace(|| {
+                    format!(
+                        "sweep to {param:?} = {g}: between two states of the cap opening in {:.4} s",
+                        t0.elapsed().as_secs_f64()
+                    )
+                });
+                path.push(point(&s, g));
+                cur = s;
+                history.clear();
+                continue;
+            }
+        }
         // a grid step is tried whole first (it is short)
         let span = (g - value_of(&cur, param)).abs();
         let t0 = std::time::Instant::now();
-        let c = continue_from(&cur, param, g, Some(span), opts);
+        let c = continue_from(&cur, param, g, Some(span), &history, opts);
         super::trace(|| {
             format!(
-                "sweep to {param:?} = {g}: {} points, {} in {:.4} s",
+                "sweep to {param:?} = {g}: {} points, {} ({} iterations, {} Jacobians) in {:.4} s",
                 c.path.len(),
                 c.solution.topology.name(),
+                c.solution.iterations,
+                c.solution.jacobians,
                 t0.elapsed().as_secs_f64()
             )
         });
         path.extend(c.path.into_iter().skip(1));
         events.extend(c.events);
+        if !c.thin_states.is_empty() {
+            thin_states = c.thin_states;
+        }
+        history = c.history;
         cur = c.solution;
         if !c.reached {
             if let Some(r) = c.resume {
@@ -1006,6 +1211,8 @@ pub fn sweep(
         path,
         events,
         resume: None,
+        thin_states,
+        history,
     }
 }
 

@@ -189,6 +189,31 @@ impl AxisymSolution {
         polish(&p, &self.layout, &th, self.branch, opts)
     }
 
+    /// The solution at `params` (same layout and branch) from the predicted unknowns `theta`
+    /// (its field entry is set from `params`): chord/Broyden corrections on the stored
+    /// Jacobian, Newton if they stall.
+    pub(crate) fn resolve_predicted(
+        &self,
+        params: &Params,
+        theta: &[f64],
+        opts: &AxisymOptions,
+    ) -> Option<AxisymSolution> {
+        let n = self.layout.n;
+        let mut th = theta.to_vec();
+        th[n] = params.field;
+        if !th.iter().all(|x| x.is_finite()) {
+            return None;
+        }
+        polish_from(
+            params,
+            &self.layout,
+            &th,
+            self.jacobian.as_ref(),
+            self.branch,
+            opts,
+        )
+    }
+
     /// The layout of the shooting problem.
     pub fn layout(&self) -> &Layout {
         &self.layout
