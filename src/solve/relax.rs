@@ -145,6 +145,39 @@ const FROZEN_STEPS: usize = 10;
 /// residual not halved since the streak began).
 const FROZEN_ENERGY_TOLERANCE: f64 = 1e-13;
 
+/// Detects a frozen iteration: [`FROZEN_STEPS`] Newton steps in a row that leave the
+/// energy unchanged (relative change ≤ [`FROZEN_ENERGY_TOLERANCE`] against the energy where
+/// the streak began) without halving the residual reached there (e.g. a contact set that
+/// does not settle, each step undoing the last).
+#[derive(Debug, Clone, Copy)]
+struct FrozenDetector {
+    streak: usize,
+    reference: (f64, f64),
+}
+
+impl FrozenDetector {
+    fn new() -> FrozenDetector {
+        FrozenDetector {
+            streak: 0,
+            reference: (f64::NAN, f64::INFINITY),
+        }
+    }
+
+    /// Records a step that reached `energy` with optimality residual `res`; true when the
+    /// run is frozen.
+    fn observe(&mut self, energy: f64, res: f64) -> bool {
+        let unchanged =
+            (energy - self.reference.0).abs() <= FROZEN_ENERGY_TOLERANCE * energy.abs().max(1.0);
+        if unchanged && res > 0.5 * self.reference.1 {
+            self.streak += 1;
+        } else {
+            self.streak = 0;
+            self.reference = (energy, res);
+        }
+        self.streak >= FROZEN_STEPS
+    }
+}
+
 /// One line of progress, passed to the observer after every Newton step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Progress {
@@ -1062,8 +1095,7 @@ impl Relaxer {
         // Newton steps in a row that left the energy unchanged (to round-off) without
         // halving the residual: a frozen iteration (e.g. a contact set that does not
         // settle), stopped as stalled instead of running to the iteration limit.
-        let mut frozen = 0usize;
-        let mut frozen_ref = (f64::NAN, f64::INFINITY);
+        let mut frozen = FrozenDetector::new();
         let (status, reason);
         // Contact state: multipliers per vertex, the polish active set (None: Clarabel
         // chooses the working set), candidates forced into Clarabel's subproblem.
@@ -1198,15 +1230,7 @@ impl Relaxer {
                 if res <= omega && outside <= opts.wall_tolerance {
                     break;
                 }
-                let unchanged = (ev.energy - frozen_ref.0).abs()
-                    <= FROZEN_ENERGY_TOLERANCE * ev.energy.abs().max(1.0);
-                if unchanged && res > 0.5 * frozen_ref.1 {
-                    frozen += 1;
-                } else {
-                    frozen = 0;
-                    frozen_ref = (ev.energy, res);
-                }
-                if frozen >= FROZEN_STEPS {
+                if frozen.observe(ev.energy, res) {
                     status = Status::Stalled;
                     reason = format!(
                         "no progress in {FROZEN_STEPS} Newton steps (energy unchanged, residual {res:.3e}, constraint error {vmax:.3e}, {} contact points): the contact set does not settle",
@@ -1853,4 +1877,43 @@ pub fn relax(
     observer: Option<&mut dyn FnMut(&Progress)>,
 ) -> Result<Relaxed> {
     Relaxer::new(mesh)?.relax(x0, params, opts, observer)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frozen_detector_stops_a_run_that_makes_no_progress() {
+        // energy unchanged to round-off, residual not halved: frozen after FROZEN_STEPS
+        let mut d = FrozenDetector::new();
+        assert!(!d.observe(10.0, 1e-3));
+        for k in 1..FROZEN_STEPS {
+            assert!(!d.observe(10.0 + 1e-15 * k as f64, 0.9e-3), "step {k}");
+        }
+        assert!(d.observe(10.0, 1.1e-3));
+        // a residual that keeps halving is progress, however flat the energy
+        let mut d = FrozenDetector::new();
+        let mut r = 1.0;
+        for _ in 0..5 * FROZEN_STEPS {
+            r *= 0.4;
+            assert!(!d.observe(10.0, r));
+        }
+        // a moving energy (a descent) is progress, however slow the residual
+        let mut d = FrozenDetector::new();
+        for k in 0..5 * FROZEN_STEPS {
+            assert!(!d.observe(10.0 - 1e-9 * k as f64, 1e-3));
+        }
+        // a streak is broken by one step of progress and starts again
+        let mut d = FrozenDetector::new();
+        d.observe(10.0, 1e-3);
+        for _ in 1..FROZEN_STEPS {
+            assert!(!d.observe(10.0, 1e-3));
+        }
+        assert!(!d.observe(9.0, 1e-3));
+        for _ in 1..FROZEN_STEPS {
+            assert!(!d.observe(9.0, 1e-3));
+        }
+        assert!(d.observe(9.0, 1e-3));
+    }
 }
