@@ -677,9 +677,9 @@ fn run_relax(
         return Err(e);
     }
     let mut js = r.json(&p, &mesh);
-    // Stability: the lowest eigenvalues of the constrained second variation (dense; up to
-    // level 3 by default, the dense solve at level 4 takes tens of seconds).
-    let eig = if r.status.is_valid() && mesh.n_vertices() <= 1000 {
+    // Stability: the lowest eigenvalues of the constrained second variation (dense up to
+    // a thousand vertices, sparse shift-invert above).
+    let eig = if r.status.is_valid() {
         Some(relaxer.lowest_eigenvalues(&r, &p, 6)?)
     } else {
         None

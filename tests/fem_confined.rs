@@ -279,6 +279,14 @@ fn confined_minimisers_are_stable() {
         valid(&mesh, &r);
         let ev = relaxer.lowest_eigenvalues(&r, &p, 4).unwrap();
         assert_eq!(ev.len(), 4);
+        // the sparse path (for meshes too large for the dense one) agrees, contacts included
+        let es = relaxer.lowest_eigenvalues_sparse(&r, &p, 4).unwrap();
+        for (a, b) in ev.iter().zip(&es) {
+            assert!(
+                (a - b).abs() <= 1e-7 * a.abs().max(1.0),
+                "dense {ev:?} vs sparse {es:?}"
+            );
+        }
         assert!(
             ev[0] > 0.0 && ev.windows(2).all(|w| w[0] <= w[1]),
             "e = {e}: {ev:?}"

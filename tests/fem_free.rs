@@ -408,6 +408,15 @@ fn lowest_eigenvalues_match_the_sphere_spectrum_and_are_positive_at_minima() {
         converged(&r);
         let l = solver.lowest_eigenvalues(&r, &p, 13).unwrap();
         eprintln!("sphere, level {level}: lowest eigenvalues {l:.3?}");
+        // the sparse (shift-invert block Krylov) path gives the same spectrum, multiplets
+        // included
+        let ls = solver.lowest_eigenvalues_sparse(&r, &p, 13).unwrap();
+        for (a, b) in l.iter().zip(&ls) {
+            assert!(
+                (a - b).abs() <= 1e-7 * a.abs().max(1.0),
+                "dense {l:?} vs sparse {ls:?}"
+            );
+        }
         let (l2, l3) = (&l[0..5], &l[5..12]);
         assert!(
             l2.iter().all(|v| (v - l2[0]).abs() < 0.02 * l2[0]),

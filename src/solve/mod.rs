@@ -52,5 +52,5 @@ pub use augmented::{AugmentedLagrangian, Quantity};
 pub use damped::{relax_damped, Damped, DampedOptions, DampedSample, DampedStatus, DampedWall};
 pub use relax::{
     lumped_areas, relax, rigid_modes, ContactReport, Motion, Progress, RelaxOptions, RelaxState,
-    Relaxed, Relaxer, MAX_DENSE_EIGEN_VERTICES,
+    Relaxed, Relaxer, DENSE_EIGEN_VERTICES,
 };

@@ -1680,8 +1680,9 @@ impl Relaxer {
     }
 }
 
-/// Largest number of vertices for [`Relaxer::lowest_eigenvalues`] (dense eigensolver).
-pub const MAX_DENSE_EIGEN_VERTICES: usize = 3000;
+/// Vertices up to which [`Relaxer::lowest_eigenvalues`] uses the dense eigensolver (above:
+/// the sparse one, faster from about a thousand vertices on).
+pub const DENSE_EIGEN_VERTICES: usize = 1000;
 
 impl Relaxer {
     /// The lowest `count` eigenvalues of the constrained second variation at a relaxed
@@ -1693,21 +1694,228 @@ impl Relaxer {
     /// their curvature `Σ λ_k V_kᵀV_k` to K and their gradients to the constraints (the
     /// tangent space of the contact set). A negative value marks a saddle.
     ///
-    /// Dense (O(#V³)): an error above [`MAX_DENSE_EIGEN_VERTICES`] vertices.
+    /// Dense (O(#V³)) up to [`DENSE_EIGEN_VERTICES`] vertices, above by shift-invert block
+    /// Krylov iteration ([`Relaxer::lowest_eigenvalues_sparse`]).
     pub fn lowest_eigenvalues(
         &self,
         r: &Relaxed,
         params: &Params,
         count: usize,
     ) -> Result<Vec<f64>> {
-        let nv = self.mesh.n_vertices();
-        if nv > MAX_DENSE_EIGEN_VERTICES {
-            return Err(Error::InvalidParameter {
-                name: "vertices",
-                value: nv as f64,
-                allowed: format!("the dense stability analysis takes at most {MAX_DENSE_EIGEN_VERTICES} vertices (level ≤ 4)"),
-            });
+        if self.mesh.n_vertices() > DENSE_EIGEN_VERTICES {
+            self.lowest_eigenvalues_sparse(r, params, count)
+        } else {
+            self.lowest_eigenvalues_dense(r, params, count)
         }
+    }
+
+    /// [`Relaxer::lowest_eigenvalues`] by the dense symmetric eigensolver (O(#V³), any
+    /// size: the reference for the sparse path).
+    pub fn lowest_eigenvalues_dense(
+        &self,
+        r: &Relaxed,
+        params: &Params,
+        count: usize,
+    ) -> Result<Vec<f64>> {
+        let (k, basis) = self.stability_operator(r, params)?;
+        let nv = self.mesh.n_vertices();
+        let mut kt = nalgebra::DMatrix::<f64>::zeros(nv, nv);
+        {
+            let kr = k.as_ref();
+            for j in 0..nv {
+                for (i, v) in kr.row_idx_of_col(j).zip(kr.val_of_col(j)) {
+                    kt[(i, j)] = *v;
+                }
+            }
+        }
+        let kt = (&kt + kt.transpose()) * 0.5;
+        let nb = basis.len();
+        let b = nalgebra::DMatrix::from_columns(&basis);
+        let kb = &kt * &b;
+        let btkb = b.transpose() * &kb;
+        let alpha = 1e3 * (0..nv).map(|i| kt[(i, i)].abs()).fold(0.0, f64::max) + 1.0;
+        let proj = &kt - &kb * b.transpose() - &b * kb.transpose()
+            + &b * &btkb * b.transpose()
+            + &b * b.transpose() * alpha;
+        let mut eig: Vec<f64> = proj.symmetric_eigenvalues().iter().copied().collect();
+        eig.sort_by(|a, b| a.total_cmp(b));
+        eig.truncate(nv - nb);
+        eig.truncate(count);
+        Ok(eig)
+    }
+
+    /// [`Relaxer::lowest_eigenvalues`] by shift-invert Lanczos, for any mesh size: with
+    /// `K̃ = M^{-1/2} K M^{-1/2}` (sparse) and `B` the orthonormal basis of the constraint
+    /// and rigid-mode directions, the eigenvalues of `K̃` on `range(B)^⊥` are
+    /// `λ = s + 1/θ` for the eigenvalues θ of `G = F⁻¹ − W S⁻¹ Wᵀ` (`F = K̃ − sI`,
+    /// `W = F⁻¹B`, `S = BᵀW`: the inverse of `F` on the constrained space, a symmetric
+    /// operator). The shift s is lowered until the sparse `LDLᵀ` of F has no negative
+    /// pivot (F positive definite, so s lies below every constrained eigenvalue by Cauchy
+    /// interlacing and the lowest λ are the largest θ). Lanczos with full
+    /// reorthogonalisation, grown until the `count` Ritz values have residuals
+    /// `|β_m y_m| ≤ 1e-10 θ`.
+    pub fn lowest_eigenvalues_sparse(
+        &self,
+        r: &Relaxed,
+        params: &Params,
+        count: usize,
+    ) -> Result<Vec<f64>> {
+        let (mut k, basis) = self.stability_operator(r, params)?;
+        let nv = self.mesh.n_vertices();
+        let nb = basis.len();
+        let count = count.min(nv.saturating_sub(nb));
+        if count == 0 {
+            return Ok(Vec::new());
+        }
+        let mut chol = ShiftedCholesky::new(&self.normal.symbolic)?;
+        // the shift: below the spectrum of K̃ (no negative pivot)
+        let scale = chol.mean_diagonal(&k).abs().max(f64::MIN_POSITIVE);
+        let mut s = -1e-6 * scale;
+        let mut ok = false;
+        for _ in 0..40 {
+            if let Some((neg, zero)) = chol.factor(&mut k, -s) {
+                if neg == 0 && zero == 0 {
+                    ok = true;
+                    break;
+                }
+            }
+            s *= 4.0;
+        }
+        if !ok {
+            return Err(Error::Mesh(
+                "stability analysis: no shift below the spectrum was found".into(),
+            ));
+        }
+        // W = F⁻¹ B and the Schur complement S = BᵀW (positive definite)
+        let bvec: Vec<Vec<f64>> = basis.iter().map(|b| b.as_slice().to_vec()).collect();
+        let mut w = bvec.clone();
+        chol.solve(&mut w);
+        let smat = nalgebra::DMatrix::from_fn(nb, nb, |i, j| dotv(&bvec[i], &w[j]));
+        let schur = nalgebra::Cholesky::new(smat).ok_or_else(|| {
+            Error::Mesh("stability analysis: singular constraint Schur complement".into())
+        })?;
+        let project = |v: &mut Vec<f64>| {
+            for b in &bvec {
+                let a = dotv(b, v);
+                for (x, y) in v.iter_mut().zip(b) {
+                    *x -= a * y;
+                }
+            }
+        };
+        let mut apply = |v: &[f64]| -> Vec<f64> {
+            let mut y = vec![v.to_vec()];
+            chol.solve(&mut y);
+            let mut y = y.pop().expect("one column");
+            if nb > 0 {
+                let c = nalgebra::DVector::from_iterator(nb, bvec.iter().map(|b| dotv(b, &y)));
+                let z = schur.solve(&c);
+                for (j, wj) in w.iter().enumerate() {
+                    for (yi, wi) in y.iter_mut().zip(wj) {
+                        *yi -= z[j] * wi;
+                    }
+                }
+            }
+            y
+        };
+        // block Krylov space of G from p deterministic start vectors in the constrained
+        // space (a block finds multiple eigenvalues: axisymmetric shapes have pairs ±m),
+        // with Rayleigh–Ritz on Qᵀ G Q
+        let p = count + 2;
+        let room = nv - nb;
+        let orthonormalise = |v: &mut Vec<f64>, q: &[Vec<f64>]| -> bool {
+            let n0 = dotv(v, v).sqrt();
+            for _ in 0..2 {
+                for qi in q {
+                    let c = dotv(v, qi);
+                    for (x, y) in v.iter_mut().zip(qi) {
+                        *x -= c * y;
+                    }
+                }
+                project(v);
+            }
+            let nn = dotv(v, v).sqrt();
+            if nn > 1e-10 * n0 && nn > 0.0 {
+                v.iter_mut().for_each(|x| *x /= nn);
+                true
+            } else {
+                false
+            }
+        };
+        let mut q: Vec<Vec<f64>> = Vec::new();
+        let mut z: Vec<Vec<f64>> = Vec::new(); // G q
+        let mut block: Vec<Vec<f64>> = Vec::new();
+        for c in 0..p {
+            let mut v: Vec<f64> = (0..nv)
+                .map(|i| ((i as f64 + 1.0) * (0.618_033_988_75 + 0.1 * c as f64)).fract() - 0.5)
+                .collect();
+            if orthonormalise(&mut v, &q) {
+                q.push(v.clone());
+                block.push(v);
+            }
+        }
+        let max_cols = room.min(40 * p).max(p);
+        loop {
+            let gs: Vec<Vec<f64>> = block.iter().map(|v| apply(v)).collect();
+            z.extend(gs.iter().cloned());
+            let m = q.len();
+            // Rayleigh–Ritz on span(Q)
+            let t = nalgebra::DMatrix::from_fn(m, m, |i, k| {
+                0.5 * (dotv(&q[i], &z[k]) + dotv(&q[k], &z[i]))
+            });
+            let eig = nalgebra::SymmetricEigen::new(t);
+            let mut idx: Vec<usize> = (0..m).collect();
+            idx.sort_by(|&x, &y| eig.eigenvalues[y].total_cmp(&eig.eigenvalues[x]));
+            let top = &idx[..count.min(m)];
+            let converged = top.iter().all(|&i| {
+                let th = eig.eigenvalues[i];
+                let y = eig.eigenvectors.column(i);
+                // residual G x − θ x of the Ritz vector x = Q y
+                let mut r2 = 0.0;
+                for row in 0..nv {
+                    let mut acc = 0.0;
+                    for col in 0..m {
+                        acc += y[col] * (z[col][row] - th * q[col][row]);
+                    }
+                    r2 += acc * acc;
+                }
+                th > 0.0 && r2.sqrt() <= 1e-9 * th
+            });
+            if converged || m + p > max_cols {
+                if !converged {
+                    return Err(Error::Mesh(format!(
+                        "stability analysis: the block Krylov iteration did not converge in {m} vectors"
+                    )));
+                }
+                let mut lam: Vec<f64> = top.iter().map(|&i| s + 1.0 / eig.eigenvalues[i]).collect();
+                lam.sort_by(|a, b| a.total_cmp(b));
+                return Ok(lam);
+            }
+            // the next block: G times the last block, orthonormalised against Q
+            block.clear();
+            for mut v in gs {
+                if orthonormalise(&mut v, &q) {
+                    q.push(v.clone());
+                    block.push(v);
+                }
+            }
+            if block.is_empty() {
+                return Err(Error::Mesh(
+                    "stability analysis: the Krylov space stopped growing".into(),
+                ));
+            }
+        }
+    }
+
+    /// The stability operator of a relaxed state: `K̃ = M^{-1/2} K M^{-1/2}` (sparse, on the
+    /// normal-displacement pattern) and an orthonormal basis of the directions it is
+    /// restricted against (constraint gradients, active contacts, rigid-mode traces).
+    #[allow(clippy::type_complexity)]
+    fn stability_operator(
+        &self,
+        r: &Relaxed,
+        params: &Params,
+    ) -> Result<(SparseColMat<usize, f64>, Vec<nalgebra::DVector<f64>>)> {
+        let nv = self.mesh.n_vertices();
         self.mesh.check_positions(&r.positions)?;
         let x = &r.positions;
         let mut constraints = vec![(Quantity::Area, params.area_abs())];
@@ -1741,20 +1949,32 @@ impl Relaxer {
         } else {
             Some(params.field_dir)
         };
-        let modes = rigid_modes(x, axis, params.confinement == Confinement::Confined);
+        // in the container without an active contact the wall does not act: translations
+        // are exact zero modes then, deflated like the rotations
+        let touching = r
+            .contact
+            .as_ref()
+            .is_some_and(|c| c.forces.iter().any(|&l| l > 0.0));
+        let modes = rigid_modes(
+            x,
+            axis,
+            params.confinement == Confinement::Confined && touching,
+        );
         // w = M^{1/2} v: K̃ = M^{-1/2} K M^{-1/2}; constraints (M^{-1/2} Nᵀ∇Q)ᵀ w = 0,
         // deflation (M^{1/2} Nᵀ r)ᵀ w = 0.
         let sq: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
-        let mut kt = nalgebra::DMatrix::<f64>::zeros(nv, nv);
         {
-            let kr = k.as_ref();
+            let (cp, ri) = {
+                let sy = k.symbolic();
+                (sy.col_ptr().to_vec(), sy.row_idx().to_vec())
+            };
+            let vals = k.val_mut();
             for j in 0..nv {
-                for (i, v) in kr.row_idx_of_col(j).zip(kr.val_of_col(j)) {
-                    kt[(i, j)] = v / (sq[i] * sq[j]);
+                for t in cp[j]..cp[j + 1] {
+                    vals[t] /= sq[ri[t]] * sq[j];
                 }
             }
         }
-        let kt = (&kt + kt.transpose()) * 0.5;
         let mut basis: Vec<nalgebra::DVector<f64>> = Vec::new();
         let mut cands: Vec<Vec<f64>> = Vec::new();
         for g in &ev.gradients {
@@ -1786,19 +2006,7 @@ impl Relaxer {
                 basis.push(v / nn);
             }
         }
-        let nb = basis.len();
-        let b = nalgebra::DMatrix::from_columns(&basis);
-        let kb = &kt * &b;
-        let btkb = b.transpose() * &kb;
-        let alpha = 1e3 * (0..nv).map(|i| kt[(i, i)].abs()).fold(0.0, f64::max) + 1.0;
-        let proj = &kt - &kb * b.transpose() - &b * kb.transpose()
-            + &b * &btkb * b.transpose()
-            + &b * b.transpose() * alpha;
-        let mut eig: Vec<f64> = proj.symmetric_eigenvalues().iter().copied().collect();
-        eig.sort_by(|a, b| a.total_cmp(b));
-        eig.truncate(nv - nb);
-        eig.truncate(count);
-        Ok(eig)
+        Ok((k, basis))
     }
 }
 
