@@ -5,7 +5,7 @@
 //! the results are summed sequentially in face order, so the output is bit-identical for
 //! any number of threads.
 
-use super::dual::{PointGeom, D1, D2, NV};
+use super::dual::{MetricDet, PointGeom, D1, D2, NV};
 use super::Term;
 use crate::error::{Error, Result};
 use crate::surface::geometry::BLOCK;
@@ -269,6 +269,7 @@ fn local_grad_body<const N: usize, const GRAD: bool>(
     let nq = table.weights.len();
     let mut value = 0.0;
     let mut jb = [[0.0; SLOTS * BLOCK]; 3];
+    let (mut sq, mut isq) = ([1.0; BLOCK], [1.0; BLOCK]);
     for (q, &w) in table.weights.iter().enumerate() {
         let k = q % BLOCK;
         if k == 0 {
@@ -294,6 +295,27 @@ fn local_grad_body<const N: usize, const GRAD: bool>(
                     jb[c][s * BLOCK..(s + 1) * BLOCK].copy_from_slice(&acc[c]);
                 }
             }
+            // the area elements √s and 1/√s of the block's points together (vectorised:
+            // the square roots' and divisions' latencies overlap)
+            for i in 0..BLOCK {
+                let (u, v) = (
+                    [jb[0][BLOCK + i], jb[1][BLOCK + i], jb[2][BLOCK + i]],
+                    [
+                        jb[0][2 * BLOCK + i],
+                        jb[1][2 * BLOCK + i],
+                        jb[2][2 * BLOCK + i],
+                    ],
+                );
+                let (g11, g12, g22) = (
+                    u[0] * u[0] + u[1] * u[1] + u[2] * u[2],
+                    u[0] * v[0] + u[1] * v[1] + u[2] * v[2],
+                    v[0] * v[0] + v[1] * v[1] + v[2] * v[2],
+                );
+                sq[i] = (g11 * g22 - g12 * g12).sqrt();
+            }
+            for i in 0..BLOCK {
+                isq[i] = 1.0 / sq[i];
+            }
         }
         debug_assert!(q < nq);
         let rows = rows_of::<N>(&table.values, q);
@@ -310,7 +332,8 @@ fn local_grad_body<const N: usize, const GRAD: bool>(
             continue;
         }
         // the metric, normal and area element once per point for all terms
-        let geom = PointGeom::new(&jet);
+        let md = MetricDet::new(&jet);
+        let geom = PointGeom::with_area_element(&jet, md, sq[k], isq[k]);
         let mut acc = D1 {
             v: 0.0,
             g: [0.0; NV],

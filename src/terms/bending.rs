@@ -110,10 +110,9 @@ impl Term for Bending {
             m[k] = md.g22 * a11[k] - 2.0 * md.g12 * a12[k] + md.g11 * a22[k];
         }
         let p = dt(m, a);
-        let s = md.s;
-        let s52 = 1.0 / (s * s * geom.r);
+        let s52 = geom.inv_s * geom.inv_s * geom.inv_r;
         let wp = w * p * s52;
-        let ws = -1.25 * w * p * p * s52 / s;
+        let ws = -1.25 * w * p * p * s52 * geom.inv_s;
         d.v += w * 0.5 * p * p * s52;
         let (vm, mu) = (cr(v, m), cr(m, u));
         let (b22, b12, b11) = (wp * md.g22, -2.0 * wp * md.g12, wp * md.g11);

@@ -376,6 +376,10 @@ pub struct PointGeom {
     pub a: [f64; 3],
     /// `√s = |a|`, the area element.
     pub r: f64,
+    /// `1/√s`.
+    pub inv_r: f64,
+    /// `1/s`.
+    pub inv_s: f64,
 }
 
 impl PointGeom {
@@ -383,10 +387,20 @@ impl PointGeom {
     #[inline]
     pub fn new(jet: &Jet) -> PointGeom {
         let md = MetricDet::new(jet);
+        let r = md.s.sqrt();
+        PointGeom::with_area_element(jet, md, r, 1.0 / r)
+    }
+
+    /// The geometry of `jet` with its metric, `√s` and `1/√s` already computed (the
+    /// assembly takes the square roots and reciprocals of a block of points together).
+    #[inline]
+    pub fn with_area_element(jet: &Jet, md: MetricDet, r: f64, inv_r: f64) -> PointGeom {
         PointGeom {
             md,
             a: cr(jet[1], jet[2]),
-            r: md.s.sqrt(),
+            r,
+            inv_r,
+            inv_s: inv_r * inv_r,
         }
     }
 }

@@ -87,10 +87,10 @@ impl Term for Flexo {
         let (u, v) = (jet[1], jet[2]);
         let md = &geom.md;
         let t = dt(self.f, geom.a);
-        let (s, r, e) = (md.s, geom.r, self.e);
-        let wt = q * e * t / r;
-        let ws = q * 0.5 * e * (-0.5 * t * t / (r * s) - 0.5 / r);
-        d.v += q * 0.5 * e * (t * t / r - r);
+        let (ir, e) = (geom.inv_r, self.e);
+        let wt = q * e * t * ir;
+        let ws = -0.25 * q * e * ir * (t * t * geom.inv_s + 1.0);
+        d.v += q * 0.5 * e * (t * t * ir - geom.r);
         let (vf, fu) = (cr(v, self.f), cr(self.f, u));
         for k in 0..3 {
             d.g[3 + k] += wt * vf[k] + ws * md.grad[3 + k];
