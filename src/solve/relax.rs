@@ -670,9 +670,13 @@ fn identify_contacts(
 }
 
 /// An active-set Newton step: [`model_step`] with the working contacts as linearised
-/// equalities `∇c_kᵀu = −c_k`. A contact with a negative multiplier is released and the
-/// step recomputed (at most 10 times). `fixed`: the working set is the fixed set of the
-/// previous steps; the step counts as on a fixed set only if nothing was released.
+/// equalities `∇c_kᵀu = −c_k`. The contacts with a negative multiplier are released and
+/// the step recomputed (at most 10 times); a released contact that the new step would push
+/// out of the container (its linearised radius > 1: released together, the coupled points
+/// push each other out, block the next step at the wall and rejoin, and the contact set
+/// cycles) rejoins the working set and stays in it for this step. `fixed`: the working set
+/// is the fixed set of the previous steps; the step counts as on a fixed set only if
+/// nothing was released.
 #[allow(clippy::too_many_arguments)]
 fn polish_step(
     chol: &mut ShiftedCholesky,
@@ -688,6 +692,8 @@ fn polish_step(
     let nv = g.len();
     let mut act = working.to_vec();
     let mut released = false;
+    let mut out: Vec<usize> = Vec::new(); // released in this call
+    let mut sticky: Vec<usize> = Vec::new(); // rejoined: not released again
     for _ in 0..10 {
         let eq: Vec<(Vec<f64>, f64)> = act
             .iter()
@@ -700,7 +706,26 @@ fn polish_step(
             })
             .collect();
         let (u, lam) = model_step(chol, hn, shift, g, wc, &eq)?;
-        if lam.iter().all(|&l| l >= 0.0) {
+        // released points the step pushes out: back into the working set, for good
+        let back: Vec<usize> = out
+            .iter()
+            .copied()
+            .filter(|&k| {
+                let q = maps[k].iter().fold(points[k], |mut q, &(j, v)| {
+                    for c in 0..3 {
+                        q[c] += v[c] * u[j];
+                    }
+                    q
+                });
+                norm3(q) > 1.0 + 1e-12
+            })
+            .collect();
+        let release: Vec<bool> = act
+            .iter()
+            .zip(&lam)
+            .map(|(k, &l)| l < 0.0 && !sticky.contains(k))
+            .collect();
+        if back.is_empty() && !release.iter().any(|&r| r) {
             return Ok(ContactStep {
                 u,
                 active: act,
@@ -709,12 +734,21 @@ fn polish_step(
             });
         }
         released = true;
-        act = act
-            .iter()
-            .zip(&lam)
-            .filter(|(_, &l)| l >= 0.0)
-            .map(|(&k, _)| k)
-            .collect();
+        let mut next: Vec<usize> = Vec::with_capacity(act.len() + back.len());
+        for (&k, &r) in act.iter().zip(&release) {
+            if r {
+                out.push(k);
+            } else {
+                next.push(k);
+            }
+        }
+        for k in back {
+            out.retain(|&o| o != k);
+            sticky.push(k);
+            next.push(k);
+        }
+        next.sort_unstable();
+        act = next;
     }
     Err(StepFailure::NotConvex)
 }
