@@ -221,7 +221,7 @@ fn study_fe_free(q: bool) -> Result<Section> {
     use crate::solve::{self, RelaxOptions};
     let t0 = Instant::now();
     let levels: Vec<usize> = if q { vec![2, 3] } else { vec![2, 3, 4] };
-    let mut body = String::from("Free vesicles relaxed by method (ii) (augmented Lagrangian, Newton with the exact sparse Hessian) from the revolved method-(i) shape (at e = −10, whose neck of radius ≈ 0.004 the meshes do not resolve, from e = −1 continued in e in steps ≤ 1.8; e = ±10 at levels 2–3 only: at level 4 that continuation stalls at e = −4.6), against method (i). Confined vesicles: the next section.\n\n| case | level | vertices | E (FE) | E (method i) | relative difference | observed order | status |\n|---|---|---|---|---|---|---|---|\n");
+    let mut body = String::from("Free vesicles relaxed by method (ii) (augmented Lagrangian, Newton with the exact sparse Hessian) from the revolved method-(i) shape, against method (i). Confined vesicles (where e = −10, whose neck of radius ≈ 0.004 the meshes do not resolve, starts from e = −1 continued in e in steps ≤ 1.8): the next section.\n\n| case | level | vertices | E (FE) | E (method i) | relative difference | observed order | status |\n|---|---|---|---|---|---|---|---|\n");
     let mut plot = Plot::new("FE vs method (i), free vesicles")
         .x_label("h = 2^-level")
         .y_label("|E_FE - E_axisym| / E_axisym")
@@ -328,9 +328,9 @@ fn fe_confined_levels(q: bool, e: f64) -> Vec<usize> {
     if q {
         vec![2]
     } else if e.abs() > 1.0 {
-        // e = ±10 (e = −10 by continuation in e from −1): level 4 stalls in the
-        // continuation at e = −4.6 (the contact set at 2562 vertices does not settle)
-        vec![2, 3]
+        // e = ±10 (e = −10 by continuation in e from −1): level 4 in 16 s (e = 10) and
+        // 5 min (e = −10, 424 contact vertices)
+        vec![2, 3, 4]
     } else if e == 1.0 {
         // no contact from level 3 on: level 5 (10242 vertices) in about 20 s
         vec![2, 3, 4, 5]
