@@ -88,6 +88,26 @@ pub(crate) struct Past {
     x: f64,
 }
 
+/// The Lagrange weights `ℓ_i(x) = Π_{j≠i} (x − x_j)/(x_i − x_j)` of distinct nodes `x_i`:
+/// the polynomial through `(x_i, y_i)` is `Σ ℓ_i(x) y_i` at `x`.
+fn lagrange_weights(nodes: &[f64], x: f64) -> Vec<f64> {
+    (0..nodes.len())
+        .map(|i| {
+            (0..nodes.len())
+                .filter(|&j| j != i)
+                .map(|j| (x - nodes[j]) / (nodes[i] - nodes[j]))
+                .product()
+        })
+        .collect()
+}
+
+/// `Σ_i w_i v_i` over the first `len` entries of the vectors `v_i`.
+fn combine<'a>(vs: impl Iterator<Item = &'a [f64]> + Clone, w: &[f64], len: usize) -> Vec<f64> {
+    (0..len)
+        .map(|k| vs.clone().zip(w).map(|(v, wi)| wi * v[k]).sum())
+        .collect()
+}
+
 /// [`at`] from a predictor through the past states of the path and `s`: the polynomial in
 /// x through them (up to quadratic, O(Δx³) off the path where it is smooth), corrected by
 /// chord/Broyden steps on the stored Jacobian; [`at`] (tangent predictor) if that fails or
@@ -109,18 +129,9 @@ fn at_predicted(
         .windows(2)
         .all(|w| (w[1].1 - w[0].1).abs() > 1e-12 * w[1].1.abs().max(1.0));
     if pts.len() >= 2 && distinct {
-        // Lagrange weights of the points at x
-        let w: Vec<f64> = (0..pts.len())
-            .map(|i| {
-                (0..pts.len())
-                    .filter(|&j| j != i)
-                    .map(|j| (x - pts[j].1) / (pts[i].1 - pts[j].1))
-                    .product()
-            })
-            .collect();
-        let th: Vec<f64> = (0..s.theta.len())
-            .map(|k| pts.iter().zip(&w).map(|((t, _), wi)| wi * t[k]).sum())
-            .collect();
+        let nodes: Vec<f64> = pts.iter().map(|p| p.1).collect();
+        let w = lagrange_weights(&nodes, x);
+        let th = combine(pts.iter().map(|p| p.0), &w, s.theta.len());
         let mut o = *opts;
         o.newton.lm_fallback = false;
         o.newton.max_iter = o.newton.max_iter.min(STEP_NEWTON_ITERS);
@@ -573,17 +584,9 @@ fn open_cap(
         let mut db = 0.5;
         while b > (1e-10f64).ln() && db > 0.05 {
             let bn = b - db;
-            let w: Vec<f64> = (0..past.len())
-                .map(|i| {
-                    (0..past.len())
-                        .filter(|&j| j != i)
-                        .map(|j| (bn - past[j].0) / (past[i].0 - past[j].0))
-                        .product()
-                })
-                .collect();
-            let mut th: Vec<f64> = (0..=n)
-                .map(|i| past.iter().zip(&w).map(|(p, wi)| wi * p.1[i]).sum())
-                .collect();
+            let nodes: Vec<f64> = past.iter().map(|p| p.0).collect();
+            let w = lagrange_weights(&nodes, bn);
+            let mut th = combine(past.iter().map(|p| p.1.as_slice()), &w, n + 1);
             th[fix] = edge_of(bn, south);
             let xp: f64 = past.iter().zip(&w).map(|(p, wi)| wi * p.2).sum();
             let t0 = std::time::Instant::now();

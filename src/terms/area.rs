@@ -1,7 +1,7 @@
 //! Area `A = ∫ dA = ∫∫ |a₁ × a₂| ds¹ds²`, integrand `W = s^{1/2}`, `s = g₁₁g₂₂ − g₁₂²`:
 //! `∇W = ∇s / (2√s)`, `∇²W = ∇²s / (2√s) − ∇s∇sᵀ / (4 s^{3/2})`.
 
-use super::dual::{MetricDet, PointGeom, D1, D2, NV};
+use super::dual::{MetricDet, PointGeom, D1, D2};
 use super::{metric_det, Dual, Term};
 use crate::surface::loop_basis::SLOTS;
 use crate::surface::Jet;
@@ -27,20 +27,9 @@ impl Term for Area {
     fn value(&self, jet: &Jet) -> f64 {
         self.integrand::<f64>(jet)
     }
-    fn d1(&self, jet: &Jet) -> D1 {
-        let mut d = D1 {
-            v: 0.0,
-            g: [0.0; NV],
-        };
-        self.add_d1(jet, 1.0, &mut d);
-        d
-    }
-    fn add_d1(&self, jet: &Jet, w: f64, d: &mut D1) {
-        self.add_d1_at(jet, &PointGeom::new(jet), w, d);
-    }
     /// `W = √s`, `∇W = ∇s / (2√s)`.
     fn add_d1_at(&self, _jet: &Jet, geom: &PointGeom, w: f64, d: &mut D1) {
-        let c = 0.5 * w / geom.r;
+        let c = 0.5 * w * geom.inv_r;
         d.v += w * geom.r;
         for i in 3..9 {
             d.g[i] += c * geom.md.grad[i];
@@ -76,6 +65,7 @@ impl Term for Area {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::terms::dual::NV;
 
     #[test]
     fn hand_derivatives_match_the_generic_oracle() {

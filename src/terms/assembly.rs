@@ -10,7 +10,7 @@ use super::Term;
 use crate::error::{Error, Result};
 use crate::surface::geometry::BLOCK;
 use crate::surface::loop_basis::SLOTS;
-use crate::surface::Discretization;
+use crate::surface::{Discretization, Jet};
 use faer::sparse::{Argsort, Pair, SparseColMat, SymbolicSparseColMat};
 use rayon::prelude::*;
 
@@ -108,23 +108,22 @@ fn local_into(
 ) -> f64 {
     let st = disc.stencil(f);
     let n = st.len();
-    if order == Order::Gradient {
+    if order != Order::Hessian {
         // Fixed sizes: regular faces (12) and faces at one vertex of valence 4, 5 or 7.
-        match n {
-            10 => return local_grad_n::<10, true>(disc, f, positions, terms, grad),
-            11 => return local_grad_n::<11, true>(disc, f, positions, terms, grad),
-            12 => return local_grad_n::<12, true>(disc, f, positions, terms, grad),
-            13 => return local_grad_n::<13, true>(disc, f, positions, terms, grad),
-            _ => {}
-        }
-    }
-    if order == Order::Value {
-        match n {
-            10 => return local_grad_n::<10, false>(disc, f, positions, terms, grad),
-            11 => return local_grad_n::<11, false>(disc, f, positions, terms, grad),
-            12 => return local_grad_n::<12, false>(disc, f, positions, terms, grad),
-            13 => return local_grad_n::<13, false>(disc, f, positions, terms, grad),
-            _ => {}
+        let grad_too = order == Order::Gradient;
+        let fixed = match (n, grad_too) {
+            (10, true) => Some(local_grad_n::<10, true>(disc, f, positions, terms, grad)),
+            (11, true) => Some(local_grad_n::<11, true>(disc, f, positions, terms, grad)),
+            (12, true) => Some(local_grad_n::<12, true>(disc, f, positions, terms, grad)),
+            (13, true) => Some(local_grad_n::<13, true>(disc, f, positions, terms, grad)),
+            (10, false) => Some(local_grad_n::<10, false>(disc, f, positions, terms, grad)),
+            (11, false) => Some(local_grad_n::<11, false>(disc, f, positions, terms, grad)),
+            (12, false) => Some(local_grad_n::<12, false>(disc, f, positions, terms, grad)),
+            (13, false) => Some(local_grad_n::<13, false>(disc, f, positions, terms, grad)),
+            _ => None,
+        };
+        if let Some(v) = fixed {
+            return v;
         }
     }
     for c in 0..3 {
@@ -266,9 +265,10 @@ fn local_grad_body<const N: usize, const GRAD: bool>(
     let mut gxyz = [[0.0; N]; 3];
     let table = disc.table(f);
     let used = used_slots(terms);
-    let nq = table.weights.len();
     let mut value = 0.0;
     let mut jb = [[0.0; SLOTS * BLOCK]; 3];
+    let mut jets: [Jet; BLOCK] = [[[0.0; 3]; SLOTS]; BLOCK];
+    let mut mds = [MetricDet::new(&jets[0]); BLOCK];
     let (mut sq, mut isq) = ([1.0; BLOCK], [1.0; BLOCK]);
     for (q, &w) in table.weights.iter().enumerate() {
         let k = q % BLOCK;
@@ -295,52 +295,44 @@ fn local_grad_body<const N: usize, const GRAD: bool>(
                     jb[c][s * BLOCK..(s + 1) * BLOCK].copy_from_slice(&acc[c]);
                 }
             }
-            // the area elements √s and 1/√s of the block's points together (vectorised:
-            // the square roots' and divisions' latencies overlap)
-            for i in 0..BLOCK {
-                let (u, v) = (
-                    [jb[0][BLOCK + i], jb[1][BLOCK + i], jb[2][BLOCK + i]],
+            // the block's jets, and (for gradients) their metrics and area elements √s,
+            // 1/√s together (vectorised: the square roots' and divisions' latencies overlap)
+            jets = std::array::from_fn(|i| {
+                std::array::from_fn(|s| {
                     [
-                        jb[0][2 * BLOCK + i],
-                        jb[1][2 * BLOCK + i],
-                        jb[2][2 * BLOCK + i],
-                    ],
-                );
-                let (g11, g12, g22) = (
-                    u[0] * u[0] + u[1] * u[1] + u[2] * u[2],
-                    u[0] * v[0] + u[1] * v[1] + u[2] * v[2],
-                    v[0] * v[0] + v[1] * v[1] + v[2] * v[2],
-                );
-                sq[i] = (g11 * g22 - g12 * g12).sqrt();
-            }
-            for i in 0..BLOCK {
-                isq[i] = 1.0 / sq[i];
-            }
-        }
-        debug_assert!(q < nq);
-        let rows = rows_of::<N>(&table.values, q);
-        let mut jet = [[0.0; 3]; SLOTS];
-        for (s, jk) in jet.iter_mut().enumerate() {
-            for c in 0..3 {
-                jk[c] = jb[c][s * BLOCK + k];
+                        jb[0][s * BLOCK + i],
+                        jb[1][s * BLOCK + i],
+                        jb[2][s * BLOCK + i],
+                    ]
+                })
+            });
+            if GRAD {
+                mds = std::array::from_fn(|i| MetricDet::new(&jets[i]));
+                for i in 0..BLOCK {
+                    sq[i] = mds[i].s.sqrt();
+                }
+                for i in 0..BLOCK {
+                    isq[i] = 1.0 / sq[i];
+                }
             }
         }
+        let jet = &jets[k];
         if !GRAD {
             for t in terms {
-                value += w * t.value(&jet);
+                value += w * t.value(jet);
             }
             continue;
         }
         // the metric, normal and area element once per point for all terms
-        let md = MetricDet::new(&jet);
-        let geom = PointGeom::with_area_element(&jet, md, sq[k], isq[k]);
+        let geom = PointGeom::with_area_element(jet, mds[k], sq[k], isq[k]);
         let mut acc = D1 {
             v: 0.0,
             g: [0.0; NV],
         };
         for t in terms {
-            t.add_d1_at(&jet, &geom, w, &mut acc);
+            t.add_d1_at(jet, &geom, w, &mut acc);
         }
+        let rows = rows_of::<N>(&table.values, q);
         value += acc.v;
         // Component-major: each gradient row stays in registers over the slots (the
         // sum for every entry still runs over the slots in order).

@@ -43,6 +43,31 @@ impl Bending {
         q.mul(&r)
     }
 
+    /// `P = m·a`, `m = g₂₂A − 2g₁₂B + g₁₁C` and `(c₁, c₂, c₃) = (A·a, B·a, C·a)`.
+    fn invariants(jet: &Jet, geom: &PointGeom) -> (f64, [f64; 3], [f64; 3]) {
+        let md = &geom.md;
+        let [_, _, _, a11, a12, a22] = *jet;
+        let a = geom.a;
+        let mut m = [0.0; 3];
+        for k in 0..3 {
+            m[k] = md.g22 * a11[k] - 2.0 * md.g12 * a12[k] + md.g11 * a22[k];
+        }
+        (dt(m, a), m, [dt(a11, a), dt(a12, a), dt(a22, a)])
+    }
+
+    /// `∂P/∂u = v × m − 2c₂v + 2c₃u` and `∂P/∂v = m × u + 2c₁v − 2c₂u`.
+    fn dp_tangents(jet: &Jet, m: [f64; 3], [c1, c2, c3]: [f64; 3]) -> ([f64; 3], [f64; 3]) {
+        let (u, v) = (jet[1], jet[2]);
+        let (vm, mu) = (cr(v, m), cr(m, u));
+        let mut pu = [0.0; 3];
+        let mut pv = [0.0; 3];
+        for k in 0..3 {
+            pu[k] = vm[k] - 2.0 * c2 * v[k] + 2.0 * c3 * u[k];
+            pv[k] = mu[k] + 2.0 * c1 * v[k] - 2.0 * c2 * u[k];
+        }
+        (pu, pv)
+    }
+
     /// Common quantities: (metric, P, ∇P, a, m, c₁, c₂, c₃).
     #[allow(clippy::type_complexity)]
     fn parts(
@@ -50,30 +75,17 @@ impl Bending {
         geom: &PointGeom,
     ) -> (MetricDet, f64, [f64; NV], [f64; 3], [f64; 3], [f64; 3]) {
         let md = geom.md;
-        let [_, u, v, a11, a12, a22] = *jet;
         let a = geom.a;
-        let (c1, c2, c3) = (dt(a11, a), dt(a12, a), dt(a22, a));
-        let mut m = [0.0; 3];
-        for k in 0..3 {
-            m[k] = md.g22 * a11[k] - 2.0 * md.g12 * a12[k] + md.g11 * a22[k];
-        }
-        let p = dt(m, a);
+        let (p, m, c) = Bending::invariants(jet, geom);
+        let (pu, pv) = Bending::dp_tangents(jet, m, c);
         let mut gp = [0.0; NV];
-        let vm = cr(v, m);
-        let mu = cr(m, u);
-        let mut pu = [0.0; 3];
-        let mut pv = [0.0; 3];
-        for k in 0..3 {
-            pu[k] = vm[k] - 2.0 * c2 * v[k] + 2.0 * c3 * u[k];
-            pv[k] = mu[k] + 2.0 * c1 * v[k] - 2.0 * c2 * u[k];
-        }
         put(&mut gp, 1, pu);
         put(&mut gp, 2, pv);
         put(&mut gp, 3, [md.g22 * a[0], md.g22 * a[1], md.g22 * a[2]]);
         let b = -2.0 * md.g12;
         put(&mut gp, 4, [b * a[0], b * a[1], b * a[2]]);
         put(&mut gp, 5, [md.g11 * a[0], md.g11 * a[1], md.g11 * a[2]]);
-        (md, p, gp, a, m, [c1, c2, c3])
+        (md, p, gp, a, m, c)
     }
 }
 
@@ -87,40 +99,20 @@ impl Term for Bending {
     fn value(&self, jet: &Jet) -> f64 {
         self.integrand::<f64>(jet)
     }
-    fn d1(&self, jet: &Jet) -> D1 {
-        let mut d = D1 {
-            v: 0.0,
-            g: [0.0; NV],
-        };
-        self.add_d1(jet, 1.0, &mut d);
-        d
-    }
-    fn add_d1(&self, jet: &Jet, w: f64, d: &mut D1) {
-        self.add_d1_at(jet, &PointGeom::new(jet), w, d);
-    }
     /// `∇W = W_P ∇P + W_s ∇s` with `W_P = P s^{-5/2}`, `W_s = −(5/4) P² s^{-7/2}` (the
     /// blocks of ∇P of the module header, written out: no temporaries).
     fn add_d1_at(&self, jet: &Jet, geom: &PointGeom, w: f64, d: &mut D1) {
-        let md = &geom.md;
-        let [_, u, v, a11, a12, a22] = *jet;
-        let a = geom.a;
-        let (c1, c2, c3) = (dt(a11, a), dt(a12, a), dt(a22, a));
-        let mut m = [0.0; 3];
-        for k in 0..3 {
-            m[k] = md.g22 * a11[k] - 2.0 * md.g12 * a12[k] + md.g11 * a22[k];
-        }
-        let p = dt(m, a);
+        let (md, a) = (&geom.md, geom.a);
+        let (p, m, c) = Bending::invariants(jet, geom);
+        let (pu, pv) = Bending::dp_tangents(jet, m, c);
         let s52 = geom.inv_s * geom.inv_s * geom.inv_r;
         let wp = w * p * s52;
         let ws = -1.25 * w * p * p * s52 * geom.inv_s;
         d.v += w * 0.5 * p * p * s52;
-        let (vm, mu) = (cr(v, m), cr(m, u));
         let (b22, b12, b11) = (wp * md.g22, -2.0 * wp * md.g12, wp * md.g11);
         for k in 0..3 {
-            let pu = vm[k] - 2.0 * c2 * v[k] + 2.0 * c3 * u[k];
-            let pv = mu[k] + 2.0 * c1 * v[k] - 2.0 * c2 * u[k];
-            d.g[3 + k] += wp * pu + ws * md.grad[3 + k];
-            d.g[6 + k] += wp * pv + ws * md.grad[6 + k];
+            d.g[3 + k] += wp * pu[k] + ws * md.grad[3 + k];
+            d.g[6 + k] += wp * pv[k] + ws * md.grad[6 + k];
             d.g[9 + k] += b22 * a[k];
             d.g[12 + k] += b12 * a[k];
             d.g[15 + k] += b11 * a[k];

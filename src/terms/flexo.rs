@@ -71,17 +71,6 @@ impl Term for Flexo {
     fn value(&self, jet: &Jet) -> f64 {
         self.integrand::<f64>(jet)
     }
-    fn d1(&self, jet: &Jet) -> D1 {
-        let mut d = D1 {
-            v: 0.0,
-            g: [0.0; NV],
-        };
-        self.add_d1(jet, 1.0, &mut d);
-        d
-    }
-    fn add_d1(&self, jet: &Jet, q: f64, d: &mut D1) {
-        self.add_d1_at(jet, &PointGeom::new(jet), q, d);
-    }
     /// `∇W = W_t ∇t + W_s ∇s`, `W_t = e t/√s`, `W_s = −(e/4)(t²/s + 1)/√s`.
     fn add_d1_at(&self, jet: &Jet, geom: &PointGeom, q: f64, d: &mut D1) {
         let (u, v) = (jet[1], jet[2]);

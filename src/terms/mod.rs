@@ -38,23 +38,24 @@ pub trait Term: Sync + Send {
     /// `W(q)`.
     fn value(&self, jet: &Jet) -> f64;
     /// `W(q)` and `∂W/∂q`.
-    fn d1(&self, jet: &Jet) -> D1;
+    fn d1(&self, jet: &Jet) -> D1 {
+        let mut d = D1 {
+            v: 0.0,
+            g: [0.0; dual::NV],
+        };
+        self.add_d1(jet, 1.0, &mut d);
+        d
+    }
     /// `W(q)`, `∂W/∂q` and `∂²W/∂q²`.
     fn d2(&self, jet: &Jet) -> D2;
-    /// Adds `w·W` and `w·∂W/∂q` into `acc` (override to avoid the temporary).
+    /// Adds `w·W` and `w·∂W/∂q` into `acc`.
     fn add_d1(&self, jet: &Jet, w: f64, acc: &mut D1) {
-        let d = self.d1(jet);
-        acc.v += w * d.v;
-        for i in 0..dual::NV {
-            acc.g[i] += w * d.g[i];
-        }
+        self.add_d1_at(jet, &PointGeom::new(jet), w, acc);
     }
     /// [`Term::add_d1`] with the point's shared geometry `geom` (= `PointGeom::new(jet)`)
-    /// already computed by the caller (override to reuse it).
-    fn add_d1_at(&self, jet: &Jet, geom: &PointGeom, w: f64, acc: &mut D1) {
-        let _ = geom;
-        self.add_d1(jet, w, acc);
-    }
+    /// already computed by the caller (the assembly computes it once per point for all
+    /// terms): the one first-order method a term implements.
+    fn add_d1_at(&self, jet: &Jet, geom: &PointGeom, w: f64, acc: &mut D1);
     /// The jet slots (x, a₁, a₂, a₁₁, a₁₂, a₂₂) that `W` depends on: the assembly computes
     /// only the slots some term needs (a term must not read the others).
     fn slots(&self) -> [bool; SLOTS] {
@@ -88,16 +89,9 @@ impl Term for Scaled<'_> {
     fn value(&self, jet: &Jet) -> f64 {
         self.factor * self.term.value(jet)
     }
-    fn d1(&self, jet: &Jet) -> D1 {
-        let d = self.term.d1(jet);
-        d.compose(self.factor * d.v, self.factor, 0.0)
-    }
     fn d2(&self, jet: &Jet) -> D2 {
         let d = self.term.d2(jet);
         d.compose(self.factor * d.v, self.factor, 0.0)
-    }
-    fn add_d1(&self, jet: &Jet, w: f64, acc: &mut D1) {
-        self.term.add_d1(jet, w * self.factor, acc);
     }
     fn add_d1_at(&self, jet: &Jet, geom: &PointGeom, w: f64, acc: &mut D1) {
         self.term.add_d1_at(jet, geom, w * self.factor, acc);

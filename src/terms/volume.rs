@@ -1,7 +1,7 @@
 //! Enclosed volume `V = (1/3) ∫ x·n dA = (1/3) ∫∫ x·(a₁ × a₂) ds¹ds²` (divergence theorem;
 //! outward normal). Integrand `W = (1/3) x·(a₁ × a₂)`, a trilinear form.
 
-use super::dual::{cr, dt, PointGeom, D1, D2, NV};
+use super::dual::{cr, dt, PointGeom, D1, D2};
 use super::{Dual, Term};
 use crate::surface::loop_basis::SLOTS;
 use crate::surface::Jet;
@@ -25,18 +25,7 @@ impl Term for Volume {
     fn value(&self, jet: &Jet) -> f64 {
         self.integrand::<f64>(jet)
     }
-    fn d1(&self, jet: &Jet) -> D1 {
-        let mut d = D1 {
-            v: 0.0,
-            g: [0.0; NV],
-        };
-        self.add_d1(jet, 1.0, &mut d);
-        d
-    }
     /// `∂W/∂x = a/3`, `∂W/∂a₁ = (a₂ × x)/3`, `∂W/∂a₂ = (x × a₁)/3` (`a = a₁ × a₂`).
-    fn add_d1(&self, jet: &Jet, w: f64, d: &mut D1) {
-        self.add_d1_at(jet, &PointGeom::new(jet), w, d);
-    }
     fn add_d1_at(&self, jet: &Jet, geom: &PointGeom, w: f64, d: &mut D1) {
         let [x, u, v, ..] = *jet;
         let c = w / 3.0;
@@ -53,5 +42,33 @@ impl Term for Volume {
     }
     fn slots(&self) -> [bool; SLOTS] {
         [true, true, true, false, false, false]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The hand-derived first derivatives of the volume against the generic oracle.
+    #[test]
+    fn hand_gradients_match_the_generic_oracle() {
+        let j: Jet = [
+            [0.3, -0.2, 0.9],
+            [0.8, 0.1, -0.3],
+            [-0.2, 0.7, 0.25],
+            [0.4, -0.6, 0.2],
+            [-0.1, 0.3, 0.5],
+            [0.2, 0.2, -0.7],
+        ];
+        let (h, r) = (Volume.d1(&j), Volume.integrand::<D1>(&j));
+        assert!((h.v - r.v).abs() < 1e-14);
+        for i in 0..crate::terms::dual::NV {
+            assert!(
+                (h.g[i] - r.g[i]).abs() < 1e-13,
+                "g {i}: {} vs {}",
+                h.g[i],
+                r.g[i]
+            );
+        }
     }
 }
