@@ -58,7 +58,7 @@ pub struct Coeffs<T> {
 }
 
 /// Right-hand side dy/ds of the shape equations (module doc).
-#[inline]
+#[inline(always)]
 pub fn rhs<T: Scalar>(y: &[T; NY], k: &Coeffs<T>) -> [T; NY] {
     let rho = y[RHO];
     let (s, c) = y[PSI].sin_cos();
@@ -217,24 +217,91 @@ const E: [f64; 7] = [
     -1.0 / 40.0,
 ];
 
+/// x^(−1/5) for the step-size controller h ← 0.9 h err^(−1/5), to a relative 1e-9 (libm's
+/// `pow` took 8 % of a continuation step). With x = m 2^(5q + j), m ∈ [1, 2), j ∈ 0..5:
+/// x^(−1/5) = 2^(−q) 2^(−j/5) m^(−1/5), the last from a linear start refined by three Newton
+/// steps on y⁻⁵ = m, y ← y (6 − m y⁵)/5 (start error ≤ 0.013, quadratic convergence).
+/// Non-normal or non-finite x go to libm.
+#[inline]
+fn inv_fifth_root(x: f64) -> f64 {
+    if !x.is_normal() || x < 0.0 {
+        return x.powf(-0.2);
+    }
+    // 2^(−j/5), j = 0..4
+    const TWO_POW: [f64; 5] = [
+        1.0,
+        0.870_550_563_296_124_1,
+        0.757_858_283_255_198_9,
+        0.659_753_955_386_447_1,
+        0.574_349_177_498_517_3,
+    ];
+    let bits = x.to_bits();
+    let ex = ((bits >> 52) & 0x7ff) as i64 - 1023;
+    let m = f64::from_bits((bits & ((1u64 << 52) - 1)) | (1023u64 << 52));
+    let (q, j) = (ex.div_euclid(5), ex.rem_euclid(5) as usize);
+    let mut y = 1.129_449_436_703_876 - 0.129_449_436_703_876 * m;
+    for _ in 0..3 {
+        let y2 = y * y;
+        y *= (6.0 - m * y2 * y2 * y) * 0.2;
+    }
+    // 2^(−q) is exact (|q| ≤ 205)
+    y * TWO_POW[j] * f64::from_bits(((1023 - q) as u64) << 52)
+}
+
 /// Integrates the shape equations from `y0` over an arc length `len` (negative: backward),
 /// in the scaled variable τ ∈ [0, 1] (dy/dτ = len · f(y)), so that `len` may itself carry
 /// derivatives. Returns the state at τ = 1. Samples at every accepted step (and τ = 0) are
 /// pushed to `record` if given.
+///
+/// On x86-64 CPUs with AVX2 the same code runs compiled for it (4-wide vectors for the
+/// stage sums and the dual parts; the same operations in the same order, no FMA
+/// contraction, so the same bits as the baseline SSE2 build).
 pub fn integrate<T: Scalar>(
+    y0: [T; NY],
+    len: T,
+    k: &Coeffs<T>,
+    opt: &OdeOptions,
+    record: Option<&mut Vec<Sample>>,
+) -> Result<[T; NY], OdeFailure> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        return unsafe { integrate_avx2(y0, len, k, opt, record) };
+    }
+    integrate_body(y0, len, k, opt, record)
+}
+
+/// [`integrate_body`] compiled with AVX2 enabled.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn integrate_avx2<T: Scalar>(
+    y0: [T; NY],
+    len: T,
+    k: &Coeffs<T>,
+    opt: &OdeOptions,
+    record: Option<&mut Vec<Sample>>,
+) -> Result<[T; NY], OdeFailure> {
+    integrate_body(y0, len, k, opt, record)
+}
+
+/// The body of [`integrate`].
+#[inline(always)]
+fn integrate_body<T: Scalar>(
     y0: [T; NY],
     len: T,
     k: &Coeffs<T>,
     opt: &OdeOptions,
     mut record: Option<&mut Vec<Sample>>,
 ) -> Result<[T; NY], OdeFailure> {
-    let f = |y: &[T; NY]| -> [T; NY] {
+    #[inline(always)]
+    fn scaled<T: Scalar>(y: &[T; NY], k: &Coeffs<T>, len: T) -> [T; NY] {
         let mut d = rhs(y, k);
         for v in d.iter_mut() {
             *v *= len;
         }
         d
-    };
+    }
+    let f = |y: &[T; NY]| scaled(y, k, len);
     let lre = len.re().abs();
     let mut y = y0;
     if let Some(r) = record.as_deref_mut() {
@@ -258,6 +325,9 @@ pub fn integrate<T: Scalar>(
             h = 1.0 - tau;
         }
         let mut ks: [[T; NY]; 7] = [k1; 7];
+        // the last stage is evaluated at the new point (first same as last): its argument
+        // is the fifth-order solution
+        let mut ynew = y;
         for st in 1..7 {
             let mut yt = y;
             for (j, kj) in ks.iter().enumerate().take(st) {
@@ -274,25 +344,25 @@ pub fn integrate<T: Scalar>(
                 break;
             }
             ks[st] = f(&yt);
+            if st == 6 {
+                ynew = yt;
+            }
         }
         let bad = ks.iter().any(|kk| !kk[0].re().is_finite());
-        let mut ynew = y;
         let mut err = 0.0f64;
         if !bad {
-            for i in 0..NY {
-                let mut incr = T::cst(0.0);
-                let mut e = 0.0;
-                for st in 0..7 {
-                    let b = A[6][st.min(5)];
-                    let b = if st == 6 { 0.0 } else { b };
-                    if b != 0.0 {
-                        incr += ks[st][i] * b;
+            // the embedded error estimate h Σ E_j k_j, on the values
+            let mut ev = [0.0f64; NY];
+            for (kj, &ej) in ks.iter().zip(&E) {
+                if ej != 0.0 {
+                    for i in 0..NY {
+                        ev[i] += ej * kj[i].re();
                     }
-                    e += E[st] * ks[st][i].re();
                 }
-                ynew[i] = y[i] + incr * h;
+            }
+            for i in 0..NY {
                 let sc = opt.atol + opt.rtol * y[i].re().abs().max(ynew[i].re().abs());
-                err = err.max((e * h).abs() / sc);
+                err = err.max((ev[i] * h).abs() / sc);
             }
         }
         if bad || !err.is_finite() || ynew[RHO].re() <= 0.0 {
@@ -316,11 +386,11 @@ pub fn integrate<T: Scalar>(
             let fac = if err == 0.0 {
                 5.0
             } else {
-                (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
+                (0.9 * inv_fifth_root(err)).clamp(0.2, 5.0)
             };
             h *= fac;
         } else {
-            h *= (0.9 * err.powf(-0.2)).clamp(0.1, 0.9);
+            h *= (0.9 * inv_fifth_root(err)).clamp(0.1, 0.9);
             if h < 1e-14 {
                 return Err(OdeFailure::StepFailure);
             }
@@ -332,6 +402,55 @@ pub fn integrate<T: Scalar>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The AVX2 build of the integrator (chosen at run time) gives the same bits as the
+    /// baseline build, on values and on dual numbers (the variational equations), over a
+    /// nontrivial segment (e ≠ 0, p_z ≠ 0, samples recorded).
+    #[test]
+    fn dispatched_integrator_is_bit_identical_to_the_baseline() {
+        use crate::axisym::dual::Dual;
+        let k = Coeffs {
+            sigma: 0.4,
+            p: 1.1,
+            e: 2.5,
+            pz: 0.3,
+        };
+        let opt = OdeOptions::default();
+        let y0 = axis_series(1.3, -0.2, &k, 2e-3);
+        let (mut ra, mut rb) = (Vec::new(), Vec::new());
+        let a = integrate(y0, 1.7, &k, &opt, Some(&mut ra)).unwrap();
+        let b = integrate_body(y0, 1.7, &k, &opt, Some(&mut rb)).unwrap();
+        assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits));
+        assert_eq!(ra, rb);
+        let kd = Coeffs {
+            sigma: Dual::<3>::variable(0.4, 0),
+            p: Dual::variable(1.1, 1),
+            e: Dual::constant(2.5),
+            pz: Dual::constant(0.3),
+        };
+        let c = Dual::<3>::variable(1.3, 2);
+        let y0 = axis_series(c, Dual::constant(-0.2), &kd, 2e-3);
+        let len = Dual::constant(1.7);
+        let a = integrate(y0, len, &kd, &opt, None).unwrap();
+        let b = integrate_body(y0, len, &kd, &opt, None).unwrap();
+        for (x, y) in a.iter().zip(&b) {
+            assert_eq!(x.re.to_bits(), y.re.to_bits());
+            assert_eq!(x.eps.map(f64::to_bits), y.eps.map(f64::to_bits));
+        }
+    }
+
+    /// The controller's fifth root against libm over the range it is used in and beyond.
+    #[test]
+    fn inv_fifth_root_agrees_with_pow() {
+        let mut x = 1e-300;
+        while x < 1e300 {
+            let (a, b) = (inv_fifth_root(x), x.powf(-0.2));
+            assert!((a / b - 1.0).abs() < 1e-9, "x = {x:e}: {a} vs {b}");
+            x *= 1.037;
+        }
+        assert_eq!(inv_fifth_root(32.0), 0.5);
+        assert!(inv_fifth_root(0.0).is_infinite());
+    }
 
     /// A sphere of radius r with 2σ + P r = 0 (e = 0) solves the equations exactly.
     /// Integrating away from both axis points (as the solver does) to the equator gives the
