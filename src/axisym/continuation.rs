@@ -624,40 +624,64 @@ fn open_cap(
 /// description of the event.
 type Switch = (Topology, Vec<Vec<(f64, f64)>>, String);
 
-/// A no-contact state that leaves the container, translated along the axis to fit (a free
-/// shape's position is a zero mode that only the wall fixes): the shift minimising the
-/// largest |x| of its profile (golden section), the problem re-pinned there and polished.
-/// None if no shift fits it inside or the polish fails.
-fn recentre(bad: &AxisymSolution, opts: &AxisymOptions) -> Option<AxisymSolution> {
-    if !bad.topology.contacts.is_empty() {
-        return None;
-    }
-    let pts: Vec<[f64; 2]> = bad.eval.samples.iter().map(|q| [q.rho, q.z]).collect();
-    let rmax = |dz: f64| {
+/// The axial shift of a no-contact state that minimises the largest |x| of its profile
+/// (golden section on the samples' ρ² + (z + dz)²), and that largest |x|.
+fn centring_shift(s: &AxisymSolution) -> (f64, f64) {
+    let pts: Vec<[f64; 2]> = s.eval.samples.iter().map(|q| [q.rho, q.z]).collect();
+    let r2max = |dz: f64| {
         pts.iter()
-            .map(|p| p[0].hypot(p[1] + dz))
+            .map(|p| p[0] * p[0] + (p[1] + dz) * (p[1] + dz))
             .fold(0.0, f64::max)
     };
     let (mut lo, mut hi) = (-0.5f64, 0.5f64);
     let g = 0.5 * (5f64.sqrt() - 1.0);
-    for _ in 0..60 {
+    for _ in 0..45 {
         let (a, b) = (hi - g * (hi - lo), lo + g * (hi - lo));
-        if rmax(a) < rmax(b) {
+        if r2max(a) < r2max(b) {
             hi = b;
         } else {
             lo = a;
         }
     }
     let dz = 0.5 * (lo + hi);
-    if rmax(dz) > 1.0 - 1e-6 {
-        return None;
-    }
-    let lay = Layout::new(&bad.topology, pts[0][1] + dz);
-    let mut th = bad.theta.clone();
+    (dz, r2max(dz).sqrt())
+}
+
+/// `s` (no contact) translated along the axis by `dz`: the problem re-pinned there and
+/// polished (the shape and energy are those of `s`). None unless valid.
+fn shifted(s: &AxisymSolution, dz: f64, opts: &AxisymOptions) -> Option<AxisymSolution> {
+    let z0 = s.eval.samples.first()?.z;
+    let lay = Layout::new(&s.topology, z0 + dz);
+    let mut th = s.theta.clone();
     let iz = lay.names.iter().position(|n| n == "z_end")?;
     th[iz] += dz;
-    let s = super::polish(&bad.params, &lay, &th, bad.branch, opts)?;
-    s.status.is_valid().then_some(s)
+    let r = super::polish(&s.params, &lay, &th, s.branch, opts)?;
+    r.status.is_valid().then_some(r)
+}
+
+/// A no-contact state that leaves the container, translated along the axis to fit (a free
+/// shape's position is a zero mode that only the wall fixes): by [`centring_shift`]. The
+/// fitted state and the shift; None if no shift fits it inside or the polish fails.
+fn recentre(bad: &AxisymSolution, opts: &AxisymOptions) -> Option<(AxisymSolution, f64)> {
+    if !bad.topology.contacts.is_empty() || bad.status != Status::OutsideContainer {
+        return None;
+    }
+    let (dz, rmax) = centring_shift(bad);
+    if rmax >= 1.0 {
+        return None;
+    }
+    shifted(bad, dz, opts).map(|s| (s, dz))
+}
+
+/// A step's result, fitted inside by [`recentre`] when it is a no-contact state that left
+/// the container: so the wall is touched only where the shape no longer fits, not wherever
+/// its position drifted to (each such touch was an event to locate: a dozen of them,
+/// 0.3 s, before the pole touch at (1.2, 0.8)). The state and the shift applied (0 if none).
+fn fitted(s: AxisymSolution, opts: &AxisymOptions) -> (AxisymSolution, f64) {
+    match recentre(&s, opts) {
+        Some(r) => r,
+        None => (s, 0.0),
+    }
 }
 
 /// A topology switch suggested by an invalid (but converged) state.
@@ -896,7 +920,13 @@ fn continue_from(
         }
         let dx = step.min((target - x).abs()) * dir;
         let xn = x + dx;
-        let trial = at_predicted(&cur, &hist, param, xn, opts);
+        let (trial, dz) = match at_predicted(&cur, &hist, param, xn, opts) {
+            Some(t) => {
+                let (t, dz) = fitted(t, opts);
+                (Some(t), dz)
+            }
+            None => (None, 0.0),
+        };
         match trial {
             Some(s) if s.status.is_valid() => {
                 // easy: few Newton iterations, or chord steps with at most one fresh Jacobian
@@ -909,6 +939,13 @@ fn continue_from(
                     });
                     if hist.len() > 2 {
                         hist.remove(0);
+                    }
+                    // a fitted step moved the shape: its past moves with it (z_end is the
+                    // one absolute position among the unknowns)
+                    if let Some(iz) = s.layout.names.iter().position(|n| n == "z_end") {
+                        for h in &mut hist {
+                            h.theta[iz] += dz;
+                        }
                     }
                 } else {
                     hist.clear();
@@ -933,7 +970,7 @@ fn continue_from(
                         break;
                     }
                     let mid = 0.5 * (lo + hi);
-                    match at(&good, param, mid, opts) {
+                    match at(&good, param, mid, opts).map(|m| fitted(m, opts).0) {
                         Some(m) if m.status.is_valid() => {
                             good = m;
                             lo = mid;
@@ -955,13 +992,6 @@ fn continue_from(
                     cur = good.clone();
                     x = lo;
                     path.push(point(&cur, x));
-                }
-                if let Some(ns) = recentre(&bad, opts) {
-                    // a free shape drifted against the wall: translated back inside
-                    cur = ns;
-                    x = hi;
-                    path.push(point(&cur, x));
-                    continue;
                 }
                 let Some((topo, angles, what)) = switch_for(&bad) else {
                     // no local rule applies: rediscover the contact set from the shape
@@ -1381,5 +1411,51 @@ pub fn arclength_in_field(
         at_target: None,
         folds,
         points,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Confinement, Params};
+
+    /// A confined free (no-contact) shape's axial position is a zero mode: the path keeps it
+    /// fitted inside, so the wall is first touched where no shift fits it any more. At
+    /// (1.2, 0.8), continued in e from 1.2 (no contact) past the pole touch e*: at e* − 1e-5
+    /// the no-contact state fits, its centred position less than 1e-4 from the wall; at
+    /// e* + 1e-5 no shift fits it. (Before, the drifting shape's first touch, 2.5e-5 early,
+    /// was taken for e*.)
+    #[test]
+    fn touch_is_where_no_shift_fits_the_free_shape() {
+        let o = AxisymOptions::default();
+        let p = Params::new(1.2, Some(0.8), 1.2, Confinement::Confined).unwrap();
+        let s = super::super::solve(&p, &o).unwrap();
+        assert!(s.topology.contacts.is_empty());
+        let c = continue_to(&s, Param::Field, 1.5, &o);
+        assert!(c.reached, "{:?}", c.events);
+        let touch = c
+            .events
+            .iter()
+            .find(|e| e.contains("touched the wall"))
+            .expect("a touch event");
+        let xs: f64 = touch
+            .split("= ")
+            .nth(1)
+            .and_then(|t| t.split(':').next())
+            .and_then(|t| t.parse().ok())
+            .expect("the touch's field value");
+        assert!((1.3 < xs) && (xs < 1.36), "touch at {xs}");
+        let before = at(&s, Param::Field, xs - 1e-5, &o).map(|m| fitted(m, &o).0);
+        let before = before.expect("a state just before the touch");
+        assert!(before.status.is_valid(), "{}", before.reason);
+        let (_, r) = centring_shift(&before);
+        assert!(
+            r < 1.0 && r > 1.0 - 1e-4,
+            "clearance before the touch: {}",
+            1.0 - r
+        );
+        let after = at(&before, Param::Field, xs + 1e-5, &o).expect("a state just after");
+        assert_eq!(after.status, Status::OutsideContainer);
+        assert!(centring_shift(&after).1 > 1.0, "a shift still fits it");
     }
 }
