@@ -880,21 +880,40 @@ fn study_cap(q: bool) -> Result<Section> {
 /// multiples of it).
 const FORCE_BIN_DEG: f64 = 5.0;
 
-/// Method (i)'s inward wall force (magnitude) on the polar angles [lo, hi) (radians):
-/// line force × 2πρ of every ring there (ρ = sin θ on the unit wall). `None` when the
-/// state has bands or caps (their reactions per area are not binned here).
-fn axisym_ring_force(s: &AxisymSolution, lo: f64, hi: f64) -> Option<f64> {
-    if s.eval.contacts.iter().any(|c| (c[1] - c[0]).abs() > 1e-12) {
-        return None;
-    }
-    Some(
-        s.eval
-            .line_forces
-            .iter()
-            .filter(|lf| lf[0] >= lo && lf[0] < hi)
-            .map(|lf| lf[1] * 2.0 * PI * lf[0].sin())
-            .fold(0.0, |a, b| a + b),
-    )
+/// ∫ f dA over the polar angles [a, b] of the unit wall for the reaction per area
+/// f(t) = −(2σ + P − 2e cos²t) (DESIGN.md §2), dA = 2π sin t dt:
+/// 2π [−(2σ + P)(cos a − cos b) + (2e/3)(cos³a − cos³b)].
+fn reaction_integral(sigma: f64, p: f64, e: f64, a: f64, b: f64) -> f64 {
+    let (ca, cb) = (a.cos(), b.cos());
+    2.0 * PI * (-(2.0 * sigma + p) * (ca - cb) + 2.0 * e / 3.0 * (ca.powi(3) - cb.powi(3)))
+}
+
+/// Method (i)'s total inward radial wall force at polar angles in [lo, hi): the line forces
+/// of rings and contact edges there (F · 2π sin t each) and the reaction per area
+/// integrated over the parts of caps and bands there. The first is the concentrated part.
+fn axisym_wall_force(s: &AxisymSolution, lo: f64, hi: f64) -> (f64, f64) {
+    let lines = s
+        .eval
+        .line_forces
+        .iter()
+        .filter(|lf| lf[0] >= lo && lf[0] < hi)
+        .map(|lf| lf[1] * 2.0 * PI * lf[0].sin())
+        .fold(0.0, |a, b| a + b);
+    let spread: f64 = s
+        .eval
+        .contacts
+        .iter()
+        .filter(|c| c[1] - c[0] > 1e-12)
+        .map(|c| {
+            let (a, b) = (c[0].max(lo), c[1].min(hi));
+            if b > a {
+                reaction_integral(s.sigma, s.pressure, s.params.field, a, b)
+            } else {
+                0.0
+            }
+        })
+        .sum();
+    (lines + spread, lines)
 }
 
 /// The FE side of the force balance (study 9): total wall force, pressures, penetration,
@@ -946,7 +965,7 @@ fn fe_force_tables(fc: &FeConfined) -> String {
             c.e, c.level, k.contact_vertices, k.force_sum, k.bulge, r.status
         );
     }
-    out.push_str("\nTotal radial wall force. Method (i): line force f of each ring × 2πρ_ring (ρ_ring = sin θ_ring on the unit wall), the total inward force of the ring. Method (ii): Σ λ_k |p_k| over the contact vertices (the inward radial component of the vertex forces −λ_k p_k). Both point radially inwards, so their magnitudes compare directly.\n\nThe last column locates the FE wall force: its λ-weighted mean polar angle Σ λ_k θ_k / Σ λ_k (θ_k: polar angle of p_k), to compare with the ring angle.\n\n| e | level | method (i) rings (θ, f) | method (i): Σ 2πρ f | method (ii): Σ λ_k abs(p_k) | relative difference | method (ii): mean polar angle |\n|---|---|---|---|---|---|---|\n");
+    out.push_str("\nTotal radial wall force. Method (i): the line force F of each ring and contact edge × 2π sin θ (its polar angle θ; ρ = sin θ on the unit wall), plus the reaction per area f(t) = −(2σ + P − 2e cos²t) integrated over caps and bands (∫ f 2π sin t dt). Method (ii): Σ λ_k |p_k| over the contact vertices (the inward radial component of the vertex forces −λ_k p_k). Both point radially inwards, so their magnitudes compare directly.\n\nThe concentrated part: method (i)'s line forces alone (rings and the edges of caps and bands); method (ii)'s force beyond the smooth reaction, Σ λ_k |p_k| − Σ_S ∫_S f dA over its contact segments S with its own σ and P (the force concentrated at the segments' edges: for a ring, a narrow band, nearly all of it). The last column locates the FE wall force: its λ-weighted mean polar angle Σ λ_k θ_k / Σ λ_k (θ_k: polar angle of p_k), to compare with the ring angle.\n\n| e | level | method (i) line forces (θ, F) | method (i): total | method (ii): Σ λ_k abs(p_k) | relative difference | method (i): at lines | method (ii): beyond ∫ f dA | relative difference | method (ii): mean polar angle |\n|---|---|---|---|---|---|---|---|---|---|\n");
     let radial = |k: &crate::solve::ContactReport,
                   lo: f64,
                   hi: f64,
@@ -975,8 +994,14 @@ fn fe_force_tables(fc: &FeConfined) -> String {
             .iter()
             .map(|lf| format!("({:.3}°, {:.6})", deg(lf[0]), lf[1]))
             .collect();
-        let fi = axisym_ring_force(ax, 0.0, PI + 1e-9);
+        let (fi, fi_lines) = axisym_wall_force(ax, 0.0, PI + 1e-9);
         let fe = radial(k, 0.0, PI + 1e-9, &lim, axis);
+        let smooth: f64 = k
+            .segments
+            .iter()
+            .map(|sg| reaction_integral(c.relaxed.sigma, c.relaxed.pressure, c.e, sg[0], sg[1]))
+            .sum();
+        let fe_edges = fe - smooth;
         let wsum: f64 = k.forces.iter().filter(|&&f| f > 0.0).sum();
         let mean = if wsum > 0.0 {
             let m = (0..k.forces.len())
@@ -988,9 +1013,16 @@ fn fe_force_tables(fc: &FeConfined) -> String {
         } else {
             "—".to_string()
         };
+        let rel = |a: f64, b: f64| {
+            if b.abs() > 0.0 {
+                format!("{:+.2e}", (a - b) / b)
+            } else {
+                "—".to_string()
+            }
+        };
         let _ = writeln!(
             out,
-            "| {} | {} | {} | {} | {fe:.6} | {} | {mean} |",
+            "| {} | {} | {} | {fi:.6} | {fe:.6} | {} | {fi_lines:.6} | {fe_edges:.6} | {} | {mean} |",
             c.e,
             c.level,
             if rings.is_empty() {
@@ -998,11 +1030,8 @@ fn fe_force_tables(fc: &FeConfined) -> String {
             } else {
                 rings.join(", ")
             },
-            fi.map_or("— (bands)".to_string(), |f| format!("{f:.6}")),
-            match fi {
-                Some(f) if f > 0.0 => format!("{:+.2e}", (fe - f) / f),
-                _ => "—".to_string(),
-            }
+            rel(fe, fi),
+            rel(fe_edges, fi_lines),
         );
     }
     let _ = write!(out, "\nThe same per polar-angle bin of width {FORCE_BIN_DEG}° (centred on multiples of {FORCE_BIN_DEG}°), at the finest level of each e; only bins where either method has a wall force are listed.\n\n| e | level | bin (polar angle) | method (i) | method (ii) | FE contact vertices in the bin |\n|---|---|---|---|---|---|\n");
@@ -1018,7 +1047,7 @@ fn fe_force_tables(fc: &FeConfined) -> String {
             let lo = ((b as f64 - 0.5) * FORCE_BIN_DEG).max(0.0).to_radians();
             let hi = ((b as f64 + 0.5) * FORCE_BIN_DEG).min(180.0).to_radians()
                 + if b == nb { 1e-9 } else { 0.0 };
-            let fi = axisym_ring_force(ax, lo, hi);
+            let fi = axisym_wall_force(ax, lo, hi).0;
             let fe = radial(k, lo, hi, &lim, axis);
             let n = (0..k.forces.len())
                 .filter(|&i| k.forces[i] > 0.0)
@@ -1027,18 +1056,17 @@ fn fe_force_tables(fc: &FeConfined) -> String {
                     t >= lo && t < hi
                 })
                 .count();
-            if fe == 0.0 && fi.is_none_or(|f| f == 0.0) {
+            if fe == 0.0 && fi == 0.0 {
                 continue;
             }
             any = true;
             let _ = writeln!(
                 out,
-                "| {} | {} | [{:.1}°, {:.1}°) | {} | {fe:.6} | {n} |",
+                "| {} | {} | [{:.1}°, {:.1}°) | {fi:.6} | {fe:.6} | {n} |",
                 c.e,
                 c.level,
                 deg(lo),
                 deg(hi).min(180.0),
-                fi.map_or("—".to_string(), |f| format!("{f:.6}"))
             );
         }
         if !any {
@@ -1324,4 +1352,49 @@ pub fn run(opts: &ValidateOptions, dir: &Path, progress: impl FnMut(&str)) -> Re
     let _ = writeln!(md, "## {}. Timing\n\nWall time of each study in this run (2-core machine, shared):\n\n{timing}\nTotal: {:.1} s.\n\nCriterion medians from the last `cargo bench` on this machine (`cargo bench`; noisy, shared machines — compare ratios within one run):\n\n{}", secs.len() + 1, t0.elapsed().as_secs_f64(), criterion_medians(Path::new(".")));
     write_atomic(&dir.join("REPORT.md"), md.as_bytes())?;
     Ok(md)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The closed form of ∫ f dA against Simpson's rule, and method (i)'s binned wall force
+    /// (line forces plus the reaction on caps and bands, clipped to each bin) adding up to
+    /// its total, at (1.2, 0.8, e = 10): a south cap and a ring.
+    #[test]
+    fn binned_wall_force_adds_up() {
+        let (sigma, p, e, a, b) = (2.86, -1.83, 10.0, 0.1, 0.5);
+        let f = |t: f64| -(2.0 * sigma + p - 2.0 * e * t.cos().powi(2)) * 2.0 * PI * t.sin();
+        let n = 2000;
+        let h = (b - a) / n as f64;
+        let simpson: f64 = (0..=n)
+            .map(|i| {
+                let w = if i == 0 || i == n {
+                    1.0
+                } else if i % 2 == 1 {
+                    4.0
+                } else {
+                    2.0
+                };
+                w * f(a + i as f64 * h)
+            })
+            .sum::<f64>()
+            * h
+            / 3.0;
+        assert!((reaction_integral(sigma, p, e, a, b) - simpson).abs() < 1e-12);
+        let params = Params::new(1.2, Some(0.8), 10.0, Confinement::Confined).unwrap();
+        let s = axisym::solve(&params, &AxisymOptions::default()).unwrap();
+        assert_eq!(s.topology.name(), "south-cap+ring");
+        let (total, lines) = axisym_wall_force(&s, 0.0, PI + 1e-9);
+        let bins: f64 = (0..36)
+            .map(|i| {
+                let lo = (i as f64 * 5.0).to_radians();
+                let hi = ((i + 1) as f64 * 5.0).to_radians() + if i == 35 { 1e-9 } else { 0.0 };
+                axisym_wall_force(&s, lo, hi).0
+            })
+            .sum();
+        assert!((bins - total).abs() < 1e-12 * total, "{bins} vs {total}");
+        // the cap carries a reaction per area (> 0), so the total exceeds the line forces
+        assert!(total > lines && lines > 0.0, "total {total}, lines {lines}");
+    }
 }
