@@ -514,16 +514,77 @@ fn model_step(
             b[i] -= eq[i - m].1;
         }
     }
-    let z = big.lu().solve(&b).ok_or(StepFailure::NotConvex)?;
+    let lu = big.lu();
+    let mut z = lu.solve(&b).ok_or(StepFailure::NotConvex)?;
     let mut d = rhs[0].clone();
     for j in 0..t {
         axpy(-z[j], &rhs[1 + j], &mut d);
+    }
+    // Iterative refinement on the exact operator: K is nearly singular along the rigid
+    // translations (zero modes of Φ that only the contact rows fix; the shift can be
+    // 1e-10 of the diagonal), and the bordered solve above loses digits to it — at 10242
+    // vertices enough to leave the multipliers, and so the optimality residual, at 2e-7.
+    // Residuals r_u = −g − (K + Y W Yᵀ) u − Σ λ_k a_k, r_k = b_k − a_kᵀ u, and the same
+    // factorisations solve for the correction.
+    for _ in 0..REFINEMENT_STEPS {
+        let mut ru: Vec<f64> = sym_lower_matvec(h, &d);
+        axpy(shift, &d, &mut ru);
+        for c in cols {
+            axpy(c.1 * dotv(&c.0, &d), &c.0, &mut ru);
+        }
+        for (k, c) in eq.iter().enumerate() {
+            axpy(z[m + k], &c.0, &mut ru);
+        }
+        for (r, gi) in ru.iter_mut().zip(g) {
+            *r = -gi - *r;
+        }
+        let rc: Vec<f64> = eq.iter().map(|c| c.1 - dotv(&c.0, &d)).collect();
+        let mut corr = vec![ru];
+        chol.solve(&mut corr);
+        let mut bc = nalgebra::DVector::<f64>::zeros(t);
+        for i in 0..t {
+            bc[i] = dotv(y(i), &corr[0]);
+            if i >= m {
+                bc[i] -= rc[i - m];
+            }
+        }
+        let Some(dz) = lu.solve(&bc) else { break };
+        let mut du = corr.pop().expect("one column");
+        for j in 0..t {
+            axpy(-dz[j], &rhs[1 + j], &mut du);
+        }
+        axpy(1.0, &du, &mut d);
+        z += dz;
     }
     if d.iter().all(|v| v.is_finite()) && z.iter().all(|v| v.is_finite()) {
         Ok((d, z.iter().skip(m).copied().collect()))
     } else {
         Err(StepFailure::NotConvex)
     }
+}
+
+/// Iterative-refinement steps of [`model_step`]'s solve.
+const REFINEMENT_STEPS: usize = 2;
+
+/// `H v` for a symmetric `H` given by its lower triangle (entries above the diagonal, if
+/// stored, are ignored).
+fn sym_lower_matvec(h: &SparseColMat<usize, f64>, v: &[f64]) -> Vec<f64> {
+    let s = h.symbolic();
+    let (cp, ri) = (s.col_ptr(), s.row_idx());
+    let vals = h.val();
+    let mut y = vec![0.0; v.len()];
+    for j in 0..v.len() {
+        for t in cp[j]..cp[j + 1] {
+            let i = ri[t];
+            if i > j {
+                y[i] += vals[t] * v[j];
+                y[j] += vals[t] * v[i];
+            } else if i == j {
+                y[i] += vals[t] * v[j];
+            }
+        }
+    }
+    y
 }
 
 /// Candidates of a Clarabel step: vertices whose limit point lies within this distance of
@@ -1544,6 +1605,23 @@ impl Relaxer {
                         alpha *= 0.5;
                         blockers.clear();
                     }
+                    crate::axisym::trace(|| {
+                        format!(
+                            "relax: line search gd = {gd:.3e}, Φ = {phi0:.15e}, tiny = {tiny}, \
+                             α_full = {alpha_full:.3e}, accepted α = {:?}; step multipliers: \
+                             {} active, {} negative (min {:.3e}), polish {}, shift {shift:.2e}, max |d| {dmax:.2e}, penalty {:.1e}",
+                            accepted.as_ref().map(|a| a.1),
+                            contact_step.as_ref().map_or(0, |s| s.lambda.len()),
+                            contact_step
+                                .as_ref()
+                                .map_or(0, |s| s.lambda.iter().filter(|&&l| l < 0.0).count()),
+                            contact_step
+                                .as_ref()
+                                .map_or(0.0, |s| s.lambda.iter().cloned().fold(0.0, f64::min)),
+                            contact_step.as_ref().is_some_and(|s| s.polish),
+                            al.penalty,
+                        )
+                    });
                     if accepted.is_none() {
                         if polish.is_some() {
                             // The active-set model failed: back to Clarabel.
@@ -2124,6 +2202,49 @@ pub fn relax(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The bordered step solve with a K that is singular but for a 1e-10 shift along a
+    /// "translation" (the constant vector, a zero mode of the 1-D Laplacian-squared chain
+    /// below), fixed only by an equality row, plus one penalised rank-one column: the
+    /// refined solution satisfies the KKT equations to 5e-9 of ‖g‖, checked against the
+    /// exact operator (the condition number of K is ~3e8; without refinement the error is
+    /// 4.6e-4 of ‖g‖, after two refinement steps 8e-10, after six 6e-10: the rounding of
+    /// the check itself).
+    #[test]
+    fn model_step_is_accurate_on_a_nearly_singular_hessian() {
+        let n = 400;
+        // H = Dᵀ D for the second difference D on a periodic chain: H 1 = 0 exactly
+        let stencil = [(0isize, 6.0), (1, -4.0), (2, 1.0)];
+        let mut t = Vec::new();
+        for i in 0..n {
+            for &(o, v) in &stencil {
+                let j = (i as isize + o).rem_euclid(n as isize) as usize;
+                let (r, c) = if i >= j { (i, j) } else { (j, i) };
+                t.push(faer::sparse::Triplet::new(r, c, v * 1e4));
+            }
+        }
+        let mut h = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &t).unwrap();
+        let mut chol = ShiftedCholesky::new(&h.symbolic().to_owned().unwrap()).unwrap();
+        let shift = 1e-10 * 6e4;
+        let g: Vec<f64> = (0..n)
+            .map(|i| 1.0 + (i as f64 * 0.37).sin() + 0.3 * (i as f64 * 1.3).cos())
+            .collect();
+        let ramp: Vec<f64> = (0..n).map(|i| (i as f64 / n as f64) - 0.5).collect();
+        let cols = vec![(ramp, 1e4)];
+        let eq = vec![(vec![1.0 / (n as f64).sqrt(); n], 0.25)];
+        let Ok((u, lam)) = model_step(&mut chol, &mut h, shift, &g, &cols, &eq) else {
+            panic!("the step failed");
+        };
+        // K u + w (yᵀu) y + λ a = −g, aᵀ u = b
+        let mut r = sym_lower_matvec(&h, &u);
+        axpy(shift, &u, &mut r);
+        axpy(cols[0].1 * dotv(&cols[0].0, &u), &cols[0].0, &mut r);
+        axpy(lam[0], &eq[0].0, &mut r);
+        axpy(1.0, &g, &mut r);
+        let rel = dotv(&r, &r).sqrt() / dotv(&g, &g).sqrt();
+        assert!(rel < 5e-9, "KKT residual {rel:e}");
+        assert!((dotv(&eq[0].0, &u) - 0.25).abs() < 1e-12);
+    }
 
     #[test]
     fn frozen_detector_stops_a_run_that_makes_no_progress() {
