@@ -331,12 +331,10 @@ fn fe_confined_levels(q: bool, e: f64) -> Vec<usize> {
         // e = ±10 (e = −10 by continuation in e from −1): level 4 in 16 s (e = 10) and
         // 5 min (e = −10, 424 contact vertices)
         vec![2, 3, 4]
-    } else if e == 1.0 {
-        // no contact from level 3 on: level 5 (10242 vertices) in about 20 s
-        vec![2, 3, 4, 5]
     } else {
-        // e = 0, −1 at level 5: the contact set does not settle (a minute per Newton step)
-        vec![2, 3, 4]
+        // level 5 (10242 vertices): about 20 s at e = 1 (no contact from level 3 on), 4–5 min
+        // at e = 0 and −1 (a ring contact: the contact set takes ~30 Newton steps to settle)
+        vec![2, 3, 4, 5]
     }
 }
 
@@ -431,7 +429,7 @@ fn loglog_slope(pts: &[(f64, f64)]) -> Option<f64> {
 
 /// Study 3 (confined part): method (ii) against method (i) at (1.2, 0.8), vs mesh level.
 fn study_fe_confined(fc: &FeConfined) -> Result<Section> {
-    let mut body = String::from("The confined vesicle at (a, v) = (1.2, 0.8) relaxed by method (ii) in the unit container (`solve::relax` with `Confinement::Confined`: every vertex limit point kept inside the wall by a second-order cone, Clarabel subproblems, then Newton on the fixed active set) from the revolved method-(i) shape, against method (i) (`flexovesicle relax --area 1.2 --volume 0.8 --field e --level L` for one case; level 5, 10242 vertices, only at e = 1, where the shape has no contact: at e = 0 and −1 its contact set does not settle at that level, at a minute per Newton step). h = 2^−level; observed order p = log₂(d_l / d_{l+1}) of the relative energy difference d between consecutive levels, and the least-squares slope of log d against log h over all levels (the fit). Wall time: revolving the start shape and relaxing, this run.\n\n| e | level | vertices | E (FE) | E (method i) | E_FE − E_i | relative difference | observed order | status | residual | wall time (s) |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+    let mut body = String::from("The confined vesicle at (a, v) = (1.2, 0.8) relaxed by method (ii) in the unit container (`solve::relax` with `Confinement::Confined`: every vertex limit point kept inside the wall by a second-order cone, Clarabel subproblems, then Newton on the fixed active set) from the revolved method-(i) shape, against method (i) (`flexovesicle relax --area 1.2 --volume 0.8 --field e --level L` for one case; level 5, 10242 vertices, at e = 0 and ±1: at e = 0 and −1 the status says whether the optimality residual reached 1e-8, the solver's tolerance; at this size it can end a little above it, frozen with the contact set fixed, and the energy is then still that of the stationary state to the digits shown). h = 2^−level; observed order p = log₂(d_l / d_{l+1}) of the relative energy difference d between consecutive levels, and the least-squares slope of log d against log h over all levels (the fit). Wall time: revolving the start shape and relaxing, this run.\n\n| e | level | vertices | E (FE) | E (method i) | E_FE − E_i | relative difference | observed order | status | residual | wall time (s) |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
     let mut table2 = String::from("\nMultipliers and contact set. σ: tension (κ/R²), P: pressure (κ/R³); the FE contact vertices are those with a positive wall force λ_k, grouped into polar-angle segments (from the south pole of the field axis; vertices within 2.5 mesh spacings belong to one segment).\n\n| e | level | σ (FE) | σ (method i) | σ_FE − σ_i | P (FE) | P (method i) | P_FE − P_i | FE contact vertices | FE contact polar angles | method (i) contacts |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
     let mut fits = String::from(
         "\nFitted order of the relative energy difference (slope of log d against log h):\n\n",
