@@ -182,20 +182,9 @@ impl Term for Bending {
 mod tests {
     use super::*;
 
-    fn jet() -> Jet {
-        [
-            [0.3, -0.2, 0.9],
-            [0.8, 0.1, -0.3],
-            [-0.2, 0.7, 0.25],
-            [0.4, -0.6, 0.2],
-            [-0.1, 0.3, 0.5],
-            [0.2, 0.2, -0.7],
-        ]
-    }
-
     #[test]
     fn hand_derivatives_match_the_generic_oracle() {
-        let j = jet();
+        let j = crate::terms::test_jet();
         let b = Bending;
         let (r1, r2) = (b.integrand::<D1>(&j), b.integrand::<D2>(&j));
         let (h1, h2) = (b.d1(&j), b.d2(&j));

@@ -114,14 +114,7 @@ mod tests {
 
     #[test]
     fn hand_derivatives_match_the_generic_oracle() {
-        let j: Jet = [
-            [0.3, -0.2, 0.9],
-            [0.8, 0.1, -0.3],
-            [-0.2, 0.7, 0.25],
-            [0.4, -0.6, 0.2],
-            [-0.1, 0.3, 0.5],
-            [0.2, 0.2, -0.7],
-        ];
+        let j = crate::terms::test_jet();
         let fl = Flexo::new(-2.5, [0.3, 0.4, -0.5]);
         let (r1, r2) = (fl.integrand::<D1>(&j), fl.integrand::<D2>(&j));
         let (h1, h2) = (fl.d1(&j), fl.d2(&j));

@@ -27,6 +27,20 @@ pub use flexo::Flexo;
 pub use score::{score_mesh, score_mesh_with, EnergyReport};
 pub use volume::Volume;
 
+/// A generic (non-degenerate, non-symmetric) point jet (x, a₁, a₂, a₁₁, a₁₂, a₂₂) for the
+/// terms' oracle tests.
+#[cfg(test)]
+pub(crate) fn test_jet() -> crate::surface::geometry::Jet {
+    [
+        [0.3, -0.2, 0.9],
+        [0.8, 0.1, -0.3],
+        [-0.2, 0.7, 0.25],
+        [0.4, -0.6, 0.2],
+        [-0.1, 0.3, 0.5],
+        [0.2, 0.2, -0.7],
+    ]
+}
+
 use crate::surface::loop_basis::SLOTS;
 use crate::surface::Jet;
 

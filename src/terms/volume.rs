@@ -52,14 +52,7 @@ mod tests {
     /// The hand-derived first derivatives of the volume against the generic oracle.
     #[test]
     fn hand_gradients_match_the_generic_oracle() {
-        let j: Jet = [
-            [0.3, -0.2, 0.9],
-            [0.8, 0.1, -0.3],
-            [-0.2, 0.7, 0.25],
-            [0.4, -0.6, 0.2],
-            [-0.1, 0.3, 0.5],
-            [0.2, 0.2, -0.7],
-        ];
+        let j = crate::terms::test_jet();
         let (h, r) = (Volume.d1(&j), Volume.integrand::<D1>(&j));
         assert!((h.v - r.v).abs() < 1e-14);
         for i in 0..crate::terms::dual::NV {
