@@ -878,14 +878,6 @@ fn study_cap(q: bool) -> Result<Section> {
 /// multiples of it).
 const FORCE_BIN_DEG: f64 = 5.0;
 
-/// ∫ f dA over the polar angles [a, b] of the unit wall for the reaction per area
-/// f(t) = −(2σ + P − 2e cos²t) (DESIGN.md §2), dA = 2π sin t dt:
-/// 2π [−(2σ + P)(cos a − cos b) + (2e/3)(cos³a − cos³b)].
-fn reaction_integral(sigma: f64, p: f64, e: f64, a: f64, b: f64) -> f64 {
-    let (ca, cb) = (a.cos(), b.cos());
-    2.0 * PI * (-(2.0 * sigma + p) * (ca - cb) + 2.0 * e / 3.0 * (ca.powi(3) - cb.powi(3)))
-}
-
 /// Method (i)'s total inward radial wall force at polar angles in [lo, hi): the line forces
 /// of rings and contact edges there (F · 2π sin t each) and the reaction per area
 /// integrated over the parts of caps and bands there. The first is the concentrated part.
@@ -905,7 +897,7 @@ fn axisym_wall_force(s: &AxisymSolution, lo: f64, hi: f64) -> (f64, f64) {
         .map(|c| {
             let (a, b) = (c[0].max(lo), c[1].min(hi));
             if b > a {
-                reaction_integral(s.sigma, s.pressure, s.params.field, a, b)
+                axisym::shoot::wall_reaction_force(s.sigma, s.pressure, s.params.field, a, b)
             } else {
                 0.0
             }
@@ -997,7 +989,15 @@ fn fe_force_tables(fc: &FeConfined) -> String {
         let smooth: f64 = k
             .segments
             .iter()
-            .map(|sg| reaction_integral(c.relaxed.sigma, c.relaxed.pressure, c.e, sg[0], sg[1]))
+            .map(|sg| {
+                axisym::shoot::wall_reaction_force(
+                    c.relaxed.sigma,
+                    c.relaxed.pressure,
+                    c.e,
+                    sg[0],
+                    sg[1],
+                )
+            })
             .sum();
         let fe_edges = fe - smooth;
         let wsum: f64 = k.forces.iter().filter(|&&f| f > 0.0).sum();
@@ -1362,7 +1362,7 @@ mod tests {
     #[test]
     fn binned_wall_force_adds_up() {
         let (sigma, p, e, a, b) = (2.86, -1.83, 10.0, 0.1, 0.5);
-        let f = |t: f64| -(2.0 * sigma + p - 2.0 * e * t.cos().powi(2)) * 2.0 * PI * t.sin();
+        let f = |t: f64| axisym::shoot::wall_reaction(t, sigma, p, e) * 2.0 * PI * t.sin();
         let n = 2000;
         let h = (b - a) / n as f64;
         let simpson: f64 = (0..=n)
@@ -1379,7 +1379,7 @@ mod tests {
             .sum::<f64>()
             * h
             / 3.0;
-        assert!((reaction_integral(sigma, p, e, a, b) - simpson).abs() < 1e-12);
+        assert!((axisym::shoot::wall_reaction_force(sigma, p, e, a, b) - simpson).abs() < 1e-12);
         let params = Params::new(1.2, Some(0.8), 10.0, Confinement::Confined).unwrap();
         let s = axisym::solve(&params, &AxisymOptions::default()).unwrap();
         assert_eq!(s.topology.name(), "south-cap+ring");

@@ -388,6 +388,20 @@ fn eval_segment<T: Scalar>(
     }
 }
 
+/// The wall's reaction per unit area at polar angle t (pushing ≥ 0; module doc):
+/// f(t) = −(2σ + P − 2e cos²t).
+pub fn wall_reaction(t: f64, sigma: f64, p: f64, e: f64) -> f64 {
+    -(2.0 * sigma + p - 2.0 * e * t.cos().powi(2))
+}
+
+/// The inward radial force of that reaction on the unit wall between the polar angles a
+/// and b: ∫ f dA with dA = 2π sin t dt,
+/// 2π [−(2σ + P)(cos a − cos b) + (2e/3)(cos³a − cos³b)].
+pub fn wall_reaction_force(sigma: f64, p: f64, e: f64, a: f64, b: f64) -> f64 {
+    let (ca, cb) = (a.cos(), b.cos());
+    2.0 * PI * (-(2.0 * sigma + p) * (ca - cb) + 2.0 * e / 3.0 * (ca.powi(3) - cb.powi(3)))
+}
+
 /// Analytic contributions of a wall piece [ta, tb]: (area, volume, bending, J), with
 /// J = ½∫((z·n)² − 1) dA = −π∫sin³t dt.
 fn wall_integrals<T: Scalar>(ta: T, tb: T) -> [T; 4] {
@@ -1186,7 +1200,7 @@ pub fn evaluate_recorded(
     let mut fz = 0.0;
     let mut ring_margin: Option<f64> = None;
     let g0 = 2.0 * sigma + p;
-    let react = |t: f64| -(g0 - 2.0 * e * t.cos().powi(2));
+    let react = |t: f64| wall_reaction(t, sigma, p, e);
     let nhat = |t: f64| [t.sin(), -t.cos()];
     let m = lay.topo.contacts.len();
     for k in 0..m {
