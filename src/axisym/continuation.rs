@@ -659,27 +659,22 @@ fn shifted(s: &AxisymSolution, dz: f64, opts: &AxisymOptions) -> Option<AxisymSo
     r.status.is_valid().then_some(r)
 }
 
-/// A no-contact state that leaves the container, translated along the axis to fit (a free
-/// shape's position is a zero mode that only the wall fixes): by [`centring_shift`]. The
-/// fitted state and the shift; None if no shift fits it inside or the polish fails.
-fn recentre(bad: &AxisymSolution, opts: &AxisymOptions) -> Option<(AxisymSolution, f64)> {
-    if !bad.topology.contacts.is_empty() || bad.status != Status::OutsideContainer {
-        return None;
-    }
-    let (dz, rmax) = centring_shift(bad);
-    if rmax >= 1.0 {
-        return None;
-    }
-    shifted(bad, dz, opts).map(|s| (s, dz))
-}
-
-/// A step's result, fitted inside by [`recentre`] when it is a no-contact state that left
-/// the container: so the wall is touched only where the shape no longer fits, not wherever
-/// its position drifted to (each such touch was an event to locate: a dozen of them,
-/// 0.3 s, before the pole touch at (1.2, 0.8)). The state and the shift applied (0 if none).
+/// A step's result, fitted inside when it is a no-contact state that left the container:
+/// translated along the axis by [`centring_shift`] (a free shape's position is a zero mode
+/// that only the wall fixes), so the wall is touched only where the shape no longer fits,
+/// not wherever its position drifted to (each such touch was an event to locate: a dozen of
+/// them, 0.3 s, before the pole touch at (1.2, 0.8)). The state and the shift applied (0 if
+/// none: no shift fits it, or the polish failed).
 fn fitted(s: AxisymSolution, opts: &AxisymOptions) -> (AxisymSolution, f64) {
-    match recentre(&s, opts) {
-        Some(r) => r,
+    if !s.topology.contacts.is_empty() || s.status != Status::OutsideContainer {
+        return (s, 0.0);
+    }
+    let (dz, rmax) = centring_shift(&s);
+    if rmax >= 1.0 {
+        return (s, 0.0);
+    }
+    match shifted(&s, dz, opts) {
+        Some(r) => (r, dz),
         None => (s, 0.0),
     }
 }
