@@ -104,6 +104,10 @@ enum Cmd {
         /// sphere, 0 from a revolved method-(i) shape or a file).
         #[arg(long)]
         lbfgs: Option<u64>,
+        /// Scaled optimality residual to reach (‖∇E + σ∇A + P∇V + wall‖_{M⁻¹} A / E_ref;
+        /// method newton).
+        #[arg(long, default_value_t = 1e-8)]
+        tolerance: f64,
         /// Continue from a checkpoint written by --checkpoint (same parameters and level);
         /// the result is the one the uninterrupted run gives.
         #[arg(long)]
@@ -235,6 +239,7 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             checkpoint_every,
             resume,
             lbfgs,
+            tolerance,
             method,
             time_cap,
         }) => run_relax(
@@ -247,7 +252,7 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             free,
             json,
             out,
-            (checkpoint, checkpoint_every, resume, lbfgs),
+            (checkpoint, checkpoint_every, resume, lbfgs, tolerance),
             method,
             time_cap,
         ),
@@ -498,11 +503,12 @@ fn run_relax(
     free: bool,
     json: bool,
     out: Option<PathBuf>,
-    (checkpoint, checkpoint_every, resume, lbfgs): (
+    (checkpoint, checkpoint_every, resume, lbfgs, tolerance): (
         Option<PathBuf>,
         usize,
         Option<PathBuf>,
         Option<u64>,
+        f64,
     ),
     method: MethodArg,
     time_cap: Option<f64>,
@@ -642,6 +648,7 @@ fn run_relax(
     };
     let opts = RelaxOptions {
         checkpoint_every,
+        tolerance,
         lbfgs_iterations: lbfgs.unwrap_or(if init == "sphere" { 20 } else { 0 }),
         ..Default::default()
     };

@@ -293,3 +293,69 @@ fn confined_minimisers_are_stable() {
         );
     }
 }
+
+/// The normal part of `∇E + σ∇A + P∇V + Σ λ_k ∇c_k` at f64 positions `x`, in the solver's
+/// scaled norm `‖·‖_{M⁻¹} A / E_ref` (the rigid rotation's normal trace is negligible on an
+/// axisymmetric shape about the field axis).
+fn residual_at(mesh: &Mesh, x: &[[f64; 3]], p: &Params, r: &Relaxed) -> f64 {
+    use flexovesicle::solve::contact::Wall;
+    use flexovesicle::surface::{limit_normals, Discretization, QuadratureSpec};
+    use flexovesicle::terms::{energy_gradient, Area, Bending, Flexo, Scaled, Term, Volume};
+    let disc = Discretization::new(mesh, &QuadratureSpec::default()).unwrap();
+    let fl = Flexo::new(p.field, p.field_dir);
+    let sa = Scaled {
+        term: &Area,
+        factor: r.sigma,
+    };
+    let sv = Scaled {
+        term: &Volume,
+        factor: r.pressure,
+    };
+    let terms: [&dyn Term; 4] = [&Bending, &fl, &sa, &sv];
+    let (_, mut g) = energy_gradient(&disc, x, &terms).unwrap();
+    let wall = Wall::new(mesh);
+    let lam = &r.contact.as_ref().unwrap().forces;
+    for (a, b) in g
+        .iter_mut()
+        .zip(wall.constraint_gradient(&wall.points(x), lam))
+    {
+        *a += b;
+    }
+    let n = limit_normals(mesh, x);
+    let m = flexovesicle::solve::lumped_areas(&disc, x);
+    let area: f64 = m.iter().sum();
+    let s: f64 = (0..n.len())
+        .map(|i| {
+            (g[3 * i] * n[i][0] + g[3 * i + 1] * n[i][1] + g[3 * i + 2] * n[i][2]).powi(2) / m[i]
+        })
+        .sum();
+    s.sqrt() * area / (8.0 * PI + p.field.abs() * area)
+}
+
+/// The iterate is kept as f64 positions plus their low parts: at 2562 vertices the solver
+/// reaches a residual of 1e-10, while the same state rounded to f64 has a residual several
+/// times larger (the control points' f64 resolution ε|x| times the stiffness; about 1e-8
+/// at 10242 vertices, where the tolerance could not be met before).
+#[test]
+fn the_split_iterate_resolves_the_residual_below_f64_rounding() {
+    let p = params(1.2, 0.8, -1.0);
+    let ax = axisym_at(&p);
+    let (mesh, x0) = start::revolve(4, &ax.eval.samples).unwrap();
+    let opts = RelaxOptions {
+        tolerance: 1e-10,
+        ..Default::default()
+    };
+    let r = relax(&mesh, &x0, &p, &opts, None).unwrap();
+    assert_eq!(r.status, Status::Converged, "{}", r.reason);
+    assert!(r.residual <= 1e-10);
+    let rounded = residual_at(&mesh, &r.positions, &p, &r);
+    eprintln!(
+        "residual: split iterate {:e}, rounded to f64 {rounded:e}",
+        r.residual
+    );
+    assert!(
+        rounded > 2.0 * r.residual,
+        "at f64 positions {rounded:e}, split iterate {:e}",
+        r.residual
+    );
+}

@@ -19,7 +19,8 @@
 use crate::error::Result;
 use crate::surface::Discretization;
 use crate::terms::{
-    energy, energy_gradient, hessian, Area, Bending, Flexo, HessianPattern, Scaled, Term, Volume,
+    energy, energy_gradient, energy_gradient_split, energy_split, hessian, Area, Bending, Flexo,
+    HessianPattern, Scaled, Term, Volume,
 };
 use faer::sparse::SparseColMat;
 
@@ -108,11 +109,21 @@ impl<'a> AugmentedLagrangian<'a> {
 
     /// Energy, constraint values and all gradients at `x`.
     pub fn evaluate(&self, x: &[[f64; 3]]) -> Result<Evaluation> {
-        let (e, g) = energy_gradient(self.disc, x, &self.energy_terms())?;
+        self.evaluate_split(x, None)
+    }
+
+    /// [`Self::evaluate`] at split positions `x + lo` (`lo` the low parts of a double-f64
+    /// iterate, [`crate::terms::energy_split`]).
+    pub fn evaluate_split(&self, x: &[[f64; 3]], lo: Option<&[[f64; 3]]>) -> Result<Evaluation> {
+        let eg = |terms: &[&dyn Term]| match lo {
+            Some(l) => energy_gradient_split(self.disc, x, l, terms),
+            None => energy_gradient(self.disc, x, terms),
+        };
+        let (e, g) = eg(&self.energy_terms())?;
         let mut values = Vec::new();
         let mut gradients = Vec::new();
         for &(q, _) in &self.constraints {
-            let (v, gq) = energy_gradient(self.disc, x, &[q.term()])?;
+            let (v, gq) = eg(&[q.term()])?;
             values.push(v);
             gradients.push(gq);
         }
@@ -160,10 +171,19 @@ impl<'a> AugmentedLagrangian<'a> {
 
     /// `Φ(x)` by value-only passes (for line searches).
     pub fn value(&self, x: &[[f64; 3]]) -> Result<f64> {
-        let e = energy(self.disc, x, &self.energy_terms())?;
+        self.value_split(x, None)
+    }
+
+    /// [`Self::value`] at split positions `x + lo`.
+    pub fn value_split(&self, x: &[[f64; 3]], lo: Option<&[[f64; 3]]>) -> Result<f64> {
+        let en = |terms: &[&dyn Term]| match lo {
+            Some(l) => energy_split(self.disc, x, l, terms),
+            None => energy(self.disc, x, terms),
+        };
+        let e = en(&self.energy_terms())?;
         let mut values = Vec::new();
         for &(q, _) in &self.constraints {
-            values.push(energy(self.disc, x, &[q.term()])?);
+            values.push(en(&[q.term()])?);
         }
         Ok(self.phi_from(e, &values))
     }

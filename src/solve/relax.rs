@@ -269,6 +269,10 @@ pub struct RelaxState {
     pub confined: bool,
     /// Control points.
     pub positions: Vec<[f64; 3]>,
+    /// Their low parts (the iterate is `positions + positions_lo`, see [`Relaxer::relax_with`];
+    /// empty in checkpoints written before they existed: zero).
+    #[serde(default)]
+    pub positions_lo: Vec<[f64; 3]>,
     /// Augmented-Lagrangian multipliers ν and penalty ρ.
     pub multipliers: Vec<f64>,
     /// Penalty ρ.
@@ -320,7 +324,8 @@ impl RelaxState {
             )));
         }
         let n = n_vertices;
-        if self.positions.len() != n || self.lambda.len() != n || self.forced.len() != n {
+        let lo_ok = self.positions_lo.is_empty() || self.positions_lo.len() == n;
+        if self.positions.len() != n || !lo_ok || self.lambda.len() != n || self.forced.len() != n {
             return Err(Error::Infeasible(format!(
                 "the checkpoint has {} control points; the mesh has {n}",
                 self.positions.len()
@@ -882,20 +887,31 @@ fn split_norms(
 }
 
 /// A bound on the rounding error of the gradient on the scale of the residual:
-/// `ε ‖ |H| |x| ‖_{M⁻¹} · A / E_ref` (`|H|`, `|x|` entrywise; `H` given by its lower
-/// triangle). The gradient is a sum of terms of the size of `H x` that cancel (translation
-/// invariance), so its rounding error grows with the stiffness: at (1.2, 0.8, e = −1) this
-/// is 4.9e-10, 1.0e-8 and 1.8e-7 at levels 3, 4 and 5, where the observed floor of the
-/// residual is 1.3e-8.
+/// `ε ‖ |H| ℓ ‖_{M⁻¹} · A / E_ref` (`|H|` entrywise, `H` given by its lower triangle; `ℓ_i`
+/// = twice the longest control edge at vertex i, in each component: the size of the
+/// stencils the jets are differenced over, [`crate::terms::energy_split`]). The gradient is
+/// a sum of terms of the size of `H (x − o)` that cancel, so its rounding error grows with
+/// the stiffness. At (1.2, 0.8, e = −1), 10242 vertices, this is 5.3e-8 against an observed
+/// residual floor of 4e-10 (with f64 positions and absolute jets the floor was 1.3e-8).
 fn rounding_bound(
     h: &SparseColMat<usize, f64>,
+    mesh: &Mesh,
     x: &[[f64; 3]],
     mass: &[f64],
     area: f64,
     e_ref: f64,
 ) -> f64 {
-    let xa: Vec<f64> = x.iter().flat_map(|p| p.map(f64::abs)).collect();
-    let y = sym_lower_apply(h, &xa, f64::abs);
+    let ell: Vec<f64> = (0..x.len())
+        .flat_map(|i| {
+            let l = mesh
+                .ring(i)
+                .iter()
+                .map(|&j| norm3([x[j][0] - x[i][0], x[j][1] - x[i][1], x[j][2] - x[i][2]]))
+                .fold(0.0f64, f64::max);
+            [2.0 * l; 3]
+        })
+        .collect();
+    let y = sym_lower_apply(h, &ell, f64::abs);
     f64::EPSILON * scaled_norm(&y, mass, area, e_ref)
 }
 
@@ -1026,17 +1042,28 @@ fn small_negative_count(s: &[Vec<f64>]) -> Option<usize> {
     Some(neg)
 }
 
-fn shifted(x: &[[f64; 3]], d: &[f64], alpha: f64) -> Vec<[f64; 3]> {
-    x.iter()
-        .enumerate()
-        .map(|(i, p)| {
-            [
-                p[0] + alpha * d[3 * i],
-                p[1] + alpha * d[3 * i + 1],
-                p[2] + alpha * d[3 * i + 2],
-            ]
-        })
-        .collect()
+/// `x + α d` for a split iterate `x = hi + lo`: per coordinate `t = lo + α d`, then
+/// `(hi', lo') = TwoSum(hi, t)` (Knuth), so `hi' + lo' = hi + t` exactly and `hi'` is the
+/// iterate rounded to f64.
+fn shifted_split(
+    hi: &[[f64; 3]],
+    lo: &[[f64; 3]],
+    d: &[f64],
+    alpha: f64,
+) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+    let mut h = hi.to_vec();
+    let mut l = lo.to_vec();
+    for i in 0..hi.len() {
+        for c in 0..3 {
+            let t = lo[i][c] + alpha * d[3 * i + c];
+            let a = hi[i][c];
+            let s = a + t;
+            let bb = s - a;
+            h[i][c] = s;
+            l[i][c] = (a - (s - bb)) + (t - bb);
+        }
+    }
+    (h, l)
 }
 
 impl Relaxer {
@@ -1198,6 +1225,13 @@ impl Relaxer {
         );
 
         let mut x = x0.to_vec();
+        // The iterate is kept in two parts, x + x_lo (x_lo the low parts, |x_lo| ≤ ulp(x)/2):
+        // near convergence the Newton corrections are below f64's resolution ε|x| of the
+        // control points, and rounding the iterate to f64 perturbs the residual by about
+        // ‖H δx‖ (at 10242 vertices ~1e-8, the tolerance). The energy is evaluated from
+        // position differences within each face ([`crate::terms::energy_split`]), so the
+        // split iterate is resolved on the scale of the stencil instead.
+        let mut x_lo = vec![[0.0; 3]; nv];
         let mut warmup = None;
         if !confined && resume.is_none() && opts.lbfgs_iterations > 0 {
             let n0 = limit_normals(&self.mesh, &x);
@@ -1205,13 +1239,13 @@ impl Relaxer {
             x = xw;
             warmup = Some(w);
         }
-        let mut ev: Evaluation = al.evaluate(&x)?;
+        let mut ev: Evaluation = al.evaluate_split(&x, Some(&x_lo))?;
         let mut shift = opts.shift_init;
         let mut omega = (1e-2f64).max(opts.tolerance);
         let mut prev_viol = f64::INFINITY;
         let (mut newton, mut outer, mut nfact) = (0usize, 0usize, 0usize);
         let mut last_step = 0.0;
-        // ε‖|H||x|‖ at the last Hessian: the scale of the gradient's rounding error
+        // ε‖|H|ℓ‖ at the last Hessian: the scale of the gradient's rounding error
         let mut last_floor: Option<f64> = None;
         // Newton steps in a row that left the energy unchanged (to round-off) without
         // halving the residual: a frozen iteration (e.g. a contact set that does not
@@ -1239,7 +1273,10 @@ impl Relaxer {
         if let Some(st) = resume {
             al.multipliers = st.multipliers.clone();
             al.penalty = st.penalty;
-            ev = al.evaluate(&x)?;
+            if !st.positions_lo.is_empty() {
+                x_lo = st.positions_lo.clone();
+            }
+            ev = al.evaluate_split(&x, Some(&x_lo))?;
             shift = st.shift;
             omega = st.omega;
             prev_viol = st.prev_violation.unwrap_or(f64::INFINITY);
@@ -1268,6 +1305,7 @@ impl Relaxer {
                             field_dir: params.field_dir,
                             confined,
                             positions: x.clone(),
+                            positions_lo: x_lo.clone(),
                             multipliers: al.multipliers.clone(),
                             penalty: al.penalty,
                             shift,
@@ -1357,7 +1395,7 @@ impl Relaxer {
                     let why = match (polish.is_some(), last_floor) {
                         (true, Some(fl)) => format!(
                             "with the contact set fixed; the gradient's rounding bound \
-                             ε‖|H||x|‖ is {fl:.1e} on the same scale, so the residual is \
+                             ε‖|H|ℓ‖ is {fl:.1e} on the same scale, so the residual is \
                              at or near the rounding floor of this mesh"
                         ),
                         (true, None) => "with the contact set fixed".to_string(),
@@ -1377,7 +1415,7 @@ impl Relaxer {
                 }
                 // Newton step on Φ.
                 let mut h = al.sparse_hessian(&x, &mu, &self.pattern)?;
-                last_floor = Some(rounding_bound(&h, &x, &mass, area_now, e_ref));
+                last_floor = Some(rounding_bound(&h, &self.mesh, &x, &mass, area_now, e_ref));
                 let scale = self.chol.mean_diagonal(&h).max(f64::MIN_POSITIVE);
                 let mut hn = match opts.motion {
                     Motion::Normal => Some(self.normal.reduce(&h, &normals)),
@@ -1623,8 +1661,8 @@ impl Relaxer {
                     // whose predicted decrease is below what Φ can resolve.
                     let tiny = gd.abs() <= 1e-12 * phi0.abs().max(1.0);
                     for _ in 0..30 {
-                        let xt = shifted(&x, &d, alpha);
-                        let phit = al.value(&xt);
+                        let (xt, xt_lo) = shifted_split(&x, &x_lo, &d, alpha);
+                        let phit = al.value_split(&xt, Some(&xt_lo));
                         let ok = match phit {
                             Ok(p) if p.is_finite() => {
                                 let mt = merit(&xt, p);
@@ -1635,7 +1673,7 @@ impl Relaxer {
                             _ => false,
                         };
                         if ok {
-                            accepted = Some((xt, alpha));
+                            accepted = Some((xt, xt_lo, alpha));
                             break;
                         }
                         alpha *= 0.5;
@@ -1646,7 +1684,7 @@ impl Relaxer {
                             "relax: line search gd = {gd:.3e}, Φ = {phi0:.15e}, tiny = {tiny}, \
                              α_full = {alpha_full:.3e}, accepted α = {:?}; step multipliers: \
                              {} active, {} negative (min {:.3e}), polish {}, shift {shift:.2e}, max |d| {dmax:.2e}, penalty {:.1e}",
-                            accepted.as_ref().map(|a| a.1),
+                            accepted.as_ref().map(|a| a.2),
                             contact_step.as_ref().map_or(0, |s| s.lambda.len()),
                             contact_step
                                 .as_ref()
@@ -1696,9 +1734,10 @@ impl Relaxer {
                         }
                     }
                 }
-                let (xt, alpha) = accepted.expect("loop exits with a step");
+                let (xt, xt_lo, alpha) = accepted.expect("loop exits with a step");
                 x = xt;
-                ev = al.evaluate(&x)?;
+                x_lo = xt_lo;
+                ev = al.evaluate_split(&x, Some(&x_lo))?;
                 newton += 1;
                 last_step = alpha;
                 if alpha >= 1.0 {

@@ -377,18 +377,27 @@ impl Discretization {
 
 /// Jet from basis rows (`SLOTS × n`) and stencil positions (`n × 3`).
 #[inline]
+///
+/// Relative to the first stencil point `o = local[0]`: `jet_s = Σ_j N_sj (x_j − o)`, plus `o`
+/// in the position slot (the value rows sum to 1, the derivative rows to 0), so the rounding
+/// error of a derivative is on the scale of the stencil, not of `|x|` (as in the assembly's
+/// kernels, `crate::terms::assembly`).
 pub fn jet_from(rows: &[f64], n: usize, local: &[[f64; 3]]) -> Jet {
     let mut jet = [[0.0; 3]; SLOTS];
+    let o = local[0];
     for (q, jq) in jet.iter_mut().enumerate() {
         let r = &rows[q * n..(q + 1) * n];
         let (mut a, mut b, mut c) = (0.0, 0.0, 0.0);
         for (j, &nj) in r.iter().enumerate() {
             let p = local[j];
-            a += nj * p[0];
-            b += nj * p[1];
-            c += nj * p[2];
+            a += nj * (p[0] - o[0]);
+            b += nj * (p[1] - o[1]);
+            c += nj * (p[2] - o[2]);
         }
         *jq = [a, b, c];
+    }
+    for c in 0..3 {
+        jet[0][c] += o[c];
     }
     jet
 }

@@ -88,7 +88,7 @@ pub fn local(
     };
     let mut sc = Scratch::default();
     let value = local_into(
-        disc, f, positions, terms, order, &mut sc, &mut grad, &mut hess,
+        disc, f, positions, None, terms, order, &mut sc, &mut grad, &mut hess,
     );
     Local { value, grad, hess }
 }
@@ -100,6 +100,7 @@ fn local_into(
     disc: &Discretization,
     f: usize,
     positions: &[[f64; 3]],
+    lo: Option<&[[f64; 3]]>,
     terms: &[&dyn Term],
     order: Order,
     sc: &mut Scratch,
@@ -112,23 +113,40 @@ fn local_into(
         // Fixed sizes: regular faces (12) and faces at one vertex of valence 4, 5 or 7.
         let grad_too = order == Order::Gradient;
         let fixed = match (n, grad_too) {
-            (10, true) => Some(local_grad_n::<10, true>(disc, f, positions, terms, grad)),
-            (11, true) => Some(local_grad_n::<11, true>(disc, f, positions, terms, grad)),
-            (12, true) => Some(local_grad_n::<12, true>(disc, f, positions, terms, grad)),
-            (13, true) => Some(local_grad_n::<13, true>(disc, f, positions, terms, grad)),
-            (10, false) => Some(local_grad_n::<10, false>(disc, f, positions, terms, grad)),
-            (11, false) => Some(local_grad_n::<11, false>(disc, f, positions, terms, grad)),
-            (12, false) => Some(local_grad_n::<12, false>(disc, f, positions, terms, grad)),
-            (13, false) => Some(local_grad_n::<13, false>(disc, f, positions, terms, grad)),
+            (10, true) => Some(local_grad_n::<10, true>(
+                disc, f, positions, lo, terms, grad,
+            )),
+            (11, true) => Some(local_grad_n::<11, true>(
+                disc, f, positions, lo, terms, grad,
+            )),
+            (12, true) => Some(local_grad_n::<12, true>(
+                disc, f, positions, lo, terms, grad,
+            )),
+            (13, true) => Some(local_grad_n::<13, true>(
+                disc, f, positions, lo, terms, grad,
+            )),
+            (10, false) => Some(local_grad_n::<10, false>(
+                disc, f, positions, lo, terms, grad,
+            )),
+            (11, false) => Some(local_grad_n::<11, false>(
+                disc, f, positions, lo, terms, grad,
+            )),
+            (12, false) => Some(local_grad_n::<12, false>(
+                disc, f, positions, lo, terms, grad,
+            )),
+            (13, false) => Some(local_grad_n::<13, false>(
+                disc, f, positions, lo, terms, grad,
+            )),
             _ => None,
         };
         if let Some(v) = fixed {
             return v;
         }
     }
+    let (o, ol) = face_origin(st, positions, lo);
     for c in 0..3 {
         sc.xyz[c].clear();
-        sc.xyz[c].extend(st.iter().map(|&v| positions[v][c]));
+        sc.xyz[c].extend(st.iter().map(|&v| relative(positions, lo, v, c, o, ol)));
         sc.gxyz[c].clear();
         sc.gxyz[c].resize(n, 0.0);
     }
@@ -145,6 +163,9 @@ fn local_into(
                 dot4(r, &sc.xyz[1]),
                 dot4(r, &sc.xyz[2]),
             ];
+        }
+        for c in 0..3 {
+            jet[0][c] += o[c] + ol[c];
         }
         match order {
             Order::Value => {
@@ -197,13 +218,55 @@ fn rows_of<const N: usize>(values: &[f64], q: usize) -> [&[f64; N]; SLOTS] {
     })
 }
 
-/// Stencil positions of face `f` in structure-of-arrays form.
+/// The local origin `o` of a face: its first stencil point (with its low part `o_lo` for
+/// split positions `x = x_hi + x_lo`). The jets are computed from `x_j − o` and `o` is added
+/// back to the position slot: `Σ_j N_j x_j = o + Σ_j N_j (x_j − o)` (`Σ_j N_j = 1`; the
+/// derivative rows sum to 0). Mathematically the same, but the rounding error of a
+/// derivative slot is `ε Σ_j |N_j| |x_j − o|` (about the stencil's size, `~2h`) instead of
+/// `ε Σ_j |N_j| |x_j|` (the distance from the origin): at (1.2, 0.8, e = −1), 10242
+/// vertices, the residual's evaluation noise falls from 7e-9 to 1e-10 and the energy is
+/// translation invariant to rounding in the stencil's size. The differences of nearby
+/// points are mostly exact (Sterbenz).
 #[inline(always)]
-fn gather_soa<const N: usize>(st: &[usize], positions: &[[f64; 3]]) -> [[f64; N]; 3] {
+fn face_origin(
+    st: &[usize],
+    positions: &[[f64; 3]],
+    lo: Option<&[[f64; 3]]>,
+) -> ([f64; 3], [f64; 3]) {
+    (positions[st[0]], lo.map_or([0.0; 3], |l| l[st[0]]))
+}
+
+/// Component `c` of `x_v − o`: `(x_hi,v − o) + (x_lo,v − o_lo)` for split positions.
+#[inline(always)]
+fn relative(
+    positions: &[[f64; 3]],
+    lo: Option<&[[f64; 3]]>,
+    v: usize,
+    c: usize,
+    o: [f64; 3],
+    ol: [f64; 3],
+) -> f64 {
+    let d = positions[v][c] - o[c];
+    match lo {
+        Some(l) => d + (l[v][c] - ol[c]),
+        None => d,
+    }
+}
+
+/// Stencil positions of face `f` relative to its origin ([`face_origin`]) in
+/// structure-of-arrays form.
+#[inline(always)]
+fn gather_soa<const N: usize>(
+    st: &[usize],
+    positions: &[[f64; 3]],
+    lo: Option<&[[f64; 3]]>,
+    o: [f64; 3],
+    ol: [f64; 3],
+) -> [[f64; N]; 3] {
     let mut xyz = [[0.0; N]; 3];
     for (j, &v) in st.iter().enumerate() {
         for c in 0..3 {
-            xyz[c][j] = positions[v][c];
+            xyz[c][j] = relative(positions, lo, v, c, o, ol);
         }
     }
     xyz
@@ -228,15 +291,16 @@ fn local_grad_n<const N: usize, const GRAD: bool>(
     disc: &Discretization,
     f: usize,
     positions: &[[f64; 3]],
+    lo: Option<&[[f64; 3]]>,
     terms: &[&dyn Term],
     grad: &mut [f64],
 ) -> f64 {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2 (checked just above).
-        return unsafe { local_grad_avx2::<N, GRAD>(disc, f, positions, terms, grad) };
+        return unsafe { local_grad_avx2::<N, GRAD>(disc, f, positions, lo, terms, grad) };
     }
-    local_grad_body::<N, GRAD>(disc, f, positions, terms, grad)
+    local_grad_body::<N, GRAD>(disc, f, positions, lo, terms, grad)
 }
 
 /// [`local_grad_body`] compiled with AVX2 enabled.
@@ -246,10 +310,11 @@ unsafe fn local_grad_avx2<const N: usize, const GRAD: bool>(
     disc: &Discretization,
     f: usize,
     positions: &[[f64; 3]],
+    lo: Option<&[[f64; 3]]>,
     terms: &[&dyn Term],
     grad: &mut [f64],
 ) -> f64 {
-    local_grad_body::<N, GRAD>(disc, f, positions, terms, grad)
+    local_grad_body::<N, GRAD>(disc, f, positions, lo, terms, grad)
 }
 
 /// The body of [`local_grad_n`].
@@ -258,10 +323,12 @@ fn local_grad_body<const N: usize, const GRAD: bool>(
     disc: &Discretization,
     f: usize,
     positions: &[[f64; 3]],
+    lo: Option<&[[f64; 3]]>,
     terms: &[&dyn Term],
     grad: &mut [f64],
 ) -> f64 {
-    let xyz = gather_soa::<N>(disc.stencil(f), positions);
+    let (o, ol) = face_origin(disc.stencil(f), positions, lo);
+    let xyz = gather_soa::<N>(disc.stencil(f), positions, lo, o, ol);
     let mut gxyz = [[0.0; N]; 3];
     let table = disc.table(f);
     let used = used_slots(terms);
@@ -289,6 +356,11 @@ fn local_grad_body<const N: usize, const GRAD: bool>(
                         for i in 0..BLOCK {
                             acc[c][i] += row[i] * x;
                         }
+                    }
+                }
+                if s == 0 {
+                    for c in 0..3 {
+                        acc[c].iter_mut().for_each(|a| *a += o[c] + ol[c]);
                     }
                 }
                 for c in 0..3 {
@@ -596,10 +668,43 @@ fn check(disc: &Discretization, positions: &[[f64; 3]]) -> Result<()> {
 
 /// Total energy `Σ_terms E_term`.
 pub fn energy(disc: &Discretization, positions: &[[f64; 3]], terms: &[&dyn Term]) -> Result<f64> {
+    energy_impl(disc, positions, None, terms)
+}
+
+/// [`energy`] at split positions `x = hi + lo` (a double-f64 iterate: `lo` holds what `hi`
+/// cannot represent, so that positions are resolved beyond f64's `ε|x|`).
+pub fn energy_split(
+    disc: &Discretization,
+    hi: &[[f64; 3]],
+    lo: &[[f64; 3]],
+    terms: &[&dyn Term],
+) -> Result<f64> {
+    check(disc, lo)?;
+    energy_impl(disc, hi, Some(lo), terms)
+}
+
+fn energy_impl(
+    disc: &Discretization,
+    positions: &[[f64; 3]],
+    lo: Option<&[[f64; 3]]>,
+    terms: &[&dyn Term],
+) -> Result<f64> {
     check(disc, positions)?;
     let vals: Vec<f64> = (0..disc.n_faces())
         .into_par_iter()
-        .map(|f| local(disc, f, positions, terms, Order::Value).value)
+        .map_init(Scratch::default, |sc, f| {
+            local_into(
+                disc,
+                f,
+                positions,
+                lo,
+                terms,
+                Order::Value,
+                sc,
+                &mut [],
+                &mut [],
+            )
+        })
         .collect();
     Ok(vals.iter().sum())
 }
@@ -660,6 +765,26 @@ pub fn energy_gradient(
     positions: &[[f64; 3]],
     terms: &[&dyn Term],
 ) -> Result<(f64, Vec<f64>)> {
+    energy_gradient_impl(disc, positions, None, terms)
+}
+
+/// [`energy_gradient`] at split positions `x = hi + lo` ([`energy_split`]).
+pub fn energy_gradient_split(
+    disc: &Discretization,
+    hi: &[[f64; 3]],
+    lo: &[[f64; 3]],
+    terms: &[&dyn Term],
+) -> Result<(f64, Vec<f64>)> {
+    check(disc, lo)?;
+    energy_gradient_impl(disc, hi, Some(lo), terms)
+}
+
+fn energy_gradient_impl(
+    disc: &Discretization,
+    positions: &[[f64; 3]],
+    lo: Option<&[[f64; 3]]>,
+    terms: &[&dyn Term],
+) -> Result<(f64, Vec<f64>)> {
     check(disc, positions)?;
     let nf = disc.n_faces();
     let len = |f: usize| 3 * disc.stencil(f).len();
@@ -680,7 +805,17 @@ pub fn energy_gradient(
             chunks
                 .into_par_iter()
                 .map_init(Scratch::default, |sc, (f, gf)| {
-                    local_into(disc, f, positions, terms, Order::Gradient, sc, gf, &mut [])
+                    local_into(
+                        disc,
+                        f,
+                        positions,
+                        lo,
+                        terms,
+                        Order::Gradient,
+                        sc,
+                        gf,
+                        &mut [],
+                    )
                 })
                 .collect_into_vec(vals);
         },
@@ -814,7 +949,7 @@ pub fn hessian(
                 |(sc, g), (f, h)| {
                     g.clear();
                     g.resize(3 * disc.stencil(f).len(), 0.0);
-                    local_into(disc, f, positions, terms, Order::Hessian, sc, g, h);
+                    local_into(disc, f, positions, None, terms, Order::Hessian, sc, g, h);
                 },
             );
         },
@@ -905,12 +1040,12 @@ mod tests {
             let (mut g1, mut g2) = (vec![0.0; 3 * n], vec![0.0; 3 * n]);
             let (v1, v2) = match n {
                 12 => (
-                    local_grad_n::<12, true>(&disc, f, &x, &terms, &mut g1),
-                    local_grad_body::<12, true>(&disc, f, &x, &terms, &mut g2),
+                    local_grad_n::<12, true>(&disc, f, &x, None, &terms, &mut g1),
+                    local_grad_body::<12, true>(&disc, f, &x, None, &terms, &mut g2),
                 ),
                 11 => (
-                    local_grad_n::<11, true>(&disc, f, &x, &terms, &mut g1),
-                    local_grad_body::<11, true>(&disc, f, &x, &terms, &mut g2),
+                    local_grad_n::<11, true>(&disc, f, &x, None, &terms, &mut g1),
+                    local_grad_body::<11, true>(&disc, f, &x, None, &terms, &mut g2),
                 ),
                 _ => unreachable!("icospheres have valences 5 and 6"),
             };
@@ -921,8 +1056,8 @@ mod tests {
             let gen = local(&disc, f, &x, &terms, Order::Hessian);
             let (v3, g3) = (gen.value, gen.grad);
             let v4 = match n {
-                12 => local_grad_n::<12, false>(&disc, f, &x, &terms, &mut []),
-                _ => local_grad_n::<11, false>(&disc, f, &x, &terms, &mut []),
+                12 => local_grad_n::<12, false>(&disc, f, &x, None, &terms, &mut []),
+                _ => local_grad_n::<11, false>(&disc, f, &x, None, &terms, &mut []),
             };
             assert!((v4 - v2).abs() <= 1e-13 * v2.abs().max(1.0), "face {f}");
             let scale = g2.iter().fold(1e-300f64, |m, a| m.max(a.abs()));
@@ -932,5 +1067,52 @@ mod tests {
             }
         }
         assert_eq!(seen, [true, true]);
+    }
+}
+
+#[cfg(test)]
+mod precision_tests {
+    use super::*;
+    use crate::surface::{icosphere, QuadratureSpec};
+    use crate::terms::{Area, Bending, Flexo};
+
+    fn wobbly(level: usize) -> (crate::surface::Mesh, Vec<[f64; 3]>) {
+        let (mesh, mut x) = icosphere(level).unwrap();
+        for (i, p) in x.iter_mut().enumerate() {
+            let t = i as f64;
+            p[0] *= 1.0 + 0.05 * (1.3 * t).sin();
+            p[1] *= 1.0 + 0.04 * (0.7 * t).cos();
+            p[2] *= 0.9 + 0.03 * (2.1 * t).sin();
+        }
+        (mesh, x)
+    }
+
+    fn max_abs(v: &[f64]) -> f64 {
+        v.iter().fold(0.0f64, |m, a| m.max(a.abs()))
+    }
+
+    /// Jets from position differences within each face: translating a shape by 10 container
+    /// radii changes the gradient of the translation-invariant terms (bending, flexo, area)
+    /// only at the rounding level of the stencil's size. With jets from absolute positions
+    /// the change is ε|x| / ε h ≈ 100 times larger (measured at 10242 vertices: scaled
+    /// residual noise 2.8e-7 at offset 10 against 3.6e-11 now).
+    #[test]
+    fn the_gradient_is_translation_invariant_to_stencil_rounding() {
+        let (mesh, x) = wobbly(3);
+        let disc = Discretization::new(&mesh, &QuadratureSpec::default()).unwrap();
+        let fl = Flexo::new(-1.0, [0.0, 0.0, 1.0]);
+        let terms: [&dyn Term; 3] = [&Bending, &fl, &Area];
+        let (e0, g0) = energy_gradient(&disc, &x, &terms).unwrap();
+        let c = [10.0, -7.0, 3.0];
+        let xc: Vec<[f64; 3]> = x
+            .iter()
+            .map(|p| [p[0] + c[0], p[1] + c[1], p[2] + c[2]])
+            .collect();
+        let (e1, g1) = energy_gradient(&disc, &xc, &terms).unwrap();
+        let d: Vec<f64> = g0.iter().zip(&g1).map(|(a, b)| a - b).collect();
+        // the translated positions themselves carry rounding ε·10 per coordinate
+        let rel = max_abs(&d) / max_abs(&g0);
+        assert!(rel < 1e-11, "gradient change {rel:e}");
+        assert!((e1 - e0).abs() < 1e-12 * e0.abs(), "{e0} vs {e1}");
     }
 }

@@ -19,7 +19,8 @@ pub mod volume;
 
 pub use area::Area;
 pub use assembly::{
-    energy, energy_gradient, hessian, hessian_vector_product, local, HessianPattern, Local, Order,
+    energy, energy_gradient, energy_gradient_split, energy_split, hessian, hessian_vector_product,
+    local, HessianPattern, Local, Order,
 };
 pub use bending::Bending;
 pub use dual::{Dual, MetricDet, PointGeom, D1, D2};
