@@ -612,13 +612,14 @@ fn study_envelope(q: bool) -> Result<Section> {
 }
 
 /// The envelope identities for method (ii): E*(a, v, e) relaxed on a fixed mesh from the
-/// revolved method-(i) start, the sides warm-started from the centre, central differences.
+/// revolved method-(i) start, the sides warm-started from the centre on the normal graph
+/// over it (`fixed_normals`), central differences.
 fn fe_envelope_rows() -> Result<String> {
     use crate::model::Status;
     use crate::solve::{start, RelaxOptions, Relaxer};
     let o = AxisymOptions::default();
-    let h = 1e-3;
-    let mut out = format!("\nMethod (ii) at (1.2, 0.8) in the container: the discrete solution on a fixed mesh (revolved start, both sides warm-started from the centre, central differences with h = {h}). J = ½∫((z·n)² − 1) dA is evaluated on the relaxed limit surface. Steps move control points along their normals, so E* depends on the path at about 1e-8, which 2h amplifies: a floor of 1e-5 to 1e-4 is expected.\n\n| e | level | contact vertices (centre; same at all sides) | dE/de vs J | dE/da vs −4πσ | dE/dv vs −(4π/3)P |\n|---|---|---|---|---|---|\n");
+    let h = 2.5e-4;
+    let mut out = format!("\nMethod (ii) at (1.2, 0.8) in the container: the discrete solution on a fixed mesh (revolved start; both sides warm-started from the centre on the normal graph over it, a fixed step space, so that E* is a function of the parameters; central differences with h = {h}, whose O(h²) truncation is about 1e-6). J = ½∫((z·n)² − 1) dA is evaluated on the relaxed limit surface.\n\n| e | level | contact vertices (centre; same at all sides) | dE/de vs J | dE/da vs −4πσ | dE/dv vs −(4π/3)P |\n|---|---|---|---|---|---|\n");
     for e in [0.0, -1.0] {
         for level in [2usize, 3] {
             let p = Params::new(1.2, Some(0.8), e, Confinement::Confined)?;
@@ -637,9 +638,13 @@ fn fe_envelope_rows() -> Result<String> {
             }
             let n0 = r0.contact.as_ref().map_or(0, |c| c.contact_vertices);
             let mut same = true;
+            let graph = RelaxOptions {
+                fixed_normals: true,
+                ..opts.clone()
+            };
             let mut solve = |a: f64, v: f64, ee: f64| -> Result<f64> {
                 let pp = Params::new(a, Some(v), ee, Confinement::Confined)?;
-                let r = rx.relax(&r0.positions, &pp, &opts, None)?;
+                let r = rx.relax(&r0.positions, &pp, &graph, None)?;
                 if r.status != Status::Converged {
                     return Err(Error::Infeasible(format!("FE envelope side: {}", r.reason)));
                 }

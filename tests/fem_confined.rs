@@ -153,12 +153,14 @@ fn rotating_the_start_mesh_changes_nothing_at_zero_field() {
     assert!((lo - ca.segments[0][0]).abs() < 1e-6 && (hi - ca.segments[0][1]).abs() < 1e-6);
 }
 
-/// Envelope identities of the discrete problem (DESIGN.md §1): with E*(a, v, e) the relaxed
-/// energy on a fixed mesh, dE*/da = −4πσ and dE*/dv = −(4π/3)P, by central differences
-/// (the contact set is the same at both sides), to 5e-4 relative. The floor is set by the
-/// normal step space: the relaxed state keeps the start's tangential distribution of
-/// control points, so E* moves by ~1e-8 with the path, which 2h amplifies (free vesicles:
-/// 7e-6 at h = 1e-3; here the tangential residual is larger: 6.5e-5 for a, 2.2e-4 for v).
+/// Envelope identities of the discrete problem (DESIGN.md §1): with E*(a, v, e) the
+/// stationary energy on the normal graph over the relaxed state r0 (`fixed_normals`: a
+/// fixed step space, so E* is a function of the parameters), dE*/da = −4πσ,
+/// dE*/dv = −(4π/3)P and dE*/de = ½∫((f·n)² − 1) dA = E_flexo/e, by central differences
+/// with h = 2.5e-4 (the contact set the same at both sides). Measured: 7e-8, 1.2e-6 and
+/// 2e-10 relative, the first two the O(h²) truncation (1.2e-6 and 4.7e-6 at h = 1e-3). With
+/// normals that move with the iterate the relaxed state depends on the path, and the
+/// differences agreed only to 6.5e-5 and 2.2e-4.
 #[test]
 fn envelope_identities_hold_for_the_discrete_solution() {
     let e = -1.0;
@@ -169,24 +171,34 @@ fn envelope_identities_hold_for_the_discrete_solution() {
     let r0 = relax(&mesh, &x0, &p, &opts, None).unwrap();
     valid(&mesh, &r0);
     let n0 = r0.contact.as_ref().unwrap().contact_vertices;
-    let h = 1e-3;
-    let solve = |a: f64, v: f64| {
-        let r = relax(&mesh, &r0.positions, &params(a, v, e), &opts, None).unwrap();
+    let h = 2.5e-4;
+    let graph = RelaxOptions {
+        fixed_normals: true,
+        ..opts.clone()
+    };
+    let solve = |a: f64, v: f64, f: f64| {
+        let r = relax(&mesh, &r0.positions, &params(a, v, f), &graph, None).unwrap();
         assert_eq!(r.status, Status::Converged, "{}", r.reason);
         assert_eq!(r.contact.as_ref().unwrap().contact_vertices, n0);
         r.energy
     };
-    let dea = (solve(1.2 + h, 0.8) - solve(1.2 - h, 0.8)) / (2.0 * h);
-    let dev = (solve(1.2, 0.8 + h) - solve(1.2, 0.8 - h)) / (2.0 * h);
-    let (wa, wv) = (-4.0 * PI * r0.sigma, -4.0 * PI / 3.0 * r0.pressure);
-    assert!(
-        (dea - wa).abs() <= 5e-4 * wa.abs().max(1.0),
-        "dE/da {dea} vs {wa}"
+    let dea = (solve(1.2 + h, 0.8, e) - solve(1.2 - h, 0.8, e)) / (2.0 * h);
+    let dev = (solve(1.2, 0.8 + h, e) - solve(1.2, 0.8 - h, e)) / (2.0 * h);
+    let dee = (solve(1.2, 0.8, e + h) - solve(1.2, 0.8, e - h)) / (2.0 * h);
+    let (wa, wv, we) = (
+        -4.0 * PI * r0.sigma,
+        -4.0 * PI / 3.0 * r0.pressure,
+        r0.flexo / e,
     );
-    assert!(
-        (dev - wv).abs() <= 5e-4 * wv.abs().max(1.0),
-        "dE/dv {dev} vs {wv}"
+    eprintln!(
+        "dE/da {dea:.9} vs {wa:.9} ({:.1e}); dE/dv {dev:.9} vs {wv:.9} ({:.1e}); dE/de {dee:.9} vs {we:.9} ({:.1e})",
+        (dea - wa) / wa,
+        (dev - wv) / wv,
+        (dee - we) / we
     );
+    assert!((dea - wa).abs() <= 5e-6 * wa.abs(), "dE/da {dea} vs {wa}");
+    assert!((dev - wv).abs() <= 5e-6 * wv.abs(), "dE/dv {dev} vs {wv}");
+    assert!((dee - we).abs() <= 1e-8 * we.abs(), "dE/de {dee} vs {we}");
 }
 
 /// The same run on one and on two threads gives the same bits.

@@ -296,10 +296,11 @@ fn prolate_in_a_field_matches_the_axisymmetric_solution() {
 }
 
 /// Envelope identities of DESIGN.md §1 for the discrete solution (level 2, e = 1, warm
-/// starts from the converged state with a reusable `Relaxer`): central differences of E*
-/// in a, v, e (h = 1e-4) against −4πσ, −(4π/3)P and ½∫((f·n)² − 1) dA = flexo/e
-/// (measured relative differences 3e-6, 4e-5, 9e-6; with normal motion the warm-started
-/// path adds a little tangential noise).
+/// starts from the converged state with a reusable `Relaxer`, on the normal graph over it:
+/// `fixed_normals`): central differences of E* in a, v, e (h = 1e-4) against −4πσ,
+/// −(4π/3)P and ½∫((f·n)² − 1) dA = flexo/e. Measured relative differences 5.5e-8, 5.1e-8,
+/// 1.7e-10 (with normals moving with the iterate the path added tangential noise: 3e-6,
+/// 4e-5, 9e-6).
 #[test]
 fn envelope_identities_hold_for_the_discrete_solution() {
     let e = 1.0;
@@ -310,9 +311,13 @@ fn envelope_identities_hold_for_the_discrete_solution() {
     let r0 = solver.relax(&x0, &p, &opts, None).unwrap();
     converged(&r0);
     let h = 1e-4;
+    let graph = RelaxOptions {
+        fixed_normals: true,
+        ..opts.clone()
+    };
     let mut at = |a: f64, v: f64, f: f64| {
         let q = Params::new(a, Some(v), f, Confinement::Free).unwrap();
-        let r = solver.relax(&r0.positions, &q, &opts, None).unwrap();
+        let r = solver.relax(&r0.positions, &q, &graph, None).unwrap();
         converged(&r);
         r.energy
     };
@@ -325,11 +330,11 @@ fn envelope_identities_hold_for_the_discrete_solution() {
         r0.flexo / e,
     );
     eprintln!(
-        "∂E/∂a {de_da:.6} vs {ea:.6}; ∂E/∂v {de_dv:.6} vs {ev:.6}; ∂E/∂e {de_de:.6} vs {ee:.6}"
+        "∂E/∂a {de_da:.9} vs {ea:.9} ({:.1e}); ∂E/∂v {de_dv:.9} vs {ev:.9} ({:.1e}); ∂E/∂e {de_de:.9} vs {ee:.9} ({:.1e})", (de_da - ea) / ea, (de_dv - ev) / ev, (de_de - ee) / ee
     );
-    assert!((de_da - ea).abs() <= 1e-4 * ea.abs());
-    assert!((de_dv - ev).abs() <= 1e-4 * ev.abs());
-    assert!((de_de - ee).abs() <= 1e-4 * ee.abs());
+    assert!((de_da - ea).abs() <= 1e-6 * ea.abs());
+    assert!((de_dv - ev).abs() <= 1e-6 * ev.abs());
+    assert!((de_de - ee).abs() <= 1e-8 * ee.abs());
 }
 
 /// Free vesicle, e = 0, a = 1, v = 0.65, oblate (discocyte) branch, from the revolved

@@ -89,6 +89,15 @@ pub struct RelaxOptions {
     /// L-BFGS iterations (argmin, module [`super::warmup`]) before the Newton steps, free
     /// vesicles only (default 0: off).
     pub lbfgs_iterations: u64,
+    /// [`Motion::Normal`] only: move every control point along the limit normal of the
+    /// *start* shape, fixed for the whole run, instead of the normal at every iterate
+    /// (default false). The step space is then one fixed affine space, the normal graph
+    /// `x⁰ + N⁰ u` over the start, and the solver finds a stationary point of the energy on
+    /// it: a well-defined function E*(a, v, e) of the parameters, whose derivatives are the
+    /// multipliers exactly (the envelope identities of DESIGN.md §1). Meant for small changes
+    /// of the parameters from a relaxed start (continuation, derivatives); with moving normals
+    /// the relaxed state depends on the path by the tangential residual times the drift.
+    pub fixed_normals: bool,
 }
 
 impl Default for RelaxOptions {
@@ -108,6 +117,7 @@ impl Default for RelaxOptions {
             wall_tolerance: 1e-9,
             checkpoint_every: 10,
             lbfgs_iterations: 0,
+            fixed_normals: false,
         }
     }
 }
@@ -303,6 +313,9 @@ pub struct RelaxState {
     pub cone_steps: usize,
     /// Active-set steps.
     pub polish_steps: usize,
+    /// The start's limit normals of a run with `fixed_normals` (None otherwise).
+    #[serde(default)]
+    pub fixed_normals: Option<Vec<[f64; 3]>>,
 }
 
 impl RelaxState {
@@ -1190,6 +1203,11 @@ impl Relaxer {
                 "a confined vesicle is relaxed with normal steps only (Motion::Normal)".into(),
             ));
         }
+        if opts.fixed_normals && opts.motion != Motion::Normal {
+            return Err(Error::Infeasible(
+                "fixed_normals applies to normal steps (Motion::Normal) only".into(),
+            ));
+        }
         let nv = x0.len();
         if confined {
             let p = self.wall.points(x0);
@@ -1232,6 +1250,8 @@ impl Relaxer {
         // position differences within each face ([`crate::terms::energy_split`]), so the
         // split iterate is resolved on the scale of the stencil instead.
         let mut x_lo = vec![[0.0; 3]; nv];
+        let mut fixed_normals: Option<Vec<[f64; 3]>> =
+            opts.fixed_normals.then(|| limit_normals(&self.mesh, x0));
         let mut warmup = None;
         if !confined && resume.is_none() && opts.lbfgs_iterations > 0 {
             let n0 = limit_normals(&self.mesh, &x);
@@ -1275,6 +1295,14 @@ impl Relaxer {
             al.penalty = st.penalty;
             if !st.positions_lo.is_empty() {
                 x_lo = st.positions_lo.clone();
+            }
+            if opts.fixed_normals {
+                fixed_normals = st.fixed_normals.clone();
+                if fixed_normals.as_ref().map(|n| n.len()) != Some(nv) {
+                    return Err(Error::Infeasible(
+                        "the checkpoint holds no fixed normals for this run (fixed_normals)".into(),
+                    ));
+                }
             }
             ev = al.evaluate_split(&x, Some(&x_lo))?;
             shift = st.shift;
@@ -1321,6 +1349,7 @@ impl Relaxer {
                             cone_shift,
                             cone_steps: n_cone,
                             polish_steps: n_polish,
+                            fixed_normals: fixed_normals.clone(),
                         });
                     }
                 }
@@ -1348,7 +1377,10 @@ impl Relaxer {
                     .fold(0.0f64, f64::max);
                 let mass = lumped_areas(&self.disc, &x);
                 let area_now = ev.values[0];
-                let normals = limit_normals(&self.mesh, &x);
+                let normals = match &fixed_normals {
+                    Some(n) => n.clone(),
+                    None => limit_normals(&self.mesh, &x),
+                };
                 let modes = rigid_modes(&x, axis, confined);
                 let res = match opts.motion {
                     Motion::Full => scaled_norm(&gres, &mass, area_now, e_ref),
@@ -1767,7 +1799,10 @@ impl Relaxer {
         let viol = al.violations(&ev);
         let mut g = al.gradient(&ev);
         let mass = lumped_areas(&self.disc, &x);
-        let normals = limit_normals(&self.mesh, &x);
+        let normals = match &fixed_normals {
+            Some(n) => n.clone(),
+            None => limit_normals(&self.mesh, &x),
+        };
         let modes = rigid_modes(&x, axis, confined);
         let contact = if confined {
             let points = self.wall.points(&x);
