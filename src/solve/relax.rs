@@ -1250,8 +1250,6 @@ impl Relaxer {
         // position differences within each face ([`crate::terms::energy_split`]), so the
         // split iterate is resolved on the scale of the stencil instead.
         let mut x_lo = vec![[0.0; 3]; nv];
-        let mut fixed_normals: Option<Vec<[f64; 3]>> =
-            opts.fixed_normals.then(|| limit_normals(&self.mesh, x0));
         let mut warmup = None;
         if !confined && resume.is_none() && opts.lbfgs_iterations > 0 {
             let n0 = limit_normals(&self.mesh, &x);
@@ -1259,6 +1257,9 @@ impl Relaxer {
             x = xw;
             warmup = Some(w);
         }
+        // the graph's normals: those of the start after any warm-up
+        let mut fixed_normals: Option<Vec<[f64; 3]>> =
+            opts.fixed_normals.then(|| limit_normals(&self.mesh, &x));
         let mut ev: Evaluation = al.evaluate_split(&x, Some(&x_lo))?;
         let mut shift = opts.shift_init;
         let mut omega = (1e-2f64).max(opts.tolerance);
