@@ -19,7 +19,7 @@ fn jet_at(mesh: &Mesh, pos: &[[f64; 3]], f: usize, s: [f64; 2], force: bool) -> 
         face_basis(mesh, f, &[s]).unwrap()
     };
     let local: Vec<[f64; 3]> = fb.stencil.iter().map(|&v| pos[v]).collect();
-    jet_from(&fb.values, fb.stencil.len(), &local)
+    jet_from(&fb.values, fb.stencil.len(), &local, [0.0; 3])
 }
 
 fn close(a: &Jet, b: &Jet, tol: f64) -> f64 {

@@ -433,12 +433,12 @@ fn fused_gradient(
     let phase1: Vec<([f64; 3], Vec<f64>)> = (0..nf)
         .into_par_iter()
         .map_init(Vec::new, |local, f| {
-            disc.gather(f, x, local);
+            let o = disc.gather(f, x, local);
             let t = disc.table(f);
             let nq = t.weights.len();
             let mut buf = vec![0.0; nq * 3 * NV_JET];
             let mut vals = [0.0; 3];
-            disc.for_each_point(f, local, |q, w, _, jet| {
+            disc.for_each_point(f, local, o, |q, w, _, jet| {
                 let mut acc = D1 {
                     v: 0.0,
                     g: [0.0; NV_JET],

@@ -943,10 +943,10 @@ pub fn lumped_areas(disc: &Discretization, x: &[[f64; 3]]) -> Vec<f64> {
     let mut m = vec![0.0; disc.n_vertices()];
     let mut local = Vec::new();
     for f in 0..disc.n_faces() {
-        disc.gather(f, x, &mut local);
+        let o = disc.gather(f, x, &mut local);
         let st = disc.stencil(f);
         let n = st.len();
-        disc.for_each_point(f, &local, |_, w, rows, jet| {
+        disc.for_each_point(f, &local, o, |_, w, rows, jet| {
             let c = crate::surface::mesh::cross(jet[1], jet[2]);
             let j = crate::surface::mesh::dot(c, c).sqrt();
             for k in 0..n {
@@ -1053,6 +1053,19 @@ fn small_negative_count(s: &[Vec<f64>]) -> Option<usize> {
         }
     }
     Some(neg)
+}
+
+/// The step directions at iterate `x`: the fixed normals of a `fixed_normals` run, else the
+/// limit normals at `x`.
+fn step_normals<'a>(
+    mesh: &Mesh,
+    x: &[[f64; 3]],
+    fixed: Option<&'a [[f64; 3]]>,
+) -> std::borrow::Cow<'a, [[f64; 3]]> {
+    match fixed {
+        Some(n) => std::borrow::Cow::Borrowed(n),
+        None => std::borrow::Cow::Owned(limit_normals(mesh, x)),
+    }
 }
 
 /// `x + α d` for a split iterate `x = hi + lo`: per coordinate `t = lo + α d`, then
@@ -1378,10 +1391,7 @@ impl Relaxer {
                     .fold(0.0f64, f64::max);
                 let mass = lumped_areas(&self.disc, &x);
                 let area_now = ev.values[0];
-                let normals = match &fixed_normals {
-                    Some(n) => n.clone(),
-                    None => limit_normals(&self.mesh, &x),
-                };
+                let normals = step_normals(&self.mesh, &x, fixed_normals.as_deref());
                 let modes = rigid_modes(&x, axis, confined);
                 let res = match opts.motion {
                     Motion::Full => scaled_norm(&gres, &mass, area_now, e_ref),
@@ -1800,10 +1810,7 @@ impl Relaxer {
         let viol = al.violations(&ev);
         let mut g = al.gradient(&ev);
         let mass = lumped_areas(&self.disc, &x);
-        let normals = match &fixed_normals {
-            Some(n) => n.clone(),
-            None => limit_normals(&self.mesh, &x),
-        };
+        let normals = step_normals(&self.mesh, &x, fixed_normals.as_deref());
         let modes = rigid_modes(&x, axis, confined);
         let contact = if confined {
             let points = self.wall.points(&x);

@@ -331,25 +331,34 @@ impl Discretization {
         &self.warnings
     }
 
-    /// Gathers the stencil positions of face `f` (`n × 3`).
-    pub fn gather(&self, f: usize, positions: &[[f64; 3]], out: &mut Vec<[f64; 3]>) {
+    /// Gathers the stencil positions of face `f` (`n × 3`) relative to the face's origin,
+    /// its first stencil point, which it returns (see [`jet_from`]).
+    pub fn gather(&self, f: usize, positions: &[[f64; 3]], out: &mut Vec<[f64; 3]>) -> [f64; 3] {
+        let st = self.stencil(f);
+        let o = positions[st[0]];
         out.clear();
-        out.extend(self.stencil(f).iter().map(|&v| positions[v]));
+        out.extend(st.iter().map(|&v| {
+            let p = positions[v];
+            [p[0] - o[0], p[1] - o[1], p[2] - o[2]]
+        }));
+        o
     }
 
-    /// Jets at the quadrature points of face `f`, with their weights:
+    /// Jets at the quadrature points of face `f`, with their weights, from the stencil
+    /// positions `local` relative to `origin` ([`Self::gather`]):
     /// calls `visit(q, weight, basis rows [slot][n], &jet)` for every point.
     pub fn for_each_point(
         &self,
         f: usize,
         local: &[[f64; 3]],
+        origin: [f64; 3],
         mut visit: impl FnMut(usize, f64, &[f64], &Jet),
     ) {
         let t = self.table(f);
         let n = t.n;
         for (q, &w) in t.weights.iter().enumerate() {
             let rows = &t.values[q * SLOTS * n..(q + 1) * SLOTS * n];
-            let jet = jet_from(rows, n, local);
+            let jet = jet_from(rows, n, local, origin);
             visit(q, w, rows, &jet);
         }
     }
@@ -369,35 +378,35 @@ impl Discretization {
     ) {
         let mut local = Vec::new();
         for f in 0..self.n_faces() {
-            self.gather(f, positions, &mut local);
-            self.for_each_point(f, &local, |_, w, _, jet| visit(f, w, &point_geometry(jet)));
+            let o = self.gather(f, positions, &mut local);
+            self.for_each_point(f, &local, o, |_, w, _, jet| {
+                visit(f, w, &point_geometry(jet))
+            });
         }
     }
 }
 
-/// Jet from basis rows (`SLOTS × n`) and stencil positions (`n × 3`).
+/// Jet from basis rows (`SLOTS × n`) and stencil positions (`n × 3`) relative to `origin`:
+/// `jet_s = Σ_j N_sj (x_j − o)`, plus `o` in the position slot (the value rows sum to 1, the
+/// derivative rows to 0). The rounding error of a derivative is then on the scale of the
+/// stencil, not of `|x|` (as in the assembly's kernels, `crate::terms::assembly`). Absolute
+/// positions with a zero origin give the same jet up to that rounding.
 #[inline]
-///
-/// Relative to the first stencil point `o = local[0]`: `jet_s = Σ_j N_sj (x_j − o)`, plus `o`
-/// in the position slot (the value rows sum to 1, the derivative rows to 0), so the rounding
-/// error of a derivative is on the scale of the stencil, not of `|x|` (as in the assembly's
-/// kernels, `crate::terms::assembly`).
-pub fn jet_from(rows: &[f64], n: usize, local: &[[f64; 3]]) -> Jet {
+pub fn jet_from(rows: &[f64], n: usize, local: &[[f64; 3]], origin: [f64; 3]) -> Jet {
     let mut jet = [[0.0; 3]; SLOTS];
-    let o = local[0];
     for (q, jq) in jet.iter_mut().enumerate() {
         let r = &rows[q * n..(q + 1) * n];
         let (mut a, mut b, mut c) = (0.0, 0.0, 0.0);
         for (j, &nj) in r.iter().enumerate() {
             let p = local[j];
-            a += nj * (p[0] - o[0]);
-            b += nj * (p[1] - o[1]);
-            c += nj * (p[2] - o[2]);
+            a += nj * p[0];
+            b += nj * p[1];
+            c += nj * p[2];
         }
         *jq = [a, b, c];
     }
     for c in 0..3 {
-        jet[0][c] += o[c];
+        jet[0][c] += origin[c];
     }
     jet
 }
