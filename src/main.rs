@@ -798,9 +798,14 @@ fn run_relax(
                 }
             );
             if c.contact_vertices > 0 {
+                let vf = c.volume_force;
+                let dev = ((c.total_force[0] - vf[0]).powi(2)
+                    + (c.total_force[1] - vf[1]).powi(2)
+                    + (c.total_force[2] - vf[2]).powi(2))
+                .sqrt();
                 println!(
-                    "wall       Σ forces {:.6e}, |total force| {:.2e}, min pressure {:.4e}",
-                    c.force_sum, ft, pmin
+                    "wall       Σ forces {:.6e}, |total force| {:.2e} (volume quadrature's P ∂V_h/∂t accounts for all but {:.1e}), min pressure {:.4e}",
+                    c.force_sum, ft, dev, pmin
                 );
             }
             println!(

@@ -54,9 +54,19 @@ fn total_force_ratio(r: &Relaxed) -> f64 {
     (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt() / c.force_sum
 }
 
+/// `|Σ F − P ∂V_h/∂t| / Σ λ`: what of the total wall force the volume quadrature's net
+/// pressure force does not explain (zero at a stationary point under rigid translations).
+fn unexplained_force_ratio(r: &Relaxed) -> f64 {
+    let c = r.contact.as_ref().unwrap();
+    let (t, v) = (c.total_force, c.volume_force);
+    ((t[0] - v[0]).powi(2) + (t[1] - v[1]).powi(2) + (t[2] - v[2]).powi(2)).sqrt() / c.force_sum
+}
+
 /// e = 0 and e = −1 (a ring at the equator in method (i)): the FE energy approaches
 /// method (i)'s from level 2 to 3, the contact vertices straddle the ring's polar angle,
-/// the total wall force falls relative to the summed forces.
+/// the total wall force is the volume quadrature's net pressure force `P ∂V_h/∂t` (the
+/// solver is stationary under rigid translations) and so ≤ 1e-7 of the summed forces,
+/// falling with refinement.
 #[test]
 fn ring_contacts_match_the_axisymmetric_equilibrium() {
     for e in [0.0, -1.0] {
@@ -71,6 +81,11 @@ fn ring_contacts_match_the_axisymmetric_equilibrium() {
             valid(&mesh, &r);
             err.push((r.energy - ax.eval.energy).abs() / ax.eval.energy);
             balance.push(total_force_ratio(&r));
+            let unexplained = unexplained_force_ratio(&r);
+            assert!(
+                unexplained <= 1e-9,
+                "e = {e}, level {level}: |ΣF − P∂V_h/∂t|/Σλ = {unexplained:.2e}"
+            );
             let c = r.contact.as_ref().unwrap();
             assert_eq!(
                 c.segments.len(),
@@ -101,8 +116,8 @@ fn ring_contacts_match_the_axisymmetric_equilibrium() {
         }
         assert!(err[1] < err[0] && err[1] < 1e-2, "e = {e}: {err:?}");
         assert!(
-            balance[1] < balance[0] && balance[1] < 0.1,
-            "e = {e}: {balance:?}"
+            balance[1] < balance[0] && balance[0] < 1e-7,
+            "e = {e}: |ΣF|/Σλ {balance:?}"
         );
     }
 }

@@ -362,6 +362,13 @@ pub struct ContactReport {
     pub total_force: [f64; 3],
     /// `Σ λ_k` (the scale for `total_force`).
     pub force_sum: f64,
+    /// `P ∂V_h/∂t = P Σ_i ∇_{x_i} V_h` (κ/R): the net force of the pressure on the discrete
+    /// volume, nonzero only because the volume quadrature is not exactly translation
+    /// invariant (`∫ n dA ≠ 0` under quadrature). The solver steps along rigid translations
+    /// while the vesicle touches the wall, so stationarity under them gives
+    /// `total_force = volume_force` (to the residual): the total wall force vanishes up to
+    /// this quadrature error.
+    pub volume_force: [f64; 3],
     /// Number of vertices in contact.
     pub contact_vertices: usize,
     /// Lumped area of the contact vertices over the total area.
@@ -400,6 +407,9 @@ pub struct Relaxer {
     chol: ShiftedCholesky,
     normal: NormalPattern,
     chol_normal: ShiftedCholesky,
+    /// The confined step space's pattern (normal displacements and one rigid translation,
+    /// [`NormalPattern::with_translation`]) and its analysis, built at the first confined run.
+    translated: Option<(NormalPattern, ShiftedCholesky)>,
     wall: Wall,
 }
 
@@ -415,9 +425,25 @@ struct NormalPattern {
 
 impl NormalPattern {
     fn new(full: &faer::sparse::SymbolicSparseColMat<usize>) -> Result<NormalPattern> {
+        NormalPattern::build(full, false)
+    }
+
+    /// The pattern of the step space `d = N u + 1 ⊗ t` (normal displacements u and a rigid
+    /// translation t): `#V + 3` unknowns, the last 3 rows and columns dense. The Hessian of
+    /// Φ has no entries there (Φ is translation invariant, `H (1 ⊗ t) = 0`); the contacts'
+    /// curvature fills them.
+    fn with_translation(full: &faer::sparse::SymbolicSparseColMat<usize>) -> Result<NormalPattern> {
+        NormalPattern::build(full, true)
+    }
+
+    fn build(
+        full: &faer::sparse::SymbolicSparseColMat<usize>,
+        translation: bool,
+    ) -> Result<NormalPattern> {
         let cp = full.col_ptr();
         let ri = full.row_idx();
         let nv = full.ncols() / 3;
+        let extra = if translation { 3 } else { 0 };
         let mut col_ptr = vec![0usize];
         let mut rows = Vec::new();
         for b in 0..nv {
@@ -426,6 +452,11 @@ impl NormalPattern {
                     rows.push(r / 3);
                 }
             }
+            rows.extend(nv..nv + extra);
+            col_ptr.push(rows.len());
+        }
+        for _ in 0..extra {
+            rows.extend(0..nv + extra);
             col_ptr.push(rows.len());
         }
         let mut target = vec![0usize; ri.len()];
@@ -440,7 +471,8 @@ impl NormalPattern {
                 target[k] = col_ptr[b] + t;
             }
         }
-        let symbolic = faer::sparse::SymbolicSparseColMat::new_checked(nv, nv, col_ptr, None, rows);
+        let n = nv + extra;
+        let symbolic = faer::sparse::SymbolicSparseColMat::new_checked(n, n, col_ptr, None, rows);
         Ok(NormalPattern { symbolic, target })
     }
 
@@ -846,6 +878,24 @@ fn normal_part(v: &[f64], n: &[[f64; 3]]) -> Vec<f64> {
         .collect()
 }
 
+/// `Σ_i v_i` (3): the component of `v` (`3#V`) along the rigid translations.
+fn translation_part(v: &[f64]) -> [f64; 3] {
+    let mut t = [0.0; 3];
+    for (i, vi) in v.iter().enumerate() {
+        t[i % 3] += vi;
+    }
+    t
+}
+
+/// The translation part of a residual on the residual's scale: `|Σ_i r_i| / √A · A / E_ref`
+/// (a net force over the whole area, as `‖·‖_{M⁻¹}` weighs a vertex's by its own). In the
+/// container, `Σ_i r_i` is minus the total wall force plus `Σ_i ∇Φ_i` (zero by translation
+/// invariance up to the volume quadrature's).
+fn translation_norm(r: &[f64], area: f64, e_ref: f64) -> f64 {
+    let t = translation_part(r);
+    norm3(t) / area.sqrt() * area / e_ref
+}
+
 /// Smallest `|Nᵀ r|` (of a unit rigid mode `r`) for which its normal trace counts as a
 /// mode: rotations of a (nearly) rotation-invariant shape about its axis are tangential,
 /// their traces are noise and must not be pinned or deflated.
@@ -1112,6 +1162,7 @@ impl Relaxer {
             chol,
             normal,
             chol_normal,
+            translated: None,
             wall: Wall::new(mesh),
         })
     }
@@ -1222,7 +1273,14 @@ impl Relaxer {
             ));
         }
         let nv = x0.len();
-        if confined {
+        if confined && self.translated.is_none() {
+            let pat = NormalPattern::with_translation(self.pattern.symbolic())?;
+            let chol = ShiftedCholesky::new(&pat.symbolic)?;
+            self.translated = Some((pat, chol));
+        }
+        // A checkpoint's iterate may sit outside by a linearisation error (its contacts
+        // are enforced to first order per step): only a start shape is checked.
+        if confined && resume.is_none() {
             let p = self.wall.points(x0);
             if let Some((k, r)) = p
                 .iter()
@@ -1396,7 +1454,12 @@ impl Relaxer {
                 let res = match opts.motion {
                     Motion::Full => scaled_norm(&gres, &mass, area_now, e_ref),
                     Motion::Normal => {
-                        split_norms(&gres, &normals, &modes, &mass, area_now, e_ref).0
+                        let rn = split_norms(&gres, &normals, &modes, &mass, area_now, e_ref).0;
+                        if confined && lambda.iter().any(|&l| l > 0.0) {
+                            rn.hypot(translation_norm(&gres, area_now, e_ref))
+                        } else {
+                            rn
+                        }
                     }
                 };
                 let vmax = viol.iter().fold(0.0f64, |m, c| m.max(c.abs()));
@@ -1460,15 +1523,40 @@ impl Relaxer {
                 let mut h = al.sparse_hessian(&x, &mu, &self.pattern)?;
                 last_floor = Some(rounding_bound(&h, &self.mesh, &x, &mass, area_now, e_ref));
                 let scale = self.chol.mean_diagonal(&h).max(f64::MIN_POSITIVE);
+                // The normal step space; in the container with the rigid translation t as
+                // three more unknowns (u_{#V..#V+3}): Φ does not depend on t, the contacts do,
+                // so at a stationary point the wall forces add up to zero.
+                // Only with contacts: without them t is a zero mode of Φ but for the volume
+                // quadrature's ∂V_h/∂t (~1e-9 at 2562 vertices), which would push the shape
+                // along t into the wall; a contact-free shape keeps its place (t pinned).
+                let translating = confined
+                    && (polish.as_ref().is_some_and(|a| !a.is_empty())
+                        || lambda.iter().any(|&l| l > 0.0));
+                let (npat, nchol) = match self.translated.as_mut() {
+                    Some((p, c)) if translating => (&*p, c),
+                    _ => (&self.normal, &mut self.chol_normal),
+                };
                 let mut hn = match opts.motion {
-                    Motion::Normal => Some(self.normal.reduce(&h, &normals)),
+                    Motion::Normal => Some(npat.reduce(&h, &normals)),
                     Motion::Full => None,
                 };
-                let scale_n = hn.as_ref().map_or(scale, |m| {
-                    self.chol_normal.mean_diagonal(m).max(f64::MIN_POSITIVE)
-                });
+                let scale_n = hn
+                    .as_ref()
+                    .map_or(scale, |m| nchol.mean_diagonal(m).max(f64::MIN_POSITIVE));
                 let maps: Vec<Vec<(usize, [f64; 3])>> = if confined {
-                    (0..nv).map(|k| self.wall.normal_map(k, &normals)).collect()
+                    (0..nv)
+                        .map(|k| {
+                            let mut m = self.wall.normal_map(k, &normals);
+                            if translating {
+                                m.extend([
+                                    (nv, [1.0, 0.0, 0.0]),
+                                    (nv + 1, [0.0, 1.0, 0.0]),
+                                    (nv + 2, [0.0, 0.0, 1.0]),
+                                ]);
+                            }
+                            m
+                        })
+                        .collect()
                 } else {
                     Vec::new()
                 };
@@ -1510,25 +1598,28 @@ impl Relaxer {
                         }
                         Motion::Normal => {
                             let hn = hn.as_mut().expect("reduced Hessian");
-                            let red = |v: &[f64]| normal_part(v, &normals);
+                            // (N, 1⊗I)ᵀ v in the container (the translation's part Σ_i v_i)
+                            let red = |v: &[f64]| {
+                                let mut r = normal_part(v, &normals);
+                                if translating {
+                                    r.extend(translation_part(v));
+                                }
+                                r
+                            };
                             let mut wc: Vec<(Vec<f64>, f64)> =
                                 cols.iter().map(|c| (red(c), al.penalty)).collect();
                             // Pin the normal parts of the rigid motions (near-zero modes of
                             // Nᵀ H N) with a stiff rank-one term each.
-                            for q in normal_traces(&modes, &normals) {
+                            for mut q in normal_traces(&modes, &normals) {
+                                if translating {
+                                    q.extend([0.0; 3]);
+                                }
                                 wc.push((q, 1e3 * scale_n));
                             }
                             let gr = red(&gp);
                             let reduced = if !confined {
-                                model_step(
-                                    &mut self.chol_normal,
-                                    hn,
-                                    shift * scale_n,
-                                    &gr,
-                                    &wc,
-                                    &[],
-                                )
-                                .map(|r| r.0)
+                                model_step(&mut *nchol, hn, shift * scale_n, &gr, &wc, &[])
+                                    .map(|r| r.0)
                             } else {
                                 let cands: Vec<usize> = (0..nv)
                                     .filter(|&k| {
@@ -1537,7 +1628,7 @@ impl Relaxer {
                                     .collect();
                                 let r = match polish.as_ref() {
                                     Some(active) => polish_step(
-                                        &mut self.chol_normal,
+                                        &mut *nchol,
                                         hn,
                                         shift * scale_n,
                                         &gr,
@@ -1551,7 +1642,7 @@ impl Relaxer {
                                         if cone_ws.is_none() && !cands.is_empty() {
                                             n_cone += 1;
                                             cone_ws = Some(identify_contacts(
-                                                &mut self.chol_normal,
+                                                &mut *nchol,
                                                 hn,
                                                 &mut cone_shift,
                                                 scale_n,
@@ -1567,7 +1658,7 @@ impl Relaxer {
                                         working.sort_unstable();
                                         working.dedup();
                                         polish_step(
-                                            &mut self.chol_normal,
+                                            &mut *nchol,
                                             hn,
                                             shift * scale_n,
                                             &gr,
@@ -1586,10 +1677,15 @@ impl Relaxer {
                                 })
                             };
                             reduced.map(|u| {
-                                let mut d = vec![0.0; 3 * u.len()];
-                                for (i, ui) in u.iter().enumerate() {
+                                let t = if translating {
+                                    [u[nv], u[nv + 1], u[nv + 2]]
+                                } else {
+                                    [0.0; 3]
+                                };
+                                let mut d = vec![0.0; 3 * nv];
+                                for (i, ui) in u.iter().take(nv).enumerate() {
                                     for c in 0..3 {
-                                        d[3 * i + c] = ui * normals[i][c];
+                                        d[3 * i + c] = ui * normals[i][c] + t[c];
                                     }
                                 }
                                 d
@@ -1819,13 +1915,34 @@ impl Relaxer {
                 &self.wall.constraint_gradient(&points, &lambda),
                 &mut g,
             );
-            Some(self.contact_report(&x, &points, &lambda, &mass, params, n_cone, n_polish))
+            // P Σ_i ∇V_h (the volume constraint's column is ∇V_h / V̄)
+            let volume_force = match (al.constraint_columns(&ev).get(1), mu.get(1)) {
+                (Some(col), Some(&p)) => {
+                    let t = translation_part(col);
+                    let v_bar = params.volume_abs().unwrap_or(0.0);
+                    t.map(|c| p * c * v_bar)
+                }
+                _ => [0.0; 3],
+            };
+            Some(self.contact_report(
+                &x,
+                &points,
+                &lambda,
+                &mass,
+                params,
+                volume_force,
+                n_cone,
+                n_polish,
+            ))
         } else {
             None
         };
         let (res_n, res_t) = split_norms(&g, &normals, &modes, &mass, ev.values[0], e_ref);
         let residual = match opts.motion {
             Motion::Full => scaled_norm(&g, &mass, ev.values[0], e_ref),
+            Motion::Normal if confined && lambda.iter().any(|&l| l > 0.0) => {
+                res_n.hypot(translation_norm(&g, ev.values[0], e_ref))
+            }
             Motion::Normal => res_n,
         };
         let (bending, flexo) = al.energy_parts(&x)?;
@@ -1867,6 +1984,7 @@ impl Relaxer {
         lambda: &[f64],
         mass: &[f64],
         params: &Params,
+        volume_force: [f64; 3],
         cone_steps: usize,
         polish_steps: usize,
     ) -> ContactReport {
@@ -1900,6 +2018,7 @@ impl Relaxer {
             radii,
             total_force: total,
             force_sum: sum,
+            volume_force,
             contact_vertices: contact.len(),
             contact_fraction: contact_area / total_area,
             segments,
@@ -2287,6 +2406,8 @@ impl Relaxed {
             v["wall_force_total"] =
                 serde_json::json!((t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt());
             v["wall_force_sum"] = serde_json::json!(c.force_sum);
+            v["wall_force_vector"] = serde_json::json!(t);
+            v["volume_quadrature_force"] = serde_json::json!(c.volume_force);
             v["contact_fraction"] = serde_json::json!(c.contact_fraction);
             v["contact_vertices"] = serde_json::json!(c.contact_vertices);
             v["contacts"] = serde_json::json!(c.segments);
