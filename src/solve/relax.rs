@@ -1864,7 +1864,16 @@ impl Relaxer {
                             // A full step on Clarabel's contact set: fix it (the active-set
                             // Newton returns here when the set has to change).
                             // (or after releases on the fixed set, which stays fixed)
-                            if full || polish.is_some() {
+                            // Points that blocked it at the wall join a fixed set (a point
+                            // already at the wall blocks with α = 0: only joining lets the
+                            // iteration move on).
+                            if polish.is_some() {
+                                let mut act = s.active.clone();
+                                act.extend(blockers.iter().copied());
+                                act.sort_unstable();
+                                act.dedup();
+                                polish = Some(act);
+                            } else if full {
                                 polish = Some(s.active.clone());
                             }
                             for &k in &blockers {
