@@ -915,7 +915,7 @@ fn axisym_wall_force(s: &AxisymSolution, lo: f64, hi: f64) -> (f64, f64) {
 /// and the radial wall force per polar-angle bin against method (i)'s rings.
 fn fe_force_tables(fc: &FeConfined) -> String {
     use crate::solve::contact::polar_angle;
-    let mut out = String::from("\n**Method (ii)** (the confined FE relaxations of the method-(ii)/method-(i) comparison above). The wall pushes vertex limit point p_k with the force −λ_k p_k (λ_k ≥ 0); |Σ F| = |Σ λ_k p_k| ≈ 0 at equilibrium up to discretisation error, relative to Σ λ_k. Pressure λ_k/m_k (m_k: lumped vertex area): the smallest over all vertices must be ≥ 0 (0 off contact; negative would be adhesion); smallest and largest over the contact vertices. Penetration: max |p_k| − 1 over the vertex limit points (the constraint, ≤ 0 to solver tolerance) and the bulge, max |x| − 1 over the quadrature points of the limit surface (between the constrained points: discretisation error).\n\n| e | level | contact vertices | Σ λ_k | abs(Σ F) / Σ λ_k | min pressure (all vertices) | pressure on contact: min | max | max abs(p_k) − 1 | bulge | status |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+    let mut out = String::from("\n**Method (ii)** (the confined FE relaxations of the method-(ii)/method-(i) comparison above). The wall pushes vertex limit point p_k with the force −λ_k p_k (λ_k ≥ 0); the solver steps along rigid translations while the vesicle touches the wall, so at its stationary point Σ F = −Σ λ_k p_k equals the net pressure force P ∂V_h/∂t of the discrete volume (nonzero only because the volume quadrature is not exactly translation invariant): abs(Σ F)/Σ λ_k ≈ 0 to that quadrature error, and the remainder abs(Σ F − P ∂V_h/∂t)/Σ λ_k to the solver's residual. Pressure λ_k/m_k (m_k: lumped vertex area): the smallest over all vertices must be ≥ 0 (0 off contact; negative would be adhesion); smallest and largest over the contact vertices. Penetration: max |p_k| − 1 over the vertex limit points (the constraint, ≤ 0 to solver tolerance) and the bulge, max |x| − 1 over the quadrature points of the limit surface (between the constrained points: discretisation error).\n\n| e | level | contact vertices | Σ λ_k | abs(Σ F) / Σ λ_k | abs(Σ F − P ∂V_h/∂t) / Σ λ_k | min pressure (all vertices) | pressure on contact: min | max | max abs(p_k) − 1 | bulge | status |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for c in &fc.cases {
         let r = &c.relaxed;
         let lim = crate::surface::limit_positions(&c.mesh, &r.positions);
@@ -926,7 +926,7 @@ fn fe_force_tables(fc: &FeConfined) -> String {
         let Some(k) = &r.contact else {
             let _ = writeln!(
                 out,
-                "| {} | {} | no contact report | | | | | | {pen:.2e} | | {:?} |",
+                "| {} | {} | no contact report | | | | | | | {pen:.2e} | | {:?} |",
                 c.e, c.level, r.status
             );
             continue;
@@ -949,14 +949,20 @@ fn fe_force_tables(fc: &FeConfined) -> String {
                 ),
             )
         };
-        let rel = if k.force_sum > 0.0 {
-            format!("{:.2e}", tfn / k.force_sum)
+        let vf = k.volume_force;
+        let rest =
+            ((tf[0] - vf[0]).powi(2) + (tf[1] - vf[1]).powi(2) + (tf[2] - vf[2]).powi(2)).sqrt();
+        let (rel, rel_rest) = if k.force_sum > 0.0 {
+            (
+                format!("{:.2e}", tfn / k.force_sum),
+                format!("{:.2e}", rest / k.force_sum),
+            )
         } else {
-            format!("— (abs(Σ F) = {tfn:.1e})")
+            (format!("— (abs(Σ F) = {tfn:.1e})"), "—".to_string())
         };
         let _ = writeln!(
             out,
-            "| {} | {} | {} | {:.6} | {rel} | {pmin_all:.3e} | {pmin} | {pmax} | {pen:.2e} | {:.2e} | {:?} |",
+            "| {} | {} | {} | {:.6} | {rel} | {rel_rest} | {pmin_all:.3e} | {pmin} | {pmax} | {pen:.2e} | {:.2e} | {:?} |",
             c.e, c.level, k.contact_vertices, k.force_sum, k.bulge, r.status
         );
     }

@@ -56,13 +56,17 @@ fn quick_validation_report_is_written_and_sound() {
     assert_eq!(fe[0][8], "Converged", "{:?}", fe[0]);
     let d: f64 = fe[0][6].parse().unwrap();
     assert!(d > 0.0 && d < 0.1, "{:?}", fe[0]);
-    // its wall forces: no adhesion, no penetration, some contact
+    // its wall forces: no adhesion, no penetration, some contact, and the total wall force
+    // balanced up to the volume quadrature's net pressure force
     let wf = table(&md, "| e | level | contact vertices | Σ λ_k |");
     assert_eq!(wf.len(), 1, "{md}");
     let nc: usize = wf[0][2].parse().unwrap();
-    let pmin: f64 = wf[0][5].parse().unwrap();
-    let pen: f64 = wf[0][8].parse().unwrap();
+    let total: f64 = wf[0][4].parse().unwrap();
+    let unexplained: f64 = wf[0][5].parse().unwrap();
+    let pmin: f64 = wf[0][6].parse().unwrap();
+    let pen: f64 = wf[0][9].parse().unwrap();
     assert!(nc > 0 && pmin >= 0.0 && pen < 1e-9, "{:?}", wf[0]);
+    assert!(total < 1e-6 && unexplained < 1e-9, "{:?}", wf[0]);
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -151,6 +151,16 @@ pub type FieldContinuation = std::result::Result<Vec<[f64; 3]>, (f64, Relaxed)>;
 
 /// Newton steps without progress after which [`Relaxer::relax_with`] stops as stalled.
 const FROZEN_STEPS: usize = 10;
+/// Frozen steps after which the rigid translation leaves the confined step space for
+/// good. With t in it, so are the tangential parts of the translations (`d = N u + 1⊗t`,
+/// `u = −Nᵀ(1⊗t)`), whose curvature is that of tangential motions: of the size of the
+/// discretisation error and of either sign. At 10242 vertices, e = −1, one is slightly
+/// concave (the model needs a proximal shift ≥ 1e-8 of the diagonal with t, 2e-9 without);
+/// the proximal steps then drift along it, the residual growing from 4e-8 by 5 % a step
+/// with the energy unchanged. By then t has balanced the wall forces (translation part of
+/// the residual 3e-14); the normal steps without it converge in one step, the total wall
+/// force still P ∂V_h/∂t to 2e-10 of Σ λ.
+pub const TRANSLATION_FROZEN_STEPS: usize = 3;
 /// Relative energy change below which a Newton step counts as making no progress (with a
 /// residual not halved since the streak began).
 const FROZEN_ENERGY_TOLERANCE: f64 = 1e-13;
@@ -316,6 +326,10 @@ pub struct RelaxState {
     /// The start's limit normals of a run with `fixed_normals` (None otherwise).
     #[serde(default)]
     pub fixed_normals: Option<Vec<[f64; 3]>>,
+    /// The rigid translation has left the confined step space
+    /// ([`TRANSLATION_FROZEN_STEPS`]).
+    #[serde(default)]
+    pub translation_off: bool,
 }
 
 impl RelaxState {
@@ -614,7 +628,7 @@ fn model_step(
 }
 
 /// Iterative-refinement steps of [`model_step`]'s solve.
-const REFINEMENT_STEPS: usize = 2;
+const REFINEMENT_STEPS: usize = 6;
 
 /// `H v` for a symmetric `H` given by its lower triangle (entries above the diagonal, if
 /// stored, are ignored).
@@ -1359,6 +1373,8 @@ impl Relaxer {
                 .collect()
         });
         let mut forced = vec![false; nv];
+        // the rigid translation has left the step space; the last step used it
+        let (mut translation_off, mut last_translating) = (false, false);
         let mut cone_shift = opts.shift_init;
         let (mut n_cone, mut n_polish) = (0usize, 0usize);
         let mut resumed_at = None;
@@ -1385,6 +1401,7 @@ impl Relaxer {
             lambda = st.lambda.clone();
             polish = st.polish.clone();
             forced = st.forced.clone();
+            translation_off = st.translation_off;
             cone_shift = st.cone_shift;
             (n_cone, n_polish) = (st.cone_steps, st.polish_steps);
             resumed_at = Some(st.newton);
@@ -1422,6 +1439,7 @@ impl Relaxer {
                             cone_steps: n_cone,
                             polish_steps: n_polish,
                             fixed_normals: fixed_normals.clone(),
+                            translation_off,
                         });
                     }
                 }
@@ -1495,14 +1513,24 @@ impl Relaxer {
                 if res <= omega && outside <= opts.wall_tolerance {
                     break;
                 }
-                if frozen.observe(ev.energy, res) {
+                let frozen_now = frozen.observe(ev.energy, res);
+                if last_translating && frozen.streak >= TRANSLATION_FROZEN_STEPS {
+                    // Frozen with t in the step space: the last steps go on without it.
+                    translation_off = true;
+                    frozen = FrozenDetector::new();
+                } else if frozen_now {
                     status = Status::Stalled;
                     let n_contact = lambda.iter().filter(|&&l| l > 0.0).count();
                     let why = match (polish.is_some(), last_floor) {
-                        (true, Some(fl)) => format!(
+                        (true, Some(fl)) if res <= 10.0 * fl => format!(
                             "with the contact set fixed; the gradient's rounding bound \
                              ε‖|H|ℓ‖ is {fl:.1e} on the same scale, so the residual is \
                              at or near the rounding floor of this mesh"
+                        ),
+                        (true, Some(fl)) => format!(
+                            "with the contact set fixed, far above the gradient's rounding \
+                             bound ε‖|H|ℓ‖ = {fl:.1e}: the steps are blocked (at the wall \
+                             or by the line search)"
                         ),
                         (true, None) => "with the contact set fixed".to_string(),
                         (false, _) => "the contact set does not settle".to_string(),
@@ -1530,8 +1558,10 @@ impl Relaxer {
                 // quadrature's ∂V_h/∂t (~1e-9 at 2562 vertices), which would push the shape
                 // along t into the wall; a contact-free shape keeps its place (t pinned).
                 let translating = confined
+                    && !translation_off
                     && (polish.as_ref().is_some_and(|a| !a.is_empty())
                         || lambda.iter().any(|&l| l > 0.0));
+                last_translating = translating;
                 let (npat, nchol) = match self.translated.as_mut() {
                     Some((p, c)) if translating => (&*p, c),
                     _ => (&self.normal, &mut self.chol_normal),
@@ -1779,8 +1809,10 @@ impl Relaxer {
                         }
                         if !blockers.is_empty() && alpha < 0.5 * alpha_cap && passes < 5 {
                             // Blocked early: every point the full step would push out
-                            // joins the working set.
+                            // joins the working set (the fixed set's, if the step was on
+                            // it and only released contacts).
                             passes += 1;
+                            let before = extra.len();
                             for k in (0..nv).filter(|&k| !act[k]) {
                                 let q = maps[k].iter().fold(points[k], |mut q, &(j, v)| {
                                     for c in 0..3 {
@@ -1791,6 +1823,11 @@ impl Relaxer {
                                 if norm3(q) > 1.0 {
                                     extra.push(k);
                                 }
+                            }
+                            if let Some(fixed) = polish.as_mut() {
+                                fixed.extend(extra.drain(before..));
+                                fixed.sort_unstable();
+                                fixed.dedup();
                             }
                             continue;
                         }
@@ -1822,7 +1859,7 @@ impl Relaxer {
                         format!(
                             "relax: line search gd = {gd:.3e}, Φ = {phi0:.15e}, tiny = {tiny}, \
                              α_full = {alpha_full:.3e}, accepted α = {:?}; step multipliers: \
-                             {} active, {} negative (min {:.3e}), polish {}, shift {shift:.2e}, max |d| {dmax:.2e}, penalty {:.1e}",
+                             {} active, {} negative (min {:.3e}), polish {}, shift {shift:.2e}, max |d| {dmax:.2e}, penalty {:.1e}, scale_n {scale_n:.3e}, translating {translating}",
                             accepted.as_ref().map(|a| a.2),
                             contact_step.as_ref().map_or(0, |s| s.lambda.len()),
                             contact_step
