@@ -628,7 +628,7 @@ fn model_step(
 }
 
 /// Iterative-refinement steps of [`model_step`]'s solve.
-const REFINEMENT_STEPS: usize = 6;
+const REFINEMENT_STEPS: usize = 2;
 
 /// `H v` for a symmetric `H` given by its lower triangle (entries above the diagonal, if
 /// stored, are ignored).
