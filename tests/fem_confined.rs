@@ -143,10 +143,30 @@ fn rotating_the_start_mesh_changes_nothing_at_zero_field() {
     let p = params(1.2, 0.8, 0.0);
     let ax = axisym_at(&p);
     let (mesh, x0) = start::revolve(2, &ax.eval.samples).unwrap();
-    let a = relax(&mesh, &x0, &p, &RelaxOptions::default(), None).unwrap();
     let axis = [0.48, -0.6, 0.64];
     let xr = start::rotate_z_to(&x0, axis);
-    let b = relax(&mesh, &xr, &p, &RelaxOptions::default(), None).unwrap();
+    // Default steps follow the normals of each iterate: the relaxed state depends a little
+    // on the path (tangential drift), and rounding differences between the rotated runs
+    // can change it (measured 7e-8 relative; the level-2 discretisation error is 4e-2).
+    let opts = RelaxOptions::default();
+    let a = relax(&mesh, &x0, &p, &opts, None).unwrap();
+    let b = relax(&mesh, &xr, &p, &opts, None).unwrap();
+    valid(&mesh, &a);
+    valid(&mesh, &b);
+    assert!(
+        (a.energy - b.energy).abs() < 1e-6 * a.energy,
+        "{} vs {}",
+        a.energy,
+        b.energy
+    );
+    // On a fixed normal graph the problem is one function of the step: the rotated runs
+    // agree to solver accuracy.
+    let opts = RelaxOptions {
+        fixed_normals: true,
+        ..RelaxOptions::default()
+    };
+    let a = relax(&mesh, &x0, &p, &opts, None).unwrap();
+    let b = relax(&mesh, &xr, &p, &opts, None).unwrap();
     valid(&mesh, &a);
     valid(&mesh, &b);
     assert!(

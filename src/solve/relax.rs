@@ -422,7 +422,8 @@ pub struct Relaxer {
     normal: NormalPattern,
     chol_normal: ShiftedCholesky,
     /// The confined step space's pattern (normal displacements and one rigid translation,
-    /// [`NormalPattern::with_translation`]) and its analysis, built at the first confined run.
+    /// [`NormalPattern::with_translation`]) and its analysis, built at the first step in
+    /// contact.
     translated: Option<(NormalPattern, ShiftedCholesky)>,
     wall: Wall,
 }
@@ -1287,11 +1288,6 @@ impl Relaxer {
             ));
         }
         let nv = x0.len();
-        if confined && self.translated.is_none() {
-            let pat = NormalPattern::with_translation(self.pattern.symbolic())?;
-            let chol = ShiftedCholesky::new(&pat.symbolic)?;
-            self.translated = Some((pat, chol));
-        }
         // A checkpoint's iterate may sit outside by a linearisation error (its contacts
         // are enforced to first order per step): only a start shape is checked.
         if confined && resume.is_none() {
@@ -1554,14 +1550,18 @@ impl Relaxer {
                 // The normal step space; in the container with the rigid translation t as
                 // three more unknowns (u_{#V..#V+3}): Φ does not depend on t, the contacts do,
                 // so at a stationary point the wall forces add up to zero.
-                // Only with contacts: without them t is a zero mode of Φ but for the volume
-                // quadrature's ∂V_h/∂t (~1e-9 at 2562 vertices), which would push the shape
-                // along t into the wall; a contact-free shape keeps its place (t pinned).
-                let translating = confined
-                    && !translation_off
-                    && (polish.as_ref().is_some_and(|a| !a.is_empty())
-                        || lambda.iter().any(|&l| l > 0.0));
+                // Only with contact forces (λ > 0 from the last step): without them t is a zero
+                // mode of Φ but for the volume quadrature's ∂V_h/∂t (~1e-9 at 2562 vertices),
+                // which would push the shape along t into the wall; a contact-free shape keeps
+                // its place (t pinned).
+                let translating = confined && !translation_off && lambda.iter().any(|&l| l > 0.0);
                 last_translating = translating;
+                if translating && self.translated.is_none() {
+                    // built once per mesh, at the first step in contact
+                    let pat = NormalPattern::with_translation(self.pattern.symbolic())?;
+                    let chol = ShiftedCholesky::new(&pat.symbolic)?;
+                    self.translated = Some((pat, chol));
+                }
                 let (npat, nchol) = match self.translated.as_mut() {
                     Some((p, c)) if translating => (&*p, c),
                     _ => (&self.normal, &mut self.chol_normal),
