@@ -7,7 +7,9 @@
 //!   penalty's rank-m part, rigid modes projected out). Steps move the control points along
 //!   their limit normals by default ([`Motion::Normal`]); [`Motion::Full`] uses all 3#V
 //!   coordinates.
-//! - [`Relaxer::lowest_eigenvalues`]: stability of a relaxed state (dense, level ≤ 4).
+//! - [`Relaxer::lowest_eigenvalues`]: stability of a relaxed state (dense up to
+//!   [`relax::DENSE_EIGEN_VERTICES`] vertices, above by shift-invert Lanczos on the sparse
+//!   LDLᵀ).
 //! - [`Relaxed::json`]: the `relax --json` object (DESIGN.md §5 keys).
 //! - [`start`]: starting shapes (sphere, spheroid, revolved axisymmetric profile).
 //! - [`relax_damped`] ([`damped`]): the paper's method as a baseline on the same
@@ -17,11 +19,12 @@
 //!   ([`container`]: one second-order cone per vertex limit point) chooses the contact set
 //!   when it may change, an active-set Newton on the KKT system takes the steps
 //!   ([`contact`]: stencils, forces, polar angles); [`ContactReport`] holds the wall forces.
+//!   While the vesicle touches the wall the rigid translation is a step variable too, so
+//!   the total wall force balances (to the volume quadrature's net pressure force).
 //! - [`RelaxState`]: checkpoints and resume ([`Relaxer::relax_with`]).
 //! - [`warmup`]: the argmin L-BFGS warm-up.
 //!
-//! Not here yet: self-contact, a sparse eigensolver, full (tangential) motion in the
-//! container.
+//! Not here yet: self-contact, full (tangential) motion in the container.
 //!
 //! No I/O here: progress goes to an optional observer closure.
 

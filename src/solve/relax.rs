@@ -267,6 +267,10 @@ pub struct Relaxed {
     pub contact: Option<ContactReport>,
     /// The L-BFGS warm-up, if one ran.
     pub warmup: Option<Warmup>,
+    /// Face pairs of the limit surface's proxy that cross each other
+    /// ([`crate::surface::self_intersections`]); a converged state with any is reported as
+    /// [`Status::SelfIntersecting`].
+    pub self_intersections: usize,
     /// How the solve ended (only `Converged` meets the tolerances).
     pub status: Status,
     /// Why it stopped, in words.
@@ -1997,6 +2001,21 @@ impl Relaxer {
             Some(&v) => v,
             None => crate::terms::energy(&self.disc, &x, &[&crate::terms::Volume])?,
         };
+        // The model forbids self-intersection (DESIGN.md §1); no constraint keeps the
+        // surface from passing through itself yet, so a converged state is checked.
+        let self_intersections = crate::surface::self_intersections(&self.mesh, &x)?.len();
+        let (status, reason) = if status == Status::Converged && self_intersections > 0 {
+            (
+                Status::SelfIntersecting,
+                format!(
+                    "converged, but the limit surface crosses itself: {self_intersections} face \
+                     pairs of its proxy (the once-subdivided mesh through its limit points) \
+                     intersect"
+                ),
+            )
+        } else {
+            (status, reason)
+        };
         Ok(Relaxed {
             positions: x,
             energy: bending + flexo,
@@ -2016,6 +2035,7 @@ impl Relaxer {
             factorizations: nfact,
             contact,
             warmup,
+            self_intersections,
             status,
             reason,
         })
@@ -2427,6 +2447,7 @@ impl Relaxed {
             "pressure": self.pressure,
             "delta_p": -self.pressure,
             "converged": self.status.is_valid(),
+            "self_intersections": self.self_intersections,
             "status": self.status,
             "reason": self.reason,
             "residual": self.residual,

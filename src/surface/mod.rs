@@ -9,12 +9,14 @@
 
 pub mod geometry;
 pub mod icosphere;
+pub mod intersect;
 pub mod loop_basis;
 pub mod mesh;
 pub mod quadrature;
 
 pub use geometry::{point_geometry, Discretization, Jet, PointGeometry, QuadratureSpec, Warning};
 pub use icosphere::{icosphere, refined_sphere};
+pub use intersect::self_intersections;
 pub use loop_basis::{
     face_basis, face_basis_by_subdivision, fit_limit_positions, limit_normals,
     limit_position_matrix, limit_position_stencil, limit_position_weights, limit_positions,
