@@ -99,6 +99,32 @@ fn ring_contacts_match_the_axisymmetric_equilibrium() {
                 lo - tol <= ring && ring <= hi + tol,
                 "e = {e}, level {level}: contact [{lo}, {hi}] vs ring at {ring}"
             );
+            // The wall force against method (i)'s ring: its λ-weighted mean polar angle
+            // (measured 90.000° at levels 2 and 3 for both e; 94° at e = 0 before the rigid
+            // translation was a step variable) and, at e = −1, its total inward radial part
+            // Σ λ_k |p_k| against the ring's 2π sin θ F (measured +3.8 % at level 3; at
+            // e = 0 the ring's line force is small, 0.14, and level 3 is 18 % off).
+            let lim = limit_positions(&mesh, &r.positions);
+            let (mut radial, mut moment) = (0.0, 0.0);
+            for (k, &l) in c.forces.iter().enumerate() {
+                radial += l * (lim[k][0].powi(2) + lim[k][1].powi(2) + lim[k][2].powi(2)).sqrt();
+                moment += l * flexovesicle::solve::contact::polar_angle(lim[k], p.field_dir);
+            }
+            let mean_angle = moment / c.force_sum;
+            assert!(
+                (mean_angle - ring).abs() < 0.5f64.to_radians(),
+                "e = {e}, level {level}: mean polar angle {}° vs ring {}°",
+                mean_angle.to_degrees(),
+                ring.to_degrees()
+            );
+            if level == 3 && e != 0.0 {
+                let lf = ax.eval.line_forces[0];
+                let ring_force = lf[1] * 2.0 * PI * lf[0].sin();
+                assert!(
+                    (radial - ring_force).abs() < 0.1 * ring_force,
+                    "e = {e}: radial wall force {radial} vs method (i) {ring_force}"
+                );
+            }
             if level == 3 {
                 assert!(
                     (r.sigma - ax.sigma).abs() < 0.05,
