@@ -9,6 +9,8 @@ use flexovesicle::solve::{relax, start, RelaxOptions, RelaxState, Relaxed, Relax
 use flexovesicle::surface::{limit_positions, Mesh};
 use std::f64::consts::PI;
 
+mod common;
+
 fn params(a: f64, v: f64, e: f64) -> Params {
     Params::new(a, Some(v), e, Confinement::Confined).unwrap()
 }
@@ -174,11 +176,14 @@ fn rotating_the_start_mesh_changes_nothing_at_zero_field() {
     // Default steps follow the normals of each iterate: the relaxed state depends a little
     // on the path (tangential drift), and rounding differences between the rotated runs
     // can change it (measured 7e-8 relative; the level-2 discretisation error is 4e-2).
-    let opts = RelaxOptions::default();
-    let a = relax(&mesh, &x0, &p, &opts, None).unwrap();
-    let b = relax(&mesh, &xr, &p, &opts, None).unwrap();
-    valid(&mesh, &a);
-    valid(&mesh, &b);
+    let pair = |opts: &RelaxOptions| {
+        let a = relax(&mesh, &x0, &p, opts, None).unwrap();
+        let b = relax(&mesh, &xr, &p, opts, None).unwrap();
+        valid(&mesh, &a);
+        valid(&mesh, &b);
+        (a, b)
+    };
+    let (a, b) = pair(&RelaxOptions::default());
     assert!(
         (a.energy - b.energy).abs() < 1e-6 * a.energy,
         "{} vs {}",
@@ -187,14 +192,10 @@ fn rotating_the_start_mesh_changes_nothing_at_zero_field() {
     );
     // On a fixed normal graph the problem is one function of the step: the rotated runs
     // agree to solver accuracy.
-    let opts = RelaxOptions {
+    let (a, b) = pair(&RelaxOptions {
         fixed_normals: true,
         ..RelaxOptions::default()
-    };
-    let a = relax(&mesh, &x0, &p, &opts, None).unwrap();
-    let b = relax(&mesh, &xr, &p, &opts, None).unwrap();
-    valid(&mesh, &a);
-    valid(&mesh, &b);
+    });
     assert!(
         (a.energy - b.energy).abs() < 1e-8 * a.energy,
         "{} vs {}",
@@ -237,29 +238,16 @@ fn envelope_identities_hold_for_the_discrete_solution() {
         fixed_normals: true,
         ..opts.clone()
     };
-    let solve = |a: f64, v: f64, f: f64| {
+    let err = common::envelope_errors(&r0, (1.2, 0.8, e), h, |a, v, f| {
         let r = relax(&mesh, &r0.positions, &params(a, v, f), &graph, None).unwrap();
         assert_eq!(r.status, Status::Converged, "{}", r.reason);
         assert_eq!(r.contact.as_ref().unwrap().contact_vertices, n0);
         r.energy
-    };
-    let dea = (solve(1.2 + h, 0.8, e) - solve(1.2 - h, 0.8, e)) / (2.0 * h);
-    let dev = (solve(1.2, 0.8 + h, e) - solve(1.2, 0.8 - h, e)) / (2.0 * h);
-    let dee = (solve(1.2, 0.8, e + h) - solve(1.2, 0.8, e - h)) / (2.0 * h);
-    let (wa, wv, we) = (
-        -4.0 * PI * r0.sigma,
-        -4.0 * PI / 3.0 * r0.pressure,
-        r0.flexo / e,
+    });
+    assert!(
+        err[0] <= 5e-6 && err[1] <= 5e-6 && err[2] <= 1e-8,
+        "{err:?}"
     );
-    eprintln!(
-        "dE/da {dea:.9} vs {wa:.9} ({:.1e}); dE/dv {dev:.9} vs {wv:.9} ({:.1e}); dE/de {dee:.9} vs {we:.9} ({:.1e})",
-        (dea - wa) / wa,
-        (dev - wv) / wv,
-        (dee - we) / we
-    );
-    assert!((dea - wa).abs() <= 5e-6 * wa.abs(), "dE/da {dea} vs {wa}");
-    assert!((dev - wv).abs() <= 5e-6 * wv.abs(), "dE/dv {dev} vs {wv}");
-    assert!((dee - we).abs() <= 1e-8 * we.abs(), "dE/de {dee} vs {we}");
 }
 
 /// The same run on one and on two threads gives the same bits.

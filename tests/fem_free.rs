@@ -10,6 +10,8 @@ use flexovesicle::surface::{Mesh, QuadratureSpec, Rule};
 use flexovesicle::terms::score_mesh_with;
 use std::f64::consts::PI;
 
+mod common;
+
 fn fine_rule() -> QuadratureSpec {
     QuadratureSpec {
         rule: Rule::collapsed_gauss(8),
@@ -315,26 +317,16 @@ fn envelope_identities_hold_for_the_discrete_solution() {
         fixed_normals: true,
         ..opts.clone()
     };
-    let mut at = |a: f64, v: f64, f: f64| {
+    let err = common::envelope_errors(&r0, (1.0, 0.8, e), h, |a, v, f| {
         let q = Params::new(a, Some(v), f, Confinement::Free).unwrap();
         let r = solver.relax(&r0.positions, &q, &graph, None).unwrap();
         converged(&r);
         r.energy
-    };
-    let de_da = (at(1.0 + h, 0.8, e) - at(1.0 - h, 0.8, e)) / (2.0 * h);
-    let de_dv = (at(1.0, 0.8 + h, e) - at(1.0, 0.8 - h, e)) / (2.0 * h);
-    let de_de = (at(1.0, 0.8, e + h) - at(1.0, 0.8, e - h)) / (2.0 * h);
-    let (ea, ev, ee) = (
-        -4.0 * PI * r0.sigma,
-        -4.0 * PI / 3.0 * r0.pressure,
-        r0.flexo / e,
+    });
+    assert!(
+        err[0] <= 1e-6 && err[1] <= 1e-6 && err[2] <= 1e-8,
+        "{err:?}"
     );
-    eprintln!(
-        "∂E/∂a {de_da:.9} vs {ea:.9} ({:.1e}); ∂E/∂v {de_dv:.9} vs {ev:.9} ({:.1e}); ∂E/∂e {de_de:.9} vs {ee:.9} ({:.1e})", (de_da - ea) / ea, (de_dv - ev) / ev, (de_de - ee) / ee
-    );
-    assert!((de_da - ea).abs() <= 1e-6 * ea.abs());
-    assert!((de_dv - ev).abs() <= 1e-6 * ev.abs());
-    assert!((de_de - ee).abs() <= 1e-8 * ee.abs());
 }
 
 /// Free vesicle, e = 0, a = 1, v = 0.65, oblate (discocyte) branch, from the revolved

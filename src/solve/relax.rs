@@ -1893,30 +1893,22 @@ impl Relaxer {
                         let full = blockers.is_empty() && alpha >= alpha_full && alpha_full >= 1.0;
                         if s.polish {
                             n_polish += 1;
-                            // Points that stopped the step at the wall join the fixed set.
-                            if !blockers.is_empty() {
-                                let mut act = s.active.clone();
-                                act.extend(blockers.iter().copied());
-                                act.sort_unstable();
-                                act.dedup();
-                                polish = Some(act);
-                            }
-                        } else {
+                        }
+                        if polish.is_some() {
+                            // A step on the fixed set (after any releases): the points that
+                            // stopped it at the wall join the set (one already at the wall
+                            // blocks with α = 0: only joining lets the iteration move on).
+                            let mut act = s.active.clone();
+                            act.extend(blockers.iter().copied());
+                            act.sort_unstable();
+                            act.dedup();
+                            polish = Some(act);
+                        } else if full {
                             // A full step on Clarabel's contact set: fix it (the active-set
                             // Newton returns here when the set has to change).
-                            // (or after releases on the fixed set, which stays fixed)
-                            // Points that blocked it at the wall join a fixed set (a point
-                            // already at the wall blocks with α = 0: only joining lets the
-                            // iteration move on).
-                            if polish.is_some() {
-                                let mut act = s.active.clone();
-                                act.extend(blockers.iter().copied());
-                                act.sort_unstable();
-                                act.dedup();
-                                polish = Some(act);
-                            } else if full {
-                                polish = Some(s.active.clone());
-                            }
+                            polish = Some(s.active.clone());
+                        }
+                        if !s.polish {
                             for &k in &blockers {
                                 forced[k] = true;
                             }

@@ -46,3 +46,37 @@ pub fn orders(err: &[f64]) -> Vec<f64> {
         .map(|w| (w[0].abs() / w[1].abs()).log2())
         .collect()
 }
+
+/// The envelope identities of DESIGN.md §1 at a relaxed state `r0` with parameters
+/// `(a, v, e)`: central differences (step h) of the stationary energy `energy(a, v, e)`
+/// against ∂E*/∂a = −4πσ, ∂E*/∂v = −(4π/3)P and ∂E*/∂e = ½∫((f·n)² − 1) dA = E_flexo/e.
+/// Returns the relative differences `[a, v, e]` (printed too).
+pub fn envelope_errors(
+    r0: &flexovesicle::solve::Relaxed,
+    (a, v, e): (f64, f64, f64),
+    h: f64,
+    mut energy: impl FnMut(f64, f64, f64) -> f64,
+) -> [f64; 3] {
+    use std::f64::consts::PI;
+    let measured = [
+        (energy(a + h, v, e) - energy(a - h, v, e)) / (2.0 * h),
+        (energy(a, v + h, e) - energy(a, v - h, e)) / (2.0 * h),
+        (energy(a, v, e + h) - energy(a, v, e - h)) / (2.0 * h),
+    ];
+    let predicted = [
+        -4.0 * PI * r0.sigma,
+        -4.0 * PI / 3.0 * r0.pressure,
+        r0.flexo / e,
+    ];
+    let rel: Vec<f64> = measured
+        .iter()
+        .zip(&predicted)
+        .map(|(m, p)| ((m - p) / p).abs())
+        .collect();
+    eprintln!(
+        "dE*/da {:.9} vs {:.9} ({:.1e}); dE*/dv {:.9} vs {:.9} ({:.1e}); dE*/de {:.9} vs {:.9} ({:.1e})",
+        measured[0], predicted[0], rel[0], measured[1], predicted[1], rel[1], measured[2],
+        predicted[2], rel[2]
+    );
+    [rel[0], rel[1], rel[2]]
+}
