@@ -21,6 +21,7 @@ pub mod axisym;
 pub mod error;
 pub mod io;
 pub mod model;
+pub mod pipeline;
 pub mod render;
 pub mod solve;
 pub mod validate;

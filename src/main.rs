@@ -1,13 +1,16 @@
 //! The `flexovesicle` command line: parses, calls the library, writes. No physics here.
 
 use clap::{Parser, Subcommand, ValueEnum};
-use flexovesicle::axisym::{self, AxisymOptions, AxisymSolution, Branch, ContactMode};
-use flexovesicle::io::{report, write_atomic};
+use flexovesicle::axisym::{self, AxisymSolution, Branch, ContactMode};
+use flexovesicle::io::write_atomic;
 use flexovesicle::model::{Confinement, Params};
-use flexovesicle::render::profile::{render_profile, ProfileOptions, ProfilePoint};
+use flexovesicle::pipeline::{
+    self, AxisymMethod, FemMethod, FemSolver, Method, Observer, Problem, Solution, Start,
+};
 use flexovesicle::Error;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Instant;
 
 #[derive(Parser)]
 #[command(
@@ -64,6 +67,18 @@ enum InitArg {
 
 #[derive(Subcommand)]
 enum Cmd {
+    /// Solve the problem stated in a TOML or JSON file (keys: area, volume, field,
+    /// field_dir, free, [method] kind = "axisym" | "fem" and its options).
+    Run {
+        /// The problem file (.toml, or JSON).
+        file: PathBuf,
+        /// Print the JSON report on stdout.
+        #[arg(long)]
+        json: bool,
+        /// Write summary.json and the method's files into this directory.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// 3D equilibrium by finite elements on Loop subdivision surfaces (method ii).
     Relax {
         /// Reduced area a = A/4π.
@@ -242,20 +257,38 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             tolerance,
             method,
             time_cap,
-        }) => run_relax(
-            area,
-            volume,
-            field,
-            [field_dir[0], field_dir[1], field_dir[2]],
-            level,
-            init,
-            free,
-            json,
-            out,
-            (checkpoint, checkpoint_every, resume, lbfgs, tolerance),
-            method,
-            time_cap,
-        ),
+        }) => {
+            let start = init.map(|i| match i.as_str() {
+                "sphere" => Start::Sphere,
+                "axisym" => Start::Axisym,
+                path => Start::Mesh(PathBuf::from(path)),
+            });
+            // With --out, checkpoints go to DIR/checkpoint.json unless named.
+            let checkpoint = checkpoint.or_else(|| out.as_ref().map(|d| d.join("checkpoint.json")));
+            let problem = Problem {
+                area,
+                volume,
+                field,
+                field_dir: [field_dir[0], field_dir[1], field_dir[2]],
+                free,
+                method: Method::Fem(FemMethod {
+                    level,
+                    start,
+                    solver: match method {
+                        MethodArg::Newton => FemSolver::Newton,
+                        MethodArg::Damped => FemSolver::Damped,
+                    },
+                    tolerance,
+                    lbfgs,
+                    checkpoint,
+                    checkpoint_every,
+                    resume,
+                    time_cap,
+                    ..FemMethod::default()
+                }),
+            };
+            run_problem(&problem, json, out)
+        }
         Some(Cmd::Sweep {
             param,
             from,
@@ -301,25 +334,28 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
                 SweepParam::Volume => Params::new(a, Some(to), e, conf),
             };
             end?;
-            let p = Params::new(a, Some(v), e, conf)?;
             eprintln!("solving the start point ...");
-            let s = axisym::solve(&p, &AxisymOptions::default())?;
-            if !s.status.is_valid() {
+            let start = pipeline::solve(&Problem {
+                free,
+                ..Problem::axisym(a, v, e)
+            })?;
+            let Some(s) = start.axisym().filter(|s| s.status.is_valid()) else {
                 eprintln!(
                     "error: no valid equilibrium at the start point: {}",
-                    s.reason
+                    start.reason
                 );
                 return Ok(ExitCode::from(1));
-            }
+            };
+            let opts = pipeline::AxisymMethod::default().options();
             eprintln!("continuing ...");
             let c = match steps {
                 Some(n) => {
                     let grid: Vec<f64> = (1..=n)
                         .map(|i| from + (to - from) * i as f64 / n as f64)
                         .collect();
-                    axisym::continuation::sweep(&s, cp, &grid, &AxisymOptions::default())
+                    axisym::continuation::sweep(s, cp, &grid, &opts)
                 }
-                None => axisym::continuation::continue_to(&s, cp, to, &AxisymOptions::default()),
+                None => axisym::continuation::continue_to(s, cp, to, &opts),
             };
             let mut text = String::from("value,energy,sigma,pressure,flexo_integral,topology,contacts_deg,contact_pressure_min,line_force_min\n");
             for q in &c.path {
@@ -425,195 +461,62 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             out,
             rtol,
         }) => {
-            if !(rtol > 0.0 && rtol < 1e-3) {
-                return Err(Error::InvalidParameter {
-                    name: "rtol",
-                    value: rtol,
-                    allowed: "must be in (0, 1e-3)".into(),
-                });
-            }
-            let conf = if free {
-                Confinement::Free
-            } else {
-                Confinement::Confined
+            let problem = Problem {
+                area,
+                volume: Some(volume),
+                field,
+                field_dir: [0.0, 0.0, 1.0],
+                free,
+                method: Method::Axisym(AxisymMethod {
+                    contact: match contact {
+                        ContactArg::Auto => ContactMode::Auto,
+                        ContactArg::Cap => ContactMode::Cap,
+                    },
+                    branch: branch.map(|b| match b {
+                        BranchArg::Prolate => Branch::Prolate,
+                        BranchArg::Oblate => Branch::Oblate,
+                        BranchArg::Stomatocyte => Branch::Stomatocyte,
+                    }),
+                    rtol,
+                }),
             };
-            let p = Params::new(area, Some(volume), field, conf)?;
-            let mut opts = AxisymOptions::default();
-            opts.newton.ode.rtol = rtol;
-            opts.newton.ode.atol = rtol;
-            opts.contact = match contact {
-                ContactArg::Auto => ContactMode::Auto,
-                ContactArg::Cap => ContactMode::Cap,
-            };
-            opts.branch = branch.map(|b| match b {
-                BranchArg::Prolate => Branch::Prolate,
-                BranchArg::Oblate => Branch::Oblate,
-                BranchArg::Stomatocyte => Branch::Stomatocyte,
-            });
-            eprintln!(
-                "solving a = {area}, v = {volume}, e = {field} ({}) ...",
-                if free { "free" } else { "confined" }
-            );
-            let s = match axisym::solve(&p, &opts) {
-                Ok(s) => s,
-                Err(Error::NotFound(why)) => {
-                    // a solver outcome, not bad input: report it in the JSON contract
-                    let js = serde_json::json!({
-                        "method": "axisym", "area": area, "volume": volume, "field": field,
-                        "converged": false, "status": "not_found", "reason": why,
-                    });
-                    if json {
-                        println!("{}", serde_json::to_string_pretty(&js).unwrap());
-                    }
-                    eprintln!("no equilibrium found: {why}");
-                    return Ok(ExitCode::from(1));
-                }
-                Err(e) => return Err(e),
-            };
-            let js = report::axisym_json(&s);
-            if let Some(dir) = out {
-                write_outputs(&dir, &s, &js)?;
-                eprintln!(
-                    "wrote {}/summary.json, profile.csv, profile.png",
-                    dir.display()
-                );
-            }
-            if json {
-                println!("{}", serde_json::to_string_pretty(&js).unwrap());
-            } else {
-                print_summary(&s);
-            }
-            Ok(if s.status.is_valid() {
-                ExitCode::SUCCESS
-            } else {
-                ExitCode::from(1)
-            })
+            run_problem(&problem, json, out)
+        }
+        Some(Cmd::Run { file, json, out }) => {
+            let problem = Problem::from_file(&file)?;
+            run_problem(&problem, json, out)
         }
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn run_relax(
-    area: f64,
-    volume: Option<f64>,
-    field: f64,
-    fd: [f64; 3],
-    level: usize,
-    init: Option<String>,
-    free: bool,
-    json: bool,
-    out: Option<PathBuf>,
-    (checkpoint, checkpoint_every, resume, lbfgs, tolerance): (
-        Option<PathBuf>,
-        usize,
-        Option<PathBuf>,
-        Option<u64>,
-        f64,
-    ),
-    method: MethodArg,
-    time_cap: Option<f64>,
-) -> Result<ExitCode, Error> {
-    use flexovesicle::solve::{self, RelaxOptions, RelaxState};
-    if method == MethodArg::Newton && time_cap.is_some() {
-        return Err(Error::Infeasible(
-            "--time-cap applies to --method damped only".into(),
-        ));
-    }
-    let mut damped_opts = solve::DampedOptions::default();
-    if let Some(t) = time_cap {
-        damped_opts.time_cap = t;
-    }
-    let conf = if free {
-        Confinement::Free
-    } else {
-        Confinement::Confined
-    };
-    let p = Params::with_direction(area, volume, field, fd, conf)?;
-    if !(1..=6).contains(&level) {
-        return Err(Error::InvalidParameter {
-            name: "level",
-            value: level as f64,
-            allowed: "mesh levels are 1..6".into(),
-        });
-    }
-    let init = init.unwrap_or_else(|| {
-        if volume.is_some() {
-            "axisym".into()
-        } else {
-            "sphere".into()
+/// Progress on stderr: stages as they begin, solver steps at most twice a second.
+struct CliObserver {
+    last_print: Instant,
+}
+
+impl CliObserver {
+    fn new() -> CliObserver {
+        CliObserver {
+            last_print: Instant::now(),
         }
-    });
-    let state: Option<RelaxState> = match &resume {
-        Some(path) => {
-            let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
-                path: path.display().to_string(),
-                source: e,
-            })?;
-            Some(serde_json::from_str(&text).map_err(|e| Error::Parse {
-                path: path.display().to_string(),
-                line: e.line(),
-                msg: format!("not a relax checkpoint: {e}"),
-            })?)
-        }
-        None => None,
-    };
-    // field values to pass through before the target (a continuation in e of method (ii)),
-    // when the revolved start at the target field is not resolved by the mesh
-    let mut ramp: Vec<f64> = Vec::new();
-    let (mesh, x0) = match init.as_str() {
-        // Resuming: the mesh of the level; the positions come from the checkpoint.
-        _ if state.is_some() => {
-            let (mesh, x) = flexovesicle::surface::refined_sphere(level)?;
-            (mesh, x)
-        }
-        "sphere" if free => solve::start::sphere(level, area)?,
-        // In the container: the sphere of area a pushed inside (radius 0.98); the
-        // augmented Lagrangian then brings area and volume to their targets.
-        "sphere" => solve::start::sphere(level, 4.0 * std::f64::consts::PI * 0.98f64.powi(2))?,
-        "axisym" => {
-            let v =
-                volume.ok_or_else(|| Error::Infeasible("--init axisym needs --volume".into()))?;
-            let pa = Params::new(area, Some(v), field, conf)?;
-            eprintln!(
-                "starting shape: method (i) {} vesicle at a = {area}, v = {v}, e = {field} ...",
-                if free { "free" } else { "confined" }
-            );
-            let s = axisym::solve(&pa, &AxisymOptions::default())?;
-            if !s.status.is_valid() {
-                return Err(Error::Infeasible(format!(
-                    "method (i) found no valid start shape: {}",
-                    s.reason
-                )));
-            }
-            // A feature narrower than the mesh (at (1.2, 0.8, e = −10) a neck of radius
-            // 0.004) makes the revolved start far too bent, and Newton's method from there
-            // far too slow: start instead from e = ±1 and continue method (ii) in e.
-            let pz = Params::new(area, Some(v), field, conf)?;
-            let st = solve::start::axisym_start(level, &pz, &s)?;
-            if !st.ramp.is_empty() {
-                eprintln!(
-                    "the revolved start has {:.1}x method (i)'s bending energy (a feature \
-                     narrower than the mesh): starting from e = {} and continuing in e \
-                     through {:?}",
-                    st.bending_ratio,
-                    st.ramp[0],
-                    &st.ramp[1..]
-                );
-            }
-            ramp = st.ramp;
-            let (mesh, x) = (st.mesh, st.x);
-            // The profile runs along z; the field direction may differ.
-            (mesh, solve::start::rotate_z_to(&x, p.field_dir))
-        }
-        path => flexovesicle::meshio::load_mesh(path)?,
-    };
-    if method == MethodArg::Damped {
-        return run_damped(&mesh, &x0, &p, &damped_opts, json, out);
     }
-    eprintln!("relaxing {} vertices ...", x0.len());
-    let mut last_print = std::time::Instant::now();
-    let mut obs = |pr: &solve::Progress| {
-        if last_print.elapsed().as_secs_f64() > 0.5 {
+
+    fn due(&mut self) -> bool {
+        let due = self.last_print.elapsed().as_secs_f64() > 0.5;
+        if due {
+            self.last_print = Instant::now();
+        }
+        due
+    }
+}
+
+impl Observer for CliObserver {
+    fn stage(&mut self, what: &str) {
+        eprintln!("{what} ...");
+    }
+
+    fn relax_step(&mut self, pr: &flexovesicle::solve::Progress) {
+        if self.due() {
             eprintln!(
                 "  iter {:>4}  E = {:.10}  residual {:.2e}  |ΔA|/A {:.1e}  |ΔV|/V {:.1e}  contacts {}{}",
                 pr.iteration,
@@ -624,364 +527,80 @@ fn run_relax(
                 pr.contacts,
                 if pr.polishing { " (active set fixed)" } else { "" }
             );
-            last_print = std::time::Instant::now();
-        }
-    };
-    let mut relaxer = solve::Relaxer::new(&mesh)?;
-    let ckpt_path = checkpoint.or_else(|| out.as_ref().map(|d| d.join("checkpoint.json")));
-    if let Some(path) = &ckpt_path {
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|e| Error::Io {
-                path: dir.display().to_string(),
-                source: e,
-            })?;
         }
     }
-    let mut ckpt_error: Option<Error> = None;
-    let mut save = |st: &RelaxState| {
-        if let (Some(path), None) = (&ckpt_path, &ckpt_error) {
-            let text = serde_json::to_string(st).expect("a state serialises");
-            if let Err(e) = write_atomic(path, text.as_bytes()) {
-                ckpt_error = Some(e);
-            }
-        }
-    };
-    let opts = RelaxOptions {
-        checkpoint_every,
-        tolerance,
-        lbfgs_iterations: lbfgs.unwrap_or(if init == "sphere" { 20 } else { 0 }),
-        ..Default::default()
-    };
-    if !ramp.is_empty() {
-        eprintln!("relaxing at e = {ramp:?} first (continuation in e) ...");
-    }
-    let x0 = match relaxer.relax_through_fields(&x0, &p, &ramp, &opts, Some(&mut obs))? {
-        Ok(x) => x,
-        Err((ek, rk)) => {
-            eprintln!(
-                "error: the continuation in e stopped at e = {ek}: {:?} ({})",
-                rk.status, rk.reason
-            );
-            if json {
-                let pk = Params { field: ek, ..p };
-                println!(
-                    "{}",
-                    serde_json::to_string_pretty(&rk.json(&pk, &mesh)).unwrap()
-                );
-            }
-            return Ok(ExitCode::from(1));
-        }
-    };
-    let r = relaxer.relax_with(
-        &x0,
-        &p,
-        &opts,
-        Some(&mut obs),
-        state.as_ref(),
-        Some(&mut save),
-    )?;
-    if let Some(e) = ckpt_error {
-        return Err(e);
-    }
-    let mut js = r.json(&p, &mesh);
-    // Stability: the lowest eigenvalues of the constrained second variation (dense up to
-    // a thousand vertices, sparse shift-invert above).
-    let eig = if r.status.is_valid() {
-        Some(relaxer.lowest_eigenvalues(&r, &p, 6)?)
-    } else {
-        None
-    };
-    if let Some(ev) = &eig {
-        js["lowest_eigenvalues"] = serde_json::json!(ev);
-    }
-    if let Some(dir) = out {
-        std::fs::create_dir_all(&dir).map_err(|e| Error::Io {
-            path: dir.display().to_string(),
-            source: e,
-        })?;
-        // Confined: the limit points of the control vertices with the contact pressure
-        // and wall force per vertex (extra data need the unrefined surface).
-        let extra: Vec<(&str, Vec<f64>)> = match &r.contact {
-            Some(c) => vec![
-                ("contact_pressure", c.pressures.clone()),
-                ("wall_force", c.forces.clone()),
-            ],
-            None => Vec::new(),
-        };
-        flexovesicle::io::vtu::write_limit_surface_vtu(
-            &dir.join("shape.vtu"),
-            &mesh,
-            &r.positions,
-            field,
-            p.field_dir,
-            if extra.is_empty() { 1 } else { 0 },
-            &extra,
-        )?;
-        let lim = flexovesicle::surface::limit_positions(&mesh, &r.positions);
-        let (_, u) = flexovesicle::io::vtu::vertex_fields(&mesh, &r.positions, field, p.field_dir)?;
-        let mut mo = flexovesicle::render::MeshOptions::new(&lim, mesh.faces());
-        mo.values = Some(&u);
-        mo.value_label = "u".into();
-        mo.title = format!(
-            "a={area} v={:.4} e={field} E={:.6} ({} vertices)",
-            r.volume,
-            r.energy,
-            lim.len()
-        );
-        let clip = flexovesicle::render::ClipPlane::facing(mo.view_from);
-        let pic = flexovesicle::render::render_mesh_panels(&mo, clip);
-        let png = dir.join("shape.png");
-        pic.save_png(&png).map_err(|e| Error::Io {
-            path: png.display().to_string(),
-            source: e,
-        })?;
-        write_atomic(
-            &dir.join("summary.json"),
-            serde_json::to_string_pretty(&js).unwrap().as_bytes(),
-        )?;
-        eprintln!("wrote {}/summary.json, shape.vtu, shape.png", dir.display());
-    }
-    if json {
-        println!("{}", serde_json::to_string_pretty(&js).unwrap());
-    } else {
-        println!(
-            "method     fem ({}), {} vertices",
-            if free { "free" } else { "confined" },
-            r.positions.len()
-        );
-        println!("status     {:?} ({})", r.status, r.reason);
-        println!("a, v, e    {:.12} {:.12} {}", r.area, r.volume, field);
-        println!(
-            "energy     {:.12}  (bending {:.12}, flexo {:.12}; E/8π = {:.8})",
-            r.energy,
-            r.bending,
-            r.flexo,
-            r.energy / (8.0 * std::f64::consts::PI)
-        );
-        println!("sigma, P   {:.10} {:.10}", r.sigma, r.pressure);
-        println!(
-            "residual   {:.2e} (tangential {:.2e}), {} Newton steps",
-            r.residual, r.tangential_residual, r.iterations
-        );
-        match &eig {
-            Some(ev) => println!(
-                "stability  lowest eigenvalues {}{}",
-                ev.iter()
-                    .map(|v| format!("{v:.4e}"))
-                    .collect::<Vec<_>>()
-                    .join(" "),
-                if ev.first().is_some_and(|v| *v < 0.0) {
-                    "  (negative: a saddle)"
-                } else {
-                    ""
-                }
-            ),
-            None => println!("stability  not computed (dense analysis up to 1000 vertices)"),
-        }
-        if let Some(c) = &r.contact {
-            let segs: Vec<String> = c
-                .segments
-                .iter()
-                .map(|s| format!("[{:.2}°, {:.2}°]", s[0].to_degrees(), s[1].to_degrees()))
-                .collect();
-            let pmin = c.min_pressure().unwrap_or(f64::NAN);
-            let ft =
-                (c.total_force[0].powi(2) + c.total_force[1].powi(2) + c.total_force[2].powi(2))
-                    .sqrt();
-            println!(
-                "contact    {} vertices, polar angles {}",
-                c.contact_vertices,
-                if segs.is_empty() {
-                    "none".to_string()
-                } else {
-                    segs.join(" ")
-                }
-            );
-            if c.contact_vertices > 0 {
-                let vf = c.volume_force;
-                let dev = ((c.total_force[0] - vf[0]).powi(2)
-                    + (c.total_force[1] - vf[1]).powi(2)
-                    + (c.total_force[2] - vf[2]).powi(2))
-                .sqrt();
-                println!(
-                    "wall       Σ forces {:.6e}, |total force| {:.2e} (volume quadrature's P ∂V_h/∂t accounts for all but {:.1e}), min pressure {:.4e}",
-                    c.force_sum, ft, dev, pmin
-                );
-            }
-            println!(
-                "bulge      limit surface up to |x| − 1 = {:.2e} between vertices; {} Clarabel + {} active-set steps",
-                c.bulge, c.cone_steps, c.polish_steps
-            );
-        }
-    }
-    Ok(if r.status.is_valid() {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    })
-}
 
-/// `relax --method damped`: the baseline's summary / JSON (and summary.json, shape.vtu with
-/// `--out`).
-fn run_damped(
-    mesh: &flexovesicle::surface::Mesh,
-    x0: &[[f64; 3]],
-    p: &Params,
-    opts: &flexovesicle::solve::DampedOptions,
-    json: bool,
-    out: Option<PathBuf>,
-) -> Result<ExitCode, Error> {
-    use flexovesicle::solve;
-    eprintln!(
-        "damped dynamics on {} vertices (cap {} s) ...",
-        x0.len(),
-        opts.time_cap
-    );
-    let mut last_print = std::time::Instant::now();
-    let mut obs = |s: &solve::DampedSample| {
-        if last_print.elapsed().as_secs_f64() > 0.5 {
+    fn damped_step(&mut self, s: &flexovesicle::solve::DampedSample) {
+        if self.due() {
             eprintln!(
                 "  {:>7.2} s  step {:>7}  E = {:.10}  residual {:.2e}  kinetic {:.1e}  ΔA/A {:.1e}  ΔV/V {:.1e}",
                 s.wall_time, s.step, s.energy, s.residual, s.kinetic, s.area_error, s.volume_error
             );
-            last_print = std::time::Instant::now();
         }
-    };
-    let r = solve::relax_damped(mesh, x0, p, opts, Some(&mut obs))?;
-    let js = r.json(p, mesh);
-    if let Some(dir) = out {
-        std::fs::create_dir_all(&dir).map_err(|e| Error::Io {
-            path: dir.display().to_string(),
-            source: e,
-        })?;
-        flexovesicle::io::vtu::write_limit_surface_vtu(
-            &dir.join("shape.vtu"),
-            mesh,
-            &r.positions,
-            p.field,
-            p.field_dir,
-            1,
-            &[],
-        )?;
-        write_atomic(
-            &dir.join("summary.json"),
-            serde_json::to_string_pretty(&js).unwrap().as_bytes(),
-        )?;
-        eprintln!("wrote {}/summary.json, shape.vtu", dir.display());
+    }
+}
+
+/// Solves `problem` through the library's entry point, writes `--out`, prints the JSON or
+/// the summary; exit 0 for a converged valid equilibrium, 1 otherwise (the report is still
+/// printed).
+fn run_problem(problem: &Problem, json: bool, out: Option<PathBuf>) -> Result<ExitCode, Error> {
+    if let Method::Axisym(_) = problem.method {
+        problem.validate()?;
+        eprintln!(
+            "solving a = {}, v = {}, e = {} ({}) ...",
+            problem.area,
+            problem.volume.map_or("free".to_string(), |v| v.to_string()),
+            problem.field,
+            if problem.free { "free" } else { "confined" }
+        );
+    }
+    let s = pipeline::solve_with(problem, &mut CliObserver::new())?;
+    if let pipeline::Reason::FieldRamp { .. } = s.reason {
+        eprintln!("error: {}", s.reason);
+    }
+    if s.state.is_none() {
+        eprintln!("no equilibrium found: {}", s.reason);
+    }
+    if let Some(dir) = &out {
+        if s.state.is_some() {
+            let names = pipeline::output::write_outputs(dir, &s)?;
+            eprintln!("wrote {}/{}", dir.display(), names.join(", "));
+        }
     }
     if json {
-        println!("{}", serde_json::to_string_pretty(&js).unwrap());
-    } else {
-        let free = p.confinement == Confinement::Free;
+        let js = pipeline::report::json(&s);
         println!(
-            "method     fem, damped dynamics with fixed penalties ({}), {} vertices",
-            if free { "free" } else { "confined" },
-            r.positions.len()
+            "{}",
+            serde_json::to_string_pretty(&js).expect("a report serialises")
         );
-        println!("status     {:?} ({})", r.status, r.reason);
-        println!("a, v, e    {:.12} {:.12} {}", r.area, r.volume, p.field);
-        println!(
-            "energy     {:.12}  (bending {:.12}, flexo {:.12}; no penalty)",
-            r.energy, r.bending, r.flexo
-        );
-        println!(
-            "errors     ΔA/A {:.3e}  ΔV/V {}",
-            r.area_error,
-            r.volume_error
-                .map_or("free".to_string(), |e| format!("{e:.3e}"))
-        );
-        println!(
-            "sigma, P   {:.10} {:.10}  (penalty estimates k_A ΔA/Ā², k_V ΔV/V̄²)",
-            r.sigma, r.pressure
-        );
-        println!(
-            "steps      {} in {:.3} s wall (cap {} s), Δt {:.3e} → {:.3e}, γ = {}, {} restarts",
-            r.steps, r.wall_time, r.time_cap, r.dt[0], r.dt[1], r.damping, r.restarts
-        );
-        println!(
-            "residual   {:.2e}, kinetic energy {:.2e}",
-            r.residual, r.kinetic
-        );
-        if let Some(w) = &r.wall {
-            println!(
-                "wall       max penetration {:.2e}, {} vertices outside, Σ forces {:.4e}, |total force| {:.2e}",
-                w.max_penetration,
-                w.contact_vertices,
-                w.force_sum,
-                (w.total_force[0].powi(2) + w.total_force[1].powi(2) + w.total_force[2].powi(2))
-                    .sqrt()
-            );
-        }
+    } else if s.state.is_some() {
+        print_summary(&s);
     }
-    Ok(if r.is_stationary() {
+    Ok(if s.is_valid() {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(1)
     })
 }
 
-fn write_outputs(dir: &Path, s: &AxisymSolution, js: &serde_json::Value) -> Result<(), Error> {
-    std::fs::create_dir_all(dir).map_err(|e| Error::Io {
-        path: dir.display().to_string(),
-        source: e,
-    })?;
-    let png = profile_picture(s);
-    let png_path = dir.join("profile.png");
-    png.save_png(&png_path).map_err(|e| Error::Io {
-        path: png_path.display().to_string(),
-        source: e,
-    })?;
-    write_atomic(&dir.join("profile.csv"), report::profile_csv(s).as_bytes())?;
-    write_atomic(
-        &dir.join("summary.json"),
-        serde_json::to_string_pretty(js).unwrap().as_bytes(),
-    )?;
-    Ok(())
-}
-
-fn profile_picture(s: &AxisymSolution) -> flexovesicle::render::canvas::Canvas {
-    let samples: Vec<ProfilePoint> = s
-        .eval
-        .samples
-        .iter()
-        .map(|q| ProfilePoint {
-            rho: q.rho,
-            z: q.z,
-            u: q.u,
-            contact: q.contact,
-        })
-        .collect();
-    let mut det = Vec::new();
-    for c in &s.eval.contacts {
-        for t in [c[0], c[1]] {
-            if t > 1e-9 && t < std::f64::consts::PI - 1e-9 {
-                det.push((t.sin(), -t.cos()));
-            }
-        }
+/// The readable summary of a solution on stdout.
+fn print_summary(s: &Solution) {
+    match &s.detail {
+        pipeline::Detail::Axisym(a) => print_axisym(a),
+        pipeline::Detail::Fem(d) => print_fem(s, d),
+        pipeline::Detail::Damped(d) => print_damped(s, &d.damped),
+        pipeline::Detail::None => {}
     }
-    let title = format!(
-        "a={:.3} v={:.3} e={} E={:.6} {} [{}]",
-        s.eval.area,
-        s.eval.volume,
-        s.params.field,
-        s.eval.energy,
-        s.topology.name(),
-        serde_json::to_value(s.status)
-            .unwrap()
-            .as_str()
-            .unwrap_or("")
-    );
-    render_profile(&ProfileOptions {
-        samples,
-        detachments: det,
-        title,
-        container: s.params.confinement == Confinement::Confined,
-        ..Default::default()
-    })
 }
 
-fn print_summary(s: &AxisymSolution) {
-    let st = serde_json::to_value(s.status).unwrap();
+fn status_name(st: flexovesicle::model::Status) -> String {
+    serde_json::to_value(st)
+        .ok()
+        .and_then(|v| v.as_str().map(String::from))
+        .unwrap_or_default()
+}
+
+fn print_axisym(s: &AxisymSolution) {
     println!(
         "method     axisym ({})",
         if s.params.confinement == Confinement::Free {
@@ -992,7 +611,7 @@ fn print_summary(s: &AxisymSolution) {
     );
     println!(
         "status     {}{}",
-        st.as_str().unwrap_or(""),
+        status_name(s.status),
         if s.reason.is_empty() {
             String::new()
         } else {
@@ -1031,18 +650,140 @@ fn print_summary(s: &AxisymSolution) {
     if s.candidates.len() > 1 {
         println!("stationary states found:");
         for c in &s.candidates {
-            let st = serde_json::to_value(c.status).unwrap();
             println!(
                 "  {:<18} E = {:>14.8}  {} {}",
                 c.topology,
                 c.energy,
-                st.as_str().unwrap_or(""),
+                status_name(c.status),
                 c.reason
             );
         }
     }
 }
 
+fn print_fem(s: &Solution, d: &pipeline::FemDetail) {
+    let r = &d.relaxed;
+    let free = s.params.confinement == Confinement::Free;
+    println!(
+        "method     fem ({}), {} vertices",
+        if free { "free" } else { "confined" },
+        r.positions.len()
+    );
+    println!("status     {:?} ({})", s.status, s.reason);
+    println!(
+        "a, v, e    {:.12} {:.12} {}",
+        r.area, r.volume, s.params.field
+    );
+    println!(
+        "energy     {:.12}  (bending {:.12}, flexo {:.12}; E/8π = {:.8})",
+        r.energy,
+        r.bending,
+        r.flexo,
+        r.energy / (8.0 * std::f64::consts::PI)
+    );
+    println!("sigma, P   {:.10} {:.10}", r.sigma, r.pressure);
+    println!(
+        "residual   {:.2e} (tangential {:.2e}), {} Newton steps",
+        r.residual, r.tangential_residual, r.iterations
+    );
+    match &d.eigenvalues {
+        Some(ev) => println!(
+            "stability  lowest eigenvalues {}{}",
+            ev.iter()
+                .map(|v| format!("{v:.4e}"))
+                .collect::<Vec<_>>()
+                .join(" "),
+            if ev.first().is_some_and(|v| *v < 0.0) {
+                "  (negative: a saddle)"
+            } else {
+                ""
+            }
+        ),
+        None => println!("stability  not computed (dense analysis up to 1000 vertices)"),
+    }
+    if let Some(c) = &r.contact {
+        let segs: Vec<String> = c
+            .segments
+            .iter()
+            .map(|s| format!("[{:.2}°, {:.2}°]", s[0].to_degrees(), s[1].to_degrees()))
+            .collect();
+        let pmin = c.min_pressure().unwrap_or(f64::NAN);
+        let ft =
+            (c.total_force[0].powi(2) + c.total_force[1].powi(2) + c.total_force[2].powi(2)).sqrt();
+        println!(
+            "contact    {} vertices, polar angles {}",
+            c.contact_vertices,
+            if segs.is_empty() {
+                "none".to_string()
+            } else {
+                segs.join(" ")
+            }
+        );
+        if c.contact_vertices > 0 {
+            let vf = c.volume_force;
+            let dev = ((c.total_force[0] - vf[0]).powi(2)
+                + (c.total_force[1] - vf[1]).powi(2)
+                + (c.total_force[2] - vf[2]).powi(2))
+            .sqrt();
+            println!(
+                "wall       Σ forces {:.6e}, |total force| {:.2e} (volume quadrature's P ∂V_h/∂t accounts for all but {:.1e}), min pressure {:.4e}",
+                c.force_sum, ft, dev, pmin
+            );
+        }
+        println!(
+            "bulge      limit surface up to |x| − 1 = {:.2e} between vertices; {} Clarabel + {} active-set steps",
+            c.bulge, c.cone_steps, c.polish_steps
+        );
+    }
+}
+
+fn print_damped(s: &Solution, r: &flexovesicle::solve::Damped) {
+    let free = s.params.confinement == Confinement::Free;
+    println!(
+        "method     fem, damped dynamics with fixed penalties ({}), {} vertices",
+        if free { "free" } else { "confined" },
+        r.positions.len()
+    );
+    println!("status     {:?} ({})", r.status, r.reason);
+    println!(
+        "a, v, e    {:.12} {:.12} {}",
+        r.area, r.volume, s.params.field
+    );
+    println!(
+        "energy     {:.12}  (bending {:.12}, flexo {:.12}; no penalty)",
+        r.energy, r.bending, r.flexo
+    );
+    println!(
+        "errors     ΔA/A {:.3e}  ΔV/V {}",
+        r.area_error,
+        r.volume_error
+            .map_or("free".to_string(), |e| format!("{e:.3e}"))
+    );
+    println!(
+        "sigma, P   {:.10} {:.10}  (penalty estimates k_A ΔA/Ā², k_V ΔV/V̄²)",
+        r.sigma, r.pressure
+    );
+    println!(
+        "steps      {} in {:.3} s wall (cap {} s), Δt {:.3e} → {:.3e}, γ = {}, {} restarts",
+        r.steps, r.wall_time, r.time_cap, r.dt[0], r.dt[1], r.damping, r.restarts
+    );
+    println!(
+        "residual   {:.2e}, kinetic energy {:.2e}",
+        r.residual, r.kinetic
+    );
+    if let Some(w) = &r.wall {
+        println!(
+            "wall       max penetration {:.2e}, {} vertices outside, Σ forces {:.4e}, |total force| {:.2e}",
+            w.max_penetration,
+            w.contact_vertices,
+            w.force_sum,
+            (w.total_force[0].powi(2) + w.total_force[1].powi(2) + w.total_force[2].powi(2))
+                .sqrt()
+        );
+    }
+}
+
+/// The default job: the paper's case (a, v) = (1.2, 0.8) at e = 0, ±1, ±10 by method (i).
 fn paper_table() -> Result<ExitCode, Error> {
     println!("(a, v) = (1.2, 0.8), axisymmetric non-adhesive equilibria (angles in degrees from the south pole)");
     println!(
@@ -1052,10 +793,12 @@ fn paper_table() -> Result<ExitCode, Error> {
     let mut all_ok = true;
     for e in [0.0, 1.0, -1.0, 10.0, -10.0] {
         eprintln!("  solving e = {e} (contact-set discovery) ...");
-        let p = Params::new(1.2, Some(0.8), e, Confinement::Confined)?;
-        let s = axisym::solve(&p, &AxisymOptions::default())?;
-        let st = serde_json::to_value(s.status).unwrap();
-        all_ok &= s.status.is_valid();
+        let sol = pipeline::solve(&Problem::axisym(1.2, 0.8, e))?;
+        all_ok &= sol.is_valid();
+        let Some(s) = sol.axisym() else {
+            println!("{:>6} {:>16} {}", e, "—", sol.reason);
+            continue;
+        };
         let ang: Vec<String> = s
             .eval
             .contacts
@@ -1070,7 +813,7 @@ fn paper_table() -> Result<ExitCode, Error> {
             s.pressure,
             s.topology.name(),
             ang.join(","),
-            st.as_str().unwrap_or("")
+            status_name(s.status)
         );
     }
     Ok(if all_ok {

@@ -204,6 +204,8 @@ pub enum Status {
     SelfIntersecting,
     /// The requested contact family has no solution here (e.g. past its fold).
     NoSolutionOnBranch,
+    /// No stationary state was found to report (or, for method (ii), no start shape).
+    NotFound,
     /// Numerical breakdown (non-finite values, singular system).
     NumericalError,
 }

@@ -34,7 +34,7 @@ type Attempt = (Topology, Vec<f64>, usize, bool);
 const MAX_CLIP_DEPTH: usize = 3;
 
 /// Which contact model to use for a confined vesicle.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ContactMode {
     /// Find the true non-adhesive contact set.
@@ -45,7 +45,7 @@ pub enum ContactMode {
 }
 
 /// Free-vesicle shape branches.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Branch {
     /// Elongated along the axis.

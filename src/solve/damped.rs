@@ -950,69 +950,6 @@ impl Damped {
         }
         t
     }
-
-    /// The `relax --method damped --json` object: the keys of DESIGN.md §5 where they apply
-    /// (`converged` is true only for [`DampedStatus::Stationary`]; `sigma`, `pressure` are
-    /// the penalty estimates; `residual` is that of the penalised potential), plus `solver`
-    /// ("damped"), `steps`, `sim_time`, `dt` ([first, last]), `restarts`, `wall_time`,
-    /// `time_cap`, `penalties` ({area, volume, wall}), `damping`, `kinetic`, `area_error`,
-    /// `volume_error` (signed), `max_penetration`, and `history` ([[wall s, E], …]).
-    pub fn json(&self, params: &Params, mesh: &Mesh) -> serde_json::Value {
-        let free = params.confinement == Confinement::Free;
-        let mut v = serde_json::json!({
-            "method": "fem",
-            "solver": "damped",
-            "area": self.area,
-            "volume": self.volume,
-            "field": params.field,
-            "energy": self.energy,
-            "bending": self.bending,
-            "flexo": self.flexo,
-            "sigma": self.sigma,
-            "pressure": self.pressure,
-            "delta_p": -self.pressure,
-            "converged": self.is_stationary(),
-            "status": self.status,
-            "reason": self.reason,
-            "residual": self.residual,
-            "kinetic": self.kinetic,
-            "motion": self.motion,
-            "area_error": self.area_error,
-            "volume_error": self.volume_error,
-            "steps": self.steps,
-            "sim_time": self.time,
-            "dt": self.dt,
-            "restarts": self.restarts,
-            "wall_time": self.wall_time,
-            "time_cap": if self.time_cap.is_finite() { serde_json::json!(self.time_cap) } else { serde_json::Value::Null },
-            "penalties": {"area": self.penalties[0], "volume": self.penalties[1], "wall": self.penalties[2]},
-            "damping": self.damping,
-            "contact_pressure_min": serde_json::Value::Null,
-            "line_force_min": serde_json::Value::Null,
-            "wall_force_total": serde_json::Value::Null,
-            "contact_fraction": if free { serde_json::json!(0.0) } else { serde_json::Value::Null },
-            "lowest_eigenvalues": serde_json::Value::Null,
-            "vertices": mesh.n_vertices(),
-            "faces": mesh.n_faces(),
-            "history": self.history.iter().map(|s| [s.wall_time, s.energy]).collect::<Vec<_>>(),
-        });
-        if let Some(w) = &self.wall {
-            let t = w.total_force;
-            v["contact_pressure_min"] = w
-                .pressure_range
-                .map_or(serde_json::Value::Null, |r| serde_json::json!(r[0]));
-            v["wall_force_total"] = serde_json::json!(norm3(t));
-            v["wall_force_sum"] = serde_json::json!(w.force_sum);
-            v["contact_fraction"] = serde_json::json!(w.contact_fraction);
-            v["contact_vertices"] = serde_json::json!(w.contact_vertices);
-            v["max_penetration"] = serde_json::json!(w.max_penetration);
-        }
-        if free {
-            v["reduced_volume"] = serde_json::json!(self.volume / self.area.powf(1.5));
-            v["field_area"] = serde_json::json!(params.field * self.area);
-        }
-        v
-    }
 }
 
 #[cfg(test)]

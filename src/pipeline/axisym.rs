@@ -1,0 +1,78 @@
+//! Method (i) behind the entry point: the options of [`AxisymMethod`] into
+//! [`AxisymOptions`], the solution into a [`Solution`].
+
+use super::problem::AxisymMethod;
+use super::solution::{Detail, EnergyParts, MethodKind, Reason, Solution, Summary, WallSummary};
+use crate::axisym::{self, AxisymOptions, AxisymSolution};
+use crate::error::{Error, Result};
+use crate::model::{Confinement, Params, Status};
+
+impl AxisymMethod {
+    /// The solver options these stand for (the integrator's relative and absolute
+    /// tolerance both `rtol`).
+    pub fn options(&self) -> AxisymOptions {
+        let mut opts = AxisymOptions::default();
+        opts.newton.ode.rtol = self.rtol;
+        opts.newton.ode.atol = self.rtol;
+        opts.contact = self.contact;
+        opts.branch = self.branch;
+        opts
+    }
+}
+
+/// Method (i) at `params`; a search that finds no stationary state is the outcome
+/// [`Status::NotFound`].
+pub(crate) fn solve(params: &Params, m: &AxisymMethod) -> Result<Solution> {
+    if params.confinement == Confinement::Confined && m.branch.is_some() {
+        return Err(Error::Infeasible(
+            "--branch selects a free-vesicle branch; a confined vesicle has none (use --free)"
+                .into(),
+        ));
+    }
+    match axisym::solve(params, &m.options()) {
+        Ok(s) => Ok(solution(s)),
+        Err(Error::NotFound(why)) => Ok(Solution {
+            method: MethodKind::Axisym,
+            params: *params,
+            status: Status::NotFound,
+            reason: Reason::NotFound(why),
+            state: None,
+            detail: Detail::None,
+        }),
+        Err(e) => Err(e),
+    }
+}
+
+/// A method-(i) solution as a [`Solution`].
+pub fn solution(s: AxisymSolution) -> Solution {
+    let free = s.params.confinement == Confinement::Free;
+    let state = Summary {
+        energy: EnergyParts {
+            total: s.eval.energy,
+            bending: s.eval.bending,
+            flexo: s.eval.flexo,
+        },
+        area: s.eval.area,
+        volume: s.eval.volume,
+        sigma: s.sigma,
+        pressure: s.pressure,
+        residual: s.residual,
+        wall: (!free).then_some(WallSummary {
+            pressure_min: s.eval.contact_pressure_min,
+            line_force_min: s.eval.line_force_min,
+            force_total: s.eval.wall_force_total,
+        }),
+    };
+    Solution {
+        method: MethodKind::Axisym,
+        params: s.params,
+        status: s.status,
+        reason: if s.status.is_valid() && s.reason.is_empty() {
+            Reason::Converged
+        } else {
+            Reason::Axisym(s.reason.clone())
+        },
+        state: Some(state),
+        detail: Detail::Axisym(Box::new(s)),
+    }
+}

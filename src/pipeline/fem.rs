@@ -1,0 +1,348 @@
+//! Method (ii) behind the entry point: the start shape, the continuation in e where the
+//! mesh does not resolve the start, the relaxation (with checkpoints and resume), and the
+//! stability step (the lowest eigenvalues of the constrained Hessian of a valid state).
+
+use super::problem::{FemMethod, FemSolver, Start};
+use super::solution::{
+    DampedDetail, Detail, EnergyParts, FemDetail, MethodKind, Reason, Solution, Summary,
+    WallSummary,
+};
+use super::Observer;
+use crate::error::{Error, Result};
+use crate::io::write_atomic;
+use crate::model::{Confinement, Params, Status};
+use crate::solve::{self, Progress, RelaxOptions, RelaxState, Relaxed};
+use crate::surface::Mesh;
+use std::path::Path;
+
+/// The start shape: the mesh, its control points, and the fields to relax at first.
+struct StartShape {
+    mesh: Mesh,
+    x: Vec<[f64; 3]>,
+    ramp: Vec<f64>,
+    /// The start is a sphere (the L-BFGS warm-up's default is on).
+    sphere: bool,
+}
+
+/// The start of `m` at `params`; `Err(reason)` inside `Ok` when method (i) has no valid
+/// shape to revolve (an outcome, not bad input).
+fn start_shape(
+    params: &Params,
+    m: &FemMethod,
+    resuming: bool,
+    observer: &mut dyn Observer,
+) -> Result<std::result::Result<StartShape, String>> {
+    let free = params.confinement == Confinement::Free;
+    let start = m.start.clone().unwrap_or(if params.volume.is_some() {
+        Start::Axisym
+    } else {
+        Start::Sphere
+    });
+    let sphere = start == Start::Sphere;
+    let plain = |(mesh, x): (Mesh, Vec<[f64; 3]>)| {
+        Ok(Ok(StartShape {
+            mesh,
+            x,
+            ramp: Vec::new(),
+            sphere,
+        }))
+    };
+    if resuming {
+        // The mesh of the level; the positions come from the checkpoint.
+        return plain(crate::surface::refined_sphere(m.level)?);
+    }
+    match start {
+        Start::Sphere if free => plain(solve::start::sphere(m.level, params.area)?),
+        // In the container: the sphere pushed inside (radius 0.98); the augmented
+        // Lagrangian then brings area and volume to their targets.
+        Start::Sphere => plain(solve::start::sphere(
+            m.level,
+            4.0 * std::f64::consts::PI * 0.98f64.powi(2),
+        )?),
+        Start::Axisym => {
+            let v = params
+                .volume
+                .ok_or_else(|| Error::Infeasible("--init axisym needs --volume".into()))?;
+            observer.stage(&format!(
+                "starting shape: method (i) {} vesicle at a = {}, v = {v}, e = {}",
+                if free { "free" } else { "confined" },
+                params.area,
+                params.field
+            ));
+            // method (i) at the same (a, v, e), field along +z: the profile's axis
+            let pz = Params::new(params.area, Some(v), params.field, params.confinement)?;
+            let s = match crate::axisym::solve(&pz, &crate::axisym::AxisymOptions::default()) {
+                Ok(s) => s,
+                Err(Error::NotFound(why)) => {
+                    return Ok(Err(format!("method (i) found no valid start shape: {why}")))
+                }
+                Err(e) => return Err(e),
+            };
+            if !s.status.is_valid() {
+                return Ok(Err(format!(
+                    "method (i) found no valid start shape: {}",
+                    s.reason
+                )));
+            }
+            // A feature narrower than the mesh (at (1.2, 0.8, e = −10) a neck of radius
+            // 0.004) makes the revolved start far too bent, and Newton's method from there
+            // far too slow: start instead from e = ±1 and continue method (ii) in e.
+            let st = match solve::start::axisym_start(m.level, &pz, &s) {
+                Ok(st) => st,
+                Err(Error::Infeasible(why)) | Err(Error::NotFound(why)) => return Ok(Err(why)),
+                Err(e) => return Err(e),
+            };
+            if !st.ramp.is_empty() {
+                observer.stage(&format!(
+                    "the revolved start has {:.1}x method (i)'s bending energy (a feature \
+                     narrower than the mesh): starting from e = {} and continuing in e \
+                     through {:?}",
+                    st.bending_ratio,
+                    st.ramp[0],
+                    &st.ramp[1..]
+                ));
+            }
+            // The profile runs along z; the field direction may differ.
+            let x = solve::start::rotate_z_to(&st.x, params.field_dir);
+            Ok(Ok(StartShape {
+                mesh: st.mesh,
+                x,
+                ramp: st.ramp,
+                sphere: false,
+            }))
+        }
+        Start::Mesh(path) => plain(crate::meshio::load_mesh(&path)?),
+    }
+}
+
+/// Reads a checkpoint written by a run of the same problem.
+fn read_checkpoint(path: &Path) -> Result<RelaxState> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
+        path: path.display().to_string(),
+        source: e,
+    })?;
+    serde_json::from_str(&text).map_err(|e| Error::Parse {
+        path: path.display().to_string(),
+        line: e.line(),
+        msg: format!("not a relax checkpoint: {e}"),
+    })
+}
+
+/// Method (ii) at `params`.
+pub(crate) fn solve(
+    params: &Params,
+    m: &FemMethod,
+    observer: &mut dyn Observer,
+) -> Result<Solution> {
+    if m.solver == FemSolver::Damped && m.resume.is_some() {
+        return Err(Error::Infeasible(
+            "--resume continues a Newton run; the damped baseline has no checkpoints".into(),
+        ));
+    }
+    let state = m.resume.as_deref().map(read_checkpoint).transpose()?;
+    let start = match start_shape(params, m, state.is_some(), observer)? {
+        Ok(s) => s,
+        Err(why) => {
+            return Ok(Solution {
+                method: MethodKind::Fem,
+                params: *params,
+                status: Status::NotFound,
+                reason: Reason::NoStartShape(why),
+                state: None,
+                detail: Detail::None,
+            })
+        }
+    };
+    if m.solver == FemSolver::Damped {
+        return damped(params, m, start, observer);
+    }
+    observer.stage(&format!("relaxing {} vertices", start.x.len()));
+    let mut relaxer = solve::Relaxer::new(&start.mesh)?;
+    if let Some(path) = &m.checkpoint {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| Error::Io {
+                path: dir.display().to_string(),
+                source: e,
+            })?;
+        }
+    }
+    let mut ckpt_error: Option<Error> = None;
+    let mut save = |st: &RelaxState| {
+        if let (Some(path), None) = (&m.checkpoint, &ckpt_error) {
+            let text = serde_json::to_string(st).expect("a state serialises");
+            if let Err(e) = write_atomic(path, text.as_bytes()) {
+                ckpt_error = Some(e);
+            }
+        }
+    };
+    let opts = RelaxOptions {
+        checkpoint_every: m.checkpoint_every,
+        tolerance: m.tolerance,
+        lbfgs_iterations: m.lbfgs.unwrap_or(if start.sphere { 20 } else { 0 }),
+        ..Default::default()
+    };
+    if !start.ramp.is_empty() {
+        observer.stage(&format!(
+            "relaxing at e = {:?} first (continuation in e)",
+            start.ramp
+        ));
+    }
+    let mut obs = |p: &Progress| observer.relax_step(p);
+    let x0 =
+        match relaxer.relax_through_fields(&start.x, params, &start.ramp, &opts, Some(&mut obs))? {
+            Ok(x) => x,
+            Err((ek, rk)) => {
+                let pk = Params {
+                    field: ek,
+                    ..*params
+                };
+                let reason = Reason::FieldRamp {
+                    field: ek,
+                    reason: rk.reason.clone(),
+                };
+                return Ok(fem_solution(pk, start.mesh, rk, None, start.ramp, reason));
+            }
+        };
+    let r = relaxer.relax_with(
+        &x0,
+        params,
+        &opts,
+        Some(&mut obs),
+        state.as_ref(),
+        Some(&mut save),
+    )?;
+    if let Some(e) = ckpt_error {
+        return Err(e);
+    }
+    // Stability: the lowest eigenvalues of the constrained second variation (dense up to
+    // a thousand vertices, sparse shift-invert above), for a valid state.
+    let mut reason = relax_reason(&r);
+    let mut eig = None;
+    if r.status.is_valid() && m.eigenvalues > 0 {
+        match relaxer.lowest_eigenvalues(&r, params, m.eigenvalues) {
+            Ok(ev) => eig = Some(ev),
+            Err(e) => reason = Reason::Stability(e.to_string()),
+        }
+    }
+    Ok(fem_solution(
+        *params, start.mesh, r, eig, start.ramp, reason,
+    ))
+}
+
+/// The reason of a relaxation.
+fn relax_reason(r: &Relaxed) -> Reason {
+    if r.status.is_valid() {
+        Reason::Converged
+    } else {
+        Reason::Fem(r.reason.clone())
+    }
+}
+
+/// A relaxed state as a [`Solution`]; a [`Reason::Stability`] makes a converged state a
+/// numerical error.
+fn fem_solution(
+    params: Params,
+    mesh: Mesh,
+    r: Relaxed,
+    eigenvalues: Option<Vec<f64>>,
+    ramp: Vec<f64>,
+    reason: Reason,
+) -> Solution {
+    let status = match reason {
+        Reason::Stability(_) => Status::NumericalError,
+        _ => r.status,
+    };
+    let state = Summary {
+        energy: EnergyParts {
+            total: r.energy,
+            bending: r.bending,
+            flexo: r.flexo,
+        },
+        area: r.area,
+        volume: r.volume,
+        sigma: r.sigma,
+        pressure: r.pressure,
+        residual: r.residual,
+        wall: r.contact.as_ref().map(|c| WallSummary {
+            pressure_min: c.min_pressure(),
+            line_force_min: None,
+            force_total: norm(c.total_force),
+        }),
+    };
+    Solution {
+        method: MethodKind::Fem,
+        params,
+        status,
+        reason,
+        state: Some(state),
+        detail: Detail::Fem(Box::new(FemDetail {
+            mesh,
+            relaxed: r,
+            eigenvalues,
+            ramp,
+        })),
+    }
+}
+
+fn norm(t: [f64; 3]) -> f64 {
+    (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt()
+}
+
+/// The damped-dynamics baseline from the start shape.
+fn damped(
+    params: &Params,
+    m: &FemMethod,
+    start: StartShape,
+    observer: &mut dyn Observer,
+) -> Result<Solution> {
+    let mut opts = solve::DampedOptions::default();
+    if let Some(t) = m.time_cap {
+        opts.time_cap = t;
+    }
+    observer.stage(&format!(
+        "damped dynamics on {} vertices (cap {} s)",
+        start.x.len(),
+        opts.time_cap
+    ));
+    let mut obs = |s: &solve::DampedSample| observer.damped_step(s);
+    let r = solve::relax_damped(&start.mesh, &start.x, params, &opts, Some(&mut obs))?;
+    use crate::solve::DampedStatus as D;
+    let status = match r.status {
+        D::Stationary => Status::Converged,
+        D::ConstraintsViolated => Status::Stalled,
+        D::TimeCap | D::MaxSteps => Status::MaxIterations,
+        D::NumericalError => Status::NumericalError,
+    };
+    let state = Summary {
+        energy: EnergyParts {
+            total: r.energy,
+            bending: r.bending,
+            flexo: r.flexo,
+        },
+        area: r.area,
+        volume: r.volume,
+        sigma: r.sigma,
+        pressure: r.pressure,
+        residual: r.residual,
+        wall: r.wall.as_ref().map(|w| WallSummary {
+            pressure_min: w.pressure_range.map(|p| p[0]),
+            line_force_min: None,
+            force_total: norm(w.total_force),
+        }),
+    };
+    Ok(Solution {
+        method: MethodKind::Fem,
+        params: *params,
+        status,
+        reason: if r.is_stationary() {
+            Reason::Converged
+        } else {
+            Reason::Damped(r.reason.clone())
+        },
+        state: Some(state),
+        detail: Detail::Damped(Box::new(DampedDetail {
+            mesh: start.mesh,
+            damped: r,
+        })),
+    })
+}

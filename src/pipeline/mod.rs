@@ -1,0 +1,74 @@
+//! The library's entry point: a [`Problem`] → [`solve`] → a [`Solution`], for both methods.
+//! The CLI, the validation studies, the benchmarks and a user's program all go through it.
+//!
+//! - [`problem`]: the description (parameters, method and its options, start, container),
+//!   serde-readable from TOML or JSON.
+//! - [`solution`]: one solution type (energy parts, σ, P, contact summary, status and typed
+//!   reason, method detail).
+//! - [`report`]: the JSON report of a solution, produced in this one place.
+//! - `axisym` and `fem` (private): how each method is run — for method (ii) the start
+//!   choice, the continuation in e where the mesh does not resolve the start, the relaxation
+//!   with checkpoints, and the stability step.
+//!
+//! `Err` is returned for bad input only (a value out of range, conflicting options, an
+//! unreadable file); a solve that ran and ended otherwise than converged is an `Ok`
+//! solution with its status and reason.
+//!
+//! ```
+//! use flexovesicle::pipeline::{solve, Problem};
+//! // method (i), the paper's case (a, v) = (1.2, 0.8) at e = −1
+//! let s = solve(&Problem::axisym(1.2, 0.8, -1.0)).unwrap();
+//! assert!(s.is_valid());
+//! let st = s.state.unwrap();
+//! assert!((st.area - 1.2).abs() < 1e-9 && (st.volume - 0.8).abs() < 1e-9);
+//! ```
+
+mod axisym;
+mod fem;
+pub mod output;
+pub mod problem;
+pub mod report;
+pub mod solution;
+
+pub use problem::{AxisymMethod, FemMethod, FemSolver, Method, Problem, Start};
+pub use solution::{
+    DampedDetail, Detail, EnergyParts, FemDetail, MethodKind, Reason, Solution, Summary,
+    WallSummary,
+};
+
+use crate::error::Result;
+use crate::solve::{DampedSample, Progress};
+
+/// Receives progress of a long solve (what it is doing, and every solver step); all
+/// methods have empty defaults, so an observer implements only what it shows.
+pub trait Observer {
+    /// A stage begins (e.g. "solving the start shape by method (i)").
+    fn stage(&mut self, _what: &str) {}
+    /// A Newton step of method (ii) ended.
+    fn relax_step(&mut self, _progress: &Progress) {}
+    /// A sample of the damped baseline.
+    fn damped_step(&mut self, _sample: &DampedSample) {}
+}
+
+/// An observer that shows nothing.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Silent;
+
+impl Observer for Silent {}
+
+/// Solves `problem` without progress output: [`solve_with`] with [`Silent`].
+pub fn solve(problem: &Problem) -> Result<Solution> {
+    solve_with(problem, &mut Silent)
+}
+
+/// Solves `problem`, reporting progress to `observer`.
+///
+/// Errors: bad input only ([`Problem::validate`], an unreadable start mesh or checkpoint, a
+/// checkpoint for another problem, a checkpoint file that cannot be written).
+pub fn solve_with(problem: &Problem, observer: &mut dyn Observer) -> Result<Solution> {
+    let params = problem.validate()?;
+    match &problem.method {
+        Method::Axisym(m) => axisym::solve(&params, m),
+        Method::Fem(m) => fem::solve(&params, m, observer),
+    }
+}

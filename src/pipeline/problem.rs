@@ -1,0 +1,291 @@
+//! The problem description: what to solve (parameters), by which method (and its options),
+//! from which start, in or out of the container. A value you build in code, or read from a
+//! TOML or JSON file (`flexovesicle run problem.toml`); [`super::solve`] turns it into a
+//! [`super::Solution`].
+//!
+//! ```toml
+//! area = 1.2
+//! volume = 0.8
+//! field = -1.0
+//!
+//! [method]
+//! kind = "fem"      # or "axisym"
+//! level = 3
+//! start = "axisym"  # "sphere", "axisym" or { mesh = "shape.off" }
+//! ```
+
+use crate::axisym::{Branch, ContactMode};
+use crate::error::{Error, Result};
+use crate::model::{Confinement, Params};
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+/// One equilibrium problem: the physical parameters (reduced area a = A/4π, reduced volume
+/// v = V/(4π/3), field e along the unit direction f; conventions in `docs/conventions.md`
+/// §1) and the method that solves it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Problem {
+    /// Reduced area a = A/4π (> 0).
+    pub area: f64,
+    /// Reduced volume v = V/(4π/3); `None` leaves the volume free (free vesicles, method
+    /// (ii) only).
+    #[serde(default)]
+    pub volume: Option<f64>,
+    /// Field parameter e = E²R²/(Dκ) (any sign).
+    #[serde(default)]
+    pub field: f64,
+    /// Field direction f (normalised when validated; default +z).
+    #[serde(default = "z_axis")]
+    pub field_dir: [f64; 3],
+    /// No container (a and v are still measured against the unit sphere).
+    #[serde(default)]
+    pub free: bool,
+    /// The method and its options (default: method (i) with its defaults).
+    #[serde(default)]
+    pub method: Method,
+}
+
+fn z_axis() -> [f64; 3] {
+    [0.0, 0.0, 1.0]
+}
+
+/// Which method solves the problem.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Method {
+    /// Method (i): the axisymmetric Hamiltonian shape equations (shooting, Newton,
+    /// continuation; `src/axisym/`).
+    Axisym(AxisymMethod),
+    /// Method (ii): finite elements on Loop subdivision surfaces (`src/solve/`).
+    Fem(FemMethod),
+}
+
+impl Default for Method {
+    fn default() -> Self {
+        Method::Axisym(AxisymMethod::default())
+    }
+}
+
+/// Options of method (i).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AxisymMethod {
+    /// Contact model of a confined vesicle (default: the true non-adhesive contact set).
+    pub contact: ContactMode,
+    /// Free-vesicle branch (default: the lowest energy found). Confined vesicles have none.
+    pub branch: Option<Branch>,
+    /// Integrator tolerance, relative and absolute per step, in (0, 1e-3) (default 1e-12).
+    pub rtol: f64,
+}
+
+impl Default for AxisymMethod {
+    fn default() -> Self {
+        AxisymMethod {
+            contact: ContactMode::Auto,
+            branch: None,
+            rtol: 1e-12,
+        }
+    }
+}
+
+/// The start shape of method (ii).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Start {
+    /// A sphere of the requested area (free); in the container the sphere of radius 0.98,
+    /// the augmented Lagrangian then brings area and volume to their targets.
+    Sphere,
+    /// Method (i)'s equilibrium at the same parameters, revolved into a mesh graded by
+    /// curvature (needs a volume). Where the mesh does not resolve it, the start is taken
+    /// at e = ±1 and method (ii) is continued in e to the target.
+    Axisym,
+    /// A control mesh from a file (OFF, OBJ or PLY).
+    Mesh(PathBuf),
+}
+
+/// The solver of method (ii).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FemSolver {
+    /// Augmented Lagrangian with Newton steps on the exact Hessian.
+    Newton,
+    /// The paper's damped Newtonian dynamics with fixed penalties (a baseline; stops at
+    /// `time_cap`).
+    Damped,
+}
+
+/// Options of method (ii).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FemMethod {
+    /// Mesh level: icosphere connectivity with 10·4^L + 2 vertices, 1..=6 (default 3).
+    pub level: usize,
+    /// Start shape (default: [`Start::Axisym`] with a volume, [`Start::Sphere`] without).
+    pub start: Option<Start>,
+    /// Solver (default Newton).
+    pub solver: FemSolver,
+    /// Scaled optimality residual to reach, `‖∇E + σ∇A + P∇V + wall‖_{M⁻¹} A / E_ref`
+    /// (default 1e-8; Newton only).
+    pub tolerance: f64,
+    /// L-BFGS warm-up iterations before Newton, free vesicles only (default: 20 from a
+    /// sphere, 0 otherwise).
+    pub lbfgs: Option<u64>,
+    /// Write the solver state to this file every `checkpoint_every` Newton steps
+    /// (atomically).
+    pub checkpoint: Option<PathBuf>,
+    /// Newton steps between checkpoints (default 10; 0: never).
+    pub checkpoint_every: usize,
+    /// Continue from a checkpoint written for the same parameters and level: the result is
+    /// the one the uninterrupted run gives.
+    pub resume: Option<PathBuf>,
+    /// Wall-clock cap in seconds of the damped baseline (default 60; damped only).
+    pub time_cap: Option<f64>,
+    /// Lowest eigenvalues of the constrained Hessian to report after a converged solve
+    /// (default 6; 0: no stability analysis).
+    pub eigenvalues: usize,
+}
+
+impl Default for FemMethod {
+    fn default() -> Self {
+        FemMethod {
+            level: 3,
+            start: None,
+            solver: FemSolver::Newton,
+            tolerance: 1e-8,
+            lbfgs: None,
+            checkpoint: None,
+            checkpoint_every: 10,
+            resume: None,
+            time_cap: None,
+            eigenvalues: 6,
+        }
+    }
+}
+
+/// Largest mesh level of method (ii).
+pub const MAX_LEVEL: usize = 6;
+
+impl Problem {
+    /// Method (i) at (a, v, e) in the container, with its default options.
+    pub fn axisym(area: f64, volume: f64, field: f64) -> Problem {
+        Problem {
+            area,
+            volume: Some(volume),
+            field,
+            field_dir: z_axis(),
+            free: false,
+            method: Method::Axisym(AxisymMethod::default()),
+        }
+    }
+
+    /// Method (ii) at (a, v, e) on a mesh of `level`, in the container, with its default
+    /// options.
+    pub fn fem(area: f64, volume: Option<f64>, field: f64, level: usize) -> Problem {
+        Problem {
+            area,
+            volume,
+            field,
+            field_dir: z_axis(),
+            free: false,
+            method: Method::Fem(FemMethod {
+                level,
+                ..FemMethod::default()
+            }),
+        }
+    }
+
+    /// The same problem without the container.
+    pub fn unconfined(self) -> Problem {
+        Problem { free: true, ..self }
+    }
+
+    /// Confined or free.
+    pub fn confinement(&self) -> Confinement {
+        if self.free {
+            Confinement::Free
+        } else {
+            Confinement::Confined
+        }
+    }
+
+    /// Reads a problem from a TOML (`.toml`) or JSON (any other extension) file.
+    ///
+    /// Errors: the file cannot be read; it does not parse (the message names the line);
+    /// unknown keys.
+    pub fn from_file(path: &std::path::Path) -> Result<Problem> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
+            path: path.display().to_string(),
+            source: e,
+        })?;
+        let shown = path.display().to_string();
+        if path.extension().is_some_and(|x| x == "toml") {
+            toml::from_str(&text).map_err(|e| {
+                let line = e.span().map_or(0, |s| {
+                    text[..s.start.min(text.len())].lines().count().max(1)
+                });
+                Error::Parse {
+                    path: shown,
+                    line,
+                    msg: e.message().to_string(),
+                }
+            })
+        } else {
+            serde_json::from_str(&text).map_err(|e| Error::Parse {
+                path: shown,
+                line: e.line(),
+                msg: e.to_string(),
+            })
+        }
+    }
+
+    /// The validated physical parameters, and every option checked against its range and
+    /// against the others (conflicting options are refused, not ignored).
+    ///
+    /// Errors: [`Error::InvalidParameter`] naming the value and its range, or
+    /// [`Error::Infeasible`] naming the conflict.
+    pub fn validate(&self) -> Result<Params> {
+        if let Method::Fem(m) = &self.method {
+            if m.solver == FemSolver::Newton && m.time_cap.is_some() {
+                return Err(Error::Infeasible(
+                    "--time-cap applies to --method damped only".into(),
+                ));
+            }
+        }
+        if let Method::Axisym(m) = &self.method {
+            if !(m.rtol > 0.0 && m.rtol < 1e-3) {
+                return Err(Error::InvalidParameter {
+                    name: "rtol",
+                    value: m.rtol,
+                    allowed: "must be in (0, 1e-3)".into(),
+                });
+            }
+        }
+        let p = Params::with_direction(
+            self.area,
+            self.volume,
+            self.field,
+            self.field_dir,
+            self.confinement(),
+        )?;
+        match &self.method {
+            Method::Axisym(_) => {
+                if self.volume.is_none() {
+                    return Err(Error::Infeasible(
+                        "method (i) needs a volume (--volume)".into(),
+                    ));
+                }
+            }
+            Method::Fem(m) => {
+                if !(1..=MAX_LEVEL).contains(&m.level) {
+                    return Err(Error::InvalidParameter {
+                        name: "level",
+                        value: m.level as f64,
+                        allowed: format!("mesh levels are 1..{MAX_LEVEL}"),
+                    });
+                }
+            }
+        }
+        Ok(p)
+    }
+}

@@ -1,0 +1,199 @@
+//! The JSON report of a [`Solution`], produced here and nowhere else: the stable keys of
+//! `docs/conventions.md` §5 for both methods, plus each method's extra keys.
+
+use super::solution::{Detail, Solution};
+use crate::axisym::AxisymSolution;
+use crate::model::{Confinement, Params};
+use crate::solve::{Damped, Relaxed};
+use crate::surface::Mesh;
+use serde_json::{json, Value};
+use std::f64::consts::PI;
+
+/// The JSON object of a solution (`--json`, `summary.json`): method (i)'s
+/// ([`axisym_json`]), method (ii)'s ([`fem_json`] with `lowest_eigenvalues`), the damped
+/// baseline's ([`damped_json`]), or for a solve that found no state the parameters asked
+/// for with `converged: false`, `status` and `reason`.
+pub fn json(s: &Solution) -> Value {
+    match &s.detail {
+        Detail::Axisym(a) => axisym_json(a),
+        Detail::Fem(d) => {
+            let mut v = fem_json(&d.relaxed, &s.params, &d.mesh);
+            if let Some(ev) = &d.eigenvalues {
+                v["lowest_eigenvalues"] = json!(ev);
+            }
+            v["status"] = json!(s.status);
+            v["reason"] = json!(s.reason.to_string());
+            v["converged"] = json!(s.status.is_valid());
+            v
+        }
+        Detail::Damped(d) => damped_json(&d.damped, &s.params, &d.mesh),
+        Detail::None => json!({
+            "method": s.method, "area": s.params.area, "volume": s.params.volume,
+            "field": s.params.field, "converged": false, "status": s.status,
+            "reason": s.reason.to_string(),
+        }),
+    }
+}
+
+/// The `axisym --json` object (DESIGN.md §5) with the extra keys `topology`,
+/// `line_forces`, `hamiltonian_max`, `reason` and `candidates`.
+pub fn axisym_json(s: &AxisymSolution) -> Value {
+    let p = &s.params;
+    let free = p.confinement == Confinement::Free;
+    let mut v = json!({
+        "method": "axisym",
+        "area": s.eval.area,
+        "volume": s.eval.volume,
+        "field": p.field,
+        "energy": s.eval.energy,
+        "bending": s.eval.bending,
+        "flexo": s.eval.flexo,
+        "sigma": s.sigma,
+        "pressure": s.pressure,
+        "delta_p": -s.pressure,
+        "converged": s.status.is_valid(),
+        "status": s.status,
+        "reason": s.reason,
+        "residual": s.residual,
+        "hamiltonian_max": s.eval.hamiltonian_max,
+        "topology": s.topology.name(),
+        "contacts": s.eval.contacts,
+        "alpha": s.alpha(),
+        "contact_pressure_min": s.eval.contact_pressure_min,
+        "line_force_min": s.eval.line_force_min,
+        "line_forces": s.eval.line_forces,
+        "wall_force_total": if free { Value::Null } else { json!(s.eval.wall_force_total) },
+        "flexo_integral": s.eval.flexo_integral,
+        "candidates": s.candidates,
+    });
+    if free {
+        let vr = s.eval.volume / s.eval.area.powf(1.5);
+        v["reduced_volume"] = json!(vr);
+        v["field_area"] = json!(p.field * p.area);
+        v["branch"] = json!(s.branch);
+        v["energy_over_8pi"] = json!(s.eval.energy / (8.0 * PI));
+    }
+    v
+}
+
+/// The `relax --json` object with the keys of DESIGN.md §5 (`lowest_eigenvalues` →
+/// null here; `line_force_min` → null: the discrete wall forces are per vertex, a line
+/// force shows as a row of large pressures), for a confined state `contacts` (polar-angle
+/// segments of the contact vertices, rad), `alpha`, `wall_force_sum` (Σ λ_k, the scale of
+/// `wall_force_total`), `contact_vertices`, `bulge`, the step counts; plus `iterations`,
+/// `outer_iterations`, `tangential_residual`, `motion`, `area_error`, `volume_error`
+/// and `reason`.
+pub fn fem_json(r: &Relaxed, params: &Params, mesh: &Mesh) -> Value {
+    let free = params.confinement == Confinement::Free;
+    let mut v = json!({
+        "method": "fem",
+        "area": r.area,
+        "volume": r.volume,
+        "field": params.field,
+        "energy": r.energy,
+        "bending": r.bending,
+        "flexo": r.flexo,
+        "sigma": r.sigma,
+        "pressure": r.pressure,
+        "delta_p": -r.pressure,
+        "converged": r.status.is_valid(),
+        "self_intersections": r.self_intersections,
+        "status": r.status,
+        "reason": r.reason,
+        "residual": r.residual,
+        "tangential_residual": r.tangential_residual,
+        "motion": r.motion,
+        "area_error": r.area_error,
+        "volume_error": r.volume_error,
+        "iterations": r.iterations,
+        "outer_iterations": r.outer_iterations,
+        "contact_pressure_min": Value::Null,
+        "line_force_min": Value::Null,
+        "wall_force_total": Value::Null,
+        "contact_fraction": if free { json!(0.0) } else { Value::Null },
+        "lowest_eigenvalues": Value::Null,
+        "vertices": mesh.n_vertices(),
+        "faces": mesh.n_faces(),
+    });
+    if let Some(c) = &r.contact {
+        let t = c.total_force;
+        v["contact_pressure_min"] = c.min_pressure().map_or(Value::Null, |p| json!(p));
+        v["wall_force_total"] = json!((t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt());
+        v["wall_force_sum"] = json!(c.force_sum);
+        v["wall_force_vector"] = json!(t);
+        v["volume_quadrature_force"] = json!(c.volume_force);
+        v["contact_fraction"] = json!(c.contact_fraction);
+        v["contact_vertices"] = json!(c.contact_vertices);
+        v["contacts"] = json!(c.segments);
+        v["alpha"] = c.segments.last().map_or(Value::Null, |s| json!(s[1]));
+        v["bulge"] = json!(c.bulge);
+        v["clarabel_steps"] = json!(c.cone_steps);
+        v["active_set_steps"] = json!(c.polish_steps);
+    }
+    if free {
+        v["reduced_volume"] = json!(r.volume / r.area.powf(1.5));
+        v["field_area"] = json!(params.field * r.area);
+    }
+    v
+}
+
+/// The `relax --method damped --json` object: the keys of DESIGN.md §5 where they apply
+/// (`converged` is true only for [`DampedStatus::Stationary`]; `sigma`, `pressure` are
+/// the penalty estimates; `residual` is that of the penalised potential), plus `solver`
+/// ("damped"), `steps`, `sim_time`, `dt` ([first, last]), `restarts`, `wall_time`,
+/// `time_cap`, `penalties` ({area, volume, wall}), `damping`, `kinetic`, `area_error`,
+/// `volume_error` (signed), `max_penetration`, and `history` ([[wall s, E], …]).
+pub fn damped_json(r: &Damped, params: &Params, mesh: &Mesh) -> Value {
+    let free = params.confinement == Confinement::Free;
+    let mut v = json!({
+        "method": "fem",
+        "solver": "damped",
+        "area": r.area,
+        "volume": r.volume,
+        "field": params.field,
+        "energy": r.energy,
+        "bending": r.bending,
+        "flexo": r.flexo,
+        "sigma": r.sigma,
+        "pressure": r.pressure,
+        "delta_p": -r.pressure,
+        "converged": r.is_stationary(),
+        "status": r.status,
+        "reason": r.reason,
+        "residual": r.residual,
+        "kinetic": r.kinetic,
+        "motion": r.motion,
+        "area_error": r.area_error,
+        "volume_error": r.volume_error,
+        "steps": r.steps,
+        "sim_time": r.time,
+        "dt": r.dt,
+        "restarts": r.restarts,
+        "wall_time": r.wall_time,
+        "time_cap": if r.time_cap.is_finite() { json!(r.time_cap) } else { Value::Null },
+        "penalties": {"area": r.penalties[0], "volume": r.penalties[1], "wall": r.penalties[2]},
+        "damping": r.damping,
+        "contact_pressure_min": Value::Null,
+        "line_force_min": Value::Null,
+        "wall_force_total": Value::Null,
+        "contact_fraction": if free { json!(0.0) } else { Value::Null },
+        "lowest_eigenvalues": Value::Null,
+        "vertices": mesh.n_vertices(),
+        "faces": mesh.n_faces(),
+        "history": r.history.iter().map(|s| [s.wall_time, s.energy]).collect::<Vec<_>>(),
+    });
+    if let Some(w) = &r.wall {
+        let t = w.total_force;
+        v["contact_pressure_min"] = w.pressure_range.map_or(Value::Null, |r| json!(r[0]));
+        v["wall_force_total"] = json!((t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt());
+        v["wall_force_sum"] = json!(w.force_sum);
+        v["contact_fraction"] = json!(w.contact_fraction);
+        v["contact_vertices"] = json!(w.contact_vertices);
+        v["max_penetration"] = json!(w.max_penetration);
+    }
+    if free {
+        v["reduced_volume"] = json!(r.volume / r.area.powf(1.5));
+        v["field_area"] = json!(params.field * r.area);
+    }
+    v
+}

@@ -1,0 +1,197 @@
+//! The solution of a [`super::Problem`]: one type for both methods. How the solve ended is
+//! its [`Status`] and [`Reason`] (outcomes, never errors); the equilibrium's energy parts,
+//! multipliers and contact summary are named fields; what only one method has is in
+//! [`Detail`].
+
+use crate::axisym::AxisymSolution;
+use crate::model::{Params, Status};
+use crate::solve::{Damped, Relaxed};
+use crate::surface::Mesh;
+
+/// Energy E/κ and its parts (no penalty or regulariser in any of them).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EnergyParts {
+    /// E = bending + flexo.
+    pub total: f64,
+    /// `∫ 2H² dA`.
+    pub bending: f64,
+    /// `∫ (e/2)((f·n)² − 1) dA`.
+    pub flexo: f64,
+}
+
+/// The container's reactions at a confined state (`docs/conventions.md` §2, §5).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WallSummary {
+    /// The smallest wall reaction per unit area over the contact set (≥ 0 for a valid
+    /// non-adhesive equilibrium; None without contact).
+    pub pressure_min: Option<f64>,
+    /// The smallest concentrated line force at contact edges and rings (method (i); None
+    /// without, and for method (ii), whose wall forces are per vertex).
+    pub line_force_min: Option<f64>,
+    /// Norm of the summed wall force (≈ 0 at equilibrium).
+    pub force_total: f64,
+}
+
+/// The state a solve ended in: what was computed, converged or not.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Summary {
+    /// Energy and its parts.
+    pub energy: EnergyParts,
+    /// Reduced area reached, A/4π.
+    pub area: f64,
+    /// Reduced volume reached, V/(4π/3).
+    pub volume: f64,
+    /// Tension σ (κ/R²): `δE + σ δA + P δV = 0`.
+    pub sigma: f64,
+    /// Pressure multiplier P (κ/R³); 0 when the volume is free.
+    pub pressure: f64,
+    /// Final optimality (method (ii)) or boundary-condition (method (i)) residual.
+    pub residual: f64,
+    /// Wall reactions (None for a free vesicle).
+    pub wall: Option<WallSummary>,
+}
+
+/// Why a solve ended as it did (its `Display` is the `reason` of the JSON report).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Reason {
+    /// Converged, and the state is physically valid.
+    Converged,
+    /// Method (i)'s account of a state that is not valid (wall pulls, leaves the container,
+    /// no convergence, ...).
+    Axisym(String),
+    /// Method (ii)'s account of how its solver stopped.
+    Fem(String),
+    /// The damped-dynamics baseline's account.
+    Damped(String),
+    /// No stationary state was found (method (i)'s candidates all failed).
+    NotFound(String),
+    /// Method (ii) could not start: method (i) found no valid shape to revolve.
+    NoStartShape(String),
+    /// Method (ii)'s continuation in e stopped at `field` before the target, with the
+    /// relaxation's own reason.
+    FieldRamp {
+        /// The field of the relaxation that failed.
+        field: f64,
+        /// Its reason.
+        reason: String,
+    },
+    /// A converged state whose stability analysis (lowest eigenvalues) broke down.
+    Stability(String),
+}
+
+impl std::fmt::Display for Reason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Reason::Converged => Ok(()),
+            Reason::Axisym(s)
+            | Reason::Fem(s)
+            | Reason::Damped(s)
+            | Reason::NotFound(s)
+            | Reason::NoStartShape(s) => f.write_str(s),
+            Reason::FieldRamp { field, reason } => {
+                write!(f, "the continuation in e stopped at e = {field}: {reason}")
+            }
+            Reason::Stability(s) => write!(f, "converged, but the stability analysis failed: {s}"),
+        }
+    }
+}
+
+/// Method (ii)'s detail: the mesh, the relaxed state, its stability.
+#[derive(Debug, Clone)]
+pub struct FemDetail {
+    /// The control mesh (connectivity).
+    pub mesh: Mesh,
+    /// The relaxed state (control points, contact report, counters).
+    pub relaxed: Relaxed,
+    /// The lowest eigenvalues of the constrained Hessian (κ/R⁴), computed for a valid
+    /// state only.
+    pub eigenvalues: Option<Vec<f64>>,
+    /// The field values method (ii) relaxed at before the target (continuation in e).
+    pub ramp: Vec<f64>,
+}
+
+/// The damped baseline's detail.
+#[derive(Debug, Clone)]
+pub struct DampedDetail {
+    /// The control mesh.
+    pub mesh: Mesh,
+    /// The final state of the dynamics.
+    pub damped: Damped,
+}
+
+/// What only one method has.
+#[derive(Debug, Clone)]
+pub enum Detail {
+    /// No state (nothing was found).
+    None,
+    /// Method (i): the profile, its contact topology, the shooting unknowns, the candidates.
+    Axisym(Box<AxisymSolution>),
+    /// Method (ii) by Newton.
+    Fem(Box<FemDetail>),
+    /// Method (ii) by the damped baseline.
+    Damped(Box<DampedDetail>),
+}
+
+/// Which method produced a solution (`method` in the JSON report).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MethodKind {
+    /// Method (i), axisymmetric shooting.
+    Axisym,
+    /// Method (ii), finite elements.
+    Fem,
+}
+
+/// The solution of a problem.
+#[derive(Debug, Clone)]
+pub struct Solution {
+    /// The method that produced it.
+    pub method: MethodKind,
+    /// The parameters of the reported state (those asked for, except after a continuation
+    /// in e that stopped early: then its field is where it stopped).
+    pub params: Params,
+    /// How the solve ended; only [`Status::Converged`] is a converged, valid equilibrium.
+    pub status: Status,
+    /// Why.
+    pub reason: Reason,
+    /// The state it ended in (None when no state was found).
+    pub state: Option<Summary>,
+    /// Method-specific detail.
+    pub detail: Detail,
+}
+
+impl Solution {
+    /// True for a converged and physically valid equilibrium.
+    pub fn is_valid(&self) -> bool {
+        self.status.is_valid()
+    }
+
+    /// Method (i)'s solution, if that is the method.
+    pub fn axisym(&self) -> Option<&AxisymSolution> {
+        match &self.detail {
+            Detail::Axisym(s) => Some(s),
+            _ => None,
+        }
+    }
+
+    /// Method (ii)'s detail, if that is the method (Newton).
+    pub fn fem(&self) -> Option<&FemDetail> {
+        match &self.detail {
+            Detail::Fem(d) => Some(d),
+            _ => None,
+        }
+    }
+
+    /// The damped baseline's detail, if that is the solver.
+    pub fn damped(&self) -> Option<&DampedDetail> {
+        match &self.detail {
+            Detail::Damped(d) => Some(d),
+            _ => None,
+        }
+    }
+
+    /// The energy E/κ (None when no state was found).
+    pub fn energy(&self) -> Option<f64> {
+        self.state.map(|s| s.energy.total)
+    }
+}
