@@ -248,3 +248,26 @@ fn relax_at_strong_negative_field_continues_in_e() {
     assert!(lo < std::f64::consts::FRAC_PI_2 && hi > std::f64::consts::FRAC_PI_2);
     assert!(js["contact_pressure_min"].as_f64().unwrap() >= 0.0);
 }
+
+/// `flexovesicle run problem.toml` prints what the equivalent subcommand prints.
+#[test]
+fn a_problem_file_runs_like_its_subcommand() {
+    let path = std::env::temp_dir().join(format!("fv-cli-run-{}.toml", std::process::id()));
+    std::fs::write(
+        &path,
+        "# the paper's case at e = -1\narea = 1.2\nvolume = 0.8\nfield = -1\n[method]\nkind = \"axisym\"\n",
+    )
+    .unwrap();
+    let (code, out, err) = run(&["run", path.to_str().unwrap(), "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let (code2, out2, _) = run(&[
+        "axisym", "--area", "1.2", "--volume", "0.8", "--field", "-1", "--json",
+    ]);
+    assert_eq!(code2, 0);
+    assert_eq!(out, out2);
+    std::fs::write(&path, "area = 1.2\nvolume = 0.8\nfeild = 1\n").unwrap();
+    let (code, _, err) = run(&["run", path.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("feild") && err.contains(":3:"), "{err}");
+    std::fs::remove_file(&path).ok();
+}

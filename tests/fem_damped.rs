@@ -125,7 +125,7 @@ fn soft_container_pushes_the_vesicle_in() {
     let t = w.total_force;
     let tn = (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt();
     assert!(tn <= 0.1 * w.force_sum, "{w:?}");
-    let js = r.json(&p, &mesh);
+    let js = flexovesicle::pipeline::report::damped_json(&r, &p, &mesh);
     assert_eq!(js["solver"], "damped");
     assert!(js["max_penetration"].as_f64().unwrap() > 0.0);
 }
@@ -152,7 +152,7 @@ fn time_cap_is_honoured_and_reported() {
         r.wall_time
     );
     assert_eq!(r.time_cap, 0.5);
-    let js = r.json(&p, &mesh);
+    let js = flexovesicle::pipeline::report::damped_json(&r, &p, &mesh);
     assert_eq!(js["status"], "time_cap");
     assert_eq!(js["converged"], false);
     assert_eq!(js["time_cap"], 0.5);

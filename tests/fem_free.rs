@@ -351,7 +351,7 @@ fn oblate_free_vesicle_at_reduced_volume_0_65_matches_the_axisymmetric_solution(
 fn json_summary_has_the_design_keys() {
     let (mesh, r) = area_only(2, &RelaxOptions::default());
     let p = Params::new(1.0, None, 0.0, Confinement::Free).unwrap();
-    let j = r.json(&p, &mesh);
+    let j = flexovesicle::pipeline::report::fem_json(&r, &p, &mesh);
     for k in [
         "method",
         "area",

@@ -57,6 +57,16 @@ pub struct Silent;
 impl Observer for Silent {}
 
 /// Solves `problem` without progress output: [`solve_with`] with [`Silent`].
+///
+/// ```
+/// use flexovesicle::model::Status;
+/// use flexovesicle::pipeline::{solve, Problem};
+/// // method (ii): a free vesicle at v = 0.95 on the coarsest mesh (42 vertices)
+/// let s = solve(&Problem::fem(1.0, Some(0.95), 0.0, 1).unconfined()).unwrap();
+/// assert_eq!(s.status, Status::Converged);
+/// let e = s.energy().unwrap();
+/// assert!(e > 8.0 * std::f64::consts::PI); // above the sphere's 8π
+/// ```
 pub fn solve(problem: &Problem) -> Result<Solution> {
     solve_with(problem, &mut Silent)
 }

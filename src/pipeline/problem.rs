@@ -222,7 +222,7 @@ impl Problem {
         if path.extension().is_some_and(|x| x == "toml") {
             toml::from_str(&text).map_err(|e| {
                 let line = e.span().map_or(0, |s| {
-                    text[..s.start.min(text.len())].lines().count().max(1)
+                    text[..s.start.min(text.len())].matches('\n').count() + 1
                 });
                 Error::Parse {
                     path: shown,
