@@ -22,8 +22,10 @@ pub mod error;
 pub mod io;
 pub mod model;
 pub mod pipeline;
+#[cfg(feature = "render")]
 pub mod render;
 pub mod solve;
+#[cfg(feature = "render")]
 pub mod validate;
 
 pub use error::{Error, Result};

@@ -530,6 +530,7 @@ impl Observer for CliObserver {
         }
     }
 
+    #[cfg(feature = "damped")]
     fn damped_step(&mut self, s: &flexovesicle::solve::DampedSample) {
         if self.due() {
             eprintln!(
@@ -588,6 +589,7 @@ fn print_summary(s: &Solution) {
     match &s.detail {
         pipeline::Detail::Axisym(a) => print_axisym(a),
         pipeline::Detail::Fem(d) => print_fem(s, d),
+        #[cfg(feature = "damped")]
         pipeline::Detail::Damped(d) => print_damped(s, &d.damped),
         pipeline::Detail::None => {}
     }
@@ -737,6 +739,7 @@ fn print_fem(s: &Solution, d: &pipeline::FemDetail) {
     }
 }
 
+#[cfg(feature = "damped")]
 fn print_damped(s: &Solution, r: &flexovesicle::solve::Damped) {
     let free = s.params.confinement == Confinement::Free;
     println!(

@@ -4,6 +4,7 @@
 //! a penalty must (σ, P estimates agree with the Newton multipliers), the soft container
 //! pushes back with small penetration, the time cap is honoured and reported, bad options are
 //! refused; the CLI's `--method damped`.
+#![cfg(feature = "damped")]
 
 use flexovesicle::model::{Confinement, Params};
 use flexovesicle::solve::{

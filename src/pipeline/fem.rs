@@ -3,9 +3,10 @@
 //! stability step (the lowest eigenvalues of the constrained Hessian of a valid state).
 
 use super::problem::{FemMethod, FemSolver, Start};
+#[cfg(feature = "damped")]
+use super::solution::DampedDetail;
 use super::solution::{
-    DampedDetail, Detail, EnergyParts, FemDetail, MethodKind, Reason, Solution, Summary,
-    WallSummary,
+    Detail, EnergyParts, FemDetail, MethodKind, Reason, Solution, Summary, WallSummary,
 };
 use super::Observer;
 use crate::error::{Error, Result};
@@ -154,7 +155,12 @@ pub(crate) fn solve(
         }
     };
     if m.solver == FemSolver::Damped {
+        #[cfg(feature = "damped")]
         return damped(params, m, start, observer);
+        #[cfg(not(feature = "damped"))]
+        return Err(Error::Infeasible(
+            "the damped baseline is not in this build (cargo feature `damped`)".into(),
+        ));
     }
     observer.stage(&format!("relaxing {} vertices", start.x.len()));
     let mut relaxer = solve::Relaxer::new(&start.mesh)?;
@@ -289,6 +295,7 @@ fn norm(t: [f64; 3]) -> f64 {
 }
 
 /// The damped-dynamics baseline from the start shape.
+#[cfg(feature = "damped")]
 fn damped(
     params: &Params,
     m: &FemMethod,

@@ -31,13 +31,14 @@ pub mod report;
 pub mod solution;
 
 pub use problem::{AxisymMethod, FemMethod, FemSolver, Method, Problem, Start};
+#[cfg(feature = "damped")]
+pub use solution::DampedDetail;
 pub use solution::{
-    DampedDetail, Detail, EnergyParts, FemDetail, MethodKind, Reason, Solution, Summary,
-    WallSummary,
+    Detail, EnergyParts, FemDetail, MethodKind, Reason, Solution, Summary, WallSummary,
 };
 
 use crate::error::Result;
-use crate::solve::{DampedSample, Progress};
+use crate::solve::Progress;
 
 /// Receives progress of a long solve (what it is doing, and every solver step); all
 /// methods have empty defaults, so an observer implements only what it shows.
@@ -47,7 +48,8 @@ pub trait Observer {
     /// A Newton step of method (ii) ended.
     fn relax_step(&mut self, _progress: &Progress) {}
     /// A sample of the damped baseline.
-    fn damped_step(&mut self, _sample: &DampedSample) {}
+    #[cfg(feature = "damped")]
+    fn damped_step(&mut self, _sample: &crate::solve::DampedSample) {}
 }
 
 /// An observer that shows nothing.

@@ -63,6 +63,7 @@ pub fn write_outputs(dir: &Path, s: &Solution) -> Result<Vec<&'static str>> {
                 names.push("shape.png");
             }
         }
+        #[cfg(feature = "damped")]
         Detail::Damped(d) => {
             crate::io::vtu::write_limit_surface_vtu(
                 &dir.join("shape.vtu"),

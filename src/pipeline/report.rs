@@ -4,7 +4,9 @@
 use super::solution::{Detail, Solution};
 use crate::axisym::AxisymSolution;
 use crate::model::{Confinement, Params};
-use crate::solve::{Damped, Relaxed};
+#[cfg(feature = "damped")]
+use crate::solve::Damped;
+use crate::solve::Relaxed;
 use crate::surface::Mesh;
 use serde_json::{json, Value};
 use std::f64::consts::PI;
@@ -26,6 +28,7 @@ pub fn json(s: &Solution) -> Value {
             v["converged"] = json!(s.status.is_valid());
             v
         }
+        #[cfg(feature = "damped")]
         Detail::Damped(d) => damped_json(&d.damped, &s.params, &d.mesh),
         Detail::None => json!({
             "method": s.method, "area": s.params.area, "volume": s.params.volume,
@@ -143,6 +146,7 @@ pub fn fem_json(r: &Relaxed, params: &Params, mesh: &Mesh) -> Value {
 /// ("damped"), `steps`, `sim_time`, `dt` ([first, last]), `restarts`, `wall_time`,
 /// `time_cap`, `penalties` ({area, volume, wall}), `damping`, `kinetic`, `area_error`,
 /// `volume_error` (signed), `max_penetration`, and `history` ([[wall s, E], …]).
+#[cfg(feature = "damped")]
 pub fn damped_json(r: &Damped, params: &Params, mesh: &Mesh) -> Value {
     let free = params.confinement == Confinement::Free;
     let mut v = json!({

@@ -5,7 +5,9 @@
 
 use crate::axisym::AxisymSolution;
 use crate::model::{Params, Status};
-use crate::solve::{Damped, Relaxed};
+#[cfg(feature = "damped")]
+use crate::solve::Damped;
+use crate::solve::Relaxed;
 use crate::surface::Mesh;
 
 /// Energy E/κ and its parts (no penalty or regulariser in any of them).
@@ -111,6 +113,7 @@ pub struct FemDetail {
 }
 
 /// The damped baseline's detail.
+#[cfg(feature = "damped")]
 #[derive(Debug, Clone)]
 pub struct DampedDetail {
     /// The control mesh.
@@ -129,6 +132,7 @@ pub enum Detail {
     /// Method (ii) by Newton.
     Fem(Box<FemDetail>),
     /// Method (ii) by the damped baseline.
+    #[cfg(feature = "damped")]
     Damped(Box<DampedDetail>),
 }
 
@@ -183,6 +187,7 @@ impl Solution {
     }
 
     /// The damped baseline's detail, if that is the solver.
+    #[cfg(feature = "damped")]
     pub fn damped(&self) -> Option<&DampedDetail> {
         match &self.detail {
             Detail::Damped(d) => Some(d),

@@ -45,6 +45,7 @@ pub(crate) fn positive_option(name: &'static str, v: f64) -> crate::error::Resul
 pub mod augmented;
 pub mod contact;
 pub mod container;
+#[cfg(feature = "damped")]
 pub mod damped;
 mod linalg;
 pub mod relax;
@@ -52,6 +53,7 @@ pub mod start;
 pub mod warmup;
 
 pub use augmented::{AugmentedLagrangian, Quantity};
+#[cfg(feature = "damped")]
 pub use damped::{relax_damped, Damped, DampedOptions, DampedSample, DampedStatus, DampedWall};
 pub use relax::{
     lumped_areas, relax, rigid_modes, ContactReport, Motion, Progress, RelaxOptions, RelaxState,
