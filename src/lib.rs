@@ -32,3 +32,4 @@ pub use error::{Error, Result};
 pub mod meshio;
 pub mod surface;
 pub mod terms;
+pub mod vec3;

@@ -14,6 +14,7 @@ use crate::io::write_atomic;
 use crate::model::{Confinement, Params, Status};
 use crate::solve::{self, Progress, RelaxOptions, RelaxState, Relaxed};
 use crate::surface::Mesh;
+use crate::vec3::norm;
 use std::path::Path;
 
 /// The start shape: the mesh, its control points, and the fields to relax at first.
@@ -288,10 +289,6 @@ fn fem_solution(
             ramp,
         })),
     }
-}
-
-fn norm(t: [f64; 3]) -> f64 {
-    (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt()
 }
 
 /// The damped-dynamics baseline from the start shape.

@@ -10,10 +10,7 @@ use std::collections::HashMap;
 /// Largest level accepted by [`icosphere`].
 pub const MAX_LEVEL: usize = 7;
 
-fn normalize(p: [f64; 3]) -> [f64; 3] {
-    let r = dot(p, p).sqrt();
-    [p[0] / r, p[1] / r, p[2] / r]
-}
+use crate::vec3::normalize;
 
 /// Icosphere of the given level (0..=7): `(mesh, positions #V × 3 on the unit sphere)`.
 pub fn icosphere(level: usize) -> Result<(Mesh, Vec<[f64; 3]>)> {

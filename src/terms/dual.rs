@@ -29,16 +29,7 @@ pub trait Dual: Sized {
     fn compose(&self, f0: f64, f1: f64, f2: f64) -> Self;
 }
 
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-fn dot3(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
+use crate::vec3::{cross, dot as dot3};
 
 impl Dual for f64 {
     fn value(&self) -> f64 {
