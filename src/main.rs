@@ -686,8 +686,18 @@ fn run_relax(
     let mut js = r.json(&p, &mesh);
     // Stability: the lowest eigenvalues of the constrained second variation (dense up to
     // a thousand vertices, sparse shift-invert above).
+    // A failed eigen-solve is an outcome: reported, exit 1.
+    let mut eig_failure = None;
     let eig = if r.status.is_valid() {
-        Some(relaxer.lowest_eigenvalues(&r, &p, 6)?)
+        match relaxer.lowest_eigenvalues(&r, &p, 6)? {
+            Ok(ev) => Some(ev),
+            Err(f) => {
+                eprintln!("error: {f}");
+                js["stability_failure"] = serde_json::json!(f.to_string());
+                eig_failure = Some(f);
+                None
+            }
+        }
     } else {
         None
     };
@@ -776,7 +786,10 @@ fn run_relax(
                     ""
                 }
             ),
-            None => println!("stability  not computed (dense analysis up to 1000 vertices)"),
+            None => match &eig_failure {
+                Some(f) => println!("stability  not computed ({f})"),
+                None => println!("stability  not computed (dense analysis up to 1000 vertices)"),
+            },
         }
         if let Some(c) = &r.contact {
             let segs: Vec<String> = c
@@ -814,7 +827,7 @@ fn run_relax(
             );
         }
     }
-    Ok(if r.status.is_valid() {
+    Ok(if r.status.is_valid() && eig_failure.is_none() {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(1)

@@ -338,10 +338,13 @@ fn confined_minimisers_are_stable() {
             .relax(&x0, &p, &RelaxOptions::default(), None)
             .unwrap();
         valid(&mesh, &r);
-        let ev = relaxer.lowest_eigenvalues(&r, &p, 4).unwrap();
+        let ev = relaxer.lowest_eigenvalues(&r, &p, 4).unwrap().unwrap();
         assert_eq!(ev.len(), 4);
         // the sparse path (for meshes too large for the dense one) agrees, contacts included
-        let es = relaxer.lowest_eigenvalues_sparse(&r, &p, 4).unwrap();
+        let es = relaxer
+            .lowest_eigenvalues_sparse(&r, &p, 4)
+            .unwrap()
+            .unwrap();
         for (a, b) in ev.iter().zip(&es) {
             assert!(
                 (a - b).abs() <= 1e-7 * a.abs().max(1.0),

@@ -403,11 +403,14 @@ fn lowest_eigenvalues_match_the_sphere_spectrum_and_are_positive_at_minima() {
             .relax(&x0, &p, &RelaxOptions::default(), None)
             .unwrap();
         converged(&r);
-        let l = solver.lowest_eigenvalues(&r, &p, 13).unwrap();
+        let l = solver.lowest_eigenvalues(&r, &p, 13).unwrap().unwrap();
         eprintln!("sphere, level {level}: lowest eigenvalues {l:.3?}");
         // the sparse (shift-invert block Krylov) path gives the same spectrum, multiplets
         // included
-        let ls = solver.lowest_eigenvalues_sparse(&r, &p, 13).unwrap();
+        let ls = solver
+            .lowest_eigenvalues_sparse(&r, &p, 13)
+            .unwrap()
+            .unwrap();
         for (a, b) in l.iter().zip(&ls) {
             assert!(
                 (a - b).abs() <= 1e-7 * a.abs().max(1.0),
@@ -436,7 +439,7 @@ fn lowest_eigenvalues_match_the_sphere_spectrum_and_are_positive_at_minima() {
         .relax(&x0, &p, &RelaxOptions::default(), None)
         .unwrap();
     converged(&r);
-    let l = solver.lowest_eigenvalues(&r, &p, 6).unwrap();
+    let l = solver.lowest_eigenvalues(&r, &p, 6).unwrap().unwrap();
     eprintln!("prolate v = 0.8, level 2: lowest eigenvalues {l:.4?}");
     assert!(l[0] > 0.0);
 }

@@ -10,9 +10,17 @@
 //! KKT: `∇Φ + Σ_k λ_k ∇c_k = 0` with `∇c_k = L_kᵀ p_k` (L_k = w_k ⊗ I₃), `λ_k c_k = 0`.
 //! The wall force on limit point k is `F_k = −λ_k p_k` (inward, magnitude λ_k at |p_k| = 1);
 //! in κ/R. Its pressure is `λ_k / m_k` (m_k the lumped limit-surface area, κ/R³).
+//!
+//! [`Wall`] is the container's [`ConstraintSet`]: the solver reaches this geometry (the
+//! ball, `|p| ≤ 1`, its blocking step and cone rows) only through that trait.
 
+use super::constraint::{ConstraintSet, PointMap};
 use super::container::BallConstraint;
-use crate::surface::{limit_position_stencil, Mesh};
+use super::relax::ContactReport;
+use crate::model::Params;
+use crate::surface::{limit_position_stencil, Discretization, Mesh};
+use faer::sparse::SparseColMat;
+use std::f64::consts::PI;
 
 /// The limit-position stencils of all vertices, built once per mesh.
 #[derive(Debug, Clone)]
@@ -77,6 +85,149 @@ impl Wall {
             }
         }
         g
+    }
+}
+
+fn norm3(p: [f64; 3]) -> f64 {
+    (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt()
+}
+
+/// The unit ball `|p_k| ≤ 1` for every vertex limit point: `c_k = (|p_k|² − 1)/2`,
+/// `∇_p c_k = p_k`, `∇²_p c_k = I`.
+impl ConstraintSet for Wall {
+    fn len(&self) -> usize {
+        self.stencils.len()
+    }
+
+    fn points(&self, x: &[[f64; 3]]) -> Vec<[f64; 3]> {
+        Wall::points(self, x)
+    }
+
+    fn value(&self, q: [f64; 3]) -> f64 {
+        0.5 * (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] - 1.0)
+    }
+
+    /// `|p| − 1`.
+    fn excess(&self, p: [f64; 3]) -> f64 {
+        norm3(p) - 1.0
+    }
+
+    fn near(&self, p: [f64; 3], band: f64) -> bool {
+        norm3(p) >= 1.0 - band
+    }
+
+    fn beyond(&self, p: [f64; 3], tol: f64) -> bool {
+        norm3(p) > 1.0 + tol
+    }
+
+    fn normal_map(&self, k: usize, normals: &[[f64; 3]]) -> PointMap {
+        Wall::normal_map(self, k, normals)
+    }
+
+    fn step_gradient(&self, map: &[(usize, [f64; 3])], p: [f64; 3]) -> Vec<(usize, f64)> {
+        normal_gradient(map, p)
+    }
+
+    fn dense_step_gradient(&self, map: &[(usize, [f64; 3])], p: [f64; 3], n: usize) -> Vec<f64> {
+        dense_normal_gradient(map, p, n)
+    }
+
+    fn add_curvature(
+        &self,
+        h: &mut SparseColMat<usize, f64>,
+        map: &[(usize, [f64; 3])],
+        lambda: f64,
+    ) {
+        add_gram(h, map, lambda)
+    }
+
+    fn blocking_step(&self, p: [f64; 3], q: [f64; 3], alpha_max: f64) -> f64 {
+        blocking_step(p, q, alpha_max)
+    }
+
+    fn cone(&self, p: [f64; 3], map: &[(usize, [f64; 3])]) -> BallConstraint {
+        BallConstraint {
+            center: p,
+            map: map.to_vec(),
+        }
+    }
+
+    fn force_gradient(&self, points: &[[f64; 3]], lambda: &[f64]) -> Vec<f64> {
+        self.constraint_gradient(points, lambda)
+    }
+
+    /// Forces, pressures, radii, the total force, the contact segments in polar angle
+    /// about the field direction and the bulge of the limit surface past the wall.
+    fn report(
+        &self,
+        disc: &Discretization,
+        x: &[[f64; 3]],
+        points: &[[f64; 3]],
+        lambda: &[f64],
+        mass: &[f64],
+        params: &Params,
+        volume_force: [f64; 3],
+        cone_steps: usize,
+        polish_steps: usize,
+    ) -> ContactReport {
+        let nv = points.len();
+        let mut total = [0.0; 3];
+        let mut sum = 0.0;
+        for k in 0..nv {
+            for c in 0..3 {
+                total[c] -= lambda[k] * points[k][c];
+            }
+            sum += lambda[k];
+        }
+        let radii: Vec<f64> = points.iter().map(|p| norm3(*p)).collect();
+        let contact: Vec<usize> = (0..nv).filter(|&k| lambda[k] > 0.0).collect();
+        let axis = params.field_dir;
+        let angles: Vec<f64> = contact
+            .iter()
+            .map(|&k| polar_angle(points[k], axis))
+            .collect();
+        // Vertices closer than about two mesh spacings belong to one segment.
+        let spacing = (4.0 * PI / nv as f64).sqrt();
+        let segments = angle_segments(angles, 2.5 * spacing);
+        let mut bulge = 0.0f64;
+        disc.for_each_geometry(x, |_, _, g| bulge = bulge.max(norm3(g.x) - 1.0));
+        let contact_area: f64 = contact.iter().map(|&k| mass[k]).sum();
+        let total_area: f64 = mass.iter().sum();
+        ContactReport {
+            forces: lambda.to_vec(),
+            pressures: (0..nv).map(|k| lambda[k] / mass[k]).collect(),
+            radii,
+            total_force: total,
+            force_sum: sum,
+            volume_force,
+            contact_vertices: contact.len(),
+            contact_fraction: contact_area / total_area,
+            segments,
+            bulge,
+            cone_steps,
+            polish_steps,
+        }
+    }
+}
+
+/// Adds `λ V_kᵀ V_k` (the Hessian of `λ c_k` in the normal step space) to `h`; its entries
+/// lie in the pattern (the one-ring of k is inside the stencil of every face at k).
+pub fn add_gram(h: &mut SparseColMat<usize, f64>, map: &[(usize, [f64; 3])], lambda: f64) {
+    if lambda == 0.0 {
+        return;
+    }
+    let (cp, ri) = {
+        let s = h.symbolic();
+        (s.col_ptr().to_vec(), s.row_idx().to_vec())
+    };
+    let vals = h.val_mut();
+    for &(j, vj) in map {
+        let rows = &ri[cp[j]..cp[j + 1]];
+        for &(i, vi) in map {
+            if let Ok(t) = rows.binary_search(&i) {
+                vals[cp[j] + t] += lambda * (vi[0] * vj[0] + vi[1] * vj[1] + vi[2] * vj[2]);
+            }
+        }
     }
 }
 

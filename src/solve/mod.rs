@@ -21,7 +21,9 @@
 //!   ([`contact`]: stencils, forces, polar angles); [`ContactReport`] holds the wall forces.
 //!   While the vesicle touches the wall the rigid translation is a step variable too, so
 //!   the total wall force balances (to the volume quadrature's net pressure force).
-//! - [`RelaxState`]: checkpoints and resume ([`Relaxer::relax_with`]).
+//! - [`RelaxState`]: the solver's iterate; checkpoints and resume ([`Relaxer::relax_with`]).
+//! - [`constraint`]: the [`ConstraintSet`] trait the solver talks to; the container wall
+//!   ([`contact::Wall`]) is its one implementation.
 //! - [`warmup`]: the argmin L-BFGS warm-up.
 //!
 //! Not here yet: self-contact, full (tangential) motion in the container.
@@ -43,6 +45,7 @@ pub(crate) fn positive_option(name: &'static str, v: f64) -> crate::error::Resul
 }
 
 pub mod augmented;
+pub mod constraint;
 pub mod contact;
 pub mod container;
 pub mod damped;
@@ -52,8 +55,9 @@ pub mod start;
 pub mod warmup;
 
 pub use augmented::{AugmentedLagrangian, Quantity};
+pub use constraint::ConstraintSet;
 pub use damped::{relax_damped, Damped, DampedOptions, DampedSample, DampedStatus, DampedWall};
 pub use relax::{
-    lumped_areas, relax, rigid_modes, ContactReport, Motion, Progress, RelaxOptions, RelaxState,
-    Relaxed, Relaxer, DENSE_EIGEN_VERTICES,
+    lumped_areas, relax, rigid_modes, ContactReport, EigenFailure, EigenOutcome, Motion, Progress,
+    RelaxOptions, RelaxReason, RelaxState, Relaxed, Relaxer, DENSE_EIGEN_VERTICES,
 };

@@ -1,0 +1,394 @@
+//! Stability of a relaxed state (DESIGN.md §3): the lowest eigenvalues of the constrained
+//! second variation `K v = λ M v` on normal displacements — `K` the Hessian of the
+//! Lagrangian `∇²E + σ∇²A + P∇²V` (plus the active contacts' curvature), `M` the lumped
+//! areas — on the tangent space of the constraints and M-orthogonal to the rigid modes'
+//! normal traces. Dense (nalgebra) up to [`DENSE_EIGEN_VERTICES`] vertices, above by
+//! shift-invert block Krylov on the sparse `LDLᵀ`.
+//!
+//! A solve that ran and failed (no shift below the spectrum, a singular Schur complement,
+//! a Krylov iteration that does not converge) is an outcome, [`EigenFailure`], not an
+//! [`crate::error::Error`].
+
+use super::normal_space::{normal_part, normal_traces, rigid_modes};
+use super::residual::lumped_areas;
+use super::vecops::dotv;
+use super::{Relaxed, Relaxer};
+use crate::error::Result;
+use crate::model::{Confinement, Params};
+use crate::solve::augmented::{AugmentedLagrangian, Quantity};
+use crate::solve::constraint::ConstraintSet;
+use crate::solve::linalg::ShiftedCholesky;
+use crate::surface::limit_normals;
+use faer::sparse::SparseColMat;
+
+/// Why the eigenvalues of a relaxed state could not be computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EigenFailure {
+    /// No shift below the spectrum: the sparse `LDLᵀ` kept a negative pivot.
+    NoShift,
+    /// The Schur complement of the constraint directions is singular.
+    SingularSchur,
+    /// The block Krylov iteration did not converge within its largest space.
+    NotConverged {
+        /// Krylov vectors used.
+        vectors: usize,
+    },
+    /// The Krylov space stopped growing before convergence.
+    Stagnated,
+}
+
+impl std::fmt::Display for EigenFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            EigenFailure::NoShift => {
+                write!(
+                    f,
+                    "stability analysis: no shift below the spectrum was found"
+                )
+            }
+            EigenFailure::SingularSchur => {
+                write!(
+                    f,
+                    "stability analysis: singular constraint Schur complement"
+                )
+            }
+            EigenFailure::NotConverged { vectors: m } => write!(
+                f,
+                "stability analysis: the block Krylov iteration did not converge in {m} vectors"
+            ),
+            EigenFailure::Stagnated => {
+                write!(f, "stability analysis: the Krylov space stopped growing")
+            }
+        }
+    }
+}
+
+impl std::error::Error for EigenFailure {}
+
+/// The lowest eigenvalues (ascending), or why they could not be computed.
+pub type EigenOutcome = std::result::Result<Vec<f64>, EigenFailure>;
+
+/// Vertices up to which [`Relaxer::lowest_eigenvalues`] uses the dense eigensolver (above:
+/// the sparse one, faster from about a thousand vertices on).
+pub const DENSE_EIGEN_VERTICES: usize = 1000;
+
+impl Relaxer {
+    /// The lowest `count` eigenvalues of the constrained second variation at a relaxed
+    /// state (DESIGN.md §3): the Hessian of the Lagrangian `∇²E + σ∇²A + P∇²V` on normal
+    /// displacements `v` (one per vertex, along the limit normals), generalised with the
+    /// lumped area mass matrix (`K v = λ M v`, λ in κ/R⁴), restricted to the tangent space
+    /// of the constraints (`∇Aᵀ N v = 0`, `∇Vᵀ N v = 0`) and M-orthogonal to the normal
+    /// traces of the rigid motions (deflated). In the container, the active contacts add
+    /// their curvature `Σ λ_k V_kᵀV_k` to K and their gradients to the constraints (the
+    /// tangent space of the contact set). A negative value marks a saddle.
+    ///
+    /// Dense (O(#V³)) up to [`DENSE_EIGEN_VERTICES`] vertices, above by shift-invert block
+    /// Krylov iteration ([`Relaxer::lowest_eigenvalues_sparse`]).
+    pub fn lowest_eigenvalues(
+        &self,
+        r: &Relaxed,
+        params: &Params,
+        count: usize,
+    ) -> Result<EigenOutcome> {
+        if self.mesh.n_vertices() > DENSE_EIGEN_VERTICES {
+            self.lowest_eigenvalues_sparse(r, params, count)
+        } else {
+            self.lowest_eigenvalues_dense(r, params, count)
+        }
+    }
+
+    /// [`Relaxer::lowest_eigenvalues`] by the dense symmetric eigensolver (O(#V³), any
+    /// size: the reference for the sparse path).
+    pub fn lowest_eigenvalues_dense(
+        &self,
+        r: &Relaxed,
+        params: &Params,
+        count: usize,
+    ) -> Result<EigenOutcome> {
+        let (k, basis) = self.stability_operator(r, params)?;
+        let nv = self.mesh.n_vertices();
+        let mut kt = nalgebra::DMatrix::<f64>::zeros(nv, nv);
+        {
+            let kr = k.as_ref();
+            for j in 0..nv {
+                for (i, v) in kr.row_idx_of_col(j).zip(kr.val_of_col(j)) {
+                    kt[(i, j)] = *v;
+                }
+            }
+        }
+        let kt = (&kt + kt.transpose()) * 0.5;
+        let nb = basis.len();
+        let b = nalgebra::DMatrix::from_columns(&basis);
+        let kb = &kt * &b;
+        let btkb = b.transpose() * &kb;
+        let alpha = 1e3 * (0..nv).map(|i| kt[(i, i)].abs()).fold(0.0, f64::max) + 1.0;
+        let proj = &kt - &kb * b.transpose() - &b * kb.transpose()
+            + &b * &btkb * b.transpose()
+            + &b * b.transpose() * alpha;
+        let mut eig: Vec<f64> = proj.symmetric_eigenvalues().iter().copied().collect();
+        eig.sort_by(|a, b| a.total_cmp(b));
+        eig.truncate(nv - nb);
+        eig.truncate(count);
+        Ok(Ok(eig))
+    }
+
+    /// [`Relaxer::lowest_eigenvalues`] by shift-invert Lanczos, for any mesh size: with
+    /// `K̃ = M^{-1/2} K M^{-1/2}` (sparse) and `B` the orthonormal basis of the constraint
+    /// and rigid-mode directions, the eigenvalues of `K̃` on `range(B)^⊥` are
+    /// `λ = s + 1/θ` for the eigenvalues θ of `G = F⁻¹ − W S⁻¹ Wᵀ` (`F = K̃ − sI`,
+    /// `W = F⁻¹B`, `S = BᵀW`: the inverse of `F` on the constrained space, a symmetric
+    /// operator). The shift s is lowered until the sparse `LDLᵀ` of F has no negative
+    /// pivot (F positive definite, so s lies below every constrained eigenvalue by Cauchy
+    /// interlacing and the lowest λ are the largest θ). Lanczos with full
+    /// reorthogonalisation, grown until the `count` Ritz values have residuals
+    /// `|β_m y_m| ≤ 1e-10 θ`.
+    pub fn lowest_eigenvalues_sparse(
+        &self,
+        r: &Relaxed,
+        params: &Params,
+        count: usize,
+    ) -> Result<EigenOutcome> {
+        let (mut k, basis) = self.stability_operator(r, params)?;
+        let nv = self.mesh.n_vertices();
+        let nb = basis.len();
+        let count = count.min(nv.saturating_sub(nb));
+        if count == 0 {
+            return Ok(Ok(Vec::new()));
+        }
+        let mut chol = ShiftedCholesky::new(&self.normal.symbolic)?;
+        // the shift: below the spectrum of K̃ (no negative pivot)
+        let scale = chol.mean_diagonal(&k).abs().max(f64::MIN_POSITIVE);
+        let mut s = -1e-6 * scale;
+        let mut ok = false;
+        for _ in 0..40 {
+            if let Some((neg, zero)) = chol.factor(&mut k, -s) {
+                if neg == 0 && zero == 0 {
+                    ok = true;
+                    break;
+                }
+            }
+            s *= 4.0;
+        }
+        if !ok {
+            return Ok(Err(EigenFailure::NoShift));
+        }
+        // W = F⁻¹ B and the Schur complement S = BᵀW (positive definite)
+        let bvec: Vec<Vec<f64>> = basis.iter().map(|b| b.as_slice().to_vec()).collect();
+        let mut w = bvec.clone();
+        chol.solve(&mut w);
+        let smat = nalgebra::DMatrix::from_fn(nb, nb, |i, j| dotv(&bvec[i], &w[j]));
+        let Some(schur) = nalgebra::Cholesky::new(smat) else {
+            return Ok(Err(EigenFailure::SingularSchur));
+        };
+        let project = |v: &mut Vec<f64>| {
+            for b in &bvec {
+                let a = dotv(b, v);
+                for (x, y) in v.iter_mut().zip(b) {
+                    *x -= a * y;
+                }
+            }
+        };
+        let mut apply = |v: &[f64]| -> Vec<f64> {
+            let mut y = vec![v.to_vec()];
+            chol.solve(&mut y);
+            let mut y = y.pop().expect("one column");
+            if nb > 0 {
+                let c = nalgebra::DVector::from_iterator(nb, bvec.iter().map(|b| dotv(b, &y)));
+                let z = schur.solve(&c);
+                for (j, wj) in w.iter().enumerate() {
+                    for (yi, wi) in y.iter_mut().zip(wj) {
+                        *yi -= z[j] * wi;
+                    }
+                }
+            }
+            y
+        };
+        // block Krylov space of G from p deterministic start vectors in the constrained
+        // space (a block finds multiple eigenvalues: axisymmetric shapes have pairs ±m),
+        // with Rayleigh–Ritz on Qᵀ G Q
+        let p = count + 2;
+        let room = nv - nb;
+        let orthonormalise = |v: &mut Vec<f64>, q: &[Vec<f64>]| -> bool {
+            let n0 = dotv(v, v).sqrt();
+            for _ in 0..2 {
+                for qi in q {
+                    let c = dotv(v, qi);
+                    for (x, y) in v.iter_mut().zip(qi) {
+                        *x -= c * y;
+                    }
+                }
+                project(v);
+            }
+            let nn = dotv(v, v).sqrt();
+            if nn > 1e-10 * n0 && nn > 0.0 {
+                v.iter_mut().for_each(|x| *x /= nn);
+                true
+            } else {
+                false
+            }
+        };
+        let mut q: Vec<Vec<f64>> = Vec::new();
+        let mut z: Vec<Vec<f64>> = Vec::new(); // G q
+        let mut block: Vec<Vec<f64>> = Vec::new();
+        for c in 0..p {
+            let mut v: Vec<f64> = (0..nv)
+                .map(|i| ((i as f64 + 1.0) * (0.618_033_988_75 + 0.1 * c as f64)).fract() - 0.5)
+                .collect();
+            if orthonormalise(&mut v, &q) {
+                q.push(v.clone());
+                block.push(v);
+            }
+        }
+        let max_cols = room.min(40 * p).max(p);
+        loop {
+            let gs: Vec<Vec<f64>> = block.iter().map(|v| apply(v)).collect();
+            z.extend(gs.iter().cloned());
+            let m = q.len();
+            // Rayleigh–Ritz on span(Q)
+            let t = nalgebra::DMatrix::from_fn(m, m, |i, k| {
+                0.5 * (dotv(&q[i], &z[k]) + dotv(&q[k], &z[i]))
+            });
+            let eig = nalgebra::SymmetricEigen::new(t);
+            let mut idx: Vec<usize> = (0..m).collect();
+            idx.sort_by(|&x, &y| eig.eigenvalues[y].total_cmp(&eig.eigenvalues[x]));
+            let top = &idx[..count.min(m)];
+            let converged = top.iter().all(|&i| {
+                let th = eig.eigenvalues[i];
+                let y = eig.eigenvectors.column(i);
+                // residual G x − θ x of the Ritz vector x = Q y
+                let mut r2 = 0.0;
+                for row in 0..nv {
+                    let mut acc = 0.0;
+                    for col in 0..m {
+                        acc += y[col] * (z[col][row] - th * q[col][row]);
+                    }
+                    r2 += acc * acc;
+                }
+                th > 0.0 && r2.sqrt() <= 1e-9 * th
+            });
+            if converged || m + p > max_cols {
+                if !converged {
+                    return Ok(Err(EigenFailure::NotConverged { vectors: m }));
+                }
+                let mut lam: Vec<f64> = top.iter().map(|&i| s + 1.0 / eig.eigenvalues[i]).collect();
+                lam.sort_by(|a, b| a.total_cmp(b));
+                return Ok(Ok(lam));
+            }
+            // the next block: G times the last block, orthonormalised against Q
+            block.clear();
+            for mut v in gs {
+                if orthonormalise(&mut v, &q) {
+                    q.push(v.clone());
+                    block.push(v);
+                }
+            }
+            if block.is_empty() {
+                return Ok(Err(EigenFailure::Stagnated));
+            }
+        }
+    }
+
+    /// The stability operator of a relaxed state: `K̃ = M^{-1/2} K M^{-1/2}` (sparse, on the
+    /// normal-displacement pattern) and an orthonormal basis of the directions it is
+    /// restricted against (constraint gradients, active contacts, rigid-mode traces).
+    #[allow(clippy::type_complexity)]
+    fn stability_operator(
+        &self,
+        r: &Relaxed,
+        params: &Params,
+    ) -> Result<(SparseColMat<usize, f64>, Vec<nalgebra::DVector<f64>>)> {
+        let nv = self.mesh.n_vertices();
+        self.mesh.check_positions(&r.positions)?;
+        let x = &r.positions;
+        let mut constraints = vec![(Quantity::Area, params.area_abs())];
+        let mut mu = vec![r.sigma];
+        if let Some(v) = params.volume_abs() {
+            constraints.push((Quantity::Volume, v));
+            mu.push(r.pressure);
+        }
+        let al =
+            AugmentedLagrangian::new(&self.disc, params.field, params.field_dir, constraints, 1.0);
+        let h = al.sparse_hessian(x, &mu, &self.pattern)?;
+        let normals = limit_normals(&self.mesh, x);
+        let mut k = self.normal.reduce(&h, &normals);
+        // In contact: the active contacts' curvature Σ λ_k V_kᵀV_k joins the Hessian and
+        // their gradients the constraints whose tangent space is kept.
+        let mut contact_grads: Vec<Vec<f64>> = Vec::new();
+        if let Some(c) = &r.contact {
+            let set: &dyn ConstraintSet = &self.wall;
+            let points = set.points(x);
+            for (kk, &l) in c.forces.iter().enumerate() {
+                if l > 0.0 {
+                    let map = set.normal_map(kk, &normals);
+                    set.add_curvature(&mut k, &map, l);
+                    contact_grads.push(set.dense_step_gradient(&map, points[kk], nv));
+                }
+            }
+        }
+        let ev = al.evaluate(x)?;
+        let mass = lumped_areas(&self.disc, x);
+        let axis = if params.field == 0.0 {
+            None
+        } else {
+            Some(params.field_dir)
+        };
+        // in the container without an active contact the wall does not act: translations
+        // are exact zero modes then, deflated like the rotations
+        let touching = r
+            .contact
+            .as_ref()
+            .is_some_and(|c| c.forces.iter().any(|&l| l > 0.0));
+        let modes = rigid_modes(
+            x,
+            axis,
+            params.confinement == Confinement::Confined && touching,
+        );
+        // w = M^{1/2} v: K̃ = M^{-1/2} K M^{-1/2}; constraints (M^{-1/2} Nᵀ∇Q)ᵀ w = 0,
+        // deflation (M^{1/2} Nᵀ r)ᵀ w = 0.
+        let sq: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
+        {
+            let (cp, ri) = {
+                let sy = k.symbolic();
+                (sy.col_ptr().to_vec(), sy.row_idx().to_vec())
+            };
+            let vals = k.val_mut();
+            for j in 0..nv {
+                for t in cp[j]..cp[j + 1] {
+                    vals[t] /= sq[ri[t]] * sq[j];
+                }
+            }
+        }
+        let mut basis: Vec<nalgebra::DVector<f64>> = Vec::new();
+        let mut cands: Vec<Vec<f64>> = Vec::new();
+        for g in &ev.gradients {
+            cands.push(
+                normal_part(g, &normals)
+                    .iter()
+                    .zip(&sq)
+                    .map(|(c, s)| c / s)
+                    .collect(),
+            );
+        }
+        for b in &contact_grads {
+            cands.push(b.iter().zip(&sq).map(|(c, s)| c / s).collect());
+        }
+        for t in normal_traces(&modes, &normals) {
+            cands.push(t.iter().zip(&sq).map(|(c, s)| c * s).collect());
+        }
+        for c in cands {
+            let mut v = nalgebra::DVector::from_vec(c);
+            let n0 = v.norm();
+            for _ in 0..2 {
+                for q in &basis {
+                    let a = q.dot(&v);
+                    v -= q * a;
+                }
+            }
+            let nn = v.norm();
+            if nn > 1e-8 * n0 && nn > 0.0 {
+                basis.push(v / nn);
+            }
+        }
+        Ok((k, basis))
+    }
+}

@@ -1,0 +1,390 @@
+//! What the 3D solver reports: [`Progress`] after every Newton step, the relaxed state
+//! [`Relaxed`] with its [`ContactReport`] in the container, and why the run ended
+//! ([`RelaxReason`], beside the [`Status`]). Outcomes, not errors: a run that misses the
+//! tolerances or breaks down numerically still returns a `Relaxed`.
+
+use super::state::FROZEN_STEPS;
+use super::Motion;
+use crate::model::{Confinement, Params, Status};
+use crate::solve::warmup::Warmup;
+use crate::surface::Mesh;
+
+/// Outcome of [`super::Relaxer::relax_through_fields`]: the last positions, or the field at
+/// which the continuation stopped with that relaxation.
+pub type FieldContinuation = std::result::Result<Vec<[f64; 3]>, (f64, Relaxed)>;
+
+/// One line of progress, passed to the observer after every Newton step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Progress {
+    /// Newton steps so far.
+    pub iteration: usize,
+    /// Multiplier updates so far.
+    pub outer: usize,
+    /// Energy E (no penalty or regulariser).
+    pub energy: f64,
+    /// Scaled optimality residual with the current multipliers.
+    pub residual: f64,
+    /// Relative area error.
+    pub area_error: f64,
+    /// Relative volume error (0 when the volume is free).
+    pub volume_error: f64,
+    /// Current σ.
+    pub sigma: f64,
+    /// Current P.
+    pub pressure: f64,
+    /// Proximal shift τ of the last step.
+    pub shift: f64,
+    /// Line-search step length of the last step.
+    pub step: f64,
+    /// Vertices in contact with the container (multiplier > 0).
+    pub contacts: usize,
+    /// The contact set is fixed (active-set Newton) rather than chosen by Clarabel.
+    pub polishing: bool,
+}
+
+/// A relaxed shape.
+#[derive(Debug, Clone)]
+pub struct Relaxed {
+    /// Control points `#V × 3`.
+    pub positions: Vec<[f64; 3]>,
+    /// Energy E/κ = bending + flexo (no penalty or regulariser).
+    pub energy: f64,
+    /// `∫ 2H² dA`.
+    pub bending: f64,
+    /// `∫ (e/2)((f·n)² − 1) dA`.
+    pub flexo: f64,
+    /// Reduced area reached, A/4π.
+    pub area: f64,
+    /// Reduced volume reached, V/(4π/3).
+    pub volume: f64,
+    /// Tension σ (κ/R²): `∇E + σ∇A + P∇V = 0`.
+    pub sigma: f64,
+    /// Pressure multiplier P (κ/R³); 0 when the volume is free.
+    pub pressure: f64,
+    /// Final scaled optimality residual (its normal components for [`Motion::Normal`]).
+    pub residual: f64,
+    /// Scaled norm of the tangential components of the optimality residual (the soft
+    /// modes of the control points).
+    pub tangential_residual: f64,
+    /// The step space used.
+    pub motion: Motion,
+    /// |A − Ā|/Ā.
+    pub area_error: f64,
+    /// |V − V̄|/V̄ (None when the volume is free).
+    pub volume_error: Option<f64>,
+    /// Newton steps.
+    pub iterations: usize,
+    /// Multiplier updates.
+    pub outer_iterations: usize,
+    /// Numeric Cholesky factorisations (including rejected shifts).
+    pub factorizations: usize,
+    /// Container contact (None for a free vesicle).
+    pub contact: Option<ContactReport>,
+    /// The L-BFGS warm-up, if one ran.
+    pub warmup: Option<Warmup>,
+    /// Face pairs of the limit surface's proxy that cross each other
+    /// ([`crate::surface::self_intersections`]); a converged state with any is reported as
+    /// [`Status::SelfIntersecting`].
+    pub self_intersections: usize,
+    /// How the solve ended (only `Converged` meets the tolerances).
+    pub status: Status,
+    /// Why it stopped (its `Display` is the text of the JSON `reason`).
+    pub reason: RelaxReason,
+}
+
+/// The container's reactions at a relaxed confined state (module [`super::contact`]).
+#[derive(Debug, Clone)]
+pub struct ContactReport {
+    /// Wall force magnitude λ_k on every vertex limit point (κ/R; 0 off contact); the
+    /// force is `−λ_k p_k`, inward.
+    pub forces: Vec<f64>,
+    /// Contact pressure `λ_k / m_k` per vertex (κ/R³).
+    pub pressures: Vec<f64>,
+    /// `|p_k|` of every vertex limit point.
+    pub radii: Vec<f64>,
+    /// Total wall force `−Σ λ_k p_k` (≈ 0 at equilibrium, to discretisation accuracy).
+    pub total_force: [f64; 3],
+    /// `Σ λ_k` (the scale for `total_force`).
+    pub force_sum: f64,
+    /// `P ∂V_h/∂t = P Σ_i ∇_{x_i} V_h` (κ/R): the net force of the pressure on the discrete
+    /// volume, nonzero only because the volume quadrature is not exactly translation
+    /// invariant (`∫ n dA ≠ 0` under quadrature). The solver steps along rigid translations
+    /// while the vesicle touches the wall, so stationarity under them gives
+    /// `total_force = volume_force` (to the residual): the total wall force vanishes up to
+    /// this quadrature error.
+    pub volume_force: [f64; 3],
+    /// Number of vertices in contact.
+    pub contact_vertices: usize,
+    /// Lumped area of the contact vertices over the total area.
+    pub contact_fraction: f64,
+    /// Contact segments as polar angles `[θ_min, θ_max]` of the contact vertices (radians,
+    /// from the south pole of the field direction).
+    pub segments: Vec<[f64; 2]>,
+    /// Largest `|x| − 1` of the limit surface at the quadrature points (the bulge between
+    /// constrained vertex limit points: a discretisation error).
+    pub bulge: f64,
+    /// Clarabel subproblem steps and active-set Newton steps taken.
+    pub cone_steps: usize,
+    /// Active-set Newton steps.
+    pub polish_steps: usize,
+}
+
+impl ContactReport {
+    /// The smallest pressure over the contact vertices (None without contact).
+    pub fn min_pressure(&self) -> Option<f64> {
+        self.pressures
+            .iter()
+            .zip(&self.forces)
+            .filter(|(_, f)| **f > 0.0)
+            .map(|(p, _)| *p)
+            .reduce(f64::min)
+    }
+}
+
+/// Why [`super::Relaxer::relax_with`] stopped; `Display` gives the words of the JSON
+/// `reason` (empty for a converged run).
+#[derive(Debug, Clone, PartialEq)]
+pub enum RelaxReason {
+    /// Every tolerance met.
+    Converged,
+    /// The energy or the optimality residual is not finite (`Status::NumericalError`).
+    NonFinite,
+    /// [`FROZEN_STEPS`] Newton steps without progress (`Status::Stalled`).
+    Frozen {
+        /// Scaled optimality residual.
+        residual: f64,
+        /// Largest relative constraint error.
+        constraint_error: f64,
+        /// Vertices in contact.
+        contacts: usize,
+        /// What held the iteration.
+        cause: FrozenCause,
+    },
+    /// No descent step with a proximal shift up to the largest allowed (`Status::Stalled`).
+    NoDescent {
+        /// `RelaxOptions::shift_max`.
+        shift_max: f64,
+        /// Scaled optimality residual.
+        residual: f64,
+        /// Largest relative constraint error.
+        constraint_error: f64,
+    },
+    /// The Newton step limit (`Status::MaxIterations`).
+    NewtonLimit {
+        /// Newton steps taken.
+        iterations: usize,
+        /// Scaled optimality residual.
+        residual: f64,
+        /// Largest relative constraint error.
+        constraint_error: f64,
+        /// Largest distance of a constraint point outside (`|x| − 1` for the wall).
+        outside: f64,
+    },
+    /// The multiplier update limit (`Status::MaxIterations`).
+    MultiplierLimit {
+        /// Multiplier updates made.
+        updates: usize,
+        /// Largest relative constraint error.
+        constraint_error: f64,
+    },
+    /// Converged, but the limit surface crosses itself (`Status::SelfIntersecting`).
+    SelfIntersecting {
+        /// Crossing face pairs of the surface's proxy.
+        pairs: usize,
+    },
+    /// A computation inside the solve failed after it started (`Status::NumericalError`):
+    /// an energy evaluation or a Hessian assembly or analysis.
+    Breakdown {
+        /// What failed.
+        stage: Stage,
+        /// Its error message.
+        message: String,
+    },
+}
+
+/// The part of a Newton step that broke down ([`RelaxReason::Breakdown`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stage {
+    /// The energy, constraints and gradients at an accepted iterate.
+    Evaluation,
+    /// The sparse Hessian of Φ.
+    Hessian,
+    /// The symbolic analysis of the step space with the rigid translation.
+    Analysis,
+}
+
+/// What held a frozen run ([`RelaxReason::Frozen`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FrozenCause {
+    /// On a fixed contact set, the residual within 10× the gradient's rounding bound.
+    RoundingFloor {
+        /// The rounding bound `ε‖|H|ℓ‖` on the residual's scale.
+        floor: f64,
+    },
+    /// On a fixed contact set, far above the rounding bound: blocked steps.
+    Blocked {
+        /// The rounding bound `ε‖|H|ℓ‖` on the residual's scale.
+        floor: f64,
+    },
+    /// On a fixed contact set, before any Hessian was assembled.
+    FixedSet,
+    /// The contact set changes from step to step.
+    Unsettled,
+}
+
+impl std::fmt::Display for FrozenCause {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            FrozenCause::RoundingFloor { floor: fl } => write!(
+                f,
+                "with the contact set fixed; the gradient's rounding bound \
+                 ε‖|H|ℓ‖ is {fl:.1e} on the same scale, so the residual is \
+                 at or near the rounding floor of this mesh"
+            ),
+            FrozenCause::Blocked { floor: fl } => write!(
+                f,
+                "with the contact set fixed, far above the gradient's rounding \
+                 bound ε‖|H|ℓ‖ = {fl:.1e}: the steps are blocked (at the wall \
+                 or by the line search)"
+            ),
+            FrozenCause::FixedSet => write!(f, "with the contact set fixed"),
+            FrozenCause::Unsettled => write!(f, "the contact set does not settle"),
+        }
+    }
+}
+
+impl std::fmt::Display for Stage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Stage::Evaluation => "the energy evaluation",
+            Stage::Hessian => "the Hessian assembly",
+            Stage::Analysis => "the symbolic analysis of the translated step space",
+        })
+    }
+}
+
+impl std::fmt::Display for RelaxReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RelaxReason::Converged => Ok(()),
+            RelaxReason::NonFinite => write!(f, "non-finite energy or gradient"),
+            RelaxReason::Frozen {
+                residual: res,
+                constraint_error: vmax,
+                contacts: n_contact,
+                cause: why,
+            } => write!(
+                f,
+                "no progress in {FROZEN_STEPS} Newton steps (energy unchanged, residual {res:.3e}, constraint error {vmax:.3e}, {n_contact} contact points): {why}"
+            ),
+            RelaxReason::NoDescent {
+                shift_max,
+                residual: res,
+                constraint_error: vmax,
+            } => write!(
+                f,
+                "no descent step with proximal shift up to {shift_max:.1e}: residual {res:.3e}, constraint error {vmax:.3e}"
+            ),
+            RelaxReason::NewtonLimit {
+                iterations: newton,
+                residual: res,
+                constraint_error: vmax,
+                outside,
+            } => write!(
+                f,
+                "{newton} Newton steps: residual {res:.3e}, constraint error {vmax:.3e}, largest |x| − 1 of a limit point {outside:.3e}"
+            ),
+            RelaxReason::MultiplierLimit {
+                updates: outer,
+                constraint_error: vmax,
+            } => write!(f, "{outer} multiplier updates: constraint error {vmax:.3e}"),
+            RelaxReason::SelfIntersecting {
+                pairs: self_intersections,
+            } => write!(
+                f,
+                "converged, but the limit surface crosses itself: {self_intersections} face \
+                 pairs of its proxy (the once-subdivided mesh through its limit points) \
+                 intersect"
+            ),
+            RelaxReason::Breakdown { stage, message } => {
+                write!(f, "{stage} failed during the solve: {message}")
+            }
+        }
+    }
+}
+
+/// As its `Display` text (the JSON `reason`).
+impl serde::Serialize for RelaxReason {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+impl Relaxed {
+    /// The `relax --json` object with the keys of DESIGN.md §5 (`lowest_eigenvalues` →
+    /// null here; `line_force_min` → null: the discrete wall forces are per vertex, a line
+    /// force shows as a row of large pressures), for a confined state `contacts` (polar-angle
+    /// segments of the contact vertices, rad), `alpha`, `wall_force_sum` (Σ λ_k, the scale of
+    /// `wall_force_total`), `contact_vertices`, `bulge`, the step counts; plus `iterations`,
+    /// `outer_iterations`, `tangential_residual`, `motion`, `area_error`, `volume_error`
+    /// and `reason`.
+    pub fn json(&self, params: &Params, mesh: &Mesh) -> serde_json::Value {
+        let free = params.confinement == Confinement::Free;
+        let mut v = serde_json::json!({
+            "method": "fem",
+            "area": self.area,
+            "volume": self.volume,
+            "field": params.field,
+            "energy": self.energy,
+            "bending": self.bending,
+            "flexo": self.flexo,
+            "sigma": self.sigma,
+            "pressure": self.pressure,
+            "delta_p": -self.pressure,
+            "converged": self.status.is_valid(),
+            "self_intersections": self.self_intersections,
+            "status": self.status,
+            "reason": self.reason,
+            "residual": self.residual,
+            "tangential_residual": self.tangential_residual,
+            "motion": self.motion,
+            "area_error": self.area_error,
+            "volume_error": self.volume_error,
+            "iterations": self.iterations,
+            "outer_iterations": self.outer_iterations,
+            "contact_pressure_min": serde_json::Value::Null,
+            "line_force_min": serde_json::Value::Null,
+            "wall_force_total": serde_json::Value::Null,
+            "contact_fraction": if free { serde_json::json!(0.0) } else { serde_json::Value::Null },
+            "lowest_eigenvalues": serde_json::Value::Null,
+            "vertices": mesh.n_vertices(),
+            "faces": mesh.n_faces(),
+        });
+        if let Some(c) = &self.contact {
+            let t = c.total_force;
+            v["contact_pressure_min"] = c
+                .min_pressure()
+                .map_or(serde_json::Value::Null, |p| serde_json::json!(p));
+            v["wall_force_total"] =
+                serde_json::json!((t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt());
+            v["wall_force_sum"] = serde_json::json!(c.force_sum);
+            v["wall_force_vector"] = serde_json::json!(t);
+            v["volume_quadrature_force"] = serde_json::json!(c.volume_force);
+            v["contact_fraction"] = serde_json::json!(c.contact_fraction);
+            v["contact_vertices"] = serde_json::json!(c.contact_vertices);
+            v["contacts"] = serde_json::json!(c.segments);
+            v["alpha"] = c
+                .segments
+                .last()
+                .map_or(serde_json::Value::Null, |s| serde_json::json!(s[1]));
+            v["bulge"] = serde_json::json!(c.bulge);
+            v["clarabel_steps"] = serde_json::json!(c.cone_steps);
+            v["active_set_steps"] = serde_json::json!(c.polish_steps);
+        }
+        if free {
+            v["reduced_volume"] = serde_json::json!(self.volume / self.area.powf(1.5));
+            v["field_area"] = serde_json::json!(params.field * self.area);
+        }
+        v
+    }
+}

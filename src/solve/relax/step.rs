@@ -1,0 +1,409 @@
+//! One Newton step of the 3D solver on `Φ(x; ν, ρ)` (DESIGN.md §3), advancing the
+//! iterate [`RelaxState`].
+//!
+//! The model: `K = ∇²E + Σ μ_k ∇²Q_k + τ s I` (`s` = mean |diagonal|) on the step space —
+//! all `3#V` coordinates ([`Motion::Full`]) or `Nᵀ K N` on normal displacements
+//! ([`Motion::Normal`]; in contact with the rigid translation t as three more unknowns:
+//! Φ does not depend on t, the contacts do, so at a stationary point the wall forces add
+//! up to zero) — plus the rank-m part `ρ C Cᵀ` and stiff pins `10³ s q qᵀ` on the normal
+//! traces q of the rigid modes. The shift is the Hessian of a proximal term
+//! `(τ s/2)|x − x_k|²` re-centred at every iterate: it changes the step, never the
+//! stationary point. `τ` is raised ×3 while the model is not convex, ×10 after a failed
+//! line search (or an ascent direction), and lowered ÷5 after each full step, down to
+//! `shift_min`; beyond `shift_max` the run has stalled.
+//!
+//! In the container ([`ConstraintSet`]) the step is the active-set Newton step of
+//! [`super::active_set`] on the fixed contact set (`polish`), else on Clarabel's working
+//! set; points that block the step join the set; the line search ([`super::line_search`])
+//! descends on `Φ + Σ λ_k c_k`.
+
+use super::active_set::{
+    accept_contacts, blocking, identify_contacts, polish_step, pushed_out, ContactStep,
+    CANDIDATE_BAND,
+};
+use super::driver::{Assessment, Problem};
+use super::kkt::{model_step, StepFailure};
+use super::line_search::backtrack;
+use super::normal_space::{normal_part, normal_traces, translation_part, NormalPattern};
+use super::residual::rounding_bound;
+use super::result::{RelaxReason, Stage};
+use super::state::RelaxState;
+use super::vecops::{dotv, project_out};
+use super::Motion;
+use crate::model::Status;
+use crate::solve::augmented::Evaluation;
+use crate::solve::constraint::ConstraintSet;
+use crate::solve::linalg::ShiftedCholesky;
+
+impl Problem<'_> {
+    /// One Newton step from `st` (measured by `a`, evaluated in `ev`): the new evaluation,
+    /// or how the run ends (no descent step up to the largest shift; a breakdown).
+    pub(super) fn newton_step(
+        &mut self,
+        st: &mut RelaxState,
+        ev: &Evaluation,
+        a: &Assessment,
+    ) -> Result<Evaluation, (Status, RelaxReason)> {
+        let breakdown = |stage: Stage, e: crate::error::Error| {
+            (
+                Status::NumericalError,
+                RelaxReason::Breakdown {
+                    stage,
+                    message: e.to_string(),
+                },
+            )
+        };
+        let opts = self.opts;
+        let confined = self.confined();
+        let set: Option<&dyn ConstraintSet> = self.contact;
+        let nv = st.positions.len();
+        let (mu, g, points, mass, normals, modes) =
+            (&a.mu, &a.g, &a.points, &a.mass, &a.normals, &a.modes);
+        let (res, vmax, area_now) = (a.res, a.vmax, a.area_now);
+        let al = &self.al;
+        let mut h = al
+            .sparse_hessian(&st.positions, mu, self.pattern)
+            .map_err(|e| breakdown(Stage::Hessian, e))?;
+        st.last_floor = Some(rounding_bound(
+            &h,
+            self.mesh,
+            &st.positions,
+            mass,
+            area_now,
+            self.e_ref,
+        ));
+        let factors = &mut *self.factors;
+        let scale = factors.chol.mean_diagonal(&h).max(f64::MIN_POSITIVE);
+        // The normal step space; in the container with the rigid translation t as three
+        // more unknowns (u_{#V..#V+3}). Only with contact forces (λ > 0 from the last
+        // step): without them t is a zero mode of Φ but for the volume quadrature's
+        // ∂V_h/∂t (~1e-9 at 2562 vertices), which would push the shape along t into the
+        // wall; a contact-free shape keeps its place (t pinned).
+        let translating = confined && !st.translation_off && st.lambda.iter().any(|&l| l > 0.0);
+        st.last_translating = translating;
+        if translating && factors.translated.is_none() {
+            // built once per mesh, at the first step in contact
+            let pat = NormalPattern::with_translation(self.pattern.symbolic())
+                .map_err(|e| breakdown(Stage::Analysis, e))?;
+            let chol =
+                ShiftedCholesky::new(&pat.symbolic).map_err(|e| breakdown(Stage::Analysis, e))?;
+            factors.translated = Some((pat, chol));
+        }
+        let (npat, nchol) = match factors.translated.as_mut() {
+            Some((p, c)) if translating => (&*p, c),
+            _ => (self.normal, &mut factors.chol_normal),
+        };
+        let mut hn = match opts.motion {
+            Motion::Normal => Some(npat.reduce(&h, normals)),
+            Motion::Full => None,
+        };
+        let scale_n = hn
+            .as_ref()
+            .map_or(scale, |m| nchol.mean_diagonal(m).max(f64::MIN_POSITIVE));
+        let maps: Vec<Vec<(usize, [f64; 3])>> = match set {
+            Some(set) => (0..nv)
+                .map(|k| {
+                    let mut m = set.normal_map(k, normals);
+                    if translating {
+                        m.extend([
+                            (nv, [1.0, 0.0, 0.0]),
+                            (nv + 1, [0.0, 1.0, 0.0]),
+                            (nv + 2, [0.0, 0.0, 1.0]),
+                        ]);
+                    }
+                    m
+                })
+                .collect(),
+            None => Vec::new(),
+        };
+        if let (Some(hn), Some(active), Some(set)) = (hn.as_mut(), st.polish.as_ref(), set) {
+            // The curvature of the active contacts: Σ λ_k V_kᵀ ∇²c_k V_k.
+            for &k in active {
+                set.add_curvature(hn, &maps[k], st.lambda[k]);
+            }
+        }
+        let cols = al.constraint_columns(ev);
+        let mut gp = g.clone();
+        if !confined {
+            project_out(modes, &mut gp);
+        }
+        let phi0 = al.phi(ev);
+        let mut accepted = None;
+        // This iteration's Clarabel working set, and points added to it because they
+        // blocked the step.
+        let mut cone_ws: Option<Vec<usize>> = None;
+        let mut extra: Vec<usize> = Vec::new();
+        let mut passes = 0usize;
+        while accepted.is_none() {
+            if st.shift > opts.shift_max {
+                return Err((
+                    Status::Stalled,
+                    RelaxReason::NoDescent {
+                        shift_max: opts.shift_max,
+                        residual: res,
+                        constraint_error: vmax,
+                    },
+                ));
+            }
+            let shift = st.shift;
+            st.factorizations += 1;
+            let mut contact_step: Option<ContactStep> = None;
+            let step = match opts.motion {
+                Motion::Full => {
+                    let wc: Vec<(Vec<f64>, f64)> =
+                        cols.iter().map(|c| (c.clone(), al.penalty)).collect();
+                    model_step(&mut factors.chol, &mut h, shift * scale, &gp, &wc, &[]).map(|r| r.0)
+                }
+                Motion::Normal => {
+                    let hn = hn.as_mut().expect("reduced Hessian");
+                    // (N, 1⊗I)ᵀ v in the container (the translation's part Σ_i v_i)
+                    let red = |v: &[f64]| {
+                        let mut r = normal_part(v, normals);
+                        if translating {
+                            r.extend(translation_part(v));
+                        }
+                        r
+                    };
+                    let mut wc: Vec<(Vec<f64>, f64)> =
+                        cols.iter().map(|c| (red(c), al.penalty)).collect();
+                    // Pin the normal parts of the rigid motions (near-zero modes of
+                    // Nᵀ H N) with a stiff rank-one term each.
+                    for mut q in normal_traces(modes, normals) {
+                        if translating {
+                            q.extend([0.0; 3]);
+                        }
+                        wc.push((q, 1e3 * scale_n));
+                    }
+                    let gr = red(&gp);
+                    let reduced = match set {
+                        None => {
+                            model_step(&mut *nchol, hn, shift * scale_n, &gr, &wc, &[]).map(|r| r.0)
+                        }
+                        Some(set) => {
+                            let cands: Vec<usize> = (0..nv)
+                                .filter(|&k| st.forced[k] || set.near(points[k], CANDIDATE_BAND))
+                                .collect();
+                            let r = match st.polish.as_ref() {
+                                Some(active) => polish_step(
+                                    set,
+                                    &mut *nchol,
+                                    hn,
+                                    shift * scale_n,
+                                    &gr,
+                                    &wc,
+                                    active,
+                                    &maps,
+                                    points,
+                                    true,
+                                ),
+                                None => {
+                                    if cone_ws.is_none() && !cands.is_empty() {
+                                        st.cone_steps += 1;
+                                        cone_ws = Some(identify_contacts(
+                                            set,
+                                            &mut *nchol,
+                                            hn,
+                                            &mut st.cone_shift,
+                                            scale_n,
+                                            &gr,
+                                            &wc,
+                                            &cands,
+                                            &maps,
+                                            points,
+                                        ));
+                                    }
+                                    let mut working = cone_ws.clone().unwrap_or_default();
+                                    working.extend(extra.iter().copied());
+                                    working.sort_unstable();
+                                    working.dedup();
+                                    polish_step(
+                                        set,
+                                        &mut *nchol,
+                                        hn,
+                                        shift * scale_n,
+                                        &gr,
+                                        &wc,
+                                        &working,
+                                        &maps,
+                                        points,
+                                        false,
+                                    )
+                                }
+                            };
+                            r.map(|s| {
+                                let u = s.u.clone();
+                                contact_step = Some(s);
+                                u
+                            })
+                        }
+                    };
+                    reduced.map(|u| {
+                        let t = if translating {
+                            [u[nv], u[nv + 1], u[nv + 2]]
+                        } else {
+                            [0.0; 3]
+                        };
+                        let mut d = vec![0.0; 3 * nv];
+                        for (i, ui) in u.iter().take(nv).enumerate() {
+                            for c in 0..3 {
+                                d[3 * i + c] = ui * normals[i][c] + t[c];
+                            }
+                        }
+                        d
+                    })
+                }
+            };
+            let mut d = match step {
+                Ok(d) => d,
+                Err(StepFailure::NotConvex) => {
+                    // Not positive definite: raise the shift gently, so that it stays
+                    // close to the smallest one that works (long steps along the weakly
+                    // concave soft modes).
+                    st.shift = (shift * 3.0).max(1e-8);
+                    continue;
+                }
+            };
+            if !confined {
+                project_out(modes, &mut d);
+            }
+            let mut gd = dotv(&gp, &d);
+            // Contact steps descend on the merit Φ + Σ λ_k c_k (λ of the step).
+            let merit_lambda: Vec<(usize, f64)> = match &contact_step {
+                Some(s) => s
+                    .active
+                    .iter()
+                    .copied()
+                    .zip(s.lambda.iter().copied())
+                    .collect(),
+                None => Vec::new(),
+            };
+            if let (Some(s), Some(set)) = (&contact_step, set) {
+                for &(k, l) in &merit_lambda {
+                    let bu = set.step_gradient(&maps[k], points[k]);
+                    gd += l * bu.iter().map(|&(j, b)| b * s.u[j]).sum::<f64>();
+                }
+            }
+            let merit = |xt: &[[f64; 3]], p: f64| -> f64 {
+                let Some(set) = set.filter(|_| !merit_lambda.is_empty()) else {
+                    return p;
+                };
+                let pts = set.points(xt);
+                p + merit_lambda
+                    .iter()
+                    .map(|&(k, l)| l * set.value(pts[k]))
+                    .sum::<f64>()
+            };
+            let m0 = merit(&st.positions, phi0);
+            if gd.is_nan() || gd >= 0.0 {
+                if st.polish.is_some() {
+                    st.polish = None;
+                } else {
+                    st.shift = (shift * 10.0).max(1e-8);
+                }
+                continue;
+            }
+            let dmax = (0..nv)
+                .map(|i| (d[3 * i].powi(2) + d[3 * i + 1].powi(2) + d[3 * i + 2].powi(2)).sqrt())
+                .fold(0.0f64, f64::max);
+            let mut alpha = (opts.max_step * self.length / dmax).min(1.0);
+            let alpha_cap = alpha;
+            // Free points that would leave the container block the step.
+            let mut blockers: Vec<usize> = Vec::new();
+            if let (Some(s), Some(set)) = (contact_step.as_ref(), set) {
+                let mut act = vec![false; nv];
+                s.active.iter().for_each(|&k| act[k] = true);
+                (alpha, blockers) = blocking(set, s, &act, &maps, points, alpha);
+                if !blockers.is_empty() && s.polish && alpha < 0.5 * alpha_cap {
+                    // Free points reach the wall early: the contact set changes much,
+                    // Clarabel's job.
+                    st.polish = None;
+                    continue;
+                }
+                if !blockers.is_empty() && alpha < 0.5 * alpha_cap && passes < 5 {
+                    // Blocked early: every point the full step would push out joins the
+                    // working set (the fixed set's, if the step was on it and only
+                    // released contacts).
+                    passes += 1;
+                    let before = extra.len();
+                    extra.extend(pushed_out(set, s, &act, &maps, points, alpha_cap));
+                    if let Some(fixed) = st.polish.as_mut() {
+                        fixed.extend(extra.drain(before..));
+                        fixed.sort_unstable();
+                        fixed.dedup();
+                    }
+                    continue;
+                }
+            }
+            let alpha_full = alpha;
+            let (found, halved) = backtrack(
+                al,
+                &st.positions,
+                &st.positions_lo,
+                &d,
+                alpha,
+                phi0,
+                m0,
+                gd,
+                merit,
+            );
+            accepted = found;
+            if halved {
+                blockers.clear();
+            }
+            if let Some(acc) = accepted.as_ref() {
+                alpha = acc.2;
+            }
+            crate::axisym::trace(|| {
+                let tiny = gd.abs() <= 1e-12 * phi0.abs().max(1.0);
+                format!(
+                    "relax: line search gd = {gd:.3e}, Φ = {phi0:.15e}, tiny = {tiny}, \
+                     α_full = {alpha_full:.3e}, accepted α = {:?}; step multipliers: \
+                     {} active, {} negative (min {:.3e}), polish {}, shift {shift:.2e}, max |d| {dmax:.2e}, penalty {:.1e}, scale_n {scale_n:.3e}, translating {translating}",
+                    accepted.as_ref().map(|a| a.2),
+                    contact_step.as_ref().map_or(0, |s| s.lambda.len()),
+                    contact_step
+                        .as_ref()
+                        .map_or(0, |s| s.lambda.iter().filter(|&&l| l < 0.0).count()),
+                    contact_step
+                        .as_ref()
+                        .map_or(0.0, |s| s.lambda.iter().cloned().fold(0.0, f64::min)),
+                    contact_step.as_ref().is_some_and(|s| s.polish),
+                    al.penalty,
+                )
+            });
+            if accepted.is_none() {
+                if st.polish.is_some() {
+                    // The active-set model failed: back to Clarabel.
+                    st.polish = None;
+                } else {
+                    st.shift = (shift * 10.0).max(1e-8);
+                }
+                continue;
+            }
+            if let Some(s) = contact_step {
+                accept_contacts(
+                    s,
+                    alpha,
+                    alpha_full,
+                    &blockers,
+                    &mut st.lambda,
+                    &mut st.polish,
+                    &mut st.forced,
+                    &mut st.polish_steps,
+                );
+            }
+        }
+        let (xt, xt_lo, alpha) = accepted.expect("loop exits with a step");
+        st.positions = xt;
+        st.positions_lo = xt_lo;
+        let ev = al
+            .evaluate_split(&st.positions, Some(&st.positions_lo))
+            .map_err(|e| breakdown(Stage::Evaluation, e))?;
+        st.newton += 1;
+        st.last_step = alpha;
+        if alpha >= 1.0 {
+            st.shift = (st.shift / 5.0).max(opts.shift_min);
+        }
+        Ok(ev)
+    }
+}
