@@ -84,6 +84,9 @@ impl Relaxer {
     ///
     /// Dense (O(#V³)) up to [`DENSE_EIGEN_VERTICES`] vertices, above by shift-invert block
     /// Krylov iteration ([`Relaxer::lowest_eigenvalues_sparse`]).
+    ///
+    /// `Err`: bad input (positions that do not fit the mesh). `Ok(Err(failure))`: the
+    /// eigen-solve ran and failed ([`EigenFailure`]).
     pub fn lowest_eigenvalues(
         &self,
         r: &Relaxed,

@@ -134,7 +134,7 @@ impl Relaxer {
     /// `params.confinement` is `Confined` (then only [`Motion::Normal`]). `observer` is
     /// called after every Newton step.
     ///
-    /// Container (module [`super::contact`]): every vertex limit point stays in the ball.
+    /// Container (module [`crate::solve::contact`]): every vertex limit point stays in the ball.
     /// While the contact set may change, a step is the solution of the convex subproblem
     /// `min ½uᵀ(K + UWUᵀ)u + gᵀu, ‖p_k + V_k u‖ ≤ 1` by Clarabel (the ALM's rank-m part and
     /// the rigid-mode pins enter through auxiliary variables `t = Uᵀu` with weights W).

@@ -92,7 +92,7 @@ pub struct Relaxed {
     pub reason: RelaxReason,
 }
 
-/// The container's reactions at a relaxed confined state (module [`super::contact`]).
+/// The container's reactions at a relaxed confined state (module [`crate::solve::contact`]).
 #[derive(Debug, Clone)]
 pub struct ContactReport {
     /// Wall force magnitude λ_k on every vertex limit point (κ/R; 0 off contact); the
@@ -386,5 +386,40 @@ impl Relaxed {
             v["field_area"] = serde_json::json!(params.field * self.area);
         }
         v
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The JSON `reason` texts are those of the solver before the reasons were typed.
+    #[test]
+    fn reasons_read_as_before() {
+        let r = RelaxReason::NewtonLimit {
+            iterations: 300,
+            residual: 1.25e-7,
+            constraint_error: 3e-11,
+            outside: 0.0,
+        };
+        assert_eq!(
+            r.to_string(),
+            "300 Newton steps: residual 1.250e-7, constraint error 3.000e-11, largest |x| − 1 of a limit point 0.000e0"
+        );
+        let f = RelaxReason::Frozen {
+            residual: 2e-8,
+            constraint_error: 1e-12,
+            contacts: 44,
+            cause: FrozenCause::RoundingFloor { floor: 5.3e-9 },
+        };
+        assert_eq!(
+            f.to_string(),
+            "no progress in 10 Newton steps (energy unchanged, residual 2.000e-8, constraint error 1.000e-12, 44 contact points): with the contact set fixed; the gradient's rounding bound ε‖|H|ℓ‖ is 5.3e-9 on the same scale, so the residual is at or near the rounding floor of this mesh"
+        );
+        assert_eq!(RelaxReason::Converged.to_string(), "");
+        assert_eq!(
+            serde_json::to_value(RelaxReason::NonFinite).unwrap(),
+            serde_json::json!("non-finite energy or gradient")
+        );
     }
 }

@@ -211,3 +211,23 @@ mod tests {
         assert!(d.observe(9.0, 1e-3));
     }
 }
+
+#[cfg(test)]
+mod serde_tests {
+    use super::*;
+
+    /// The detector survives a JSON round trip exactly, before and during a streak.
+    #[test]
+    fn frozen_detector_round_trips_through_json() {
+        let mut d = FrozenDetector::new();
+        let back: FrozenDetector =
+            serde_json::from_str(&serde_json::to_string(&d).unwrap()).unwrap();
+        assert_eq!(back, d);
+        d.observe(55.141323430976924, 4.637333771676448e-5);
+        d.observe(55.141323430976924, 4.6e-5);
+        let back: FrozenDetector =
+            serde_json::from_str(&serde_json::to_string(&d).unwrap()).unwrap();
+        assert_eq!(back, d);
+        assert_eq!(back.streak, 1);
+    }
+}
