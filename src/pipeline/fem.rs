@@ -226,9 +226,9 @@ pub(crate) fn solve(
     let mut reason = relax_reason(&r);
     let mut eig = None;
     if r.status.is_valid() && m.eigenvalues > 0 {
-        match relaxer.lowest_eigenvalues(&r, params, m.eigenvalues) {
+        match relaxer.lowest_eigenvalues(&r, params, m.eigenvalues)? {
             Ok(ev) => eig = Some(ev),
-            Err(e) => reason = Reason::Stability(e.to_string()),
+            Err(f) => reason = Reason::Stability(f),
         }
     }
     Ok(fem_solution(

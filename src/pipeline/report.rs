@@ -26,6 +26,9 @@ pub fn json(s: &Solution) -> Value {
             v["status"] = json!(s.status);
             v["reason"] = json!(s.reason.to_string());
             v["converged"] = json!(s.status.is_valid());
+            if let super::Reason::Stability(f) = &s.reason {
+                v["stability_failure"] = json!(f.to_string());
+            }
             v
         }
         #[cfg(feature = "damped")]

@@ -7,7 +7,7 @@ use crate::axisym::AxisymSolution;
 use crate::model::{Params, Status};
 #[cfg(feature = "damped")]
 use crate::solve::Damped;
-use crate::solve::Relaxed;
+use crate::solve::{EigenFailure, RelaxReason, Relaxed};
 use crate::surface::Mesh;
 
 /// Energy E/κ and its parts (no penalty or regulariser in any of them).
@@ -62,7 +62,7 @@ pub enum Reason {
     /// no convergence, ...).
     Axisym(String),
     /// Method (ii)'s account of how its solver stopped.
-    Fem(String),
+    Fem(RelaxReason),
     /// The damped-dynamics baseline's account.
     Damped(String),
     /// No stationary state was found (method (i)'s candidates all failed).
@@ -75,18 +75,18 @@ pub enum Reason {
         /// The field of the relaxation that failed.
         field: f64,
         /// Its reason.
-        reason: String,
+        reason: RelaxReason,
     },
     /// A converged state whose stability analysis (lowest eigenvalues) broke down.
-    Stability(String),
+    Stability(EigenFailure),
 }
 
 impl std::fmt::Display for Reason {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Reason::Converged => Ok(()),
+            Reason::Fem(r) => write!(f, "{r}"),
             Reason::Axisym(s)
-            | Reason::Fem(s)
             | Reason::Damped(s)
             | Reason::NotFound(s)
             | Reason::NoStartShape(s) => f.write_str(s),
