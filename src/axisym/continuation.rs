@@ -7,7 +7,7 @@
 
 use super::discover::seed_with_angles;
 use super::shoot::{
-    residual, residual_jacobian, solve_step, ContactKind, Layout, Targets, Topology,
+    residual, residual_jacobian, solve_step, ContactKind, Layout, Targets, Topology, Unknown,
 };
 use super::{AxisymOptions, AxisymSolution};
 use crate::model::Status;
@@ -80,10 +80,10 @@ pub struct Continuation {
 }
 
 /// An accepted state of a path: its unknowns θ and the parameter value x, on the layout
-/// with unknowns `names`.
+/// with unknowns `unknowns`.
 #[derive(Clone, Debug)]
 pub(crate) struct Past {
-    names: Vec<String>,
+    unknowns: Vec<Unknown>,
     theta: Vec<f64>,
     x: f64,
 }
@@ -121,7 +121,7 @@ fn at_predicted(
 ) -> Option<AxisymSolution> {
     let pts: Vec<(&[f64], f64)> = hist
         .iter()
-        .filter(|h| h.names == s.layout.names && h.theta.len() == s.theta.len())
+        .filter(|h| h.unknowns == s.layout.unknowns && h.theta.len() == s.theta.len())
         .map(|h| (h.theta.as_slice(), h.x))
         .chain(std::iter::once((s.theta.as_slice(), value_of(s, p))))
         .collect();
@@ -350,12 +350,12 @@ const THIN: f64 = 0.03;
 
 /// The θ index of the angle of the south (`south`) or north cap of a layout.
 fn cap_index(lay: &Layout, south: bool) -> Option<usize> {
-    let name = if south {
-        "t_b[0]".to_string()
+    let u = if south {
+        Unknown::ContactEnd(0)
     } else {
-        format!("t_a[{}]", lay.topo.contacts.len().checked_sub(1)?)
+        Unknown::ContactStart(lay.topo.contacts.len().checked_sub(1)?)
     };
-    lay.names.iter().position(|s| *s == name)
+    lay.index(u)
 }
 
 /// The width of the south or north cap of contact intervals `c` (0 without one).
@@ -439,7 +439,7 @@ fn thin_cap_from(
         ln_width(s.theta[fix], south),
     );
     let (mut t1, mut x1, mut b1);
-    if let Some(o) = other.filter(|o| o.layout.names == s.layout.names) {
+    if let Some(o) = other.filter(|o| o.layout.unknowns == s.layout.unknowns) {
         (t1, x1, b1) = (
             o.theta.clone(),
             value_of(o, param),
@@ -653,7 +653,7 @@ fn shifted(s: &AxisymSolution, dz: f64, opts: &AxisymOptions) -> Option<AxisymSo
     let z0 = s.eval.samples.first()?.z;
     let lay = Layout::new(&s.topology, z0 + dz);
     let mut th = s.theta.clone();
-    let iz = lay.names.iter().position(|n| n == "z_end")?;
+    let iz = lay.index(Unknown::EndHeight)?;
     th[iz] += dz;
     let r = super::polish(&s.params, &lay, &th, s.branch, opts)?;
     r.status.is_valid().then_some(r)
@@ -868,7 +868,7 @@ fn continue_from(
     let mut cur = start.clone();
     let mut hist: Vec<Past> = history
         .iter()
-        .filter(|h| h.names == cur.layout.names)
+        .filter(|h| h.unknowns == cur.layout.unknowns)
         .cloned()
         .collect();
     let mut x = value_of(&cur, param);
@@ -926,9 +926,9 @@ fn continue_from(
             Some(s) if s.status.is_valid() => {
                 // easy: few Newton iterations, or chord steps with at most one fresh Jacobian
                 let fast = s.iterations <= 4 || s.jacobians <= 1;
-                if s.layout.names == cur.layout.names {
+                if s.layout.unknowns == cur.layout.unknowns {
                     hist.push(Past {
-                        names: cur.layout.names.clone(),
+                        unknowns: cur.layout.unknowns.clone(),
                         theta: cur.theta.clone(),
                         x,
                     });
@@ -937,7 +937,7 @@ fn continue_from(
                     }
                     // a fitted step moved the shape: its past moves with it (z_end is the
                     // one absolute position among the unknowns)
-                    if let Some(iz) = s.layout.names.iter().position(|n| n == "z_end") {
+                    if let Some(iz) = s.layout.index(Unknown::EndHeight) {
                         for h in &mut hist {
                             h.theta[iz] += dz;
                         }
@@ -1147,7 +1147,7 @@ fn continue_from(
         // stopped early at a valid state: say so in the solution
         cur.reason = format!("continuation stopped at {param:?} = {x}");
     }
-    hist.retain(|h| h.names == cur.layout.names);
+    hist.retain(|h| h.unknowns == cur.layout.unknowns);
     Continuation {
         solution: cur,
         reached,

@@ -2,7 +2,7 @@
 //! topology and the starting unknowns (DESIGN.md §2, contact-set discovery).
 
 use super::discrete::DiscreteProfile;
-use super::shoot::{ContactKind, Layout, Topology, I_P, I_SIGMA};
+use super::shoot::{ContactKind, Layout, Topology, Unknown, I_P, I_SIGMA};
 use std::f64::consts::PI;
 
 /// Polar angle from the south pole of a point (ρ, z).
@@ -245,56 +245,53 @@ fn fill(dp: &DiscreteProfile, topo: &Topology, runs: &[Run], e: f64) -> Vec<f64>
         let i = i.clamp(1, n - 1);
         (dp.psi[i] - dp.psi[i - 1]) / h
     };
-    for (idx, name) in lay.names.iter().enumerate() {
-        let k_of = |s: &str| -> usize {
-            let a = s.find('[').unwrap();
-            let b = s.find(']').unwrap();
-            s[a + 1..b].parse().unwrap()
-        };
+    for (idx, &u) in lay.unknowns.iter().enumerate() {
         // axis curvature from the parallel curvature sinψ/ρ a few nodes away from the axis
         // (the first segment angle of the coarse polyline is unreliable)
         let axis_c = |i: usize| psi_node(i).sin() / nodes[i][0];
-        let val = if name == "c_south" {
-            axis_c(3)
-        } else if name == "z_south" {
-            dp.z0
-        } else if name == "c_end" {
-            axis_c(n - 3)
-        } else if name == "z_end" {
-            nodes[n][1]
-        } else if name.starts_with("t_a[") {
-            polar(nodes[runs[k_of(name)].i0])
-        } else if name.starts_with("t_b[") {
-            polar(nodes[runs[k_of(name)].i1])
-        } else if name.starts_with("t_ring[") {
-            let r = runs[k_of(name)];
-            0.5 * (polar(nodes[r.i0]) + polar(nodes[r.i1]))
-        } else if name.starts_with("q_psi[") {
-            let r = runs[k_of(name)];
-            let ic = (r.i0 + r.i1) / 2;
-            let rho = nodes[ic][0];
-            2.0 * rho * (curv_node(ic) + psi_node(ic).sin() / rho)
-        } else if name.starts_with("L[") {
-            // arc length of the free segment following contact k (or before the first)
-            let tag = &name[2..name.len() - 1];
-            let (s0, s1) = if tag == "total" {
-                (0.0, dp.length)
-            } else {
-                let k: usize = tag.parse().unwrap();
-                let start = if k == 0 { 0 } else { runs[k - 1].i1 };
-                let end = if k < runs.len() { runs[k].i0 } else { n };
-                (start as f64 * h, end as f64 * h)
-            };
-            (s1 - s0).max(2.0 * h)
-        } else if name.starts_with("F[") {
-            // line force at the end of contact k from the wall multiplier of its last node:
-            // the node force 2λ|x| spread over the ring 2πρ (π-scaled momenta: F = λ/(πρ))
-            let r = runs[k_of(name)];
-            let i = r.i1;
-            let rho = nodes[i][0].max(1e-3);
-            dp.wall.get(i).copied().unwrap_or(0.0) / (PI * rho)
-        } else {
-            0.0 // ring momenta start at zero
+        let val = match u {
+            Unknown::SouthCurvature => axis_c(3),
+            Unknown::SouthHeight => dp.z0,
+            Unknown::EndCurvature => axis_c(n - 3),
+            Unknown::EndHeight => nodes[n][1],
+            Unknown::ContactStart(k) => polar(nodes[runs[k].i0]),
+            Unknown::ContactEnd(k) => polar(nodes[runs[k].i1]),
+            Unknown::RingAngle(k) => {
+                let r = runs[k];
+                0.5 * (polar(nodes[r.i0]) + polar(nodes[r.i1]))
+            }
+            Unknown::RingPPsi(k) => {
+                // p_ψ = 2ρ(ψ' + sinψ/ρ) from the discrete curvatures at the ring node
+                let r = runs[k];
+                let ic = (r.i0 + r.i1) / 2;
+                let rho = nodes[ic][0];
+                2.0 * rho * (curv_node(ic) + psi_node(ic).sin() / rho)
+            }
+            Unknown::TotalLength | Unknown::Length(_) => {
+                // arc length of the free segment following contact k − 1 (or before the
+                // first, k = 0; the whole profile without contacts)
+                let (s0, s1) = match u {
+                    Unknown::Length(k) => {
+                        let start = if k == 0 { 0 } else { runs[k - 1].i1 };
+                        let end = if k < runs.len() { runs[k].i0 } else { n };
+                        (start as f64 * h, end as f64 * h)
+                    }
+                    _ => (0.0, dp.length),
+                };
+                (s1 - s0).max(2.0 * h)
+            }
+            Unknown::LineForce(k) => {
+                // line force at the end of contact k from the wall multiplier of its last
+                // node: the node force 2λ|x| spread over the ring 2πρ (π-scaled momenta:
+                // F = λ/(πρ))
+                let r = runs[k];
+                let i = r.i1;
+                let rho = nodes[i][0].max(1e-3);
+                dp.wall.get(i).copied().unwrap_or(0.0) / (PI * rho)
+            }
+            // ring momenta p_ρ, p_z start at zero (p_ρ is set from ℋ = 0 below); σ and P
+            // are not touched here
+            Unknown::RingPRho(_) | Unknown::RingPz(_) | Unknown::Sigma | Unknown::Pressure => 0.0,
         };
         if idx != I_SIGMA && idx != I_P {
             th[idx] = val;
@@ -303,14 +300,10 @@ fn fill(dp: &DiscreteProfile, topo: &Topology, runs: &[Run], e: f64) -> Vec<f64>
     // ring momenta: p_z = 0 and p_ρ from ℋ = 0
     for (k, kind) in kinds.iter().enumerate() {
         if *kind == ContactKind::Ring {
-            let ti = lay
-                .names
-                .iter()
-                .position(|s| *s == format!("t_ring[{k}]"))
-                .unwrap();
-            if let Some(qi) = lay.names.iter().position(|s| *s == format!("q_rho[{k}]")) {
+            let ti = lay.index(Unknown::RingAngle(k)).unwrap();
+            if let Some(qi) = lay.index(Unknown::RingPRho(k)) {
                 let t: f64 = th[ti];
-                let qpsi = th[qi - 1];
+                let qpsi = th[lay.index(Unknown::RingPPsi(k)).unwrap()];
                 let (rho, s, c) = (t.sin(), t.sin(), t.cos());
                 let (sg, p) = (th[I_SIGMA], th[I_P]);
                 let rest =
@@ -379,12 +372,12 @@ pub fn seed_with_angles(
     let lay = Layout::new(topo, dp.z0);
     for (k, _) in topo.contacts.iter().enumerate() {
         let (ta, tb) = angles[k];
-        for (name, val) in [
-            (format!("t_a[{k}]"), ta),
-            (format!("t_b[{k}]"), tb),
-            (format!("t_ring[{k}]"), ta),
+        for (u, val) in [
+            (Unknown::ContactStart(k), ta),
+            (Unknown::ContactEnd(k), tb),
+            (Unknown::RingAngle(k), ta),
         ] {
-            if let Some(i) = lay.names.iter().position(|s| *s == name) {
+            if let Some(i) = lay.index(u) {
                 th[i] = val;
             }
         }

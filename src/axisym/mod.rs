@@ -21,7 +21,7 @@ pub mod shoot;
 use crate::error::{Error, Result};
 use crate::model::{Confinement, Params, Status};
 use discrete::{shapes, DiscreteProfile, N_COARSE};
-use shoot::{Evaluation, Layout, NewtonOptions, NewtonStatus, Targets, Topology};
+use shoot::{Evaluation, Layout, NewtonOptions, NewtonStatus, Targets, Topology, Unknown};
 use std::collections::VecDeque;
 
 /// Newton iterations allowed for the remaining candidate topologies of a cold solve once a
@@ -110,8 +110,8 @@ pub struct AxisymSolution {
     pub branch: Option<Branch>,
     /// Unknowns θ_ext (θ then e) of the shooting problem.
     pub theta: Vec<f64>,
-    /// Names of the unknowns.
-    pub names: Vec<String>,
+    /// The unknowns, in the order of `theta` (its last entry, the field e, aside).
+    pub unknowns: Vec<Unknown>,
     /// Tension σ.
     pub sigma: f64,
     /// Pressure multiplier P.
@@ -328,7 +328,7 @@ fn polish_from(
         sigma: res.theta[shoot::I_SIGMA],
         pressure: res.theta[shoot::I_P],
         theta: res.theta.clone(),
-        names: lay.names.clone(),
+        unknowns: lay.unknowns.clone(),
         eval: ev,
         status,
         reason,

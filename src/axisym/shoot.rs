@@ -130,6 +130,69 @@ struct SegSpec {
 /// (consistent, overdetermined) system is solved by Gauss–Newton.
 const SPLIT: f64 = 0.5;
 
+/// One unknown of the shooting problem: what an entry of θ means. The layout of a topology
+/// ([`Layout::unknowns`]) lists them in the order of θ; code finds an entry with
+/// [`Layout::index`]. Contact indices `k` count the contacts from the south pole.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Unknown {
+    /// The tension σ (Lagrange multiplier of the area).
+    Sigma,
+    /// The pressure multiplier P (of the volume).
+    Pressure,
+    /// Polar angle t_a where contact `k` starts (a band's or the north cap's first edge).
+    ContactStart(usize),
+    /// Polar angle t_b where contact `k` ends (a band's or the south cap's last edge).
+    ContactEnd(usize),
+    /// Polar angle t of ring `k`.
+    RingAngle(usize),
+    /// Meridional curvature c at the south axis point (series launch).
+    SouthCurvature,
+    /// Height z₀ of the south axis point (an unknown only with contacts; a no-contact
+    /// profile has it pinned, the translation mode).
+    SouthHeight,
+    /// Meridional curvature c at the end axis point (backward series launch).
+    EndCurvature,
+    /// Height z_e of the end axis point: the one absolute position among the unknowns.
+    EndHeight,
+    /// Line force F (per unit length, pushing ≥ 0) at the band edge t_b of contact `k`, the
+    /// launch of the free segment after it.
+    LineForce(usize),
+    /// Launch momentum p_ψ of the free segment after ring `k`.
+    RingPPsi(usize),
+    /// Launch momentum p_ρ of the free segment after ring `k`.
+    RingPRho(usize),
+    /// Momentum p_z (constant along a free segment) of the segment after ring `k`.
+    RingPz(usize),
+    /// Arc length of free segment `j`, counted in profile order (`j` contacts before it).
+    Length(usize),
+    /// Total arc length of a no-contact profile (split at [`SPLIT`] between its two axis
+    /// segments).
+    TotalLength,
+}
+
+impl std::fmt::Display for Unknown {
+    /// The short name of the unknown, e.g. `t_b[0]`, `q_psi[1]`, `L[total]`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Unknown::Sigma => write!(f, "sigma"),
+            Unknown::Pressure => write!(f, "P"),
+            Unknown::ContactStart(k) => write!(f, "t_a[{k}]"),
+            Unknown::ContactEnd(k) => write!(f, "t_b[{k}]"),
+            Unknown::RingAngle(k) => write!(f, "t_ring[{k}]"),
+            Unknown::SouthCurvature => write!(f, "c_south"),
+            Unknown::SouthHeight => write!(f, "z_south"),
+            Unknown::EndCurvature => write!(f, "c_end"),
+            Unknown::EndHeight => write!(f, "z_end"),
+            Unknown::LineForce(k) => write!(f, "F[{k}]"),
+            Unknown::RingPPsi(k) => write!(f, "q_psi[{k}]"),
+            Unknown::RingPRho(k) => write!(f, "q_rho[{k}]"),
+            Unknown::RingPz(k) => write!(f, "q_z[{k}]"),
+            Unknown::Length(j) => write!(f, "L[{j}]"),
+            Unknown::TotalLength => write!(f, "L[total]"),
+        }
+    }
+}
+
 /// The unknowns of a topology and their meaning.
 #[derive(Clone, Debug)]
 pub struct Layout {
@@ -143,8 +206,8 @@ pub struct Layout {
     /// For each contact, the index of the free segment before / after it.
     seg_before: Vec<Option<usize>>,
     seg_after: Vec<Option<usize>>,
-    /// Names of the unknowns, for reports.
-    pub names: Vec<String>,
+    /// The unknowns, in the order of θ.
+    pub unknowns: Vec<Unknown>,
 }
 
 /// Index of σ in θ.
@@ -156,24 +219,26 @@ impl Layout {
     /// Builds the unknown layout of a topology. `z0_fixed` pins the south axis point when
     /// there is no contact (the translation mode).
     pub fn new(topo: &Topology, z0_fixed: f64) -> Layout {
-        let mut names = vec!["sigma".to_string(), "P".to_string()];
-        let push = |names: &mut Vec<String>, s: String| {
-            names.push(s);
-            names.len() - 1
+        let mut unknowns = vec![Unknown::Sigma, Unknown::Pressure];
+        let push = |unknowns: &mut Vec<Unknown>, u: Unknown| {
+            unknowns.push(u);
+            unknowns.len() - 1
         };
         let m = topo.contacts.len();
         let mut contact_idx = Vec::with_capacity(m);
         for (k, c) in topo.contacts.iter().enumerate() {
             let ci = match c {
-                ContactKind::SouthCap => (None, Some(push(&mut names, format!("t_b[{k}]")))),
-                ContactKind::NorthCap => (Some(push(&mut names, format!("t_a[{k}]"))), None),
+                ContactKind::SouthCap => (None, Some(push(&mut unknowns, Unknown::ContactEnd(k)))),
+                ContactKind::NorthCap => {
+                    (Some(push(&mut unknowns, Unknown::ContactStart(k))), None)
+                }
                 ContactKind::Band => {
-                    let a = push(&mut names, format!("t_a[{k}]"));
-                    let b = push(&mut names, format!("t_b[{k}]"));
+                    let a = push(&mut unknowns, Unknown::ContactStart(k));
+                    let b = push(&mut unknowns, Unknown::ContactEnd(k));
                     (Some(a), Some(b))
                 }
                 ContactKind::Ring => {
-                    let t = push(&mut names, format!("t_ring[{k}]"));
+                    let t = push(&mut unknowns, Unknown::RingAngle(k));
                     (Some(t), Some(t))
                 }
             };
@@ -182,17 +247,17 @@ impl Layout {
         let mut segs = Vec::new();
         let mut seg_before = vec![None; m];
         let mut seg_after = vec![None; m];
-        let base = |names: &mut Vec<String>, map: &mut [Option<usize>; NL], tag: &str| {
-            map[4] = Some(push(names, format!("L[{tag}]")));
+        let base = |unknowns: &mut Vec<Unknown>, map: &mut [Option<usize>; NL], len: Unknown| {
+            map[4] = Some(push(unknowns, len));
             map[5] = Some(I_SIGMA);
             map[6] = Some(I_P);
         };
         if m == 0 {
             let mut map = [None; NL];
             let mut consts = [0.0; NL];
-            map[0] = Some(push(&mut names, "c_south".into()));
+            map[0] = Some(push(&mut unknowns, Unknown::SouthCurvature));
             consts[1] = z0_fixed;
-            base(&mut names, &mut map, "total");
+            base(&mut unknowns, &mut map, Unknown::TotalLength);
             let lhalf = map[4];
             let mut scale = [1.0; NL];
             scale[4] = SPLIT;
@@ -203,8 +268,8 @@ impl Layout {
                 scale,
             });
             let mut map2 = [None; NL];
-            map2[0] = Some(push(&mut names, "c_end".into()));
-            map2[1] = Some(push(&mut names, "z_end".into()));
+            map2[0] = Some(push(&mut unknowns, Unknown::EndCurvature));
+            map2[1] = Some(push(&mut unknowns, Unknown::EndHeight));
             map2[4] = lhalf;
             map2[5] = Some(I_SIGMA);
             map2[6] = Some(I_P);
@@ -219,9 +284,9 @@ impl Layout {
         } else {
             if topo.contacts[0] != ContactKind::SouthCap {
                 let mut map = [None; NL];
-                map[0] = Some(push(&mut names, "c_south".into()));
-                map[1] = Some(push(&mut names, "z_south".into()));
-                base(&mut names, &mut map, "0");
+                map[0] = Some(push(&mut unknowns, Unknown::SouthCurvature));
+                map[1] = Some(push(&mut unknowns, Unknown::SouthHeight));
+                base(&mut unknowns, &mut map, Unknown::Length(0));
                 segs.push(SegSpec {
                     kind: SegKind::AxisSouth,
                     map,
@@ -237,21 +302,21 @@ impl Layout {
                 }
                 let mut map = [None; NL];
                 let kind = if last {
-                    map[0] = Some(push(&mut names, "c_end".into()));
-                    map[1] = Some(push(&mut names, "z_end".into()));
+                    map[0] = Some(push(&mut unknowns, Unknown::EndCurvature));
+                    map[1] = Some(push(&mut unknowns, Unknown::EndHeight));
                     SegKind::AxisNorth
                 } else if topo.contacts[k] == ContactKind::Ring {
                     map[0] = contact_idx[k].1;
-                    map[1] = Some(push(&mut names, format!("q_psi[{k}]")));
-                    map[2] = Some(push(&mut names, format!("q_rho[{k}]")));
-                    map[3] = Some(push(&mut names, format!("q_z[{k}]")));
+                    map[1] = Some(push(&mut unknowns, Unknown::RingPPsi(k)));
+                    map[2] = Some(push(&mut unknowns, Unknown::RingPRho(k)));
+                    map[3] = Some(push(&mut unknowns, Unknown::RingPz(k)));
                     SegKind::Ring
                 } else {
                     map[0] = contact_idx[k].1;
-                    map[1] = Some(push(&mut names, format!("F[{k}]")));
+                    map[1] = Some(push(&mut unknowns, Unknown::LineForce(k)));
                     SegKind::Wall
                 };
-                base(&mut names, &mut map, &format!("{}", k + 1));
+                base(&mut unknowns, &mut map, Unknown::Length(k + 1));
                 segs.push(SegSpec {
                     kind,
                     map,
@@ -265,7 +330,7 @@ impl Layout {
                 }
             }
         }
-        let n = names.len();
+        let n = unknowns.len();
         for s in segs.iter_mut() {
             s.map[7] = Some(n); // e
         }
@@ -276,8 +341,13 @@ impl Layout {
             contact_idx,
             seg_before,
             seg_after,
-            names,
+            unknowns,
         }
+    }
+
+    /// The index in θ of the unknown `u`, if the layout has it.
+    pub fn index(&self, u: Unknown) -> Option<usize> {
+        self.unknowns.iter().position(|&v| v == u)
     }
 
     /// Number of free segments.
