@@ -733,7 +733,7 @@ fn study_free(q: bool) -> Result<Section> {
             if c.events.is_empty() {
                 String::new()
             } else {
-                format!(" ({})", c.events.join("; "))
+                format!(" ({})", continuation::join_events(&c.events))
             }
         );
         plot = plot.line(&format!("{b:?}"), pts);
@@ -769,10 +769,10 @@ fn study_cap(q: bool) -> Result<Section> {
         }
     };
     let cm = continuation::continue_to(&s0, continuation::Param::Field, -emax, &o);
-    events.extend(cm.events.iter().cloned());
+    events.extend(cm.events.iter().map(|e| e.to_string()));
     push_path(&cm);
     let cp = continuation::continue_to(&s0, continuation::Param::Field, emax, &o);
-    events.extend(cp.events.iter().cloned());
+    events.extend(cp.events.iter().map(|e| e.to_string()));
     push_path(&cp);
     if !cp.reached {
         // come back from the far end

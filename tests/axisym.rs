@@ -299,14 +299,14 @@ fn continuation_in_e_opens_a_south_cap_at_the_pole_touch() {
     assert!(
         c.events
             .iter()
-            .any(|e| e.contains("south pole reached the wall")),
+            .any(|e| e.to_string().contains("south pole reached the wall")),
         "{:?}",
         c.events
     );
     for q in &c.path {
         // a single ring off the equator cannot carry force (force balance): it is only the
         // free shape touching the wall, within the last 1e-6 of fitting inside
-        if q.topology == "ring" && (q.contacts[0][0] - PI / 2.0).abs() > 1e-6 {
+        if q.topology.name() == "ring" && (q.contacts[0][0] - PI / 2.0).abs() > 1e-6 {
             let f = q.line_force_min.unwrap();
             assert!(
                 f.abs() <= 1e-8,

@@ -45,8 +45,8 @@ pub struct PathPoint {
     pub sigma: f64,
     /// P.
     pub pressure: f64,
-    /// Contact topology.
-    pub topology: String,
+    /// Contact topology (serialised as its name).
+    pub topology: Topology,
     /// Contact intervals.
     pub contacts: Vec<[f64; 2]>,
     /// Smallest reaction per area.
@@ -66,8 +66,9 @@ pub struct Continuation {
     pub reached: bool,
     /// Accepted points.
     pub path: Vec<PathPoint>,
-    /// Topology switches and failures, in words.
-    pub events: Vec<String>,
+    /// Topology switches and failures, in order (their `Display` is the text the CLI
+    /// prints).
+    pub events: Vec<Event>,
     /// When the target lies in a stretch the path had to leave out (a polar cap opening,
     /// exponentially thin near its touch), the value past it where `solution` sits.
     pub resume: Option<f64>,
@@ -78,6 +79,245 @@ pub struct Continuation {
     /// predictor of a next step.
     pub(crate) history: Vec<Past>,
 }
+
+/// A change of the contact topology suggested by an invalid converged state (the rules of
+/// [`switch_for`], in the order they are tried). `t` is a polar angle from the south pole.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum TopologyChange {
+    /// A ring whose line force F is negative (the wall would pull) is released.
+    RingReleased {
+        /// The ring's angle.
+        t: f64,
+    },
+    /// The membrane is flatter than the wall at a ring (ψ' < 1): the ring opens into a
+    /// band.
+    RingOpened {
+        /// The ring's angle.
+        t: f64,
+    },
+    /// A band of negative width closes into a ring at its mid angle.
+    BandClosed {
+        /// The mid angle of the band.
+        t: f64,
+    },
+    /// A pole reached the wall: a polar cap opens (a point contact at the axis would need
+    /// a point force, which no regular profile carries).
+    CapOpened {
+        /// The south pole (else the north one).
+        south: bool,
+    },
+    /// A free segment left the container: a ring opens where it touches the wall.
+    Touched {
+        /// The angle of the segment's point farthest out.
+        t: f64,
+    },
+}
+
+impl std::fmt::Display for TopologyChange {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            TopologyChange::RingReleased { t } => {
+                write!(f, "ring at t = {t:.4} released (line force < 0)")
+            }
+            TopologyChange::RingOpened { t } => write!(f, "ring at t = {t:.4} opened into a band"),
+            TopologyChange::BandClosed { t } => write!(f, "band closed into a ring at t = {t:.4}"),
+            TopologyChange::CapOpened { south } => write!(
+                f,
+                "the {} pole reached the wall: a cap opened",
+                if south { "south" } else { "north" }
+            ),
+            TopologyChange::Touched { t } => {
+                write!(
+                    f,
+                    "a free segment touched the wall at t = {t:.4}: ring opened"
+                )
+            }
+        }
+    }
+}
+
+/// An event of a continuation run: a topology switch at the parameter value `at` (where
+/// bisection located it), or why the run stopped. `Display` gives the line the CLI prints
+/// (`event: ...` of `flexovesicle sweep`).
+#[derive(Clone, Debug)]
+pub enum Event {
+    /// The topology switched by a local rule and the new problem converged.
+    Switched {
+        /// The continuation parameter.
+        param: Param,
+        /// Where the event was located.
+        at: f64,
+        /// The switch.
+        change: TopologyChange,
+    },
+    /// A polar cap opened past a pole's touch; it is exponentially thin there
+    /// (α ∝ exp(−c/(x − x*))), so it was solved at held widths: the thinnest and the widest
+    /// cap resolved, (α, x) each.
+    ThinCapOpened {
+        /// The continuation parameter.
+        param: Param,
+        /// Where the touch was located.
+        at: f64,
+        /// The switch (a [`TopologyChange::CapOpened`]).
+        change: TopologyChange,
+        /// (α, x) of the thinnest cap resolved.
+        thinnest: (f64, f64),
+        /// (α, x) of the widest cap resolved.
+        widest: (f64, f64),
+    },
+    /// The switched problem did not converge, but the contact set rediscovered from the
+    /// shape did.
+    SwitchRediscovered {
+        /// The continuation parameter.
+        param: Param,
+        /// Where the event was located.
+        at: f64,
+        /// The switch tried.
+        change: TopologyChange,
+        /// Why the switched problem failed.
+        why: String,
+        /// The rediscovered topology.
+        found: Topology,
+    },
+    /// The switched problem did not converge and rediscovery found nothing: the run stops.
+    SwitchFailed {
+        /// The continuation parameter.
+        param: Param,
+        /// Where the event was located.
+        at: f64,
+        /// The switch tried.
+        change: TopologyChange,
+        /// Why the switched problem failed.
+        why: String,
+    },
+    /// No local rule applied to the invalid state; the contact set rediscovered from its
+    /// shape converged.
+    Rediscovered {
+        /// The continuation parameter.
+        param: Param,
+        /// Where the event was located.
+        at: f64,
+        /// Why the state at `at` is invalid.
+        reason: String,
+        /// Its topology.
+        from: Topology,
+        /// The rediscovered topology.
+        found: Topology,
+    },
+    /// No local rule applied and rediscovery found nothing: the run stops.
+    NoValidSwitch {
+        /// The continuation parameter.
+        param: Param,
+        /// Where the event was located.
+        at: f64,
+        /// Why the state at `at` is invalid.
+        reason: String,
+        /// Its topology.
+        topology: Topology,
+    },
+    /// More than [`MAX_SWITCHES`] switches in one run: it stops.
+    TooManySwitches,
+    /// The step fell below its minimum at `x` (a fold of the family, or a failing
+    /// topology): the run stops.
+    Stalled {
+        /// The continuation parameter.
+        param: Param,
+        /// The last value reached.
+        x: f64,
+    },
+    /// [`MAX_TRIALS`] trial steps were taken without reaching the target: the run stops.
+    GaveUp {
+        /// The continuation parameter.
+        param: Param,
+        /// The last value reached.
+        x: f64,
+    },
+}
+
+impl std::fmt::Display for Event {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Event::Switched { param, at, change } => write!(f, "at {param:?} = {at:.6}: {change}"),
+            Event::ThinCapOpened {
+                param,
+                at,
+                change,
+                thinnest,
+                widest,
+            } => write!(
+                f,
+                "at {param:?} = {at:.6}: {change}; it is exponentially thin near \
+                 the touch (α ∝ exp(−c/(x − x*))): α = {:.1e} rad at {:.6}, \
+                 {:.1e} rad at {:.6}",
+                thinnest.0, thinnest.1, widest.0, widest.1,
+            ),
+            Event::SwitchRediscovered {
+                param,
+                at,
+                change,
+                why,
+                found,
+            } => write!(
+                f,
+                "at {param:?} = {at:.6}: {change}, but it did not converge ({why}); \
+                 rediscovered: {found}"
+            ),
+            Event::SwitchFailed {
+                param,
+                at,
+                change,
+                why,
+            } => write!(
+                f,
+                "at {param:?} = {at:.6}: {change}, but the new topology did not converge ({why})"
+            ),
+            Event::Rediscovered {
+                param,
+                at,
+                reason,
+                from,
+                found,
+            } => write!(
+                f,
+                "at {param:?} = {at:.6}: {reason} ({from}); rediscovered: {found}"
+            ),
+            Event::NoValidSwitch {
+                param,
+                at,
+                reason,
+                topology,
+            } => write!(
+                f,
+                "at {param:?} = {at:.6}: {reason} ({topology}); no valid switch found"
+            ),
+            Event::TooManySwitches => write!(f, "too many topology switches"),
+            Event::Stalled { param, x } => write!(
+                f,
+                "continuation stalled at {param:?} = {x:.6} (a fold of the family, or a failing \
+                 topology)"
+            ),
+            Event::GaveUp { param, x } => write!(
+                f,
+                "continuation gave up after {MAX_TRIALS} trial steps at {param:?} = {x:.6}"
+            ),
+        }
+    }
+}
+
+/// The events of a run joined by `; ` (the trace and the reports).
+pub fn join_events(events: &[Event]) -> String {
+    events
+        .iter()
+        .map(|e| e.to_string())
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+/// Trial steps of one continuation run before it gives up.
+const MAX_TRIALS: usize = 400;
+
+/// Topology switches of one continuation run before it stops.
+const MAX_SWITCHES: usize = 12;
 
 /// An accepted state of a path: its unknowns θ and the parameter value x, on the layout
 /// with unknowns `unknowns`.
@@ -153,7 +393,7 @@ fn point(s: &AxisymSolution, value: f64) -> PathPoint {
         energy: s.eval.energy,
         sigma: s.sigma,
         pressure: s.pressure,
-        topology: s.topology.name(),
+        topology: s.topology.clone(),
         contacts: s.eval.contacts.clone(),
         contact_pressure_min: s.eval.contact_pressure_min,
         line_force_min: s.eval.line_force_min,
@@ -620,9 +860,16 @@ fn open_cap(
     None
 }
 
-/// A topology switch: the new topology, candidate contact angles to seed it with, and a
-/// description of the event.
-type Switch = (Topology, Vec<Vec<(f64, f64)>>, String);
+/// A topology switch: the new topology, candidate contact angles to seed it with, and the
+/// change that leads to it.
+struct Switch {
+    /// The new topology.
+    topology: Topology,
+    /// Candidate contact angles (t_a, t_b) per contact of `topology`, tried in order.
+    seeds: Vec<Vec<(f64, f64)>>,
+    /// What changed.
+    change: TopologyChange,
+}
 
 /// The axial shift of a no-contact state that minimises the largest |x| of its profile
 /// (golden section on the samples' ρ² + (z + dz)²), and that largest |x|.
@@ -707,11 +954,11 @@ fn switch_for(s: &AxisymSolution) -> Option<Switch> {
             t.contacts.remove(k);
             let mut a = angles.clone();
             a.remove(k);
-            return Some((
-                t,
-                vec![a],
-                format!("ring at t = {:.4} released (line force < 0)", angles[k].0),
-            ));
+            return Some(Switch {
+                topology: t,
+                seeds: vec![a],
+                change: TopologyChange::RingReleased { t: angles[k].0 },
+            });
         }
     }
     // (c) membrane flatter than the wall at a ring: it opens into a band
@@ -722,11 +969,11 @@ fn switch_for(s: &AxisymSolution) -> Option<Switch> {
                 t.contacts[k] = ContactKind::Band;
                 let mut a = angles.clone();
                 a[k] = (angles[k].0 - 0.01, angles[k].0 + 0.01);
-                return Some((
-                    t,
-                    vec![a],
-                    format!("ring at t = {:.4} opened into a band", angles[k].0),
-                ));
+                return Some(Switch {
+                    topology: t,
+                    seeds: vec![a],
+                    change: TopologyChange::RingOpened { t: angles[k].0 },
+                });
             }
         }
     }
@@ -738,11 +985,11 @@ fn switch_for(s: &AxisymSolution) -> Option<Switch> {
             let mid = 0.5 * (angles[k].0 + angles[k].1);
             let mut a = angles.clone();
             a[k] = (mid, mid);
-            return Some((
-                t,
-                vec![a],
-                format!("band closed into a ring at t = {mid:.4}"),
-            ));
+            return Some(Switch {
+                topology: t,
+                seeds: vec![a],
+                change: TopologyChange::BandClosed { t: mid },
+            });
         }
     }
     // (a) a free segment leaves the container: a ring opens where it touches
@@ -767,11 +1014,11 @@ fn switch_for(s: &AxisymSolution) -> Option<Switch> {
                     a
                 })
                 .collect();
-            return Some((
-                t2,
-                opts,
-                "the south pole reached the wall: a cap opened".to_string(),
-            ));
+            return Some(Switch {
+                topology: t2,
+                seeds: opts,
+                change: TopologyChange::CapOpened { south: true },
+            });
         }
         if t > PI - 0.05 && topo.contacts.last() != Some(&ContactKind::NorthCap) {
             let mut t2 = topo.clone();
@@ -784,11 +1031,11 @@ fn switch_for(s: &AxisymSolution) -> Option<Switch> {
                     a
                 })
                 .collect();
-            return Some((
-                t2,
-                opts,
-                "the north pole reached the wall: a cap opened".to_string(),
-            ));
+            return Some(Switch {
+                topology: t2,
+                seeds: opts,
+                change: TopologyChange::CapOpened { south: false },
+            });
         }
         if !(0.05..=PI - 0.05).contains(&t) {
             return None;
@@ -835,11 +1082,11 @@ fn switch_for(s: &AxisymSolution) -> Option<Switch> {
         if !t2.is_well_formed() {
             return None;
         }
-        return Some((
-            t2,
-            vec![a],
-            format!("a free segment touched the wall at t = {t:.4}: ring opened"),
-        ));
+        return Some(Switch {
+            topology: t2,
+            seeds: vec![a],
+            change: TopologyChange::Touched { t },
+        });
     }
     None
 }
@@ -885,10 +1132,8 @@ fn continue_from(
     let mut thin_ok = true;
     while (target - x).abs() > 1e-14 {
         trials += 1;
-        if trials > 400 {
-            events.push(format!(
-                "continuation gave up after 400 trial steps at {param:?} = {x:.6}"
-            ));
+        if trials > MAX_TRIALS {
+            events.push(Event::GaveUp { param, x });
             break;
         }
         // a thin polar cap: straight to the target by the secant method on its ln α
@@ -988,17 +1233,22 @@ fn continue_from(
                     x = lo;
                     path.push(point(&cur, x));
                 }
-                let Some((topo, angles, what)) = switch_for(&bad) else {
+                let Some(Switch {
+                    topology: topo,
+                    seeds: angles,
+                    change,
+                }) = switch_for(&bad)
+                else {
                     // no local rule applies: rediscover the contact set from the shape
                     match super::rediscover(&bad, opts) {
                         Some(ns) => {
-                            events.push(format!(
-                                "at {:?} = {hi:.6}: {} ({}); rediscovered: {}",
+                            events.push(Event::Rediscovered {
                                 param,
-                                bad.reason,
-                                bad.topology.name(),
-                                ns.topology.name()
-                            ));
+                                at: hi,
+                                reason: bad.reason.clone(),
+                                from: bad.topology.clone(),
+                                found: ns.topology.clone(),
+                            });
                             cur = ns;
                             x = hi;
                             path.push(point(&cur, x));
@@ -1006,19 +1256,19 @@ fn continue_from(
                             continue;
                         }
                         None => {
-                            events.push(format!(
-                                "at {:?} = {hi:.6}: {} ({}); no valid switch found",
+                            events.push(Event::NoValidSwitch {
                                 param,
-                                bad.reason,
-                                bad.topology.name()
-                            ));
+                                at: hi,
+                                reason: bad.reason.clone(),
+                                topology: bad.topology.clone(),
+                            });
                             break;
                         }
                     }
                 };
                 switches += 1;
-                if switches > 12 {
-                    events.push("too many topology switches".into());
+                if switches > MAX_SWITCHES {
+                    events.push(Event::TooManySwitches);
                     break;
                 }
                 // a cap opening at a pole: its width is exponentially small just past
@@ -1035,15 +1285,16 @@ fn continue_from(
                     .flatten()
                 {
                     let (first, last) = (&states[0], states.last().unwrap());
-                    events.push(format!(
-                        "at {param:?} = {hi:.6}: {what}; it is exponentially thin near \
-                         the touch (α ∝ exp(−c/(x − x*))): α = {:.1e} rad at {:.6}, \
-                         {:.1e} rad at {:.6}",
-                        cap_width(&first.eval.contacts, south),
-                        value_of(first, param),
-                        cap_width(&last.eval.contacts, south),
-                        value_of(last, param),
-                    ));
+                    events.push(Event::ThinCapOpened {
+                        param,
+                        at: hi,
+                        change,
+                        thinnest: (
+                            cap_width(&first.eval.contacts, south),
+                            value_of(first, param),
+                        ),
+                        widest: (cap_width(&last.eval.contacts, south), value_of(last, param)),
+                    });
                     switches += 1;
                     thin_states = states.clone();
                     // the states up to the target, in order; go on from the last
@@ -1101,7 +1352,11 @@ fn continue_from(
                 });
                 match found {
                     Some(ns) if ns.status.is_valid() || ns.residual < 1e-9 => {
-                        events.push(format!("at {:?} = {hi:.6}: {what}", param));
+                        events.push(Event::Switched {
+                            param,
+                            at: hi,
+                            change,
+                        });
                         let ok = ns.status.is_valid();
                         cur = ns;
                         x = hi;
@@ -1117,18 +1372,25 @@ fn continue_from(
                             .map(|o| o.reason)
                             .unwrap_or_else(|| "evaluation failed".into());
                         if let Some(ns) = super::rediscover(&bad, opts) {
-                            events.push(format!(
-                                "at {:?} = {hi:.6}: {what}, but it did not converge ({why}); rediscovered: {}",
+                            events.push(Event::SwitchRediscovered {
                                 param,
-                                ns.topology.name()
-                            ));
+                                at: hi,
+                                change,
+                                why,
+                                found: ns.topology.clone(),
+                            });
                             cur = ns;
                             x = hi;
                             path.push(point(&cur, x));
                             step = (step * 0.5).max(min_step * 10.0);
                             continue;
                         }
-                        events.push(format!("at {:?} = {hi:.6}: {what}, but the new topology did not converge ({why})", param));
+                        events.push(Event::SwitchFailed {
+                            param,
+                            at: hi,
+                            change,
+                            why,
+                        });
                         break;
                     }
                 }
@@ -1136,7 +1398,7 @@ fn continue_from(
             _ => {
                 step *= 0.5;
                 if step < min_step {
-                    events.push(format!("continuation stalled at {:?} = {x:.6} (a fold of the family, or a failing topology)", param));
+                    events.push(Event::Stalled { param, x });
                     break;
                 }
             }
@@ -1431,6 +1693,7 @@ mod tests {
         let touch = c
             .events
             .iter()
+            .map(|e| e.to_string())
             .find(|e| e.contains("touched the wall"))
             .expect("a touch event");
         let xs: f64 = touch

@@ -85,8 +85,8 @@ impl Default for AxisymOptions {
 /// One stationary state found (valid or not).
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Candidate {
-    /// Contact topology, e.g. `band`, `south-cap`, `none`.
-    pub topology: String,
+    /// Contact topology (serialised as its name, e.g. `band`, `south-cap`, `none`).
+    pub topology: Topology,
     /// Branch label for free vesicles.
     pub branch: Option<Branch>,
     /// Energy E/κ.
@@ -567,7 +567,7 @@ pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
                     p.field,
                     if c.reached { "reached" } else { "stopped" },
                     t0.elapsed().as_secs_f64(),
-                    c.events.join("; ")
+                    continuation::join_events(&c.events)
                 )
             });
             if c.reached {
@@ -599,7 +599,7 @@ pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
     let candidates: Vec<Candidate> = cands
         .iter()
         .map(|s| Candidate {
-            topology: s.topology.name(),
+            topology: s.topology.clone(),
             branch: s.branch,
             energy: s.eval.energy,
             status: s.status,
@@ -794,7 +794,7 @@ fn grow_into_container(p: &Params, opts: &AxisymOptions) -> Option<AxisymSolutio
             format!(
                 "growing the free {b:?} shape into the container from λ = {lam:.4}: {}; {}",
                 if c.reached { "reached" } else { "stopped" },
-                c.events.join("; ")
+                continuation::join_events(&c.events)
             )
         });
         if c.reached
@@ -947,7 +947,7 @@ fn solve_cap(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
         };
     }
     s.candidates = vec![Candidate {
-        topology: s.topology.name(),
+        topology: s.topology.clone(),
         branch: None,
         energy: s.eval.energy,
         status: s.status,

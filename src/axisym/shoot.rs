@@ -71,21 +71,9 @@ impl Topology {
             contacts: vec![ContactKind::SouthCap],
         }
     }
-    /// A short human-readable name, e.g. `cap+band`.
+    /// The short name of [`Display`](std::fmt::Display), e.g. `south-cap+ring`, `none`.
     pub fn name(&self) -> String {
-        if self.contacts.is_empty() {
-            return "none".into();
-        }
-        self.contacts
-            .iter()
-            .map(|c| match c {
-                ContactKind::SouthCap => "south-cap",
-                ContactKind::Band => "band",
-                ContactKind::Ring => "ring",
-                ContactKind::NorthCap => "north-cap",
-            })
-            .collect::<Vec<_>>()
-            .join("+")
+        self.to_string()
     }
     /// True if the sequence is well formed: a south cap only first, a north cap only last,
     /// and not both caps with nothing between (the whole sphere, a = v = 1).
@@ -97,6 +85,42 @@ impl Topology {
             _ => true,
         });
         ends_ok && !(m == 2 && self.contacts == [ContactKind::SouthCap, ContactKind::NorthCap])
+    }
+}
+
+impl std::fmt::Display for ContactKind {
+    /// `south-cap`, `band`, `ring` or `north-cap`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(match self {
+            ContactKind::SouthCap => "south-cap",
+            ContactKind::Band => "band",
+            ContactKind::Ring => "ring",
+            ContactKind::NorthCap => "north-cap",
+        })
+    }
+}
+
+impl std::fmt::Display for Topology {
+    /// The contacts joined by `+` from the south pole (`south-cap+ring`), `none` without
+    /// contact; padding and alignment flags apply to the whole name (the CLI's tables).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.contacts.is_empty() {
+            return f.pad("none");
+        }
+        let name = self
+            .contacts
+            .iter()
+            .map(|c| c.to_string())
+            .collect::<Vec<_>>()
+            .join("+");
+        f.pad(&name)
+    }
+}
+
+/// A topology serialises as its name (the `topology` keys of the JSON reports).
+impl serde::Serialize for Topology {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_str(self)
     }
 }
 
