@@ -9,6 +9,7 @@ use super::discover::seed_with_angles;
 use super::shoot::{
     residual, residual_jacobian, solve_step, ContactKind, Layout, Targets, Topology, Unknown,
 };
+use super::validity::TOLERANCES;
 use super::{AxisymOptions, AxisymSolution};
 use crate::model::Status;
 use nalgebra::DMatrix;
@@ -926,8 +927,14 @@ fn fitted(s: AxisymSolution, opts: &AxisymOptions) -> (AxisymSolution, f64) {
     }
 }
 
-/// A topology switch suggested by an invalid (but converged) state.
+/// A topology switch suggested by an invalid (but converged) state: the violations that
+/// [`judge`](super::validity::judge) finds, read with the same [`TOLERANCES`], each mapped
+/// to a local change, tried in order: a ring pulling (F < 0) is released, a ring where the
+/// membrane is flatter than the wall (ψ' < 1) opens into a band, a band of negative width
+/// closes into a ring, a free segment outside the container (|x| > 1) touches the wall
+/// there (a cap at a pole, else a ring).
 fn switch_for(s: &AxisymSolution) -> Option<Switch> {
+    let tol = &TOLERANCES;
     let ev = &s.eval;
     let topo = &s.topology;
     let angles: Vec<(f64, f64)> = ev.contacts.iter().map(|c| (c[0], c[1])).collect();
@@ -949,7 +956,7 @@ fn switch_for(s: &AxisymSolution) -> Option<Switch> {
         per_contact_lf.push(v);
     }
     for (k, c) in topo.contacts.iter().enumerate() {
-        if *c == ContactKind::Ring && per_contact_lf[k].iter().any(|&f| f < -1e-8) {
+        if *c == ContactKind::Ring && per_contact_lf[k].iter().any(|&f| f < -tol.reaction) {
             let mut t = topo.clone();
             t.contacts.remove(k);
             let mut a = angles.clone();
@@ -962,7 +969,10 @@ fn switch_for(s: &AxisymSolution) -> Option<Switch> {
         }
     }
     // (c) membrane flatter than the wall at a ring: it opens into a band
-    if ev.ring_curvature_margin.is_some_and(|m| m < -1e-7) {
+    if ev
+        .ring_curvature_margin
+        .is_some_and(|m| m < -tol.ring_curvature)
+    {
         for (k, c) in topo.contacts.iter().enumerate() {
             if *c == ContactKind::Ring {
                 let mut t = topo.clone();
@@ -993,7 +1003,7 @@ fn switch_for(s: &AxisymSolution) -> Option<Switch> {
         }
     }
     // (a) a free segment leaves the container: a ring opens where it touches
-    if ev.max_radius > 1.0 + 1e-9 {
+    if ev.max_radius > 1.0 + tol.radius {
         let (imax, q) = ev
             .samples
             .iter()

@@ -17,6 +17,7 @@ pub mod discrete;
 pub mod dual;
 pub mod ode;
 pub mod shoot;
+pub mod validity;
 
 use crate::error::{Error, Result};
 use crate::model::{Confinement, Params, Status};
@@ -220,53 +221,6 @@ impl AxisymSolution {
     }
 }
 
-/// Judges a converged state: inside the container, no self-crossing, reactions ≥ 0.
-fn judge(ev: &Evaluation, confined: bool) -> (Status, String) {
-    const TOL: f64 = 1e-8;
-    if ev.self_intersecting {
-        return (
-            Status::SelfIntersecting,
-            "the profile crosses itself".into(),
-        );
-    }
-    if confined {
-        if ev.max_radius > 1.0 + 1e-9 {
-            return (
-                Status::OutsideContainer,
-                format!(
-                    "a free segment leaves the container (max |x| = {:.6})",
-                    ev.max_radius
-                ),
-            );
-        }
-        if let Some(m) = ev.ring_curvature_margin {
-            if m < -1e-7 {
-                return (
-                    Status::OutsideContainer,
-                    format!("the membrane is flatter than the wall at a ring (ψ' − 1 = {m:.3e})"),
-                );
-            }
-        }
-        if let Some(f) = ev.contact_pressure_min {
-            if f < -TOL {
-                return (
-                    Status::NegativeReaction,
-                    format!("the wall would have to pull: reaction per area {f:.6} < 0"),
-                );
-            }
-        }
-        if let Some(f) = ev.line_force_min {
-            if f < -TOL {
-                return (
-                    Status::NegativeReaction,
-                    format!("the wall would have to pull: line force {f:.6} < 0"),
-                );
-            }
-        }
-    }
-    (Status::Converged, String::new())
-}
-
 pub(crate) fn polish(
     p: &Params,
     lay: &Layout,
@@ -301,7 +255,7 @@ fn polish_from(
     .ok()?;
     let confined = p.confinement == Confinement::Confined;
     let (mut status, mut reason) = match res.status {
-        NewtonStatus::Converged => judge(&ev, confined),
+        NewtonStatus::Converged => validity::judge(&ev, confined),
         NewtonStatus::MaxIterations => (
             Status::MaxIterations,
             format!("Newton stopped at max |R| = {:.2e}", res.residual),
@@ -313,13 +267,9 @@ fn polish_from(
         NewtonStatus::Singular => (Status::NumericalError, "singular Jacobian".into()),
     };
     // a contact interval must have positive width
-    if status == Status::Converged {
-        for c in &ev.contacts {
-            if c[1] < c[0] - 1e-12 {
-                status = Status::NoSolutionOnBranch;
-                reason = "a contact band has negative width".into();
-            }
-        }
+    if status == Status::Converged && validity::has_negative_width(&ev) {
+        status = Status::NoSolutionOnBranch;
+        reason = "a contact band has negative width".into();
     }
     Some(AxisymSolution {
         params: *p,
