@@ -66,10 +66,6 @@ pub struct AxisymOptions {
     pub contact: ContactMode,
     /// Branch (free only; None: the lowest energy found).
     pub branch: Option<Branch>,
-    /// Set by the solver for its own nested solves (anchors, seeds): disables the
-    /// expensive fallbacks (continuation from anchors, growing into the container) there,
-    /// so that a cold solve stays bounded. Leave `false`.
-    pub nested: bool,
 }
 
 impl Default for AxisymOptions {
@@ -78,7 +74,6 @@ impl Default for AxisymOptions {
             newton: NewtonOptions::default(),
             contact: ContactMode::Auto,
             branch: None,
-            nested: false,
         }
     }
 }
@@ -354,15 +349,113 @@ fn discrete_min(init: &DiscreteProfile, p: &Params, confined: bool) -> DiscreteP
     discrete::minimize(init, p.area, p.volume.unwrap_or(1.0), p.field, confined)
 }
 
+/// A stage of a solve, tried in order (see [`COLD_SOLVE`]); every stage after the first
+/// runs only while no valid state has been found, and only where it applies.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Strategy {
+    /// Contact-set discovery: the discrete minimiser's read-off topology, its neighbours,
+    /// what clipping their outside-the-container states suggests, and the generic
+    /// fallbacks (single cap, no contact), each polished by shooting ([`discover_states`]);
+    /// for a free vesicle, every branch from its starting shape.
+    Discover,
+    /// Confined, [`ContactMode::Auto`], e ≠ 0: continuation in e from a solved anchor
+    /// (e = 0, then e = ±10 on the same side) with topology switches, and rediscovery where
+    /// it stops ([`from_anchors`]).
+    FromAnchors,
+    /// Confined, [`ContactMode::Auto`]: the free shapes grown into the container by
+    /// continuation in their size ([`grow_into_container`]).
+    GrowIntoContainer,
+}
+
+/// The stages of a cold solve ([`solve`]).
+const COLD_SOLVE: &[Strategy] = &[
+    Strategy::Discover,
+    Strategy::FromAnchors,
+    Strategy::GrowIntoContainer,
+];
+
+/// The stages of the solver's own solves inside a stage (anchors, the free shapes to grow,
+/// the container shape that seeds a free stomatocyte): discovery only, so that a cold solve
+/// stays bounded.
+const INNER_SOLVE: &[Strategy] = &[Strategy::Discover];
+
 /// Solves for an axisymmetric equilibrium at `p` (DESIGN.md §2). Free vesicles need a
 /// volume here (the free-volume problem is the sphere).
 pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
+    solve_with(p, opts, COLD_SOLVE)
+}
+
+/// [`solve`] by the stages `strategies`, in order: every stationary state found is a
+/// candidate; the lowest-energy valid one is returned.
+fn solve_with(p: &Params, opts: &AxisymOptions, strategies: &[Strategy]) -> Result<AxisymSolution> {
     let v = p.volume.ok_or_else(|| {
         Error::Infeasible("the axisymmetric solver needs a volume (--volume)".into())
     })?;
     let confined = p.confinement == Confinement::Confined;
+    if confined && opts.contact == ContactMode::Cap {
+        return solve_cap(p, opts, strategies);
+    }
+    let auto = confined && opts.contact == ContactMode::Auto;
     let mut cands: Vec<AxisymSolution> = Vec::new();
-    if !confined {
+    for &strategy in strategies {
+        let found_valid = cands.iter().any(|s| s.status.is_valid());
+        match strategy {
+            Strategy::Discover => discover_states(p, v, opts, &mut cands),
+            Strategy::FromAnchors if auto && p.field != 0.0 && !found_valid => {
+                cands.extend(from_anchors(p, opts));
+            }
+            Strategy::GrowIntoContainer if auto && !found_valid => {
+                cands.extend(grow_into_container(p, opts));
+            }
+            Strategy::FromAnchors | Strategy::GrowIntoContainer => {}
+        }
+    }
+    let candidates: Vec<Candidate> = cands
+        .iter()
+        .map(|s| Candidate {
+            topology: s.topology.clone(),
+            branch: s.branch,
+            energy: s.eval.energy,
+            status: s.status,
+            reason: s.reason.clone(),
+            residual: s.residual,
+        })
+        .collect();
+    // the lowest-energy valid state; else the lowest-energy one with max |R| < 1e-6; else
+    // the first
+    let pick = cands
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| s.status.is_valid())
+        .min_by(|a, b| a.1.eval.energy.total_cmp(&b.1.eval.energy))
+        .map(|(i, _)| i)
+        .or_else(|| {
+            cands
+                .iter()
+                .enumerate()
+                .filter(|(_, s)| s.residual < 1e-6)
+                .min_by(|a, b| a.1.eval.energy.total_cmp(&b.1.eval.energy))
+                .map(|(i, _)| i)
+        })
+        .or(if cands.is_empty() { None } else { Some(0) });
+    match pick {
+        Some(i) => {
+            let mut s = cands.swap_remove(i);
+            s.candidates = candidates;
+            Ok(s)
+        }
+        None => Err(Error::NotFound(
+            "no stationary state could be started from any candidate contact set".into(),
+        )),
+    }
+}
+
+/// [`Strategy::Discover`]: the stationary states polished from the discrete minimiser's
+/// shapes at `p` (volume `v`), appended to `cands`. Free: every branch (or the one asked
+/// for) from its starting shape, a stomatocyte from a container shape first. Confined: the
+/// attempts below, in order.
+fn discover_states(p: &Params, v: f64, opts: &AxisymOptions, cands: &mut Vec<AxisymSolution>) {
+    if p.confinement != Confinement::Confined {
         let branches = match opts.branch {
             Some(b) => vec![b],
             None => vec![Branch::Prolate, Branch::Oblate, Branch::Stomatocyte],
@@ -382,218 +475,145 @@ pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
                 cands.push(s);
             }
         }
-    } else {
-        let init = discrete::from_polyline(
-            &initial_shape(Branch::Stomatocyte, p.area, v, true),
-            N_COARSE,
-        );
-        // the discrete minimiser is continued in e from 0 in a few warm-started stages, so
-        // that a strong field deforms the shape gradually instead of from the start shape
-        let stages = (p.field.abs() / 2.5).ceil().max(1.0) as usize;
-        let mut dp = discrete_min(&init, &Params { field: 0.0, ..*p }, true);
-        if p.field != 0.0 {
-            for k in 1..=stages {
-                let pk = Params {
-                    field: p.field * k as f64 / stages as f64,
-                    ..*p
-                };
-                dp = discrete_min(&discrete::from_polyline(&dp.nodes(), N_COARSE), &pk, true);
-            }
-        }
-        let mut tried: Vec<Topology> = Vec::new();
-        // (topology, seed, clipping depth, generic): the read-off topology and its neighbours
-        // first, then what clipping their converged outside-the-container states suggests,
-        // and the generic fallbacks (the paper's single cap, no contact) last
-        let mut attempts: VecDeque<Attempt> = VecDeque::new();
-        let mut fallbacks: Vec<Attempt> = Vec::new();
-        match opts.contact {
-            ContactMode::Cap => return solve_cap(p, opts),
-            ContactMode::Auto => {
-                let (topo, th) = discover::seed(&dp, p.field);
-                attempts.push_back((topo.clone(), th, 0, false));
-                for alt in discover::neighbours(&topo) {
-                    let (t, th) = discover::seed_topology(&dp, &alt, p.field);
-                    attempts.push_back((t, th, 0, false));
-                }
-                // a polar cap too thin for the coarse profile to show: with the fallbacks
-                for alt in discover::with_polar_caps(&dp, &topo) {
-                    let (t, th) = discover::seed_topology(&dp, &alt, p.field);
-                    fallbacks.push((t, th, 0, true));
-                }
-                for t in [Topology::south_cap(), Topology::none()] {
-                    let (t, th) = discover::seed_topology(&dp, &t, p.field);
-                    fallbacks.push((t, th, 0, true));
-                }
-            }
-        }
-        // once a valid state is known, the remaining candidates get a short Newton budget
-        // without the Levenberg–Marquardt fallback, and so do the generic fallbacks always:
-        // a candidate that needs more is far from its seed and, in every case seen, was not
-        // valid (when nothing valid is found, the anchors below take over); the long budget
-        // made up most of the time of a cold solve
-        let short = short_options(opts);
-        while let Some((topo, th, depth, generic)) = attempts.pop_front().or_else(|| {
-            let f = std::mem::take(&mut fallbacks);
-            attempts.extend(f);
-            attempts.pop_front()
-        }) {
-            if tried.contains(&topo) || !topo.is_well_formed() {
-                continue;
-            }
-            tried.push(topo.clone());
-            let lay = Layout::new(&topo, th_z0(&dp));
-            let o = if generic || cands.iter().any(|s| s.status.is_valid()) {
-                &short
-            } else {
-                opts
-            };
-            let t0 = std::time::Instant::now();
-            let res = polish(p, &lay, &th, None, o);
-            trace(|| {
-                format!(
-                    "e = {}: attempt {} (clip depth {depth}{}): {} in {:.3} s",
-                    p.field,
-                    topo.name(),
-                    if generic { ", generic" } else { "" },
-                    res.as_ref().map_or("evaluation failed".into(), |s| format!(
-                        "{:?}, max |R| = {:.1e}, E = {:.8}",
-                        s.status, s.residual, s.eval.energy
-                    )),
-                    t0.elapsed().as_secs_f64()
-                )
-            });
-            if let Some(s) = res {
-                // a converged state that leaves the container: clip it onto the wall,
-                // re-minimise the discrete energy from there and read the contact set
-                // off again (the event "a free segment touches the wall")
-                if depth + 1 < MAX_CLIP_DEPTH
-                    && s.residual < 1e-8
-                    && s.status == Status::OutsideContainer
-                {
-                    attempts.extend(
-                        clipped_attempts(&s, p)
-                            .1
-                            .into_iter()
-                            .map(|(t, th)| (t, th, depth + 1, false)),
-                    );
-                }
-                cands.push(s);
-            }
-        }
+        return;
     }
-    // when nothing valid was found: come from an anchor (e = 0, and e = ±10 on the same
-    // side) by continuation with topology switches, and rediscover where it stops
-    let nested = AxisymOptions {
-        nested: true,
-        ..*opts
-    };
-    if confined
-        && !opts.nested
-        && opts.contact == ContactMode::Auto
-        && p.field != 0.0
-        && !cands.iter().any(|s| s.status.is_valid())
-    {
-        let far = 10.0 * p.field.signum();
-        let anchors: Vec<f64> = [0.0, far]
-            .into_iter()
-            .filter(|&a| a != p.field && (a == 0.0 || p.field.abs() < 10.0))
-            .collect();
-        for anchor in anchors {
-            let pa = Params {
-                field: anchor,
+    let init = discrete::from_polyline(
+        &initial_shape(Branch::Stomatocyte, p.area, v, true),
+        N_COARSE,
+    );
+    // the discrete minimiser is continued in e from 0 in a few warm-started stages, so
+    // that a strong field deforms the shape gradually instead of from the start shape
+    let stages = (p.field.abs() / 2.5).ceil().max(1.0) as usize;
+    let mut dp = discrete_min(&init, &Params { field: 0.0, ..*p }, true);
+    if p.field != 0.0 {
+        for k in 1..=stages {
+            let pk = Params {
+                field: p.field * k as f64 / stages as f64,
                 ..*p
             };
-            let Ok(sa) = solve(&pa, &nested) else {
-                continue;
-            };
-            if !sa.status.is_valid() {
-                continue;
-            }
-            let t0 = std::time::Instant::now();
-            let c = continuation::continue_to(&sa, continuation::Param::Field, p.field, opts);
-            trace(|| {
-                format!(
-                    "e = {}: continuation from the anchor e = {anchor}: {} in {:.3} s; {}",
-                    p.field,
-                    if c.reached { "reached" } else { "stopped" },
-                    t0.elapsed().as_secs_f64(),
-                    continuation::join_events(&c.events)
-                )
-            });
-            if c.reached {
-                cands.push(c.solution);
-                break;
-            }
-            let mut last = c.solution;
-            last.params.field = p.field;
-            let nl = last.theta.len() - 1;
-            last.theta[nl] = p.field;
-            if let Some(s) = rediscover(&last, opts) {
-                cands.push(s);
-                break;
-            }
+            dp = discrete_min(&discrete::from_polyline(&dp.nodes(), N_COARSE), &pk, true);
         }
     }
-    // still nothing valid: grow the vesicle inside the container from a size at which its
-    // free shape fits (continuation in the size λ, (a, v) = (λ²a, λ³v), with topology
-    // switches as it meets the wall)
-    if confined
-        && !opts.nested
-        && opts.contact == ContactMode::Auto
-        && !cands.iter().any(|s| s.status.is_valid())
-    {
-        if let Some(s) = grow_into_container(p, &nested) {
+    let mut tried: Vec<Topology> = Vec::new();
+    // (topology, seed, clipping depth, generic): the read-off topology and its neighbours
+    // first, then what clipping their converged outside-the-container states suggests,
+    // and the generic fallbacks (the paper's single cap, no contact) last
+    let mut attempts: VecDeque<Attempt> = VecDeque::new();
+    let mut fallbacks: Vec<Attempt> = Vec::new();
+    let (topo, th) = discover::seed(&dp, p.field);
+    attempts.push_back((topo.clone(), th, 0, false));
+    for alt in discover::neighbours(&topo) {
+        let (t, th) = discover::seed_topology(&dp, &alt, p.field);
+        attempts.push_back((t, th, 0, false));
+    }
+    // a polar cap too thin for the coarse profile to show: with the fallbacks
+    for alt in discover::with_polar_caps(&dp, &topo) {
+        let (t, th) = discover::seed_topology(&dp, &alt, p.field);
+        fallbacks.push((t, th, 0, true));
+    }
+    for t in [Topology::south_cap(), Topology::none()] {
+        let (t, th) = discover::seed_topology(&dp, &t, p.field);
+        fallbacks.push((t, th, 0, true));
+    }
+    // once a valid state is known, the remaining candidates get a short Newton budget
+    // without the Levenberg–Marquardt fallback, and so do the generic fallbacks always:
+    // a candidate that needs more is far from its seed and, in every case seen, was not
+    // valid (when nothing valid is found, the later strategies take over)
+    let short = short_options(opts);
+    while let Some((topo, th, depth, generic)) = attempts.pop_front().or_else(|| {
+        let f = std::mem::take(&mut fallbacks);
+        attempts.extend(f);
+        attempts.pop_front()
+    }) {
+        if tried.contains(&topo) || !topo.is_well_formed() {
+            continue;
+        }
+        tried.push(topo.clone());
+        let lay = Layout::new(&topo, th_z0(&dp));
+        let o = if generic || cands.iter().any(|s| s.status.is_valid()) {
+            &short
+        } else {
+            opts
+        };
+        let t0 = std::time::Instant::now();
+        let res = polish(p, &lay, &th, None, o);
+        trace(|| {
+            format!(
+                "e = {}: attempt {} (clip depth {depth}{}): {} in {:.3} s",
+                p.field,
+                topo.name(),
+                if generic { ", generic" } else { "" },
+                res.as_ref().map_or("evaluation failed".into(), |s| format!(
+                    "{:?}, max |R| = {:.1e}, E = {:.8}",
+                    s.status, s.residual, s.eval.energy
+                )),
+                t0.elapsed().as_secs_f64()
+            )
+        });
+        if let Some(s) = res {
+            // a converged state that leaves the container: clip it onto the wall,
+            // re-minimise the discrete energy from there and read the contact set
+            // off again (the event "a free segment touches the wall")
+            if depth + 1 < MAX_CLIP_DEPTH
+                && s.residual < 1e-8
+                && s.status == Status::OutsideContainer
+            {
+                attempts.extend(
+                    clipped_attempts(&s, p)
+                        .1
+                        .into_iter()
+                        .map(|(t, th)| (t, th, depth + 1, false)),
+                );
+            }
             cands.push(s);
         }
     }
-    let candidates: Vec<Candidate> = cands
-        .iter()
-        .map(|s| Candidate {
-            topology: s.topology.clone(),
-            branch: s.branch,
-            energy: s.eval.energy,
-            status: s.status,
-            reason: s.reason.clone(),
-            residual: s.residual,
-        })
+}
+
+/// [`Strategy::FromAnchors`]: from a valid state at an anchor field (e = 0, and e = ±10 on
+/// the same side as the target when |e| < 10), continuation in e with topology switches to
+/// the target; where it stops short, the contact set rediscovered from its last state. The
+/// first anchor that gives a state wins.
+fn from_anchors(p: &Params, opts: &AxisymOptions) -> Option<AxisymSolution> {
+    let far = 10.0 * p.field.signum();
+    let anchors: Vec<f64> = [0.0, far]
+        .into_iter()
+        .filter(|&a| a != p.field && (a == 0.0 || p.field.abs() < 10.0))
         .collect();
-    // the lowest-energy valid state; else the paper's family / the best invalid one
-    let pick = cands
-        .iter()
-        .enumerate()
-        .filter(|(_, s)| s.status.is_valid())
-        .min_by(|a, b| a.1.eval.energy.total_cmp(&b.1.eval.energy))
-        .map(|(i, _)| i)
-        .or_else(|| {
-            cands
-                .iter()
-                .enumerate()
-                .filter(|(_, s)| s.residual < 1e-6)
-                .min_by(|a, b| a.1.eval.energy.total_cmp(&b.1.eval.energy))
-                .map(|(i, _)| i)
-        })
-        .or(if cands.is_empty() { None } else { Some(0) });
-    match pick {
-        Some(i) => {
-            let mut s = cands.swap_remove(i);
-            if opts.contact == ContactMode::Cap
-                && confined
-                && !s.status.is_valid()
-                && s.residual > opts.newton.tol
-            {
-                s.status = Status::NoSolutionOnBranch;
-                s.reason = format!(
-                    "the single-cap family has no solution here (max |R| = {:.2e})",
-                    s.residual
-                );
-            }
-            s.candidates = candidates;
-            Ok(s)
+    for anchor in anchors {
+        let pa = Params {
+            field: anchor,
+            ..*p
+        };
+        let Ok(sa) = solve_with(&pa, opts, INNER_SOLVE) else {
+            continue;
+        };
+        if !sa.status.is_valid() {
+            continue;
         }
-        None => Err(Error::NotFound(
-            "no stationary state could be started from any candidate contact set".into(),
-        )),
+        let t0 = std::time::Instant::now();
+        let c = continuation::continue_to(&sa, continuation::Param::Field, p.field, opts);
+        trace(|| {
+            format!(
+                "e = {}: continuation from the anchor e = {anchor}: {} in {:.3} s; {}",
+                p.field,
+                if c.reached { "reached" } else { "stopped" },
+                t0.elapsed().as_secs_f64(),
+                continuation::join_events(&c.events)
+            )
+        });
+        if c.reached {
+            return Some(c.solution);
+        }
+        let mut last = c.solution;
+        last.params.field = p.field;
+        let nl = last.theta.len() - 1;
+        last.theta[nl] = p.field;
+        if let Some(s) = rediscover(&last, opts) {
+            return Some(s);
+        }
     }
+    None
 }
 
 /// Newton options for trial solves from rough seeds: no Levenberg–Marquardt fallback and a
@@ -673,13 +693,13 @@ fn grow_into_container(p: &Params, opts: &AxisymOptions) -> Option<AxisymSolutio
             confinement: Confinement::Free,
             ..*p
         };
-        let Ok(sf) = solve(
+        let Ok(sf) = solve_with(
             &pf,
             &AxisymOptions {
                 branch: Some(b),
-                nested: true,
                 ..*opts
             },
+            INNER_SOLVE,
         ) else {
             continue;
         };
@@ -771,13 +791,13 @@ fn free_stomatocyte(p: &Params, opts: &AxisymOptions) -> Option<AxisymSolution> 
             continue;
         }
         let pc = Params::new(ac, Some(vc), p.field * p.area / ac, Confinement::Confined).ok()?;
-        let Ok(sc) = solve(
+        let Ok(sc) = solve_with(
             &pc,
             &AxisymOptions {
                 contact: ContactMode::Auto,
-                nested: true,
                 ..*opts
             },
+            INNER_SOLVE,
         ) else {
             continue;
         };
@@ -814,7 +834,7 @@ fn free_stomatocyte(p: &Params, opts: &AxisymOptions) -> Option<AxisymSolution> 
 /// sign of the wall reaction. Seeded at e = 0 from the non-adhesive equilibrium's shape, then
 /// continued in e by pseudo-arclength; a target beyond the family's fold gets
 /// [`Status::NoSolutionOnBranch`].
-fn solve_cap(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
+fn solve_cap(p: &Params, opts: &AxisymOptions, strategies: &[Strategy]) -> Result<AxisymSolution> {
     let v = p.volume.unwrap_or(f64::NAN);
     let mut p0 = *p;
     p0.field = 0.0;
@@ -822,7 +842,7 @@ fn solve_cap(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
         contact: ContactMode::Auto,
         ..*opts
     };
-    let base = solve(&p0, &auto)?;
+    let base = solve_with(&p0, &auto, strategies)?;
     let pts: Vec<[f64; 2]> = base.eval.samples.iter().map(|q| [q.rho, q.z]).collect();
     let topo = Topology::south_cap();
     let lay = Layout::new(&topo, pts[0][1]);
