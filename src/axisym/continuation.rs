@@ -9,8 +9,9 @@ use super::discover::seed_with_angles;
 use super::shoot::{
     residual, residual_jacobian, solve_step, ContactKind, Layout, Targets, Topology, Unknown,
 };
+use super::solution::{polish, rediscover, short_options, AxisymOptions, AxisymSolution};
+use super::trace::trace;
 use super::validity::TOLERANCES;
-use super::{AxisymOptions, AxisymSolution};
 use crate::model::Status;
 use nalgebra::DMatrix;
 use std::f64::consts::PI;
@@ -724,12 +725,12 @@ fn thin_cap_from(
             db *= 0.5;
         }
         let (t2, x2, b2) = next?;
-        super::trace(|| format!("  secant: ln α = {b2:.4}, x = {x2:.8}"));
+        trace(|| format!("  secant: ln α = {b2:.4}, x = {x2:.8}"));
         (t0, x0, b0) = (t1, x1, b1);
         (t1, x1, b1) = (t2, x2, b2);
     }
     let (t, _) = fp.at(&t1, target);
-    let r = super::polish(
+    let r = polish(
         &params_at(&s.params, param, target),
         fp.lay,
         &t,
@@ -774,7 +775,7 @@ fn open_cap(
     let fix = cap_index(&lay, south)?;
     let to_state = |th: &[f64], x: f64| -> Option<AxisymSolution> {
         let (t, _) = fp.at(th, x);
-        let s = super::polish(
+        let s = polish(
             &params_at(&touch.params, param, x),
             &lay,
             &t,
@@ -800,7 +801,7 @@ fn open_cap(
         );
         let tp = std::time::Instant::now();
         let probe = solve_cap_fixed(&fp, &th, x, fix, opts, PROBE_NEWTON_ITERS);
-        super::trace(|| {
+        trace(|| {
             format!(
                 "open_cap: probe α = {al}: {:?} in {:.4} s",
                 probe.as_ref().map(|p| p.1),
@@ -835,7 +836,7 @@ fn open_cap(
                 .filter(|(_, xn)| (xn - x) * dir > 0.0);
             let t1 = t0.elapsed().as_secs_f64();
             let next = solved.and_then(|(tn, xn)| to_state(&tn, xn).map(|sn| (tn, xn, sn)));
-            super::trace(|| {
+            trace(|| {
                 format!(
                     "open_cap: ln α = {bn:.3}: {} in {t1:.4} s + state {:.4} s",
                     next.as_ref()
@@ -903,7 +904,7 @@ fn shifted(s: &AxisymSolution, dz: f64, opts: &AxisymOptions) -> Option<AxisymSo
     let mut th = s.theta.clone();
     let iz = lay.index(Unknown::EndHeight)?;
     th[iz] += dz;
-    let r = super::polish(&s.params, &lay, &th, s.branch, opts)?;
+    let r = polish(&s.params, &lay, &th, s.branch, opts)?;
     r.status.is_valid().then_some(r)
 }
 
@@ -1151,7 +1152,7 @@ fn continue_from(
             if let Some((fix, south)) = thin_cap(&cur) {
                 let tt = std::time::Instant::now();
                 let r = thin_cap_at(&cur, param, fix, south, target, opts);
-                super::trace(|| {
+                trace(|| {
                     format!(
                         "thin cap to {target}: {} in {:.4} s",
                         r.is_some(),
@@ -1232,7 +1233,7 @@ fn continue_from(
                         _ => break,
                     }
                 }
-                super::trace(|| {
+                trace(|| {
                     format!(
                         "event located at {hi:.8} in {:.4} s",
                         tev.elapsed().as_secs_f64()
@@ -1250,7 +1251,7 @@ fn continue_from(
                 }) = switch_for(&bad)
                 else {
                     // no local rule applies: rediscover the contact set from the shape
-                    match super::rediscover(&bad, opts) {
+                    match rediscover(&bad, opts) {
                         Some(ns) => {
                             events.push(Event::Rediscovered {
                                 param,
@@ -1335,11 +1336,11 @@ fn continue_from(
                 let pts: Vec<[f64; 2]> = bad.eval.samples.iter().map(|q| [q.rho, q.z]).collect();
                 let lay = Layout::new(&topo, pts[0][1]);
                 let mut found: Option<AxisymSolution> = None;
-                let sopts = super::short_options(opts);
+                let sopts = short_options(opts);
                 for a in &angles {
                     let th =
                         seed_with_angles(&pts, &topo, a, bad.sigma, bad.pressure, bad.params.field);
-                    if let Some(ns) = super::polish(&bad.params, &lay, &th, bad.branch, &sopts) {
+                    if let Some(ns) = polish(&bad.params, &lay, &th, bad.branch, &sopts) {
                         let better = match &found {
                             None => true,
                             Some(f) => {
@@ -1353,7 +1354,7 @@ fn continue_from(
                         }
                     }
                 }
-                super::trace(|| {
+                trace(|| {
                     format!(
                         "switch to {} tried in {:.4} s",
                         topo.name(),
@@ -1381,7 +1382,7 @@ fn continue_from(
                         let why = other
                             .map(|o| o.reason)
                             .unwrap_or_else(|| "evaluation failed".into());
-                        if let Some(ns) = super::rediscover(&bad, opts) {
+                        if let Some(ns) = rediscover(&bad, opts) {
                             events.push(Event::SwitchRediscovered {
                                 param,
                                 at: hi,
@@ -1463,7 +1464,7 @@ pub fn sweep(
             if let Some(s) =
                 pair.and_then(|w| thin_cap_from(&w[0], Some(&w[1]), param, fix, south, g, opts))
             {
-                super::trace(|| {
+                trace(|| {
                     format!(
                         "sweep to {param:?} = {g}: between two states of the cap opening in {:.4} s",
                         t0.elapsed().as_secs_f64()
@@ -1479,7 +1480,7 @@ pub fn sweep(
         let span = (g - value_of(&cur, param)).abs();
         let t0 = std::time::Instant::now();
         let c = continue_from(&cur, param, g, Some(span), &history, opts);
-        super::trace(|| {
+        trace(|| {
             format!(
                 "sweep to {param:?} = {g}: {} points, {} ({} iterations, {} Jacobians) in {:.4} s",
                 c.path.len(),
