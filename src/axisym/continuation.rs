@@ -911,9 +911,8 @@ fn shifted(s: &AxisymSolution, dz: f64, opts: &AxisymOptions) -> Option<AxisymSo
 /// A step's result, fitted inside when it is a no-contact state that left the container:
 /// translated along the axis by [`centring_shift`] (a free shape's position is a zero mode
 /// that only the wall fixes), so the wall is touched only where the shape no longer fits,
-/// not wherever its position drifted to (each such touch was an event to locate: a dozen of
-/// them, 0.3 s, before the pole touch at (1.2, 0.8)). The state and the shift applied (0 if
-/// none: no shift fits it, or the polish failed).
+/// not wherever its position drifted to (each such touch would be an event to locate). The
+/// state and the shift applied (0 if none: no shift fits it, or the polish failed).
 fn fitted(s: AxisymSolution, opts: &AxisymOptions) -> (AxisymSolution, f64) {
     if !s.topology.contacts.is_empty() || s.status != Status::OutsideContainer {
         return (s, 0.0);
@@ -1691,8 +1690,7 @@ mod tests {
     /// fitted inside, so the wall is first touched where no shift fits it any more. At
     /// (1.2, 0.8), continued in e from 1.2 (no contact) past the pole touch e*: at e* − 1e-5
     /// the no-contact state fits, its centred position less than 1e-4 from the wall; at
-    /// e* + 1e-5 no shift fits it. (Before, the drifting shape's first touch, 2.5e-5 early,
-    /// was taken for e*.)
+    /// e* + 1e-5 no shift fits it (the drifting shape's first touch is not e*).
     #[test]
     fn touch_is_where_no_shift_fits_the_free_shape() {
         let o = AxisymOptions::default();

@@ -7,6 +7,14 @@
 //! itself — with every other stationary state it found and why it is invalid. With
 //! [`ContactMode::Cap`] it solves the paper's single-cap family instead, whatever the sign
 //! of the wall reaction, and reports the reactions.
+//!
+//! A cold solve runs an ordered list of strategies (`Strategy`): contact-set discovery
+//! first, then (confined, while nothing valid is found) continuation from anchor fields and
+//! growing the free shape into the container; the solver's own solves inside a strategy run
+//! discovery only. Layers, each using only those below it: this module (the cold solve) →
+//! [`continuation`] (paths in e, a, v, size, with topology switches) → [`solution`] (one
+//! shooting solve on a topology, judged by [`validity`]) → [`shoot`], [`discover`],
+//! [`discrete`] → [`ode`], [`dual`].
 // Numerical kernels below index several arrays in lock-step; index loops read closer to the
 // formulas than iterator chains.
 #![allow(clippy::needless_range_loop)]
@@ -264,8 +272,8 @@ fn discover_states(p: &Params, v: f64, opts: &AxisymOptions, cands: &mut Vec<Axi
     }
     // once a valid state is known, the remaining candidates get a short Newton budget
     // without the Levenberg–Marquardt fallback, and so do the generic fallbacks always:
-    // a candidate that needs more is far from its seed and, in every case seen, was not
-    // valid (when nothing valid is found, the later strategies take over)
+    // a candidate that needs more is far from its seed (when nothing valid is found, the
+    // later strategies take over)
     let short = short_options(opts);
     while let Some((topo, th, depth, generic)) = attempts.pop_front().or_else(|| {
         let f = std::mem::take(&mut fallbacks);

@@ -1063,8 +1063,8 @@ fn newton_plain(
             };
         }
         // no tenfold decrease over the last STALL_WINDOW iterations at a large residual:
-        // stalled (damped steps that keep max |R| at O(1) for dozens of iterations never
-        // converged in the cases seen; they made up much of the time of a cold solve)
+        // stalled (damped steps that keep max |R| at O(1) are far from any solution of this
+        // topology; the cold solve has other candidates)
         history.push(res);
         let k = history.len();
         if k > STALL_WINDOW && res > STALL_FLOOR && res > 0.1 * history[k - 1 - STALL_WINDOW] {
