@@ -7,9 +7,11 @@
 
 use super::discover::seed_with_angles;
 use super::shoot::{
-    residual, residual_jacobian, solve_step, ContactKind, Layout, Targets, Topology,
+    residual, residual_jacobian, solve_step, ContactKind, Layout, Targets, Topology, Unknown,
 };
-use super::{AxisymOptions, AxisymSolution};
+use super::solution::{polish, rediscover, short_options, AxisymOptions, AxisymSolution};
+use super::trace::trace;
+use super::validity::TOLERANCES;
 use crate::model::Status;
 use nalgebra::DMatrix;
 use std::f64::consts::PI;
@@ -45,8 +47,8 @@ pub struct PathPoint {
     pub sigma: f64,
     /// P.
     pub pressure: f64,
-    /// Contact topology.
-    pub topology: String,
+    /// Contact topology (serialised as its name).
+    pub topology: Topology,
     /// Contact intervals.
     pub contacts: Vec<[f64; 2]>,
     /// Smallest reaction per area.
@@ -66,8 +68,9 @@ pub struct Continuation {
     pub reached: bool,
     /// Accepted points.
     pub path: Vec<PathPoint>,
-    /// Topology switches and failures, in words.
-    pub events: Vec<String>,
+    /// Topology switches and failures, in order (their `Display` is the text the CLI
+    /// prints).
+    pub events: Vec<Event>,
     /// When the target lies in a stretch the path had to leave out (a polar cap opening,
     /// exponentially thin near its touch), the value past it where `solution` sits.
     pub resume: Option<f64>,
@@ -79,11 +82,250 @@ pub struct Continuation {
     pub(crate) history: Vec<Past>,
 }
 
+/// A change of the contact topology suggested by an invalid converged state (the rules of
+/// [`switch_for`], in the order they are tried). `t` is a polar angle from the south pole.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum TopologyChange {
+    /// A ring whose line force F is negative (the wall would pull) is released.
+    RingReleased {
+        /// The ring's angle.
+        t: f64,
+    },
+    /// The membrane is flatter than the wall at a ring (ψ' < 1): the ring opens into a
+    /// band.
+    RingOpened {
+        /// The ring's angle.
+        t: f64,
+    },
+    /// A band of negative width closes into a ring at its mid angle.
+    BandClosed {
+        /// The mid angle of the band.
+        t: f64,
+    },
+    /// A pole reached the wall: a polar cap opens (a point contact at the axis would need
+    /// a point force, which no regular profile carries).
+    CapOpened {
+        /// The south pole (else the north one).
+        south: bool,
+    },
+    /// A free segment left the container: a ring opens where it touches the wall.
+    Touched {
+        /// The angle of the segment's point farthest out.
+        t: f64,
+    },
+}
+
+impl std::fmt::Display for TopologyChange {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            TopologyChange::RingReleased { t } => {
+                write!(f, "ring at t = {t:.4} released (line force < 0)")
+            }
+            TopologyChange::RingOpened { t } => write!(f, "ring at t = {t:.4} opened into a band"),
+            TopologyChange::BandClosed { t } => write!(f, "band closed into a ring at t = {t:.4}"),
+            TopologyChange::CapOpened { south } => write!(
+                f,
+                "the {} pole reached the wall: a cap opened",
+                if south { "south" } else { "north" }
+            ),
+            TopologyChange::Touched { t } => {
+                write!(
+                    f,
+                    "a free segment touched the wall at t = {t:.4}: ring opened"
+                )
+            }
+        }
+    }
+}
+
+/// An event of a continuation run: a topology switch at the parameter value `at` (where
+/// bisection located it), or why the run stopped. `Display` gives the line the CLI prints
+/// (`event: ...` of `flexovesicle sweep`).
+#[derive(Clone, Debug)]
+pub enum Event {
+    /// The topology switched by a local rule and the new problem converged.
+    Switched {
+        /// The continuation parameter.
+        param: Param,
+        /// Where the event was located.
+        at: f64,
+        /// The switch.
+        change: TopologyChange,
+    },
+    /// A polar cap opened past a pole's touch; it is exponentially thin there
+    /// (α ∝ exp(−c/(x − x*))), so it was solved at held widths: the thinnest and the widest
+    /// cap resolved, (α, x) each.
+    ThinCapOpened {
+        /// The continuation parameter.
+        param: Param,
+        /// Where the touch was located.
+        at: f64,
+        /// The switch (a [`TopologyChange::CapOpened`]).
+        change: TopologyChange,
+        /// (α, x) of the thinnest cap resolved.
+        thinnest: (f64, f64),
+        /// (α, x) of the widest cap resolved.
+        widest: (f64, f64),
+    },
+    /// The switched problem did not converge, but the contact set rediscovered from the
+    /// shape did.
+    SwitchRediscovered {
+        /// The continuation parameter.
+        param: Param,
+        /// Where the event was located.
+        at: f64,
+        /// The switch tried.
+        change: TopologyChange,
+        /// Why the switched problem failed.
+        why: String,
+        /// The rediscovered topology.
+        found: Topology,
+    },
+    /// The switched problem did not converge and rediscovery found nothing: the run stops.
+    SwitchFailed {
+        /// The continuation parameter.
+        param: Param,
+        /// Where the event was located.
+        at: f64,
+        /// The switch tried.
+        change: TopologyChange,
+        /// Why the switched problem failed.
+        why: String,
+    },
+    /// No local rule applied to the invalid state; the contact set rediscovered from its
+    /// shape converged.
+    Rediscovered {
+        /// The continuation parameter.
+        param: Param,
+        /// Where the event was located.
+        at: f64,
+        /// Why the state at `at` is invalid.
+        reason: String,
+        /// Its topology.
+        from: Topology,
+        /// The rediscovered topology.
+        found: Topology,
+    },
+    /// No local rule applied and rediscovery found nothing: the run stops.
+    NoValidSwitch {
+        /// The continuation parameter.
+        param: Param,
+        /// Where the event was located.
+        at: f64,
+        /// Why the state at `at` is invalid.
+        reason: String,
+        /// Its topology.
+        topology: Topology,
+    },
+    /// More than [`MAX_SWITCHES`] switches in one run: it stops.
+    TooManySwitches,
+    /// The step fell below its minimum at `x` (a fold of the family, or a failing
+    /// topology): the run stops.
+    Stalled {
+        /// The continuation parameter.
+        param: Param,
+        /// The last value reached.
+        x: f64,
+    },
+    /// [`MAX_TRIALS`] trial steps were taken without reaching the target: the run stops.
+    GaveUp {
+        /// The continuation parameter.
+        param: Param,
+        /// The last value reached.
+        x: f64,
+    },
+}
+
+impl std::fmt::Display for Event {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Event::Switched { param, at, change } => write!(f, "at {param:?} = {at:.6}: {change}"),
+            Event::ThinCapOpened {
+                param,
+                at,
+                change,
+                thinnest,
+                widest,
+            } => write!(
+                f,
+                "at {param:?} = {at:.6}: {change}; it is exponentially thin near \
+                 the touch (α ∝ exp(−c/(x − x*))): α = {:.1e} rad at {:.6}, \
+                 {:.1e} rad at {:.6}",
+                thinnest.0, thinnest.1, widest.0, widest.1,
+            ),
+            Event::SwitchRediscovered {
+                param,
+                at,
+                change,
+                why,
+                found,
+            } => write!(
+                f,
+                "at {param:?} = {at:.6}: {change}, but it did not converge ({why}); \
+                 rediscovered: {found}"
+            ),
+            Event::SwitchFailed {
+                param,
+                at,
+                change,
+                why,
+            } => write!(
+                f,
+                "at {param:?} = {at:.6}: {change}, but the new topology did not converge ({why})"
+            ),
+            Event::Rediscovered {
+                param,
+                at,
+                reason,
+                from,
+                found,
+            } => write!(
+                f,
+                "at {param:?} = {at:.6}: {reason} ({from}); rediscovered: {found}"
+            ),
+            Event::NoValidSwitch {
+                param,
+                at,
+                reason,
+                topology,
+            } => write!(
+                f,
+                "at {param:?} = {at:.6}: {reason} ({topology}); no valid switch found"
+            ),
+            Event::TooManySwitches => write!(f, "too many topology switches"),
+            Event::Stalled { param, x } => write!(
+                f,
+                "continuation stalled at {param:?} = {x:.6} (a fold of the family, or a failing \
+                 topology)"
+            ),
+            Event::GaveUp { param, x } => write!(
+                f,
+                "continuation gave up after {MAX_TRIALS} trial steps at {param:?} = {x:.6}"
+            ),
+        }
+    }
+}
+
+/// The events of a run joined by `; ` (the trace and the reports).
+pub fn join_events(events: &[Event]) -> String {
+    events
+        .iter()
+        .map(|e| e.to_string())
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+/// Trial steps of one continuation run before it gives up.
+const MAX_TRIALS: usize = 400;
+
+/// Topology switches of one continuation run before it stops.
+const MAX_SWITCHES: usize = 12;
+
 /// An accepted state of a path: its unknowns θ and the parameter value x, on the layout
-/// with unknowns `names`.
+/// with unknowns `unknowns`.
 #[derive(Clone, Debug)]
 pub(crate) struct Past {
-    names: Vec<String>,
+    unknowns: Vec<Unknown>,
     theta: Vec<f64>,
     x: f64,
 }
@@ -121,7 +363,7 @@ fn at_predicted(
 ) -> Option<AxisymSolution> {
     let pts: Vec<(&[f64], f64)> = hist
         .iter()
-        .filter(|h| h.names == s.layout.names && h.theta.len() == s.theta.len())
+        .filter(|h| h.unknowns == s.layout.unknowns && h.theta.len() == s.theta.len())
         .map(|h| (h.theta.as_slice(), h.x))
         .chain(std::iter::once((s.theta.as_slice(), value_of(s, p))))
         .collect();
@@ -153,7 +395,7 @@ fn point(s: &AxisymSolution, value: f64) -> PathPoint {
         energy: s.eval.energy,
         sigma: s.sigma,
         pressure: s.pressure,
-        topology: s.topology.name(),
+        topology: s.topology.clone(),
         contacts: s.eval.contacts.clone(),
         contact_pressure_min: s.eval.contact_pressure_min,
         line_force_min: s.eval.line_force_min,
@@ -350,12 +592,12 @@ const THIN: f64 = 0.03;
 
 /// The θ index of the angle of the south (`south`) or north cap of a layout.
 fn cap_index(lay: &Layout, south: bool) -> Option<usize> {
-    let name = if south {
-        "t_b[0]".to_string()
+    let u = if south {
+        Unknown::ContactEnd(0)
     } else {
-        format!("t_a[{}]", lay.topo.contacts.len().checked_sub(1)?)
+        Unknown::ContactStart(lay.topo.contacts.len().checked_sub(1)?)
     };
-    lay.names.iter().position(|s| *s == name)
+    lay.index(u)
 }
 
 /// The width of the south or north cap of contact intervals `c` (0 without one).
@@ -439,7 +681,7 @@ fn thin_cap_from(
         ln_width(s.theta[fix], south),
     );
     let (mut t1, mut x1, mut b1);
-    if let Some(o) = other.filter(|o| o.layout.names == s.layout.names) {
+    if let Some(o) = other.filter(|o| o.layout.unknowns == s.layout.unknowns) {
         (t1, x1, b1) = (
             o.theta.clone(),
             value_of(o, param),
@@ -483,12 +725,12 @@ fn thin_cap_from(
             db *= 0.5;
         }
         let (t2, x2, b2) = next?;
-        super::trace(|| format!("  secant: ln α = {b2:.4}, x = {x2:.8}"));
+        trace(|| format!("  secant: ln α = {b2:.4}, x = {x2:.8}"));
         (t0, x0, b0) = (t1, x1, b1);
         (t1, x1, b1) = (t2, x2, b2);
     }
     let (t, _) = fp.at(&t1, target);
-    let r = super::polish(
+    let r = polish(
         &params_at(&s.params, param, target),
         fp.lay,
         &t,
@@ -533,7 +775,7 @@ fn open_cap(
     let fix = cap_index(&lay, south)?;
     let to_state = |th: &[f64], x: f64| -> Option<AxisymSolution> {
         let (t, _) = fp.at(th, x);
-        let s = super::polish(
+        let s = polish(
             &params_at(&touch.params, param, x),
             &lay,
             &t,
@@ -559,7 +801,7 @@ fn open_cap(
         );
         let tp = std::time::Instant::now();
         let probe = solve_cap_fixed(&fp, &th, x, fix, opts, PROBE_NEWTON_ITERS);
-        super::trace(|| {
+        trace(|| {
             format!(
                 "open_cap: probe α = {al}: {:?} in {:.4} s",
                 probe.as_ref().map(|p| p.1),
@@ -594,7 +836,7 @@ fn open_cap(
                 .filter(|(_, xn)| (xn - x) * dir > 0.0);
             let t1 = t0.elapsed().as_secs_f64();
             let next = solved.and_then(|(tn, xn)| to_state(&tn, xn).map(|sn| (tn, xn, sn)));
-            super::trace(|| {
+            trace(|| {
                 format!(
                     "open_cap: ln α = {bn:.3}: {} in {t1:.4} s + state {:.4} s",
                     next.as_ref()
@@ -620,9 +862,16 @@ fn open_cap(
     None
 }
 
-/// A topology switch: the new topology, candidate contact angles to seed it with, and a
-/// description of the event.
-type Switch = (Topology, Vec<Vec<(f64, f64)>>, String);
+/// A topology switch: the new topology, candidate contact angles to seed it with, and the
+/// change that leads to it.
+struct Switch {
+    /// The new topology.
+    topology: Topology,
+    /// Candidate contact angles (t_a, t_b) per contact of `topology`, tried in order.
+    seeds: Vec<Vec<(f64, f64)>>,
+    /// What changed.
+    change: TopologyChange,
+}
 
 /// The axial shift of a no-contact state that minimises the largest |x| of its profile
 /// (golden section on the samples' ρ² + (z + dz)²), and that largest |x|.
@@ -653,18 +902,17 @@ fn shifted(s: &AxisymSolution, dz: f64, opts: &AxisymOptions) -> Option<AxisymSo
     let z0 = s.eval.samples.first()?.z;
     let lay = Layout::new(&s.topology, z0 + dz);
     let mut th = s.theta.clone();
-    let iz = lay.names.iter().position(|n| n == "z_end")?;
+    let iz = lay.index(Unknown::EndHeight)?;
     th[iz] += dz;
-    let r = super::polish(&s.params, &lay, &th, s.branch, opts)?;
+    let r = polish(&s.params, &lay, &th, s.branch, opts)?;
     r.status.is_valid().then_some(r)
 }
 
 /// A step's result, fitted inside when it is a no-contact state that left the container:
 /// translated along the axis by [`centring_shift`] (a free shape's position is a zero mode
 /// that only the wall fixes), so the wall is touched only where the shape no longer fits,
-/// not wherever its position drifted to (each such touch was an event to locate: a dozen of
-/// them, 0.3 s, before the pole touch at (1.2, 0.8)). The state and the shift applied (0 if
-/// none: no shift fits it, or the polish failed).
+/// not wherever its position drifted to (each such touch would be an event to locate). The
+/// state and the shift applied (0 if none: no shift fits it, or the polish failed).
 fn fitted(s: AxisymSolution, opts: &AxisymOptions) -> (AxisymSolution, f64) {
     if !s.topology.contacts.is_empty() || s.status != Status::OutsideContainer {
         return (s, 0.0);
@@ -679,8 +927,14 @@ fn fitted(s: AxisymSolution, opts: &AxisymOptions) -> (AxisymSolution, f64) {
     }
 }
 
-/// A topology switch suggested by an invalid (but converged) state.
+/// A topology switch suggested by an invalid (but converged) state: the violations that
+/// [`judge`](super::validity::judge) finds, read with the same [`TOLERANCES`], each mapped
+/// to a local change, tried in order: a ring pulling (F < 0) is released, a ring where the
+/// membrane is flatter than the wall (ψ' < 1) opens into a band, a band of negative width
+/// closes into a ring, a free segment outside the container (|x| > 1) touches the wall
+/// there (a cap at a pole, else a ring).
 fn switch_for(s: &AxisymSolution) -> Option<Switch> {
+    let tol = &TOLERANCES;
     let ev = &s.eval;
     let topo = &s.topology;
     let angles: Vec<(f64, f64)> = ev.contacts.iter().map(|c| (c[0], c[1])).collect();
@@ -702,31 +956,34 @@ fn switch_for(s: &AxisymSolution) -> Option<Switch> {
         per_contact_lf.push(v);
     }
     for (k, c) in topo.contacts.iter().enumerate() {
-        if *c == ContactKind::Ring && per_contact_lf[k].iter().any(|&f| f < -1e-8) {
+        if *c == ContactKind::Ring && per_contact_lf[k].iter().any(|&f| f < -tol.reaction) {
             let mut t = topo.clone();
             t.contacts.remove(k);
             let mut a = angles.clone();
             a.remove(k);
-            return Some((
-                t,
-                vec![a],
-                format!("ring at t = {:.4} released (line force < 0)", angles[k].0),
-            ));
+            return Some(Switch {
+                topology: t,
+                seeds: vec![a],
+                change: TopologyChange::RingReleased { t: angles[k].0 },
+            });
         }
     }
     // (c) membrane flatter than the wall at a ring: it opens into a band
-    if ev.ring_curvature_margin.is_some_and(|m| m < -1e-7) {
+    if ev
+        .ring_curvature_margin
+        .is_some_and(|m| m < -tol.ring_curvature)
+    {
         for (k, c) in topo.contacts.iter().enumerate() {
             if *c == ContactKind::Ring {
                 let mut t = topo.clone();
                 t.contacts[k] = ContactKind::Band;
                 let mut a = angles.clone();
                 a[k] = (angles[k].0 - 0.01, angles[k].0 + 0.01);
-                return Some((
-                    t,
-                    vec![a],
-                    format!("ring at t = {:.4} opened into a band", angles[k].0),
-                ));
+                return Some(Switch {
+                    topology: t,
+                    seeds: vec![a],
+                    change: TopologyChange::RingOpened { t: angles[k].0 },
+                });
             }
         }
     }
@@ -738,15 +995,15 @@ fn switch_for(s: &AxisymSolution) -> Option<Switch> {
             let mid = 0.5 * (angles[k].0 + angles[k].1);
             let mut a = angles.clone();
             a[k] = (mid, mid);
-            return Some((
-                t,
-                vec![a],
-                format!("band closed into a ring at t = {mid:.4}"),
-            ));
+            return Some(Switch {
+                topology: t,
+                seeds: vec![a],
+                change: TopologyChange::BandClosed { t: mid },
+            });
         }
     }
     // (a) a free segment leaves the container: a ring opens where it touches
-    if ev.max_radius > 1.0 + 1e-9 {
+    if ev.max_radius > 1.0 + tol.radius {
         let (imax, q) = ev
             .samples
             .iter()
@@ -767,11 +1024,11 @@ fn switch_for(s: &AxisymSolution) -> Option<Switch> {
                     a
                 })
                 .collect();
-            return Some((
-                t2,
-                opts,
-                "the south pole reached the wall: a cap opened".to_string(),
-            ));
+            return Some(Switch {
+                topology: t2,
+                seeds: opts,
+                change: TopologyChange::CapOpened { south: true },
+            });
         }
         if t > PI - 0.05 && topo.contacts.last() != Some(&ContactKind::NorthCap) {
             let mut t2 = topo.clone();
@@ -784,11 +1041,11 @@ fn switch_for(s: &AxisymSolution) -> Option<Switch> {
                     a
                 })
                 .collect();
-            return Some((
-                t2,
-                opts,
-                "the north pole reached the wall: a cap opened".to_string(),
-            ));
+            return Some(Switch {
+                topology: t2,
+                seeds: opts,
+                change: TopologyChange::CapOpened { south: false },
+            });
         }
         if !(0.05..=PI - 0.05).contains(&t) {
             return None;
@@ -835,11 +1092,11 @@ fn switch_for(s: &AxisymSolution) -> Option<Switch> {
         if !t2.is_well_formed() {
             return None;
         }
-        return Some((
-            t2,
-            vec![a],
-            format!("a free segment touched the wall at t = {t:.4}: ring opened"),
-        ));
+        return Some(Switch {
+            topology: t2,
+            seeds: vec![a],
+            change: TopologyChange::Touched { t },
+        });
     }
     None
 }
@@ -868,7 +1125,7 @@ fn continue_from(
     let mut cur = start.clone();
     let mut hist: Vec<Past> = history
         .iter()
-        .filter(|h| h.names == cur.layout.names)
+        .filter(|h| h.unknowns == cur.layout.unknowns)
         .cloned()
         .collect();
     let mut x = value_of(&cur, param);
@@ -885,10 +1142,8 @@ fn continue_from(
     let mut thin_ok = true;
     while (target - x).abs() > 1e-14 {
         trials += 1;
-        if trials > 400 {
-            events.push(format!(
-                "continuation gave up after 400 trial steps at {param:?} = {x:.6}"
-            ));
+        if trials > MAX_TRIALS {
+            events.push(Event::GaveUp { param, x });
             break;
         }
         // a thin polar cap: straight to the target by the secant method on its ln α
@@ -896,7 +1151,7 @@ fn continue_from(
             if let Some((fix, south)) = thin_cap(&cur) {
                 let tt = std::time::Instant::now();
                 let r = thin_cap_at(&cur, param, fix, south, target, opts);
-                super::trace(|| {
+                trace(|| {
                     format!(
                         "thin cap to {target}: {} in {:.4} s",
                         r.is_some(),
@@ -926,9 +1181,9 @@ fn continue_from(
             Some(s) if s.status.is_valid() => {
                 // easy: few Newton iterations, or chord steps with at most one fresh Jacobian
                 let fast = s.iterations <= 4 || s.jacobians <= 1;
-                if s.layout.names == cur.layout.names {
+                if s.layout.unknowns == cur.layout.unknowns {
                     hist.push(Past {
-                        names: cur.layout.names.clone(),
+                        unknowns: cur.layout.unknowns.clone(),
                         theta: cur.theta.clone(),
                         x,
                     });
@@ -937,7 +1192,7 @@ fn continue_from(
                     }
                     // a fitted step moved the shape: its past moves with it (z_end is the
                     // one absolute position among the unknowns)
-                    if let Some(iz) = s.layout.names.iter().position(|n| n == "z_end") {
+                    if let Some(iz) = s.layout.index(Unknown::EndHeight) {
                         for h in &mut hist {
                             h.theta[iz] += dz;
                         }
@@ -977,7 +1232,7 @@ fn continue_from(
                         _ => break,
                     }
                 }
-                super::trace(|| {
+                trace(|| {
                     format!(
                         "event located at {hi:.8} in {:.4} s",
                         tev.elapsed().as_secs_f64()
@@ -988,17 +1243,22 @@ fn continue_from(
                     x = lo;
                     path.push(point(&cur, x));
                 }
-                let Some((topo, angles, what)) = switch_for(&bad) else {
+                let Some(Switch {
+                    topology: topo,
+                    seeds: angles,
+                    change,
+                }) = switch_for(&bad)
+                else {
                     // no local rule applies: rediscover the contact set from the shape
-                    match super::rediscover(&bad, opts) {
+                    match rediscover(&bad, opts) {
                         Some(ns) => {
-                            events.push(format!(
-                                "at {:?} = {hi:.6}: {} ({}); rediscovered: {}",
+                            events.push(Event::Rediscovered {
                                 param,
-                                bad.reason,
-                                bad.topology.name(),
-                                ns.topology.name()
-                            ));
+                                at: hi,
+                                reason: bad.reason.clone(),
+                                from: bad.topology.clone(),
+                                found: ns.topology.clone(),
+                            });
                             cur = ns;
                             x = hi;
                             path.push(point(&cur, x));
@@ -1006,19 +1266,19 @@ fn continue_from(
                             continue;
                         }
                         None => {
-                            events.push(format!(
-                                "at {:?} = {hi:.6}: {} ({}); no valid switch found",
+                            events.push(Event::NoValidSwitch {
                                 param,
-                                bad.reason,
-                                bad.topology.name()
-                            ));
+                                at: hi,
+                                reason: bad.reason.clone(),
+                                topology: bad.topology.clone(),
+                            });
                             break;
                         }
                     }
                 };
                 switches += 1;
-                if switches > 12 {
-                    events.push("too many topology switches".into());
+                if switches > MAX_SWITCHES {
+                    events.push(Event::TooManySwitches);
                     break;
                 }
                 // a cap opening at a pole: its width is exponentially small just past
@@ -1035,15 +1295,16 @@ fn continue_from(
                     .flatten()
                 {
                     let (first, last) = (&states[0], states.last().unwrap());
-                    events.push(format!(
-                        "at {param:?} = {hi:.6}: {what}; it is exponentially thin near \
-                         the touch (α ∝ exp(−c/(x − x*))): α = {:.1e} rad at {:.6}, \
-                         {:.1e} rad at {:.6}",
-                        cap_width(&first.eval.contacts, south),
-                        value_of(first, param),
-                        cap_width(&last.eval.contacts, south),
-                        value_of(last, param),
-                    ));
+                    events.push(Event::ThinCapOpened {
+                        param,
+                        at: hi,
+                        change,
+                        thinnest: (
+                            cap_width(&first.eval.contacts, south),
+                            value_of(first, param),
+                        ),
+                        widest: (cap_width(&last.eval.contacts, south), value_of(last, param)),
+                    });
                     switches += 1;
                     thin_states = states.clone();
                     // the states up to the target, in order; go on from the last
@@ -1074,11 +1335,11 @@ fn continue_from(
                 let pts: Vec<[f64; 2]> = bad.eval.samples.iter().map(|q| [q.rho, q.z]).collect();
                 let lay = Layout::new(&topo, pts[0][1]);
                 let mut found: Option<AxisymSolution> = None;
-                let sopts = super::short_options(opts);
+                let sopts = short_options(opts);
                 for a in &angles {
                     let th =
                         seed_with_angles(&pts, &topo, a, bad.sigma, bad.pressure, bad.params.field);
-                    if let Some(ns) = super::polish(&bad.params, &lay, &th, bad.branch, &sopts) {
+                    if let Some(ns) = polish(&bad.params, &lay, &th, bad.branch, &sopts) {
                         let better = match &found {
                             None => true,
                             Some(f) => {
@@ -1092,7 +1353,7 @@ fn continue_from(
                         }
                     }
                 }
-                super::trace(|| {
+                trace(|| {
                     format!(
                         "switch to {} tried in {:.4} s",
                         topo.name(),
@@ -1101,7 +1362,11 @@ fn continue_from(
                 });
                 match found {
                     Some(ns) if ns.status.is_valid() || ns.residual < 1e-9 => {
-                        events.push(format!("at {:?} = {hi:.6}: {what}", param));
+                        events.push(Event::Switched {
+                            param,
+                            at: hi,
+                            change,
+                        });
                         let ok = ns.status.is_valid();
                         cur = ns;
                         x = hi;
@@ -1116,19 +1381,26 @@ fn continue_from(
                         let why = other
                             .map(|o| o.reason)
                             .unwrap_or_else(|| "evaluation failed".into());
-                        if let Some(ns) = super::rediscover(&bad, opts) {
-                            events.push(format!(
-                                "at {:?} = {hi:.6}: {what}, but it did not converge ({why}); rediscovered: {}",
+                        if let Some(ns) = rediscover(&bad, opts) {
+                            events.push(Event::SwitchRediscovered {
                                 param,
-                                ns.topology.name()
-                            ));
+                                at: hi,
+                                change,
+                                why,
+                                found: ns.topology.clone(),
+                            });
                             cur = ns;
                             x = hi;
                             path.push(point(&cur, x));
                             step = (step * 0.5).max(min_step * 10.0);
                             continue;
                         }
-                        events.push(format!("at {:?} = {hi:.6}: {what}, but the new topology did not converge ({why})", param));
+                        events.push(Event::SwitchFailed {
+                            param,
+                            at: hi,
+                            change,
+                            why,
+                        });
                         break;
                     }
                 }
@@ -1136,7 +1408,7 @@ fn continue_from(
             _ => {
                 step *= 0.5;
                 if step < min_step {
-                    events.push(format!("continuation stalled at {:?} = {x:.6} (a fold of the family, or a failing topology)", param));
+                    events.push(Event::Stalled { param, x });
                     break;
                 }
             }
@@ -1147,7 +1419,7 @@ fn continue_from(
         // stopped early at a valid state: say so in the solution
         cur.reason = format!("continuation stopped at {param:?} = {x}");
     }
-    hist.retain(|h| h.names == cur.layout.names);
+    hist.retain(|h| h.unknowns == cur.layout.unknowns);
     Continuation {
         solution: cur,
         reached,
@@ -1191,7 +1463,7 @@ pub fn sweep(
             if let Some(s) =
                 pair.and_then(|w| thin_cap_from(&w[0], Some(&w[1]), param, fix, south, g, opts))
             {
-                super::trace(|| {
+                trace(|| {
                     format!(
                         "sweep to {param:?} = {g}: between two states of the cap opening in {:.4} s",
                         t0.elapsed().as_secs_f64()
@@ -1207,7 +1479,7 @@ pub fn sweep(
         let span = (g - value_of(&cur, param)).abs();
         let t0 = std::time::Instant::now();
         let c = continue_from(&cur, param, g, Some(span), &history, opts);
-        super::trace(|| {
+        trace(|| {
             format!(
                 "sweep to {param:?} = {g}: {} points, {} ({} iterations, {} Jacobians) in {:.4} s",
                 c.path.len(),
@@ -1418,8 +1690,7 @@ mod tests {
     /// fitted inside, so the wall is first touched where no shift fits it any more. At
     /// (1.2, 0.8), continued in e from 1.2 (no contact) past the pole touch e*: at e* − 1e-5
     /// the no-contact state fits, its centred position less than 1e-4 from the wall; at
-    /// e* + 1e-5 no shift fits it. (Before, the drifting shape's first touch, 2.5e-5 early,
-    /// was taken for e*.)
+    /// e* + 1e-5 no shift fits it (the drifting shape's first touch is not e*).
     #[test]
     fn touch_is_where_no_shift_fits_the_free_shape() {
         let o = AxisymOptions::default();
@@ -1431,6 +1702,7 @@ mod tests {
         let touch = c
             .events
             .iter()
+            .map(|e| e.to_string())
             .find(|e| e.contains("touched the wall"))
             .expect("a touch event");
         let xs: f64 = touch

@@ -7,6 +7,14 @@
 //! itself — with every other stationary state it found and why it is invalid. With
 //! [`ContactMode::Cap`] it solves the paper's single-cap family instead, whatever the sign
 //! of the wall reaction, and reports the reactions.
+//!
+//! A cold solve runs an ordered list of strategies (`Strategy`): contact-set discovery
+//! first, then (confined, while nothing valid is found) continuation from anchor fields and
+//! growing the free shape into the container; the solver's own solves inside a strategy run
+//! discovery only. Layers, each using only those below it: this module (the cold solve) →
+//! [`continuation`] (paths in e, a, v, size, with topology switches) → [`solution`] (one
+//! shooting solve on a topology, judged by [`validity`]) → [`shoot`], [`discover`],
+//! [`discrete`] → [`ode`], [`dual`].
 // Numerical kernels below index several arrays in lock-step; index loops read closer to the
 // formulas than iterator chains.
 #![allow(clippy::needless_range_loop)]
@@ -17,329 +25,25 @@ pub mod discrete;
 pub mod dual;
 pub mod ode;
 pub mod shoot;
+pub mod solution;
+mod trace;
+pub mod validity;
+
+pub use solution::{AxisymOptions, AxisymSolution, Branch, Candidate, ContactMode};
 
 use crate::error::{Error, Result};
 use crate::model::{Confinement, Params, Status};
 use discrete::{shapes, DiscreteProfile, N_COARSE};
-use shoot::{Evaluation, Layout, NewtonOptions, NewtonStatus, Targets, Topology};
+use shoot::{Layout, NewtonStatus, Targets, Topology};
+use solution::{clipped_attempts, discrete_min, polish, rediscover, short_options};
 use std::collections::VecDeque;
+pub(crate) use trace::trace;
 
-/// Newton iterations allowed for the remaining candidate topologies of a cold solve once a
-/// valid state has been found.
-const SHORT_NEWTON_ITERS: usize = 20;
 /// A candidate of a cold solve: topology, seed θ_ext, clipping depth, and whether it is a
 /// generic fallback rather than read off the discrete profile.
 type Attempt = (Topology, Vec<f64>, usize, bool);
 /// Rounds of "converged outside the container → clip onto the wall → read off again".
 const MAX_CLIP_DEPTH: usize = 3;
-
-/// Which contact model to use for a confined vesicle.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ContactMode {
-    /// Find the true non-adhesive contact set.
-    Auto,
-    /// The paper's model: one cap at the south pole and one free part, held whether or not
-    /// the wall has to pull.
-    Cap,
-}
-
-/// Free-vesicle shape branches.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Branch {
-    /// Elongated along the axis.
-    Prolate,
-    /// Flattened (discocyte at low volume).
-    Oblate,
-    /// With an invagination.
-    Stomatocyte,
-}
-
-/// Options of the axisymmetric solver.
-#[derive(Clone, Copy, Debug)]
-pub struct AxisymOptions {
-    /// Newton and integrator settings.
-    pub newton: NewtonOptions,
-    /// Contact model (confined only).
-    pub contact: ContactMode,
-    /// Branch (free only; None: the lowest energy found).
-    pub branch: Option<Branch>,
-    /// Set by the solver for its own nested solves (anchors, seeds): disables the
-    /// expensive fallbacks (continuation from anchors, growing into the container) there,
-    /// so that a cold solve stays bounded. Leave `false`.
-    pub nested: bool,
-}
-
-impl Default for AxisymOptions {
-    fn default() -> Self {
-        AxisymOptions {
-            newton: NewtonOptions::default(),
-            contact: ContactMode::Auto,
-            branch: None,
-            nested: false,
-        }
-    }
-}
-
-/// One stationary state found (valid or not).
-#[derive(Clone, Debug, serde::Serialize)]
-pub struct Candidate {
-    /// Contact topology, e.g. `band`, `south-cap`, `none`.
-    pub topology: String,
-    /// Branch label for free vesicles.
-    pub branch: Option<Branch>,
-    /// Energy E/κ.
-    pub energy: f64,
-    /// Status (converged-and-valid, or why not).
-    pub status: Status,
-    /// Why it is invalid, in words (empty when valid).
-    pub reason: String,
-    /// Final residual.
-    pub residual: f64,
-}
-
-/// A solved axisymmetric state.
-#[derive(Clone, Debug)]
-pub struct AxisymSolution {
-    /// The parameters asked for.
-    pub params: Params,
-    /// Contact topology.
-    pub topology: Topology,
-    /// Branch (free vesicles).
-    pub branch: Option<Branch>,
-    /// Unknowns θ_ext (θ then e) of the shooting problem.
-    pub theta: Vec<f64>,
-    /// Names of the unknowns.
-    pub names: Vec<String>,
-    /// Tension σ.
-    pub sigma: f64,
-    /// Pressure multiplier P.
-    pub pressure: f64,
-    /// Physical read-out.
-    pub eval: Evaluation,
-    /// How it ended.
-    pub status: Status,
-    /// Why it is not valid (empty when valid).
-    pub reason: String,
-    /// Final max residual.
-    pub residual: f64,
-    /// Newton iterations of the final polish (corrections, chord steps included).
-    pub iterations: usize,
-    /// Jacobians evaluated in the final polish (0: chord / Broyden steps from the previous
-    /// solution's Jacobian sufficed).
-    pub jacobians: usize,
-    /// Every stationary state found, including this one.
-    pub candidates: Vec<Candidate>,
-    layout: Layout,
-    /// The last Jacobian of the final polish (at or near `theta`), which starts the chord /
-    /// Broyden corrections of the next solve nearby ([`AxisymSolution::resolve`]).
-    jacobian: Option<nalgebra::DMatrix<f64>>,
-}
-
-impl AxisymSolution {
-    /// Largest polar angle of contact from the south pole (None without contact).
-    pub fn alpha(&self) -> Option<f64> {
-        self.eval
-            .contacts
-            .iter()
-            .map(|c| c[1])
-            .fold(None, |a: Option<f64>, b| Some(a.map_or(b, |a| a.max(b))))
-    }
-
-    /// Re-solves at new parameters from this solution (same topology), e.g. for
-    /// continuation or envelope-identity differences.
-    pub fn resolve(
-        &self,
-        area: f64,
-        volume: f64,
-        field: f64,
-        opts: &AxisymOptions,
-    ) -> Option<AxisymSolution> {
-        let n = self.layout.n;
-        let mut th = self.theta.clone();
-        th[n] = field;
-        let mut p = self.params;
-        p.area = area;
-        p.volume = Some(volume);
-        p.field = field;
-        // tangent predictor from the stored Jacobian: J_θ δθ = −(∂R/∂e δe + ∂R/∂a δa +
-        // ∂R/∂v δv), with ∂R/∂a = −e₀, ∂R/∂v = −e₁ (the area and volume rows), then chord /
-        // Broyden corrections; a fresh Newton solve from the old θ if that fails
-        if let Some(j) = self.jacobian.as_ref().filter(|j| j.ncols() == n + 1) {
-            let mut d: Vec<f64> = (j.column(n) * (field - self.params.field))
-                .iter()
-                .copied()
-                .collect();
-            d[0] -= area - self.params.area;
-            d[1] -= volume - self.params.volume.unwrap_or(volume);
-            if let Some(dth) = shoot::solve_step(&j.columns(0, n).into_owned(), &d) {
-                let mut thp = th.clone();
-                for i in 0..n {
-                    thp[i] += dth[i];
-                }
-                if thp.iter().all(|x| x.is_finite()) {
-                    let s = polish_from(&p, &self.layout, &thp, Some(j), self.branch, opts);
-                    if s.as_ref().is_some_and(|s| s.residual <= opts.newton.tol) {
-                        return s;
-                    }
-                }
-            }
-        }
-        polish(&p, &self.layout, &th, self.branch, opts)
-    }
-
-    /// The solution at `params` (same layout and branch) from the predicted unknowns `theta`
-    /// (its field entry is set from `params`): chord/Broyden corrections on the stored
-    /// Jacobian, Newton if they stall.
-    pub(crate) fn resolve_predicted(
-        &self,
-        params: &Params,
-        theta: &[f64],
-        opts: &AxisymOptions,
-    ) -> Option<AxisymSolution> {
-        let n = self.layout.n;
-        let mut th = theta.to_vec();
-        th[n] = params.field;
-        if !th.iter().all(|x| x.is_finite()) {
-            return None;
-        }
-        polish_from(
-            params,
-            &self.layout,
-            &th,
-            self.jacobian.as_ref(),
-            self.branch,
-            opts,
-        )
-    }
-
-    /// The layout of the shooting problem.
-    pub fn layout(&self) -> &Layout {
-        &self.layout
-    }
-}
-
-/// Judges a converged state: inside the container, no self-crossing, reactions ≥ 0.
-fn judge(ev: &Evaluation, confined: bool) -> (Status, String) {
-    const TOL: f64 = 1e-8;
-    if ev.self_intersecting {
-        return (
-            Status::SelfIntersecting,
-            "the profile crosses itself".into(),
-        );
-    }
-    if confined {
-        if ev.max_radius > 1.0 + 1e-9 {
-            return (
-                Status::OutsideContainer,
-                format!(
-                    "a free segment leaves the container (max |x| = {:.6})",
-                    ev.max_radius
-                ),
-            );
-        }
-        if let Some(m) = ev.ring_curvature_margin {
-            if m < -1e-7 {
-                return (
-                    Status::OutsideContainer,
-                    format!("the membrane is flatter than the wall at a ring (ψ' − 1 = {m:.3e})"),
-                );
-            }
-        }
-        if let Some(f) = ev.contact_pressure_min {
-            if f < -TOL {
-                return (
-                    Status::NegativeReaction,
-                    format!("the wall would have to pull: reaction per area {f:.6} < 0"),
-                );
-            }
-        }
-        if let Some(f) = ev.line_force_min {
-            if f < -TOL {
-                return (
-                    Status::NegativeReaction,
-                    format!("the wall would have to pull: line force {f:.6} < 0"),
-                );
-            }
-        }
-    }
-    (Status::Converged, String::new())
-}
-
-pub(crate) fn polish(
-    p: &Params,
-    lay: &Layout,
-    th0: &[f64],
-    branch: Option<Branch>,
-    opts: &AxisymOptions,
-) -> Option<AxisymSolution> {
-    polish_from(p, lay, th0, None, branch, opts)
-}
-
-/// [`polish`] with a starting Jacobian of a nearby point (see [`shoot::newton_from`]).
-fn polish_from(
-    p: &Params,
-    lay: &Layout,
-    th0: &[f64],
-    jac0: Option<&nalgebra::DMatrix<f64>>,
-    branch: Option<Branch>,
-    opts: &AxisymOptions,
-) -> Option<AxisymSolution> {
-    let tg = Targets {
-        area: p.area,
-        volume: p.volume.unwrap_or(f64::NAN),
-    };
-    let res = shoot::newton_from(lay, th0, &tg, &opts.newton, jac0);
-    let ev = shoot::evaluate_recorded(
-        lay,
-        &res.theta,
-        &tg,
-        &opts.newton.ode,
-        res.recorded.as_ref(),
-    )
-    .ok()?;
-    let confined = p.confinement == Confinement::Confined;
-    let (mut status, mut reason) = match res.status {
-        NewtonStatus::Converged => judge(&ev, confined),
-        NewtonStatus::MaxIterations => (
-            Status::MaxIterations,
-            format!("Newton stopped at max |R| = {:.2e}", res.residual),
-        ),
-        NewtonStatus::Stalled => (
-            Status::Stalled,
-            format!("Newton stalled at max |R| = {:.2e}", res.residual),
-        ),
-        NewtonStatus::Singular => (Status::NumericalError, "singular Jacobian".into()),
-    };
-    // a contact interval must have positive width
-    if status == Status::Converged {
-        for c in &ev.contacts {
-            if c[1] < c[0] - 1e-12 {
-                status = Status::NoSolutionOnBranch;
-                reason = "a contact band has negative width".into();
-            }
-        }
-    }
-    Some(AxisymSolution {
-        params: *p,
-        topology: lay.topo.clone(),
-        branch,
-        sigma: res.theta[shoot::I_SIGMA],
-        pressure: res.theta[shoot::I_P],
-        theta: res.theta.clone(),
-        names: lay.names.clone(),
-        eval: ev,
-        status,
-        reason,
-        residual: res.residual,
-        iterations: res.iterations,
-        jacobians: res.jacobians,
-        candidates: vec![],
-        layout: lay.clone(),
-        jacobian: res.jacobian,
-    })
-}
 
 /// Starting polyline for a branch, sized for reduced area `a` and volume `v`.
 fn initial_shape(branch: Branch, a: f64, v: f64, confined: bool) -> Vec<[f64; 2]> {
@@ -400,19 +104,113 @@ fn initial_shape(branch: Branch, a: f64, v: f64, confined: bool) -> Vec<[f64; 2]
     }
 }
 
-fn discrete_min(init: &DiscreteProfile, p: &Params, confined: bool) -> DiscreteProfile {
-    discrete::minimize(init, p.area, p.volume.unwrap_or(1.0), p.field, confined)
+/// A stage of a solve, tried in order (see [`COLD_SOLVE`]); every stage after the first
+/// runs only while no valid state has been found, and only where it applies.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Strategy {
+    /// Contact-set discovery: the discrete minimiser's read-off topology, its neighbours,
+    /// what clipping their outside-the-container states suggests, and the generic
+    /// fallbacks (single cap, no contact), each polished by shooting ([`discover_states`]);
+    /// for a free vesicle, every branch from its starting shape.
+    Discover,
+    /// Confined, [`ContactMode::Auto`], e ≠ 0: continuation in e from a solved anchor
+    /// (e = 0, then e = ±10 on the same side) with topology switches, and rediscovery where
+    /// it stops ([`from_anchors`]).
+    FromAnchors,
+    /// Confined, [`ContactMode::Auto`]: the free shapes grown into the container by
+    /// continuation in their size ([`grow_into_container`]).
+    GrowIntoContainer,
 }
+
+/// The stages of a cold solve ([`solve`]).
+const COLD_SOLVE: &[Strategy] = &[
+    Strategy::Discover,
+    Strategy::FromAnchors,
+    Strategy::GrowIntoContainer,
+];
+
+/// The stages of the solver's own solves inside a stage (anchors, the free shapes to grow,
+/// the container shape that seeds a free stomatocyte): discovery only, so that a cold solve
+/// stays bounded.
+const INNER_SOLVE: &[Strategy] = &[Strategy::Discover];
 
 /// Solves for an axisymmetric equilibrium at `p` (DESIGN.md §2). Free vesicles need a
 /// volume here (the free-volume problem is the sphere).
 pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
+    solve_with(p, opts, COLD_SOLVE)
+}
+
+/// [`solve`] by the stages `strategies`, in order: every stationary state found is a
+/// candidate; the lowest-energy valid one is returned.
+fn solve_with(p: &Params, opts: &AxisymOptions, strategies: &[Strategy]) -> Result<AxisymSolution> {
     let v = p.volume.ok_or_else(|| {
         Error::Infeasible("the axisymmetric solver needs a volume (--volume)".into())
     })?;
     let confined = p.confinement == Confinement::Confined;
+    if confined && opts.contact == ContactMode::Cap {
+        return solve_cap(p, opts, strategies);
+    }
+    let auto = confined && opts.contact == ContactMode::Auto;
     let mut cands: Vec<AxisymSolution> = Vec::new();
-    if !confined {
+    for &strategy in strategies {
+        let found_valid = cands.iter().any(|s| s.status.is_valid());
+        match strategy {
+            Strategy::Discover => discover_states(p, v, opts, &mut cands),
+            Strategy::FromAnchors if auto && p.field != 0.0 && !found_valid => {
+                cands.extend(from_anchors(p, opts));
+            }
+            Strategy::GrowIntoContainer if auto && !found_valid => {
+                cands.extend(grow_into_container(p, opts));
+            }
+            Strategy::FromAnchors | Strategy::GrowIntoContainer => {}
+        }
+    }
+    let candidates: Vec<Candidate> = cands
+        .iter()
+        .map(|s| Candidate {
+            topology: s.topology.clone(),
+            branch: s.branch,
+            energy: s.eval.energy,
+            status: s.status,
+            reason: s.reason.clone(),
+            residual: s.residual,
+        })
+        .collect();
+    // the lowest-energy valid state; else the lowest-energy one with max |R| < 1e-6; else
+    // the first
+    let pick = cands
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| s.status.is_valid())
+        .min_by(|a, b| a.1.eval.energy.total_cmp(&b.1.eval.energy))
+        .map(|(i, _)| i)
+        .or_else(|| {
+            cands
+                .iter()
+                .enumerate()
+                .filter(|(_, s)| s.residual < 1e-6)
+                .min_by(|a, b| a.1.eval.energy.total_cmp(&b.1.eval.energy))
+                .map(|(i, _)| i)
+        })
+        .or(if cands.is_empty() { None } else { Some(0) });
+    match pick {
+        Some(i) => {
+            let mut s = cands.swap_remove(i);
+            s.candidates = candidates;
+            Ok(s)
+        }
+        None => Err(Error::NotFound(
+            "no stationary state could be started from any candidate contact set".into(),
+        )),
+    }
+}
+
+/// [`Strategy::Discover`]: the stationary states polished from the discrete minimiser's
+/// shapes at `p` (volume `v`), appended to `cands`. Free: every branch (or the one asked
+/// for) from its starting shape, a stomatocyte from a container shape first. Confined: the
+/// attempts below, in order.
+fn discover_states(p: &Params, v: f64, opts: &AxisymOptions, cands: &mut Vec<AxisymSolution>) {
+    if p.confinement != Confinement::Confined {
         let branches = match opts.branch {
             Some(b) => vec![b],
             None => vec![Branch::Prolate, Branch::Oblate, Branch::Stomatocyte],
@@ -432,283 +230,145 @@ pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
                 cands.push(s);
             }
         }
-    } else {
-        let init = discrete::from_polyline(
-            &initial_shape(Branch::Stomatocyte, p.area, v, true),
-            N_COARSE,
-        );
-        // the discrete minimiser is continued in e from 0 in a few warm-started stages, so
-        // that a strong field deforms the shape gradually instead of from the start shape
-        let stages = (p.field.abs() / 2.5).ceil().max(1.0) as usize;
-        let mut dp = discrete_min(&init, &Params { field: 0.0, ..*p }, true);
-        if p.field != 0.0 {
-            for k in 1..=stages {
-                let pk = Params {
-                    field: p.field * k as f64 / stages as f64,
-                    ..*p
-                };
-                dp = discrete_min(&discrete::from_polyline(&dp.nodes(), N_COARSE), &pk, true);
-            }
-        }
-        let mut tried: Vec<Topology> = Vec::new();
-        // (topology, seed, clipping depth, generic): the read-off topology and its neighbours
-        // first, then what clipping their converged outside-the-container states suggests,
-        // and the generic fallbacks (the paper's single cap, no contact) last
-        let mut attempts: VecDeque<Attempt> = VecDeque::new();
-        let mut fallbacks: Vec<Attempt> = Vec::new();
-        match opts.contact {
-            ContactMode::Cap => return solve_cap(p, opts),
-            ContactMode::Auto => {
-                let (topo, th) = discover::seed(&dp, p.field);
-                attempts.push_back((topo.clone(), th, 0, false));
-                for alt in discover::neighbours(&topo) {
-                    let (t, th) = discover::seed_topology(&dp, &alt, p.field);
-                    attempts.push_back((t, th, 0, false));
-                }
-                // a polar cap too thin for the coarse profile to show: with the fallbacks
-                for alt in discover::with_polar_caps(&dp, &topo) {
-                    let (t, th) = discover::seed_topology(&dp, &alt, p.field);
-                    fallbacks.push((t, th, 0, true));
-                }
-                for t in [Topology::south_cap(), Topology::none()] {
-                    let (t, th) = discover::seed_topology(&dp, &t, p.field);
-                    fallbacks.push((t, th, 0, true));
-                }
-            }
-        }
-        // once a valid state is known, the remaining candidates get a short Newton budget
-        // without the Levenberg–Marquardt fallback, and so do the generic fallbacks always:
-        // a candidate that needs more is far from its seed and, in every case seen, was not
-        // valid (when nothing valid is found, the anchors below take over); the long budget
-        // made up most of the time of a cold solve
-        let short = short_options(opts);
-        while let Some((topo, th, depth, generic)) = attempts.pop_front().or_else(|| {
-            let f = std::mem::take(&mut fallbacks);
-            attempts.extend(f);
-            attempts.pop_front()
-        }) {
-            if tried.contains(&topo) || !topo.is_well_formed() {
-                continue;
-            }
-            tried.push(topo.clone());
-            let lay = Layout::new(&topo, th_z0(&dp));
-            let o = if generic || cands.iter().any(|s| s.status.is_valid()) {
-                &short
-            } else {
-                opts
-            };
-            let t0 = std::time::Instant::now();
-            let res = polish(p, &lay, &th, None, o);
-            trace(|| {
-                format!(
-                    "e = {}: attempt {} (clip depth {depth}{}): {} in {:.3} s",
-                    p.field,
-                    topo.name(),
-                    if generic { ", generic" } else { "" },
-                    res.as_ref().map_or("evaluation failed".into(), |s| format!(
-                        "{:?}, max |R| = {:.1e}, E = {:.8}",
-                        s.status, s.residual, s.eval.energy
-                    )),
-                    t0.elapsed().as_secs_f64()
-                )
-            });
-            if let Some(s) = res {
-                // a converged state that leaves the container: clip it onto the wall,
-                // re-minimise the discrete energy from there and read the contact set
-                // off again (the event "a free segment touches the wall")
-                if depth + 1 < MAX_CLIP_DEPTH
-                    && s.residual < 1e-8
-                    && s.status == Status::OutsideContainer
-                {
-                    attempts.extend(
-                        clipped_attempts(&s, p)
-                            .1
-                            .into_iter()
-                            .map(|(t, th)| (t, th, depth + 1, false)),
-                    );
-                }
-                cands.push(s);
-            }
-        }
+        return;
     }
-    // when nothing valid was found: come from an anchor (e = 0, and e = ±10 on the same
-    // side) by continuation with topology switches, and rediscover where it stops
-    let nested = AxisymOptions {
-        nested: true,
-        ..*opts
-    };
-    if confined
-        && !opts.nested
-        && opts.contact == ContactMode::Auto
-        && p.field != 0.0
-        && !cands.iter().any(|s| s.status.is_valid())
-    {
-        let far = 10.0 * p.field.signum();
-        let anchors: Vec<f64> = [0.0, far]
-            .into_iter()
-            .filter(|&a| a != p.field && (a == 0.0 || p.field.abs() < 10.0))
-            .collect();
-        for anchor in anchors {
-            let pa = Params {
-                field: anchor,
+    let init = discrete::from_polyline(
+        &initial_shape(Branch::Stomatocyte, p.area, v, true),
+        N_COARSE,
+    );
+    // the discrete minimiser is continued in e from 0 in a few warm-started stages, so
+    // that a strong field deforms the shape gradually instead of from the start shape
+    let stages = (p.field.abs() / 2.5).ceil().max(1.0) as usize;
+    let mut dp = discrete_min(&init, &Params { field: 0.0, ..*p }, true);
+    if p.field != 0.0 {
+        for k in 1..=stages {
+            let pk = Params {
+                field: p.field * k as f64 / stages as f64,
                 ..*p
             };
-            let Ok(sa) = solve(&pa, &nested) else {
-                continue;
-            };
-            if !sa.status.is_valid() {
-                continue;
-            }
-            let t0 = std::time::Instant::now();
-            let c = continuation::continue_to(&sa, continuation::Param::Field, p.field, opts);
-            trace(|| {
-                format!(
-                    "e = {}: continuation from the anchor e = {anchor}: {} in {:.3} s; {}",
-                    p.field,
-                    if c.reached { "reached" } else { "stopped" },
-                    t0.elapsed().as_secs_f64(),
-                    c.events.join("; ")
-                )
-            });
-            if c.reached {
-                cands.push(c.solution);
-                break;
-            }
-            let mut last = c.solution;
-            last.params.field = p.field;
-            let nl = last.theta.len() - 1;
-            last.theta[nl] = p.field;
-            if let Some(s) = rediscover(&last, opts) {
-                cands.push(s);
-                break;
-            }
+            dp = discrete_min(&discrete::from_polyline(&dp.nodes(), N_COARSE), &pk, true);
         }
     }
-    // still nothing valid: grow the vesicle inside the container from a size at which its
-    // free shape fits (continuation in the size λ, (a, v) = (λ²a, λ³v), with topology
-    // switches as it meets the wall)
-    if confined
-        && !opts.nested
-        && opts.contact == ContactMode::Auto
-        && !cands.iter().any(|s| s.status.is_valid())
-    {
-        if let Some(s) = grow_into_container(p, &nested) {
+    let mut tried: Vec<Topology> = Vec::new();
+    // (topology, seed, clipping depth, generic): the read-off topology and its neighbours
+    // first, then what clipping their converged outside-the-container states suggests,
+    // and the generic fallbacks (the paper's single cap, no contact) last
+    let mut attempts: VecDeque<Attempt> = VecDeque::new();
+    let mut fallbacks: Vec<Attempt> = Vec::new();
+    let (topo, th) = discover::seed(&dp, p.field);
+    attempts.push_back((topo.clone(), th, 0, false));
+    for alt in discover::neighbours(&topo) {
+        let (t, th) = discover::seed_topology(&dp, &alt, p.field);
+        attempts.push_back((t, th, 0, false));
+    }
+    // a polar cap too thin for the coarse profile to show: with the fallbacks
+    for alt in discover::with_polar_caps(&dp, &topo) {
+        let (t, th) = discover::seed_topology(&dp, &alt, p.field);
+        fallbacks.push((t, th, 0, true));
+    }
+    for t in [Topology::south_cap(), Topology::none()] {
+        let (t, th) = discover::seed_topology(&dp, &t, p.field);
+        fallbacks.push((t, th, 0, true));
+    }
+    // once a valid state is known, the remaining candidates get a short Newton budget
+    // without the Levenberg–Marquardt fallback, and so do the generic fallbacks always:
+    // a candidate that needs more is far from its seed (when nothing valid is found, the
+    // later strategies take over)
+    let short = short_options(opts);
+    while let Some((topo, th, depth, generic)) = attempts.pop_front().or_else(|| {
+        let f = std::mem::take(&mut fallbacks);
+        attempts.extend(f);
+        attempts.pop_front()
+    }) {
+        if tried.contains(&topo) || !topo.is_well_formed() {
+            continue;
+        }
+        tried.push(topo.clone());
+        let lay = Layout::new(&topo, th_z0(&dp));
+        let o = if generic || cands.iter().any(|s| s.status.is_valid()) {
+            &short
+        } else {
+            opts
+        };
+        let t0 = std::time::Instant::now();
+        let res = polish(p, &lay, &th, None, o);
+        trace(|| {
+            format!(
+                "e = {}: attempt {} (clip depth {depth}{}): {} in {:.3} s",
+                p.field,
+                topo.name(),
+                if generic { ", generic" } else { "" },
+                res.as_ref().map_or("evaluation failed".into(), |s| format!(
+                    "{:?}, max |R| = {:.1e}, E = {:.8}",
+                    s.status, s.residual, s.eval.energy
+                )),
+                t0.elapsed().as_secs_f64()
+            )
+        });
+        if let Some(s) = res {
+            // a converged state that leaves the container: clip it onto the wall,
+            // re-minimise the discrete energy from there and read the contact set
+            // off again (the event "a free segment touches the wall")
+            if depth + 1 < MAX_CLIP_DEPTH
+                && s.residual < 1e-8
+                && s.status == Status::OutsideContainer
+            {
+                attempts.extend(
+                    clipped_attempts(&s, p)
+                        .1
+                        .into_iter()
+                        .map(|(t, th)| (t, th, depth + 1, false)),
+                );
+            }
             cands.push(s);
         }
     }
-    let candidates: Vec<Candidate> = cands
-        .iter()
-        .map(|s| Candidate {
-            topology: s.topology.name(),
-            branch: s.branch,
-            energy: s.eval.energy,
-            status: s.status,
-            reason: s.reason.clone(),
-            residual: s.residual,
-        })
+}
+
+/// [`Strategy::FromAnchors`]: from a valid state at an anchor field (e = 0, and e = ±10 on
+/// the same side as the target when |e| < 10), continuation in e with topology switches to
+/// the target; where it stops short, the contact set rediscovered from its last state. The
+/// first anchor that gives a state wins.
+fn from_anchors(p: &Params, opts: &AxisymOptions) -> Option<AxisymSolution> {
+    let far = 10.0 * p.field.signum();
+    let anchors: Vec<f64> = [0.0, far]
+        .into_iter()
+        .filter(|&a| a != p.field && (a == 0.0 || p.field.abs() < 10.0))
         .collect();
-    // the lowest-energy valid state; else the paper's family / the best invalid one
-    let pick = cands
-        .iter()
-        .enumerate()
-        .filter(|(_, s)| s.status.is_valid())
-        .min_by(|a, b| a.1.eval.energy.total_cmp(&b.1.eval.energy))
-        .map(|(i, _)| i)
-        .or_else(|| {
-            cands
-                .iter()
-                .enumerate()
-                .filter(|(_, s)| s.residual < 1e-6)
-                .min_by(|a, b| a.1.eval.energy.total_cmp(&b.1.eval.energy))
-                .map(|(i, _)| i)
-        })
-        .or(if cands.is_empty() { None } else { Some(0) });
-    match pick {
-        Some(i) => {
-            let mut s = cands.swap_remove(i);
-            if opts.contact == ContactMode::Cap
-                && confined
-                && !s.status.is_valid()
-                && s.residual > opts.newton.tol
-            {
-                s.status = Status::NoSolutionOnBranch;
-                s.reason = format!(
-                    "the single-cap family has no solution here (max |R| = {:.2e})",
-                    s.residual
-                );
-            }
-            s.candidates = candidates;
-            Ok(s)
-        }
-        None => Err(Error::NotFound(
-            "no stationary state could be started from any candidate contact set".into(),
-        )),
-    }
-}
-
-/// Newton options for trial solves from rough seeds: no Levenberg–Marquardt fallback and a
-/// budget of [`SHORT_NEWTON_ITERS`] (a seed that needs more is far from any solution of its
-/// topology).
-pub(crate) fn short_options(opts: &AxisymOptions) -> AxisymOptions {
-    let mut o = *opts;
-    o.newton.lm_fallback = false;
-    o.newton.max_iter = o.newton.max_iter.min(SHORT_NEWTON_ITERS);
-    o
-}
-
-/// Prints a line of the solver's trace on stderr when `FLEXOVESICLE_TRACE` is set (the
-/// candidates a cold solve tries, with their outcome and time).
-pub(crate) fn trace(line: impl FnOnce() -> String) {
-    static ON: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    if *ON.get_or_init(|| std::env::var_os("FLEXOVESICLE_TRACE").is_some()) {
-        eprintln!("[trace] {}", line());
-    }
-}
-
-/// The shape of `s` clipped just inside the wall, the discrete energy re-minimised from it at
-/// `p`, and the topology read off it with its neighbours, seeded for shooting.
-fn clipped_attempts(
-    s: &AxisymSolution,
-    p: &Params,
-) -> (DiscreteProfile, Vec<(Topology, Vec<f64>)>) {
-    let pts: Vec<[f64; 2]> = s
-        .eval
-        .samples
-        .iter()
-        .map(|q| {
-            let r = (q.rho * q.rho + q.z * q.z).sqrt();
-            let f = if r > 0.999 { 0.999 / r } else { 1.0 };
-            [q.rho * f, q.z * f]
-        })
-        .collect();
-    let dp = discrete_min(&discrete::from_polyline(&pts, N_COARSE), p, true);
-    let (t0, th0) = discover::seed(&dp, p.field);
-    let mut attempts = vec![(t0.clone(), th0)];
-    for alt in discover::neighbours(&t0) {
-        attempts.push(discover::seed_topology(&dp, &alt, p.field));
-    }
-    (dp, attempts)
-}
-
-/// Re-discovers the contact set around an invalid converged state: its profile is clipped
-/// onto the wall, the discrete energy re-minimised from there, and the read-off topology
-/// (and its neighbours) polished. Returns the lowest-energy valid state, if any.
-pub(crate) fn rediscover(s: &AxisymSolution, opts: &AxisymOptions) -> Option<AxisymSolution> {
-    let p = &s.params;
-    let (dp, attempts) = clipped_attempts(s, p);
-    let mut best: Option<AxisymSolution> = None;
-    for (topo, th) in attempts {
-        if !topo.is_well_formed() {
+    for anchor in anchors {
+        let pa = Params {
+            field: anchor,
+            ..*p
+        };
+        let Ok(sa) = solve_with(&pa, opts, INNER_SOLVE) else {
+            continue;
+        };
+        if !sa.status.is_valid() {
             continue;
         }
-        let lay = Layout::new(&topo, dp.z0);
-        if let Some(c) = polish(p, &lay, &th, None, opts) {
-            if c.status.is_valid() && best.as_ref().is_none_or(|b| c.eval.energy < b.eval.energy) {
-                best = Some(c);
-            }
+        let t0 = std::time::Instant::now();
+        let c = continuation::continue_to(&sa, continuation::Param::Field, p.field, opts);
+        trace(|| {
+            format!(
+                "e = {}: continuation from the anchor e = {anchor}: {} in {:.3} s; {}",
+                p.field,
+                if c.reached { "reached" } else { "stopped" },
+                t0.elapsed().as_secs_f64(),
+                continuation::join_events(&c.events)
+            )
+        });
+        if c.reached {
+            return Some(c.solution);
+        }
+        let mut last = c.solution;
+        last.params.field = p.field;
+        let nl = last.theta.len() - 1;
+        last.theta[nl] = p.field;
+        if let Some(s) = rediscover(&last, opts) {
+            return Some(s);
         }
     }
-    best
+    None
 }
 
 /// Grows a free vesicle into the container: the free equilibria (all branches) at the
@@ -723,13 +383,13 @@ fn grow_into_container(p: &Params, opts: &AxisymOptions) -> Option<AxisymSolutio
             confinement: Confinement::Free,
             ..*p
         };
-        let Ok(sf) = solve(
+        let Ok(sf) = solve_with(
             &pf,
             &AxisymOptions {
                 branch: Some(b),
-                nested: true,
                 ..*opts
             },
+            INNER_SOLVE,
         ) else {
             continue;
         };
@@ -794,7 +454,7 @@ fn grow_into_container(p: &Params, opts: &AxisymOptions) -> Option<AxisymSolutio
             format!(
                 "growing the free {b:?} shape into the container from λ = {lam:.4}: {}; {}",
                 if c.reached { "reached" } else { "stopped" },
-                c.events.join("; ")
+                continuation::join_events(&c.events)
             )
         });
         if c.reached
@@ -821,13 +481,13 @@ fn free_stomatocyte(p: &Params, opts: &AxisymOptions) -> Option<AxisymSolution> 
             continue;
         }
         let pc = Params::new(ac, Some(vc), p.field * p.area / ac, Confinement::Confined).ok()?;
-        let Ok(sc) = solve(
+        let Ok(sc) = solve_with(
             &pc,
             &AxisymOptions {
                 contact: ContactMode::Auto,
-                nested: true,
                 ..*opts
             },
+            INNER_SOLVE,
         ) else {
             continue;
         };
@@ -864,7 +524,7 @@ fn free_stomatocyte(p: &Params, opts: &AxisymOptions) -> Option<AxisymSolution> 
 /// sign of the wall reaction. Seeded at e = 0 from the non-adhesive equilibrium's shape, then
 /// continued in e by pseudo-arclength; a target beyond the family's fold gets
 /// [`Status::NoSolutionOnBranch`].
-fn solve_cap(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
+fn solve_cap(p: &Params, opts: &AxisymOptions, strategies: &[Strategy]) -> Result<AxisymSolution> {
     let v = p.volume.unwrap_or(f64::NAN);
     let mut p0 = *p;
     p0.field = 0.0;
@@ -872,7 +532,7 @@ fn solve_cap(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
         contact: ContactMode::Auto,
         ..*opts
     };
-    let base = solve(&p0, &auto)?;
+    let base = solve_with(&p0, &auto, strategies)?;
     let pts: Vec<[f64; 2]> = base.eval.samples.iter().map(|q| [q.rho, q.z]).collect();
     let topo = Topology::south_cap();
     let lay = Layout::new(&topo, pts[0][1]);
@@ -947,7 +607,7 @@ fn solve_cap(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
         };
     }
     s.candidates = vec![Candidate {
-        topology: s.topology.name(),
+        topology: s.topology.clone(),
         branch: None,
         energy: s.eval.energy,
         status: s.status,
