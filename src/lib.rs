@@ -4,7 +4,7 @@
 //! polarised by a uniform electric field (flexoelectricity), after Abtahi, Bouzar,
 //! Saidi-Amroun & Müller, "Flexoelectric fluid membrane vesicles in spherical confinement".
 //!
-//! Energy (units of κ, lengths in container radii; DESIGN.md §1):
+//! Energy (units of κ, lengths in container radii; docs/conventions.md §1):
 //! `E = ∫ [2H² + (e/2)((f·n)² − 1)] dA` at fixed reduced area `a = A/4π` and volume
 //! `v = V/(4π/3)`.
 //!

@@ -102,7 +102,7 @@ enum Cmd {
         /// No container.
         #[arg(long)]
         free: bool,
-        /// Print the JSON object of DESIGN.md §5 on stdout.
+        /// Print the JSON object of docs/conventions.md §5 on stdout.
         #[arg(long)]
         json: bool,
         /// Write summary.json, shape.vtu and shape.png into this directory.
@@ -181,7 +181,7 @@ enum Cmd {
         /// Field direction x,y,z (normalised).
         #[arg(long, value_delimiter = ',', num_args = 3, allow_hyphen_values = true, default_values_t = [0.0, 0.0, 1.0])]
         field_dir: Vec<f64>,
-        /// Print the JSON object (DESIGN.md §5) on stdout.
+        /// Print the JSON object (docs/conventions.md §5) on stdout.
         #[arg(long)]
         json: bool,
     },
@@ -214,7 +214,7 @@ enum Cmd {
         /// Contact model for confined vesicles.
         #[arg(long, value_enum, default_value = "auto")]
         contact: ContactArg,
-        /// Print the JSON object of DESIGN.md §5 on stdout.
+        /// Print the JSON object of docs/conventions.md §5 on stdout.
         #[arg(long)]
         json: bool,
         /// Write summary.json, profile.csv and profile.png into this directory.

@@ -1,4 +1,4 @@
-//! The model shared by both methods (DESIGN.md §1).
+//! The model shared by both methods (docs/conventions.md §1).
 //!
 //! Energy, in units of the bending rigidity κ, lengths in container radii R:
 //!
@@ -172,7 +172,7 @@ impl Params {
     }
 }
 
-/// Energy density u = 2H² + (e/2)((f·n)² − 1) (DESIGN.md §1), in units of κ/R².
+/// Energy density u = 2H² + (e/2)((f·n)² − 1) (docs/conventions.md §1), in units of κ/R².
 ///
 /// `h` is the mean curvature, `fn_dot` = f·n.
 #[inline]

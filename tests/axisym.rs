@@ -135,7 +135,7 @@ fn strong_fields_have_valid_contact_sets() {
     assert!(c[0] < PI / 2.0 && c[1] > PI / 2.0);
 }
 
-/// Envelope identities (DESIGN.md §1) by central differences with Richardson
+/// Envelope identities (docs/conventions.md §1) by central differences with Richardson
 /// extrapolation on the same topology at both sides of each difference (ring at e = 0, −1;
 /// south-cap+ring at e = 10; band at e = −10; none at e = 1, where the free shape just
 /// touches the wall and one side of the difference is marginally outside, so only the
@@ -226,7 +226,7 @@ fn field_sign_elongates_or_widens_the_invagination() {
 
 /// The paper's single-cap model (`ContactMode::Cap`): at e = 0 it exists with α ≈ 70° but
 /// the wall would have to pull (f = −(2σ + P) < 0); continued in e by pseudo-arclength the
-/// family folds near e ≈ 0.31 (DESIGN.md §2), beyond which it has no solution.
+/// family folds near e ≈ 0.31 (docs/conventions.md §2), beyond which it has no solution.
 #[test]
 fn paper_single_cap_family_pulls_and_folds() {
     let o = AxisymOptions {

@@ -215,7 +215,7 @@ fn rotating_the_start_mesh_changes_nothing_at_zero_field() {
     assert!((lo - ca.segments[0][0]).abs() < 1e-6 && (hi - ca.segments[0][1]).abs() < 1e-6);
 }
 
-/// Envelope identities of the discrete problem (DESIGN.md §1): with E*(a, v, e) the
+/// Envelope identities of the discrete problem (docs/conventions.md §1): with E*(a, v, e) the
 /// stationary energy on the normal graph over the relaxed state r0 (`fixed_normals`: a
 /// fixed step space, so E* is a function of the parameters), dE*/da = −4πσ,
 /// dE*/dv = −(4π/3)P and dE*/de = ½∫((f·n)² − 1) dA = E_flexo/e, by central differences

@@ -297,7 +297,7 @@ fn prolate_in_a_field_matches_the_axisymmetric_solution() {
     }
 }
 
-/// Envelope identities of DESIGN.md §1 for the discrete solution (level 2, e = 1, warm
+/// Envelope identities of docs/conventions.md §1 for the discrete solution (level 2, e = 1, warm
 /// starts from the converged state with a reusable `Relaxer`, on the normal graph over it:
 /// `fixed_normals`): central differences of E* in a, v, e (h = 1e-4) against −4πσ,
 /// −(4π/3)P and ½∫((f·n)² − 1) dA = flexo/e. Measured relative differences 5.5e-8, 5.1e-8,
@@ -346,7 +346,7 @@ fn oblate_free_vesicle_at_reduced_volume_0_65_matches_the_axisymmetric_solution(
     assert!(rel[1] < rel[0] / 4.0 && rel[1] < 1e-4, "{rel:?}");
 }
 
-/// The JSON summary carries the keys of DESIGN.md §5 with the solution's values.
+/// The JSON summary carries the keys of docs/conventions.md §5 with the solution's values.
 #[test]
 fn json_summary_has_the_design_keys() {
     let (mesh, r) = area_only(2, &RelaxOptions::default());

@@ -1,5 +1,5 @@
 //! Continuation in e, a or v from a solved state, with contact-topology switching on events
-//! (DESIGN.md §2): a free segment touching the wall opens a ring; a ring whose line force
+//! (docs/conventions.md §2): a free segment touching the wall opens a ring; a ring whose line force
 //! reaches zero is released; a ring where the membrane becomes as flat as the wall opens
 //! into a band; a band of zero width closes into a ring. Each event is located by
 //! bisection on the parameter, where the old and the new topology describe the same shape,
@@ -744,7 +744,7 @@ fn thin_cap_from(
 /// touched the wall.
 ///
 /// The opening is singular: a pole cannot carry a point force (the membrane beside it would
-/// leave the container, DESIGN.md §2), so the wall's push at the pole is carried by a cap
+/// leave the container, docs/conventions.md §2), so the wall's push at the pole is carried by a cap
 /// edge whose line force F balances the other contacts; matching ψ' = 1 at an edge of
 /// radius α against the point-force profile (curvature ∝ F ln r) gives α ∝ exp(−c/F),
 /// exponentially small while F grows from 0, i.e. α ∝ exp(−c/(x − x*)). So the cap is

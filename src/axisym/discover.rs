@@ -1,5 +1,5 @@
 //! From a discrete minimiser to a shooting problem: identify the contact set, build the
-//! topology and the starting unknowns (DESIGN.md §2, contact-set discovery).
+//! topology and the starting unknowns (docs/conventions.md §2, contact-set discovery).
 
 use super::discrete::DiscreteProfile;
 use super::shoot::{ContactKind, Layout, Topology, Unknown, I_P, I_SIGMA};

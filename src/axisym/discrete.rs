@@ -1,5 +1,5 @@
 //! A coarse discretised profile energy, minimised with the wall as an inequality: the
-//! contact-set discovery of method (i) (DESIGN.md §2; issue: "find the contact set
+//! contact-set discovery of method (i) (docs/conventions.md §2; issue: "find the contact set
 //! yourself"). Its minimiser gives the contact topology and a starting point that shooting
 //! then polishes on that topology.
 //!

@@ -1,4 +1,4 @@
-//! Method (i): axisymmetric shapes from the Hamiltonian shape equations (DESIGN.md §2).
+//! Method (i): axisymmetric shapes from the Hamiltonian shape equations (docs/conventions.md §2).
 //!
 //! [`solve`] is the one-off entry point: for a confined vesicle it discovers the contact set
 //! (a coarse discretised minimisation with the wall as an inequality, [`discrete`]), polishes
@@ -134,7 +134,7 @@ const COLD_SOLVE: &[Strategy] = &[
 /// stays bounded.
 const INNER_SOLVE: &[Strategy] = &[Strategy::Discover];
 
-/// Solves for an axisymmetric equilibrium at `p` (DESIGN.md §2). Free vesicles need a
+/// Solves for an axisymmetric equilibrium at `p` (docs/conventions.md §2). Free vesicles need a
 /// volume here (the free-volume problem is the sphere).
 pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
     solve_with(p, opts, COLD_SOLVE)

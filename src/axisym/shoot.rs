@@ -1,4 +1,4 @@
-//! Multiple shooting on a given contact topology (DESIGN.md §2).
+//! Multiple shooting on a given contact topology (docs/conventions.md §2).
 //!
 //! A profile runs from the south axis point to an end on the axis (or to the north pole on
 //! the wall). It is a sequence of *contacts* with the unit-sphere wall, in order of the arc

@@ -1,4 +1,4 @@
-//! A solved state of method (i) and the one shooting solve that makes it (DESIGN.md §2):
+//! A solved state of method (i) and the one shooting solve that makes it (docs/conventions.md §2):
 //! [`polish`] runs Newton's method on a fixed contact topology from a seed, evaluates the
 //! profile and judges it ([`validity`](super::validity)); [`AxisymSolution::resolve`]
 //! re-solves nearby from a tangent predictor on the stored Jacobian (the steps of

@@ -1,4 +1,4 @@
-//! When a converged state of method (i) is a valid non-adhesive equilibrium (DESIGN.md §2):
+//! When a converged state of method (i) is a valid non-adhesive equilibrium (docs/conventions.md §2):
 //! inside the container, not crossing itself, and the wall only pushes. One set of
 //! tolerances serves the judgement of a state ([`judge`]) and the topology-switch rules of
 //! continuation, which read the same violations as events.

@@ -1,4 +1,4 @@
-//! Output: the JSON of DESIGN.md §5, CSV profiles, and atomic file writing.
+//! Output: the JSON of docs/conventions.md §5, CSV profiles, and atomic file writing.
 pub mod report;
 pub mod vtu;
 

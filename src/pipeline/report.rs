@@ -41,7 +41,7 @@ pub fn json(s: &Solution) -> Value {
     }
 }
 
-/// The `axisym --json` object (DESIGN.md §5) with the extra keys `topology`,
+/// The `axisym --json` object (docs/conventions.md §5) with the extra keys `topology`,
 /// `line_forces`, `hamiltonian_max`, `reason` and `candidates`.
 pub fn axisym_json(s: &AxisymSolution) -> Value {
     let p = &s.params;
@@ -82,7 +82,7 @@ pub fn axisym_json(s: &AxisymSolution) -> Value {
     v
 }
 
-/// The `relax --json` object with the keys of DESIGN.md §5 (`lowest_eigenvalues` →
+/// The `relax --json` object with the keys of docs/conventions.md §5 (`lowest_eigenvalues` →
 /// null here; `line_force_min` → null: the discrete wall forces are per vertex, a line
 /// force shows as a row of large pressures), for a confined state `contacts` (polar-angle
 /// segments of the contact vertices, rad), `alpha`, `wall_force_sum` (Σ λ_k, the scale of
@@ -143,7 +143,7 @@ pub fn fem_json(r: &Relaxed, params: &Params, mesh: &Mesh) -> Value {
     v
 }
 
-/// The `relax --method damped --json` object: the keys of DESIGN.md §5 where they apply
+/// The `relax --method damped --json` object: the keys of docs/conventions.md §5 where they apply
 /// (`converged` is true only for [`DampedStatus::Stationary`]; `sigma`, `pressure` are
 /// the penalty estimates; `residual` is that of the penalised potential), plus `solver`
 /// ("damped"), `steps`, `sim_time`, `dt` ([first, last]), `restarts`, `wall_time`,

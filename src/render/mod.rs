@@ -4,7 +4,7 @@
 //! anti-aliased primitives, an embedded bitmap [`font`], colour maps, and three renderers:
 //!
 //! - [`profile::render_profile`]: the meridian profile in the unit container, coloured by
-//!   the energy density u = 2H² + (e/2)((f·n)² − 1) (DESIGN.md §1), as in the paper's
+//!   the energy density u = 2H² + (e/2)((f·n)² − 1) (docs/conventions.md §1), as in the paper's
 //!   Fig. 1b; [`profile::render_profiles_overlay`] compares several profiles.
 //! - [`plot::Plot`]: xy line and marker plots with linear or logarithmic axes.
 //! - [`mesh::render_mesh`]: a z-buffered, Lambert-shaded triangle mesh with an optional

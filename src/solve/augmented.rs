@@ -1,4 +1,4 @@
-//! The augmented Lagrangian of the constrained shape problem (DESIGN.md §1, §3).
+//! The augmented Lagrangian of the constrained shape problem (docs/conventions.md §1, §3).
 //!
 //! With the energy `E(x) = ∫ 2H² dA + ∫ (e/2)((f·n)² − 1) dA` of the control points `x`
 //! (`3#V`, ordered `x₀, y₀, z₀, x₁, …`) and the constraints written relative to their targets,
@@ -14,7 +14,7 @@
 //! [`crate::terms::hessian`]; the dense rank-`m` part is kept as the columns `∇c_k`
 //! (applied by the Sherman–Morrison–Woodbury identity in the Newton solve). At a stationary
 //! point with `c = 0`, `∇E + μ_A ∇A + μ_V ∇V = 0`: `μ_A = σ`, `μ_V = P` with the signs of
-//! DESIGN.md §1 (`δE + σ δA + P δV = 0`).
+//! docs/conventions.md §1 (`δE + σ δA + P δV = 0`).
 
 use crate::error::Result;
 use crate::surface::Discretization;

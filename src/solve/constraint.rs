@@ -1,4 +1,4 @@
-//! Inequality constraint sets of method (ii) (DESIGN.md §3): the interface the 3D solver
+//! Inequality constraint sets of method (ii) (docs/conventions.md §3): the interface the 3D solver
 //! ([`super::relax`]) talks to, so that a new kind of contact is one more implementation
 //! and not a change of the driver.
 //!

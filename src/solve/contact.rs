@@ -1,4 +1,4 @@
-//! Container contact for the 3D minimiser (DESIGN.md §3): the constraint of every vertex
+//! Container contact for the 3D minimiser (docs/conventions.md §3): the constraint of every vertex
 //! limit point, `c_k(x) = (|p_k|² − 1)/2 ≤ 0` with `p_k = Σ_j w_kj x_j` (the limit-position
 //! stencil), its multipliers `λ_k ≥ 0` and the wall forces they are.
 //!

@@ -1,4 +1,4 @@
-//! The container contact subproblem of method (ii) (DESIGN.md §3): one step of the
+//! The container contact subproblem of method (ii) (docs/conventions.md §3): one step of the
 //! minimiser on a convexified quadratic model, with every constrained vertex limit point
 //! kept inside the unit ball. Limit points are linear in the control points
 //! (`p_k = Σ_j w_kj x_j`, the limit-position stencil), so the feasible set is convex:

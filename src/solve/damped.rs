@@ -1,5 +1,5 @@
 //! The paper's method as a baseline: damped Newtonian dynamics of the control points with
-//! fixed penalties (supplementary material, §"Finite Element Analysis"; DESIGN.md §3 asks for
+//! fixed penalties (supplementary material, §"Finite Element Analysis"; docs/conventions.md §3 asks for
 //! an augmented Lagrangian instead — this solver exists to measure what that buys).
 //!
 //! Potential (same discretisation, energy terms and quadrature as [`super::relax()`]):

@@ -1,5 +1,5 @@
 //! Method (ii): equilibrium shapes on Loop-subdivision surfaces by true constrained
-//! minimisation (DESIGN.md §3, layer 4).
+//! minimisation (docs/conventions.md §3, layer 4).
 //!
 //! - [`relax()`] / [`Relaxer`]: free vesicles at fixed area (and optionally volume) in a
 //!   field, by an augmented Lagrangian ([`augmented`]) with Newton inner iterations on the
@@ -10,7 +10,7 @@
 //! - [`Relaxer::lowest_eigenvalues`]: stability of a relaxed state (dense up to
 //!   [`relax::DENSE_EIGEN_VERTICES`] vertices, above by shift-invert Lanczos on the sparse
 //!   LDLᵀ).
-//! - [`Relaxed::json`]: the `relax --json` object (DESIGN.md §5 keys).
+//! - [`Relaxed::json`]: the `relax --json` object (docs/conventions.md §5 keys).
 //! - [`start`]: starting shapes (sphere, spheroid, revolved axisymmetric profile).
 //! - [`relax_damped`] ([`damped`]): the paper's method as a baseline on the same
 //!   discretisation — damped Newtonian dynamics with fixed area / volume penalties and a soft

@@ -4,7 +4,7 @@
 //! tangents `a_α = ∂_α x`, second derivatives `a_αβ = ∂_α∂_β x`, normal
 //! `n = a₁ × a₂ / |a₁ × a₂|` (outward for counter-clockwise faces), metric `g_αβ = a_α·a_β`,
 //! area element `dA = |a₁ × a₂| ds¹ds²`, second fundamental form `b_αβ = a_αβ·n`,
-//! mean curvature `H = −½ g^{αβ} b_αβ` (H = +1/r on a sphere of radius r, DESIGN.md §1) and
+//! mean curvature `H = −½ g^{αβ} b_αβ` (H = +1/r on a sphere of radius r, docs/conventions.md §1) and
 //! Gaussian curvature `K = det b / det g`.
 
 use super::loop_basis::{face_basis, SLOTS};

@@ -1,7 +1,7 @@
 //! Self-intersection of a limit surface, checked on a piecewise-linear proxy: the triangles
 //! through the limit points of the once-subdivided control mesh (the same limit surface;
 //! the proxy is within O(h²/4) of it, h the control edge length). Two faces that share no
-//! vertex and cross each other mark a self-intersection (the model forbids them, DESIGN.md
+//! vertex and cross each other mark a self-intersection (the model forbids them, docs/conventions.md
 //! §1); faces that share a vertex or an edge only touch there.
 //!
 //! Broad phase: a uniform grid of cell size about twice the mean proxy edge, every face in

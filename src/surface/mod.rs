@@ -1,5 +1,5 @@
 //! Loop subdivision surfaces: connectivity, basis functions, quadrature and limit-surface
-//! geometry (DESIGN.md §3, layer 2). Nothing here knows about energies.
+//! geometry (docs/conventions.md §3, layer 2). Nothing here knows about energies.
 //!
 //! References: C. Loop, *Smooth subdivision surfaces based on triangles* (1987);
 //! J. Stam, *Evaluation of Loop subdivision surfaces* (1998); F. Cirak, M. Ortiz &

@@ -7,7 +7,7 @@
 //!   the Duffy map `(ξ, η) ↦ (ξ(1 − η), η)`: degree `2n − 2`, for reference computations.
 //!
 //! Near a vertex of valence 3 or ≥ 7 the curvature of the limit surface is unbounded
-//! (DESIGN.md §3); [`adaptive_points`] refines the face geometrically towards such corners
+//! (docs/conventions.md §3); [`adaptive_points`] refines the face geometrically towards such corners
 //! (the subdivision domains of Loop's scheme: at each level the three children away from the
 //! corner get the base rule, the corner child is split again).
 

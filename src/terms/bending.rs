@@ -1,4 +1,4 @@
-//! Bending energy `E_b = ∫ 2H² dA` (κ = 1, zero spontaneous curvature; DESIGN.md §1) with
+//! Bending energy `E_b = ∫ 2H² dA` (κ = 1, zero spontaneous curvature; docs/conventions.md §1) with
 //! `H = −½ g^{αβ}(a_αβ·n)` (H = +1/r on a sphere).
 //!
 //! With `u = a₁, v = a₂, A = a₁₁, B = a₁₂, C = a₂₂`, `a = u × v`, `s = |a|² = det g`,

@@ -1,4 +1,4 @@
-//! Flexoelectric term `E_f = ∫ (e/2)((f·n)² − 1) dA` (DESIGN.md §1; paper Eq. 4), f a unit
+//! Flexoelectric term `E_f = ∫ (e/2)((f·n)² − 1) dA` (docs/conventions.md §1; paper Eq. 4), f a unit
 //! field direction, e the field parameter. With `t = f·(a₁ × a₂)` and `s = |a₁ × a₂|²`:
 //! `W = (e/2)(t² s^{-1/2} − s^{1/2})`. Even in f (f and −f give the same energy).
 //!

@@ -1,4 +1,4 @@
-//! Energy terms (DESIGN.md §3, layer 3): one file per term, one generic assembly.
+//! Energy terms (docs/conventions.md §3, layer 3): one file per term, one generic assembly.
 //!
 //! Every term is an integral over the limit surface of a pointwise integrand of the local
 //! jet `q = (x, a₁, a₂, a₁₁, a₁₂, a₂₂)` (18 variables, see [`dual`]):

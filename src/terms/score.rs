@@ -6,7 +6,7 @@ use crate::surface::mesh::dot;
 use crate::surface::{limit_positions, Discretization, Mesh, QuadratureSpec, Rule, Warning};
 use std::f64::consts::PI;
 
-/// Energy report of a limit surface, serialised with the keys of DESIGN.md §5
+/// Energy report of a limit surface, serialised with the keys of docs/conventions.md §5
 /// (`energy --json`). Energies in units of κ, lengths in container radii.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct EnergyReport {

@@ -47,7 +47,7 @@ pub fn orders(err: &[f64]) -> Vec<f64> {
         .collect()
 }
 
-/// The envelope identities of DESIGN.md §1 at a relaxed state `r0` with parameters
+/// The envelope identities of docs/conventions.md §1 at a relaxed state `r0` with parameters
 /// `(a, v, e)`: central differences (step h) of the stationary energy `energy(a, v, e)`
 /// against ∂E*/∂a = −4πσ, ∂E*/∂v = −(4π/3)P and ∂E*/∂e = ½∫((f·n)² − 1) dA = E_flexo/e.
 /// Returns the relative differences `[a, v, e]` (printed too).

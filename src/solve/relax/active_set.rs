@@ -1,4 +1,4 @@
-//! The contact active set of the 3D solver in the container (DESIGN.md §3), for one
+//! The contact active set of the 3D solver in the container (docs/conventions.md §3), for one
 //! [`ConstraintSet`]: while the contact set may change, Clarabel solves the convex
 //! subproblem `min ½uᵀ(K + UWUᵀ)u + gᵀu` subject to the set's cone rows and names the
 //! active constraints ([`identify_contacts`]); the step itself is an active-set Newton step

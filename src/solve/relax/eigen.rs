@@ -1,4 +1,4 @@
-//! Stability of a relaxed state (DESIGN.md §3): the lowest eigenvalues of the constrained
+//! Stability of a relaxed state (docs/conventions.md §3): the lowest eigenvalues of the constrained
 //! second variation `K v = λ M v` on normal displacements — `K` the Hessian of the
 //! Lagrangian `∇²E + σ∇²A + P∇²V` (plus the active contacts' curvature), `M` the lumped
 //! areas — on the tangent space of the constraints and M-orthogonal to the rigid modes'
@@ -74,7 +74,7 @@ pub const DENSE_EIGEN_VERTICES: usize = 1000;
 
 impl Relaxer {
     /// The lowest `count` eigenvalues of the constrained second variation at a relaxed
-    /// state (DESIGN.md §3): the Hessian of the Lagrangian `∇²E + σ∇²A + P∇²V` on normal
+    /// state (docs/conventions.md §3): the Hessian of the Lagrangian `∇²E + σ∇²A + P∇²V` on normal
     /// displacements `v` (one per vertex, along the limit normals), generalised with the
     /// lumped area mass matrix (`K v = λ M v`, λ in κ/R⁴), restricted to the tangent space
     /// of the constraints (`∇Aᵀ N v = 0`, `∇Vᵀ N v = 0`) and M-orthogonal to the normal

@@ -1,4 +1,4 @@
-//! The Newton step of one convex quadratic model (DESIGN.md §3): the sparse part
+//! The Newton step of one convex quadratic model (docs/conventions.md §3): the sparse part
 //! `K = H + τ s I` by the shifted `LDLᵀ` (its inertia checked), the dense rank-m part
 //! `U W Uᵀ` (the penalty's `ρ ∇c∇cᵀ`, the rigid-mode pins) by Sherman–Morrison–Woodbury,
 //! optional linear equalities (the active contacts) by the bordered KKT system, with

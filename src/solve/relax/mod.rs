@@ -1,6 +1,6 @@
 //! `relax`: the equilibrium shape of a vesicle at fixed area (and, optionally, volume), free
 //! or in the spherical container, by an augmented Lagrangian with Newton inner iterations
-//! on the exact sparse Hessian (DESIGN.md §3, method (ii)).
+//! on the exact sparse Hessian (docs/conventions.md §3, method (ii)).
 //!
 //! Outer loop (Bertsekas, *Constrained optimization and Lagrange multiplier methods*, 1982,
 //! §2): minimise `Φ(x; ν, ρ)` of [`crate::solve::augmented`] to a tolerance `ω`, then
@@ -403,7 +403,7 @@ impl Relaxer {
             Some(&v) => v,
             None => crate::terms::energy(&self.disc, &x, &[&crate::terms::Volume])?,
         };
-        // The model forbids self-intersection (DESIGN.md §1); no constraint keeps the
+        // The model forbids self-intersection (docs/conventions.md §1); no constraint keeps the
         // surface from passing through itself yet, so a converged state is checked.
         let self_intersections = crate::surface::self_intersections(&self.mesh, &x)?.len();
         let (status, reason) = if status == Status::Converged && self_intersections > 0 {

@@ -60,7 +60,7 @@ pub struct RelaxOptions {
     /// (default false). The step space is then one fixed affine space, the normal graph
     /// `x⁰ + N⁰ u` over the start, and the solver finds a stationary point of the energy on
     /// it: a well-defined function E*(a, v, e) of the parameters, whose derivatives are the
-    /// multipliers exactly (the envelope identities of DESIGN.md §1). Meant for small changes
+    /// multipliers exactly (the envelope identities of docs/conventions.md §1). Meant for small changes
     /// of the parameters from a relaxed start (continuation, derivatives); with moving normals
     /// the relaxed state depends on the path by the tangential residual times the drift.
     pub fixed_normals: bool,

@@ -1,4 +1,4 @@
-//! One Newton step of the 3D solver on `Φ(x; ν, ρ)` (DESIGN.md §3), advancing the
+//! One Newton step of the 3D solver on `Φ(x; ν, ρ)` (docs/conventions.md §3), advancing the
 //! iterate [`RelaxState`].
 //!
 //! The model: `K = ∇²E + Σ μ_k ∇²Q_k + τ s I` (`s` = mean |diagonal|) on the step space —
