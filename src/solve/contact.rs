@@ -88,9 +88,7 @@ impl Wall {
     }
 }
 
-fn norm3(p: [f64; 3]) -> f64 {
-    (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt()
-}
+use crate::vec3::norm as norm3;
 
 /// The unit ball `|p_k| ≤ 1` for every vertex limit point: `c_k = (|p_k|² − 1)/2`,
 /// `∇_p c_k = p_k`, `∇²_p c_k = I`.

@@ -234,9 +234,7 @@ pub fn solve_cone_qp(qp: &ConeQp, tol: f64) -> Result<ConeQpSolution> {
     })
 }
 
-fn norm3(p: [f64; 3]) -> f64 {
-    (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt()
-}
+use crate::vec3::norm as norm3;
 
 /// Result of one contact subproblem in control-point coordinates ([`container_step`]).
 #[derive(Clone, Debug)]

@@ -520,9 +520,7 @@ fn limit_point(st: &[(usize, f64)], x: &[[f64; 3]]) -> [f64; 3] {
     p
 }
 
-fn norm3(p: [f64; 3]) -> f64 {
-    (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt()
-}
+use crate::vec3::norm as norm3;
 
 /// Projects every vertex's 3-vector of `u` on its normal (in place).
 fn project_normal(u: &mut [f64], normals: &[[f64; 3]]) {

@@ -11,9 +11,7 @@ pub(super) fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
     }
 }
 
-pub(super) fn norm3(p: [f64; 3]) -> f64 {
-    (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt()
-}
+pub(super) use crate::vec3::norm as norm3;
 
 /// `v − Σ_q (qᵀv) q` for orthonormal `modes`, in place.
 pub(super) fn project_out(modes: &[Vec<f64>], v: &mut [f64]) {
