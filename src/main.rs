@@ -278,10 +278,13 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
                         MethodArg::Newton => FemSolver::Newton,
                         MethodArg::Damped => FemSolver::Damped,
                     },
-                    tolerance,
+                    newton: flexovesicle::solve::RelaxOptions {
+                        tolerance,
+                        checkpoint_every,
+                        ..Default::default()
+                    },
                     lbfgs,
                     checkpoint,
-                    checkpoint_every,
                     resume,
                     time_cap,
                     ..FemMethod::default()

@@ -18,7 +18,7 @@ fn write_temp(name: &str, text: &str) -> std::path::PathBuf {
 fn a_problem_reads_from_toml_and_json_and_refuses_unknown_keys() {
     let toml = write_temp(
         "p.toml",
-        "area = 1.2\nvolume = 0.8\nfield = -1.0\n\n[method]\nkind = \"fem\"\nlevel = 4\nstart = \"sphere\"\ntolerance = 1e-9\n",
+        "area = 1.2\nvolume = 0.8\nfield = -1.0\n\n[method]\nkind = \"fem\"\nlevel = 4\nstart = \"sphere\"\n[method.newton]\ntolerance = 1e-9\n",
     );
     let p = Problem::from_file(&toml).unwrap();
     assert_eq!(
@@ -27,9 +27,11 @@ fn a_problem_reads_from_toml_and_json_and_refuses_unknown_keys() {
     );
     match &p.method {
         Method::Fem(m) => {
-            assert_eq!((m.level, m.tolerance), (4, 1e-9));
+            assert_eq!((m.level, m.newton.tolerance), (4, 1e-9));
             assert_eq!(m.start, Some(Start::Sphere));
-            assert_eq!(m.checkpoint_every, FemMethod::default().checkpoint_every);
+            let default = FemMethod::default().newton;
+            assert_eq!(m.newton.checkpoint_every, default.checkpoint_every);
+            assert_eq!(m.newton.penalty, default.penalty);
         }
         m => panic!("{m:?}"),
     }

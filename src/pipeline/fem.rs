@@ -183,10 +183,8 @@ pub(crate) fn solve(
         }
     };
     let opts = RelaxOptions {
-        checkpoint_every: m.checkpoint_every,
-        tolerance: m.tolerance,
         lbfgs_iterations: m.lbfgs.unwrap_or(if start.sphere { 20 } else { 0 }),
-        ..Default::default()
+        ..m.newton.clone()
     };
     if !start.ramp.is_empty() {
         observer.stage(&format!(

@@ -12,11 +12,15 @@
 //! kind = "fem"      # or "axisym"
 //! level = 3
 //! start = "axisym"  # "sphere", "axisym" or { mesh = "shape.off" }
+//!
+//! [method.newton]   # any field of RelaxOptions
+//! tolerance = 1e-9
 //! ```
 
 use crate::axisym::{Branch, ContactMode};
 use crate::error::{Error, Result};
 use crate::model::{Confinement, Params};
+use crate::solve::RelaxOptions;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
@@ -125,17 +129,16 @@ pub struct FemMethod {
     pub start: Option<Start>,
     /// Solver (default Newton).
     pub solver: FemSolver,
-    /// Scaled optimality residual to reach, `‖∇E + σ∇A + P∇V + wall‖_{M⁻¹} A / E_ref`
-    /// (default 1e-8; Newton only).
-    pub tolerance: f64,
+    /// The Newton solver's options (tolerances, penalties, shifts, step limits, checkpoint
+    /// interval; defaults of [`RelaxOptions`]). Its `lbfgs_iterations` is overridden by
+    /// `lbfgs`.
+    pub newton: RelaxOptions,
     /// L-BFGS warm-up iterations before Newton, free vesicles only (default: 20 from a
     /// sphere, 0 otherwise).
     pub lbfgs: Option<u64>,
-    /// Write the solver state to this file every `checkpoint_every` Newton steps
+    /// Write the solver state to this file every `newton.checkpoint_every` Newton steps
     /// (atomically).
     pub checkpoint: Option<PathBuf>,
-    /// Newton steps between checkpoints (default 10; 0: never).
-    pub checkpoint_every: usize,
     /// Continue from a checkpoint written for the same parameters and level: the result is
     /// the one the uninterrupted run gives.
     pub resume: Option<PathBuf>,
@@ -152,10 +155,9 @@ impl Default for FemMethod {
             level: 3,
             start: None,
             solver: FemSolver::Newton,
-            tolerance: 1e-8,
+            newton: RelaxOptions::default(),
             lbfgs: None,
             checkpoint: None,
-            checkpoint_every: 10,
             resume: None,
             time_cap: None,
             eigenvalues: 6,

@@ -5,7 +5,7 @@
 use crate::error::{Error, Result};
 
 /// Which motions of the control points a Newton step may use.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Motion {
     /// Every step moves each control point along its vertex's limit normal (recomputed at
@@ -23,7 +23,8 @@ pub enum Motion {
 }
 
 /// Options of [`super::relax()`].
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct RelaxOptions {
     /// Step space (default [`Motion::Normal`]).
     pub motion: Motion,
