@@ -675,11 +675,10 @@ fn relax_damped_on(
     let lam0 = estimate(&x, &st.gradient, &normals, &mut power_vec)?;
     let mut halvings = 0usize;
     let mut dt = dt_from(lam0);
-    if !(dt.is_finite() && dt > 0.0) {
-        return Err(Error::NotFound(format!(
-            "no stable time step: the stiffness estimate is {lam0}"
-        )));
-    }
+    // A stiffness estimate that gives no usable step is a breakdown of the run (an
+    // outcome), not bad input: the run ends at its start with NumericalError.
+    let mut no_step = (!(dt.is_finite() && dt > 0.0))
+        .then(|| format!("no stable time step: the stiffness estimate is {lam0}"));
     let dt_first = dt;
 
     let mut history = Vec::new();
@@ -706,6 +705,9 @@ fn relax_damped_on(
     let decay_of = |dt: f64| (-opts.damping * dt).exp();
     let mut decay = decay_of(dt);
     let (status, reason) = loop {
+        if let Some(why) = no_step.take() {
+            break (DampedStatus::NumericalError, why);
+        }
         let res = residual_of(&f);
         let kin = 0.5 * m_norm2(&v, &mass, false);
         if res <= opts.tolerance && kin <= opts.kinetic_tolerance * e_ref {
