@@ -14,7 +14,8 @@
 //!    continuation; [`surface`]: Loop subdivision limit surfaces.
 //! 3. [`terms`]: energy terms with exact gradients and Hessians, and their assembly.
 //! 4. `solve`, `io` ([`meshio`]: OFF / OBJ / PLY), `render`.
-//! 5. The CLI (`src/main.rs`).
+//! 5. The binaries: the CLI (`src/main.rs`) and the validation report
+//!    (`src/bin/flexovesicle-validate/`: runs the studies, writes the report, runs git).
 #![warn(missing_docs)]
 
 pub mod axisym;
@@ -25,8 +26,6 @@ pub mod pipeline;
 #[cfg(feature = "render")]
 pub mod render;
 pub mod solve;
-#[cfg(feature = "render")]
-pub mod validate;
 
 pub use error::{Error, Result};
 pub mod meshio;

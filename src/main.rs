@@ -185,15 +185,6 @@ enum Cmd {
         #[arg(long)]
         json: bool,
     },
-    /// Run the validation studies and write REPORT.md with plots.
-    Validate {
-        /// The quick subset (also run by `cargo test`).
-        #[arg(long)]
-        quick: bool,
-        /// Output directory.
-        #[arg(long, default_value = "validation")]
-        out: PathBuf,
-    },
     /// Axisymmetric equilibrium by the shape equations (method i).
     Axisym {
         /// Reduced area a = A/4π (container radius 1).
@@ -442,12 +433,6 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
                 );
                 println!("max |x|    {:.12}", r.max_radius);
             }
-            Ok(ExitCode::SUCCESS)
-        }
-        Some(Cmd::Validate { quick, out }) => {
-            let opts = flexovesicle::validate::ValidateOptions { quick };
-            flexovesicle::validate::run(&opts, &out, |what| eprintln!("[validate] {what} ..."))?;
-            eprintln!("wrote {}/REPORT.md", out.display());
             Ok(ExitCode::SUCCESS)
         }
         Some(Cmd::Axisym {

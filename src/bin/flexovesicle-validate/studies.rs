@@ -1,6 +1,6 @@
-//! `flexovesicle validate`: the studies that show how far the numbers can be trusted,
-//! regenerated into one report (`validation/REPORT.md` with PNG plots beside it). Every
-//! number is computed when the report is generated.
+//! The validation studies: what the report says (each section's Markdown and pictures)
+//! and, beside it, the numbers that are checked ([`ReportData`]). Every number is
+//! computed when the studies run; no I/O here.
 //!
 //! Studies of method (ii) (finite elements): convergence on the sphere, free vesicles
 //! against method (i), the confined vesicle at (1.2, 0.8) against method (i) (energy,
@@ -8,20 +8,21 @@
 //! integrator self-convergence, envelope identities, free-vesicle branches against
 //! Seifert–Berndl–Lipowsky (1991), the paper's single-cap model against the non-adhesive
 //! equilibrium over e, the paper's Fig. 1 profiles, force balance and reactions (both
-//! methods), and a timing table.
+//! methods).
 
-use crate::axisym::{self, continuation, AxisymOptions, AxisymSolution, Branch, ContactMode};
-use crate::error::{Error, Result};
-use crate::io::write_atomic;
-use crate::model::{Confinement, Params};
-use crate::render::profile::{
+use flexovesicle::axisym::{
+    self, continuation, AxisymOptions, AxisymSolution, Branch, ContactMode,
+};
+use flexovesicle::error::{Error, Result};
+use flexovesicle::model::{Confinement, Params, Status};
+use flexovesicle::pipeline::{self, AxisymMethod, Detail, Method, Problem};
+use flexovesicle::render::profile::{
     render_profile, render_profiles_overlay, OverlayOptions, OverlayProfile, ProfileOptions,
     ProfilePoint,
 };
-use crate::render::{Canvas, Plot};
+use flexovesicle::render::{Canvas, Plot};
 use std::f64::consts::PI;
 use std::fmt::Write as _;
-use std::path::Path;
 use std::time::Instant;
 
 /// One study of the report.
@@ -36,17 +37,187 @@ pub struct Section {
     pub seconds: f64,
 }
 
-/// Options of a validation run.
-#[derive(Clone, Copy, Debug)]
-pub struct ValidateOptions {
-    /// The subset that `cargo test` also runs.
-    pub quick: bool,
+/// The studies' results: the sections of the report, and the numbers that are checked.
+#[allow(dead_code)]
+pub struct Report {
+    /// The sections, in the order of the report.
+    pub sections: Vec<Section>,
+    /// The checked numbers, as computed (not as printed).
+    pub data: ReportData,
 }
 
+/// The numbers of the report that carry a claim (one row per table row they come from),
+/// unrounded. The binary writes the Markdown only; its tests check these. A row keeps
+/// every column of its table, checked or not (hence `allow(dead_code)` on these types).
+#[derive(Clone, Debug, Default)]
+#[allow(dead_code)]
+pub struct ReportData {
+    /// Free-vesicle energies against Seifert–Berndl–Lipowsky 1991.
+    pub sbl: Vec<SblRow>,
+    /// Method (i)'s envelope identities.
+    pub envelope: Vec<EnvelopeRow>,
+    /// Method (ii)'s envelope identities (full report only).
+    pub fe_envelope: Vec<FeEnvelopeRow>,
+    /// The confined method-(ii) relaxations at (1.2, 0.8) against method (i).
+    pub fe_confined: Vec<FeConfinedRow>,
+    /// The wall forces of those relaxations.
+    pub fe_wall_forces: Vec<WallForceRow>,
+}
+
+/// One free-vesicle branch point against the energy read off SBL 1991, Fig. 8.
+#[derive(Clone, Debug)]
+#[allow(dead_code)]
+pub struct SblRow {
+    /// Branch.
+    pub branch: Branch,
+    /// Reduced volume.
+    pub volume: f64,
+    /// F/8π by method (i).
+    pub energy_over_8pi: f64,
+    /// F/8π read off SBL 1991 (about 1 %).
+    pub reference: f64,
+    /// 100 (F − F_SBL)/F_SBL.
+    pub difference_percent: f64,
+}
+
+/// Method (i)'s envelope identities at (1.2, 0.8) and one e: relative residuals of
+/// ∂E*/∂e = J, ∂E*/∂a = −4πσ, ∂E*/∂v = −(4π/3)P (each |x − y| / max(|y|, 1)).
+#[derive(Clone, Debug)]
+#[allow(dead_code)]
+pub struct EnvelopeRow {
+    /// Field e.
+    pub e: f64,
+    /// Contact topology at the centre.
+    pub topology: String,
+    /// Whether every side of every difference has the centre's topology.
+    pub same_topology: bool,
+    /// The residuals of the identities in e, a, v.
+    pub residuals: [f64; 3],
+}
+
+/// Method (ii)'s envelope identities at (1.2, 0.8), one e and one mesh level.
+#[derive(Clone, Debug)]
+#[allow(dead_code)]
+pub struct FeEnvelopeRow {
+    /// Field e.
+    pub e: f64,
+    /// Mesh level.
+    pub level: usize,
+    /// How the centre ended and, if converged, the identities.
+    pub outcome: FeEnvelopeOutcome,
+}
+
+/// The result of one row of method (ii)'s envelope identities.
+#[derive(Clone, Debug)]
+#[allow(dead_code)]
+pub enum FeEnvelopeOutcome {
+    /// The centre did not converge (the relaxation's reason).
+    NotConverged(String),
+    /// The identities were evaluated.
+    Evaluated {
+        /// Contact vertices at the centre.
+        contact_vertices: usize,
+        /// Whether every side has as many contact vertices as the centre.
+        same_contact: bool,
+        /// Relative residuals of the identities in e, a, v (as [`EnvelopeRow`]).
+        residuals: [f64; 3],
+    },
+}
+
+/// One confined relaxation by method (ii) against method (i).
+#[derive(Clone, Debug)]
+#[allow(dead_code)]
+pub struct FeConfinedRow {
+    /// Field e.
+    pub e: f64,
+    /// Mesh level.
+    pub level: usize,
+    /// Control vertices.
+    pub vertices: usize,
+    /// E by method (ii).
+    pub energy_fe: f64,
+    /// E by method (i).
+    pub energy_axisym: f64,
+    /// |E_FE − E_i| / |E_i|.
+    pub relative_difference: f64,
+    /// How the relaxation ended.
+    pub status: Status,
+    /// Its optimality residual.
+    pub residual: f64,
+}
+
+/// The wall forces of one confined relaxation by method (ii).
+#[derive(Clone, Debug)]
+#[allow(dead_code)]
+pub struct WallForceRow {
+    /// Field e.
+    pub e: f64,
+    /// Mesh level.
+    pub level: usize,
+    /// max |p_k| − 1 over the vertex limit points (≤ 0 to solver tolerance).
+    pub penetration: f64,
+    /// How the relaxation ended.
+    pub status: Status,
+    /// The contact report's numbers (None: the relaxation has no contact report).
+    pub contact: Option<WallContact>,
+}
+
+/// The numbers of a contact report (see the force-balance section of the report).
+#[derive(Clone, Debug)]
+#[allow(dead_code)]
+pub struct WallContact {
+    /// Vertices with a positive wall force λ_k.
+    pub contact_vertices: usize,
+    /// Σ λ_k.
+    pub force_sum: f64,
+    /// |Σ F| / Σ λ_k (None when Σ λ_k = 0).
+    pub total_force: Option<f64>,
+    /// |Σ F − P ∂V_h/∂t| / Σ λ_k, the part the volume quadrature does not explain (None
+    /// when Σ λ_k = 0).
+    pub unexplained_force: Option<f64>,
+    /// Smallest pressure λ_k/m_k over all vertices (≥ 0: no adhesion).
+    pub min_pressure: f64,
+    /// Smallest and largest pressure over the contact vertices (None: no contact vertex).
+    pub contact_pressure: Option<(f64, f64)>,
+    /// max |x| − 1 over the quadrature points of the limit surface.
+    pub bulge: f64,
+}
+
+/// Method (i) by the library's entry point; a search that found nothing is
+/// `Error::NotFound` with the solution's reason.
+fn axisym_solve(problem: &Problem) -> Result<AxisymSolution> {
+    let s = pipeline::solve(problem)?;
+    match s.detail {
+        Detail::Axisym(x) => Ok(*x),
+        _ => Err(Error::NotFound(s.reason.to_string())),
+    }
+}
+
+/// Method (i) with `method`'s options at (a, v, e), confined or free.
+fn axisym_with(a: f64, v: f64, e: f64, free: bool, method: AxisymMethod) -> Result<AxisymSolution> {
+    axisym_solve(&Problem {
+        free,
+        method: Method::Axisym(method),
+        ..Problem::axisym(a, v, e)
+    })
+}
+
+/// Method (i) with its default options at (a, v, e) in the container.
 fn confined(a: f64, v: f64, e: f64) -> Result<AxisymSolution> {
-    axisym::solve(
-        &Params::new(a, Some(v), e, Confinement::Confined)?,
-        &AxisymOptions::default(),
+    axisym_solve(&Problem::axisym(a, v, e))
+}
+
+/// A free vesicle on `branch` by method (i), a = 1.
+fn free_branch(v: f64, e: f64, branch: Branch) -> Result<AxisymSolution> {
+    axisym_with(
+        1.0,
+        v,
+        e,
+        true,
+        AxisymMethod {
+            branch: Some(branch),
+            ..Default::default()
+        },
     )
 }
 
@@ -123,15 +294,17 @@ fn study_fe_sphere(q: bool) -> Result<Section> {
     let (mut pb, mut pj) = (Vec::new(), Vec::new());
     let (mut prev_b, mut prev_j): (Option<f64>, Option<f64>) = (None, None);
     for &l in &levels {
-        let (m, x) = crate::surface::icosphere::refined_sphere(l)?;
-        let r = crate::terms::score::score_mesh(&m, &x, 1.0, [0.0, 0.0, 1.0])?;
+        let (m, x) = flexovesicle::surface::icosphere::refined_sphere(l)?;
+        let r = flexovesicle::terms::score::score_mesh(&m, &x, 1.0, [0.0, 0.0, 1.0])?;
         let eb = (r.bending - 8.0 * PI).abs();
         let ej = (r.flexo + 4.0 * PI / 3.0).abs();
         let ord = |p: Option<f64>, e: f64| {
             p.map_or("—".to_string(), |p| format!("{:.2}", (p / e).log2()))
         };
-        let e10 = (r.bending + 10.0 * r.flexo - crate::model::sphere_energy(1.0, 10.0)).abs();
-        let em10 = (r.bending - 10.0 * r.flexo - crate::model::sphere_energy(1.0, -10.0)).abs();
+        let e10 =
+            (r.bending + 10.0 * r.flexo - flexovesicle::model::sphere_energy(1.0, 10.0)).abs();
+        let em10 =
+            (r.bending - 10.0 * r.flexo - flexovesicle::model::sphere_energy(1.0, -10.0)).abs();
         let _ = writeln!(
             body,
             "| {l} | {} | {eb:.3e} | {} | {ej:.3e} | {} | {e10:.3e} | {em10:.3e} |",
@@ -218,7 +391,7 @@ fn study_coverage(q: bool) -> Result<Section> {
 /// Study 3 (free part): method (ii) against method (i) for free vesicles, vs mesh level;
 /// and the relaxed free vesicle with only its area fixed against 8π.
 fn study_fe_free(q: bool) -> Result<Section> {
-    use crate::solve::{self, RelaxOptions};
+    use flexovesicle::solve::{self, RelaxOptions};
     let t0 = Instant::now();
     let levels: Vec<usize> = if q { vec![2, 3] } else { vec![2, 3, 4] };
     let mut body = String::from("Free vesicles relaxed by method (ii) (augmented Lagrangian, Newton with the exact sparse Hessian) from the revolved method-(i) shape, against method (i). Confined vesicles (where e = −10, whose neck of radius ≈ 0.004 the meshes do not resolve, starts from e = −1 continued in e in steps ≤ 1.8): the next section.\n\n| case | level | vertices | E (FE) | E (method i) | relative difference | observed order | status |\n|---|---|---|---|---|---|---|---|\n");
@@ -235,13 +408,7 @@ fn study_fe_free(q: bool) -> Result<Section> {
             continue;
         }
         let p = Params::new(1.0, Some(v), e, Confinement::Free)?;
-        let ax = axisym::solve(
-            &p,
-            &AxisymOptions {
-                branch: Some(b),
-                ..Default::default()
-            },
-        )?;
+        let ax = free_branch(v, e, b)?;
         let mut pts = Vec::new();
         let mut prev: Option<f64> = None;
         for &l in &levels {
@@ -288,8 +455,8 @@ fn study_fe_free(q: bool) -> Result<Section> {
 struct FeCase {
     e: f64,
     level: usize,
-    mesh: crate::surface::Mesh,
-    relaxed: crate::solve::Relaxed,
+    mesh: flexovesicle::surface::Mesh,
+    relaxed: flexovesicle::solve::Relaxed,
     /// Wall time of the relaxation (revolving the start shape included).
     seconds: f64,
 }
@@ -350,13 +517,13 @@ fn fe_confined_fields(q: bool) -> Vec<f64> {
 /// Relaxes the confined (1.2, 0.8) vesicle by method (ii) from the revolved method-(i)
 /// shape at every field value and level of the study.
 fn fe_confined_runs(q: bool) -> Result<FeConfined> {
-    use crate::solve::{self, RelaxOptions};
+    use flexovesicle::solve::{self, RelaxOptions};
     let t0 = Instant::now();
     let mut axisym = Vec::new();
     let mut cases = Vec::new();
     for e in fe_confined_fields(q) {
         let p = Params::new(1.2, Some(0.8), e, Confinement::Confined)?;
-        let ax = axisym::solve(&p, &AxisymOptions::default())?;
+        let ax = confined(1.2, 0.8, e)?;
         if !ax.status.is_valid() {
             return Err(Error::Infeasible(format!(
                 "method (i) found no valid state at e = {e}: {}",
@@ -428,7 +595,7 @@ fn loglog_slope(pts: &[(f64, f64)]) -> Option<f64> {
 }
 
 /// Study 3 (confined part): method (ii) against method (i) at (1.2, 0.8), vs mesh level.
-fn study_fe_confined(fc: &FeConfined) -> Result<Section> {
+fn study_fe_confined(fc: &FeConfined, data: &mut ReportData) -> Result<Section> {
     let mut body = String::from("The confined vesicle at (a, v) = (1.2, 0.8) relaxed by method (ii) in the unit container (`solve::relax` with `Confinement::Confined`: every vertex limit point kept inside the wall by a second-order cone, Clarabel subproblems, then Newton on the fixed active set) from the revolved method-(i) shape, against method (i) (`flexovesicle relax --area 1.2 --volume 0.8 --field e --level L` for one case; level 5, 10242 vertices, at e = 0 and ±1: at e = 0 and −1 the status says whether the optimality residual reached 1e-8, the solver's tolerance; at this size it can end a little above it, frozen with the contact set fixed, and the energy is then still that of the stationary state to the digits shown). h = 2^−level; observed order p = log₂(d_l / d_{l+1}) of the relative energy difference d between consecutive levels, and the least-squares slope of log d against log h over all levels (the fit). Wall time: revolving the start shape and relaxing, this run.\n\n| e | level | vertices | E (FE) | E (method i) | E_FE − E_i | relative difference | observed order | status | residual | wall time (s) |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
     let mut table2 = String::from("\nMultipliers and contact set. σ: tension (κ/R²), P: pressure (κ/R³); the FE contact vertices are those with a positive wall force λ_k, grouped into polar-angle segments (from the south pole of the field axis; vertices within 2.5 mesh spacings belong to one segment).\n\n| e | level | σ (FE) | σ (method i) | σ_FE − σ_i | P (FE) | P (method i) | P_FE − P_i | FE contact vertices | FE contact polar angles | method (i) contacts |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
     let mut fits = String::from(
@@ -446,6 +613,16 @@ fn study_fe_confined(fc: &FeConfined) -> Result<Section> {
             let d = (r.energy - ax.eval.energy).abs() / ax.eval.energy.abs();
             let ord = prev.map_or("—".to_string(), |pv| format!("{:.2}", (pv / d).log2()));
             prev = Some(d);
+            data.fe_confined.push(FeConfinedRow {
+                e: *e,
+                level: c.level,
+                vertices: c.mesh.n_vertices(),
+                energy_fe: r.energy,
+                energy_axisym: ax.eval.energy,
+                relative_difference: d,
+                status: r.status,
+                residual: r.residual,
+            });
             let _ = writeln!(
                 body,
                 "| {e} | {} | {} | {:.8} | {:.8} | {:+.3e} | {d:.3e} | {ord} | {:?} | {:.1e} | {:.1} |",
@@ -557,7 +734,7 @@ fn study_tolerance(q: bool) -> Result<Section> {
 }
 
 /// Study 4 (method i): envelope identities by Richardson-extrapolated central differences.
-fn study_envelope(q: bool) -> Result<Section> {
+fn study_envelope(q: bool, data: &mut ReportData) -> Result<Section> {
     let t0 = Instant::now();
     let es: Vec<f64> = if q {
         vec![0.0]
@@ -587,21 +764,31 @@ fn study_envelope(q: bool) -> Result<Section> {
         let (da, s2) = rich(&|h| energy(1.2 + h, 0.8, e), 1e-4)?;
         let (dv, s3) = rich(&|h| energy(1.2, 0.8 + h, e), 1e-4)?;
         let rel = |x: f64, y: f64| (x - y).abs() / y.abs().max(1.0);
-        let same = if s1 && s2 && s3 {
+        let same_topology = s1 && s2 && s3;
+        let same = if same_topology {
             s.topology.name()
         } else {
             format!("{} (differs at one side)", s.topology.name())
         };
+        let residuals = [
+            rel(de, s.eval.flexo_integral),
+            rel(da, -4.0 * PI * s.sigma),
+            rel(dv, -4.0 * PI / 3.0 * s.pressure),
+        ];
         let _ = writeln!(
             body,
             "| {e} | {same} | {:.1e} | {:.1e} | {:.1e} |",
-            rel(de, s.eval.flexo_integral),
-            rel(da, -4.0 * PI * s.sigma),
-            rel(dv, -4.0 * PI / 3.0 * s.pressure)
+            residuals[0], residuals[1], residuals[2]
         );
+        data.envelope.push(EnvelopeRow {
+            e,
+            topology: s.topology.name(),
+            same_topology,
+            residuals,
+        });
     }
     if !q {
-        body.push_str(&fe_envelope_rows()?);
+        body.push_str(&fe_envelope_rows(&mut data.fe_envelope)?);
     }
     Ok(Section {
         title: "Envelope identities (methods i and ii)".into(),
@@ -614,16 +801,14 @@ fn study_envelope(q: bool) -> Result<Section> {
 /// The envelope identities for method (ii): E*(a, v, e) relaxed on a fixed mesh from the
 /// revolved method-(i) start, the sides warm-started from the centre on the normal graph
 /// over it (`fixed_normals`), central differences.
-fn fe_envelope_rows() -> Result<String> {
-    use crate::model::Status;
-    use crate::solve::{start, RelaxOptions, Relaxer};
-    let o = AxisymOptions::default();
+fn fe_envelope_rows(rows: &mut Vec<FeEnvelopeRow>) -> Result<String> {
+    use flexovesicle::solve::{start, RelaxOptions, Relaxer};
     let h = 2.5e-4;
     let mut out = format!("\nMethod (ii) at (1.2, 0.8) in the container: the discrete solution on a fixed mesh (revolved start; both sides warm-started from the centre on the normal graph over it, a fixed step space, so that E* is a function of the parameters; central differences with h = {h}, whose O(h²) truncation is about 1e-6). J = ½∫((z·n)² − 1) dA is evaluated on the relaxed limit surface.\n\n| e | level | contact vertices (centre; same at all sides) | dE/de vs J | dE/da vs −4πσ | dE/dv vs −(4π/3)P |\n|---|---|---|---|---|---|\n");
     for e in [0.0, -1.0] {
         for level in [2usize, 3] {
             let p = Params::new(1.2, Some(0.8), e, Confinement::Confined)?;
-            let ax = axisym::solve(&p, &o)?;
+            let ax = confined(1.2, 0.8, e)?;
             let (mesh, x0) = start::revolve(level, &ax.eval.samples)?;
             let mut rx = Relaxer::new(&mesh)?;
             let opts = RelaxOptions::default();
@@ -634,6 +819,11 @@ fn fe_envelope_rows() -> Result<String> {
                     "| {e} | {level} | not converged: {} | | | |",
                     r0.reason
                 );
+                rows.push(FeEnvelopeRow {
+                    e,
+                    level,
+                    outcome: FeEnvelopeOutcome::NotConverged(r0.reason.to_string()),
+                });
                 continue;
             }
             let n0 = r0.contact.as_ref().map_or(0, |c| c.contact_vertices);
@@ -654,23 +844,37 @@ fn fe_envelope_rows() -> Result<String> {
             let de = (solve(1.2, 0.8, e + h)? - solve(1.2, 0.8, e - h)?) / (2.0 * h);
             let da = (solve(1.2 + h, 0.8, e)? - solve(1.2 - h, 0.8, e)?) / (2.0 * h);
             let dv = (solve(1.2, 0.8 + h, e)? - solve(1.2, 0.8 - h, e)?) / (2.0 * h);
-            let j = crate::terms::score_mesh(&mesh, &r0.positions, 1.0, p.field_dir)?.flexo;
+            let j = flexovesicle::terms::score_mesh(&mesh, &r0.positions, 1.0, p.field_dir)?.flexo;
             let rel = |x: f64, y: f64| (x - y).abs() / y.abs().max(1.0);
+            let residuals = [
+                rel(de, j),
+                rel(da, -4.0 * PI * r0.sigma),
+                rel(dv, -4.0 * PI / 3.0 * r0.pressure),
+            ];
             let _ = writeln!(
                 out,
                 "| {e} | {level} | {n0}{} | {:.1e} | {:.1e} | {:.1e} |",
                 if same { "" } else { " (differs at a side)" },
-                rel(de, j),
-                rel(da, -4.0 * PI * r0.sigma),
-                rel(dv, -4.0 * PI / 3.0 * r0.pressure)
+                residuals[0],
+                residuals[1],
+                residuals[2]
             );
+            rows.push(FeEnvelopeRow {
+                e,
+                level,
+                outcome: FeEnvelopeOutcome::Evaluated {
+                    contact_vertices: n0,
+                    same_contact: same,
+                    residuals,
+                },
+            });
         }
     }
     Ok(out)
 }
 
 /// Study 5: free-vesicle branches against SBL 1991 Fig. 8.
-fn study_free(q: bool) -> Result<Section> {
+fn study_free(q: bool, data: &mut ReportData) -> Result<Section> {
     let t0 = Instant::now();
     let o = AxisymOptions::default();
     let mut plot = Plot::new("free vesicles, e = 0: F/8π vs reduced volume")
@@ -684,19 +888,17 @@ fn study_free(q: bool) -> Result<Section> {
         (Branch::Oblate, 0.765, 1.537),
     ];
     for (b, v, f) in sbl {
-        let s = axisym::solve(
-            &Params::new(1.0, Some(v), 0.0, Confinement::Free)?,
-            &AxisymOptions {
-                branch: Some(b),
-                ..o
-            },
-        )?;
+        let s = free_branch(v, 0.0, b)?;
         let got = s.eval.energy / (8.0 * PI);
-        let _ = writeln!(
-            body,
-            "| {b:?} | {v} | {got:.5} | {f} | {:+.2} % |",
-            100.0 * (got - f) / f
-        );
+        let pct = 100.0 * (got - f) / f;
+        let _ = writeln!(body, "| {b:?} | {v} | {got:.5} | {f} | {pct:+.2} % |");
+        data.sbl.push(SblRow {
+            branch: b,
+            volume: v,
+            energy_over_8pi: got,
+            reference: f,
+            difference_percent: pct,
+        });
     }
     let ranges: Vec<(Branch, f64, f64)> = if q {
         vec![(Branch::Prolate, 0.95, 0.75)]
@@ -708,13 +910,7 @@ fn study_free(q: bool) -> Result<Section> {
         ]
     };
     for (b, v0, v1) in ranges {
-        let s = axisym::solve(
-            &Params::new(1.0, Some(v0), 0.0, Confinement::Free)?,
-            &AxisymOptions {
-                branch: Some(b),
-                ..o
-            },
-        )?;
+        let s = free_branch(v0, 0.0, b)?;
         if !s.status.is_valid() {
             let _ = writeln!(body, "\n{b:?} at v = {v0}: not found ({})", s.reason);
             continue;
@@ -788,9 +984,9 @@ fn study_cap(q: bool) -> Result<Section> {
     }
     true_pts.sort_by(|a, b| a.0.total_cmp(&b.0));
     // the single-cap family
-    let capo = AxisymOptions {
+    let cap = AxisymMethod {
         contact: ContactMode::Cap,
-        ..o
+        ..Default::default()
     };
     let mut cap_pts: Vec<(f64, f64)> = Vec::new();
     let mut gap_pts: Vec<(f64, f64)> = Vec::new();
@@ -803,11 +999,8 @@ fn study_cap(q: bool) -> Result<Section> {
     };
     for e in es {
         let t = confined(1.2, 0.8, e)?;
-        let c = axisym::solve(
-            &Params::new(1.2, Some(0.8), e, Confinement::Confined)?,
-            &capo,
-        )?;
-        let cap_ok = c.status != crate::model::Status::NoSolutionOnBranch;
+        let c = axisym_with(1.2, 0.8, e, false, cap.clone())?;
+        let cap_ok = c.status != Status::NoSolutionOnBranch;
         if cap_ok {
             cap_pts.push((e, c.eval.energy));
             gap_pts.push((e, c.eval.energy - t.eval.energy));
@@ -839,10 +1032,7 @@ fn study_cap(q: bool) -> Result<Section> {
             },
         );
     }
-    let fold = axisym::solve(
-        &Params::new(1.2, Some(0.8), 0.5, Confinement::Confined)?,
-        &capo,
-    )?;
+    let fold = axisym_with(1.2, 0.8, 0.5, false, cap)?;
     let _ = writeln!(
         body,
         "\nCap family at e = 0.5: {} — {}.\n",
@@ -913,12 +1103,12 @@ fn axisym_wall_force(s: &AxisymSolution, lo: f64, hi: f64) -> (f64, f64) {
 
 /// The FE side of the force balance (study 9): total wall force, pressures, penetration,
 /// and the radial wall force per polar-angle bin against method (i)'s rings.
-fn fe_force_tables(fc: &FeConfined) -> String {
-    use crate::solve::contact::polar_angle;
+fn fe_force_tables(fc: &FeConfined, rows: &mut Vec<WallForceRow>) -> String {
+    use flexovesicle::solve::contact::polar_angle;
     let mut out = String::from("\n**Method (ii)** (the confined FE relaxations of the method-(ii)/method-(i) comparison above). The wall pushes vertex limit point p_k with the force −λ_k p_k (λ_k ≥ 0); the solver steps along rigid translations while the vesicle touches the wall, so at its stationary point Σ F = −Σ λ_k p_k equals the net pressure force P ∂V_h/∂t of the discrete volume (nonzero only because the volume quadrature is not exactly translation invariant): abs(Σ F)/Σ λ_k ≈ 0 to that quadrature error, and the remainder abs(Σ F − P ∂V_h/∂t)/Σ λ_k to the solver's residual. Pressure λ_k/m_k (m_k: lumped vertex area): the smallest over all vertices must be ≥ 0 (0 off contact; negative would be adhesion); smallest and largest over the contact vertices. Penetration: max |p_k| − 1 over the vertex limit points (the constraint, ≤ 0 to solver tolerance) and the bulge, max |x| − 1 over the quadrature points of the limit surface (between the constrained points: discretisation error).\n\n| e | level | contact vertices | Σ λ_k | abs(Σ F) / Σ λ_k | abs(Σ F − P ∂V_h/∂t) / Σ λ_k | min pressure (all vertices) | pressure on contact: min | max | max abs(p_k) − 1 | bulge | status |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for c in &fc.cases {
         let r = &c.relaxed;
-        let lim = crate::surface::limit_positions(&c.mesh, &r.positions);
+        let lim = flexovesicle::surface::limit_positions(&c.mesh, &r.positions);
         let pen = lim
             .iter()
             .map(|p| (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt() - 1.0)
@@ -929,6 +1119,13 @@ fn fe_force_tables(fc: &FeConfined) -> String {
                 "| {} | {} | no contact report | | | | | | | {pen:.2e} | | {:?} |",
                 c.e, c.level, r.status
             );
+            rows.push(WallForceRow {
+                e: c.e,
+                level: c.level,
+                penetration: pen,
+                status: r.status,
+                contact: None,
+            });
             continue;
         };
         let tf = k.total_force;
@@ -938,28 +1135,42 @@ fn fe_force_tables(fc: &FeConfined) -> String {
             .filter(|&i| k.forces[i] > 0.0)
             .map(|i| k.pressures[i])
             .collect();
-        let (pmin, pmax) = if on.is_empty() {
-            ("—".to_string(), "—".to_string())
-        } else {
+        let contact_pressure = (!on.is_empty()).then(|| {
             (
-                format!("{:.4}", on.iter().cloned().fold(f64::INFINITY, f64::min)),
-                format!(
-                    "{:.4}",
-                    on.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
-                ),
+                on.iter().cloned().fold(f64::INFINITY, f64::min),
+                on.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
             )
-        };
+        });
+        let (pmin, pmax) = contact_pressure.map_or(("—".to_string(), "—".to_string()), |p| {
+            (format!("{:.4}", p.0), format!("{:.4}", p.1))
+        });
         let vf = k.volume_force;
         let rest =
             ((tf[0] - vf[0]).powi(2) + (tf[1] - vf[1]).powi(2) + (tf[2] - vf[2]).powi(2)).sqrt();
-        let (rel, rel_rest) = if k.force_sum > 0.0 {
-            (
-                format!("{:.2e}", tfn / k.force_sum),
-                format!("{:.2e}", rest / k.force_sum),
-            )
+        let (total_force, unexplained_force) = if k.force_sum > 0.0 {
+            (Some(tfn / k.force_sum), Some(rest / k.force_sum))
         } else {
-            (format!("— (abs(Σ F) = {tfn:.1e})"), "—".to_string())
+            (None, None)
         };
+        let (rel, rel_rest) = match (total_force, unexplained_force) {
+            (Some(t), Some(u)) => (format!("{t:.2e}"), format!("{u:.2e}")),
+            _ => (format!("— (abs(Σ F) = {tfn:.1e})"), "—".to_string()),
+        };
+        rows.push(WallForceRow {
+            e: c.e,
+            level: c.level,
+            penetration: pen,
+            status: r.status,
+            contact: Some(WallContact {
+                contact_vertices: k.contact_vertices,
+                force_sum: k.force_sum,
+                total_force,
+                unexplained_force,
+                min_pressure: pmin_all,
+                contact_pressure,
+                bulge: k.bulge,
+            }),
+        });
         let _ = writeln!(
             out,
             "| {} | {} | {} | {:.6} | {rel} | {rel_rest} | {pmin_all:.3e} | {pmin} | {pmax} | {pen:.2e} | {:.2e} | {:?} |",
@@ -967,7 +1178,7 @@ fn fe_force_tables(fc: &FeConfined) -> String {
         );
     }
     out.push_str("\nTotal radial wall force. Method (i): the line force F of each ring and contact edge × 2π sin θ (its polar angle θ; ρ = sin θ on the unit wall), plus the reaction per area f(t) = −(2σ + P − 2e cos²t) integrated over caps and bands (∫ f 2π sin t dt). Method (ii): Σ λ_k |p_k| over the contact vertices (the inward radial component of the vertex forces −λ_k p_k). Both point radially inwards, so their magnitudes compare directly.\n\nThe concentrated part: method (i)'s line forces alone (rings and the edges of caps and bands); method (ii)'s force beyond the smooth reaction, Σ λ_k |p_k| − Σ_S ∫_S f dA over its contact segments S with its own σ and P (the force concentrated at the segments' edges: for a ring, a narrow band, nearly all of it). The last column locates the FE wall force: its λ-weighted mean polar angle Σ λ_k θ_k / Σ λ_k (θ_k: polar angle of p_k), to compare with the ring angle.\n\n| e | level | method (i) line forces (θ, F) | method (i): total | method (ii): Σ λ_k abs(p_k) | relative difference | method (i): at lines | method (ii): beyond ∫ f dA | relative difference | method (ii): mean polar angle |\n|---|---|---|---|---|---|---|---|---|---|\n");
-    let radial = |k: &crate::solve::ContactReport,
+    let radial = |k: &flexovesicle::solve::ContactReport,
                   lo: f64,
                   hi: f64,
                   lim: &[[f64; 3]],
@@ -988,7 +1199,7 @@ fn fe_force_tables(fc: &FeConfined) -> String {
         let Some(k) = &c.relaxed.contact else {
             continue;
         };
-        let lim = crate::surface::limit_positions(&c.mesh, &c.relaxed.positions);
+        let lim = flexovesicle::surface::limit_positions(&c.mesh, &c.relaxed.positions);
         let rings: Vec<String> = ax
             .eval
             .line_forces
@@ -1049,7 +1260,7 @@ fn fe_force_tables(fc: &FeConfined) -> String {
         let Some(k) = &c.relaxed.contact else {
             continue;
         };
-        let lim = crate::surface::limit_positions(&c.mesh, &c.relaxed.positions);
+        let lim = flexovesicle::surface::limit_positions(&c.mesh, &c.relaxed.positions);
         let nb = (180.0 / FORCE_BIN_DEG).round() as i32;
         let mut any = false;
         for b in 0..=nb {
@@ -1086,7 +1297,7 @@ fn fe_force_tables(fc: &FeConfined) -> String {
 }
 
 /// Study 7 and 9: the paper's Fig. 1 profiles and the force balance of each case.
-fn study_fig1(q: bool, fc: &FeConfined) -> Result<(Section, Section)> {
+fn study_fig1(q: bool, fc: &FeConfined, data: &mut ReportData) -> Result<(Section, Section)> {
     let t0 = Instant::now();
     let es: Vec<f64> = if q {
         vec![0.0, 1.0, -1.0]
@@ -1152,9 +1363,10 @@ fn study_fig1(q: bool, fc: &FeConfined) -> Result<(Section, Section)> {
     let mut fe_levels: Vec<usize> = Vec::new();
     for c in fc.finest() {
         let r = &c.relaxed;
-        let lim = crate::surface::limit_positions(&c.mesh, &r.positions);
-        let (_, u) = crate::io::vtu::vertex_fields(&c.mesh, &r.positions, c.e, [0.0, 0.0, 1.0])?;
-        let mut mo = crate::render::mesh::MeshOptions::new(&lim, c.mesh.faces());
+        let lim = flexovesicle::surface::limit_positions(&c.mesh, &r.positions);
+        let (_, u) =
+            flexovesicle::io::vtu::vertex_fields(&c.mesh, &r.positions, c.e, [0.0, 0.0, 1.0])?;
+        let mut mo = flexovesicle::render::mesh::MeshOptions::new(&lim, c.mesh.faces());
         mo.values = Some(&u);
         mo.value_label = "u".into();
         mo.container = true;
@@ -1164,14 +1376,14 @@ fn study_fig1(q: bool, fc: &FeConfined) -> Result<(Section, Section)> {
             r.energy,
             lim.len()
         );
-        let clip = crate::render::mesh::ClipPlane::facing(mo.view_from);
+        let clip = flexovesicle::render::mesh::ClipPlane::facing(mo.view_from);
         let name = format!("fe_shape_e{}.png", c.e)
             .replace('-', "m")
             .replace('.', "_")
             .replace("_png", ".png");
         images.push((
             name.clone(),
-            crate::render::mesh::render_mesh_panels(&mo, clip),
+            flexovesicle::render::mesh::render_mesh_panels(&mo, clip),
         ));
         fe_pics.push(format!("![method (ii), e = {}]({name})", c.e));
         fe_levels.push(c.level);
@@ -1198,7 +1410,7 @@ fn study_fig1(q: bool, fc: &FeConfined) -> Result<(Section, Section)> {
             },
         ),
     ));
-    forces.push_str(&fe_force_tables(fc));
+    forces.push_str(&fe_force_tables(fc, &mut data.fe_wall_forces));
     let secs = t0.elapsed().as_secs_f64();
     Ok((
         Section {
@@ -1216,98 +1428,24 @@ fn study_fig1(q: bool, fc: &FeConfined) -> Result<(Section, Section)> {
     ))
 }
 
-fn criterion_medians(root: &Path) -> String {
-    fn walk(dir: &Path, rel: &str, rows: &mut Vec<String>) {
-        let est = dir.join("new/estimates.json");
-        if let Ok(txt) = std::fs::read_to_string(&est) {
-            if let Ok(v) = serde_json::from_str::<serde_json::Value>(&txt) {
-                if let Some(m) = v["median"]["point_estimate"].as_f64() {
-                    rows.push(format!("| {rel} | {:.4} ms |", m / 1e6));
-                }
-            }
-            return;
-        }
-        if let Ok(entries) = std::fs::read_dir(dir) {
-            for e in entries.flatten() {
-                let name = e.file_name().to_string_lossy().to_string();
-                if e.path().is_dir() && name != "report" {
-                    let r = if rel.is_empty() {
-                        name
-                    } else {
-                        format!("{rel}/{name}")
-                    };
-                    walk(&e.path(), &r, rows);
-                }
-            }
-        }
-    }
-    let dir = root.join("target/criterion");
-    if !dir.is_dir() {
-        return "No criterion results found (run `cargo bench`).\n".into();
-    }
-    let mut rows = Vec::new();
-    walk(&dir, "", &mut rows);
-    rows.sort();
-    let mut out = String::from("| benchmark | median |\n|---|---|\n");
-    for r in rows {
-        out.push_str(&r);
-        out.push('\n');
-    }
-    out
-}
-
-/// UTC date and time from the system clock (no time-zone database needed).
-fn utc_now() -> String {
-    let secs = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_secs() as i64)
-        .unwrap_or(0);
-    let days = secs.div_euclid(86400);
-    let rem = secs.rem_euclid(86400);
-    // civil from days (Howard Hinnant's algorithm)
-    let z = days + 719468;
-    let era = z.div_euclid(146097);
-    let doe = z - era * 146097;
-    let yoe = (doe - doe / 1460 + doe / 36524 - doe / 146096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + if m <= 2 { 1 } else { 0 };
-    format!(
-        "{y:04}-{m:02}-{d:02} {:02}:{:02} UTC",
-        rem / 3600,
-        (rem % 3600) / 60
-    )
-}
-
-fn git_commit() -> String {
-    std::process::Command::new("git")
-        .args(["rev-parse", "--short", "HEAD"])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-        .unwrap_or_else(|| "unknown".into())
-}
-
-/// Runs the studies and returns them (no I/O).
-pub fn studies(opts: &ValidateOptions, mut progress: impl FnMut(&str)) -> Result<Vec<Section>> {
-    let q = opts.quick;
+/// Runs the studies (the quick subset if `q`), telling `progress` which one begins, and
+/// returns their sections and checked numbers (no I/O).
+pub fn studies(q: bool, mut progress: impl FnMut(&str)) -> Result<Report> {
     let mut out = Vec::new();
+    let mut data = ReportData::default();
     progress("method (ii): FE sphere convergence");
     out.push(study_fe_sphere(q)?);
     progress("method (ii) against method (i): free vesicles");
     out.push(study_fe_free(q)?);
     progress("method (ii) against method (i): confined (1.2, 0.8)");
     let fc = fe_confined_runs(q)?;
-    out.push(study_fe_confined(&fc)?);
+    out.push(study_fe_confined(&fc, &mut data)?);
     progress("method (i): integrator self-convergence");
     out.push(study_tolerance(q)?);
     progress("method (i): envelope identities");
-    out.push(study_envelope(q)?);
+    out.push(study_envelope(q, &mut data)?);
     progress("method (i): free-vesicle branches");
-    out.push(study_free(q)?);
+    out.push(study_free(q, &mut data)?);
     progress("method (i): single-cap model vs the non-adhesive equilibrium");
     out.push(study_cap(q)?);
     if !q {
@@ -1315,52 +1453,13 @@ pub fn studies(opts: &ValidateOptions, mut progress: impl FnMut(&str)) -> Result
         out.push(study_coverage(q)?);
     }
     progress("method (i): Fig. 1 profiles and force balance");
-    let (f1, f9) = study_fig1(q, &fc)?;
+    let (f1, f9) = study_fig1(q, &fc, &mut data)?;
     out.push(f1);
     out.push(f9);
-    Ok(out)
-}
-
-/// Runs the studies and writes `REPORT.md` and its pictures into `dir` (each file written
-/// atomically; the report last, so that it never refers to missing pictures).
-pub fn run(opts: &ValidateOptions, dir: &Path, progress: impl FnMut(&str)) -> Result<String> {
-    let t0 = Instant::now();
-    let secs = studies(opts, progress)?;
-    std::fs::create_dir_all(dir).map_err(|e| Error::Io {
-        path: dir.display().to_string(),
-        source: e,
-    })?;
-    let cmd = if opts.quick {
-        "flexovesicle validate --quick"
-    } else {
-        "flexovesicle validate"
-    };
-    let mut md = String::new();
-    let _ = writeln!(md, "# flexovesicle validation report\n\nGenerated {} at commit {} by `{cmd}` (every number below is computed by that run; reproduce with the same command). Energies in units of κ, lengths in container radii; conventions of DESIGN.md §1.\n", utc_now(), git_commit());
-    let mut timing = String::from("| study | wall time (s) |\n|---|---|\n");
-    for (i, s) in secs.iter().enumerate() {
-        let _ = writeln!(
-            md,
-            "## {}. {}\n\nReproduce: `{cmd}`\n\n{}",
-            i + 1,
-            s.title,
-            s.body
-        );
-        for (name, canvas) in &s.images {
-            let path = dir.join(name);
-            canvas.save_png(&path).map_err(|e| Error::Io {
-                path: path.display().to_string(),
-                source: e,
-            })?;
-            if !s.body.contains(name.as_str()) {
-                let _ = writeln!(md, "\n![{name}]({name})\n");
-            }
-        }
-        let _ = writeln!(timing, "| {} | {:.2} |", s.title, s.seconds);
-    }
-    let _ = writeln!(md, "## {}. Timing\n\nWall time of each study in this run (2-core machine, shared):\n\n{timing}\nTotal: {:.1} s.\n\nCriterion medians from the last `cargo bench` on this machine (`cargo bench`; noisy, shared machines — compare ratios within one run):\n\n{}", secs.len() + 1, t0.elapsed().as_secs_f64(), criterion_medians(Path::new(".")));
-    write_atomic(&dir.join("REPORT.md"), md.as_bytes())?;
-    Ok(md)
+    Ok(Report {
+        sections: out,
+        data,
+    })
 }
 
 #[cfg(test)]
@@ -1391,8 +1490,7 @@ mod tests {
             * h
             / 3.0;
         assert!((axisym::shoot::wall_reaction_force(sigma, p, e, a, b) - simpson).abs() < 1e-12);
-        let params = Params::new(1.2, Some(0.8), 10.0, Confinement::Confined).unwrap();
-        let s = axisym::solve(&params, &AxisymOptions::default()).unwrap();
+        let s = confined(1.2, 0.8, 10.0).unwrap();
         assert_eq!(s.topology.name(), "south-cap+ring");
         let (total, lines) = axisym_wall_force(&s, 0.0, PI + 1e-9);
         let bins: f64 = (0..36)

@@ -1,0 +1,270 @@
+//! `flexovesicle-validate`: runs the validation studies ([`studies`]) and writes
+//! `REPORT.md` with its PNG plots (default into `validation/`), the studies that show how
+//! far the numbers can be trusted. Every number is computed by the run.
+//!
+//! ```text
+//! cargo run --release --bin flexovesicle-validate [-- --quick] [-- --out DIR]
+//! ```
+//!
+//! The report's I/O lives here, beside the library: the studies return their Markdown,
+//! pictures and checked numbers; this file writes them, stamps the date and the git
+//! commit, and reads the last criterion medians.
+
+mod studies;
+
+use clap::Parser;
+use flexovesicle::error::{Error, Result};
+use flexovesicle::io::write_atomic;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+use studies::Section;
+
+#[derive(Parser)]
+#[command(
+    name = "flexovesicle-validate",
+    version,
+    about = "Run the validation studies of flexovesicle and write REPORT.md with plots."
+)]
+struct Cli {
+    /// The quick subset (its numbers are also checked by `cargo test`).
+    #[arg(long)]
+    quick: bool,
+    /// Output directory.
+    #[arg(long, default_value = "validation")]
+    out: PathBuf,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let t0 = Instant::now();
+    let written = studies::studies(cli.quick, |what| eprintln!("[validate] {what} ..."))
+        .and_then(|report| write_report(&report.sections, cli.quick, &cli.out, t0));
+    match written {
+        Ok(_) => {
+            eprintln!("wrote {}/REPORT.md", cli.out.display());
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// The command that generates the report (quick or full).
+fn command(quick: bool) -> &'static str {
+    if quick {
+        "cargo run --release --bin flexovesicle-validate -- --quick"
+    } else {
+        "cargo run --release --bin flexovesicle-validate"
+    }
+}
+
+/// Writes `REPORT.md` and the pictures of `sections` into `dir` (each file written
+/// atomically; the report last, so that it never refers to missing pictures) and returns
+/// the report. `started`: when the run began (for the total wall time).
+fn write_report(sections: &[Section], quick: bool, dir: &Path, started: Instant) -> Result<String> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::Io {
+        path: dir.display().to_string(),
+        source: e,
+    })?;
+    let cmd = command(quick);
+    let mut md = String::new();
+    let _ = writeln!(md, "# flexovesicle validation report\n\nGenerated {} at commit {} by `{cmd}` (every number below is computed by that run; reproduce with the same command). Energies in units of κ, lengths in container radii; conventions of DESIGN.md §1.\n", utc_now(), git_commit());
+    let mut timing = String::from("| study | wall time (s) |\n|---|---|\n");
+    for (i, s) in sections.iter().enumerate() {
+        let _ = writeln!(
+            md,
+            "## {}. {}\n\nReproduce: `{cmd}`\n\n{}",
+            i + 1,
+            s.title,
+            s.body
+        );
+        for (name, canvas) in &s.images {
+            let path = dir.join(name);
+            canvas.save_png(&path).map_err(|e| Error::Io {
+                path: path.display().to_string(),
+                source: e,
+            })?;
+            if !s.body.contains(name.as_str()) {
+                let _ = writeln!(md, "\n![{name}]({name})\n");
+            }
+        }
+        let _ = writeln!(timing, "| {} | {:.2} |", s.title, s.seconds);
+    }
+    let _ = writeln!(md, "## {}. Timing\n\nWall time of each study in this run (2-core machine, shared):\n\n{timing}\nTotal: {:.1} s.\n\nCriterion medians from the last `cargo bench` on this machine (`cargo bench`; noisy, shared machines — compare ratios within one run):\n\n{}", sections.len() + 1, started.elapsed().as_secs_f64(), criterion_medians(Path::new(".")));
+    write_atomic(&dir.join("REPORT.md"), md.as_bytes())?;
+    Ok(md)
+}
+
+fn criterion_medians(root: &Path) -> String {
+    fn walk(dir: &Path, rel: &str, rows: &mut Vec<String>) {
+        let est = dir.join("new/estimates.json");
+        if let Ok(txt) = std::fs::read_to_string(&est) {
+            if let Ok(v) = serde_json::from_str::<serde_json::Value>(&txt) {
+                if let Some(m) = v["median"]["point_estimate"].as_f64() {
+                    rows.push(format!("| {rel} | {:.4} ms |", m / 1e6));
+                }
+            }
+            return;
+        }
+        if let Ok(entries) = std::fs::read_dir(dir) {
+            for e in entries.flatten() {
+                let name = e.file_name().to_string_lossy().to_string();
+                if e.path().is_dir() && name != "report" {
+                    let r = if rel.is_empty() {
+                        name
+                    } else {
+                        format!("{rel}/{name}")
+                    };
+                    walk(&e.path(), &r, rows);
+                }
+            }
+        }
+    }
+    let dir = root.join("target/criterion");
+    if !dir.is_dir() {
+        return "No criterion results found (run `cargo bench`).\n".into();
+    }
+    let mut rows = Vec::new();
+    walk(&dir, "", &mut rows);
+    rows.sort();
+    let mut out = String::from("| benchmark | median |\n|---|---|\n");
+    for r in rows {
+        out.push_str(&r);
+        out.push('\n');
+    }
+    out
+}
+
+/// UTC date and time from the system clock (no time-zone database needed).
+fn utc_now() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs() as i64)
+        .unwrap_or(0);
+    let days = secs.div_euclid(86400);
+    let rem = secs.rem_euclid(86400);
+    // civil from days (Howard Hinnant's algorithm)
+    let z = days + 719468;
+    let era = z.div_euclid(146097);
+    let doe = z - era * 146097;
+    let yoe = (doe - doe / 1460 + doe / 36524 - doe / 146096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + if m <= 2 { 1 } else { 0 };
+    format!(
+        "{y:04}-{m:02}-{d:02} {:02}:{:02} UTC",
+        rem / 3600,
+        (rem % 3600) / 60
+    )
+}
+
+fn git_commit() -> String {
+    std::process::Command::new("git")
+        .args(["rev-parse", "--short", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "unknown".into())
+}
+
+#[cfg(test)]
+mod tests {
+    //! The quick subset of the report (what `--quick` writes): its checked numbers pass
+    //! their checks, and the report is written with its pictures.
+
+    use super::*;
+    use flexovesicle::model::Status;
+    use std::sync::OnceLock;
+    use studies::Report;
+
+    /// The quick studies, run once for all tests.
+    fn quick() -> &'static Report {
+        static REPORT: OnceLock<Report> = OnceLock::new();
+        REPORT.get_or_init(|| studies::studies(true, |_| {}).unwrap())
+    }
+
+    #[test]
+    fn quick_report_is_written_with_its_pictures() {
+        let dir = std::env::temp_dir().join(format!("fv-validate-{}", std::process::id()));
+        let md = write_report(&quick().sections, true, &dir, Instant::now()).unwrap();
+        let on_disk = std::fs::read_to_string(dir.join("REPORT.md")).unwrap();
+        assert_eq!(md, on_disk);
+        for pic in [
+            "tolerance.png",
+            "free_branches.png",
+            "energy_vs_field.png",
+            "contact_angles.png",
+            "profiles_overlay.png",
+            "profile_e0.png",
+            "fe_vs_axisym_confined.png",
+            "fe_shape_e0.png",
+        ] {
+            let meta = std::fs::metadata(dir.join(pic)).unwrap();
+            assert!(meta.len() > 1000, "{pic}");
+            assert!(md.contains(pic), "{pic} not referenced");
+        }
+        assert!(!dir.join("REPORT.md.tmp").exists());
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    /// Free-vesicle energies within 1 % of those read off SBL 1991 (read to about 1 %).
+    #[test]
+    fn free_branches_agree_with_sbl_1991() {
+        let rows = &quick().data.sbl;
+        assert_eq!(rows.len(), 4);
+        for r in rows {
+            assert!(r.difference_percent.abs() < 1.0, "{r:?}");
+        }
+    }
+
+    /// Method (i)'s envelope identities at e = 0: relative residuals below 1e-6.
+    #[test]
+    fn envelope_identities_hold() {
+        let rows = &quick().data.envelope;
+        assert_eq!(rows.len(), 1, "{rows:?}");
+        assert_eq!(rows[0].e, 0.0);
+        for r in rows {
+            assert!(r.residuals.iter().all(|&x| x < 1e-6), "{r:?}");
+        }
+        assert!(quick().data.fe_envelope.is_empty());
+    }
+
+    /// Confined method (ii) against method (i) (level 2, e = 0): converged, energy within
+    /// 10 % (and above: not exactly equal).
+    #[test]
+    fn confined_fe_energy_is_near_method_i() {
+        let rows = &quick().data.fe_confined;
+        assert_eq!(rows.len(), 1, "{rows:?}");
+        let r = &rows[0];
+        assert_eq!((r.e, r.level), (0.0, 2));
+        assert_eq!(r.status, Status::Converged, "{r:?}");
+        assert!(
+            r.relative_difference > 0.0 && r.relative_difference < 0.1,
+            "{r:?}"
+        );
+    }
+
+    /// Its wall forces: no adhesion, no penetration, some contact, and the total wall force
+    /// balanced up to the volume quadrature's net pressure force.
+    #[test]
+    fn confined_fe_wall_forces_balance() {
+        let rows = &quick().data.fe_wall_forces;
+        assert_eq!(rows.len(), 1, "{rows:?}");
+        let r = &rows[0];
+        let k = r.contact.as_ref().expect("a contact report");
+        assert!(
+            k.contact_vertices > 0 && k.min_pressure >= 0.0 && r.penetration < 1e-9,
+            "{r:?}"
+        );
+        let total = k.total_force.expect("a wall force");
+        let unexplained = k.unexplained_force.expect("a wall force");
+        assert!(total < 1e-6 && unexplained < 1e-9, "{r:?}");
+    }
+}
