@@ -19,8 +19,9 @@
 //!    continuation; [`surface`]: Loop subdivision limit surfaces.
 //! 3. [`terms`]: energy terms with exact gradients and Hessians, and their assembly.
 //! 4. `solve`, `io` ([`meshio`]: OFF / OBJ / PLY), `render`.
-//! 5. [`pipeline`] (problem → solve → solution, the JSON report, the files of a run) and
-//!    the CLI (`src/main.rs`).
+//! 5. [`pipeline`] (problem → solve → solution, the JSON report, the files of a run).
+//! 6. The binaries: the CLI (`src/main.rs`) and the validation report
+//!    (`src/bin/flexovesicle-validate/`: runs the studies, writes the report, runs git).
 #![warn(missing_docs)]
 
 pub mod axisym;
@@ -31,8 +32,6 @@ pub mod pipeline;
 #[cfg(feature = "render")]
 pub mod render;
 pub mod solve;
-#[cfg(feature = "render")]
-pub mod validate;
 
 pub use error::{Error, Result};
 pub mod meshio;
