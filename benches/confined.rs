@@ -22,7 +22,9 @@ fn bench(c: &mut Criterion) {
         .measurement_time(Duration::from_secs(30));
     for (e, levels) in [(1.0, vec![3usize, 4]), (-1.0, vec![3])] {
         let p = Params::new(1.2, Some(0.8), e, Confinement::Confined).unwrap();
-        let ax = axisym::solve(&p, &AxisymOptions::default()).unwrap();
+        let ax = axisym::solve(&p, &AxisymOptions::default())
+            .unwrap()
+            .unwrap();
         assert_eq!(ax.status, Status::Converged);
         for level in levels {
             let (mesh, x0) = start::revolve(level, &ax.eval.samples).unwrap();

@@ -35,6 +35,7 @@ fn bench(c: &mut Criterion) {
             ..Default::default()
         },
     )
+    .unwrap()
     .unwrap();
     let mut g = c.benchmark_group("relax_free_a1_v0.8");
     g.sample_size(10)
@@ -94,6 +95,7 @@ fn compare(cap: f64) {
             ..Default::default()
         },
     )
+    .unwrap()
     .unwrap();
     let (mesh, x0) = start::spheroid(3, 1.0, start::spheroid_aspect(0.8, true).unwrap()).unwrap();
     let t0 = std::time::Instant::now();

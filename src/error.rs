@@ -23,10 +23,6 @@ pub enum Error {
     /// A combination of parameters has no solution (e.g. `v > a^{3/2}`).
     #[error("{0}")]
     Infeasible(String),
-    /// The solver found no stationary state to report (not a problem of the input; the
-    /// command prints a JSON object with `converged: false` and exits 1).
-    #[error("{0}")]
-    NotFound(String),
     /// An input mesh is unusable; the message names the offending element.
     #[error("invalid mesh: {0}")]
     Mesh(String),

@@ -10,12 +10,14 @@ fn free(v: f64, e: f64, b: Branch) -> AxisymSolution {
         branch: Some(b),
         ..Default::default()
     };
-    axisym::solve(&p, &opts).unwrap()
+    axisym::solve(&p, &opts).unwrap().unwrap()
 }
 
 fn confined(a: f64, v: f64, e: f64) -> AxisymSolution {
     let p = Params::new(a, Some(v), e, Confinement::Confined).unwrap();
-    axisym::solve(&p, &AxisymOptions::default()).unwrap()
+    axisym::solve(&p, &AxisymOptions::default())
+        .unwrap()
+        .unwrap()
 }
 
 /// Seifert, Berndl & Lipowsky, Phys. Rev. A 44, 1182 (1991), Fig. 8 (read off the figure:
@@ -234,7 +236,7 @@ fn paper_single_cap_family_pulls_and_folds() {
         ..Default::default()
     };
     let p = Params::new(1.2, Some(0.8), 0.0, Confinement::Confined).unwrap();
-    let s = axisym::solve(&p, &o).unwrap();
+    let s = axisym::solve(&p, &o).unwrap().unwrap();
     assert_eq!(s.topology.name(), "south-cap");
     assert!(s.residual < 1e-11);
     assert_eq!(s.status, Status::NegativeReaction);
@@ -246,7 +248,7 @@ fn paper_single_cap_family_pulls_and_folds() {
     let auto = confined(1.2, 0.8, 0.0);
     assert!(s.eval.energy > auto.eval.energy);
     let p = Params::new(1.2, Some(0.8), 0.5, Confinement::Confined).unwrap();
-    let s = axisym::solve(&p, &o).unwrap();
+    let s = axisym::solve(&p, &o).unwrap().unwrap();
     assert_eq!(s.status, Status::NoSolutionOnBranch);
     let fold: f64 = s
         .reason

@@ -271,3 +271,21 @@ fn a_problem_file_runs_like_its_subcommand() {
     assert!(err.contains("feild") && err.contains(":3:"), "{err}");
     std::fs::remove_file(&path).ok();
 }
+
+/// A legal input whose solve finds nothing prints its JSON and exits 1 (not 2, which is
+/// for bad input).
+#[test]
+fn a_solve_that_finds_nothing_exits_1_with_its_json() {
+    for args in [
+        vec!["axisym", "--free", "--area", "1", "--volume", "1", "--json"],
+        vec![
+            "relax", "--free", "--area", "1", "--volume", "1", "--level", "2", "--json",
+        ],
+    ] {
+        let (code, out, err) = run(&args);
+        assert_eq!(code, 1, "{args:?}: {err}");
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        assert_eq!(v["status"], "not_found", "{args:?}");
+        assert_eq!(v["converged"], false);
+    }
+}

@@ -16,7 +16,9 @@ fn params(a: f64, v: f64, e: f64) -> Params {
 }
 
 fn axisym_at(p: &Params) -> AxisymSolution {
-    let s = axisym::solve(p, &AxisymOptions::default()).unwrap();
+    let s = axisym::solve(p, &AxisymOptions::default())
+        .unwrap()
+        .unwrap();
     assert_eq!(s.status, Status::Converged, "{}", s.reason);
     s
 }

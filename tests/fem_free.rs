@@ -113,6 +113,7 @@ fn free_branch(v: f64, e: f64, branch: Branch) -> (Params, AxisymSolution) {
             ..Default::default()
         },
     )
+    .unwrap()
     .unwrap();
     assert_eq!(ax.status, Status::Converged);
     (p, ax)

@@ -52,6 +52,7 @@ fn revolved_profile_reproduces_the_axisymmetric_shape() {
             ..Default::default()
         },
     )
+    .unwrap()
     .unwrap();
     let mut e = Vec::new();
     for l in [2usize, 3] {

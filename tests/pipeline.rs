@@ -81,6 +81,7 @@ fn method_i_through_the_entry_point_is_the_method_itself() {
         &Params::new(1.2, Some(0.8), -1.0, Confinement::Confined).unwrap(),
         &AxisymOptions::default(),
     )
+    .unwrap()
     .unwrap();
     let st = s.state.unwrap();
     assert_eq!(st.energy.total.to_bits(), direct.eval.energy.to_bits());
@@ -144,4 +145,28 @@ fn conflicting_or_missing_inputs_are_errors() {
         m.branch = Some(flexovesicle::axisym::Branch::Prolate);
     }
     assert!(matches!(pipeline::solve(&p), Err(Error::Infeasible(_))));
+}
+
+/// A search that finds nothing is an outcome, not an error: method (i) on the free sphere
+/// a = v = 1 (no candidate branch starts there) ends `NotFound` with its typed reason, and
+/// method (ii) from method (i)'s start at the same point ends `NotFound` with the reason
+/// that it has no start shape; both keep the parameters asked for.
+#[test]
+fn nothing_found_is_an_outcome_with_a_reason() {
+    let s = pipeline::solve(&Problem::axisym(1.0, 1.0, 0.0).unconfined()).unwrap();
+    assert_eq!(s.status, Status::NotFound);
+    assert_eq!(s.reason, Reason::NotFound(flexovesicle::axisym::NotFound));
+    assert!(s.state.is_none() && !s.is_valid());
+    assert_eq!((s.params.area, s.params.volume), (1.0, Some(1.0)));
+    let js = pipeline::report::json(&s);
+    assert_eq!(js["status"], "not_found");
+    assert_eq!(js["converged"], false);
+    let f = pipeline::solve(&Problem::fem(1.0, Some(1.0), 0.0, 2).unconfined()).unwrap();
+    assert_eq!(f.status, Status::NotFound);
+    assert!(
+        matches!(f.reason, Reason::NoStartShape(_)),
+        "{:?}",
+        f.reason
+    );
+    assert_eq!(pipeline::report::json(&f)["method"], "fem");
 }

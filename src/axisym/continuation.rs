@@ -1695,7 +1695,7 @@ mod tests {
     fn touch_is_where_no_shift_fits_the_free_shape() {
         let o = AxisymOptions::default();
         let p = Params::new(1.2, Some(0.8), 1.2, Confinement::Confined).unwrap();
-        let s = super::super::solve(&p, &o).unwrap();
+        let s = super::super::solve(&p, &o).unwrap().unwrap();
         assert!(s.topology.contacts.is_empty());
         let c = continue_to(&s, Param::Field, 1.5, &o);
         assert!(c.reached, "{:?}", c.events);

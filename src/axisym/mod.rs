@@ -134,15 +134,32 @@ const COLD_SOLVE: &[Strategy] = &[
 /// stays bounded.
 const INNER_SOLVE: &[Strategy] = &[Strategy::Discover];
 
-/// Solves for an axisymmetric equilibrium at `p` (docs/conventions.md §2). Free vesicles need a
-/// volume here (the free-volume problem is the sphere).
-pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<AxisymSolution> {
+/// A cold solve that found no stationary state to report: no candidate contact set (or
+/// branch) could be started. An outcome of the search, not a problem of the input.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct NotFound;
+
+impl std::fmt::Display for NotFound {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("no stationary state could be started from any candidate contact set")
+    }
+}
+
+/// What a cold solve found: the state picked (valid or not, see its `status`), or
+/// [`NotFound`].
+pub type Found = std::result::Result<AxisymSolution, NotFound>;
+
+/// Solves for an axisymmetric equilibrium at `p` (docs/conventions.md §2). Free vesicles
+/// need a volume here (the free-volume problem is the sphere).
+///
+/// `Err` for bad input only; `Ok(Err(NotFound))` when the search found no stationary state.
+pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<Found> {
     solve_with(p, opts, COLD_SOLVE)
 }
 
 /// [`solve`] by the stages `strategies`, in order: every stationary state found is a
 /// candidate; the lowest-energy valid one is returned.
-fn solve_with(p: &Params, opts: &AxisymOptions, strategies: &[Strategy]) -> Result<AxisymSolution> {
+fn solve_with(p: &Params, opts: &AxisymOptions, strategies: &[Strategy]) -> Result<Found> {
     let v = p.volume.ok_or_else(|| {
         Error::Infeasible("the axisymmetric solver needs a volume (--volume)".into())
     })?;
@@ -197,11 +214,9 @@ fn solve_with(p: &Params, opts: &AxisymOptions, strategies: &[Strategy]) -> Resu
         Some(i) => {
             let mut s = cands.swap_remove(i);
             s.candidates = candidates;
-            Ok(s)
+            Ok(Ok(s))
         }
-        None => Err(Error::NotFound(
-            "no stationary state could be started from any candidate contact set".into(),
-        )),
+        None => Ok(Err(NotFound)),
     }
 }
 
@@ -340,7 +355,7 @@ fn from_anchors(p: &Params, opts: &AxisymOptions) -> Option<AxisymSolution> {
             field: anchor,
             ..*p
         };
-        let Ok(sa) = solve_with(&pa, opts, INNER_SOLVE) else {
+        let Ok(Ok(sa)) = solve_with(&pa, opts, INNER_SOLVE) else {
             continue;
         };
         if !sa.status.is_valid() {
@@ -383,7 +398,7 @@ fn grow_into_container(p: &Params, opts: &AxisymOptions) -> Option<AxisymSolutio
             confinement: Confinement::Free,
             ..*p
         };
-        let Ok(sf) = solve_with(
+        let Ok(Ok(sf)) = solve_with(
             &pf,
             &AxisymOptions {
                 branch: Some(b),
@@ -481,7 +496,7 @@ fn free_stomatocyte(p: &Params, opts: &AxisymOptions) -> Option<AxisymSolution> 
             continue;
         }
         let pc = Params::new(ac, Some(vc), p.field * p.area / ac, Confinement::Confined).ok()?;
-        let Ok(sc) = solve_with(
+        let Ok(Ok(sc)) = solve_with(
             &pc,
             &AxisymOptions {
                 contact: ContactMode::Auto,
@@ -524,7 +539,7 @@ fn free_stomatocyte(p: &Params, opts: &AxisymOptions) -> Option<AxisymSolution> 
 /// sign of the wall reaction. Seeded at e = 0 from the non-adhesive equilibrium's shape, then
 /// continued in e by pseudo-arclength; a target beyond the family's fold gets
 /// [`Status::NoSolutionOnBranch`].
-fn solve_cap(p: &Params, opts: &AxisymOptions, strategies: &[Strategy]) -> Result<AxisymSolution> {
+fn solve_cap(p: &Params, opts: &AxisymOptions, strategies: &[Strategy]) -> Result<Found> {
     let v = p.volume.unwrap_or(f64::NAN);
     let mut p0 = *p;
     p0.field = 0.0;
@@ -532,7 +547,10 @@ fn solve_cap(p: &Params, opts: &AxisymOptions, strategies: &[Strategy]) -> Resul
         contact: ContactMode::Auto,
         ..*opts
     };
-    let base = solve_with(&p0, &auto, strategies)?;
+    let base = match solve_with(&p0, &auto, strategies)? {
+        Ok(base) => base,
+        Err(nf) => return Ok(Err(nf)),
+    };
     let pts: Vec<[f64; 2]> = base.eval.samples.iter().map(|q| [q.rho, q.z]).collect();
     let topo = Topology::south_cap();
     let lay = Layout::new(&topo, pts[0][1]);
@@ -596,7 +614,7 @@ fn solve_cap(p: &Params, opts: &AxisymOptions, strategies: &[Strategy]) -> Resul
                 )
             };
             s.candidates = vec![];
-            return Ok(s);
+            return Ok(Ok(s));
         }
     };
     if !note.is_empty() {
@@ -614,7 +632,7 @@ fn solve_cap(p: &Params, opts: &AxisymOptions, strategies: &[Strategy]) -> Resul
         reason: s.reason.clone(),
         residual: s.residual,
     }];
-    Ok(s)
+    Ok(Ok(s))
 }
 
 fn th_z0(dp: &DiscreteProfile) -> f64 {

@@ -29,18 +29,17 @@ pub(crate) fn solve(params: &Params, m: &AxisymMethod) -> Result<Solution> {
                 .into(),
         ));
     }
-    match axisym::solve(params, &m.options()) {
-        Ok(s) => Ok(solution(s)),
-        Err(Error::NotFound(why)) => Ok(Solution {
+    Ok(match axisym::solve(params, &m.options())? {
+        Ok(s) => solution(s),
+        Err(nf) => Solution {
             method: MethodKind::Axisym,
             params: *params,
             status: Status::NotFound,
-            reason: Reason::NotFound(why),
+            reason: Reason::NotFound(nf),
             state: None,
             detail: Detail::None,
-        }),
-        Err(e) => Err(e),
-    }
+        },
+    })
 }
 
 /// A method-(i) solution as a [`Solution`].

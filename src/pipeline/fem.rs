@@ -73,12 +73,9 @@ fn start_shape(
             ));
             // method (i) at the same (a, v, e), field along +z: the profile's axis
             let pz = Params::new(params.area, Some(v), params.field, params.confinement)?;
-            let s = match crate::axisym::solve(&pz, &crate::axisym::AxisymOptions::default()) {
+            let s = match crate::axisym::solve(&pz, &crate::axisym::AxisymOptions::default())? {
                 Ok(s) => s,
-                Err(Error::NotFound(why)) => {
-                    return Ok(Err(format!("method (i) found no valid start shape: {why}")))
-                }
-                Err(e) => return Err(e),
+                Err(nf) => return Ok(Err(format!("method (i) found no valid start shape: {nf}"))),
             };
             if !s.status.is_valid() {
                 return Ok(Err(format!(
@@ -89,10 +86,9 @@ fn start_shape(
             // A feature narrower than the mesh (at (1.2, 0.8, e = −10) a neck of radius
             // 0.004) makes the revolved start far too bent, and Newton's method from there
             // far too slow: start instead from e = ±1 and continue method (ii) in e.
-            let st = match solve::start::axisym_start(m.level, &pz, &s) {
+            let st = match solve::start::axisym_start(m.level, &pz, &s)? {
                 Ok(st) => st,
-                Err(Error::Infeasible(why)) | Err(Error::NotFound(why)) => return Ok(Err(why)),
-                Err(e) => return Err(e),
+                Err(why) => return Ok(Err(why)),
             };
             if !st.ramp.is_empty() {
                 observer.stage(&format!(

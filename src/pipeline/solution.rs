@@ -66,7 +66,7 @@ pub enum Reason {
     /// The damped-dynamics baseline's account.
     Damped(String),
     /// No stationary state was found (method (i)'s candidates all failed).
-    NotFound(String),
+    NotFound(crate::axisym::NotFound),
     /// Method (ii) could not start: method (i) found no valid shape to revolve.
     NoStartShape(String),
     /// Method (ii)'s continuation in e stopped at `field` before the target, with the
@@ -86,10 +86,8 @@ impl std::fmt::Display for Reason {
         match self {
             Reason::Converged => Ok(()),
             Reason::Fem(r) => write!(f, "{r}"),
-            Reason::Axisym(s)
-            | Reason::Damped(s)
-            | Reason::NotFound(s)
-            | Reason::NoStartShape(s) => f.write_str(s),
+            Reason::NotFound(nf) => write!(f, "{nf}"),
+            Reason::Axisym(s) | Reason::Damped(s) | Reason::NoStartShape(s) => f.write_str(s),
             Reason::FieldRamp { field, reason } => {
                 write!(f, "the continuation in e stopped at e = {field}: {reason}")
             }

@@ -359,11 +359,14 @@ pub struct AxisymStart {
 /// bending energy above [`START_BENDING_TOLERANCE`] × method (i)'s, e.g. a neck narrower
 /// than the mesh spacing) and |e| > 1 — the revolved shape at e = ±1 with the field values
 /// (steps ≤ [`FIELD_RAMP_STEP`]) through which method (ii) is to be continued to the target.
+///
+/// `Ok(Err(reason))` when method (i) has no valid shape at e = ±1 (an outcome); `Err` for
+/// bad input (a level out of range).
 pub fn axisym_start(
     level: usize,
     params: &crate::model::Params,
     ax: &crate::axisym::AxisymSolution,
-) -> Result<AxisymStart> {
+) -> Result<std::result::Result<AxisymStart, String>> {
     use crate::surface::{Discretization, QuadratureSpec};
     use crate::terms::{energy, Bending, Term};
     let (mesh, x) = revolve(level, &ax.eval.samples)?;
@@ -372,12 +375,12 @@ pub fn axisym_start(
     let bending_ratio = eb / ax.eval.bending;
     let e = params.field;
     if e.abs() <= 1.0 || bending_ratio <= START_BENDING_TOLERANCE {
-        return Ok(AxisymStart {
+        return Ok(Ok(AxisymStart {
             mesh,
             x,
             ramp: Vec::new(),
             bending_ratio,
-        });
+        }));
     }
     let e0 = e.signum();
     let n = ((e - e0).abs() / FIELD_RAMP_STEP).ceil().max(1.0) as usize;
@@ -388,18 +391,25 @@ pub fn axisym_start(
         field: e0,
         ..*params
     };
-    let s0 = crate::axisym::solve(&p0, &crate::axisym::AxisymOptions::default())?;
-    if !s0.status.is_valid() {
-        return Err(Error::Infeasible(format!(
-            "method (i) found no valid start shape at e = {e0}: {}",
-            s0.reason
-        )));
-    }
+    let s0 = match crate::axisym::solve(&p0, &crate::axisym::AxisymOptions::default())? {
+        Ok(s0) if s0.status.is_valid() => s0,
+        Ok(s0) => {
+            return Ok(Err(format!(
+                "method (i) found no valid start shape at e = {e0}: {}",
+                s0.reason
+            )))
+        }
+        Err(nf) => {
+            return Ok(Err(format!(
+                "method (i) found no valid start shape at e = {e0}: {nf}"
+            )))
+        }
+    };
     let (mesh, x) = revolve(level, &s0.eval.samples)?;
-    Ok(AxisymStart {
+    Ok(Ok(AxisymStart {
         mesh,
         x,
         ramp,
         bending_ratio,
-    })
+    }))
 }

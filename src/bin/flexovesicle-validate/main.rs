@@ -40,7 +40,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let t0 = Instant::now();
     let written = studies::studies(cli.quick, |what| eprintln!("[validate] {what} ..."))
-        .and_then(|report| write_report(&report.sections, cli.quick, &cli.out, t0));
+        .and_then(|report| Ok(write_report(&report.sections, cli.quick, &cli.out, t0)?));
     match written {
         Ok(_) => {
             eprintln!("wrote {}/REPORT.md", cli.out.display());

@@ -13,7 +13,7 @@
 use flexovesicle::axisym::{
     self, continuation, AxisymOptions, AxisymSolution, Branch, ContactMode,
 };
-use flexovesicle::error::{Error, Result};
+use flexovesicle::error::Error;
 use flexovesicle::model::{Confinement, Params, Status};
 use flexovesicle::pipeline::{self, AxisymMethod, Detail, Method, Problem};
 use flexovesicle::render::profile::{
@@ -24,6 +24,22 @@ use flexovesicle::render::{Canvas, Plot};
 use std::f64::consts::PI;
 use std::fmt::Write as _;
 use std::time::Instant;
+
+/// Why a study could not be completed: the library refused an input, or a solve the study
+/// depends on ended without the state it needs (the library reports that as an outcome;
+/// for the report it ends the run).
+#[derive(Debug, thiserror::Error)]
+pub enum StudyError {
+    /// The library refused an input.
+    #[error(transparent)]
+    Input(#[from] Error),
+    /// A solve the study needs ended without a usable state.
+    #[error("{0}")]
+    Failed(String),
+}
+
+/// The studies' result type.
+pub type Result<T> = std::result::Result<T, StudyError>;
 
 /// One study of the report.
 pub struct Section {
@@ -184,12 +200,12 @@ pub struct WallContact {
 }
 
 /// Method (i) by the library's entry point; a search that found nothing is
-/// `Error::NotFound` with the solution's reason.
+/// [`StudyError::Failed`] with the solution's reason.
 fn axisym_solve(problem: &Problem) -> Result<AxisymSolution> {
     let s = pipeline::solve(problem)?;
     match s.detail {
         Detail::Axisym(x) => Ok(*x),
-        _ => Err(Error::NotFound(s.reason.to_string())),
+        _ => Err(StudyError::Failed(s.reason.to_string())),
     }
 }
 
@@ -525,7 +541,7 @@ fn fe_confined_runs(q: bool) -> Result<FeConfined> {
         let p = Params::new(1.2, Some(0.8), e, Confinement::Confined)?;
         let ax = confined(1.2, 0.8, e)?;
         if !ax.status.is_valid() {
-            return Err(Error::Infeasible(format!(
+            return Err(StudyError::Failed(format!(
                 "method (i) found no valid state at e = {e}: {}",
                 ax.reason
             )));
@@ -534,13 +550,13 @@ fn fe_confined_runs(q: bool) -> Result<FeConfined> {
             let t = Instant::now();
             // from e = ±1 by continuation in e where the mesh does not resolve the revolved
             // start (e = −10: a neck of radius ≈ 0.004)
-            let st = solve::start::axisym_start(level, &p, &ax)?;
+            let st = solve::start::axisym_start(level, &p, &ax)?.map_err(StudyError::Failed)?;
             let mut rl = solve::Relaxer::new(&st.mesh)?;
             let o = RelaxOptions::default();
             let x0 = match rl.relax_through_fields(&st.x, &p, &st.ramp, &o, None)? {
                 Ok(x) => x,
                 Err((ek, rk)) => {
-                    return Err(Error::Infeasible(format!(
+                    return Err(StudyError::Failed(format!(
                         "method (ii) at e = {ek} (continuation to e = {e}, level {level}): {}",
                         rk.reason
                     )))
@@ -692,7 +708,7 @@ fn study_tolerance(q: bool) -> Result<Section> {
         o.newton.ode.atol = 1e-13;
         let r = s
             .resolve(1.2, 0.8, e, &o)
-            .ok_or_else(|| Error::Infeasible("reference solve failed".into()))?;
+            .ok_or_else(|| StudyError::Failed("reference solve failed".into()))?;
         let _ = writeln!(
             body,
             "**e = {e}** ({}; E_ref = {:.14}, α_ref = {:.12} rad)\n",
@@ -709,7 +725,7 @@ fn study_tolerance(q: bool) -> Result<Section> {
             o.newton.tol = (tol * 10.0).max(1e-11);
             let t = s
                 .resolve(1.2, 0.8, e, &o)
-                .ok_or_else(|| Error::Infeasible("solve failed".into()))?;
+                .ok_or_else(|| StudyError::Failed("solve failed".into()))?;
             let de = (t.eval.energy - r.eval.energy).abs();
             let da = (t.alpha().unwrap_or(0.0) - r.alpha().unwrap_or(0.0)).abs();
             let _ = writeln!(
@@ -748,7 +764,7 @@ fn study_envelope(q: bool, data: &mut ReportData) -> Result<Section> {
         let energy = |a: f64, v: f64, ee: f64| -> Result<(f64, String)> {
             let t = s
                 .resolve(a, v, ee, &o)
-                .ok_or_else(|| Error::Infeasible("resolve failed".into()))?;
+                .ok_or_else(|| StudyError::Failed("resolve failed".into()))?;
             Ok((t.eval.energy, t.topology.name()))
         };
         let rich = |f: &dyn Fn(f64) -> Result<(f64, String)>, h: f64| -> Result<(f64, bool)> {
@@ -836,7 +852,10 @@ fn fe_envelope_rows(rows: &mut Vec<FeEnvelopeRow>) -> Result<String> {
                 let pp = Params::new(a, Some(v), ee, Confinement::Confined)?;
                 let r = rx.relax(&r0.positions, &pp, &graph, None)?;
                 if r.status != Status::Converged {
-                    return Err(Error::Infeasible(format!("FE envelope side: {}", r.reason)));
+                    return Err(StudyError::Failed(format!(
+                        "FE envelope side: {}",
+                        r.reason
+                    )));
                 }
                 same &= r.contact.as_ref().map_or(0, |c| c.contact_vertices) == n0;
                 Ok(r.energy)
