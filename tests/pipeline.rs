@@ -155,7 +155,10 @@ fn conflicting_or_missing_inputs_are_errors() {
 fn nothing_found_is_an_outcome_with_a_reason() {
     let s = pipeline::solve(&Problem::axisym(1.0, 1.0, 0.0).unconfined()).unwrap();
     assert_eq!(s.status, Status::NotFound);
-    assert_eq!(s.reason, Reason::NotFound(flexovesicle::axisym::NotFound));
+    assert_eq!(
+        s.reason,
+        Reason::NotFound(flexovesicle::axisym::NotFound::NoCandidate)
+    );
     assert!(s.state.is_none() && !s.is_valid());
     assert_eq!((s.params.area, s.params.volume), (1.0, Some(1.0)));
     let js = pipeline::report::json(&s);

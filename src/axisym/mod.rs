@@ -134,14 +134,29 @@ const COLD_SOLVE: &[Strategy] = &[
 /// stays bounded.
 const INNER_SOLVE: &[Strategy] = &[Strategy::Discover];
 
-/// A cold solve that found no stationary state to report: no candidate contact set (or
-/// branch) could be started. An outcome of the search, not a problem of the input.
+/// A cold solve that found no stationary state to report. An outcome of the search, not a
+/// problem of the input.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct NotFound;
+pub enum NotFound {
+    /// No candidate contact set (or branch) could be started.
+    NoCandidate,
+    /// [`ContactMode::Cap`]: Newton found no single-cap state at e = 0 from any start
+    /// angle, so the family cannot be continued to the target.
+    CapFamilyNotStarted,
+    /// [`ContactMode::Cap`]: the state reached on the family could not be evaluated (the
+    /// profile's integration failed).
+    EvaluationFailed,
+}
 
 impl std::fmt::Display for NotFound {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str("no stationary state could be started from any candidate contact set")
+        f.write_str(match self {
+            NotFound::NoCandidate => {
+                "no stationary state could be started from any candidate contact set"
+            }
+            NotFound::CapFamilyNotStarted => "the single-cap family could not be started at e = 0",
+            NotFound::EvaluationFailed => "evaluation failed",
+        })
     }
 }
 
@@ -216,7 +231,7 @@ fn solve_with(p: &Params, opts: &AxisymOptions, strategies: &[Strategy]) -> Resu
             s.candidates = candidates;
             Ok(Ok(s))
         }
-        None => Ok(Err(NotFound)),
+        None => Ok(Err(NotFound::NoCandidate)),
     }
 }
 
@@ -569,9 +584,7 @@ fn solve_cap(p: &Params, opts: &AxisymOptions, strategies: &[Strategy]) -> Resul
         }
     }
     let Some(th0) = start else {
-        return Err(Error::Infeasible(
-            "the single-cap family could not be started at e = 0".into(),
-        ));
+        return Ok(Err(NotFound::CapFamilyNotStarted));
     };
     let mut note = String::new();
     let path = if p.field == 0.0 {
@@ -591,15 +604,18 @@ fn solve_cap(p: &Params, opts: &AxisymOptions, strategies: &[Strategy]) -> Resul
         Some(pa) => pa.at_target.clone(),
     };
     let mut s = match th {
-        Some(th) => polish(p, &lay, &th, None, opts)
-            .ok_or_else(|| Error::Infeasible("evaluation failed".into()))?,
+        Some(th) => match polish(p, &lay, &th, None, opts) {
+            Some(s) => s,
+            None => return Ok(Err(NotFound::EvaluationFailed)),
+        },
         None => {
             // report the last state reached on the branch, marked as not a solution at p
             let last = path.and_then(|pa| pa.points.last().cloned()).unwrap_or(th0);
             let mut pl = *p;
             pl.field = last[lay.n];
-            let mut s = polish(&pl, &lay, &last, None, opts)
-                .ok_or_else(|| Error::Infeasible("evaluation failed".into()))?;
+            let Some(mut s) = polish(&pl, &lay, &last, None, opts) else {
+                return Ok(Err(NotFound::EvaluationFailed));
+            };
             s.params = *p;
             s.status = Status::NoSolutionOnBranch;
             s.reason = if note.is_empty() {
