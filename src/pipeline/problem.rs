@@ -57,6 +57,9 @@ fn z_axis() -> [f64; 3] {
 /// Which method solves the problem.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
+// One value per run: the size difference between the variants costs nothing, and a box
+// would complicate building problems in code.
+#[allow(clippy::large_enum_variant)]
 pub enum Method {
     /// Method (i): the axisymmetric Hamiltonian shape equations (shooting, Newton,
     /// continuation; `src/axisym/`).
