@@ -862,6 +862,11 @@ impl HessianPattern {
     pub fn new(disc: &Discretization) -> Result<HessianPattern> {
         let nf = disc.n_faces();
         let mut idx = Vec::new();
+        // The list is deduplicated whenever it doubles past its last deduplicated size (at
+        // least 2^22 entries): amortised O(N log N) in the number of entries. A fixed
+        // threshold sorted the whole list again after every face once the distinct entries
+        // alone exceeded it (from level 6 on): quadratic in the number of faces.
+        let mut limit = 1usize << 22;
         for f in 0..nf {
             let st = disc.stencil(f);
             for &a in st {
@@ -876,10 +881,10 @@ impl HessianPattern {
                     }
                 }
             }
-            // Deduplicate per face batch to keep the index list small.
-            if idx.len() > 1 << 22 {
+            if idx.len() > limit {
                 idx.sort_unstable_by_key(|p| (p.col, p.row));
                 idx.dedup_by_key(|p| (p.col, p.row));
+                limit = limit.max(2 * idx.len());
             }
         }
         let n = 3 * disc.n_vertices();
