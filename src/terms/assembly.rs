@@ -860,13 +860,18 @@ const HESSIAN_BLOCK: usize = 256;
 impl HessianPattern {
     /// Builds the pattern: every face contributes its dense `3n × 3n` stencil block.
     pub fn new(disc: &Discretization) -> Result<HessianPattern> {
+        Self::build(disc, 1 << 22)
+    }
+
+    /// [`HessianPattern::new`] with the first deduplication at `first_limit` entries. The
+    /// list is deduplicated whenever it doubles past its last deduplicated size: amortised
+    /// O(N log N) in the number of entries N. (A fixed threshold sorted the whole list again
+    /// after every face once the distinct entries alone exceeded it, from level 6 on:
+    /// quadratic in the number of faces.)
+    fn build(disc: &Discretization, first_limit: usize) -> Result<HessianPattern> {
         let nf = disc.n_faces();
         let mut idx = Vec::new();
-        // The list is deduplicated whenever it doubles past its last deduplicated size (at
-        // least 2^22 entries): amortised O(N log N) in the number of entries. A fixed
-        // threshold sorted the whole list again after every face once the distinct entries
-        // alone exceeded it (from level 6 on): quadratic in the number of faces.
-        let mut limit = 1usize << 22;
+        let mut limit = first_limit;
         for f in 0..nf {
             let st = disc.stencil(f);
             for &a in st {
@@ -1022,6 +1027,22 @@ pub fn hessian_vector_product(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The pattern does not depend on when the index list is deduplicated: forced every
+    /// few faces (and then at doubling sizes) or never, the same structure.
+    #[test]
+    fn pattern_is_independent_of_the_deduplication_schedule() {
+        let (mesh, _) = crate::surface::icosphere(3).unwrap();
+        let disc = Discretization::new(&mesh, &crate::surface::QuadratureSpec::default()).unwrap();
+        let often = HessianPattern::build(&disc, 5000).unwrap();
+        let never = HessianPattern::build(&disc, usize::MAX).unwrap();
+        assert_eq!(often.symbolic().col_ptr(), never.symbolic().col_ptr());
+        assert_eq!(often.symbolic().row_idx(), never.symbolic().row_idx());
+        assert_eq!(
+            (often.map, often.map_offsets),
+            (never.map, never.map_offsets)
+        );
+    }
     use crate::surface::{icosphere, QuadratureSpec};
     use crate::terms::{Area, Bending, Flexo, Volume};
 
