@@ -82,37 +82,31 @@ pub fn axisym_json(s: &AxisymSolution) -> Value {
     v
 }
 
-/// The `relax --json` object with the keys of docs/conventions.md §5 (`lowest_eigenvalues` →
-/// null here; `line_force_min` → null: the discrete wall forces are per vertex, a line
-/// force shows as a row of large pressures), for a confined state `contacts` (polar-angle
-/// segments of the contact vertices, rad), `alpha`, `wall_force_sum` (Σ λ_k, the scale of
-/// `wall_force_total`), `contact_vertices`, `bulge`, the step counts; plus `iterations`,
-/// `outer_iterations`, `tangential_residual`, `motion`, `area_error`, `volume_error`
-/// and `reason`.
-pub fn fem_json(r: &Relaxed, params: &Params, mesh: &Mesh) -> Value {
+/// The §5 keys that both finite-element reports (Newton and damped) share: the method, the
+/// parameters and energy parts reached, σ, P and Δp, the mesh size, the contact keys as
+/// for a state without contact (null; `contact_fraction` 0 for a free vesicle), and for a
+/// free vesicle `reduced_volume` and `field_area`.
+fn fe_common(
+    area: f64,
+    volume: f64,
+    energy: [f64; 3],
+    sigma: f64,
+    pressure: f64,
+    params: &Params,
+    mesh: &Mesh,
+) -> Value {
     let free = params.confinement == Confinement::Free;
     let mut v = json!({
         "method": "fem",
-        "area": r.area,
-        "volume": r.volume,
+        "area": area,
+        "volume": volume,
         "field": params.field,
-        "energy": r.energy,
-        "bending": r.bending,
-        "flexo": r.flexo,
-        "sigma": r.sigma,
-        "pressure": r.pressure,
-        "delta_p": -r.pressure,
-        "converged": r.status.is_valid(),
-        "self_intersections": r.self_intersections,
-        "status": r.status,
-        "reason": r.reason,
-        "residual": r.residual,
-        "tangential_residual": r.tangential_residual,
-        "motion": r.motion,
-        "area_error": r.area_error,
-        "volume_error": r.volume_error,
-        "iterations": r.iterations,
-        "outer_iterations": r.outer_iterations,
+        "energy": energy[0],
+        "bending": energy[1],
+        "flexo": energy[2],
+        "sigma": sigma,
+        "pressure": pressure,
+        "delta_p": -pressure,
         "contact_pressure_min": Value::Null,
         "line_force_min": Value::Null,
         "wall_force_total": Value::Null,
@@ -121,6 +115,46 @@ pub fn fem_json(r: &Relaxed, params: &Params, mesh: &Mesh) -> Value {
         "vertices": mesh.n_vertices(),
         "faces": mesh.n_faces(),
     });
+    if free {
+        v["reduced_volume"] = json!(volume / area.powf(1.5));
+        v["field_area"] = json!(params.field * area);
+    }
+    v
+}
+
+/// Sets the keys of `extra` (an object) in `v`.
+fn extend(v: &mut Value, extra: Value) {
+    if let (Some(o), Value::Object(e)) = (v.as_object_mut(), extra) {
+        o.extend(e);
+    }
+}
+
+/// The `relax --json` object with the keys of docs/conventions.md §5 (`lowest_eigenvalues` →
+/// null here; `line_force_min` → null: the discrete wall forces are per vertex, a line
+/// force shows as a row of large pressures), for a confined state `contacts` (polar-angle
+/// segments of the contact vertices, rad), `alpha`, `wall_force_sum` (Σ λ_k, the scale of
+/// `wall_force_total`), `contact_vertices`, `bulge`, the step counts; plus `iterations`,
+/// `outer_iterations`, `tangential_residual`, `motion`, `area_error`, `volume_error`
+/// and `reason`.
+pub fn fem_json(r: &Relaxed, params: &Params, mesh: &Mesh) -> Value {
+    let energy = [r.energy, r.bending, r.flexo];
+    let mut v = fe_common(r.area, r.volume, energy, r.sigma, r.pressure, params, mesh);
+    extend(
+        &mut v,
+        json!({
+            "converged": r.status.is_valid(),
+            "self_intersections": r.self_intersections,
+            "status": r.status,
+            "reason": r.reason,
+            "residual": r.residual,
+            "tangential_residual": r.tangential_residual,
+            "motion": r.motion,
+            "area_error": r.area_error,
+            "volume_error": r.volume_error,
+            "iterations": r.iterations,
+            "outer_iterations": r.outer_iterations,
+        }),
+    );
     if let Some(c) = &r.contact {
         let t = c.total_force;
         v["contact_pressure_min"] = c.min_pressure().map_or(Value::Null, |p| json!(p));
@@ -136,10 +170,6 @@ pub fn fem_json(r: &Relaxed, params: &Params, mesh: &Mesh) -> Value {
         v["clarabel_steps"] = json!(c.cone_steps);
         v["active_set_steps"] = json!(c.polish_steps);
     }
-    if free {
-        v["reduced_volume"] = json!(r.volume / r.area.powf(1.5));
-        v["field_area"] = json!(params.field * r.area);
-    }
     v
 }
 
@@ -151,44 +181,31 @@ pub fn fem_json(r: &Relaxed, params: &Params, mesh: &Mesh) -> Value {
 /// `volume_error` (signed), `max_penetration`, and `history` ([[wall s, E], …]).
 #[cfg(feature = "damped")]
 pub fn damped_json(r: &Damped, params: &Params, mesh: &Mesh) -> Value {
-    let free = params.confinement == Confinement::Free;
-    let mut v = json!({
-        "method": "fem",
-        "solver": "damped",
-        "area": r.area,
-        "volume": r.volume,
-        "field": params.field,
-        "energy": r.energy,
-        "bending": r.bending,
-        "flexo": r.flexo,
-        "sigma": r.sigma,
-        "pressure": r.pressure,
-        "delta_p": -r.pressure,
-        "converged": r.is_stationary(),
-        "status": r.status,
-        "reason": r.reason,
-        "residual": r.residual,
-        "kinetic": r.kinetic,
-        "motion": r.motion,
-        "area_error": r.area_error,
-        "volume_error": r.volume_error,
-        "steps": r.steps,
-        "sim_time": r.time,
-        "dt": r.dt,
-        "restarts": r.restarts,
-        "wall_time": r.wall_time,
-        "time_cap": if r.time_cap.is_finite() { json!(r.time_cap) } else { Value::Null },
-        "penalties": {"area": r.penalties[0], "volume": r.penalties[1], "wall": r.penalties[2]},
-        "damping": r.damping,
-        "contact_pressure_min": Value::Null,
-        "line_force_min": Value::Null,
-        "wall_force_total": Value::Null,
-        "contact_fraction": if free { json!(0.0) } else { Value::Null },
-        "lowest_eigenvalues": Value::Null,
-        "vertices": mesh.n_vertices(),
-        "faces": mesh.n_faces(),
-        "history": r.history.iter().map(|s| [s.wall_time, s.energy]).collect::<Vec<_>>(),
-    });
+    let energy = [r.energy, r.bending, r.flexo];
+    let mut v = fe_common(r.area, r.volume, energy, r.sigma, r.pressure, params, mesh);
+    extend(
+        &mut v,
+        json!({
+            "solver": "damped",
+            "converged": r.is_stationary(),
+            "status": r.status,
+            "reason": r.reason,
+            "residual": r.residual,
+            "kinetic": r.kinetic,
+            "motion": r.motion,
+            "area_error": r.area_error,
+            "volume_error": r.volume_error,
+            "steps": r.steps,
+            "sim_time": r.time,
+            "dt": r.dt,
+            "restarts": r.restarts,
+            "wall_time": r.wall_time,
+            "time_cap": if r.time_cap.is_finite() { json!(r.time_cap) } else { Value::Null },
+            "penalties": {"area": r.penalties[0], "volume": r.penalties[1], "wall": r.penalties[2]},
+            "damping": r.damping,
+            "history": r.history.iter().map(|s| [s.wall_time, s.energy]).collect::<Vec<_>>(),
+        }),
+    );
     if let Some(w) = &r.wall {
         let t = w.total_force;
         v["contact_pressure_min"] = w.pressure_range.map_or(Value::Null, |r| json!(r[0]));
@@ -197,10 +214,6 @@ pub fn damped_json(r: &Damped, params: &Params, mesh: &Mesh) -> Value {
         v["contact_fraction"] = json!(w.contact_fraction);
         v["contact_vertices"] = json!(w.contact_vertices);
         v["max_penetration"] = json!(w.max_penetration);
-    }
-    if free {
-        v["reduced_volume"] = json!(r.volume / r.area.powf(1.5));
-        v["field_area"] = json!(params.field * r.area);
     }
     v
 }
