@@ -103,29 +103,14 @@ mod pictures {
     use crate::error::Result;
     use crate::model::Confinement;
     use crate::render::canvas::Canvas;
-    use crate::render::profile::{render_profile, ProfileOptions, ProfilePoint};
+    use crate::render::profile::{
+        detachment_points, profile_points, render_profile, ProfileOptions,
+    };
 
     /// Method (i)'s profile coloured by the energy density, with the detachment points.
     pub(super) fn profile_picture(s: &AxisymSolution) -> Canvas {
-        let samples: Vec<ProfilePoint> = s
-            .eval
-            .samples
-            .iter()
-            .map(|q| ProfilePoint {
-                rho: q.rho,
-                z: q.z,
-                u: q.u,
-                contact: q.contact,
-            })
-            .collect();
-        let mut det = Vec::new();
-        for c in &s.eval.contacts {
-            for t in [c[0], c[1]] {
-                if t > 1e-9 && t < std::f64::consts::PI - 1e-9 {
-                    det.push((t.sin(), -t.cos()));
-                }
-            }
-        }
+        let samples = profile_points(s);
+        let det = detachment_points(s);
         let title = format!(
             "a={:.3} v={:.3} e={} E={:.6} {} [{}]",
             s.eval.area,

@@ -21,6 +21,34 @@ pub struct ProfilePoint {
     pub contact: bool,
 }
 
+/// Method (i)'s profile samples as picture points (ρ, z, energy density, on the wall).
+pub fn profile_points(s: &crate::axisym::AxisymSolution) -> Vec<ProfilePoint> {
+    s.eval
+        .samples
+        .iter()
+        .map(|q| ProfilePoint {
+            rho: q.rho,
+            z: q.z,
+            u: q.u,
+            contact: q.contact,
+        })
+        .collect()
+}
+
+/// The edges of method (i)'s contact zones, `(sin t, −cos t)` at every contact edge polar
+/// angle t strictly between the poles (a pole is not an edge).
+pub fn detachment_points(s: &crate::axisym::AxisymSolution) -> Vec<(f64, f64)> {
+    let mut d = Vec::new();
+    for c in &s.eval.contacts {
+        for t in [c[0], c[1]] {
+            if t > 1e-9 && t < std::f64::consts::PI - 1e-9 {
+                d.push((t.sin(), -t.cos()));
+            }
+        }
+    }
+    d
+}
+
 /// What to draw in [`render_profile`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct ProfileOptions {

@@ -17,8 +17,8 @@ use flexovesicle::error::Error;
 use flexovesicle::model::{Confinement, Params, Status};
 use flexovesicle::pipeline::{self, AxisymMethod, Detail, Method, Problem};
 use flexovesicle::render::profile::{
-    render_profile, render_profiles_overlay, OverlayOptions, OverlayProfile, ProfileOptions,
-    ProfilePoint,
+    detachment_points, profile_points, render_profile, render_profiles_overlay, OverlayOptions,
+    OverlayProfile, ProfileOptions,
 };
 use flexovesicle::render::{Canvas, Plot};
 use std::f64::consts::PI;
@@ -266,31 +266,6 @@ fn contacts_str(s: &AxisymSolution) -> String {
     } else {
         v.join(", ")
     }
-}
-
-fn points(s: &AxisymSolution) -> Vec<ProfilePoint> {
-    s.eval
-        .samples
-        .iter()
-        .map(|q| ProfilePoint {
-            rho: q.rho,
-            z: q.z,
-            u: q.u,
-            contact: q.contact,
-        })
-        .collect()
-}
-
-fn detachments(s: &AxisymSolution) -> Vec<(f64, f64)> {
-    let mut d = Vec::new();
-    for c in &s.eval.contacts {
-        for t in [c[0], c[1]] {
-            if t > 1e-9 && t < PI - 1e-9 {
-                d.push((t.sin(), -t.cos()));
-            }
-        }
-    }
-    d
 }
 
 /// Study 1 (method ii discretisation): FE energy of limit surfaces through the unit sphere
@@ -1357,8 +1332,8 @@ fn study_fig1(q: bool, fc: &FeConfined, data: &mut ReportData) -> Result<(Sectio
         images.push((
             name.clone(),
             render_profile(&ProfileOptions {
-                samples: points(&s),
-                detachments: detachments(&s),
+                samples: profile_points(&s),
+                detachments: detachment_points(&s),
                 title: format!(
                     "a=1.2 v=0.8 e={e} E={:.6} {}",
                     s.eval.energy,
@@ -1370,8 +1345,8 @@ fn study_fig1(q: bool, fc: &FeConfined, data: &mut ReportData) -> Result<(Sectio
         pics.push(format!("![e = {e}]({name})"));
         overlay.push(OverlayProfile {
             label: format!("e = {e}"),
-            samples: points(&s),
-            detachments: detachments(&s),
+            samples: profile_points(&s),
+            detachments: detachment_points(&s),
         });
     }
     body.push('\n');
