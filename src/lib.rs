@@ -37,4 +37,5 @@ pub use error::{Error, Result};
 pub mod meshio;
 pub mod surface;
 pub mod terms;
+pub mod timing;
 pub mod vec3;

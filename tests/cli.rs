@@ -264,7 +264,14 @@ fn a_problem_file_runs_like_its_subcommand() {
         "axisym", "--area", "1.2", "--volume", "0.8", "--field", "-1", "--json",
     ]);
     assert_eq!(code2, 0);
-    assert_eq!(out, out2);
+    // the same JSON but for the wall times of the stages
+    let strip = |s: &str| {
+        let mut v: serde_json::Value = serde_json::from_str(s).unwrap();
+        assert!(v["timings"].is_array(), "{s}");
+        v.as_object_mut().unwrap().remove("timings");
+        v
+    };
+    assert_eq!(strip(&out), strip(&out2));
     std::fs::write(&path, "area = 1.2\nvolume = 0.8\nfeild = 1\n").unwrap();
     let (code, _, err) = run(&["run", path.to_str().unwrap()]);
     assert_eq!(code, 2);

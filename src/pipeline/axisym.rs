@@ -38,6 +38,7 @@ pub(crate) fn solve(params: &Params, m: &AxisymMethod) -> Result<Solution> {
             reason: Reason::NotFound(nf),
             state: None,
             detail: Detail::None,
+            timings: Default::default(),
         },
     })
 }
@@ -73,5 +74,6 @@ pub fn solution(s: AxisymSolution) -> Solution {
         },
         state: Some(state),
         detail: Detail::Axisym(Box::new(s)),
+        timings: Default::default(),
     }
 }

@@ -14,6 +14,7 @@ use crate::io::write_atomic;
 use crate::model::{Confinement, Params, Status};
 use crate::solve::{self, Progress, RelaxOptions, RelaxState, Relaxed};
 use crate::surface::Mesh;
+use crate::timing::timed;
 use crate::vec3::norm;
 use std::path::Path;
 
@@ -73,7 +74,9 @@ fn start_shape(
             ));
             // method (i) at the same (a, v, e), field along +z: the profile's axis
             let pz = Params::new(params.area, Some(v), params.field, params.confinement)?;
-            let s = match crate::axisym::solve(&pz, &crate::axisym::AxisymOptions::default())? {
+            let s = match timed("method (i)", || {
+                crate::axisym::solve(&pz, &crate::axisym::AxisymOptions::default())
+            })? {
                 Ok(s) => s,
                 Err(nf) => return Ok(Err(format!("method (i) found no valid start shape: {nf}"))),
             };
@@ -86,7 +89,7 @@ fn start_shape(
             // A feature narrower than the mesh (at (1.2, 0.8, e = −10) a neck of radius
             // 0.004) makes the revolved start far too bent, and Newton's method from there
             // far too slow: start instead from e = ±1 and continue method (ii) in e.
-            let st = match solve::start::axisym_start(m.level, &pz, &s)? {
+            let st = match timed("revolve", || solve::start::axisym_start(m.level, &pz, &s))? {
                 Ok(st) => st,
                 Err(why) => return Ok(Err(why)),
             };
@@ -138,7 +141,9 @@ pub(crate) fn solve(
         ));
     }
     let state = m.resume.as_deref().map(read_checkpoint).transpose()?;
-    let start = match start_shape(params, m, state.is_some(), observer)? {
+    let start = match timed("start shape", || {
+        start_shape(params, m, state.is_some(), observer)
+    })? {
         Ok(s) => s,
         Err(why) => {
             return Ok(Solution {
@@ -148,6 +153,7 @@ pub(crate) fn solve(
                 reason: Reason::NoStartShape(why),
                 state: None,
                 detail: Detail::None,
+                timings: Default::default(),
             })
         }
     };
@@ -159,8 +165,14 @@ pub(crate) fn solve(
             "the damped baseline is not in this build (cargo feature `damped`)".into(),
         ));
     }
+    if start.x.len() > 10_000 {
+        observer.stage(&format!(
+            "setting up {} vertices (quadrature, Hessian pattern, symbolic factorisation)",
+            start.x.len()
+        ));
+    }
+    let mut relaxer = timed("set-up", || solve::Relaxer::new(&start.mesh))?;
     observer.stage(&format!("relaxing {} vertices", start.x.len()));
-    let mut relaxer = solve::Relaxer::new(&start.mesh)?;
     if let Some(path) = &m.checkpoint {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(|e| Error::Io {
@@ -189,29 +201,32 @@ pub(crate) fn solve(
         ));
     }
     let mut obs = |p: &Progress| observer.relax_step(p);
-    let x0 =
-        match relaxer.relax_through_fields(&start.x, params, &start.ramp, &opts, Some(&mut obs))? {
-            Ok(x) => x,
-            Err((ek, rk)) => {
-                let pk = Params {
-                    field: ek,
-                    ..*params
-                };
-                let reason = Reason::FieldRamp {
-                    field: ek,
-                    reason: rk.reason.clone(),
-                };
-                return Ok(fem_solution(pk, start.mesh, rk, None, start.ramp, reason));
-            }
-        };
-    let r = relaxer.relax_with(
-        &x0,
-        params,
-        &opts,
-        Some(&mut obs),
-        state.as_ref(),
-        Some(&mut save),
-    )?;
+    let x0 = match timed("relax", || {
+        relaxer.relax_through_fields(&start.x, params, &start.ramp, &opts, Some(&mut obs))
+    })? {
+        Ok(x) => x,
+        Err((ek, rk)) => {
+            let pk = Params {
+                field: ek,
+                ..*params
+            };
+            let reason = Reason::FieldRamp {
+                field: ek,
+                reason: rk.reason.clone(),
+            };
+            return Ok(fem_solution(pk, start.mesh, rk, None, start.ramp, reason));
+        }
+    };
+    let r = timed("relax", || {
+        relaxer.relax_with(
+            &x0,
+            params,
+            &opts,
+            Some(&mut obs),
+            state.as_ref(),
+            Some(&mut save),
+        )
+    })?;
     if let Some(e) = ckpt_error {
         return Err(e);
     }
@@ -220,7 +235,15 @@ pub(crate) fn solve(
     let mut reason = relax_reason(&r);
     let mut eig = None;
     if r.status.is_valid() && m.eigenvalues > 0 {
-        match relaxer.lowest_eigenvalues(&r, params, m.eigenvalues)? {
+        if start.x.len() > 10_000 {
+            observer.stage(&format!(
+                "the {} lowest eigenvalues of the constrained Hessian",
+                m.eigenvalues
+            ));
+        }
+        match timed("eigenvalues", || {
+            relaxer.lowest_eigenvalues(&r, params, m.eigenvalues)
+        })? {
             Ok(ev) => eig = Some(ev),
             Err(f) => reason = Reason::Stability(f),
         }
@@ -282,6 +305,7 @@ fn fem_solution(
             eigenvalues,
             ramp,
         })),
+        timings: Default::default(),
     }
 }
 
@@ -342,5 +366,6 @@ fn damped(
             mesh: start.mesh,
             damped: r,
         })),
+        timings: Default::default(),
     })
 }

@@ -79,8 +79,11 @@ pub fn solve(problem: &Problem) -> Result<Solution> {
 /// checkpoint for another problem, a checkpoint file that cannot be written).
 pub fn solve_with(problem: &Problem, observer: &mut dyn Observer) -> Result<Solution> {
     let params = problem.validate()?;
-    match &problem.method {
-        Method::Axisym(m) => axisym::solve(&params, m),
+    let (sol, timings) = crate::timing::scope(|| match &problem.method {
+        Method::Axisym(m) => crate::timing::timed("method (i)", || axisym::solve(&params, m)),
         Method::Fem(m) => fem::solve(&params, m, observer),
-    }
+    });
+    let mut sol = sol?;
+    sol.timings = timings;
+    Ok(sol)
 }

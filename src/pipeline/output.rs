@@ -46,20 +46,24 @@ pub fn write_outputs(dir: &Path, s: &Solution) -> Result<Vec<&'static str>> {
                 ],
                 None => Vec::new(),
             };
-            crate::io::vtu::write_limit_surface_vtu(
-                &dir.join("shape.vtu"),
-                &d.mesh,
-                &r.positions,
-                s.params.field,
-                s.params.field_dir,
-                if extra.is_empty() { 1 } else { 0 },
-                &extra,
-            )?;
+            crate::timing::timed("write shape.vtu", || {
+                crate::io::vtu::write_limit_surface_vtu(
+                    &dir.join("shape.vtu"),
+                    &d.mesh,
+                    &r.positions,
+                    s.params.field,
+                    s.params.field_dir,
+                    if extra.is_empty() { 1 } else { 0 },
+                    &extra,
+                )
+            })?;
             names.push("shape.vtu");
             #[cfg(feature = "render")]
             {
-                let pic = pictures::shape_picture(s, d)?;
-                save_png(&pic, &dir.join("shape.png"))?;
+                crate::timing::timed("write shape.png", || {
+                    let pic = pictures::shape_picture(s, d)?;
+                    save_png(&pic, &dir.join("shape.png"))
+                })?;
                 names.push("shape.png");
             }
         }

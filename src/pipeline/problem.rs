@@ -169,7 +169,7 @@ impl Default for FemMethod {
 }
 
 /// Largest mesh level of method (ii).
-pub const MAX_LEVEL: usize = 6;
+pub const MAX_LEVEL: usize = 7;
 
 impl Problem {
     /// Method (i) at (a, v, e) in the container, with its default options.

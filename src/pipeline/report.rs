@@ -14,9 +14,10 @@ use std::f64::consts::PI;
 /// The JSON object of a solution (`--json`, `summary.json`): method (i)'s
 /// ([`axisym_json`]), method (ii)'s ([`fem_json`] with `lowest_eigenvalues`), the damped
 /// baseline's ([`damped_json`]), or for a solve that found no state the parameters asked
-/// for with `converged: false`, `status` and `reason`.
+/// for with `converged: false`, `status` and `reason`; with `timings` (the stages of the
+/// solve: `stage`, `seconds`, `calls`, `peak_rss_mib`) when it has them.
 pub fn json(s: &Solution) -> Value {
-    match &s.detail {
+    let mut v = match &s.detail {
         Detail::Axisym(a) => axisym_json(a),
         Detail::Fem(d) => {
             let mut v = fem_json(&d.relaxed, &s.params, &d.mesh);
@@ -38,7 +39,11 @@ pub fn json(s: &Solution) -> Value {
             "field": s.params.field, "converged": false, "status": s.status,
             "reason": s.reason.to_string(),
         }),
+    };
+    if !s.timings.stages().is_empty() {
+        v["timings"] = json!(s.timings);
     }
+    v
 }
 
 /// The `axisym --json` object (docs/conventions.md §5) with the extra keys `topology`,

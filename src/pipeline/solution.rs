@@ -160,6 +160,9 @@ pub struct Solution {
     pub state: Option<Summary>,
     /// Method-specific detail.
     pub detail: Detail,
+    /// Wall time and peak memory of the stages of the solve (set by
+    /// [`super::solve_with`]; empty for a solution built otherwise).
+    pub timings: crate::timing::Timings,
 }
 
 impl Solution {

@@ -115,6 +115,10 @@ impl<'a> AugmentedLagrangian<'a> {
     /// [`Self::evaluate`] at split positions `x + lo` (`lo` the low parts of a double-f64
     /// iterate, [`crate::terms::energy_split`]).
     pub fn evaluate_split(&self, x: &[[f64; 3]], lo: Option<&[[f64; 3]]>) -> Result<Evaluation> {
+        crate::timing::timed("energy and gradient", || self.evaluate_untimed(x, lo))
+    }
+
+    fn evaluate_untimed(&self, x: &[[f64; 3]], lo: Option<&[[f64; 3]]>) -> Result<Evaluation> {
         let eg = |terms: &[&dyn Term]| match lo {
             Some(l) => energy_gradient_split(self.disc, x, l, terms),
             None => energy_gradient(self.disc, x, terms),
@@ -229,7 +233,9 @@ impl<'a> AugmentedLagrangian<'a> {
         for s in &scaled {
             terms.push(s);
         }
-        hessian(self.disc, x, &terms, pattern)
+        crate::timing::timed("hessian assembly", || {
+            hessian(self.disc, x, &terms, pattern)
+        })
     }
 
     /// `∇²Φ p` (sparse part assembled, plus the rank-`m` part): for derivative tests.

@@ -105,6 +105,10 @@ pub struct ConeQpSolution {
 /// A = −V_k, b = c_k). `tol`: Clarabel's gap and feasibility tolerances (about 1e-10 to
 /// 1e-12 for this project; CRATES.md).
 pub fn solve_cone_qp(qp: &ConeQp, tol: f64) -> Result<ConeQpSolution> {
+    crate::timing::timed("contact subproblem", || solve_cone_qp_untimed(qp, tol))
+}
+
+fn solve_cone_qp_untimed(qp: &ConeQp, tol: f64) -> Result<ConeQpSolution> {
     let n = qp.n;
     if qp.q.len() != n {
         return Err(Error::Infeasible(format!(

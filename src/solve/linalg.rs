@@ -84,6 +84,14 @@ impl ShiftedCholesky {
         h: &mut SparseColMat<usize, f64>,
         shift: f64,
     ) -> Option<(usize, usize)> {
+        crate::timing::timed("factorization", || self.factor_untimed(h, shift))
+    }
+
+    fn factor_untimed(
+        &mut self,
+        h: &mut SparseColMat<usize, f64>,
+        shift: f64,
+    ) -> Option<(usize, usize)> {
         {
             let v = h.val_mut();
             for &k in &self.diag {

@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 use crate::surface::geometry::BLOCK;
 use crate::surface::loop_basis::SLOTS;
 use crate::surface::{Discretization, Jet};
-use faer::sparse::{Argsort, Pair, SparseColMat, SymbolicSparseColMat};
+use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 use rayon::prelude::*;
 
 /// Which derivatives to compute.
@@ -836,8 +836,7 @@ fn energy_gradient_impl(
 }
 
 /// The sparsity pattern of the Hessian of a discretisation (`3#V × 3#V`, full symmetric
-/// storage), built once per mesh with `SymbolicSparseColMat::try_new_from_indices` and
-/// reused by every numeric assembly.
+/// storage), built once per mesh and reused by every numeric assembly.
 ///
 /// The numeric assembly scatters each face's dense `3n × 3n` block into the CSC values
 /// through a precomputed map (one index per pair of stencil vertices: the three rows of a
@@ -858,20 +857,76 @@ pub struct HessianPattern {
 const HESSIAN_BLOCK: usize = 256;
 
 impl HessianPattern {
-    /// Builds the pattern: every face contributes its dense `3n × 3n` stencil block.
+    /// Builds the pattern: every face contributes its dense `3n × 3n` stencil block, so
+    /// vertex `a` couples to vertex `b` when some face's stencil holds both, and the
+    /// `3 × 3` block of every coupled pair is stored.
+    ///
+    /// Cost linear in the mesh size: the coupled vertices of each vertex (its column of
+    /// the vertex graph) are gathered from the stencils of the faces around it, sorted and
+    /// deduplicated per column (`O(#F · n² log n)`, n ≤ 12 + valence), and the `3#V`
+    /// columns are written from them in order. The structure is the one that sorting and
+    /// deduplicating all `Σ (3n)²` index pairs gives (tested).
     pub fn new(disc: &Discretization) -> Result<HessianPattern> {
-        Self::build(disc, 1 << 22)
+        let nf = disc.n_faces();
+        let nv = disc.n_vertices();
+        // coupled[b]: the vertices a with (a, b) in some stencil, sorted, distinct
+        let mut coupled: Vec<Vec<usize>> = vec![Vec::new(); nv];
+        for f in 0..nf {
+            let st = disc.stencil(f);
+            for &b in st {
+                coupled[b].extend_from_slice(st);
+            }
+        }
+        for c in &mut coupled {
+            c.sort_unstable();
+            c.dedup();
+        }
+        let n = 3 * nv;
+        let entries: usize = coupled.iter().map(|c| 9 * c.len()).sum();
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        let mut row_idx = Vec::with_capacity(entries);
+        col_ptr.push(0);
+        for c in &coupled {
+            for _ in 0..3 {
+                for &a in c {
+                    row_idx.extend_from_slice(&[3 * a, 3 * a + 1, 3 * a + 2]);
+                }
+                col_ptr.push(row_idx.len());
+            }
+        }
+        let symbolic = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
+        let mut map = Vec::new();
+        let mut map_offsets = Vec::with_capacity(nf + 1);
+        map_offsets.push(0);
+        for f in 0..nf {
+            let st = disc.stencil(f);
+            for &a in st {
+                for &b in st {
+                    let k = coupled[b]
+                        .binary_search(&a)
+                        .map_err(|_| Error::Mesh("Hessian pattern: missing entry".into()))?;
+                    map.push(u32::try_from(3 * k).map_err(|_| {
+                        Error::Mesh("Hessian pattern: a column longer than 2^32".into())
+                    })?);
+                }
+            }
+            map_offsets.push(map.len());
+        }
+        Ok(HessianPattern {
+            symbolic,
+            map,
+            map_offsets,
+        })
     }
 
-    /// [`HessianPattern::new`] with the first deduplication at `first_limit` entries. The
-    /// list is deduplicated whenever it doubles past its last deduplicated size: amortised
-    /// O(N log N) in the number of entries N. (A fixed threshold sorted the whole list again
-    /// after every face once the distinct entries alone exceeded it, from level 6 on:
-    /// quadratic in the number of faces.)
-    fn build(disc: &Discretization, first_limit: usize) -> Result<HessianPattern> {
+    /// The reference construction [`HessianPattern::new`] is tested and benchmarked
+    /// against (`benches/setup.rs`): every `(row, col)` index pair of every face block
+    /// collected (`Σ (3n)²` pairs, 16 bytes each: 6.8 GB at level 7), sorted and
+    /// deduplicated by faer (`try_new_from_indices`, `O(N log N)`), the map by binary
+    /// search in the columns. The same structure and map as [`HessianPattern::new`].
+    pub fn by_sorting(disc: &Discretization) -> Result<HessianPattern> {
         let nf = disc.n_faces();
         let mut idx = Vec::new();
-        let mut limit = first_limit;
         for f in 0..nf {
             let st = disc.stencil(f);
             for &a in st {
@@ -886,36 +941,29 @@ impl HessianPattern {
                     }
                 }
             }
-            if idx.len() > limit {
-                idx.sort_unstable_by_key(|p| (p.col, p.row));
-                idx.dedup_by_key(|p| (p.col, p.row));
-                limit = limit.max(2 * idx.len());
-            }
         }
         let n = 3 * disc.n_vertices();
+        use faer::sparse::{Argsort, Pair};
         let (symbolic, _argsort): (SymbolicSparseColMat<usize>, Argsort<usize>) =
             SymbolicSparseColMat::try_new_from_indices(n, n, &idx)
                 .map_err(|e| Error::Mesh(format!("Hessian pattern: {e:?}")))?;
-        drop(idx);
         let mut map = Vec::new();
         let mut map_offsets = vec![0];
-        {
-            let cp = symbolic.col_ptr();
-            let ri = symbolic.row_idx();
-            for f in 0..nf {
-                let st = disc.stencil(f);
-                for &a in st {
-                    for &b in st {
-                        let col = 3 * b;
-                        let rows = &ri[cp[col]..cp[col + 1]];
-                        let k = rows
-                            .binary_search(&(3 * a))
-                            .map_err(|_| Error::Mesh("Hessian pattern: missing entry".into()))?;
-                        map.push(k as u32);
-                    }
+        let cp = symbolic.col_ptr();
+        let ri = symbolic.row_idx();
+        for f in 0..nf {
+            let st = disc.stencil(f);
+            for &a in st {
+                for &b in st {
+                    let col = 3 * b;
+                    let rows = &ri[cp[col]..cp[col + 1]];
+                    let k = rows
+                        .binary_search(&(3 * a))
+                        .map_err(|_| Error::Mesh("Hessian pattern: missing entry".into()))?;
+                    map.push(k as u32);
                 }
-                map_offsets.push(map.len());
             }
+            map_offsets.push(map.len());
         }
         Ok(HessianPattern {
             symbolic,
@@ -1028,20 +1076,24 @@ pub fn hessian_vector_product(
 mod tests {
     use super::*;
 
-    /// The pattern does not depend on when the index list is deduplicated: forced every
-    /// few faces (and then at doubling sizes) or never, the same structure.
+    /// The per-vertex construction gives exactly the structure and scatter map of sorting
+    /// and deduplicating every index pair, on a mesh with extraordinary vertices (the
+    /// icosahedron's valence-5 vertices) and on a non-spherical mesh.
     #[test]
-    fn pattern_is_independent_of_the_deduplication_schedule() {
-        let (mesh, _) = crate::surface::icosphere(3).unwrap();
-        let disc = Discretization::new(&mesh, &crate::surface::QuadratureSpec::default()).unwrap();
-        let often = HessianPattern::build(&disc, 5000).unwrap();
-        let never = HessianPattern::build(&disc, usize::MAX).unwrap();
-        assert_eq!(often.symbolic().col_ptr(), never.symbolic().col_ptr());
-        assert_eq!(often.symbolic().row_idx(), never.symbolic().row_idx());
-        assert_eq!(
-            (often.map, often.map_offsets),
-            (never.map, never.map_offsets)
-        );
+    fn pattern_equals_the_sorted_index_pairs() {
+        for level in [1, 3] {
+            let (mesh, _) = crate::surface::icosphere(level).unwrap();
+            let disc =
+                Discretization::new(&mesh, &crate::surface::QuadratureSpec::default()).unwrap();
+            let fast = HessianPattern::new(&disc).unwrap();
+            let sorted = HessianPattern::by_sorting(&disc).unwrap();
+            assert_eq!(fast.symbolic().col_ptr(), sorted.symbolic().col_ptr());
+            assert_eq!(fast.symbolic().row_idx(), sorted.symbolic().row_idx());
+            assert_eq!(
+                (fast.map, fast.map_offsets),
+                (sorted.map, sorted.map_offsets)
+            );
+        }
     }
     use crate::surface::{icosphere, QuadratureSpec};
     use crate::terms::{Area, Bending, Flexo, Volume};

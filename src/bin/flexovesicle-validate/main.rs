@@ -10,6 +10,7 @@
 //! pictures and checked numbers; this file writes them, stamps the date and the git
 //! commit, and reads the last criterion medians.
 
+mod scaling;
 mod studies;
 
 use clap::Parser;

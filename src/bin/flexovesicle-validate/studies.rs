@@ -568,7 +568,7 @@ fn segments_str(segs: &[[f64; 2]]) -> String {
 }
 
 /// Least-squares slope of log y against log x.
-fn loglog_slope(pts: &[(f64, f64)]) -> Option<f64> {
+pub fn loglog_slope(pts: &[(f64, f64)]) -> Option<f64> {
     let pts: Vec<(f64, f64)> = pts
         .iter()
         .filter(|p| p.0 > 0.0 && p.1 > 0.0)
@@ -1450,6 +1450,8 @@ pub fn studies(q: bool, mut progress: impl FnMut(&str)) -> Result<Report> {
     let (f1, f9) = study_fig1(q, &fc, &mut data)?;
     out.push(f1);
     out.push(f9);
+    progress("method (ii): mesh scaling and convergence to level 7");
+    out.push(super::scaling::study_mesh_scaling(q, &mut progress)?);
     Ok(Report {
         sections: out,
         data,

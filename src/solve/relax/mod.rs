@@ -60,6 +60,7 @@ use crate::solve::linalg::ShiftedCholesky;
 use crate::solve::warmup::lbfgs_warmup;
 use crate::surface::{limit_normals, Discretization, Mesh, QuadratureSpec};
 use crate::terms::HessianPattern;
+use crate::timing::timed;
 use driver::Problem;
 use normal_space::{step_normals, translation_part, NormalPattern};
 use residual::{scaled_norm, split_norms, translation_norm};
@@ -100,11 +101,14 @@ impl Relaxer {
 
     /// Prepares the solver for `mesh` with a given quadrature.
     pub fn with_quadrature(mesh: &Mesh, spec: &QuadratureSpec) -> Result<Relaxer> {
-        let disc = Discretization::new(mesh, spec)?;
-        let pattern = HessianPattern::new(&disc)?;
-        let chol = ShiftedCholesky::new(pattern.symbolic())?;
-        let normal = NormalPattern::new(pattern.symbolic())?;
-        let chol_normal = ShiftedCholesky::new(&normal.symbolic)?;
+        let disc = timed("quadrature", || Discretization::new(mesh, spec))?;
+        let pattern = timed("hessian pattern", || HessianPattern::new(&disc))?;
+        let (chol, normal, chol_normal) = timed("symbolic analysis", || {
+            let chol = ShiftedCholesky::new(pattern.symbolic())?;
+            let normal = NormalPattern::new(pattern.symbolic())?;
+            let chol_normal = ShiftedCholesky::new(&normal.symbolic)?;
+            Ok::<_, crate::error::Error>((chol, normal, chol_normal))
+        })?;
         Ok(Relaxer {
             mesh: mesh.clone(),
             disc,
@@ -405,7 +409,10 @@ impl Relaxer {
         };
         // The model forbids self-intersection (docs/conventions.md §1); no constraint keeps the
         // surface from passing through itself yet, so a converged state is checked.
-        let self_intersections = crate::surface::self_intersections(&self.mesh, &x)?.len();
+        let self_intersections = timed("self-intersection check", || {
+            crate::surface::self_intersections(&self.mesh, &x)
+        })?
+        .len();
         let (status, reason) = if status == Status::Converged && self_intersections > 0 {
             (
                 Status::SelfIntersecting,

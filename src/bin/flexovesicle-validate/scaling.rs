@@ -1,0 +1,218 @@
+//! Mesh scaling of method (ii): the free prolate (a, v, e) = (1, 0.8, 0) solved by the
+//! pipeline at every level (`flexovesicle relax --free --area 1 --volume 0.8 --level L`),
+//! the wall time and peak memory of each stage (`timing`, peaks per stage), the exponent
+//! of the cost in the mesh size, and the energy's convergence against method (i) with a
+//! Richardson extrapolation.
+
+use super::studies::{loglog_slope, Result, Section, StudyError};
+use flexovesicle::axisym::{self, AxisymOptions, Branch};
+use flexovesicle::model::{Confinement, Params};
+use flexovesicle::pipeline::{self, output, Detail, Problem};
+use flexovesicle::timing::{self, Timings};
+use std::fmt::Write as _;
+use std::time::Instant;
+
+/// One level of the study.
+struct Run {
+    level: usize,
+    vertices: usize,
+    energy: f64,
+    residual: f64,
+    newton_steps: usize,
+    seconds: f64,
+    /// The solve's stages and the writers' (`write shape.vtu`, `write shape.png`).
+    timings: Timings,
+}
+
+/// The stages shown, in order (names of `timing::Timings`; a stage that did not run at a
+/// level is left blank).
+const STAGES: &[&str] = &[
+    "start shape/method (i)",
+    "start shape/revolve",
+    "set-up/quadrature",
+    "set-up/hessian pattern",
+    "set-up/symbolic analysis",
+    "relax",
+    "relax/energy and gradient",
+    "relax/hessian assembly",
+    "relax/factorization",
+    "relax/self-intersection check",
+    "eigenvalues",
+    "write shape.vtu",
+    "write shape.png",
+];
+
+/// Richardson extrapolation of three values on meshes h, h/2, h/4 (`e0, e1, e2`), with
+/// the observed order `p = log₂((e0 − e1)/(e1 − e2))`: `E∞ = e2 − (e1 − e2)/(2^p − 1)`.
+/// None when the differences do not shrink monotonically (no asymptotic range).
+pub fn richardson(e0: f64, e1: f64, e2: f64) -> Option<(f64, f64)> {
+    let (d1, d2) = (e0 - e1, e1 - e2);
+    if d1 == 0.0 || d2 == 0.0 || d1.signum() != d2.signum() || d2.abs() >= d1.abs() {
+        return None;
+    }
+    let p = (d1 / d2).log2();
+    Some((e2 - d2 / (2f64.powf(p) - 1.0), p))
+}
+
+fn run_level(level: usize) -> Result<Run> {
+    let problem = Problem::fem(1.0, Some(0.8), 0.0, level).unconfined();
+    timing::set_peaks_per_stage(true);
+    let t0 = Instant::now();
+    let sol = pipeline::solve(&problem);
+    let seconds = t0.elapsed().as_secs_f64();
+    let sol = sol?;
+    if !sol.status.is_valid() {
+        timing::set_peaks_per_stage(false);
+        return Err(StudyError::Failed(format!(
+            "the free prolate at level {level} ended {:?}: {}",
+            sol.status, sol.reason
+        )));
+    }
+    let dir = std::env::temp_dir().join(format!(
+        "flexovesicle-scaling-{}-{level}",
+        std::process::id()
+    ));
+    let (written, wt) = timing::scope(|| output::write_outputs(&dir, &sol));
+    timing::set_peaks_per_stage(false);
+    let _ = std::fs::remove_dir_all(&dir);
+    written?;
+    let Detail::Fem(d) = &sol.detail else {
+        return Err(StudyError::Failed("not a method-(ii) solution".into()));
+    };
+    let st = sol.state.as_ref().expect("a converged state");
+    let mut timings = sol.timings.clone();
+    timings.extend(&wt);
+    Ok(Run {
+        level,
+        vertices: d.relaxed.positions.len(),
+        energy: st.energy.total,
+        residual: st.residual,
+        newton_steps: d.relaxed.iterations,
+        seconds,
+        timings,
+    })
+}
+
+/// The study: levels 3–7 (quick: 2–3).
+pub fn study_mesh_scaling(q: bool, mut progress: impl FnMut(&str)) -> Result<Section> {
+    let t0 = Instant::now();
+    let levels: Vec<usize> = if q { vec![2, 3] } else { (3..=7).collect() };
+    let p = Params::new(1.0, Some(0.8), 0.0, Confinement::Free)?;
+    let ax = axisym::solve(
+        &p,
+        &AxisymOptions {
+            branch: Some(Branch::Prolate),
+            ..Default::default()
+        },
+    )?
+    .map_err(|nf| StudyError::Failed(format!("method (i), free prolate: {nf}")))?;
+    let e_ax = ax.eval.energy;
+    let mut runs = Vec::new();
+    for &l in &levels {
+        progress(&format!("mesh scaling: level {l}"));
+        runs.push(run_level(l)?);
+    }
+    let mut body = String::from(
+        "The free prolate (a, v, e) = (1, 0.8, 0) solved by the whole pipeline at each level (`flexovesicle relax --free --area 1 --volume 0.8 --level L`: method (i) start, revolved onto the level-L mesh, Newton on the exact sparse Hessian, the lowest eigenvalues, then the writers of `--out`), one process, this machine. Each cell: wall time in seconds (number of calls), then the stage's own peak resident set in MiB (the high-water mark reset at the start of every stage: `timing::set_peaks_per_stage`). The exponent is the least-squares slope of log(time per call) against log(#vertices) over the three finest levels (blank where a stage takes under 20 ms there: timer noise). Method (i)'s start does not depend on the level. The symbolic analysis is faer's supernodal LDLᵀ (fill-reducing ordering, then the elimination tree); the numeric factorisation runs on one thread (`Par::Seq`) so that results do not depend on the thread count.\n\n",
+    );
+    let _ = write!(body, "| stage |");
+    for r in &runs {
+        let _ = write!(body, " level {} ({} vertices) |", r.level, r.vertices);
+    }
+    body.push_str(" exponent |\n|---|");
+    for _ in &runs {
+        body.push_str("---|");
+    }
+    body.push_str("---|\n");
+    for &name in STAGES {
+        let _ = write!(body, "| {name} |");
+        let mut pts = Vec::new();
+        for r in &runs {
+            match r.timings.get(name).filter(|s| s.calls > 0) {
+                Some(s) => {
+                    let _ = write!(
+                        body,
+                        " {:.3} ({}); {} |",
+                        s.seconds,
+                        s.calls,
+                        s.peak_rss_mib.map_or("—".into(), |m| format!("{m:.0} MiB"))
+                    );
+                    pts.push((r.vertices as f64, s.seconds / s.calls as f64));
+                }
+                None => body.push_str(" |"),
+            }
+        }
+        let top: Vec<(f64, f64)> = pts.iter().rev().take(3).copied().collect();
+        let exponent = if top.len() >= 2 && top.iter().all(|p| p.1 >= 0.02) {
+            loglog_slope(&top).map_or(String::new(), |s| format!("{s:.2}"))
+        } else {
+            String::new()
+        };
+        let _ = writeln!(body, " {exponent} |");
+    }
+    let _ = write!(body, "| whole solve |");
+    let pts: Vec<(f64, f64)> = runs
+        .iter()
+        .map(|r| (r.vertices as f64, r.seconds))
+        .collect();
+    for r in &runs {
+        let peak = r
+            .timings
+            .stages()
+            .iter()
+            .filter_map(|s| s.peak_rss_mib)
+            .fold(0.0f64, f64::max);
+        let _ = write!(body, " {:.2}; {peak:.0} MiB |", r.seconds);
+    }
+    let top: Vec<(f64, f64)> = pts.iter().rev().take(3).copied().collect();
+    let _ = writeln!(
+        body,
+        " {} |",
+        loglog_slope(&top).map_or(String::new(), |s| format!("{s:.2}"))
+    );
+    let _ = write!(
+        body,
+        "\nConvergence of the energy against method (i) (E = {e_ax:.12}, free prolate). Observed order p = log₂(d_{{l−1}}/d_l) of the differences d_l = E_l − E_{{l−1}} between consecutive levels; Richardson: E∞ = E_l − d_l/(2^p − 1) from levels l − 2, l − 1, l with that p.\n\n| level | vertices | E (FE) | E − E(i) | relative | Newton steps | residual | observed order | Richardson E∞ | relative E∞ − E(i) |\n|---|---|---|---|---|---|---|---|---|---|\n"
+    );
+    for (k, r) in runs.iter().enumerate() {
+        let rich = (k >= 2)
+            .then(|| richardson(runs[k - 2].energy, runs[k - 1].energy, r.energy))
+            .flatten();
+        let _ = writeln!(
+            body,
+            "| {} | {} | {:.10} | {:.2e} | {:.2e} | {} | {:.1e} | {} | {} | {} |",
+            r.level,
+            r.vertices,
+            r.energy,
+            r.energy - e_ax,
+            (r.energy - e_ax) / e_ax,
+            r.newton_steps,
+            r.residual,
+            rich.map_or("—".into(), |(_, p)| format!("{p:.2}")),
+            rich.map_or("—".into(), |(e, _)| format!("{e:.10}")),
+            rich.map_or("—".into(), |(e, _)| format!("{:.1e}", (e - e_ax) / e_ax)),
+        );
+    }
+    Ok(Section {
+        title: "Mesh scaling of method (ii): stages, memory, convergence to level 7".into(),
+        body,
+        images: Vec::new(),
+        seconds: t0.elapsed().as_secs_f64(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Richardson recovers the limit and the order of an exact power law, and refuses
+    /// differences that do not shrink.
+    #[test]
+    fn richardson_recovers_a_power_law() {
+        let e = |l: i32| 3.0 + 0.7 * 2f64.powi(-2 * l);
+        let (lim, p) = richardson(e(3), e(4), e(5)).unwrap();
+        assert!((lim - 3.0).abs() < 1e-14 && (p - 2.0).abs() < 1e-10);
+        assert!(richardson(1.0, 2.0, 1.5).is_none());
+        assert!(richardson(1.0, 1.1, 1.3).is_none());
+    }
+}
