@@ -93,7 +93,7 @@ enum Cmd {
         /// Field direction x,y,z (normalised).
         #[arg(long, value_delimiter = ',', num_args = 3, allow_hyphen_values = true, default_values_t = [0.0, 0.0, 1.0])]
         field_dir: Vec<f64>,
-        /// Mesh level (icosphere connectivity: 10·4^L + 2 vertices), 1..6.
+        /// Mesh level (icosphere connectivity: 10·4^L + 2 vertices), 1..7 (level 7: 163,842 vertices, about 4 GB).
         #[arg(long, default_value_t = 3)]
         level: usize,
         /// Starting shape: sphere, axisym (revolved method-(i) solution), or a mesh file.

@@ -126,7 +126,7 @@ pub enum FemSolver {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FemMethod {
-    /// Mesh level: icosphere connectivity with 10·4^L + 2 vertices, 1..=6 (default 3).
+    /// Mesh level: icosphere connectivity with 10·4^L + 2 vertices, 1..=7 (default 3).
     pub level: usize,
     /// Start shape (default: [`Start::Axisym`] with a volume, [`Start::Sphere`] without).
     pub start: Option<Start>,
