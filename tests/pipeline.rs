@@ -125,6 +125,32 @@ fn method_ii_through_the_entry_point_relaxes_and_classifies_stability() {
     assert_eq!(js["method"], "fem");
     assert_eq!(js["lowest_eigenvalues"].as_array().unwrap().len(), 6);
     assert_eq!(js["vertices"], d.mesh.n_vertices());
+    // the stages of the solve, with their calls: one pattern, a factorisation per Newton
+    // trial, nested stages inside their outer stage's time
+    let t = &s.timings;
+    for name in [
+        "start shape",
+        "start shape/method (i)",
+        "set-up/hessian pattern",
+        "set-up/symbolic analysis",
+        "relax/hessian assembly",
+        "relax/factorization",
+        "eigenvalues",
+    ] {
+        let st = t.get(name).unwrap_or_else(|| panic!("no stage {name}: {t:?}"));
+        assert!(st.calls >= 1 && st.seconds >= 0.0, "{st:?}");
+    }
+    assert_eq!(t.get("set-up/hessian pattern").unwrap().calls, 1);
+    assert!(t.get("relax/factorization").unwrap().calls >= d.relaxed.iterations);
+    let inner: f64 = ["relax/energy and gradient", "relax/hessian assembly", "relax/factorization"]
+        .iter()
+        .map(|n| t.get(n).unwrap().seconds)
+        .sum();
+    assert!(inner <= t.get("relax").unwrap().seconds);
+    let names: Vec<&str> = t.stages().iter().map(|s| s.stage.as_str()).collect();
+    let pos = |n: &str| names.iter().position(|&m| m == n).unwrap();
+    assert!(pos("start shape") < pos("set-up") && pos("set-up") < pos("relax"));
+    assert_eq!(js["timings"].as_array().unwrap().len(), t.stages().len());
 }
 
 /// A start mesh that does not exist is bad input; an option that does not apply is refused.
