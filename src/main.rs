@@ -4,13 +4,106 @@ use clap::{Parser, Subcommand, ValueEnum};
 use flexovesicle::axisym::{self, AxisymSolution, Branch, ContactMode};
 use flexovesicle::io::write_atomic;
 use flexovesicle::model::{Confinement, Params};
+use flexovesicle::pipeline::problem::{MAX_LBFGS, MAX_LEVEL, MAX_NEWTON_STEPS};
 use flexovesicle::pipeline::{
     self, AxisymMethod, FemMethod, FemSolver, Method, Observer, Problem, Solution, Start,
 };
 use flexovesicle::Error;
-use std::path::PathBuf;
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
+
+/// Largest `sweep --steps`: a million grid points (each one continuation step).
+const MAX_SWEEP_STEPS: usize = 1_000_000;
+
+/// The value parser of every real option: a decimal number that is finite (NaN and ±∞
+/// are refused at parse time, before any work).
+fn finite(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(x) if x.is_finite() => Ok(x),
+        Ok(_) => Err("must be a finite number".into()),
+        Err(_) => Err("not a number".into()),
+    }
+}
+
+/// The value parser of a count option: a whole number in `lo..=hi` (a negative or larger
+/// value is refused naming the range, not taken for another option).
+fn count(lo: usize, hi: usize) -> impl Fn(&str) -> Result<usize, String> + Clone + Send + Sync {
+    move |s: &str| match s.trim().parse::<i128>() {
+        Ok(n) if n >= lo as i128 && n <= hi as i128 => Ok(n as usize),
+        _ => Err(format!("must be a whole number in {lo}..={hi}")),
+    }
+}
+
+/// The value parser of `--field-dir`: three finite components `x,y,z`, not all zero (the
+/// direction is normalised later).
+fn direction(s: &str) -> Result<[f64; 3], String> {
+    let parts: Vec<&str> = s.split(',').collect();
+    let allowed = "the field direction is three finite numbers x,y,z, not all zero";
+    if parts.len() != 3 {
+        return Err(format!("{} component(s) given; {allowed}", parts.len()));
+    }
+    let mut d = [0.0; 3];
+    for (k, p) in parts.iter().enumerate() {
+        d[k] =
+            finite(p).map_err(|_| format!("component '{}' is not finite; {allowed}", p.trim()))?;
+    }
+    if d.iter().all(|&c| c == 0.0) {
+        return Err(format!("the zero vector has no direction; {allowed}"));
+    }
+    Ok(d)
+}
+
+/// `--field-dir x y z` (three words) rewritten as `--field-dir=x,y,z`, the one-word form
+/// the parser takes: up to three numeric words after `--field-dir` are joined by commas
+/// (fewer than three, or one word holding commas, reach [`direction`] as they are).
+fn join_field_dir(args: Vec<OsString>) -> Vec<OsString> {
+    let mut out = Vec::with_capacity(args.len());
+    let mut it = args.into_iter().peekable();
+    while let Some(a) = it.next() {
+        if a != "--field-dir" {
+            out.push(a);
+            continue;
+        }
+        let mut words: Vec<String> = Vec::new();
+        while words.len() < 3 {
+            match it.peek().and_then(|w| w.to_str()) {
+                Some(w) if !w.contains(',') && w.trim().parse::<f64>().is_ok() => {
+                    words.push(w.to_string());
+                    it.next();
+                }
+                _ => break,
+            }
+        }
+        if words.is_empty() {
+            out.push(a);
+        } else {
+            out.push(format!("--field-dir={}", words.join(",")).into());
+        }
+    }
+    out
+}
+
+/// A command-line parse error as one line (`error: ...`, with the allowed values, the
+/// missing options and a suggested option where clap has them; usage and tips dropped).
+fn one_line(e: &clap::Error) -> String {
+    let text = e.render().to_string();
+    let mut lines = text.lines().map(str::trim).filter(|l| !l.is_empty());
+    let mut msg = lines
+        .next()
+        .unwrap_or("error: bad command line")
+        .to_string();
+    for l in lines {
+        if l.starts_with('[') || l.starts_with("--") || l.starts_with('<') {
+            msg.push(' ');
+            msg.push_str(l);
+        } else if let Some(tip) = l.strip_prefix("tip: ").filter(|t| t.contains("similar")) {
+            msg.push_str(&format!(" ({tip})"));
+        }
+    }
+    msg
+}
 
 #[derive(Parser)]
 #[command(
@@ -82,20 +175,21 @@ enum Cmd {
     /// 3D equilibrium by finite elements on Loop subdivision surfaces (method ii).
     Relax {
         /// Reduced area a = A/4π.
-        #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
+        #[arg(long, default_value_t = 1.0, allow_hyphen_values = true, value_parser = finite)]
         area: f64,
         /// Reduced volume v = V/(4π/3); omit (with --free) to leave the volume free.
-        #[arg(long, allow_hyphen_values = true)]
+        #[arg(long, allow_hyphen_values = true, value_parser = finite)]
         volume: Option<f64>,
-        /// Field parameter e.
-        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+        /// Field parameter e (|e| ≤ 1000).
+        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = finite)]
         field: f64,
-        /// Field direction x,y,z (normalised).
-        #[arg(long, value_delimiter = ',', num_args = 3, allow_hyphen_values = true, default_values_t = [0.0, 0.0, 1.0])]
-        field_dir: Vec<f64>,
-        /// Mesh level (icosphere connectivity: 10·4^L + 2 vertices), 1..6.
-        #[arg(long, default_value_t = 3)]
-        level: usize,
+        /// Field direction x,y,z (normalised; also three values: --field-dir 1 0 0).
+        #[arg(long, value_name = "X,Y,Z", default_value = "0,0,1", allow_hyphen_values = true, value_parser = direction)]
+        field_dir: [f64; 3],
+        /// Mesh level (icosphere connectivity: 10·4^L + 2 vertices), 1..=6 (default 3; not
+        /// with a mesh file as --init, which brings its own).
+        #[arg(long, allow_hyphen_values = true, value_parser = count(1, MAX_LEVEL))]
+        level: Option<usize>,
         /// Starting shape: sphere, axisym (revolved method-(i) solution), or a mesh file.
         #[arg(long)]
         init: Option<String>,
@@ -112,17 +206,18 @@ enum Cmd {
         /// (atomically; default DIR/checkpoint.json with --out).
         #[arg(long)]
         checkpoint: Option<PathBuf>,
-        /// Newton steps between checkpoints.
-        #[arg(long, default_value_t = 10)]
-        checkpoint_every: usize,
-        /// L-BFGS warm-up iterations before Newton (free vesicles; default 20 from a
-        /// sphere, 0 from a revolved method-(i) shape or a file).
-        #[arg(long)]
-        lbfgs: Option<u64>,
-        /// Scaled optimality residual to reach (‖∇E + σ∇A + P∇V + wall‖_{M⁻¹} A / E_ref;
-        /// method newton).
-        #[arg(long, default_value_t = 1e-8)]
-        tolerance: f64,
+        /// Newton steps between checkpoints, 1..=100000 (default 10; needs --checkpoint or
+        /// --out).
+        #[arg(long, allow_hyphen_values = true, value_parser = count(1, MAX_NEWTON_STEPS))]
+        checkpoint_every: Option<usize>,
+        /// L-BFGS warm-up iterations before Newton, 0..=10000 (free vesicles only; default
+        /// 20 from a sphere, 0 from a revolved method-(i) shape or a file).
+        #[arg(long, allow_hyphen_values = true, value_parser = count(0, MAX_LBFGS as usize))]
+        lbfgs: Option<usize>,
+        /// Scaled optimality residual to reach, > 0 (‖∇E + σ∇A + P∇V + wall‖_{M⁻¹} A / E_ref;
+        /// method newton; default 1e-8).
+        #[arg(long, allow_hyphen_values = true, value_parser = finite)]
+        tolerance: Option<f64>,
         /// Continue from a checkpoint written by --checkpoint (same parameters and level);
         /// the result is the one the uninterrupted run gives.
         #[arg(long)]
@@ -131,8 +226,8 @@ enum Cmd {
         /// dynamics with fixed penalties, as a baseline).
         #[arg(long, value_enum, default_value = "newton")]
         method: MethodArg,
-        /// Wall-clock cap in seconds for --method damped (set-up included; default 60).
-        #[arg(long, allow_hyphen_values = true)]
+        /// Wall-clock cap in seconds for --method damped, > 0 (set-up included; default 60).
+        #[arg(long, allow_hyphen_values = true, value_parser = finite)]
         time_cap: Option<f64>,
     },
     /// Continuation of the axisymmetric equilibrium in one parameter (method i), with
@@ -142,29 +237,30 @@ enum Cmd {
         #[arg(long, value_enum)]
         param: SweepParam,
         /// Start value.
-        #[arg(long, allow_hyphen_values = true)]
+        #[arg(long, allow_hyphen_values = true, value_parser = finite)]
         from: f64,
         /// End value.
-        #[arg(long, allow_hyphen_values = true)]
+        #[arg(long, allow_hyphen_values = true, value_parser = finite)]
         to: f64,
-        /// Reduced area (fixed unless swept).
-        #[arg(long, default_value_t = 1.2, allow_hyphen_values = true)]
-        area: f64,
-        /// Reduced volume (fixed unless swept).
-        #[arg(long, default_value_t = 0.8, allow_hyphen_values = true)]
-        volume: f64,
-        /// Field (fixed unless swept).
-        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
-        field: f64,
+        /// Reduced area (fixed; default 1.2; not with --param area).
+        #[arg(long, allow_hyphen_values = true, value_parser = finite)]
+        area: Option<f64>,
+        /// Reduced volume (fixed; default 0.8; not with --param volume).
+        #[arg(long, allow_hyphen_values = true, value_parser = finite)]
+        volume: Option<f64>,
+        /// Field (fixed; default 0; not with --param field).
+        #[arg(long, allow_hyphen_values = true, value_parser = finite)]
+        field: Option<f64>,
         /// No container.
         #[arg(long)]
         free: bool,
         /// Write the path as CSV to this file (atomically).
         #[arg(long)]
         csv: Option<PathBuf>,
-        /// Pass through N equal steps from --from to --to, each grid value a point of the
-        /// path (default: adaptive steps, only the event points and the end are certain).
-        #[arg(long)]
+        /// Pass through N equal steps from --from to --to, 1..=1000000, each grid value a
+        /// point of the path (default: adaptive steps, only the event points and the end are
+        /// certain).
+        #[arg(long, allow_hyphen_values = true, value_parser = count(1, MAX_SWEEP_STEPS))]
         steps: Option<usize>,
     },
     /// Score the limit surface of a control mesh as it is (no solving).
@@ -172,15 +268,15 @@ enum Cmd {
         /// Control mesh file (.off, .obj, .ply).
         #[arg(long, conflicts_with = "level", required_unless_present = "level")]
         mesh: Option<PathBuf>,
-        /// Icosphere level 0..6 as the control mesh (vertices on the unit sphere).
-        #[arg(long)]
+        /// Icosphere level 0..=6 as the control mesh (vertices on the unit sphere).
+        #[arg(long, allow_hyphen_values = true, value_parser = count(0, MAX_LEVEL))]
         level: Option<usize>,
-        /// Field parameter e.
-        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+        /// Field parameter e (|e| ≤ 1000).
+        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = finite)]
         field: f64,
-        /// Field direction x,y,z (normalised).
-        #[arg(long, value_delimiter = ',', num_args = 3, allow_hyphen_values = true, default_values_t = [0.0, 0.0, 1.0])]
-        field_dir: Vec<f64>,
+        /// Field direction x,y,z (normalised; also three values: --field-dir 1 0 0).
+        #[arg(long, value_name = "X,Y,Z", default_value = "0,0,1", allow_hyphen_values = true, value_parser = direction)]
+        field_dir: [f64; 3],
         /// Print the JSON object (docs/conventions.md §5) on stdout.
         #[arg(long)]
         json: bool,
@@ -188,13 +284,13 @@ enum Cmd {
     /// Axisymmetric equilibrium by the shape equations (method i).
     Axisym {
         /// Reduced area a = A/4π (container radius 1).
-        #[arg(long, default_value_t = 1.2, allow_hyphen_values = true)]
+        #[arg(long, default_value_t = 1.2, allow_hyphen_values = true, value_parser = finite)]
         area: f64,
         /// Reduced volume v = V/(4π/3).
-        #[arg(long, default_value_t = 0.8, allow_hyphen_values = true)]
+        #[arg(long, default_value_t = 0.8, allow_hyphen_values = true, value_parser = finite)]
         volume: f64,
-        /// Field parameter e = E²R²/(Dκ) (may be negative).
-        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+        /// Field parameter e = E²R²/(Dκ) (may be negative; |e| ≤ 1000).
+        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = finite)]
         field: f64,
         /// No container (a, v still relative to the unit sphere).
         #[arg(long)]
@@ -202,7 +298,7 @@ enum Cmd {
         /// Free-vesicle branch (default: the lowest energy found).
         #[arg(long, value_enum)]
         branch: Option<BranchArg>,
-        /// Contact model for confined vesicles.
+        /// Contact model for confined vesicles (cap: not with --free).
         #[arg(long, value_enum, default_value = "auto")]
         contact: ContactArg,
         /// Print the JSON object of docs/conventions.md §5 on stdout.
@@ -211,24 +307,100 @@ enum Cmd {
         /// Write summary.json, profile.csv and profile.png into this directory.
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Integrator tolerance (relative and absolute, per step).
-        #[arg(long, default_value_t = 1e-12)]
+        /// Integrator tolerance (relative and absolute, per step), in (0, 1e-3).
+        #[arg(long, default_value_t = 1e-12, allow_hyphen_values = true, value_parser = finite)]
         rtol: f64,
     },
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
-    match run(cli) {
+    let cli = match Cli::try_parse_from(join_field_dir(std::env::args_os().collect())) {
+        Ok(cli) => cli,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            return match e.kind() {
+                ErrorKind::DisplayHelp | ErrorKind::DisplayVersion => {
+                    let _ = e.print();
+                    ExitCode::SUCCESS
+                }
+                _ => {
+                    eprintln!("{}", one_line(&e));
+                    ExitCode::from(2)
+                }
+            };
+        }
+    };
+    let mut created = Created::default();
+    match run(cli, &mut created) {
         Ok(code) => code,
         Err(e) => {
+            created.remove();
             eprintln!("error: {e}");
             ExitCode::from(2)
         }
     }
 }
 
-fn run(cli: Cli) -> Result<ExitCode, Error> {
+/// The paths a run may create (an `--out` directory, a checkpoint file, their missing
+/// parent directories) that did not exist when it began; removed again when the run ends
+/// with bad input (exit 2), so that no file or directory is left behind.
+#[derive(Default)]
+struct Created {
+    dirs: Vec<PathBuf>,
+    files: Vec<PathBuf>,
+}
+
+impl Created {
+    /// Records the outermost missing directory of `dir`, if any.
+    fn dir(&mut self, dir: &Path) {
+        let missing = dir
+            .ancestors()
+            .take_while(|d| !d.as_os_str().is_empty() && !d.exists())
+            .last();
+        if let Some(d) = missing {
+            self.dirs.push(d.to_path_buf());
+        }
+    }
+
+    /// Records `file` if it does not exist, and its missing directories.
+    fn file(&mut self, file: &Path) {
+        if !file.exists() {
+            self.files.push(file.to_path_buf());
+        }
+        if let Some(p) = file.parent() {
+            self.dir(p);
+        }
+    }
+
+    /// Removes what was recorded (the directories with their contents: they did not
+    /// exist before this run).
+    fn remove(&self) {
+        for f in &self.files {
+            let _ = std::fs::remove_file(f);
+        }
+        for d in &self.dirs {
+            let _ = std::fs::remove_dir_all(d);
+        }
+    }
+}
+
+/// Refuses, before any work, an `--out` directory that cannot be one: the path, or its
+/// nearest existing ancestor, is not a directory.
+fn check_out_dir(out: &Option<PathBuf>) -> Result<(), Error> {
+    let Some(dir) = out else { return Ok(()) };
+    if let Some(d) = dir.ancestors().find(|d| d.exists()) {
+        if !d.is_dir() {
+            return Err(Error::Infeasible(format!(
+                "--out {}: {} exists and is not a directory",
+                dir.display(),
+                d.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
+fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
     match cli.cmd {
         None => paper_table(),
         Some(Cmd::Relax {
@@ -254,33 +426,85 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
                 "axisym" => Start::Axisym,
                 path => Start::Mesh(PathBuf::from(path)),
             });
-            // With --out, checkpoints go to DIR/checkpoint.json unless named.
-            let checkpoint = checkpoint.or_else(|| out.as_ref().map(|d| d.join("checkpoint.json")));
+            let refuse = |what: &str| Err(Error::Infeasible(what.into()));
+            if matches!(start, Some(Start::Mesh(_))) && level.is_some() {
+                return refuse(
+                    "--level sets the icosphere of a sphere or revolved start; a mesh file \
+                     given as --init brings its own (drop --level)",
+                );
+            }
+            if method == MethodArg::Damped {
+                for (given, name) in [
+                    (tolerance.is_some(), "--tolerance"),
+                    (lbfgs.is_some(), "--lbfgs"),
+                    (checkpoint.is_some(), "--checkpoint"),
+                    (checkpoint_every.is_some(), "--checkpoint-every"),
+                ] {
+                    if given {
+                        return refuse(&format!(
+                            "{name} is an option of --method newton; the damped baseline \
+                             has no use for it"
+                        ));
+                    }
+                }
+            }
+            if checkpoint_every.is_some() && checkpoint.is_none() && out.is_none() {
+                return refuse(
+                    "--checkpoint-every needs a file to write (--checkpoint FILE, or --out DIR)",
+                );
+            }
+            if lbfgs.is_some() && !free {
+                return refuse(
+                    "--lbfgs is a warm-up of free vesicles (--free); a confined one starts \
+                     with Newton steps",
+                );
+            }
+            // With --out, checkpoints go to DIR/checkpoint.json unless named (the damped
+            // baseline writes none).
+            let checkpoint = checkpoint.or_else(|| {
+                out.as_ref()
+                    .filter(|_| method == MethodArg::Newton)
+                    .map(|d| d.join("checkpoint.json"))
+            });
+            let defaults = flexovesicle::solve::RelaxOptions::default();
             let problem = Problem {
                 area,
                 volume,
                 field,
-                field_dir: [field_dir[0], field_dir[1], field_dir[2]],
+                field_dir,
                 free,
                 method: Method::Fem(FemMethod {
-                    level,
+                    level: level.unwrap_or(FemMethod::default().level),
                     start,
                     solver: match method {
                         MethodArg::Newton => FemSolver::Newton,
                         MethodArg::Damped => FemSolver::Damped,
                     },
                     newton: flexovesicle::solve::RelaxOptions {
-                        tolerance,
-                        checkpoint_every,
-                        ..Default::default()
+                        tolerance: tolerance.unwrap_or(defaults.tolerance),
+                        checkpoint_every: checkpoint_every.unwrap_or(defaults.checkpoint_every),
+                        ..defaults
                     },
-                    lbfgs,
+                    lbfgs: lbfgs.map(|n| n as u64),
                     checkpoint,
                     resume,
                     time_cap,
                     ..FemMethod::default()
                 }),
             };
+            // Bad input is refused before any work or any file.
+            problem.validate()?;
+            if let Method::Fem(FemMethod {
+                checkpoint: Some(c),
+                ..
+            }) = &problem.method
+            {
+                created.file(c);
+            }
+            check_out_dir(&out)?;
+            if let Some(d) = &out {
+                created.dir(d);
+            }
             run_problem(&problem, json, out)
         }
         Some(Cmd::Sweep {
@@ -294,14 +518,22 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             csv,
             steps,
         }) => {
-            if steps == Some(0) {
-                return Err(flexovesicle::error::Error::InvalidParameter {
-                    name: "--steps",
-                    value: 0.0,
-                    allowed: "the number of steps must be at least 1".into(),
-                });
+            let swept = match param {
+                SweepParam::Field => (field.is_some(), "--field"),
+                SweepParam::Area => (area.is_some(), "--area"),
+                SweepParam::Volume => (volume.is_some(), "--volume"),
+            };
+            if swept.0 {
+                return Err(Error::Infeasible(format!(
+                    "{} is the swept parameter: its values are --from and --to (drop {})",
+                    swept.1, swept.1
+                )));
             }
-            let (mut a, mut v, mut e) = (area, volume, field);
+            let (mut a, mut v, mut e) = (
+                area.unwrap_or(1.2),
+                volume.unwrap_or(0.8),
+                field.unwrap_or(0.0),
+            );
             let cp = match param {
                 SweepParam::Field => {
                     e = from;
@@ -328,11 +560,22 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
                 SweepParam::Volume => Params::new(a, Some(to), e, conf),
             };
             end?;
-            eprintln!("solving the start point ...");
-            let start = pipeline::solve(&Problem {
+            let start_problem = Problem {
                 free,
                 ..Problem::axisym(a, v, e)
-            })?;
+            };
+            start_problem.validate()?;
+            if let Some(path) = csv.as_ref().filter(|p| p.is_dir()) {
+                return Err(Error::Infeasible(format!(
+                    "--csv {}: a directory, not a file",
+                    path.display()
+                )));
+            }
+            if let Some(path) = &csv {
+                created.file(path);
+            }
+            eprintln!("solving the start point ...");
+            let start = pipeline::solve(&start_problem)?;
             let Some(s) = start.axisym().filter(|s| s.status.is_valid()) else {
                 eprintln!(
                     "error: no valid equilibrium at the start point: {}",
@@ -400,20 +643,12 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             json,
         }) => {
             // validates e and the direction (a, v are irrelevant here)
-            let fd = [field_dir[0], field_dir[1], field_dir[2]];
+            let fd = field_dir;
             Params::with_direction(1.0, None, field, fd, Confinement::Free)?;
             let (m, pos) = match (mesh, level) {
                 (Some(path), _) => flexovesicle::meshio::load_mesh(&path)?,
-                (None, Some(l)) => {
-                    if l > 6 {
-                        return Err(Error::InvalidParameter {
-                            name: "level",
-                            value: l as f64,
-                            allowed: "icosphere levels are 0..6".into(),
-                        });
-                    }
-                    flexovesicle::surface::icosphere::icosphere(l)?
-                }
+                // the level is in 0..=MAX_LEVEL (the parser's range)
+                (None, Some(l)) => flexovesicle::surface::icosphere::icosphere(l)?,
                 (None, None) => unreachable!("clap requires --mesh or --level"),
             };
             let r = flexovesicle::terms::score::score_mesh(&m, &pos, field, fd)?;
@@ -468,10 +703,27 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
                     rtol,
                 }),
             };
+            problem.validate()?;
+            check_out_dir(&out)?;
+            if let Some(d) = &out {
+                created.dir(d);
+            }
             run_problem(&problem, json, out)
         }
         Some(Cmd::Run { file, json, out }) => {
             let problem = Problem::from_file(&file)?;
+            problem.validate()?;
+            if let Method::Fem(FemMethod {
+                checkpoint: Some(c),
+                ..
+            }) = &problem.method
+            {
+                created.file(c);
+            }
+            check_out_dir(&out)?;
+            if let Some(d) = &out {
+                created.dir(d);
+            }
             run_problem(&problem, json, out)
         }
     }
@@ -534,7 +786,6 @@ impl Observer for CliObserver {
 /// printed).
 fn run_problem(problem: &Problem, json: bool, out: Option<PathBuf>) -> Result<ExitCode, Error> {
     if let Method::Axisym(_) = problem.method {
-        problem.validate()?;
         eprintln!(
             "solving a = {}, v = {}, e = {} ({}) ...",
             problem.area,
@@ -554,6 +805,10 @@ fn run_problem(problem: &Problem, json: bool, out: Option<PathBuf>) -> Result<Ex
         if s.state.is_some() {
             let names = pipeline::output::write_outputs(dir, &s)?;
             eprintln!("wrote {}/{}", dir.display(), names.join(", "));
+            eprintln!(
+                "  u = 2H² + (e/2)((f·n)² − 1) is the energy density (κ/R²) of the pictures' \
+                 colours and the files' u; contact = 1 marks points on the wall"
+            );
         }
     }
     if json {
@@ -590,6 +845,71 @@ fn status_name(st: flexovesicle::model::Status) -> String {
         .unwrap_or_default()
 }
 
+/// `x` with `prec` decimals; a value that rounds to zero is printed without a sign
+/// (`0.000`, not `-0.000`).
+fn fx(x: f64, prec: usize) -> String {
+    unsign_zero(format!("{x:.prec$}"))
+}
+
+/// `x` in scientific notation with `prec` decimals, unsigned when it rounds to zero.
+fn ex(x: f64, prec: usize) -> String {
+    unsign_zero(format!("{x:.prec$e}"))
+}
+
+/// A number as `{}` prints it (the user's own input, e.g. e), `0` for −0.
+fn num(x: f64) -> String {
+    unsign_zero(format!("{x}"))
+}
+
+/// Drops the minus sign of a formatted number whose digits are all zero.
+fn unsign_zero(t: String) -> String {
+    match t.strip_prefix('-') {
+        Some(rest)
+            if !rest
+                .split(['e', 'E'])
+                .next()
+                .unwrap_or("")
+                .contains(|c: char| c.is_ascii_digit() && c != '0') =>
+        {
+            rest.to_string()
+        }
+        _ => t,
+    }
+}
+
+/// The status line: the status's name and, if there is one, the reason.
+fn status_line(status: flexovesicle::model::Status, reason: &str) -> String {
+    if reason.is_empty() {
+        status_name(status)
+    } else {
+        format!("{} ({reason})", status_name(status))
+    }
+}
+
+/// Contact intervals [from, to] (polar angles in rad from the south pole) in degrees; a
+/// ring (from = to) as its one angle.
+fn contact_list(contacts: &[[f64; 2]]) -> String {
+    if contacts.is_empty() {
+        return "none".into();
+    }
+    contacts
+        .iter()
+        .map(|c| {
+            let (a, b) = (c[0].to_degrees(), c[1].to_degrees());
+            if a == b {
+                format!("at {}°", fx(a, 6))
+            } else {
+                format!("[{}°, {}°]", fx(a, 6), fx(b, 6))
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// The units of the summary, printed under its numbers.
+const UNITS: &str =
+    "units      energies in κ, σ in κ/R², P and wall pressures in κ/R³ (κ: bending rigidity, R: container radius)";
+
 fn print_axisym(s: &AxisymSolution) {
     println!(
         "method     axisym ({})",
@@ -599,57 +919,58 @@ fn print_axisym(s: &AxisymSolution) {
             "confined"
         }
     );
+    println!("status     {}", status_line(s.status, &s.reason));
     println!(
-        "status     {}{}",
-        status_name(s.status),
-        if s.reason.is_empty() {
-            String::new()
-        } else {
-            format!(" ({})", s.reason)
-        }
+        "a, v, e    {} {} {}",
+        fx(s.eval.area, 12),
+        fx(s.eval.volume, 12),
+        num(s.params.field)
     );
     println!(
-        "a, v, e    {:.12} {:.12} {}",
-        s.eval.area, s.eval.volume, s.params.field
+        "energy     {}  (bending {}, flexo {}; E/8π = {})",
+        fx(s.eval.energy, 12),
+        fx(s.eval.bending, 12),
+        fx(s.eval.flexo, 12),
+        fx(s.eval.energy / (8.0 * std::f64::consts::PI), 8)
+    );
+    println!("sigma, P   {} {}", fx(s.sigma, 10), fx(s.pressure, 10));
+    if s.eval.contacts.is_empty() {
+        println!("contacts   {}", s.topology.name());
+    } else {
+        println!(
+            "contacts   {} {}",
+            s.topology.name(),
+            contact_list(&s.eval.contacts)
+        );
+    }
+    let opt = |x: Option<f64>, none: &str| x.map_or(none.to_string(), |y| ex(y, 6));
+    println!(
+        "reactions  pressure min {}, line force min {}, total wall force {}",
+        opt(s.eval.contact_pressure_min, "none (no contact area)"),
+        opt(s.eval.line_force_min, "none (no contact edge or ring)"),
+        ex(s.eval.wall_force_total, 2)
     );
     println!(
-        "energy     {:.12}  (bending {:.12}, flexo {:.12}; E/8π = {:.8})",
-        s.eval.energy,
-        s.eval.bending,
-        s.eval.flexo,
-        s.eval.energy / (8.0 * std::f64::consts::PI)
+        "residual   {} (max |H| on free segments {})",
+        ex(s.residual, 2),
+        ex(s.eval.hamiltonian_max, 2)
     );
-    println!("sigma, P   {:.10} {:.10}", s.sigma, s.pressure);
-    println!(
-        "contacts   {} {:?}",
-        s.topology.name(),
-        s.eval
-            .contacts
-            .iter()
-            .map(|c| [c[0].to_degrees(), c[1].to_degrees()])
-            .collect::<Vec<_>>()
-    );
-    println!(
-        "reactions  pressure min {:?}, line force min {:?}, total wall force {:.2e}",
-        s.eval.contact_pressure_min, s.eval.line_force_min, s.eval.wall_force_total
-    );
-    println!(
-        "residual   {:.2e} (max |H| on free segments {:.2e})",
-        s.residual, s.eval.hamiltonian_max
-    );
+    println!("{UNITS}");
     if s.candidates.len() > 1 {
         println!("stationary states found:");
         for c in &s.candidates {
             println!(
-                "  {:<18} E = {:>14.8}  {} {}",
+                "  {:<18} E = {:>14}  {}",
                 c.topology,
-                c.energy,
-                status_name(c.status),
-                c.reason
+                fx(c.energy, 8),
+                status_line(c.status, &c.reason)
             );
         }
     }
 }
+
+/// The legend of the residuals of method (ii).
+const RESIDUAL_LEGEND: &str = "           (residual: ‖∇E + σ∇A + P∇V + wall‖ over the normal motions the steps use, scaled by A/E_ref; tangential: the same over the tangential motions of the control points, soft modes of the mesh that are not stepped)";
 
 fn print_fem(s: &Solution, d: &pipeline::FemDetail) {
     let r = &d.relaxed;
@@ -659,30 +980,35 @@ fn print_fem(s: &Solution, d: &pipeline::FemDetail) {
         if free { "free" } else { "confined" },
         r.positions.len()
     );
-    println!("status     {:?} ({})", s.status, s.reason);
     println!(
-        "a, v, e    {:.12} {:.12} {}",
-        r.area, r.volume, s.params.field
+        "status     {}",
+        status_line(s.status, &s.reason.to_string())
     );
     println!(
-        "energy     {:.12}  (bending {:.12}, flexo {:.12}; E/8π = {:.8})",
-        r.energy,
-        r.bending,
-        r.flexo,
-        r.energy / (8.0 * std::f64::consts::PI)
+        "a, v, e    {} {} {}",
+        fx(r.area, 12),
+        fx(r.volume, 12),
+        num(s.params.field)
     );
-    println!("sigma, P   {:.10} {:.10}", r.sigma, r.pressure);
     println!(
-        "residual   {:.2e} (tangential {:.2e}), {} Newton steps",
-        r.residual, r.tangential_residual, r.iterations
+        "energy     {}  (bending {}, flexo {}; E/8π = {})",
+        fx(r.energy, 12),
+        fx(r.bending, 12),
+        fx(r.flexo, 12),
+        fx(r.energy / (8.0 * std::f64::consts::PI), 8)
     );
+    println!("sigma, P   {} {}", fx(r.sigma, 10), fx(r.pressure, 10));
+    println!(
+        "residual   {} (tangential {}), {} Newton steps",
+        ex(r.residual, 2),
+        ex(r.tangential_residual, 2),
+        r.iterations
+    );
+    println!("{RESIDUAL_LEGEND}");
     match &d.eigenvalues {
         Some(ev) => println!(
             "stability  lowest eigenvalues {}{}",
-            ev.iter()
-                .map(|v| format!("{v:.4e}"))
-                .collect::<Vec<_>>()
-                .join(" "),
+            ev.iter().map(|v| ex(*v, 4)).collect::<Vec<_>>().join(" "),
             if ev.first().is_some_and(|v| *v < 0.0) {
                 "  (negative: a saddle)"
             } else {
@@ -695,9 +1021,14 @@ fn print_fem(s: &Solution, d: &pipeline::FemDetail) {
         let segs: Vec<String> = c
             .segments
             .iter()
-            .map(|s| format!("[{:.2}°, {:.2}°]", s[0].to_degrees(), s[1].to_degrees()))
+            .map(|s| {
+                format!(
+                    "[{}°, {}°]",
+                    fx(s[0].to_degrees(), 2),
+                    fx(s[1].to_degrees(), 2)
+                )
+            })
             .collect();
-        let pmin = c.min_pressure().unwrap_or(f64::NAN);
         let ft =
             (c.total_force[0].powi(2) + c.total_force[1].powi(2) + c.total_force[2].powi(2)).sqrt();
         println!(
@@ -716,15 +1047,21 @@ fn print_fem(s: &Solution, d: &pipeline::FemDetail) {
                 + (c.total_force[2] - vf[2]).powi(2))
             .sqrt();
             println!(
-                "wall       Σ forces {:.6e}, |total force| {:.2e} (volume quadrature's P ∂V_h/∂t accounts for all but {:.1e}), min pressure {:.4e}",
-                c.force_sum, ft, dev, pmin
+                "wall       Σ forces {}, |total force| {} (volume quadrature's P ∂V_h/∂t accounts for all but {}), min pressure {}",
+                ex(c.force_sum, 6),
+                ex(ft, 2),
+                ex(dev, 1),
+                c.min_pressure().map_or("none".to_string(), |p| ex(p, 4))
             );
         }
         println!(
-            "bulge      limit surface up to |x| − 1 = {:.2e} between vertices; {} Clarabel + {} active-set steps",
-            c.bulge, c.cone_steps, c.polish_steps
+            "bulge      limit surface up to |x| − 1 = {} between vertices; {} Clarabel + {} active-set steps",
+            ex(c.bulge, 2),
+            c.cone_steps,
+            c.polish_steps
         );
     }
+    println!("{UNITS}");
 }
 
 #[cfg(feature = "damped")]
@@ -735,43 +1072,58 @@ fn print_damped(s: &Solution, r: &flexovesicle::solve::Damped) {
         if free { "free" } else { "confined" },
         r.positions.len()
     );
-    println!("status     {:?} ({})", r.status, r.reason);
+    println!("status     {}", status_line(s.status, &r.reason));
     println!(
-        "a, v, e    {:.12} {:.12} {}",
-        r.area, r.volume, s.params.field
+        "a, v, e    {} {} {}",
+        fx(r.area, 12),
+        fx(r.volume, 12),
+        num(s.params.field)
     );
     println!(
-        "energy     {:.12}  (bending {:.12}, flexo {:.12}; no penalty)",
-        r.energy, r.bending, r.flexo
+        "energy     {}  (bending {}, flexo {}; no penalty)",
+        fx(r.energy, 12),
+        fx(r.bending, 12),
+        fx(r.flexo, 12)
     );
     println!(
-        "errors     ΔA/A {:.3e}  ΔV/V {}",
-        r.area_error,
-        r.volume_error
-            .map_or("free".to_string(), |e| format!("{e:.3e}"))
+        "errors     ΔA/A {}  ΔV/V {}",
+        ex(r.area_error, 3),
+        r.volume_error.map_or("free".to_string(), |e| ex(e, 3))
     );
     println!(
-        "sigma, P   {:.10} {:.10}  (penalty estimates k_A ΔA/Ā², k_V ΔV/V̄²)",
-        r.sigma, r.pressure
+        "sigma, P   {} {}  (penalty estimates k_A ΔA/Ā², k_V ΔV/V̄²)",
+        fx(r.sigma, 10),
+        fx(r.pressure, 10)
     );
     println!(
-        "steps      {} in {:.3} s wall (cap {} s), Δt {:.3e} → {:.3e}, γ = {}, {} restarts",
-        r.steps, r.wall_time, r.time_cap, r.dt[0], r.dt[1], r.damping, r.restarts
+        "steps      {} in {:.3} s wall (cap {} s), Δt {} → {}, γ = {}, {} restarts",
+        r.steps,
+        r.wall_time,
+        num(r.time_cap),
+        ex(r.dt[0], 3),
+        ex(r.dt[1], 3),
+        num(r.damping),
+        r.restarts
     );
     println!(
-        "residual   {:.2e}, kinetic energy {:.2e}",
-        r.residual, r.kinetic
+        "residual   {}, kinetic energy {}",
+        ex(r.residual, 2),
+        ex(r.kinetic, 2)
     );
     if let Some(w) = &r.wall {
         println!(
-            "wall       max penetration {:.2e}, {} vertices outside, Σ forces {:.4e}, |total force| {:.2e}",
-            w.max_penetration,
+            "wall       max penetration {}, {} vertices outside, Σ forces {}, |total force| {}",
+            ex(w.max_penetration, 2),
             w.contact_vertices,
-            w.force_sum,
-            (w.total_force[0].powi(2) + w.total_force[1].powi(2) + w.total_force[2].powi(2))
-                .sqrt()
+            ex(w.force_sum, 4),
+            ex(
+                (w.total_force[0].powi(2) + w.total_force[1].powi(2) + w.total_force[2].powi(2))
+                    .sqrt(),
+                2
+            )
         );
     }
+    println!("{UNITS}");
 }
 
 /// The default job: the paper's case (a, v) = (1.2, 0.8) at e = 0, ±1, ±10 by method (i).
@@ -797,16 +1149,17 @@ fn paper_table() -> Result<ExitCode, Error> {
             .map(|c| format!("{:.2}-{:.2}", c[0].to_degrees(), c[1].to_degrees()))
             .collect();
         println!(
-            "{:>6} {:>16.10} {:>12.6} {:>12.6} {:>14} {:>24} {:>10}",
+            "{:>6} {:>16} {:>12} {:>12} {:>14} {:>24} {:>10}",
             e,
-            s.eval.energy,
-            s.sigma,
-            s.pressure,
+            fx(s.eval.energy, 10),
+            fx(s.sigma, 6),
+            fx(s.pressure, 6),
             s.topology.name(),
             ang.join(","),
             status_name(s.status)
         );
     }
+    println!("{UNITS}");
     Ok(if all_ok {
         ExitCode::SUCCESS
     } else {

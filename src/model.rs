@@ -18,6 +18,13 @@ use std::f64::consts::PI;
 /// (equality) is accepted despite rounding in the user's decimal input.
 pub const ISOPERIMETRIC_SLACK: f64 = 1e-12;
 
+/// Largest field |e| accepted. The paper's cases reach |e| = 100. Measured (release, this
+/// machine): method (i) at (1.2, 0.8) converges up to e ≈ 30 and ends `stalled` /
+/// `not_found` at |e| = 50–200 in 14–28 s, but runs past 150 s at |e| = 500 and 1000; the
+/// field's length scale 1/√|e| (0.07 at 200) is then already the edge length of a level-4
+/// mesh. Larger |e| is refused rather than left to run for minutes.
+pub const MAX_FIELD: f64 = 200.0;
+
 /// Whether the vesicle is confined in the unit sphere.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -81,6 +88,15 @@ impl Params {
     ) -> Result<Self> {
         let area = finite("area", area)?;
         let field = finite("field", field)?;
+        if field.abs() > MAX_FIELD {
+            return Err(Error::InvalidParameter {
+                name: "field",
+                value: field,
+                allowed: format!(
+                    "|e| ≤ {MAX_FIELD} (the paper reaches |e| = 100; beyond {MAX_FIELD} the solvers do not resolve the field's length scale 1/√|e|)"
+                ),
+            });
+        }
         if area <= 0.0 {
             return Err(Error::InvalidParameter {
                 name: "area",
@@ -114,6 +130,17 @@ impl Params {
                 });
             }
             let vmax = area.powf(1.5);
+            // In the container both v ≤ 1 and v ≤ a^{3/2} hold; the message quotes the one
+            // that binds (the container's for a ≥ 1).
+            if confinement == Confinement::Confined && v > 1.0 && vmax >= 1.0 {
+                return Err(Error::InvalidParameter {
+                    name: "volume",
+                    value: v,
+                    allowed:
+                        "a confined vesicle needs v ≤ 1 (it must fit in the unit-sphere container)"
+                            .into(),
+                });
+            }
             if v > vmax * (1.0 + ISOPERIMETRIC_SLACK) {
                 return Err(Error::InvalidParameter {
                     name: "volume",
@@ -247,6 +274,25 @@ mod tests {
         // free vesicles may exceed the container
         assert!(Params::new(2.0, Some(1.5), 0.0, Confinement::Free).is_ok());
         assert!(Params::new(1.2, None, 0.0, Confinement::Confined).is_err());
+        // the bound that binds is quoted: the container's v ≤ 1 at a = 1.2 confined, the
+        // isoperimetric v ≤ a^(3/2) free and at a < 1
+        let err = Params::new(1.2, Some(1.5), 0.0, c).unwrap_err().to_string();
+        assert!(err.contains("v ≤ 1") && !err.contains("a^(3/2)"), "{err}");
+        let err = Params::new(1.2, Some(1.5), 0.0, Confinement::Free)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("a^(3/2)"), "{err}");
+        let err = Params::new(0.9, Some(0.95), 0.0, c)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("a^(3/2)"), "{err}");
+        // the field is bounded
+        assert!(Params::new(1.2, Some(0.8), MAX_FIELD, c).is_ok());
+        assert!(Params::new(1.2, Some(0.8), -MAX_FIELD, c).is_ok());
+        for e in [MAX_FIELD * 1.0001, -1e300, 1e300] {
+            let err = Params::new(1.2, Some(0.8), e, c).unwrap_err().to_string();
+            assert!(err.contains("|e| ≤ 200"), "{err}");
+        }
     }
 
     #[test]

@@ -36,6 +36,18 @@ pub enum Param {
     Volume,
 }
 
+impl std::fmt::Display for Param {
+    /// The parameter's symbol: e, a, v, or λ for the size (the events and reasons print it).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Param::Size { .. } => "the size λ",
+            Param::Field => "e",
+            Param::Area => "a",
+            Param::Volume => "v",
+        })
+    }
+}
+
 /// One accepted point of a continuation path.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct PathPoint {
@@ -239,7 +251,7 @@ pub enum Event {
 impl std::fmt::Display for Event {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Event::Switched { param, at, change } => write!(f, "at {param:?} = {at:.6}: {change}"),
+            Event::Switched { param, at, change } => write!(f, "at {param} = {at:.6}: {change}"),
             Event::ThinCapOpened {
                 param,
                 at,
@@ -248,7 +260,7 @@ impl std::fmt::Display for Event {
                 widest,
             } => write!(
                 f,
-                "at {param:?} = {at:.6}: {change}; it is exponentially thin near \
+                "at {param} = {at:.6}: {change}; it is exponentially thin near \
                  the touch (α ∝ exp(−c/(x − x*))): α = {:.1e} rad at {:.6}, \
                  {:.1e} rad at {:.6}",
                 thinnest.0, thinnest.1, widest.0, widest.1,
@@ -261,7 +273,7 @@ impl std::fmt::Display for Event {
                 found,
             } => write!(
                 f,
-                "at {param:?} = {at:.6}: {change}, but it did not converge ({why}); \
+                "at {param} = {at:.6}: {change}, but it did not converge ({why}); \
                  rediscovered: {found}"
             ),
             Event::SwitchFailed {
@@ -271,7 +283,7 @@ impl std::fmt::Display for Event {
                 why,
             } => write!(
                 f,
-                "at {param:?} = {at:.6}: {change}, but the new topology did not converge ({why})"
+                "at {param} = {at:.6}: {change}, but the new topology did not converge ({why})"
             ),
             Event::Rediscovered {
                 param,
@@ -281,7 +293,7 @@ impl std::fmt::Display for Event {
                 found,
             } => write!(
                 f,
-                "at {param:?} = {at:.6}: {reason} ({from}); rediscovered: {found}"
+                "at {param} = {at:.6}: {reason} ({from}); rediscovered: {found}"
             ),
             Event::NoValidSwitch {
                 param,
@@ -290,17 +302,17 @@ impl std::fmt::Display for Event {
                 topology,
             } => write!(
                 f,
-                "at {param:?} = {at:.6}: {reason} ({topology}); no valid switch found"
+                "at {param} = {at:.6}: {reason} ({topology}); no valid switch found"
             ),
             Event::TooManySwitches => write!(f, "too many topology switches"),
             Event::Stalled { param, x } => write!(
                 f,
-                "continuation stalled at {param:?} = {x:.6} (a fold of the family, or a failing \
+                "continuation stalled at {param} = {x:.6} (a fold of the family, or a failing \
                  topology)"
             ),
             Event::GaveUp { param, x } => write!(
                 f,
-                "continuation gave up after {MAX_TRIALS} trial steps at {param:?} = {x:.6}"
+                "continuation gave up after {MAX_TRIALS} trial steps at {param} = {x:.6}"
             ),
         }
     }
@@ -1417,7 +1429,7 @@ fn continue_from(
     let reached = (target - x).abs() <= 1e-14 && cur.status.is_valid();
     if !reached && cur.status == Status::Converged {
         // stopped early at a valid state: say so in the solution
-        cur.reason = format!("continuation stopped at {param:?} = {x}");
+        cur.reason = format!("continuation stopped at {param} = {x}");
     }
     hist.retain(|h| h.unknowns == cur.layout.unknowns);
     Continuation {

@@ -94,10 +94,10 @@ fn start_shape(
                 observer.stage(&format!(
                     "the revolved start has {:.1}x method (i)'s bending energy (a feature \
                      narrower than the mesh): starting from e = {} and continuing in e \
-                     through {:?}",
+                     through {}",
                     st.bending_ratio,
                     st.ramp[0],
-                    &st.ramp[1..]
+                    list(&st.ramp[1..])
                 ));
             }
             // The profile runs along z; the field direction may differ.
@@ -111,6 +111,11 @@ fn start_shape(
         }
         Start::Mesh(path) => plain(crate::meshio::load_mesh(&path)?),
     }
+}
+
+/// Numbers as a comma-separated list (`-1, -2.8, -4.6`).
+fn list(xs: &[f64]) -> String {
+    xs.iter().map(f64::to_string).collect::<Vec<_>>().join(", ")
 }
 
 /// Reads a checkpoint written by a run of the same problem.
@@ -184,8 +189,8 @@ pub(crate) fn solve(
     };
     if !start.ramp.is_empty() {
         observer.stage(&format!(
-            "relaxing at e = {:?} first (continuation in e)",
-            start.ramp
+            "relaxing at e = {} first (continuation in e)",
+            list(&start.ramp)
         ));
     }
     let mut obs = |p: &Progress| observer.relax_step(p);

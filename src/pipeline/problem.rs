@@ -168,8 +168,34 @@ impl Default for FemMethod {
     }
 }
 
-/// Largest mesh level of method (ii).
+/// Largest mesh level of method (ii) (and of the command line's `--level` options): the
+/// one constant to change when a larger level becomes practical.
 pub const MAX_LEVEL: usize = 6;
+
+/// Largest number of Newton steps (`newton.max_iterations`) and of Newton steps between
+/// checkpoints (`newton.checkpoint_every`) a problem may ask for.
+pub const MAX_NEWTON_STEPS: usize = 100_000;
+
+/// Largest number of multiplier updates (`newton.max_outer_iterations`).
+pub const MAX_MULTIPLIER_UPDATES: usize = 10_000;
+
+/// Largest number of L-BFGS warm-up iterations (`lbfgs`).
+pub const MAX_LBFGS: u64 = 10_000;
+
+/// Largest number of eigenvalues of the stability analysis (`eigenvalues`).
+pub const MAX_EIGENVALUES: usize = 100;
+
+/// `Err` naming `name` when `value > max`.
+fn at_most(name: &'static str, value: f64, max: f64) -> Result<()> {
+    if value > max {
+        return Err(Error::InvalidParameter {
+            name,
+            value,
+            allowed: format!("must be ≤ {max}"),
+        });
+    }
+    Ok(())
+}
 
 impl Problem {
     /// Method (i) at (a, v, e) in the container, with its default options.
@@ -256,6 +282,46 @@ impl Problem {
                     "--time-cap applies to --method damped only".into(),
                 ));
             }
+            if let Some(t) = m.time_cap {
+                if !(t.is_finite() && t > 0.0) {
+                    return Err(Error::InvalidParameter {
+                        name: "time-cap",
+                        value: t,
+                        allowed: "the wall-clock cap must be a finite number of seconds > 0".into(),
+                    });
+                }
+            }
+            if m.solver == FemSolver::Damped && m.resume.is_some() {
+                return Err(Error::Infeasible(
+                    "--resume continues a Newton run; the damped baseline has no checkpoints"
+                        .into(),
+                ));
+            }
+            if m.resume.is_some() && m.start.is_some() {
+                return Err(Error::Infeasible(
+                    "--resume takes the shape from the checkpoint; --init would be ignored".into(),
+                ));
+            }
+            m.newton.validate()?;
+            let n = &m.newton;
+            at_most(
+                "max_iterations",
+                n.max_iterations as f64,
+                MAX_NEWTON_STEPS as f64,
+            )?;
+            at_most(
+                "checkpoint-every",
+                n.checkpoint_every as f64,
+                MAX_NEWTON_STEPS as f64,
+            )?;
+            at_most(
+                "max_outer_iterations",
+                n.max_outer_iterations as f64,
+                MAX_MULTIPLIER_UPDATES as f64,
+            )?;
+            at_most("lbfgs", n.lbfgs_iterations as f64, MAX_LBFGS as f64)?;
+            at_most("lbfgs", m.lbfgs.unwrap_or(0) as f64, MAX_LBFGS as f64)?;
+            at_most("eigenvalues", m.eigenvalues as f64, MAX_EIGENVALUES as f64)?;
         }
         if let Method::Axisym(m) = &self.method {
             if !(m.rtol > 0.0 && m.rtol < 1e-3) {
@@ -264,6 +330,20 @@ impl Problem {
                     value: m.rtol,
                     allowed: "must be in (0, 1e-3)".into(),
                 });
+            }
+            if self.free && m.contact == ContactMode::Cap {
+                return Err(Error::Infeasible(
+                    "--contact cap is the paper's model of a confined vesicle; a free one \
+                     (--free) has no wall"
+                        .into(),
+                ));
+            }
+            if !self.free && m.branch.is_some() {
+                return Err(Error::Infeasible(
+                    "--branch selects a free-vesicle branch; a confined vesicle has none (use \
+                     --free)"
+                        .into(),
+                ));
             }
         }
         let p = Params::with_direction(
@@ -286,7 +366,7 @@ impl Problem {
                     return Err(Error::InvalidParameter {
                         name: "level",
                         value: m.level as f64,
-                        allowed: format!("mesh levels are 1..{MAX_LEVEL}"),
+                        allowed: format!("mesh levels are 1..={MAX_LEVEL}"),
                     });
                 }
             }

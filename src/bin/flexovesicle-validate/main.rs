@@ -36,8 +36,25 @@ struct Cli {
     out: PathBuf,
 }
 
+/// Refuses, before any study runs, an output directory that cannot be one (the path, or
+/// its nearest existing ancestor, is not a directory).
+fn check_out_dir(dir: &Path) -> Result<()> {
+    match dir.ancestors().find(|d| d.exists()) {
+        Some(d) if !d.is_dir() => Err(Error::Infeasible(format!(
+            "--out {}: {} exists and is not a directory",
+            dir.display(),
+            d.display()
+        ))),
+        _ => Ok(()),
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Err(e) = check_out_dir(&cli.out) {
+        eprintln!("error: {e}");
+        return ExitCode::from(2);
+    }
     let t0 = Instant::now();
     let written = studies::studies(cli.quick, |what| eprintln!("[validate] {what} ..."))
         .and_then(|report| Ok(write_report(&report.sections, cli.quick, &cli.out, t0)?));

@@ -261,10 +261,13 @@ impl Problem<'_> {
             st.translation_off = true;
             st.frozen = FrozenDetector::new();
         } else if frozen_now {
+            let contacts = st.lambda.iter().filter(|&&l| l > 0.0).count();
             let cause = match (st.polish.is_some(), st.last_floor) {
                 (true, Some(fl)) if res <= 10.0 * fl => FrozenCause::RoundingFloor { floor: fl },
                 (true, Some(fl)) => FrozenCause::Blocked { floor: fl },
                 (true, None) => FrozenCause::FixedSet,
+                (false, _) if !self.confined() => FrozenCause::NoWall,
+                (false, _) if contacts == 0 => FrozenCause::NoContact,
                 (false, _) => FrozenCause::Unsettled,
             };
             return Action::Stop(
@@ -272,7 +275,7 @@ impl Problem<'_> {
                 RelaxReason::Frozen {
                     residual: res,
                     constraint_error: vmax,
-                    contacts: st.lambda.iter().filter(|&&l| l > 0.0).count(),
+                    contacts,
                     cause,
                 },
             );

@@ -90,7 +90,8 @@ impl Default for RelaxOptions {
 }
 
 impl RelaxOptions {
-    pub(super) fn validate(&self) -> Result<()> {
+    /// Checks every option against its range (`Err` naming the option and the range).
+    pub(crate) fn validate(&self) -> Result<()> {
         let pos = crate::solve::positive_option;
         pos("tolerance", self.tolerance)?;
         pos("constraint_tolerance", self.constraint_tolerance)?;

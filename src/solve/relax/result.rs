@@ -229,6 +229,12 @@ pub enum FrozenCause {
     FixedSet,
     /// The contact set changes from step to step.
     Unsettled,
+    /// A free vesicle (no container, so no contact set): the steps stopped lowering the
+    /// energy above the tolerance.
+    NoWall,
+    /// In the container with no contact point active at the last step: the steps stopped
+    /// lowering the energy above the tolerance.
+    NoContact,
 }
 
 impl std::fmt::Display for FrozenCause {
@@ -248,6 +254,16 @@ impl std::fmt::Display for FrozenCause {
             ),
             FrozenCause::FixedSet => write!(f, "with the contact set fixed"),
             FrozenCause::Unsettled => write!(f, "the contact set does not settle"),
+            FrozenCause::NoWall => write!(
+                f,
+                "a free vesicle has no contact set; the Newton steps no longer lower the \
+                 energy while the residual stays above the tolerance"
+            ),
+            FrozenCause::NoContact => write!(
+                f,
+                "no contact point is active; the Newton steps no longer lower the energy \
+                 while the residual stays above the tolerance"
+            ),
         }
     }
 }

@@ -153,11 +153,13 @@ impl RelaxState {
             && self.confined == (p.confinement == Confinement::Confined);
         if !same {
             return Err(Error::Infeasible(format!(
-                "the checkpoint is for a = {}, v = {:?}, e = {}, f = {:?}, {}; not for this run",
+                "the checkpoint is for a = {}, v = {}, e = {}, f = ({}, {}, {}), {}; not for this run",
                 self.area,
-                self.volume,
+                self.volume.map_or("free".to_string(), |v| v.to_string()),
                 self.field,
-                self.field_dir,
+                self.field_dir[0],
+                self.field_dir[1],
+                self.field_dir[2],
                 if self.confined { "confined" } else { "free" }
             )));
         }
