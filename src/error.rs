@@ -11,7 +11,7 @@ use thiserror::Error;
 #[derive(Debug, Error)]
 pub enum Error {
     /// A parameter is outside its allowed range.
-    #[error("invalid {name} = {value}: {allowed}")]
+    #[error("invalid {name} = {}: {allowed}", shown(*.value))]
     InvalidParameter {
         /// Parameter name as the user wrote it (e.g. `area`, `--volume`).
         name: &'static str,
@@ -47,5 +47,38 @@ pub enum Error {
     },
 }
 
+/// A value as a message shows it: as Rust prints it (the shortest decimal that reads back
+/// the same), in scientific notation when that would run to many digits (|x| ≥ 1e15 or
+/// 0 < |x| < 1e-4: `1e300`, not three hundred digits).
+fn shown(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && (x.abs() >= 1e15 || x.abs() < 1e-4) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
 /// Result alias used throughout the crate.
 pub type Result<T> = std::result::Result<T, Error>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn values_in_messages_are_short() {
+        let e = |value: f64| {
+            Error::InvalidParameter {
+                name: "field",
+                value,
+                allowed: "x".into(),
+            }
+            .to_string()
+        };
+        assert_eq!(e(1e300), "invalid field = 1e300: x");
+        assert_eq!(e(-1000.0), "invalid field = -1000: x");
+        assert_eq!(e(1e-8), "invalid field = 1e-8: x");
+        assert_eq!(e(0.8), "invalid field = 0.8: x");
+        assert_eq!(e(f64::NAN), "invalid field = NaN: x");
+    }
+}

@@ -1166,3 +1166,47 @@ fn paper_table() -> Result<ExitCode, Error> {
         ExitCode::from(1)
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_number_that_rounds_to_zero_is_printed_without_a_sign() {
+        assert_eq!(fx(-0.0, 12), "0.000000000000");
+        assert_eq!(fx(-1e-14, 12), "0.000000000000");
+        assert_eq!(fx(-0.4, 0), "0");
+        assert_eq!(fx(-1e-12, 12), "-0.000000000001");
+        assert_eq!(fx(-1.5, 1), "-1.5");
+        assert_eq!(ex(-0.0, 2), "0.00e0");
+        assert_eq!(ex(-2.5e-3, 1), "-2.5e-3");
+        assert_eq!(num(-0.0), "0");
+        assert_eq!(num(-1.0), "-1");
+    }
+
+    #[test]
+    fn three_numeric_words_after_field_dir_become_one() {
+        let words = |v: &[&str]| v.iter().map(OsString::from).collect::<Vec<_>>();
+        assert_eq!(
+            join_field_dir(words(&[
+                "fv",
+                "energy",
+                "--field-dir",
+                "1",
+                "-2e-3",
+                "0",
+                "--json"
+            ])),
+            words(&["fv", "energy", "--field-dir=1,-2e-3,0", "--json"])
+        );
+        // the one-word form and fewer words reach the value parser as they are
+        assert_eq!(
+            join_field_dir(words(&["fv", "--field-dir", "1,0,0", "3"])),
+            words(&["fv", "--field-dir", "1,0,0", "3"])
+        );
+        assert_eq!(
+            join_field_dir(words(&["fv", "--field-dir", "1", "0", "--level", "2"])),
+            words(&["fv", "--field-dir=1,0", "--level", "2"])
+        );
+    }
+}

@@ -607,6 +607,32 @@ fn options_that_would_be_ignored_are_refused() {
     }
 }
 
+/// A problem file is held to the same rules: a checkpoint without an interval, the
+/// L-BFGS warm-up of a confined vesicle, unbounded step counts are refused.
+#[test]
+fn a_problem_file_with_ignored_or_unbounded_options_is_refused() {
+    let path = scratch("problem").with_extension("toml");
+    let p = path.to_str().unwrap();
+    let head = "area = 1.2\nvolume = 0.8\n[method]\nkind = \"fem\"\nlevel = 1\n";
+    for (extra, needle) in [
+        (
+            "checkpoint = \"c.json\"\n[method.newton]\ncheckpoint_every = 0\n",
+            "checkpoint-every",
+        ),
+        ("lbfgs = 5\n", "--lbfgs"),
+        (
+            "[method.newton]\nmax_iterations = 1000000000\n",
+            "max_iterations",
+        ),
+        ("[method.newton]\ntolerance = -1.0\n", "tolerance"),
+        ("eigenvalues = 100000\n", "eigenvalues"),
+    ] {
+        std::fs::write(&path, format!("{head}{extra}")).unwrap();
+        refused(&["run", p], &[needle]);
+    }
+    std::fs::remove_file(&path).ok();
+}
+
 /// Bad numbers are refused before any work: exactly one line on stderr (no progress line
 /// of a start shape), at once, and no `--out` directory; the validation binary refuses an
 /// `--out` that is a file before any study runs.

@@ -302,6 +302,20 @@ impl Problem {
                     "--resume takes the shape from the checkpoint; --init would be ignored".into(),
                 ));
             }
+            if m.checkpoint.is_some() && m.newton.checkpoint_every == 0 {
+                return Err(Error::InvalidParameter {
+                    name: "checkpoint-every",
+                    value: 0.0,
+                    allowed: "a checkpoint file needs an interval of at least 1 Newton step".into(),
+                });
+            }
+            if !self.free && m.lbfgs.is_some_and(|n| n > 0) {
+                return Err(Error::Infeasible(
+                    "--lbfgs is a warm-up of free vesicles (--free); a confined one starts \
+                     with Newton steps"
+                        .into(),
+                ));
+            }
             m.newton.validate()?;
             let n = &m.newton;
             at_most(
