@@ -226,7 +226,8 @@ enum Cmd {
         /// dynamics with fixed penalties, as a baseline).
         #[arg(long, value_enum, default_value = "newton")]
         method: MethodArg,
-        /// Wall-clock cap in seconds for --method damped, > 0 (set-up included; default 60).
+        /// Wall-clock cap in seconds for --method damped, in (0, 86400] (set-up included;
+        /// default 60).
         #[arg(long, allow_hyphen_values = true, value_parser = finite)]
         time_cap: Option<f64>,
     },

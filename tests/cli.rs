@@ -647,6 +647,7 @@ fn bad_numbers_are_refused_before_any_work_and_leave_nothing() {
         (vec!["--tolerance", "nan"], "finite"),
         (vec!["--method", "damped", "--time-cap", "-1"], "time-cap"),
         (vec!["--method", "damped", "--time-cap", "0"], "time-cap"),
+        (vec!["--method", "damped", "--time-cap", "1e300"], "86400"),
         (vec!["--method", "damped", "--time-cap", "inf"], "finite"),
         (vec!["--field", "nan"], "finite"),
         (vec!["--field", "-inf"], "finite"),

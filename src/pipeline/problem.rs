@@ -182,6 +182,10 @@ pub const MAX_MULTIPLIER_UPDATES: usize = 10_000;
 /// Largest number of L-BFGS warm-up iterations (`lbfgs`).
 pub const MAX_LBFGS: u64 = 10_000;
 
+/// Largest wall-clock cap of the damped baseline (`time_cap`), in seconds: one day (its
+/// step limit, 10⁷ steps, would otherwise let it run for hours).
+pub const MAX_TIME_CAP: f64 = 86_400.0;
+
 /// Largest number of eigenvalues of the stability analysis (`eigenvalues`).
 pub const MAX_EIGENVALUES: usize = 100;
 
@@ -283,11 +287,13 @@ impl Problem {
                 ));
             }
             if let Some(t) = m.time_cap {
-                if !(t.is_finite() && t > 0.0) {
+                if !(t > 0.0 && t <= MAX_TIME_CAP) {
                     return Err(Error::InvalidParameter {
                         name: "time-cap",
                         value: t,
-                        allowed: "the wall-clock cap must be a finite number of seconds > 0".into(),
+                        allowed: format!(
+                            "the wall-clock cap must be in (0, {MAX_TIME_CAP}] seconds"
+                        ),
                     });
                 }
             }
