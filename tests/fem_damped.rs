@@ -267,7 +267,12 @@ fn cli_relax_method_damped() {
         "0.2",
     ]);
     assert_eq!(code, 1);
-    assert!(out.contains("TimeCap"), "{out}");
+    // the status by its JSON name, the time cap in the reason (no Rust debug text)
+    assert!(
+        out.contains("status     max_iterations (time cap 0.200 s reached"),
+        "{out}"
+    );
+    assert!(!out.contains("TimeCap"), "{out}");
     let (code, _, err) = run(&["relax", "--free", "--level", "1", "--time-cap", "5"]);
     assert_eq!(code, 2);
     assert!(err.contains("--method damped"), "{err}");
