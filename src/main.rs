@@ -14,8 +14,10 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
-/// Largest `sweep --steps`: a million grid points (each one continuation step).
-const MAX_SWEEP_STEPS: usize = 1_000_000;
+/// Largest `sweep --steps`: 10⁵ grid points, each one continuation step. Measured: 10⁴
+/// steps of e from 0 to −1 at (1.2, 0.8) in 6.6 s, so the bound is about a minute of a
+/// sweep that reports no progress until it ends (10⁶ would be some 11 minutes).
+const MAX_SWEEP_STEPS: usize = 100_000;
 
 /// The value parser of every real option: a decimal number that is finite (NaN and ±∞
 /// are refused at parse time, before any work).
@@ -258,7 +260,7 @@ enum Cmd {
         /// Write the path as CSV to this file (atomically).
         #[arg(long)]
         csv: Option<PathBuf>,
-        /// Pass through N equal steps from --from to --to, 1..=1000000, each grid value a
+        /// Pass through N equal steps from --from to --to, 1..=100000, each grid value a
         /// point of the path (default: adaptive steps, only the event points and the end are
         /// certain).
         #[arg(long, allow_hyphen_values = true, value_parser = count(1, MAX_SWEEP_STEPS))]

@@ -416,7 +416,7 @@ fn negative_and_huge_counts_name_the_option_value_and_range() {
             vec![
                 "sweep", "--param", "field", "--from", "0", "--to", "1", "--steps", "-1",
             ],
-            vec!["--steps", "'-1'", "1..=1000000"],
+            vec!["--steps", "'-1'", "1..=100000"],
         ),
         (
             vec![
@@ -430,7 +430,13 @@ fn negative_and_huge_counts_name_the_option_value_and_range() {
                 "--steps",
                 "100000000000",
             ],
-            vec!["--steps", "100000000000", "1..=1000000"],
+            vec!["--steps", "100000000000", "1..=100000"],
+        ),
+        (
+            vec![
+                "sweep", "--param", "field", "--from", "0", "--to", "1", "--steps", "100001",
+            ],
+            vec!["--steps", "100001", "1..=100000"],
         ),
         (
             vec!["relax", "--checkpoint-every", "-1"],
