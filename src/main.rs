@@ -182,7 +182,7 @@ enum Cmd {
         /// Reduced volume v = V/(4π/3); omit (with --free) to leave the volume free.
         #[arg(long, allow_hyphen_values = true, value_parser = finite)]
         volume: Option<f64>,
-        /// Field parameter e (|e| ≤ 1000).
+        /// Field parameter e (|e| ≤ 200).
         #[arg(long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = finite)]
         field: f64,
         /// Field direction x,y,z (normalised; also three values: --field-dir 1 0 0).
@@ -274,7 +274,7 @@ enum Cmd {
         /// Icosphere level 0..=6 as the control mesh (vertices on the unit sphere).
         #[arg(long, allow_hyphen_values = true, value_parser = count(0, MAX_LEVEL))]
         level: Option<usize>,
-        /// Field parameter e (|e| ≤ 1000).
+        /// Field parameter e (|e| ≤ 200).
         #[arg(long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = finite)]
         field: f64,
         /// Field direction x,y,z (normalised; also three values: --field-dir 1 0 0).
@@ -292,7 +292,7 @@ enum Cmd {
         /// Reduced volume v = V/(4π/3).
         #[arg(long, default_value_t = 0.8, allow_hyphen_values = true, value_parser = finite)]
         volume: f64,
-        /// Field parameter e = E²R²/(Dκ) (may be negative; |e| ≤ 1000).
+        /// Field parameter e = E²R²/(Dκ) (may be negative; |e| ≤ 200).
         #[arg(long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = finite)]
         field: f64,
         /// No container (a, v still relative to the unit sphere).

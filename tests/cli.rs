@@ -475,6 +475,11 @@ fn parse_errors_are_one_line_and_help_prints_in_full() {
     let (code, out, _) = run(&["relax", "--help"]);
     assert_eq!(code, 0);
     assert!(out.contains("Usage:") && out.lines().count() > 20, "{out}");
+    // the help states the bounds the parser applies (the constants, not copies)
+    let level = format!("1..={}", flexovesicle::pipeline::problem::MAX_LEVEL);
+    let field = format!("|e| ≤ {}", flexovesicle::model::MAX_FIELD);
+    assert!(out.contains(&level) && out.contains(&field), "{out}");
+    refused(&["relax", "--level", "99"], &[&level]);
     let (code, out, _) = run(&["--version"]);
     assert_eq!(code, 0);
     assert!(out.starts_with("flexovesicle "), "{out}");
