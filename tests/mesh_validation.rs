@@ -1,7 +1,9 @@
 //! Mesh construction, validation (every bad mesh refused with an error naming the
 //! element), file round trips and warnings.
 
-use flexovesicle::meshio::{format_mesh, load_mesh, parse_mesh, save_mesh, Format};
+use flexovesicle::meshio::{
+    format_mesh, format_ply_binary, load_mesh, parse_mesh, parse_mesh_bytes, save_mesh, Format,
+};
 use flexovesicle::surface::{icosphere, Discretization, Mesh, QuadratureSpec, Warning};
 use flexovesicle::Error;
 
@@ -227,4 +229,240 @@ fn singular_valences_give_warnings() {
             valence: k
         }));
     }
+}
+
+/// The error of a file that must be refused (any kind), as its one-line message.
+fn file_err(bytes: &[u8], fmt: Format, name: &str) -> String {
+    match parse_mesh_bytes(bytes, fmt, name) {
+        Err(e) => e.to_string(),
+        Ok(_) => panic!("{name} accepted"),
+    }
+}
+
+/// A header claiming 1e12 or 2^64 − 1 elements is refused naming the count, before any
+/// allocation (these aborted with "memory allocation of 24000000000000 bytes failed" and
+/// panicked with "capacity overflow"), in every format and encoding.
+#[test]
+fn header_counts_beyond_the_file_are_refused_naming_the_count() {
+    let max = u64::MAX.to_string();
+    for (nv, nf) in [
+        ("1000000000000", "20"),
+        (max.as_str(), max.as_str()),
+        ("12", &max),
+    ] {
+        let off = format!("OFF\n{nv} {nf} 0\n0 0 0\n1 0 0\n");
+        let e = file_err(off.as_bytes(), Format::Off, "h.off");
+        assert!(
+            e.contains("h.off:2") && e.contains(&format!("claims {nv} vertices")),
+            "{e}"
+        );
+        for enc in ["ascii", "binary_little_endian", "binary_big_endian"] {
+            let ply = format!(
+                "ply\nformat {enc} 1.0\nelement vertex {nv}\nproperty float x\nproperty float y\nproperty float z\nelement face {nf}\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n"
+            );
+            let e = file_err(ply.as_bytes(), Format::Ply, "h.ply");
+            assert!(
+                e.contains(&format!("{nv} vertex")) && e.contains("bytes"),
+                "{enc}: {e}"
+            );
+        }
+    }
+    // a count that is not a number at all
+    let e = file_err(b"OFF\n-5 1 0\n", Format::Off, "n.off");
+    assert!(e.contains("expected a vertex count, found `-5`"), "{e}");
+}
+
+/// Appends `v` in the byte order of `big`.
+fn put<const N: usize>(b: &mut Vec<u8>, le: [u8; N], big: bool) {
+    let mut a = le;
+    if big {
+        a.reverse();
+    }
+    b.extend(a);
+}
+
+/// Binary PLY in both byte orders reads back exactly what was written: the crate's writer
+/// (double coordinates, uchar/int faces), and a file with float coordinates, other vertex
+/// properties of several types (skipped by size), an extra element, uint list counts and
+/// uint indices.
+#[test]
+fn binary_ply_reads_back_in_both_byte_orders() {
+    let (m, p) = icosphere(2).unwrap();
+    for big in [false, true] {
+        let bytes = format_ply_binary(&m, &p, big);
+        let (m2, p2) = parse_mesh_bytes(&bytes, Format::Ply, "b.ply").unwrap();
+        assert_eq!(m2.faces(), m.faces());
+        assert_eq!(p2, p);
+    }
+    let (m, p) = icosphere(1).unwrap();
+    for big in [false, true] {
+        let order = if big { "big" } else { "little" };
+        let mut b = format!(
+            "ply\r\nformat binary_{order}_endian 1.0\ncomment made by hand\nelement vertex {}\nproperty uchar red\nproperty float x\nproperty double w\nproperty float y\nproperty list uchar short tags\nproperty float z\nproperty int16 s\nelement edge 2\nproperty int vertex1\nproperty uint vertex2\nelement face {}\nproperty uint flags\nproperty list uint uint vertex_indices\nproperty char c\nend_header\n",
+            p.len(),
+            m.n_faces()
+        )
+        .into_bytes();
+        for (i, q) in p.iter().enumerate() {
+            b.push(i as u8);
+            put(&mut b, (q[0] as f32).to_le_bytes(), big);
+            put(&mut b, (i as f64).to_le_bytes(), big);
+            put(&mut b, (q[1] as f32).to_le_bytes(), big);
+            b.push(2);
+            put(&mut b, 7i16.to_le_bytes(), big);
+            put(&mut b, (-3i16).to_le_bytes(), big);
+            put(&mut b, (q[2] as f32).to_le_bytes(), big);
+            put(&mut b, (-1i16).to_le_bytes(), big);
+        }
+        for e in 0..2i32 {
+            put(&mut b, e.to_le_bytes(), big);
+            put(&mut b, (e as u32 + 1).to_le_bytes(), big);
+        }
+        for f in m.faces() {
+            put(&mut b, 0xdeadu32.to_le_bytes(), big);
+            put(&mut b, 3u32.to_le_bytes(), big);
+            for &i in f {
+                put(&mut b, (i as u32).to_le_bytes(), big);
+            }
+            b.push(0x80);
+        }
+        let (m2, p2) = parse_mesh_bytes(&b, Format::Ply, "f.ply").unwrap();
+        assert_eq!(m2.faces(), m.faces(), "{order}");
+        let want: Vec<[f64; 3]> = p.iter().map(|q| q.map(|c| c as f32 as f64)).collect();
+        assert_eq!(p2, want, "{order}");
+        // truncated: refused naming where the data end
+        let e = file_err(&b[..b.len() - 3], Format::Ply, "t.ply");
+        assert!(e.contains("ends at byte") && e.contains("face"), "{e}");
+    }
+    // a quad in binary data is refused as such, naming the face
+    let mut b = b"ply\nformat binary_little_endian 1.0\nelement vertex 4\nproperty double x\nproperty double y\nproperty double z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n".to_vec();
+    b.extend([0u8; 96]);
+    b.push(4);
+    b.extend([0u8; 16]);
+    let e = file_err(&b, Format::Ply, "q.ply");
+    assert!(e.contains("face 0 has 4 vertices"), "{e}");
+}
+
+/// A binary file that is not PLY gets a message saying so (it said "stream did not contain
+/// valid UTF-8"); a binary PLY under another name is pointed to its format.
+#[test]
+fn binary_files_that_are_not_ply_are_refused_clearly() {
+    let e = file_err(b"OFF\n3 1 0\n\xff\xfe\x00\n", Format::Off, "x.off");
+    assert!(
+        e.contains("x.off:3") && e.contains("not a text OFF file") && e.contains("0xff"),
+        "{e}"
+    );
+    let (m, p) = icosphere(0).unwrap();
+    let e = file_err(&format_ply_binary(&m, &p, false), Format::Obj, "x.obj");
+    assert!(
+        e.contains("not a text OFF file") || e.contains("name it .ply"),
+        "{e}"
+    );
+    let e = file_err(b"\x00\x01binary", Format::Ply, "x.ply");
+    assert!(e.contains("starts with `ply`"), "{e}");
+}
+
+/// A coordinate of 1e300 (or non-finite) is reported naming its vertex; it was reported as
+/// "face 0 is degenerate" (the squared scale overflowed), face 0 not containing it.
+#[test]
+fn huge_and_non_finite_coordinates_name_the_vertex() {
+    let (m, p) = icosphere(1).unwrap();
+    let text = format_mesh(&m, &p, Format::Off);
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    // vertex 30 is on line 2 + 30 (0-based), in no face with index 0
+    assert!(!m.faces()[0].contains(&30));
+    for bad in ["1e300", "-1e7", "inf", "1e400", "NaN"] {
+        lines[2 + 30] = format!("{bad} 0 0");
+        let e = file_err(lines.join("\n").as_bytes(), Format::Off, "c.off");
+        assert!(
+            e.contains("vertex 30") && !e.contains("degenerate"),
+            "{bad}: {e}"
+        );
+    }
+    // a degenerate face message names a face that is degenerate
+    let mut q = p.clone();
+    let f = m.faces()[17];
+    q[f[2]] = q[f[0]];
+    let e = file_err(
+        format_mesh(&m, &q, Format::Off).as_bytes(),
+        Format::Off,
+        "d.off",
+    );
+    let named: usize = e
+        .split("face ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap();
+    assert!(m.faces()[named].contains(&f[2]), "{e}");
+    assert!(e.contains("degenerate"), "{e}");
+}
+
+/// Faces with too few indices, indices out of range and negative indices are refused with
+/// the line or face named; open and non-manifold meshes from files too.
+#[test]
+fn bad_faces_in_files_are_refused_clearly() {
+    let head = "OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n";
+    let e = file_err(
+        format!("{head}3 0 2\n3 0 1 3\n3 0 3 2\n3 1 2 3\n").as_bytes(),
+        Format::Off,
+        "f.off",
+    );
+    assert!(
+        e.contains("f.off:7") && e.contains("lists 2 indices"),
+        "{e}"
+    );
+    let e = file_err(
+        format!("{head}3 0 2 1\n3 0 1 9\n3 0 3 2\n3 1 2 3\n").as_bytes(),
+        Format::Off,
+        "f.off",
+    );
+    assert!(
+        e.contains("face 1 refers to vertex 9") && e.contains("4 vertices"),
+        "{e}"
+    );
+    let e = file_err(
+        format!("{head}3 0 2 1\n3 0 1 3\n3 0 3 2\n").as_bytes(),
+        Format::Off,
+        "f.off",
+    );
+    assert!(e.contains("file ends before 4 faces"), "{e}");
+    let e = file_err(
+        format!("{head}3 0 2 1\n3 0 1 3\n3 0 3 2\n3 0 2 3\n").as_bytes(),
+        Format::Off,
+        "f.off",
+    );
+    assert!(
+        e.contains("duplicates") || e.contains("not manifold") || e.contains("orientation"),
+        "{e}"
+    );
+    let e = file_err(
+        b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 -4\n",
+        Format::Obj,
+        "f.obj",
+    );
+    assert!(
+        e.contains("f.obj:4") && e.contains("invalid vertex index -4"),
+        "{e}"
+    );
+    let e = file_err(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2\n", Format::Obj, "f.obj");
+    assert!(e.contains("face with 2 vertices"), "{e}");
+    let ply = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 -2\n";
+    let e = file_err(ply.as_bytes(), Format::Ply, "f.ply");
+    assert!(
+        e.contains("f.ply:13") && e.contains("negative vertex index -2"),
+        "{e}"
+    );
+    let e = file_err(
+        ply.replace("3 0 1 -2", "3 0 1 2").as_bytes(),
+        Format::Ply,
+        "f.ply",
+    );
+    assert!(e.contains("open"), "{e}");
+    let e = file_err(
+        ply.replace("3 0 1 -2", "3 0 1").as_bytes(),
+        Format::Ply,
+        "f.ply",
+    );
+    assert!(e.contains("too few values for face 0"), "{e}");
 }

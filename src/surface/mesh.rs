@@ -13,6 +13,11 @@ use std::collections::HashMap;
 /// Smallest and largest valence accepted (Loop's scheme and the evaluator handle 3..=12).
 pub const VALENCE_RANGE: (usize, usize) = (3, 12);
 
+/// Largest coordinate size accepted in positions (lengths in container radii): products of
+/// up to six coordinates (volumes, squared areas) stay far from f64 overflow, and a vertex
+/// at 1e300 is refused naming it instead of overflowing the face checks.
+pub const MAX_COORDINATE: f64 = 1e6;
+
 /// A closed oriented manifold triangle mesh of genus 0 (connectivity only).
 #[derive(Debug, Clone)]
 pub struct Mesh {
@@ -272,8 +277,10 @@ impl Mesh {
         Some((0..r.len()).map(|j| r[(p + j) % r.len()]).collect())
     }
 
-    /// Checks positions (`#V × 3`) against this mesh: count, finite coordinates, no
-    /// zero-area control face, outward orientation (positive signed volume).
+    /// Checks positions (`#V × 3`) against this mesh: count, finite coordinates of size at
+    /// most [`MAX_COORDINATE`], no zero-area control face (twice its area ≤ 1e-12 × its
+    /// longest edge², or that edge ≤ 1e-12 × the largest coordinate), outward orientation
+    /// (positive signed volume).
     pub fn check_positions(&self, positions: &[[f64; 3]]) -> Result<()> {
         if positions.len() != self.n_vertices {
             return Err(Error::Mesh(format!(
@@ -290,7 +297,14 @@ impl Mesh {
                     p[0], p[1], p[2]
                 )));
             }
-            scale = scale.max(p[0].abs()).max(p[1].abs()).max(p[2].abs());
+            let m = p[0].abs().max(p[1].abs()).max(p[2].abs());
+            if m > MAX_COORDINATE {
+                return Err(Error::Mesh(format!(
+                    "vertex {v} at ({:?}, {:?}, {:?}) has a coordinate of size {m:e}: coordinates are lengths in container radii, at most {MAX_COORDINATE:e} in size",
+                    p[0], p[1], p[2]
+                )));
+            }
+            scale = scale.max(m);
         }
         let mut vol = 0.0;
         for (fi, f) in self.faces.iter().enumerate() {
