@@ -126,6 +126,21 @@ fn read_checkpoint(path: &Path) -> Result<RelaxState> {
     })
 }
 
+/// Refuses a checkpoint that a run at `params` on the mesh of `level` cannot continue:
+/// the control point count of the level (10·4^L + 2), then [`RelaxState::validate`]
+/// (version, parameters, lengths, finite values, indices). The container is checked
+/// against the limit points when the run starts ([`solve::Relaxer::relax_with`]).
+fn check_checkpoint(st: &RelaxState, params: &Params, level: usize) -> Result<()> {
+    let n = 10 * 4usize.pow(level as u32) + 2;
+    if st.positions.len() != n {
+        return Err(Error::Infeasible(format!(
+            "the checkpoint has {} control points; level {level} has {n}",
+            st.positions.len()
+        )));
+    }
+    st.validate(params, n)
+}
+
 /// Method (ii) at `params`.
 pub(crate) fn solve(
     params: &Params,
@@ -138,6 +153,12 @@ pub(crate) fn solve(
         ));
     }
     let state = m.resume.as_deref().map(read_checkpoint).transpose()?;
+    if let (Some(st), Some(path)) = (&state, &m.resume) {
+        check_checkpoint(st, params, m.level).map_err(|e| match e {
+            Error::Infeasible(msg) => Error::Infeasible(format!("{}: {msg}", path.display())),
+            e => e,
+        })?;
+    }
     let start = match start_shape(params, m, state.is_some(), observer)? {
         Ok(s) => s,
         Err(why) => {
@@ -161,19 +182,20 @@ pub(crate) fn solve(
     }
     observer.stage(&format!("relaxing {} vertices", start.x.len()));
     let mut relaxer = solve::Relaxer::new(&start.mesh)?;
-    if let Some(path) = &m.checkpoint {
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|e| Error::Io {
-                path: dir.display().to_string(),
-                source: e,
-            })?;
-        }
-    }
+    // The checkpoint's directory is made at the first write: a run refused at its start
+    // (e.g. a checkpoint that leaves the container) leaves no directory behind.
     let mut ckpt_error: Option<Error> = None;
     let mut save = |st: &RelaxState| {
         if let (Some(path), None) = (&m.checkpoint, &ckpt_error) {
             let text = serde_json::to_string(st).expect("a state serialises");
-            if let Err(e) = write_atomic(path, text.as_bytes()) {
+            let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
+            let made = dir.map_or(Ok(()), |d| {
+                std::fs::create_dir_all(d).map_err(|e| Error::Io {
+                    path: d.display().to_string(),
+                    source: e,
+                })
+            });
+            if let Err(e) = made.and_then(|()| write_atomic(path, text.as_bytes())) {
                 ckpt_error = Some(e);
             }
         }

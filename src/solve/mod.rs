@@ -61,5 +61,6 @@ pub use constraint::ConstraintSet;
 pub use damped::{relax_damped, Damped, DampedOptions, DampedSample, DampedStatus, DampedWall};
 pub use relax::{
     lumped_areas, relax, rigid_modes, ContactReport, EigenFailure, EigenOutcome, Motion, Progress,
-    RelaxOptions, RelaxReason, RelaxState, Relaxed, Relaxer, DENSE_EIGEN_VERTICES,
+    RelaxOptions, RelaxReason, RelaxState, Relaxed, Relaxer, CHECKPOINT_VERSION,
+    CHECKPOINT_WALL_TOLERANCE, DENSE_EIGEN_VERTICES,
 };

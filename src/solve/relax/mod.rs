@@ -49,7 +49,10 @@ pub use residual::lumped_areas;
 pub use result::{
     ContactReport, FieldContinuation, FrozenCause, Progress, RelaxReason, Relaxed, Stage,
 };
-pub use state::{FrozenDetector, RelaxState, TRANSLATION_FROZEN_STEPS};
+pub use state::{
+    FrozenDetector, RelaxState, CHECKPOINT_VERSION, CHECKPOINT_WALL_TOLERANCE,
+    TRANSLATION_FROZEN_STEPS,
+};
 
 use crate::error::{Error, Result};
 use crate::model::{Confinement, Params, Status};
@@ -207,7 +210,7 @@ impl Relaxer {
         opts.validate()?;
         let x0: &[[f64; 3]] = match resume {
             Some(st) => {
-                st.check(params, self.mesh.n_vertices())?;
+                st.validate(params, self.mesh.n_vertices())?;
                 &st.positions
             }
             None => x0,
@@ -226,19 +229,29 @@ impl Relaxer {
         }
         let nv = x0.len();
         let contact: Option<&dyn ConstraintSet> = if confined { Some(&self.wall) } else { None };
-        // A checkpoint's iterate may sit outside by a linearisation error (its contacts
-        // are enforced to first order per step): only a start shape is checked.
-        if let (Some(set), None) = (contact, resume) {
+        // A start shape is inside to the wall tolerance; a checkpoint's iterate may sit
+        // outside by a linearisation error (its contacts are enforced to first order per
+        // step), up to CHECKPOINT_WALL_TOLERANCE.
+        if let Some(set) = contact {
+            let (what, tol) = match resume {
+                None => ("the start shape", opts.wall_tolerance),
+                Some(_) => ("the checkpoint", CHECKPOINT_WALL_TOLERANCE),
+            };
             if let Some((k, e)) = set
                 .points(x0)
                 .iter()
                 .map(|q| set.excess(*q))
                 .enumerate()
-                .find(|&(_, e)| e > opts.wall_tolerance)
+                .find(|&(_, e)| e > tol)
             {
                 return Err(Error::Infeasible(format!(
-                    "the start shape leaves the container: vertex {k} has its limit point at |x| = {:.12} > 1",
-                    1.0 + e
+                    "{what} leaves the container: vertex {k} has its limit point at |x| = {:.12} > 1{}",
+                    1.0 + e,
+                    if resume.is_some() {
+                        format!(" + {tol:e}")
+                    } else {
+                        String::new()
+                    }
                 )));
             }
         }
@@ -291,6 +304,7 @@ impl Relaxer {
                     warmup = Some(w);
                 }
                 RelaxState {
+                    format_version: CHECKPOINT_VERSION,
                     area: params.area,
                     volume: params.volume,
                     field: params.field,

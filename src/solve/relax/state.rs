@@ -23,6 +23,22 @@ pub(super) const FROZEN_STEPS: usize = 10;
 /// the residual 3e-14); the normal steps without it converge in one step, the total wall
 /// force still P ∂V_h/∂t to 2e-10 of Σ λ.
 pub const TRANSLATION_FROZEN_STEPS: usize = 3;
+/// The checkpoint format this build writes and reads. Files without a `format_version`
+/// (written before it was recorded) have the layout of version 1 and are read as such.
+pub const CHECKPOINT_VERSION: u32 = 1;
+/// How far beyond the unit sphere a checkpoint's vertex limit points may lie when confined:
+/// the contacts of an iterate are enforced to first order per step, so a mid-run state sits
+/// outside by a linearisation error (measured: up to 2.2e-4 in the first Newton steps at levels
+/// 2 and 3, (1.2, 0.8), e = 0, ±1), a diverged or edited one by far more.
+pub const CHECKPOINT_WALL_TOLERANCE: f64 = 1e-2;
+/// Largest low part of the split iterate relative to 1 + |x| (its invariant is
+/// |x_lo| ≤ ulp(x)/2 ≈ 1.1e-16 |x|).
+const LOW_PART_BOUND: f64 = 1e-12;
+
+fn version_one() -> u32 {
+    1
+}
+
 /// Relative energy change below which a Newton step counts as making no progress (with a
 /// residual not halved since the streak began).
 const FROZEN_ENERGY_TOLERANCE: f64 = 1e-13;
@@ -79,6 +95,9 @@ impl FrozenDetector {
 /// resume the run exactly (JSON via serde; floats round-trip exactly).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RelaxState {
+    /// Checkpoint format version ([`CHECKPOINT_VERSION`]; absent in older files: 1).
+    #[serde(default = "version_one")]
+    pub format_version: u32,
     /// The problem it belongs to: a, v, e, f, container.
     pub area: f64,
     /// Reduced volume (None: free).
@@ -144,30 +163,149 @@ pub struct RelaxState {
 }
 
 impl RelaxState {
-    /// Refuses a state made for other parameters or another mesh.
-    pub(super) fn check(&self, p: &Params, n_vertices: usize) -> Result<()> {
+    /// Refuses a state that this run cannot continue from, naming what is wrong: another
+    /// format version; another problem (a, v, e, f, container: compared exactly); arrays
+    /// whose lengths do not match the mesh of `n_vertices` control points (or the number of
+    /// constraints); a non-finite number anywhere; a penalty, proximal shift or inner
+    /// tolerance out of its range; contact indices out of range or repeated. (The positions
+    /// themselves, and the container, are checked by the caller against the mesh.)
+    pub fn validate(&self, p: &Params, n_vertices: usize) -> Result<()> {
+        let bad = |msg: String| Err(Error::Infeasible(format!("invalid checkpoint: {msg}")));
+        if self.format_version != CHECKPOINT_VERSION {
+            return bad(format!(
+                "format version {} is not one this build reads (version {CHECKPOINT_VERSION})",
+                self.format_version
+            ));
+        }
         let same = self.area == p.area
             && self.volume == p.volume
             && self.field == p.field
             && self.field_dir == p.field_dir
             && self.confined == (p.confinement == Confinement::Confined);
         if !same {
+            let show = |a: f64, v: Option<f64>, e: f64, f: [f64; 3], confined: bool| {
+                format!(
+                    "a = {a}, v = {}, e = {e}, f = ({}, {}, {}), {}",
+                    v.map_or("free".to_string(), |v| v.to_string()),
+                    f[0],
+                    f[1],
+                    f[2],
+                    if confined { "confined" } else { "free" }
+                )
+            };
             return Err(Error::Infeasible(format!(
-                "the checkpoint is for a = {}, v = {:?}, e = {}, f = {:?}, {}; not for this run",
-                self.area,
-                self.volume,
-                self.field,
-                self.field_dir,
-                if self.confined { "confined" } else { "free" }
+                "the checkpoint is for {}; this run is for {}",
+                show(
+                    self.area,
+                    self.volume,
+                    self.field,
+                    self.field_dir,
+                    self.confined
+                ),
+                show(
+                    p.area,
+                    p.volume,
+                    p.field,
+                    p.field_dir,
+                    p.confinement == Confinement::Confined
+                )
             )));
         }
         let n = n_vertices;
-        let lo_ok = self.positions_lo.is_empty() || self.positions_lo.len() == n;
-        if self.positions.len() != n || !lo_ok || self.lambda.len() != n || self.forced.len() != n {
+        if self.positions.len() != n {
             return Err(Error::Infeasible(format!(
                 "the checkpoint has {} control points; the mesh has {n}",
                 self.positions.len()
             )));
+        }
+        let lengths = [
+            ("positions_lo", self.positions_lo.len(), true),
+            ("lambda", self.lambda.len(), false),
+            ("forced", self.forced.len(), false),
+            (
+                "fixed_normals",
+                self.fixed_normals.as_ref().map_or(n, Vec::len),
+                false,
+            ),
+        ];
+        for (name, len, may_be_empty) in lengths {
+            if len != n && !(may_be_empty && len == 0) {
+                return bad(format!(
+                    "`{name}` has {len} entries for its {n} control points"
+                ));
+            }
+        }
+        let constraints = 1 + usize::from(self.volume.is_some());
+        if self.multipliers.len() != constraints {
+            return bad(format!(
+                "`multipliers` has {} entries; the run has {constraints} constraints",
+                self.multipliers.len()
+            ));
+        }
+        let finite3 = |name: &str, xs: &[[f64; 3]]| match xs
+            .iter()
+            .position(|x| !x.iter().all(|c| c.is_finite()))
+        {
+            Some(k) => bad(format!(
+                "`{name}` of vertex {k} is not finite ({:?})",
+                xs[k]
+            )),
+            None => Ok(()),
+        };
+        finite3("positions", &self.positions)?;
+        finite3("positions_lo", &self.positions_lo)?;
+        if let Some(nf) = &self.fixed_normals {
+            finite3("fixed_normals", nf)?;
+        }
+        if let Some(k) = self
+            .positions_lo
+            .iter()
+            .zip(&self.positions)
+            .position(|(lo, x)| (0..3).any(|c| lo[c].abs() > LOW_PART_BOUND * (1.0 + x[c].abs())))
+        {
+            return bad(format!(
+                "`positions_lo` of vertex {k} ({:?}) is not a rounding remainder of its position",
+                self.positions_lo[k]
+            ));
+        }
+        let mut scalars: Vec<(&str, f64)> = vec![
+            ("penalty", self.penalty),
+            ("shift", self.shift),
+            ("omega", self.omega),
+            ("last_step", self.last_step),
+            ("cone_shift", self.cone_shift),
+        ];
+        scalars.extend(self.multipliers.iter().map(|&m| ("multipliers", m)));
+        scalars.extend(self.lambda.iter().map(|&l| ("lambda", l)));
+        scalars.extend(self.prev_violation.map(|x| ("prev_violation", x)));
+        scalars.extend(self.last_floor.map(|x| ("last_floor", x)));
+        if let Some((e, r)) = self.frozen.reference {
+            scalars.extend([("frozen", e), ("frozen", r)]);
+        }
+        if let Some((name, x)) = scalars.iter().find(|(_, x)| !x.is_finite()) {
+            return bad(format!("`{name}` is not finite ({x})"));
+        }
+        let ranges = [
+            ("penalty", self.penalty, self.penalty > 0.0, "> 0"),
+            ("omega", self.omega, self.omega > 0.0, "> 0"),
+            ("shift", self.shift, self.shift >= 0.0, "≥ 0"),
+            ("cone_shift", self.cone_shift, self.cone_shift >= 0.0, "≥ 0"),
+        ];
+        if let Some((name, x, _, range)) = ranges.iter().find(|r| !r.2) {
+            return bad(format!("`{name}` = {x} must be {range}"));
+        }
+        if let Some(set) = &self.polish {
+            let mut seen = vec![false; n];
+            for &k in set {
+                if k >= n {
+                    return bad(format!(
+                        "the contact set `polish` holds vertex {k}; the mesh has {n} vertices"
+                    ));
+                }
+                if std::mem::replace(&mut seen[k], true) {
+                    return bad(format!("the contact set `polish` holds vertex {k} twice"));
+                }
+            }
         }
         Ok(())
     }
