@@ -237,9 +237,9 @@ fn bytes_after_line(text: &str, line: usize) -> usize {
 }
 
 /// Refuses header counts that need more bytes than `left`: `counts` are (count, fewest
-/// bytes per element, what) triples.
+/// bytes per element, the count as the message names it) triples.
 fn check_counts(
-    counts: &[(usize, usize, &str)],
+    counts: &[(usize, usize, String)],
     left: usize,
     name: &str,
     line: usize,
@@ -249,7 +249,7 @@ fn check_counts(
     });
     // The last line may lack its line break.
     if need.is_none_or(|need| need > left.saturating_add(1)) {
-        let claims: Vec<String> = counts.iter().map(|(n, _, w)| format!("{n} {w}")).collect();
+        let claims: Vec<&str> = counts.iter().map(|(_, _, w)| w.as_str()).collect();
         return Err(perr(
             name,
             line,
@@ -309,8 +309,8 @@ fn parse_off(text: &str, name: &str) -> Result<Raw> {
     let left = bytes_after_line(text, lc);
     check_counts(
         &[
-            (nv, LINE_MIN_BYTES, "vertices"),
-            (nf, LINE_MIN_BYTES, "faces"),
+            (nv, LINE_MIN_BYTES, format!("{nv} vertices")),
+            (nf, LINE_MIN_BYTES, format!("{nf} faces")),
         ],
         left,
         name,
@@ -724,14 +724,14 @@ fn parse_ply(bytes: &[u8], name: &str) -> Result<Raw> {
     }
     // Bound the counts by the bytes left: per element, the fewest bytes its properties
     // take (binary), or one token and a separator per property (ASCII).
-    let counts: Vec<(usize, usize, &str)> = elements
+    let counts: Vec<(usize, usize, String)> = elements
         .iter()
         .map(|e| {
             let min = match encoding {
                 Encoding::Ascii => 2 * e.props.len(),
                 _ => e.props.iter().map(Property::min_binary).sum(),
             };
-            (e.count, min, e.name.as_str())
+            (e.count, min, format!("element {} {}", e.name, e.count))
         })
         .collect();
     check_counts(&counts, data.len(), name, header_end)?;

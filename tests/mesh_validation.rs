@@ -262,7 +262,7 @@ fn header_counts_beyond_the_file_are_refused_naming_the_count() {
             );
             let e = file_err(ply.as_bytes(), Format::Ply, "h.ply");
             assert!(
-                e.contains(&format!("{nv} vertex")) && e.contains("bytes"),
+                e.contains(&format!("claims element vertex {nv}")) && e.contains("bytes"),
                 "{enc}: {e}"
             );
         }

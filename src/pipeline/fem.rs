@@ -113,24 +113,68 @@ fn start_shape(
     }
 }
 
-/// Reads a checkpoint written by a run of the same problem.
-fn read_checkpoint(path: &Path) -> Result<RelaxState> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
+/// Reads a checkpoint for a run at `params` on `mesh`, the mesh of `level`
+/// ([`parse_checkpoint`]).
+fn read_checkpoint(path: &Path, params: &Params, level: usize, mesh: &Mesh) -> Result<RelaxState> {
+    let bytes = std::fs::read(path).map_err(|e| Error::Io {
         path: path.display().to_string(),
         source: e,
     })?;
-    serde_json::from_str(&text).map_err(|e| Error::Parse {
-        path: path.display().to_string(),
+    parse_checkpoint(&bytes, &path.display().to_string(), params, level, mesh)
+}
+
+/// Parses the bytes of a checkpoint (`name` is used in messages) and checks it for a run
+/// at `params` on `mesh`, the mesh of `level` (control points 10·4^L + 2): the checks of
+/// [`check_checkpoint`], then the positions against the mesh ([`Mesh::check_positions`])
+/// and, when confined, the container ([`RelaxState::check_container`]). Nothing is
+/// solved: a state that passes is one [`solve::Relaxer::relax_with`] can continue.
+///
+/// Errors: [`Error::Parse`] (not UTF-8, not a checkpoint), [`Error::Infeasible`] or
+/// [`Error::Mesh`] naming what does not fit, prefixed by `name`.
+pub fn parse_checkpoint(
+    bytes: &[u8],
+    name: &str,
+    params: &Params,
+    level: usize,
+    mesh: &Mesh,
+) -> Result<RelaxState> {
+    let text = std::str::from_utf8(bytes).map_err(|e| Error::Parse {
+        path: name.to_string(),
+        line: bytes[..e.valid_up_to()]
+            .iter()
+            .filter(|&&c| c == b'\n')
+            .count()
+            + 1,
+        msg: format!(
+            "not a relax checkpoint: byte {} is not UTF-8 text",
+            e.valid_up_to()
+        ),
+    })?;
+    let st: RelaxState = serde_json::from_str(text).map_err(|e| Error::Parse {
+        path: name.to_string(),
         line: e.line(),
         msg: format!("not a relax checkpoint: {e}"),
-    })
+    })?;
+    let named = |e: Error| match e {
+        Error::Infeasible(msg) => Error::Infeasible(format!("{name}: {msg}")),
+        Error::Mesh(msg) => {
+            Error::Infeasible(format!("{name}: invalid checkpoint positions: {msg}"))
+        }
+        e => e,
+    };
+    check_checkpoint(&st, params, level).map_err(named)?;
+    mesh.check_positions(&st.positions).map_err(named)?;
+    if params.confinement == Confinement::Confined {
+        st.check_container(mesh).map_err(named)?;
+    }
+    Ok(st)
 }
 
 /// Refuses a checkpoint that a run at `params` on the mesh of `level` cannot continue:
 /// the control point count of the level (10·4^L + 2), then [`RelaxState::validate`]
 /// (version, parameters, lengths, finite values, indices). The container is checked
 /// against the limit points when the run starts ([`solve::Relaxer::relax_with`]).
-fn check_checkpoint(st: &RelaxState, params: &Params, level: usize) -> Result<()> {
+pub fn check_checkpoint(st: &RelaxState, params: &Params, level: usize) -> Result<()> {
     let n = 10 * 4usize.pow(level as u32) + 2;
     if st.positions.len() != n {
         return Err(Error::Infeasible(format!(
@@ -152,14 +196,7 @@ pub(crate) fn solve(
             "--resume continues a Newton run; the damped baseline has no checkpoints".into(),
         ));
     }
-    let state = m.resume.as_deref().map(read_checkpoint).transpose()?;
-    if let (Some(st), Some(path)) = (&state, &m.resume) {
-        check_checkpoint(st, params, m.level).map_err(|e| match e {
-            Error::Infeasible(msg) => Error::Infeasible(format!("{}: {msg}", path.display())),
-            e => e,
-        })?;
-    }
-    let start = match start_shape(params, m, state.is_some(), observer)? {
+    let start = match start_shape(params, m, m.resume.is_some(), observer)? {
         Ok(s) => s,
         Err(why) => {
             return Ok(Solution {
@@ -171,6 +208,10 @@ pub(crate) fn solve(
                 detail: Detail::None,
             })
         }
+    };
+    let state = match &m.resume {
+        Some(path) => Some(read_checkpoint(path, params, m.level, &start.mesh)?),
+        None => None,
     };
     if m.solver == FemSolver::Damped {
         #[cfg(feature = "damped")]

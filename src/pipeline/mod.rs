@@ -30,7 +30,8 @@ pub mod problem;
 pub mod report;
 pub mod solution;
 
-pub use problem::{AxisymMethod, FemMethod, FemSolver, Method, Problem, Start};
+pub use fem::{check_checkpoint, parse_checkpoint};
+pub use problem::{AxisymMethod, FemMethod, FemSolver, Method, Problem, ProblemFormat, Start};
 #[cfg(feature = "damped")]
 pub use solution::DampedDetail;
 pub use solution::{

@@ -50,6 +50,20 @@ pub struct Problem {
     pub method: Method,
 }
 
+/// The syntax of a problem file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ProblemFormat {
+    /// TOML (`.toml`).
+    Toml,
+    /// JSON.
+    Json,
+}
+
+/// A parser's message on one line (line breaks become "; ").
+fn one_line(msg: &str) -> String {
+    msg.trim().replace('\n', "; ")
+}
+
 fn z_axis() -> [f64; 3] {
     [0.0, 0.0, 1.0]
 }
@@ -216,31 +230,52 @@ impl Problem {
 
     /// Reads a problem from a TOML (`.toml`) or JSON (any other extension) file.
     ///
-    /// Errors: the file cannot be read; it does not parse (the message names the line);
-    /// unknown keys.
+    /// Errors: the file cannot be read; it is not UTF-8 text; it does not parse (the
+    /// message names the line); unknown keys.
     pub fn from_file(path: &std::path::Path) -> Result<Problem> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
+        let bytes = std::fs::read(path).map_err(|e| Error::Io {
             path: path.display().to_string(),
             source: e,
         })?;
-        let shown = path.display().to_string();
-        if path.extension().is_some_and(|x| x == "toml") {
-            toml::from_str(&text).map_err(|e| {
-                let line = e.span().map_or(0, |s| {
-                    text[..s.start.min(text.len())].matches('\n').count() + 1
-                });
-                Error::Parse {
-                    path: shown,
-                    line,
-                    msg: e.message().to_string(),
-                }
-            })
+        let format = if path.extension().is_some_and(|x| x == "toml") {
+            ProblemFormat::Toml
         } else {
-            serde_json::from_str(&text).map_err(|e| Error::Parse {
-                path: shown,
+            ProblemFormat::Json
+        };
+        Problem::parse(&bytes, format, &path.display().to_string())
+    }
+
+    /// Parses the bytes of a problem file in `format` (`name` is used in error messages).
+    ///
+    /// Errors: [`Error::Parse`] with the line: not UTF-8 text, not TOML / JSON, unknown
+    /// keys, values of the wrong type.
+    pub fn parse(bytes: &[u8], format: ProblemFormat, name: &str) -> Result<Problem> {
+        let line_of = |at: usize| {
+            bytes[..at.min(bytes.len())]
+                .iter()
+                .filter(|&&c| c == b'\n')
+                .count()
+                + 1
+        };
+        let text = std::str::from_utf8(bytes).map_err(|e| Error::Parse {
+            path: name.to_string(),
+            line: line_of(e.valid_up_to()),
+            msg: format!(
+                "not a text file: byte {} is not UTF-8 text",
+                e.valid_up_to()
+            ),
+        })?;
+        match format {
+            ProblemFormat::Toml => toml::from_str(text).map_err(|e| Error::Parse {
+                path: name.to_string(),
+                line: e.span().map_or(0, |s| line_of(s.start)),
+                msg: one_line(e.message()),
+            }),
+            ProblemFormat::Json => serde_json::from_str(text).map_err(|e| Error::Parse {
+                path: name.to_string(),
                 line: e.line(),
-                msg: e.to_string(),
-            })
+                msg: one_line(&e.to_string()),
+            }),
         }
     }
 

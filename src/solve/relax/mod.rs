@@ -233,26 +233,22 @@ impl Relaxer {
         // outside by a linearisation error (its contacts are enforced to first order per
         // step), up to CHECKPOINT_WALL_TOLERANCE.
         if let Some(set) = contact {
-            let (what, tol) = match resume {
-                None => ("the start shape", opts.wall_tolerance),
-                Some(_) => ("the checkpoint", CHECKPOINT_WALL_TOLERANCE),
-            };
-            if let Some((k, e)) = set
-                .points(x0)
-                .iter()
-                .map(|q| set.excess(*q))
-                .enumerate()
-                .find(|&(_, e)| e > tol)
-            {
-                return Err(Error::Infeasible(format!(
-                    "{what} leaves the container: vertex {k} has its limit point at |x| = {:.12} > 1{}",
-                    1.0 + e,
-                    if resume.is_some() {
-                        format!(" + {tol:e}")
-                    } else {
-                        String::new()
+            match resume {
+                Some(st) => st.check_container(&self.mesh)?,
+                None => {
+                    if let Some((k, e)) = set
+                        .points(x0)
+                        .iter()
+                        .map(|q| set.excess(*q))
+                        .enumerate()
+                        .find(|&(_, e)| e > opts.wall_tolerance)
+                    {
+                        return Err(Error::Infeasible(format!(
+                            "the start shape leaves the container: vertex {k} has its limit point at |x| = {:.12} > 1",
+                            1.0 + e
+                        )));
                     }
-                )));
+                }
             }
         }
         let a_bar = params.area_abs();

@@ -9,6 +9,7 @@
 
 use crate::error::{Error, Result};
 use crate::model::{Confinement, Params};
+use crate::surface::Mesh;
 
 /// Newton steps without progress after which [`super::Relaxer::relax_with`] stops as
 /// stalled.
@@ -308,6 +309,24 @@ impl RelaxState {
             }
         }
         Ok(())
+    }
+
+    /// Refuses positions whose vertex limit points (the container's constraint points) lie
+    /// farther than 1 + [`CHECKPOINT_WALL_TOLERANCE`] from the centre, naming the first.
+    /// `mesh` must be the mesh of the positions ([`RelaxState::validate`]).
+    pub fn check_container(&self, mesh: &Mesh) -> Result<()> {
+        let lim = crate::surface::limit_positions(mesh, &self.positions);
+        match lim
+            .iter()
+            .map(|q| crate::vec3::norm(*q))
+            .enumerate()
+            .find(|&(_, r)| r.is_nan() || r > 1.0 + CHECKPOINT_WALL_TOLERANCE)
+        {
+            Some((k, r)) => Err(Error::Infeasible(format!(
+                "the checkpoint leaves the container: vertex {k} has its limit point at |x| = {r:.12} > 1 + {CHECKPOINT_WALL_TOLERANCE:e}"
+            ))),
+            None => Ok(()),
+        }
     }
 }
 
