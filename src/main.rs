@@ -105,7 +105,8 @@ enum Cmd {
         /// Print the JSON object of docs/conventions.md §5 on stdout.
         #[arg(long)]
         json: bool,
-        /// Write summary.json, shape.vtu and shape.png into this directory.
+        /// Write summary.json, shape.vtu, shape.png and the relaxed control mesh
+        /// (control.off, control.ply) into this directory.
         #[arg(long)]
         out: Option<PathBuf>,
         /// Write the solver state to this file every --checkpoint-every Newton steps
@@ -184,6 +185,9 @@ enum Cmd {
         /// Print the JSON object (docs/conventions.md §5) on stdout.
         #[arg(long)]
         json: bool,
+        /// No container: do not check the surface against the unit sphere.
+        #[arg(long)]
+        free: bool,
     },
     /// Axisymmetric equilibrium by the shape equations (method i).
     Axisym {
@@ -398,6 +402,7 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             field,
             field_dir,
             json,
+            free,
         }) => {
             // validates e and the direction (a, v are irrelevant here)
             let fd = [field_dir[0], field_dir[1], field_dir[2]];
@@ -416,7 +421,7 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
                 }
                 (None, None) => unreachable!("clap requires --mesh or --level"),
             };
-            let r = flexovesicle::terms::score::score_mesh(&m, &pos, field, fd)?;
+            let r = flexovesicle::terms::score_mesh_checked(&m, &pos, field, fd, !free)?;
             for w in &r.warnings {
                 eprintln!("warning: {w}");
             }
@@ -436,7 +441,16 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
                 );
                 println!("max |x|    {:.12}", r.max_radius);
             }
-            Ok(ExitCode::SUCCESS)
+            // Exit 1 for a surface that leaves the container or crosses itself.
+            let v = r.validity.as_ref().expect("score_mesh_checked fills it");
+            if !json {
+                print_validity(v);
+            }
+            Ok(if v.valid {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(1)
+            })
         }
         Some(Cmd::Axisym {
             area,
@@ -475,6 +489,31 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             run_problem(&problem, json, out)
         }
     }
+}
+
+/// The validity lines of `energy`'s summary.
+fn print_validity(v: &flexovesicle::terms::Validity) {
+    match (v.outside_vertices, v.outside_samples) {
+        (Some(ov), Some(os)) => println!(
+            "container  {ov} vertex limit points outside |x| = 1 + {:e}; {os} of the finer samples",
+            flexovesicle::terms::score::WALL_TOLERANCE
+        ),
+        _ => println!("container  not checked (--free)"),
+    }
+    println!(
+        "crossings  {} self-intersecting face pairs",
+        v.self_intersections
+    );
+    println!(
+        "valid      {}",
+        if v.valid {
+            "yes"
+        } else if v.self_intersections > 0 {
+            "no: the surface crosses itself"
+        } else {
+            "no: the surface leaves the container"
+        }
+    );
 }
 
 /// Progress on stderr: stages as they begin, solver steps at most twice a second.

@@ -69,3 +69,133 @@ fn a_checkpoint_outside_the_container_is_refused_with_nothing_written() {
     assert!(!out.exists(), "the --out directory was left behind");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+fn json(out: &str) -> serde_json::Value {
+    serde_json::from_str(out).unwrap_or_else(|e| panic!("{e}: {out}"))
+}
+
+/// `relax --out DIR` writes the relaxed control mesh (control.off, control.ply): the
+/// control points of the Loop surface, as `energy --mesh` reads them, so that `energy`
+/// scores it at the energy the relax reported (to round-off; bit for bit measured) and
+/// calls it valid, and `relax --init DIR/control.off` restarts from it to a converged state
+/// at the same energy (the multipliers start afresh: 13 Newton steps, 8e-10 relative).
+#[test]
+fn relax_out_writes_the_control_mesh_that_energy_scores_and_relax_restarts_from() {
+    let dir = scratch("control");
+    let out = dir.join("run");
+    let o = out.to_str().unwrap();
+    let base = [
+        "relax", "--area", "1.2", "--volume", "0.8", "--field", "-1", "--level", "2", "--json",
+    ];
+    let mut a = base.to_vec();
+    a.extend(["--out", o]);
+    let (code, stdout, err) = run(&a);
+    assert_eq!(code, 0, "{err}");
+    let relaxed = json(&stdout);
+    assert!(err.contains("control.off"), "{err}");
+    let e0 = relaxed["energy"].as_f64().unwrap();
+    for f in ["control.off", "control.ply"] {
+        let path = out.join(f);
+        let (code, stdout, err) = run(&[
+            "energy",
+            "--mesh",
+            path.to_str().unwrap(),
+            "--field",
+            "-1",
+            "--json",
+        ]);
+        assert_eq!(code, 0, "{f}: {err}");
+        let scored = json(&stdout);
+        for k in ["energy", "bending", "flexo"] {
+            let (x, y) = (scored[k].as_f64().unwrap(), relaxed[k].as_f64().unwrap());
+            assert!((x - y).abs() <= 1e-12 * y.abs(), "{f} {k}: {x} vs {y}");
+        }
+        assert_eq!(scored["valid"], true, "{stdout}");
+        assert_eq!(scored["outside_vertices"], 0);
+        assert_eq!(scored["self_intersections"], 0);
+    }
+    let init = out.join("control.off");
+    let mut b = base.to_vec();
+    b.extend(["--init", init.to_str().unwrap()]);
+    let (code, stdout, err) = run(&b);
+    assert_eq!(code, 0, "{err}");
+    let again = json(&stdout);
+    assert_eq!(again["status"], "converged");
+    let e1 = again["energy"].as_f64().unwrap();
+    assert!((e1 - e0).abs() < 1e-7 * e0, "{e1} vs {e0}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `energy` reports whether the surface leaves the container (vertex limit points beyond
+/// 1 + 1e-9, and the finer samples) and whether it crosses itself, in JSON and text, and
+/// exits 1 for an invalid surface (the JSON still printed); `--free` skips the container.
+#[test]
+fn energy_reports_leaving_the_container_and_crossing_itself() {
+    use flexovesicle::meshio::save_mesh;
+    use flexovesicle::surface::icosphere;
+    let dir = scratch("validity");
+    let (m, p) = icosphere(2).unwrap();
+    // 1.5 times the unit icosphere: every limit point outside
+    let big: Vec<[f64; 3]> = p.iter().map(|q| q.map(|c| 1.5 * c)).collect();
+    let path = dir.join("big.off");
+    save_mesh(&path, &m, &big).unwrap();
+    let ps = path.to_str().unwrap();
+    let (code, stdout, err) = run(&["energy", "--mesh", ps, "--json"]);
+    assert_eq!(code, 1, "{err}");
+    let v = json(&stdout);
+    assert_eq!(v["valid"], false);
+    assert_eq!(v["confined"], true);
+    assert_eq!(v["outside_vertices"], 162);
+    assert!(v["outside_samples"].as_u64().unwrap() > 162);
+    assert!(v["max_radius"].as_f64().unwrap() > 1.4);
+    let (code, stdout, _) = run(&["energy", "--mesh", ps]);
+    assert_eq!(code, 1);
+    assert!(
+        stdout.contains("162 vertex limit points outside")
+            && stdout.contains("no: the surface leaves the container"),
+        "{stdout}"
+    );
+    let (code, stdout, err) = run(&["energy", "--mesh", ps, "--free", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v = json(&stdout);
+    assert_eq!(v["valid"], true);
+    assert!(v["outside_vertices"].is_null());
+    // a vertex pulled through the opposite side: the limit surface crosses itself
+    let mut q = p.clone();
+    let top = (0..q.len())
+        .max_by(|&i, &j| q[i][2].total_cmp(&q[j][2]))
+        .unwrap();
+    q[top] = [0.0, 0.0, -4.0];
+    let path = dir.join("crossed.off");
+    save_mesh(&path, &m, &q).unwrap();
+    let cs = path.to_str().unwrap();
+    let (code, stdout, err) = run(&["energy", "--mesh", cs, "--free", "--json"]);
+    assert_eq!(code, 1, "{err}");
+    let v = json(&stdout);
+    assert!(v["self_intersections"].as_u64().unwrap() > 0, "{stdout}");
+    assert_eq!(v["valid"], false);
+    let (code, stdout, _) = run(&["energy", "--mesh", cs, "--free"]);
+    assert_eq!(code, 1);
+    assert!(
+        stdout.contains("no: the surface crosses itself"),
+        "{stdout}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A problem file that is not text is refused with a clear one-line message (it said
+/// "stream did not contain valid UTF-8").
+#[test]
+fn a_problem_file_that_is_not_text_is_refused_clearly() {
+    let dir = scratch("problem");
+    let path = dir.join("p.toml");
+    std::fs::write(&path, b"area = 1.2\nvolume = \xff\xfe\n").unwrap();
+    let (code, stdout, err) = run(&["run", path.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(stdout.is_empty());
+    assert!(
+        err.contains("p.toml:2") && err.contains("not a text file") && err.lines().count() == 1,
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

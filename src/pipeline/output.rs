@@ -1,7 +1,8 @@
 //! The files of a run (`--out DIR`): `summary.json` (the report of [`super::report::json`]),
-//! and for method (i) `profile.csv` and `profile.png`, for method (ii) `shape.vtu` and
-//! `shape.png` (pictures with the `render` feature). Every file is written atomically, the
-//! summary last.
+//! and for method (i) `profile.csv` and `profile.png`, for method (ii) `shape.vtu`,
+//! `shape.png` (pictures with the `render` feature) and the relaxed control mesh
+//! `control.off` / `control.ply` (readable by `energy --mesh` and `relax --init`). Every
+//! file is written atomically, the summary last.
 
 use super::report;
 use super::solution::{Detail, Solution};
@@ -56,6 +57,7 @@ pub fn write_outputs(dir: &Path, s: &Solution) -> Result<Vec<&'static str>> {
                 &extra,
             )?;
             names.push("shape.vtu");
+            names.extend(write_control_mesh(dir, &d.mesh, &r.positions)?);
             #[cfg(feature = "render")]
             {
                 let pic = pictures::shape_picture(s, d)?;
@@ -75,6 +77,7 @@ pub fn write_outputs(dir: &Path, s: &Solution) -> Result<Vec<&'static str>> {
                 &[],
             )?;
             names.push("shape.vtu");
+            names.extend(write_control_mesh(dir, &d.mesh, &d.damped.positions)?);
         }
         Detail::None => {}
     }
@@ -86,6 +89,26 @@ pub fn write_outputs(dir: &Path, s: &Solution) -> Result<Vec<&'static str>> {
     )?;
     names.insert(0, "summary.json");
     Ok(names)
+}
+
+/// The relaxed control mesh as `control.off` and `control.ply` (ASCII; coordinates with
+/// 17 significant digits, so they read back exactly): the control points of the Loop
+/// surface, which is how `energy --mesh` and `relax --init` read a mesh.
+fn write_control_mesh(
+    dir: &Path,
+    mesh: &crate::surface::Mesh,
+    positions: &[[f64; 3]],
+) -> Result<[&'static str; 2]> {
+    use crate::meshio::{format_mesh, Format};
+    write_atomic(
+        &dir.join("control.off"),
+        format_mesh(mesh, positions, Format::Off).as_bytes(),
+    )?;
+    write_atomic(
+        &dir.join("control.ply"),
+        format_mesh(mesh, positions, Format::Ply).as_bytes(),
+    )?;
+    Ok(["control.off", "control.ply"])
 }
 
 #[cfg(feature = "render")]

@@ -25,7 +25,7 @@ pub use assembly::{
 pub use bending::Bending;
 pub use dual::{Dual, MetricDet, PointGeom, D1, D2};
 pub use flexo::Flexo;
-pub use score::{score_mesh, score_mesh_with, EnergyReport};
+pub use score::{score_mesh, score_mesh_checked, score_mesh_with, EnergyReport, Validity};
 pub use volume::Volume;
 
 /// A generic (non-degenerate, non-symmetric) point jet (x, a₁, a₂, a₁₁, a₁₂, a₂₂) for the

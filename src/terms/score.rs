@@ -29,9 +29,85 @@ pub struct EnergyReport {
     /// Largest |x| over the limit surface, sampled at the vertex limit points and 25 points
     /// per face.
     pub max_radius: f64,
+    /// Whether the surface is a valid state (inside the container, not crossing itself):
+    /// filled by [`score_mesh_checked`], serialised inline; `None` from [`score_mesh`].
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    pub validity: Option<Validity>,
     /// Warnings about the mesh (not serialised).
     #[serde(skip)]
     pub warnings: Vec<Warning>,
+}
+
+/// How far beyond the unit sphere a limit point may lie and still count as inside: the
+/// default wall tolerance of method (ii) (`RelaxOptions::wall_tolerance`), to which a
+/// converged confined state holds its vertex limit points.
+pub const WALL_TOLERANCE: f64 = 1e-9;
+
+/// The validity of a scored surface (keys of `energy --json`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Validity {
+    /// Scored against the unit container (false: `--free`, the container is not checked).
+    pub confined: bool,
+    /// Vertex limit points with |x| > 1 + [`WALL_TOLERANCE`]: the points at which method
+    /// (ii) constrains the surface to the container (None when free).
+    pub outside_vertices: Option<usize>,
+    /// Points of the finer sampling (vertex limit points and 25 per face, as
+    /// `max_radius`) with |x| > 1 + [`WALL_TOLERANCE`] (None when free). Between vertices
+    /// the limit surface of a state touching the wall bulges out by O(h⁴), a discretisation
+    /// error of the container constraint: these alone do not make the state invalid.
+    pub outside_samples: Option<usize>,
+    /// Crossing face pairs of the surface (`surface::self_intersections`).
+    pub self_intersections: usize,
+    /// No self-intersection, and when confined no vertex limit point outside.
+    pub valid: bool,
+}
+
+/// [`score_mesh`] with the [`Validity`] of the surface: against the unit container when
+/// `confined`, and for self-intersection.
+pub fn score_mesh_checked(
+    mesh: &Mesh,
+    positions: &[[f64; 3]],
+    field: f64,
+    field_dir: [f64; 3],
+    confined: bool,
+) -> Result<EnergyReport> {
+    let mut r = score_mesh(mesh, positions, field, field_dir)?;
+    let limit = 1.0 + WALL_TOLERANCE;
+    let (outside_vertices, outside_samples) = if confined {
+        let lim = limit_positions(mesh, positions);
+        let ov = lim.iter().filter(|p| dot(**p, **p).sqrt() > limit).count();
+        let sampling = sampling(mesh)?;
+        let mut os = ov;
+        sampling.for_each_geometry(positions, |_, _, g| {
+            if dot(g.x, g.x).sqrt() > limit {
+                os += 1;
+            }
+        });
+        (Some(ov), Some(os))
+    } else {
+        (None, None)
+    };
+    let self_intersections = crate::surface::self_intersections(mesh, positions)?.len();
+    r.validity = Some(Validity {
+        confined,
+        outside_vertices,
+        outside_samples,
+        self_intersections,
+        valid: self_intersections == 0 && outside_vertices.unwrap_or(0) == 0,
+    });
+    Ok(r)
+}
+
+/// The sampling of `max_radius`: 25 points per face (collapsed Gauss 5), no refinement.
+fn sampling(mesh: &Mesh) -> Result<Discretization> {
+    Discretization::new(
+        mesh,
+        &QuadratureSpec {
+            rule: Rule::collapsed_gauss(5),
+            extraordinary_depth: 0,
+            singular_depth: 0,
+        },
+    )
 }
 
 /// Scores the limit surface of `mesh` with control points `positions` (`#V × 3`) for
@@ -84,14 +160,7 @@ pub fn score_mesh_with(
     let flexo = one(&flexo_t)?;
     let mut gauss = 0.0;
     disc.for_each_geometry(positions, |_, w, g| gauss += w * g.jacobian * g.k);
-    let sampling = Discretization::new(
-        mesh,
-        &QuadratureSpec {
-            rule: Rule::collapsed_gauss(5),
-            extraordinary_depth: 0,
-            singular_depth: 0,
-        },
-    )?;
+    let sampling = sampling(mesh)?;
     let mut max_r: f64 = limit_positions(mesh, positions)
         .iter()
         .map(|p| dot(*p, *p))
@@ -107,6 +176,7 @@ pub fn score_mesh_with(
         energy: bending + flexo,
         gaussian_curvature_integral: gauss,
         max_radius: max_r.sqrt(),
+        validity: None,
         warnings: disc.warnings().to_vec(),
     })
 }

@@ -650,6 +650,7 @@ pub struct Report {
     pub panics: u64,
     /// Refusals whose message runs over more than one line.
     pub multiline_errors: u64,
+    /// The longest time of one input (the least of its first run and three re-runs).
     pub slowest: Duration,
     /// The slowest input and the first panicking one (with its message).
     pub slowest_input: Vec<u8>,
@@ -724,8 +725,23 @@ pub fn run(corpus: &Corpus, reader: Reader, count: u64, seed: u64) -> Report {
             }
         }
         if dt > rep.slowest {
-            rep.slowest = dt;
-            rep.slowest_input = input;
+            // re-timed: the least of three more runs, so that a preemption on a busy
+            // machine is not taken for the reader's cost
+            let again = (0..3)
+                .map(|_| {
+                    let t = Instant::now();
+                    let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                        corpus.read(reader, &input)
+                    }));
+                    t.elapsed()
+                })
+                .min()
+                .unwrap_or(dt);
+            let dt = dt.min(again);
+            if dt > rep.slowest {
+                rep.slowest = dt;
+                rep.slowest_input = input;
+            }
         }
     }
     std::panic::set_hook(hook);
