@@ -204,7 +204,9 @@ pub enum Status {
     SelfIntersecting,
     /// The requested contact family has no solution here (e.g. past its fold).
     NoSolutionOnBranch,
-    /// No stationary state was found to report (or, for method (ii), no start shape).
+    /// No stationary state was found to report (or, for method (i), none of the free branch
+    /// asked for: the state found is not a shape of that branch; for method (ii), no start
+    /// shape).
     NotFound,
     /// Numerical breakdown (non-finite values, singular system).
     NumericalError,

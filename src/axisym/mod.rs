@@ -19,6 +19,7 @@
 // formulas than iterator chains.
 #![allow(clippy::needless_range_loop)]
 
+pub mod branch;
 pub mod continuation;
 pub mod discover;
 pub mod discrete;
@@ -26,6 +27,7 @@ pub mod dual;
 pub mod ode;
 pub mod shoot;
 pub mod solution;
+pub mod sphere;
 mod trace;
 pub mod validity;
 
@@ -178,6 +180,11 @@ fn solve_with(p: &Params, opts: &AxisymOptions, strategies: &[Strategy]) -> Resu
     let v = p.volume.ok_or_else(|| {
         Error::Infeasible("the axisymmetric solver needs a volume (--volume)".into())
     })?;
+    // reduced volume 1: the sphere is the only feasible shape (any contact model, any branch
+    // label is moot: the near-sphere branches meet there)
+    if sphere::is_sphere(p) {
+        return Ok(Ok(sphere::sphere_state(p)));
+    }
     let confined = p.confinement == Confinement::Confined;
     if confined && opts.contact == ContactMode::Cap {
         return solve_cap(p, opts, strategies);
@@ -246,19 +253,25 @@ fn discover_states(p: &Params, v: f64, opts: &AxisymOptions, cands: &mut Vec<Axi
             None => vec![Branch::Prolate, Branch::Oblate, Branch::Stomatocyte],
         };
         for b in branches {
-            if b == Branch::Stomatocyte {
-                if let Some(s) = free_stomatocyte(p, opts) {
-                    cands.push(s);
-                    continue;
-                }
-            }
-            let init = discrete::from_polyline(&initial_shape(b, p.area, v, false), N_COARSE);
-            let dp = discrete_min(&init, p, false);
-            let (_, th) = discover::seed_free(&dp, p.field);
-            let lay = Layout::new(&Topology::none(), dp.z0);
-            if let Some(s) = polish(p, &lay, &th, Some(b), opts) {
-                cands.push(s);
-            }
+            let t0 = std::time::Instant::now();
+            let s = free_branch(p, v, b, opts);
+            trace(|| {
+                format!(
+                    "free {b:?} branch: {} in {:.3} s",
+                    s.as_ref().map_or("nothing found".into(), |s| format!(
+                        "{:?}, E = {:.8}{}",
+                        s.status,
+                        s.eval.energy,
+                        if s.reason.is_empty() {
+                            String::new()
+                        } else {
+                            format!(" ({})", s.reason)
+                        }
+                    )),
+                    t0.elapsed().as_secs_f64()
+                )
+            });
+            cands.extend(s);
         }
         return;
     }
@@ -353,6 +366,59 @@ fn discover_states(p: &Params, v: f64, opts: &AxisymOptions, cands: &mut Vec<Axi
             cands.push(s);
         }
     }
+}
+
+/// The free branch `b` at `p` (volume `v`): near the sphere (δ = 1 − v_red <
+/// [`NEAR_SPHERE_DELTA`]) the prolate and oblate branches from their second-order shapes
+/// and multipliers ([`sphere::seed_profile`]; the discrete minimiser cannot tell them apart
+/// there); otherwise from the discrete minimiser's shape started at the branch's polyline.
+/// The stomatocyte is sought first as a container shape that does not touch its container
+/// ([`free_stomatocyte`]). A state that is not a shape of its branch ([`branch::check`])
+/// is `NotFound`, or, when no branch was asked for, relabelled by its shape.
+fn free_branch(p: &Params, v: f64, b: Branch, opts: &AxisymOptions) -> Option<AxisymSolution> {
+    if let Some(s) = near_sphere_state(p, b, opts) {
+        return Some(s);
+    }
+    if b == Branch::Stomatocyte {
+        if let Some(st) = free_stomatocyte(p, opts) {
+            return Some(st);
+        }
+    }
+    let init = discrete::from_polyline(&initial_shape(b, p.area, v, false), N_COARSE);
+    let dp = discrete_min(&init, p, false);
+    let (_, th) = discover::seed_free(&dp, p.field);
+    let lay = Layout::new(&Topology::none(), dp.z0);
+    let mut s = polish(p, &lay, &th, Some(b), opts)?;
+    // without a branch asked for, a state that is not of the branch it was seeded for
+    // counts under the branch it is (its shape classified by [`branch::classify`])
+    if opts.branch.is_none() && s.status == Status::NotFound {
+        if let Some(c) = branch::classify(&s.eval.samples) {
+            s.branch = Some(c);
+            s.status = Status::Converged;
+            s.reason.clear();
+        }
+    }
+    Some(s)
+}
+
+/// Below this δ = 1 − v_red a free prolate or oblate branch is seeded from its
+/// second-order near-sphere shape ([`sphere::seed_profile`]).
+const NEAR_SPHERE_DELTA: f64 = 0.02;
+
+/// The free branch `b` (prolate or oblate) near the sphere, polished by shooting from its
+/// second-order shape and multipliers; None away from the sphere (δ ≥
+/// [`NEAR_SPHERE_DELTA`]), for the stomatocyte, or when the polish fails to evaluate.
+fn near_sphere_state(p: &Params, b: Branch, opts: &AxisymOptions) -> Option<AxisymSolution> {
+    let v = p.volume?;
+    let sign = sphere::branch_sign(b)?;
+    if 1.0 - v / p.area.powf(1.5) >= NEAR_SPHERE_DELTA {
+        return None;
+    }
+    let (pts, sigma, pressure) = sphere::seed_profile(p, sign)?;
+    let topo = Topology::none();
+    let th = discover::seed_with_angles(&pts, &topo, &[], sigma, pressure, p.field);
+    let lay = Layout::new(&topo, pts[0][1]);
+    polish(p, &lay, &th, Some(b), opts)
 }
 
 /// [`Strategy::FromAnchors`]: from a valid state at an anchor field (e = 0, and e = ±10 on
@@ -498,6 +564,10 @@ fn grow_into_container(p: &Params, opts: &AxisymOptions) -> Option<AxisymSolutio
     best
 }
 
+/// Largest reduced volume of the containers in which [`free_stomatocyte`] looks for a
+/// contact-free stomatocyte.
+const MAX_FREE_STOMATOCYTE_VC: f64 = 0.95;
+
 /// A free stomatocyte, found as a confined shape that does not touch its container: the
 /// free problem depends only on v_red = v/a^{3/2} and e·a, so a container a little larger
 /// than the vesicle (reduced area a_c slightly above 1) holds the stomatocyte without
@@ -507,18 +577,33 @@ fn free_stomatocyte(p: &Params, opts: &AxisymOptions) -> Option<AxisymSolution> 
     let vr = v / p.area.powf(1.5);
     for ac in [1.05, 1.1, 1.15, 1.2, 1.3] {
         let vc = vr * f64::powf(ac, 1.5);
-        if vc >= 1.0 {
+        // a shape of volume vc inside the unit ball reaches |x| ≥ vc^{1/3}: above
+        // MAX_FREE_STOMATOCYTE_VC the container would leave it a gap under 1.7 % of the
+        // radius, and the confined solve (seconds) ends touching the wall
+        if vc >= MAX_FREE_STOMATOCYTE_VC {
             continue;
         }
         let pc = Params::new(ac, Some(vc), p.field * p.area / ac, Confinement::Confined).ok()?;
-        let Ok(Ok(sc)) = solve_with(
+        let t0 = std::time::Instant::now();
+        let found = solve_with(
             &pc,
             &AxisymOptions {
                 contact: ContactMode::Auto,
                 ..*opts
             },
             INNER_SOLVE,
-        ) else {
+        );
+        trace(|| {
+            format!(
+                "free stomatocyte: container of reduced area {ac}: {} in {:.3} s",
+                match &found {
+                    Ok(Ok(sc)) => format!("{:?}, topology {}", sc.status, sc.topology),
+                    _ => "nothing found".into(),
+                },
+                t0.elapsed().as_secs_f64()
+            )
+        });
+        let Ok(Ok(sc)) = found else {
             continue;
         };
         if !sc.status.is_valid() || !sc.topology.contacts.is_empty() {
@@ -616,7 +701,9 @@ fn solve_cap(p: &Params, opts: &AxisymOptions, strategies: &[Strategy]) -> Resul
             let Some(mut s) = polish(&pl, &lay, &last, None, opts) else {
                 return Ok(Err(NotFound::EvaluationFailed));
             };
-            s.params = *p;
+            // the state is reported at the field it was solved at (`field`), with the
+            // field asked for beside it (`field_requested`)
+            s.field_requested = Some(p.field);
             s.status = Status::NoSolutionOnBranch;
             s.reason = if note.is_empty() {
                 format!(

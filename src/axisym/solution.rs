@@ -114,6 +114,13 @@ pub struct AxisymSolution {
     pub jacobians: usize,
     /// Every stationary state found, including this one.
     pub candidates: Vec<Candidate>,
+    /// The field asked for when the state shown is at another one (`params.field`, the
+    /// field reached): a continuation stopped short of its target, e.g. at the fold of the
+    /// single-cap family. None when the state is at the field asked for.
+    pub field_requested: Option<f64>,
+    /// Set when σ and P are not unique (the sphere, where ∇A ∥ ∇V): why, and which of them
+    /// is reported (JSON `multipliers_unique: false` and `multipliers_note`). None otherwise.
+    pub multipliers_note: Option<String>,
     pub(super) layout: Layout,
     /// The last Jacobian of the final polish (at or near `theta`), which starts the chord /
     /// Broyden corrections of the next solve nearby ([`AxisymSolution::resolve`]).
@@ -253,6 +260,14 @@ fn polish_from(
         status = Status::NoSolutionOnBranch;
         reason = "a contact band has negative width".into();
     }
+    // a branch label must name the shape: a state that is not a shape of its branch is no
+    // solution on that branch (docs: [`super::branch`])
+    if let (Status::Converged, Some(b)) = (status, branch) {
+        if let Err(why) = super::branch::check(&ev.samples, b) {
+            status = Status::NotFound;
+            reason = why;
+        }
+    }
     Some(AxisymSolution {
         params: *p,
         topology: lay.topo.clone(),
@@ -268,6 +283,8 @@ fn polish_from(
         iterations: res.iterations,
         jacobians: res.jacobians,
         candidates: vec![],
+        field_requested: None,
+        multipliers_note: None,
         layout: lay.clone(),
         jacobian: res.jacobian,
     })

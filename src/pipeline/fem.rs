@@ -55,12 +55,13 @@ fn start_shape(
     }
     match start {
         Start::Sphere if free => plain(solve::start::sphere(m.level, params.area)?),
-        // In the container: the sphere pushed inside (radius 0.98); the augmented
-        // Lagrangian then brings area and volume to their targets.
-        Start::Sphere => plain(solve::start::sphere(
-            m.level,
-            4.0 * std::f64::consts::PI * 0.98f64.powi(2),
-        )?),
+        // In the container: the sphere of the target area (radius √a, reduced area a) when
+        // it fits (a ≤ 1); the augmented Lagrangian then brings the volume to its target.
+        // For a > 1 no sphere of that area fits: an outcome, not bad input.
+        Start::Sphere => match solve::start::confined_sphere(m.level, params.area)? {
+            Ok(start) => plain(start),
+            Err(why) => Ok(Err(why)),
+        },
         Start::Axisym => {
             let v = params
                 .volume

@@ -42,7 +42,10 @@ pub fn json(s: &Solution) -> Value {
 }
 
 /// The `axisym --json` object (docs/conventions.md §5) with the extra keys `topology`,
-/// `line_forces`, `hamiltonian_max`, `reason` and `candidates`.
+/// `line_forces`, `hamiltonian_max`, `reason`, `candidates` and `multipliers_unique`
+/// (false where σ, P are not unique, the sphere, with `multipliers_note`); `field` is the field of
+/// the state shown, and `field_requested` the one asked for when they differ (a
+/// continuation stopped short, e.g. at the fold of the single-cap family).
 pub fn axisym_json(s: &AxisymSolution) -> Value {
     let p = &s.params;
     let free = p.confinement == Confinement::Free;
@@ -72,6 +75,13 @@ pub fn axisym_json(s: &AxisymSolution) -> Value {
         "flexo_integral": s.eval.flexo_integral,
         "candidates": s.candidates,
     });
+    v["multipliers_unique"] = json!(s.multipliers_note.is_none());
+    if let Some(note) = &s.multipliers_note {
+        v["multipliers_note"] = json!(note);
+    }
+    if let Some(e) = s.field_requested {
+        v["field_requested"] = json!(e);
+    }
     if free {
         let vr = s.eval.volume / s.eval.area.powf(1.5);
         v["reduced_volume"] = json!(vr);

@@ -48,6 +48,25 @@ pub fn sphere(level: usize, area: f64) -> Result<(Mesh, Vec<[f64; 3]>)> {
     spheroid(level, area, 1.0)
 }
 
+/// A control mesh and its control points.
+pub type StartMesh = (Mesh, Vec<[f64; 3]>);
+
+/// The sphere start of a confined vesicle of reduced area `area`: the sphere of that area
+/// (radius √a, [`sphere`]) when it fits in the unit container (a ≤ 1). `Ok(Err(reason))`
+/// when a > 1: no sphere of area a fits — an outcome of the start, not bad input. `Err`
+/// for an invalid level or area.
+pub fn confined_sphere(level: usize, area: f64) -> Result<std::result::Result<StartMesh, String>> {
+    check_area(area)?;
+    if area > 1.0 {
+        return Ok(Err(format!(
+            "no sphere start: the sphere of reduced area a = {area} has radius {:.6} > 1 and \
+             does not fit the container (use --init axisym)",
+            area.sqrt()
+        )));
+    }
+    sphere(level, area).map(Ok)
+}
+
 /// Area of the spheroid with semi-axes (b, b, k b).
 pub fn spheroid_area(b: f64, k: f64) -> f64 {
     let b2 = b * b;
