@@ -179,3 +179,59 @@ fn confined_sphere_start_uses_the_reduced_area() {
     assert_eq!(j["status"], "not_found");
     assert!(j["reason"].as_str().unwrap().contains("does not fit"));
 }
+
+/// Method (ii) at the sphere: the Loop sphere of the level, converged, E within the
+/// discretisation error of 8π − (4π/3)e a, σ and P the same documented choice as method (i).
+#[test]
+fn fem_sphere_is_converged_and_agrees_with_method_i() {
+    use flexovesicle::pipeline::{self, report, Problem};
+    for (free, e) in [(true, 0.0), (false, 3.0), (false, -3.0)] {
+        let mut pb = Problem::fem(1.0, Some(1.0), e, 2);
+        if free {
+            pb = pb.unconfined();
+        }
+        let s = pipeline::solve(&pb).unwrap();
+        assert_eq!(s.status, Status::Converged, "{}", s.reason);
+        let st = s.state.as_ref().unwrap();
+        let exact = 8.0 * PI - 4.0 * PI / 3.0 * e;
+        assert!(
+            (st.energy.total - exact).abs() < 1e-3 * exact,
+            "{}",
+            st.energy.total
+        );
+        let c = if free {
+            Confinement::Free
+        } else {
+            Confinement::Confined
+        };
+        let ax = solve(1.0, 1.0, e, c, None);
+        assert_eq!((st.sigma, st.pressure), (ax.sigma, ax.pressure));
+        let j = report::json(&s);
+        assert_eq!(j["multipliers_unique"], false);
+        assert!(j["residual"].is_null());
+    }
+}
+
+/// Near the sphere (a = 1, v = 0.999, free): both methods converge and agree.
+#[test]
+fn near_sphere_free_both_methods_agree() {
+    use flexovesicle::pipeline::{self, Problem};
+    let ax = solve(1.0, 0.999, 0.0, Confinement::Free, None);
+    assert_eq!(ax.status, Status::Converged);
+    let s = pipeline::solve(&Problem::fem(1.0, Some(0.999), 0.0, 2).unconfined()).unwrap();
+    assert_eq!(s.status, Status::Converged, "{}", s.reason);
+    let st = s.state.unwrap();
+    let rel = (st.energy.total - ax.eval.energy).abs() / ax.eval.energy;
+    assert!(
+        rel < 1e-4,
+        "FE {} vs method (i) {}",
+        st.energy.total,
+        ax.eval.energy
+    );
+    assert!(
+        (st.sigma - ax.sigma).abs() < 0.05 * ax.sigma.abs(),
+        "{} {}",
+        st.sigma,
+        ax.sigma
+    );
+}

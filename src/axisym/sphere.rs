@@ -120,17 +120,6 @@ pub fn sphere_state(p: &Params) -> AxisymSolution {
     let layout = Layout::new(&Topology::none(), -r);
     let pts: Vec<[f64; 2]> = eval.samples.iter().map(|q| [q.rho, q.z]).collect();
     let theta = super::discover::seed_with_angles(&pts, &Topology::none(), &[], sigma, pressure, e);
-    let note = if touched {
-        "the sphere a = v = 1, the only feasible shape; the wall touches it everywhere and only \
-         2σ + P enters its reaction: σ and P are not unique (the choice: the smallest \
-         non-negative wall reaction, P = 12)"
-    } else if e == 0.0 {
-        "the sphere v = a^(3/2), the only feasible shape; ∇A ∥ ∇V there, so σ and P are not \
-         unique (the choice: the limit of the near-sphere branches, σ = −6/a, P = 12/a^(3/2))"
-    } else {
-        "the sphere v = a^(3/2), the only feasible shape; at e ≠ 0 no σ, P balance the field's \
-         stress on a free sphere (they diverge as δ^(-1/2) near it): the e = 0 values are shown"
-    };
     AxisymSolution {
         params: *p,
         topology,
@@ -147,9 +136,26 @@ pub fn sphere_state(p: &Params) -> AxisymSolution {
         jacobians: 0,
         candidates: vec![],
         field_requested: None,
-        multipliers_note: Some(note.to_string()),
+        multipliers_note: Some(multipliers_note(p).to_string()),
         layout,
         jacobian: None,
+    }
+}
+
+/// Why σ and P of the sphere at `p` are not unique and which are reported (the
+/// `multipliers_note` of both methods' JSON; [`sphere_multipliers`]).
+pub fn multipliers_note(p: &Params) -> &'static str {
+    let (_, _, touched) = sphere_multipliers(p);
+    if touched {
+        "the sphere a = v = 1, the only feasible shape; the wall touches it everywhere and only \
+         2σ + P enters its reaction: σ and P are not unique (the choice: the smallest \
+         non-negative wall reaction, P = 12)"
+    } else if p.field == 0.0 {
+        "the sphere v = a^(3/2), the only feasible shape; ∇A ∥ ∇V there, so σ and P are not \
+         unique (the choice: the limit of the near-sphere branches, σ = −6/a, P = 12/a^(3/2))"
+    } else {
+        "the sphere v = a^(3/2), the only feasible shape; at e ≠ 0 no σ, P balance the field's \
+         stress on a free sphere (they diverge as δ^(-1/2) near it): the e = 0 values are shown"
     }
 }
 

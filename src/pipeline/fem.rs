@@ -138,6 +138,10 @@ pub(crate) fn solve(
             "--resume continues a Newton run; the damped baseline has no checkpoints".into(),
         ));
     }
+    // reduced volume 1: the sphere, the only feasible shape (degenerate constraints)
+    if crate::axisym::sphere::is_sphere(params) && m.resume.is_none() {
+        return super::fem_sphere::sphere_solution(params, m);
+    }
     let state = m.resume.as_deref().map(read_checkpoint).transpose()?;
     let start = match start_shape(params, m, state.is_some(), observer)? {
         Ok(s) => s,

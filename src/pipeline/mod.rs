@@ -25,6 +25,7 @@
 
 mod axisym;
 mod fem;
+mod fem_sphere;
 pub mod output;
 pub mod problem;
 pub mod report;

@@ -26,6 +26,16 @@ pub fn json(s: &Solution) -> Value {
             v["status"] = json!(s.status);
             v["reason"] = json!(s.reason.to_string());
             v["converged"] = json!(s.status.is_valid());
+            // the sphere: σ, P not unique (pipeline::fem_sphere)
+            let sphere = crate::axisym::sphere::is_sphere(&s.params);
+            v["multipliers_unique"] = json!(!sphere);
+            if sphere {
+                v["multipliers_note"] = json!(crate::axisym::sphere::multipliers_note(&s.params));
+                v["reason"] = json!(
+                    "the sphere, the only feasible shape: the Loop sphere of the level scored as \
+                     it is, not relaxed (the constraints are degenerate there)"
+                );
+            }
             if let super::Reason::Stability(f) = &s.reason {
                 v["stability_failure"] = json!(f.to_string());
             }

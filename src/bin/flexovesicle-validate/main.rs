@@ -34,11 +34,27 @@ struct Cli {
     /// Output directory.
     #[arg(long, default_value = "validation")]
     out: PathBuf,
+    /// Run one study only and write it as `<out>/<name>.md` with its pictures (REPORT.md is
+    /// left as it is). Names: `near-sphere`.
+    #[arg(long, value_name = "NAME")]
+    section: Option<String>,
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let t0 = Instant::now();
+    if let Some(name) = &cli.section {
+        return match write_section(name, cli.quick, &cli.out) {
+            Ok(path) => {
+                eprintln!("wrote {}", path.display());
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(2)
+            }
+        };
+    }
     let written = studies::studies(cli.quick, |what| eprintln!("[validate] {what} ..."))
         .and_then(|report| Ok(write_report(&report.sections, cli.quick, &cli.out, t0)?));
     match written {
@@ -51,6 +67,37 @@ fn main() -> ExitCode {
             ExitCode::from(2)
         }
     }
+}
+
+/// Runs the one study `name` (see `--section`) and writes `<dir>/<name>.md` and its
+/// pictures; returns the Markdown's path.
+fn write_section(name: &str, quick: bool, dir: &Path) -> std::result::Result<PathBuf, String> {
+    let mut data = studies::ReportData::default();
+    let section = match name {
+        "near-sphere" => studies::study_near_sphere(quick, &mut data),
+        other => {
+            return Err(format!(
+                "--section {other}: unknown study (allowed: near-sphere)"
+            ))
+        }
+    }
+    .map_err(|e| e.to_string())?;
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    for (file, canvas) in &section.images {
+        let path = dir.join(file);
+        canvas
+            .save_png(&path)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    let md = format!(
+        "## {}\n\nReproduce: `cargo run --release --bin flexovesicle-validate -- --section {name}{}`\n\n{}",
+        section.title,
+        if quick { " --quick" } else { "" },
+        section.body
+    );
+    let path = dir.join(format!("{}.md", name.replace('-', "_")));
+    write_atomic(&path, md.as_bytes()).map_err(|e| e.to_string())?;
+    Ok(path)
 }
 
 /// The command that generates the report (quick or full).
@@ -212,6 +259,29 @@ mod tests {
         }
         assert!(!dir.join("REPORT.md.tmp").exists());
         std::fs::remove_dir_all(&dir).ok();
+    }
+
+    /// The near-sphere limit: method (i)'s energies within O(δ²) of second-order theory and
+    /// the field splitting of ∂E*/∂e within O(δ^{3/2}), both errors falling with δ.
+    #[test]
+    fn near_sphere_limit_matches_second_order_theory() {
+        let rows = &quick().data.near_sphere;
+        assert_eq!(rows.len(), 2);
+        for r in rows {
+            for e in r.energy_error {
+                assert!(e.abs() < 40.0 * r.delta * r.delta, "{r:?}");
+            }
+            assert!(
+                (r.split - r.split_theory).abs() < 20.0 * r.delta.powf(1.5),
+                "{r:?}"
+            );
+            assert!(
+                (r.split_finite - r.split).abs() < 1e-3 * r.split.abs(),
+                "{r:?}"
+            );
+        }
+        let (oe, os) = quick().data.near_sphere_orders.unwrap();
+        assert!(oe > 1.7 && os > 1.2, "orders {oe} {os}");
     }
 
     /// Free-vesicle energies within 1 % of those read off SBL 1991 (read to about 1 %).

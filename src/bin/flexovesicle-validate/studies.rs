@@ -78,6 +78,30 @@ pub struct ReportData {
     pub fe_confined: Vec<FeConfinedRow>,
     /// The wall forces of those relaxations.
     pub fe_wall_forces: Vec<WallForceRow>,
+    /// The near-sphere (e-perturbation) limit: method (i) against second-order theory.
+    pub near_sphere: Vec<NearSphereRow>,
+    /// Observed orders of theory − method (i) as δ → 0: (energy of each branch, field
+    /// splitting ∂E*/∂e|prolate − ∂E*/∂e|oblate).
+    pub near_sphere_orders: Option<(f64, f64)>,
+}
+
+/// One δ = 1 − v of the near-sphere study (a = 1, free): method (i)'s prolate and oblate
+/// states at e = 0 against the second-order shape theory of docs/near-sphere.md.
+#[derive(Clone, Debug)]
+#[allow(dead_code)]
+pub struct NearSphereRow {
+    /// δ = 1 − v_red.
+    pub delta: f64,
+    /// E* − E*_theory of the prolate and the oblate branch, e = 0.
+    pub energy_error: [f64; 2],
+    /// ∂E*/∂e|prolate − ∂E*/∂e|oblate at e = 0 (Hellmann–Feynman, method (i)).
+    pub split: f64,
+    /// Its theory, −(32π/15)√(5δ/3).
+    pub split_theory: f64,
+    /// {[E_p − E_o](e₀) − [E_p − E_o](−e₀)}/(2e₀), a finite-field split.
+    pub split_finite: f64,
+    /// The small field e₀ of `split_finite`.
+    pub field: f64,
 }
 
 /// One free-vesicle branch point against the energy read off SBL 1991, Fig. 8.
@@ -1422,6 +1446,151 @@ fn study_fig1(q: bool, fc: &FeConfined, data: &mut ReportData) -> Result<(Sectio
     ))
 }
 
+/// The near-sphere (e-perturbation) limit, docs/near-sphere.md: free vesicles at a = 1,
+/// v = 1 − δ, the prolate and oblate branches by method (i) against second-order shape
+/// theory as δ → 0 (energy, and the field splitting of ∂E*/∂e by Hellmann–Feynman and by a
+/// finite ±e₀ difference), with the observed orders of theory − numerics; method (ii) at
+/// level 3 for two δ in the full report.
+pub fn study_near_sphere(q: bool, data: &mut ReportData) -> Result<Section> {
+    use flexovesicle::axisym::sphere;
+    let t0 = Instant::now();
+    let deltas: Vec<f64> = if q {
+        vec![1e-2, 1e-3]
+    } else {
+        vec![1e-2, 3e-3, 1e-3, 3e-4, 1e-4]
+    };
+    let mut body = String::from(
+        "Free vesicles near the sphere (a = 1, v = 1 − δ): the prolate (ε > 0) and oblate (ε < 0) \
+         branches of method (i) against the second-order shape theory of docs/near-sphere.md, \
+         E*/8π = 1 − e/6 + 2δ − s(8/35)(5δ/3)^{3/2} − s(2/15) e (5δ/3)^{1/2} + (10/189) e δ \
+         (s = ±1), and the field splitting ∂E*/∂e|prolate − ∂E*/∂e|oblate = −(32π/15)(5δ/3)^{1/2}: \
+         at first order in e the field separates the branches by an amount ∝ e√δ, favouring \
+         prolate for e > 0 and oblate for e < 0. ∂E*/∂e is method (i)'s Hellmann–Feynman \
+         integral ½∫((f·n)² − 1) dA; the finite split is {[E_p − E_o](e₀) − [E_p − E_o](−e₀)}/(2e₀).\n\n\
+         | δ | E_p − theory | E_o − theory | split (method i) | split (theory) | difference | finite split (e₀) |\n\
+         |---|---|---|---|---|---|---|\n",
+    );
+    let mut pts_e = Vec::new();
+    let mut pts_s = Vec::new();
+    for &d in &deltas {
+        let v = 1.0 - d;
+        let e0 = 0.01 * d.sqrt();
+        let mut err = [0.0; 2];
+        let mut j = [0.0; 2];
+        let mut fin = [0.0; 2];
+        for (k, (b, sg)) in [(Branch::Prolate, 1.0), (Branch::Oblate, -1.0)]
+            .into_iter()
+            .enumerate()
+        {
+            let s = free_branch(v, 0.0, b)?;
+            err[k] = s.eval.energy - sphere::energy(1.0, d, 0.0, sg);
+            j[k] = s.eval.flexo_integral;
+            let ep = free_branch(v, e0, b)?.eval.energy;
+            let em = free_branch(v, -e0, b)?.eval.energy;
+            fin[k] = (ep - em) / (2.0 * e0);
+        }
+        let split = j[0] - j[1];
+        let theory = -32.0 * PI / 15.0 * (5.0 * d / 3.0).sqrt();
+        let split_finite = fin[0] - fin[1];
+        let _ = writeln!(
+            body,
+            "| {d:.0e} | {:.3e} | {:.3e} | {split:.8} | {theory:.8} | {:.3e} | {split_finite:.8} ({e0:.1e}) |",
+            err[0],
+            err[1],
+            split - theory
+        );
+        pts_e.push((d, err[0].abs().max(err[1].abs())));
+        pts_s.push((d, (split - theory).abs()));
+        data.near_sphere.push(NearSphereRow {
+            delta: d,
+            energy_error: err,
+            split,
+            split_theory: theory,
+            split_finite,
+            field: e0,
+        });
+    }
+    let oe = loglog_slope(&pts_e);
+    let os = loglog_slope(&pts_s);
+    data.near_sphere_orders = oe.zip(os);
+    let _ = writeln!(
+        body,
+        "\nObserved order of theory − method (i) as δ → 0 (log–log slope over the table): energy {}, \
+         field splitting {} (the first neglected terms are O(δ²) and O(δ^(3/2)): expected 2 and 1.5).\n",
+        oe.map_or("—".into(), |x| format!("{x:.2}")),
+        os.map_or("—".into(), |x| format!("{x:.2}"))
+    );
+    if !q {
+        use flexovesicle::solve::{self, RelaxOptions};
+        body.push_str(
+            "Method (ii) at level 3 (642 vertices) from the revolved method-(i) shapes at a small \
+             field e₀: ∂E*/∂e = J = flexo / e₀ of each branch against method (i)'s J at e₀ and \
+             theory (8) (accurate to O(δ^(3/2))); the shape relaxed is labelled by its extents \
+             (prolate: axial > equatorial). Each branch at the sign of e₀ that favours it: at \
+             e = 0 the oblate near-sphere is a saddle among the non-axisymmetric l = 2 shapes \
+             (the cubic term of the bending energy), and at e > 0 the FE minimiser, free to \
+             leave axisymmetry, slides from it to the prolate (measured: J(FE) = J(prolate)). \
+             At e < 0 the axisymmetric oblate is stable against the triaxial l = 2 deformation \
+             only for |e| > 9(64/35)(15/16)(5δ/3) ≈ 25.7 δ (docs/near-sphere.md §3: on the \
+             shapes E(γ) = −(16π/15)|e| x cos γ + (64π/35) x³ cos 3γ, x = (5δ/3)^(1/2)): at \
+             δ = 1e-2 (threshold 0.26) the FE finds the lower triaxial state, at δ = 3e-3 \
+             (threshold 0.077) the axisymmetric oblate. Labels: triaxial when the two \
+             equatorial extents differ by more than 1e-3.\n\n\
+             | δ | branch | e₀ | J (FE) | J (method i) | J (theory) | FE − method (i) | FE shape | status |\n\
+             |---|---|---|---|---|---|---|---|---|\n",
+        );
+        for d in [1e-2, 3e-3] {
+            let v = 1.0 - d;
+            for (b, sg) in [(Branch::Prolate, 1.0), (Branch::Oblate, -1.0)] {
+                // the field that favours the branch (e > 0 prolate, e < 0 oblate)
+                let e0 = 0.2 * sg;
+                let ax = free_branch(v, e0, b)?;
+                let p = Params::new(1.0, Some(v), e0, Confinement::Free)?;
+                let (mesh, x0) = solve::start::revolve(3, &ax.eval.samples)?;
+                let r = solve::relax(&mesh, &x0, &p, &RelaxOptions::default(), None)?;
+                let ext = |k: usize| {
+                    let (lo, hi) = r
+                        .positions
+                        .iter()
+                        .fold((f64::INFINITY, f64::NEG_INFINITY), |m, q| {
+                            (m.0.min(q[k]), m.1.max(q[k]))
+                        });
+                    hi - lo
+                };
+                let (lx, ly, lz) = (ext(0), ext(1), ext(2));
+                let shape = if (lx - ly).abs() > 1e-3 * lx.max(ly) {
+                    "triaxial"
+                } else if lz > lx {
+                    "prolate"
+                } else {
+                    "oblate"
+                };
+                let j_fe = r.flexo / e0;
+                let j_th = sphere::flexo_derivative(1.0, d, sg);
+                let _ = writeln!(
+                    body,
+                    "| {d:.0e} | {b:?} | {e0} | {j_fe:.6} | {:.6} | {j_th:.6} | {:.2e} | {shape} | {:?} |",
+                    ax.eval.flexo_integral,
+                    j_fe - ax.eval.flexo_integral,
+                    r.status
+                );
+            }
+        }
+    }
+    let plot = Plot::new("near-sphere limit: theory - method (i)")
+        .x_label("delta = 1 - v")
+        .y_label("|theory - numerics|")
+        .log_log()
+        .line_markers("energy (max of branches)", pts_e)
+        .line_markers("field splitting of dE/de", pts_s);
+    Ok(Section {
+        title: "The near-sphere (e-perturbation) limit".into(),
+        body,
+        images: vec![("near_sphere.png".into(), plot.render(720, 480))],
+        seconds: t0.elapsed().as_secs_f64(),
+    })
+}
+
 /// Runs the studies (the quick subset if `q`), telling `progress` which one begins, and
 /// returns their sections and checked numbers (no I/O).
 pub fn studies(q: bool, mut progress: impl FnMut(&str)) -> Result<Report> {
@@ -1440,6 +1609,8 @@ pub fn studies(q: bool, mut progress: impl FnMut(&str)) -> Result<Report> {
     out.push(study_envelope(q, &mut data)?);
     progress("method (i): free-vesicle branches");
     out.push(study_free(q, &mut data)?);
+    progress("method (i): the near-sphere (e-perturbation) limit");
+    out.push(study_near_sphere(q, &mut data)?);
     progress("method (i): single-cap model vs the non-adhesive equilibrium");
     out.push(study_cap(q)?);
     if !q {
