@@ -171,12 +171,27 @@ pub type Found = std::result::Result<AxisymSolution, NotFound>;
 ///
 /// `Err` for bad input only; `Ok(Err(NotFound))` when the search found no stationary state.
 pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<Found> {
-    solve_with(p, opts, COLD_SOLVE)
+    solve_with(p, opts, COLD_SOLVE, &mut |_| {})
+}
+
+/// [`solve`], telling `stage` which stage of the cold solve begins (the strategy, and for
+/// a free vesicle the branch), e.g. for progress lines on a solve that takes seconds.
+pub fn solve_observed(
+    p: &Params,
+    opts: &AxisymOptions,
+    stage: &mut dyn FnMut(&str),
+) -> Result<Found> {
+    solve_with(p, opts, COLD_SOLVE, stage)
 }
 
 /// [`solve`] by the stages `strategies`, in order: every stationary state found is a
 /// candidate; the lowest-energy valid one is returned.
-fn solve_with(p: &Params, opts: &AxisymOptions, strategies: &[Strategy]) -> Result<Found> {
+fn solve_with(
+    p: &Params,
+    opts: &AxisymOptions,
+    strategies: &[Strategy],
+    stage: &mut dyn FnMut(&str),
+) -> Result<Found> {
     let v = p.volume.ok_or_else(|| {
         Error::Infeasible("the axisymmetric solver needs a volume (--volume)".into())
     })?;
@@ -187,6 +202,7 @@ fn solve_with(p: &Params, opts: &AxisymOptions, strategies: &[Strategy]) -> Resu
     }
     let confined = p.confinement == Confinement::Confined;
     if confined && opts.contact == ContactMode::Cap {
+        stage("method (i): the single-cap family (continuation in e)");
         return solve_cap(p, opts, strategies);
     }
     let auto = confined && opts.contact == ContactMode::Auto;
@@ -194,11 +210,13 @@ fn solve_with(p: &Params, opts: &AxisymOptions, strategies: &[Strategy]) -> Resu
     for &strategy in strategies {
         let found_valid = cands.iter().any(|s| s.status.is_valid());
         match strategy {
-            Strategy::Discover => discover_states(p, v, opts, &mut cands),
+            Strategy::Discover => discover_states(p, v, opts, &mut cands, stage),
             Strategy::FromAnchors if auto && p.field != 0.0 && !found_valid => {
+                stage("method (i): continuation in e from the anchors e = 0, ±10");
                 cands.extend(from_anchors(p, opts));
             }
             Strategy::GrowIntoContainer if auto && !found_valid => {
+                stage("method (i): growing the free shapes into the container");
                 cands.extend(grow_into_container(p, opts));
             }
             Strategy::FromAnchors | Strategy::GrowIntoContainer => {}
@@ -246,15 +264,25 @@ fn solve_with(p: &Params, opts: &AxisymOptions, strategies: &[Strategy]) -> Resu
 /// shapes at `p` (volume `v`), appended to `cands`. Free: every branch (or the one asked
 /// for) from its starting shape, a stomatocyte from a container shape first. Confined: the
 /// attempts below, in order.
-fn discover_states(p: &Params, v: f64, opts: &AxisymOptions, cands: &mut Vec<AxisymSolution>) {
+fn discover_states(
+    p: &Params,
+    v: f64,
+    opts: &AxisymOptions,
+    cands: &mut Vec<AxisymSolution>,
+    stage: &mut dyn FnMut(&str),
+) {
     if p.confinement != Confinement::Confined {
         let branches = match opts.branch {
             Some(b) => vec![b],
             None => vec![Branch::Prolate, Branch::Oblate, Branch::Stomatocyte],
         };
         for b in branches {
+            stage(&format!(
+                "method (i): the free {} branch",
+                format!("{b:?}").to_lowercase()
+            ));
             let t0 = std::time::Instant::now();
-            let s = free_branch(p, v, b, opts);
+            let s = free_branch(p, v, b, opts, stage);
             trace(|| {
                 format!(
                     "free {b:?} branch: {} in {:.3} s",
@@ -275,6 +303,7 @@ fn discover_states(p: &Params, v: f64, opts: &AxisymOptions, cands: &mut Vec<Axi
         }
         return;
     }
+    stage("method (i): contact-set discovery (discrete minimisation, shooting per topology)");
     let init = discrete::from_polyline(
         &initial_shape(Branch::Stomatocyte, p.area, v, true),
         N_COARSE,
@@ -327,6 +356,14 @@ fn discover_states(p: &Params, v: f64, opts: &AxisymOptions, cands: &mut Vec<Axi
             continue;
         }
         tried.push(topo.clone());
+        stage(&format!(
+            "method (i): shooting on the contact topology {topo}{}",
+            if depth > 0 {
+                " (from a clipped state)"
+            } else {
+                ""
+            }
+        ));
         let lay = Layout::new(&topo, th_z0(&dp));
         let o = if generic || cands.iter().any(|s| s.status.is_valid()) {
             &short
@@ -356,6 +393,11 @@ fn discover_states(p: &Params, v: f64, opts: &AxisymOptions, cands: &mut Vec<Axi
                 && s.residual < 1e-8
                 && s.status == Status::OutsideContainer
             {
+                stage(&format!(
+                    "method (i): {} leaves the container; re-minimising the discrete profile \
+                     clipped onto the wall",
+                    s.topology
+                ));
                 attempts.extend(
                     clipped_attempts(&s, p)
                         .1
@@ -375,12 +417,18 @@ fn discover_states(p: &Params, v: f64, opts: &AxisymOptions, cands: &mut Vec<Axi
 /// The stomatocyte is sought first as a container shape that does not touch its container
 /// ([`free_stomatocyte`]). A state that is not a shape of its branch ([`branch::check`])
 /// is `NotFound`, or, when no branch was asked for, relabelled by its shape.
-fn free_branch(p: &Params, v: f64, b: Branch, opts: &AxisymOptions) -> Option<AxisymSolution> {
+fn free_branch(
+    p: &Params,
+    v: f64,
+    b: Branch,
+    opts: &AxisymOptions,
+    stage: &mut dyn FnMut(&str),
+) -> Option<AxisymSolution> {
     if let Some(s) = near_sphere_state(p, b, opts) {
         return Some(s);
     }
     if b == Branch::Stomatocyte {
-        if let Some(st) = free_stomatocyte(p, opts) {
+        if let Some(st) = free_stomatocyte(p, opts, stage) {
             return Some(st);
         }
     }
@@ -436,7 +484,7 @@ fn from_anchors(p: &Params, opts: &AxisymOptions) -> Option<AxisymSolution> {
             field: anchor,
             ..*p
         };
-        let Ok(Ok(sa)) = solve_with(&pa, opts, INNER_SOLVE) else {
+        let Ok(Ok(sa)) = solve_with(&pa, opts, INNER_SOLVE, &mut |_| {}) else {
             continue;
         };
         if !sa.status.is_valid() {
@@ -486,6 +534,7 @@ fn grow_into_container(p: &Params, opts: &AxisymOptions) -> Option<AxisymSolutio
                 ..*opts
             },
             INNER_SOLVE,
+            &mut |_| {},
         ) else {
             continue;
         };
@@ -566,24 +615,32 @@ fn grow_into_container(p: &Params, opts: &AxisymOptions) -> Option<AxisymSolutio
 
 /// Largest reduced volume of the containers in which [`free_stomatocyte`] looks for a
 /// contact-free stomatocyte.
-const MAX_FREE_STOMATOCYTE_VC: f64 = 0.95;
+const MAX_FREE_STOMATOCYTE_VC: f64 = 0.85;
 
 /// A free stomatocyte, found as a confined shape that does not touch its container: the
 /// free problem depends only on v_red = v/a^{3/2} and e·a, so a container a little larger
 /// than the vesicle (reduced area a_c slightly above 1) holds the stomatocyte without
 /// contact; that shape, rescaled, seeds the free problem.
-fn free_stomatocyte(p: &Params, opts: &AxisymOptions) -> Option<AxisymSolution> {
+fn free_stomatocyte(
+    p: &Params,
+    opts: &AxisymOptions,
+    stage: &mut dyn FnMut(&str),
+) -> Option<AxisymSolution> {
     let v = p.volume?;
     let vr = v / p.area.powf(1.5);
     for ac in [1.05, 1.1, 1.15, 1.2, 1.3] {
         let vc = vr * f64::powf(ac, 1.5);
         // a shape of volume vc inside the unit ball reaches |x| ≥ vc^{1/3}: above
-        // MAX_FREE_STOMATOCYTE_VC the container would leave it a gap under 1.7 % of the
-        // radius, and the confined solve (seconds) ends touching the wall
+        // MAX_FREE_STOMATOCYTE_VC the container leaves an invaginated shape a gap under
+        // 5.3 % of the radius, and the confined solve (about a second) ends touching the
+        // wall (measured at v_red = 0.8: a south cap at a_c = 1.05 and 1.1)
         if vc >= MAX_FREE_STOMATOCYTE_VC {
             continue;
         }
         let pc = Params::new(ac, Some(vc), p.field * p.area / ac, Confinement::Confined).ok()?;
+        stage(&format!(
+            "method (i): free stomatocyte, as a container shape (container area {ac})"
+        ));
         let t0 = std::time::Instant::now();
         let found = solve_with(
             &pc,
@@ -592,6 +649,7 @@ fn free_stomatocyte(p: &Params, opts: &AxisymOptions) -> Option<AxisymSolution> 
                 ..*opts
             },
             INNER_SOLVE,
+            stage,
         );
         trace(|| {
             format!(
@@ -647,7 +705,7 @@ fn solve_cap(p: &Params, opts: &AxisymOptions, strategies: &[Strategy]) -> Resul
         contact: ContactMode::Auto,
         ..*opts
     };
-    let base = match solve_with(&p0, &auto, strategies)? {
+    let base = match solve_with(&p0, &auto, strategies, &mut |_| {})? {
         Ok(base) => base,
         Err(nf) => return Ok(Err(nf)),
     };

@@ -20,26 +20,44 @@ impl AxisymMethod {
     }
 }
 
+/// A cold method-(i) solve reports its stages to the observer once it has run this long.
+const PROGRESS_AFTER: std::time::Duration = std::time::Duration::from_secs(2);
+
 /// Method (i) at `params`; a search that finds no stationary state is the outcome
 /// [`Status::NotFound`].
-pub(crate) fn solve(params: &Params, m: &AxisymMethod) -> Result<Solution> {
+pub(crate) fn solve(
+    params: &Params,
+    m: &AxisymMethod,
+    observer: &mut dyn super::Observer,
+) -> Result<Solution> {
     if params.confinement == Confinement::Confined && m.branch.is_some() {
         return Err(Error::Infeasible(
             "--branch selects a free-vesicle branch; a confined vesicle has none (use --free)"
                 .into(),
         ));
     }
-    Ok(match axisym::solve(params, &m.options())? {
-        Ok(s) => solution(s),
-        Err(nf) => Solution {
-            method: MethodKind::Axisym,
-            params: *params,
-            status: Status::NotFound,
-            reason: Reason::NotFound(nf),
-            state: None,
-            detail: Detail::None,
+    // progress: the stages of a cold solve that begin after PROGRESS_AFTER, with the time
+    // into the solve
+    let t0 = std::time::Instant::now();
+    let mut stage = |what: &str| {
+        let t = t0.elapsed();
+        if t >= PROGRESS_AFTER {
+            observer.stage(&format!("[{:.1} s] {what}", t.as_secs_f64()));
+        }
+    };
+    Ok(
+        match axisym::solve_observed(params, &m.options(), &mut stage)? {
+            Ok(s) => solution(s),
+            Err(nf) => Solution {
+                method: MethodKind::Axisym,
+                params: *params,
+                status: Status::NotFound,
+                reason: Reason::NotFound(nf),
+                state: None,
+                detail: Detail::None,
+            },
         },
-    })
+    )
 }
 
 /// A method-(i) solution as a [`Solution`].

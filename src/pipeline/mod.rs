@@ -81,7 +81,7 @@ pub fn solve(problem: &Problem) -> Result<Solution> {
 pub fn solve_with(problem: &Problem, observer: &mut dyn Observer) -> Result<Solution> {
     let params = problem.validate()?;
     match &problem.method {
-        Method::Axisym(m) => axisym::solve(&params, m),
+        Method::Axisym(m) => axisym::solve(&params, m, observer),
         Method::Fem(m) => fem::solve(&params, m, observer),
     }
 }
