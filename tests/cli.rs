@@ -276,10 +276,14 @@ fn a_problem_file_runs_like_its_subcommand() {
 /// for bad input).
 #[test]
 fn a_solve_that_finds_nothing_exits_1_with_its_json() {
+    // (a = v = 1 is the sphere, found by both methods: tests/analytic_limits.rs)
     for args in [
-        vec!["axisym", "--free", "--area", "1", "--volume", "1", "--json"],
         vec![
-            "relax", "--free", "--area", "1", "--volume", "1", "--level", "2", "--json",
+            "axisym", "--free", "--area", "1", "--volume", "0.5", "--branch", "prolate", "--json",
+        ],
+        vec![
+            "relax", "--init", "sphere", "--area", "1.2", "--volume", "0.8", "--level", "1",
+            "--json",
         ],
     ] {
         let (code, out, err) = run(&args);
