@@ -147,24 +147,31 @@ fn conflicting_or_missing_inputs_are_errors() {
     assert!(matches!(pipeline::solve(&p), Err(Error::Infeasible(_))));
 }
 
-/// A search that finds nothing is an outcome, not an error: method (i) on the free sphere
-/// a = v = 1 (no candidate branch starts there) ends `NotFound` with its typed reason, and
-/// method (ii) from method (i)'s start at the same point ends `NotFound` with the reason
-/// that it has no start shape; both keep the parameters asked for.
+/// A search that finds nothing is an outcome, not an error: method (i) asked for the free
+/// prolate branch at v = 0.5, where the state found has two necks (no prolate shape), ends
+/// `NotFound` with the reason; method (ii) from a sphere start that does not fit the
+/// container (a = 1.2) ends `NotFound` with the reason that it has no start shape; both keep
+/// the parameters asked for. (The free sphere a = v = 1, which ended `NotFound` before, is
+/// found by both methods: tests/analytic_limits.rs.)
 #[test]
 fn nothing_found_is_an_outcome_with_a_reason() {
-    let s = pipeline::solve(&Problem::axisym(1.0, 1.0, 0.0).unconfined()).unwrap();
+    let mut p = Problem::axisym(1.0, 0.5, 0.0).unconfined();
+    if let Method::Axisym(m) = &mut p.method {
+        m.branch = Some(flexovesicle::axisym::Branch::Prolate);
+    }
+    let s = pipeline::solve(&p).unwrap();
     assert_eq!(s.status, Status::NotFound);
-    assert_eq!(
-        s.reason,
-        Reason::NotFound(flexovesicle::axisym::NotFound::NoCandidate)
-    );
-    assert!(s.state.is_none() && !s.is_valid());
-    assert_eq!((s.params.area, s.params.volume), (1.0, Some(1.0)));
+    assert!(s.reason.to_string().contains("necks"), "{}", s.reason);
+    assert!(!s.is_valid());
+    assert_eq!((s.params.area, s.params.volume), (1.0, Some(0.5)));
     let js = pipeline::report::json(&s);
     assert_eq!(js["status"], "not_found");
     assert_eq!(js["converged"], false);
-    let f = pipeline::solve(&Problem::fem(1.0, Some(1.0), 0.0, 2).unconfined()).unwrap();
+    let mut pf = Problem::fem(1.2, Some(0.8), 0.0, 1);
+    if let Method::Fem(m) = &mut pf.method {
+        m.start = Some(flexovesicle::pipeline::Start::Sphere);
+    }
+    let f = pipeline::solve(&pf).unwrap();
     assert_eq!(f.status, Status::NotFound);
     assert!(
         matches!(f.reason, Reason::NoStartShape(_)),
