@@ -115,7 +115,12 @@ fn relax_out_writes_the_control_mesh_that_energy_scores_and_relax_restarts_from(
         assert_eq!(scored["self_intersections"], 0);
     }
     let init = out.join("control.off");
-    let mut b = base.to_vec();
+    // the mesh file brings its own level: --level is refused beside it
+    let mut b: Vec<&str> = base
+        .iter()
+        .copied()
+        .filter(|&w| w != "--level" && w != "2")
+        .collect();
     b.extend(["--init", init.to_str().unwrap()]);
     let (code, stdout, err) = run(&b);
     assert_eq!(code, 0, "{err}");

@@ -19,6 +19,7 @@
 // formulas than iterator chains.
 #![allow(clippy::needless_range_loop)]
 
+pub mod branch;
 pub mod continuation;
 pub mod discover;
 pub mod discrete;
@@ -26,6 +27,7 @@ pub mod dual;
 pub mod ode;
 pub mod shoot;
 pub mod solution;
+pub mod sphere;
 mod trace;
 pub mod validity;
 
@@ -169,17 +171,38 @@ pub type Found = std::result::Result<AxisymSolution, NotFound>;
 ///
 /// `Err` for bad input only; `Ok(Err(NotFound))` when the search found no stationary state.
 pub fn solve(p: &Params, opts: &AxisymOptions) -> Result<Found> {
-    solve_with(p, opts, COLD_SOLVE)
+    solve_with(p, opts, COLD_SOLVE, &mut |_| {})
+}
+
+/// [`solve`], telling `stage` which stage of the cold solve begins (the strategy, and for
+/// a free vesicle the branch), e.g. for progress lines on a solve that takes seconds.
+pub fn solve_observed(
+    p: &Params,
+    opts: &AxisymOptions,
+    stage: &mut dyn FnMut(&str),
+) -> Result<Found> {
+    solve_with(p, opts, COLD_SOLVE, stage)
 }
 
 /// [`solve`] by the stages `strategies`, in order: every stationary state found is a
 /// candidate; the lowest-energy valid one is returned.
-fn solve_with(p: &Params, opts: &AxisymOptions, strategies: &[Strategy]) -> Result<Found> {
+fn solve_with(
+    p: &Params,
+    opts: &AxisymOptions,
+    strategies: &[Strategy],
+    stage: &mut dyn FnMut(&str),
+) -> Result<Found> {
     let v = p.volume.ok_or_else(|| {
         Error::Infeasible("the axisymmetric solver needs a volume (--volume)".into())
     })?;
+    // reduced volume 1: the sphere is the only feasible shape (any contact model, any branch
+    // label is moot: the near-sphere branches meet there)
+    if sphere::is_sphere(p) {
+        return Ok(Ok(sphere::sphere_state(p)));
+    }
     let confined = p.confinement == Confinement::Confined;
     if confined && opts.contact == ContactMode::Cap {
+        stage("method (i): the single-cap family (continuation in e)");
         return solve_cap(p, opts, strategies);
     }
     let auto = confined && opts.contact == ContactMode::Auto;
@@ -187,11 +210,13 @@ fn solve_with(p: &Params, opts: &AxisymOptions, strategies: &[Strategy]) -> Resu
     for &strategy in strategies {
         let found_valid = cands.iter().any(|s| s.status.is_valid());
         match strategy {
-            Strategy::Discover => discover_states(p, v, opts, &mut cands),
+            Strategy::Discover => discover_states(p, v, opts, &mut cands, stage),
             Strategy::FromAnchors if auto && p.field != 0.0 && !found_valid => {
+                stage("method (i): continuation in e from the anchors e = 0, ±10");
                 cands.extend(from_anchors(p, opts));
             }
             Strategy::GrowIntoContainer if auto && !found_valid => {
+                stage("method (i): growing the free shapes into the container");
                 cands.extend(grow_into_container(p, opts));
             }
             Strategy::FromAnchors | Strategy::GrowIntoContainer => {}
@@ -239,29 +264,46 @@ fn solve_with(p: &Params, opts: &AxisymOptions, strategies: &[Strategy]) -> Resu
 /// shapes at `p` (volume `v`), appended to `cands`. Free: every branch (or the one asked
 /// for) from its starting shape, a stomatocyte from a container shape first. Confined: the
 /// attempts below, in order.
-fn discover_states(p: &Params, v: f64, opts: &AxisymOptions, cands: &mut Vec<AxisymSolution>) {
+fn discover_states(
+    p: &Params,
+    v: f64,
+    opts: &AxisymOptions,
+    cands: &mut Vec<AxisymSolution>,
+    stage: &mut dyn FnMut(&str),
+) {
     if p.confinement != Confinement::Confined {
         let branches = match opts.branch {
             Some(b) => vec![b],
             None => vec![Branch::Prolate, Branch::Oblate, Branch::Stomatocyte],
         };
         for b in branches {
-            if b == Branch::Stomatocyte {
-                if let Some(s) = free_stomatocyte(p, opts) {
-                    cands.push(s);
-                    continue;
-                }
-            }
-            let init = discrete::from_polyline(&initial_shape(b, p.area, v, false), N_COARSE);
-            let dp = discrete_min(&init, p, false);
-            let (_, th) = discover::seed_free(&dp, p.field);
-            let lay = Layout::new(&Topology::none(), dp.z0);
-            if let Some(s) = polish(p, &lay, &th, Some(b), opts) {
-                cands.push(s);
-            }
+            stage(&format!(
+                "method (i): the free {} branch",
+                format!("{b:?}").to_lowercase()
+            ));
+            let t0 = std::time::Instant::now();
+            let s = free_branch(p, v, b, opts, stage);
+            trace(|| {
+                format!(
+                    "free {b:?} branch: {} in {:.3} s",
+                    s.as_ref().map_or("nothing found".into(), |s| format!(
+                        "{:?}, E = {:.8}{}",
+                        s.status,
+                        s.eval.energy,
+                        if s.reason.is_empty() {
+                            String::new()
+                        } else {
+                            format!(" ({})", s.reason)
+                        }
+                    )),
+                    t0.elapsed().as_secs_f64()
+                )
+            });
+            cands.extend(s);
         }
         return;
     }
+    stage("method (i): contact-set discovery (discrete minimisation, shooting per topology)");
     let init = discrete::from_polyline(
         &initial_shape(Branch::Stomatocyte, p.area, v, true),
         N_COARSE,
@@ -314,6 +356,14 @@ fn discover_states(p: &Params, v: f64, opts: &AxisymOptions, cands: &mut Vec<Axi
             continue;
         }
         tried.push(topo.clone());
+        stage(&format!(
+            "method (i): shooting on the contact topology {topo}{}",
+            if depth > 0 {
+                " (from a clipped state)"
+            } else {
+                ""
+            }
+        ));
         let lay = Layout::new(&topo, th_z0(&dp));
         let o = if generic || cands.iter().any(|s| s.status.is_valid()) {
             &short
@@ -343,6 +393,11 @@ fn discover_states(p: &Params, v: f64, opts: &AxisymOptions, cands: &mut Vec<Axi
                 && s.residual < 1e-8
                 && s.status == Status::OutsideContainer
             {
+                stage(&format!(
+                    "method (i): {} leaves the container; re-minimising the discrete profile \
+                     clipped onto the wall",
+                    s.topology
+                ));
                 attempts.extend(
                     clipped_attempts(&s, p)
                         .1
@@ -353,6 +408,65 @@ fn discover_states(p: &Params, v: f64, opts: &AxisymOptions, cands: &mut Vec<Axi
             cands.push(s);
         }
     }
+}
+
+/// The free branch `b` at `p` (volume `v`): near the sphere (δ = 1 − v_red <
+/// [`NEAR_SPHERE_DELTA`]) the prolate and oblate branches from their second-order shapes
+/// and multipliers ([`sphere::seed_profile`]; the discrete minimiser cannot tell them apart
+/// there); otherwise from the discrete minimiser's shape started at the branch's polyline.
+/// The stomatocyte is sought first as a container shape that does not touch its container
+/// ([`free_stomatocyte`]). A state that is not a shape of its branch ([`branch::check`])
+/// is `NotFound`, or, when no branch was asked for, relabelled by its shape.
+fn free_branch(
+    p: &Params,
+    v: f64,
+    b: Branch,
+    opts: &AxisymOptions,
+    stage: &mut dyn FnMut(&str),
+) -> Option<AxisymSolution> {
+    if let Some(s) = near_sphere_state(p, b, opts) {
+        return Some(s);
+    }
+    if b == Branch::Stomatocyte {
+        if let Some(st) = free_stomatocyte(p, opts, stage) {
+            return Some(st);
+        }
+    }
+    let init = discrete::from_polyline(&initial_shape(b, p.area, v, false), N_COARSE);
+    let dp = discrete_min(&init, p, false);
+    let (_, th) = discover::seed_free(&dp, p.field);
+    let lay = Layout::new(&Topology::none(), dp.z0);
+    let mut s = polish(p, &lay, &th, Some(b), opts)?;
+    // without a branch asked for, a state that is not of the branch it was seeded for
+    // counts under the branch it is (its shape classified by [`branch::classify`])
+    if opts.branch.is_none() && s.status == Status::NotFound {
+        if let Some(c) = branch::classify(&s.eval.samples) {
+            s.branch = Some(c);
+            s.status = Status::Converged;
+            s.reason.clear();
+        }
+    }
+    Some(s)
+}
+
+/// Below this δ = 1 − v_red a free prolate or oblate branch is seeded from its
+/// second-order near-sphere shape ([`sphere::seed_profile`]).
+const NEAR_SPHERE_DELTA: f64 = 0.02;
+
+/// The free branch `b` (prolate or oblate) near the sphere, polished by shooting from its
+/// second-order shape and multipliers; None away from the sphere (δ ≥
+/// [`NEAR_SPHERE_DELTA`]), for the stomatocyte, or when the polish fails to evaluate.
+fn near_sphere_state(p: &Params, b: Branch, opts: &AxisymOptions) -> Option<AxisymSolution> {
+    let v = p.volume?;
+    let sign = sphere::branch_sign(b)?;
+    if 1.0 - v / p.area.powf(1.5) >= NEAR_SPHERE_DELTA {
+        return None;
+    }
+    let (pts, sigma, pressure) = sphere::seed_profile(p, sign)?;
+    let topo = Topology::none();
+    let th = discover::seed_with_angles(&pts, &topo, &[], sigma, pressure, p.field);
+    let lay = Layout::new(&topo, pts[0][1]);
+    polish(p, &lay, &th, Some(b), opts)
 }
 
 /// [`Strategy::FromAnchors`]: from a valid state at an anchor field (e = 0, and e = ±10 on
@@ -370,7 +484,7 @@ fn from_anchors(p: &Params, opts: &AxisymOptions) -> Option<AxisymSolution> {
             field: anchor,
             ..*p
         };
-        let Ok(Ok(sa)) = solve_with(&pa, opts, INNER_SOLVE) else {
+        let Ok(Ok(sa)) = solve_with(&pa, opts, INNER_SOLVE, &mut |_| {}) else {
             continue;
         };
         if !sa.status.is_valid() {
@@ -420,6 +534,7 @@ fn grow_into_container(p: &Params, opts: &AxisymOptions) -> Option<AxisymSolutio
                 ..*opts
             },
             INNER_SOLVE,
+            &mut |_| {},
         ) else {
             continue;
         };
@@ -498,27 +613,55 @@ fn grow_into_container(p: &Params, opts: &AxisymOptions) -> Option<AxisymSolutio
     best
 }
 
+/// Largest reduced volume of the containers in which [`free_stomatocyte`] looks for a
+/// contact-free stomatocyte.
+const MAX_FREE_STOMATOCYTE_VC: f64 = 0.85;
+
 /// A free stomatocyte, found as a confined shape that does not touch its container: the
 /// free problem depends only on v_red = v/a^{3/2} and e·a, so a container a little larger
 /// than the vesicle (reduced area a_c slightly above 1) holds the stomatocyte without
 /// contact; that shape, rescaled, seeds the free problem.
-fn free_stomatocyte(p: &Params, opts: &AxisymOptions) -> Option<AxisymSolution> {
+fn free_stomatocyte(
+    p: &Params,
+    opts: &AxisymOptions,
+    stage: &mut dyn FnMut(&str),
+) -> Option<AxisymSolution> {
     let v = p.volume?;
     let vr = v / p.area.powf(1.5);
     for ac in [1.05, 1.1, 1.15, 1.2, 1.3] {
         let vc = vr * f64::powf(ac, 1.5);
-        if vc >= 1.0 {
+        // a shape of volume vc inside the unit ball reaches |x| ≥ vc^{1/3}: above
+        // MAX_FREE_STOMATOCYTE_VC the container leaves an invaginated shape a gap under
+        // 5.3 % of the radius, and the confined solve (about a second) ends touching the
+        // wall (measured at v_red = 0.8: a south cap at a_c = 1.05 and 1.1)
+        if vc >= MAX_FREE_STOMATOCYTE_VC {
             continue;
         }
         let pc = Params::new(ac, Some(vc), p.field * p.area / ac, Confinement::Confined).ok()?;
-        let Ok(Ok(sc)) = solve_with(
+        stage(&format!(
+            "method (i): free stomatocyte, as a container shape (container area {ac})"
+        ));
+        let t0 = std::time::Instant::now();
+        let found = solve_with(
             &pc,
             &AxisymOptions {
                 contact: ContactMode::Auto,
                 ..*opts
             },
             INNER_SOLVE,
-        ) else {
+            stage,
+        );
+        trace(|| {
+            format!(
+                "free stomatocyte: container of reduced area {ac}: {} in {:.3} s",
+                match &found {
+                    Ok(Ok(sc)) => format!("{:?}, topology {}", sc.status, sc.topology),
+                    _ => "nothing found".into(),
+                },
+                t0.elapsed().as_secs_f64()
+            )
+        });
+        let Ok(Ok(sc)) = found else {
             continue;
         };
         if !sc.status.is_valid() || !sc.topology.contacts.is_empty() {
@@ -562,7 +705,7 @@ fn solve_cap(p: &Params, opts: &AxisymOptions, strategies: &[Strategy]) -> Resul
         contact: ContactMode::Auto,
         ..*opts
     };
-    let base = match solve_with(&p0, &auto, strategies)? {
+    let base = match solve_with(&p0, &auto, strategies, &mut |_| {})? {
         Ok(base) => base,
         Err(nf) => return Ok(Err(nf)),
     };
@@ -616,7 +759,9 @@ fn solve_cap(p: &Params, opts: &AxisymOptions, strategies: &[Strategy]) -> Resul
             let Some(mut s) = polish(&pl, &lay, &last, None, opts) else {
                 return Ok(Err(NotFound::EvaluationFailed));
             };
-            s.params = *p;
+            // the state is reported at the field it was solved at (`field`), with the
+            // field asked for beside it (`field_requested`)
+            s.field_requested = Some(p.field);
             s.status = Status::NoSolutionOnBranch;
             s.reason = if note.is_empty() {
                 format!(

@@ -56,12 +56,13 @@ fn start_shape(
     }
     match start {
         Start::Sphere if free => plain(solve::start::sphere(m.level, params.area)?),
-        // In the container: the sphere pushed inside (radius 0.98); the augmented
-        // Lagrangian then brings area and volume to their targets.
-        Start::Sphere => plain(solve::start::sphere(
-            m.level,
-            4.0 * std::f64::consts::PI * 0.98f64.powi(2),
-        )?),
+        // In the container: the sphere of the target area (radius √a, reduced area a) when
+        // it fits (a ≤ 1); the augmented Lagrangian then brings the volume to its target.
+        // For a > 1 no sphere of that area fits: an outcome, not bad input.
+        Start::Sphere => match solve::start::confined_sphere(m.level, params.area)? {
+            Ok(start) => plain(start),
+            Err(why) => Ok(Err(why)),
+        },
         Start::Axisym => {
             let v = params
                 .volume
@@ -203,6 +204,10 @@ pub(crate) fn solve(
         return Err(Error::Infeasible(
             "--resume continues a Newton run; the damped baseline has no checkpoints".into(),
         ));
+    }
+    // reduced volume 1: the sphere, the only feasible shape (degenerate constraints)
+    if crate::axisym::sphere::is_sphere(params) && m.resume.is_none() {
+        return super::fem_sphere::sphere_solution(params, m);
     }
     let start = match timed("start shape", || {
         start_shape(params, m, m.resume.is_some(), observer)

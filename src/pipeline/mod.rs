@@ -25,6 +25,7 @@
 
 mod axisym;
 mod fem;
+mod fem_sphere;
 pub mod output;
 pub mod problem;
 pub mod report;
@@ -81,7 +82,7 @@ pub fn solve(problem: &Problem) -> Result<Solution> {
 pub fn solve_with(problem: &Problem, observer: &mut dyn Observer) -> Result<Solution> {
     let params = problem.validate()?;
     let (sol, timings) = crate::timing::scope(|| match &problem.method {
-        Method::Axisym(m) => crate::timing::timed("method (i)", || axisym::solve(&params, m)),
+        Method::Axisym(m) => crate::timing::timed("method (i)", || axisym::solve(&params, m, observer)),
         Method::Fem(m) => fem::solve(&params, m, observer),
     });
     let mut sol = sol?;
