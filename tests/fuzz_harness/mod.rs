@@ -236,8 +236,9 @@ impl Corpus {
         let problems_toml = [
             "area = 1.2\nvolume = 0.8\nfield = -1.0\n",
             "area = 1.2\nvolume = 0.8\nfield = -1.0\n[method]\nkind = \"fem\"\nlevel = 3\nstart = \"axisym\"\n[method.newton]\ntolerance = 1e-9\nmax_iterations = 50\n",
-            "area = 1.0\nfree = true\nfield_dir = [1.0, 0.0, 0.0]\n[method]\nkind = \"fem\"\nlevel = 2\nstart = { mesh = \"shape.off\" }\nresume = \"state.json\"\neigenvalues = 0\n",
-            "area = 1.1\nvolume = 0.9\n[method]\nkind = \"axisym\"\ncontact = \"cap\"\nbranch = \"prolate\"\nrtol = 1e-10\n",
+            "area = 1.0\nfree = true\nfield_dir = [1.0, 0.0, 0.0]\n[method]\nkind = \"fem\"\nlevel = 2\nstart = { mesh = \"shape.off\" }\ncheckpoint = \"state.json\"\neigenvalues = 0\n",
+            "area = 1.1\nvolume = 0.9\n[method]\nkind = \"axisym\"\ncontact = \"cap\"\nrtol = 1e-10\n",
+            "area = 1.0\nvolume = 0.85\nfree = true\n[method]\nkind = \"axisym\"\nbranch = \"prolate\"\n",
         ];
         let toml: Vec<Vec<u8>> = problems_toml
             .iter()
