@@ -137,15 +137,21 @@ fn method_ii_through_the_entry_point_relaxes_and_classifies_stability() {
         "relax/factorization",
         "eigenvalues",
     ] {
-        let st = t.get(name).unwrap_or_else(|| panic!("no stage {name}: {t:?}"));
+        let st = t
+            .get(name)
+            .unwrap_or_else(|| panic!("no stage {name}: {t:?}"));
         assert!(st.calls >= 1 && st.seconds >= 0.0, "{st:?}");
     }
     assert_eq!(t.get("set-up/hessian pattern").unwrap().calls, 1);
     assert!(t.get("relax/factorization").unwrap().calls >= d.relaxed.iterations);
-    let inner: f64 = ["relax/energy and gradient", "relax/hessian assembly", "relax/factorization"]
-        .iter()
-        .map(|n| t.get(n).unwrap().seconds)
-        .sum();
+    let inner: f64 = [
+        "relax/energy and gradient",
+        "relax/hessian assembly",
+        "relax/factorization",
+    ]
+    .iter()
+    .map(|n| t.get(n).unwrap().seconds)
+    .sum();
     assert!(inner <= t.get("relax").unwrap().seconds);
     let names: Vec<&str> = t.stages().iter().map(|s| s.stage.as_str()).collect();
     let pos = |n: &str| names.iter().position(|&m| m == n).unwrap();

@@ -82,7 +82,9 @@ pub fn solve(problem: &Problem) -> Result<Solution> {
 pub fn solve_with(problem: &Problem, observer: &mut dyn Observer) -> Result<Solution> {
     let params = problem.validate()?;
     let (sol, timings) = crate::timing::scope(|| match &problem.method {
-        Method::Axisym(m) => crate::timing::timed("method (i)", || axisym::solve(&params, m, observer)),
+        Method::Axisym(m) => {
+            crate::timing::timed("method (i)", || axisym::solve(&params, m, observer))
+        }
         Method::Fem(m) => fem::solve(&params, m, observer),
     });
     let mut sol = sol?;
