@@ -597,7 +597,23 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
                     let grid: Vec<f64> = (1..=n)
                         .map(|i| from + (to - from) * i as f64 / n as f64)
                         .collect();
-                    axisym::continuation::sweep(s, cp, &grid, &opts)
+                    // progress on stderr once the sweep has run a second, at most once
+                    // a second
+                    let t0 = std::time::Instant::now();
+                    let mut last = 0.0;
+                    let n = grid.len();
+                    let mut progress = |i: usize, g: f64| {
+                        let t = t0.elapsed().as_secs_f64();
+                        if i > 0 && t >= 1.0 && t - last >= 1.0 {
+                            last = t;
+                            let left = t / i as f64 * (n - i) as f64;
+                            eprintln!(
+                                "  {i}/{n} grid values done, next {cp} = {g} ({t:.1} s, about \
+                                 {left:.0} s left)"
+                            );
+                        }
+                    };
+                    axisym::continuation::sweep_observed(s, cp, &grid, &opts, &mut progress)
                 }
                 None => axisym::continuation::continue_to(s, cp, to, &opts),
             };

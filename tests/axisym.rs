@@ -294,8 +294,16 @@ fn continuation_in_e_opens_a_south_cap_at_the_pole_touch() {
     let s0 = confined(1.2, 0.8, 1.2);
     check_valid_confined(&s0);
     let grid: Vec<f64> = (1..=8).map(|i| 1.2 + 0.1 * i as f64).collect();
-    let c = continuation::sweep(&s0, Param::Field, &grid, &o);
+    let mut seen = Vec::new();
+    let c =
+        continuation::sweep_observed(&s0, Param::Field, &grid, &o, &mut |i, g| seen.push((i, g)));
     assert!(c.reached, "events: {:?}", c.events);
+    // the progress hook saw every grid value in order, with the count done before it
+    assert_eq!(
+        seen,
+        grid.iter().copied().enumerate().collect::<Vec<_>>(),
+        "progress calls"
+    );
     check_valid_confined(&c.solution);
     assert_eq!(c.solution.topology.name(), "south-cap+ring");
     assert!(

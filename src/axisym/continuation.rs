@@ -1452,6 +1452,18 @@ pub fn sweep(
     grid: &[f64],
     opts: &AxisymOptions,
 ) -> Continuation {
+    sweep_observed(start, param, grid, opts, &mut |_, _| {})
+}
+
+/// [`sweep`] calling `progress(i, g)` before it continues to the grid value `g = grid[i]`
+/// (i values are done then), for progress reports on long sweeps.
+pub fn sweep_observed(
+    start: &AxisymSolution,
+    param: Param,
+    grid: &[f64],
+    opts: &AxisymOptions,
+    progress: &mut dyn FnMut(usize, f64),
+) -> Continuation {
     let mut cur = start.clone();
     let mut path = vec![point(&cur, value_of(&cur, param))];
     let mut events = Vec::new();
@@ -1461,7 +1473,8 @@ pub fn sweep(
     let mut skip_to: Option<f64> = None;
     let mut thin_states: Vec<AxisymSolution> = Vec::new();
     let mut history: Vec<Past> = Vec::new();
-    for &g in grid {
+    for (i, &g) in grid.iter().enumerate() {
+        progress(i, g);
         if skip_to.is_some_and(|r| (g - r) * dir <= 0.0) {
             continue; // inside a stretch left out
         }
