@@ -3,6 +3,14 @@
 //! per mesh, numeric factorisation per Newton step, always sequential (`Par::Seq`) so that
 //! results do not depend on the thread count. The signs of `D` give the inertia of `K`
 //! (Sylvester), which the solver needs because only `K + ρ C Cᵀ` must be positive definite.
+//!
+//! Cost, the one super-linear step of a Newton iteration: the Hessian of a surface mesh has
+//! the graph of a planar-like mesh (each vertex coupled to its 2-ring), for which the best
+//! orderings give `O(n log n)` fill and `O(n^{3/2})` flops (George's nested-dissection
+//! bound, Lipton–Rose–Tarjan); faer's fill-reducing ordering reaches that growth. Measured
+//! (REPORT.md, mesh scaling): time per numeric factorisation ∝ n^1.5 from 10k to 164k
+//! vertices (5.6 s at level 7, a quarter of a Newton step there); the symbolic analysis
+//! ∝ n^1.2 (ordering and elimination tree), once per mesh.
 
 use crate::error::{Error, Result};
 use faer::dyn_stack::{MemBuffer, MemStack};

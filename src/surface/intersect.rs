@@ -9,6 +9,12 @@
 //! corner of the intersection of the two boxes. Narrow phase: the two triangles cross iff an
 //! edge of one passes through the other (segment–triangle tests, Möller & Trumbore 1997);
 //! coplanar overlaps (measure zero for a relaxed shape) are not counted.
+//!
+//! Cost: linear in the number of faces for a surface of bounded curvature (a bounded
+//! number of faces per cell), plus the hash map of the cells; measured ∝ n^1.25 from 10k to
+//! 164k vertices (REPORT.md, mesh scaling: 8.6 s at level 7); the excess over linear is
+//! not explained yet (candidates: the cell map's memory traffic, which grows with the
+//! mesh, or more faces per cell where the shape is strongly curved).
 
 use super::loop_basis::{limit_positions, loop_subdivide};
 use super::mesh::Mesh;
