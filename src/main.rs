@@ -1,6 +1,8 @@
 //! The `flexovesicle` command line: parses, calls the library, writes. No physics here.
 
+mod cli_error;
 use clap::{Parser, Subcommand, ValueEnum};
+use cli_error::one_line;
 use flexovesicle::axisym::{self, AxisymSolution, Branch, ContactMode};
 use flexovesicle::io::write_atomic;
 use flexovesicle::model::{Confinement, Params};
@@ -85,26 +87,6 @@ fn join_field_dir(args: Vec<OsString>) -> Vec<OsString> {
         }
     }
     out
-}
-
-/// A command-line parse error as one line (`error: ...`, with the allowed values, the
-/// missing options and a suggested option where clap has them; usage and tips dropped).
-fn one_line(e: &clap::Error) -> String {
-    let text = e.render().to_string();
-    let mut lines = text.lines().map(str::trim).filter(|l| !l.is_empty());
-    let mut msg = lines
-        .next()
-        .unwrap_or("error: bad command line")
-        .to_string();
-    for l in lines {
-        if l.starts_with('[') || l.starts_with("--") || l.starts_with('<') {
-            msg.push(' ');
-            msg.push_str(l);
-        } else if let Some(tip) = l.strip_prefix("tip: ").filter(|t| t.contains("similar")) {
-            msg.push_str(&format!(" ({tip})"));
-        }
-    }
-    msg
 }
 
 #[derive(Parser)]

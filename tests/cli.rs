@@ -725,6 +725,15 @@ fn bad_numbers_are_refused_before_any_work_and_leave_nothing() {
         assert_eq!(out.status.code(), Some(2));
         assert!(String::from_utf8_lossy(&out.stderr).contains("not a directory"));
         assert!(t.elapsed().as_secs_f64() < 2.0, "took {:?}", t.elapsed());
+        // the validation binary's parse errors are one line too
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_flexovesicle-validate"))
+            .args(["--quik"])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2));
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(err.contains("--quik") && err.contains("--quick"), "{err}");
     }
     std::fs::remove_file(&file).ok();
 }

@@ -10,6 +10,8 @@
 //! pictures and checked numbers; this file writes them, stamps the date and the git
 //! commit, and reads the last criterion medians.
 
+#[path = "../../cli_error.rs"]
+mod cli_error;
 mod scaling;
 mod studies;
 
@@ -55,7 +57,22 @@ fn check_out_dir(dir: &Path) -> Result<()> {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            return match e.kind() {
+                ErrorKind::DisplayHelp | ErrorKind::DisplayVersion => {
+                    let _ = e.print();
+                    ExitCode::SUCCESS
+                }
+                _ => {
+                    eprintln!("{}", cli_error::one_line(&e));
+                    ExitCode::from(2)
+                }
+            };
+        }
+    };
     if let Err(e) = check_out_dir(&cli.out) {
         eprintln!("error: {e}");
         return ExitCode::from(2);

@@ -1,0 +1,22 @@
+//! The command-line parse errors of the two binaries (`flexovesicle`,
+//! `flexovesicle-validate`) as one line on stderr, as the README promises.
+
+/// A command-line parse error as one line (`error: ...`, with the allowed values, the
+/// missing options and a suggested option where clap has them; usage and tips dropped).
+pub fn one_line(e: &clap::Error) -> String {
+    let text = e.render().to_string();
+    let mut lines = text.lines().map(str::trim).filter(|l| !l.is_empty());
+    let mut msg = lines
+        .next()
+        .unwrap_or("error: bad command line")
+        .to_string();
+    for l in lines {
+        if l.starts_with('[') || l.starts_with("--") || l.starts_with('<') {
+            msg.push(' ');
+            msg.push_str(l);
+        } else if let Some(tip) = l.strip_prefix("tip: ").filter(|t| t.contains("similar")) {
+            msg.push_str(&format!(" ({tip})"));
+        }
+    }
+    msg
+}
