@@ -20,3 +20,19 @@ pub fn one_line(e: &clap::Error) -> String {
     }
     msg
 }
+
+/// What a binary does with a parse error `e`: `--help` and `--version` print in full and
+/// exit 0; any other error is one line on stderr ([`one_line`]) and exit 2.
+pub fn exit_for(e: &clap::Error) -> std::process::ExitCode {
+    use clap::error::ErrorKind;
+    match e.kind() {
+        ErrorKind::DisplayHelp | ErrorKind::DisplayVersion => {
+            let _ = e.print();
+            std::process::ExitCode::SUCCESS
+        }
+        _ => {
+            eprintln!("{}", one_line(e));
+            std::process::ExitCode::from(2)
+        }
+    }
+}

@@ -2,7 +2,6 @@
 
 mod cli_error;
 use clap::{Parser, Subcommand, ValueEnum};
-use cli_error::one_line;
 use flexovesicle::axisym::{self, AxisymSolution, Branch, ContactMode};
 use flexovesicle::io::write_atomic;
 use flexovesicle::model::{Confinement, Params};
@@ -305,19 +304,7 @@ enum Cmd {
 fn main() -> ExitCode {
     let cli = match Cli::try_parse_from(join_field_dir(std::env::args_os().collect())) {
         Ok(cli) => cli,
-        Err(e) => {
-            use clap::error::ErrorKind;
-            return match e.kind() {
-                ErrorKind::DisplayHelp | ErrorKind::DisplayVersion => {
-                    let _ = e.print();
-                    ExitCode::SUCCESS
-                }
-                _ => {
-                    eprintln!("{}", one_line(&e));
-                    ExitCode::from(2)
-                }
-            };
-        }
+        Err(e) => return cli_error::exit_for(&e),
     };
     let mut created = Created::default();
     match run(cli, &mut created) {
@@ -482,19 +469,7 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
                 }),
             };
             // Bad input is refused before any work or any file.
-            problem.validate()?;
-            if let Method::Fem(FemMethod {
-                checkpoint: Some(c),
-                ..
-            }) = &problem.method
-            {
-                created.file(c);
-            }
-            check_out_dir(&out)?;
-            if let Some(d) = &out {
-                created.dir(d);
-            }
-            run_problem(&problem, json, out)
+            validate_and_run(&problem, json, out, created)
         }
         Some(Cmd::Sweep {
             param,
@@ -727,19 +702,7 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
         }
         Some(Cmd::Run { file, json, out }) => {
             let problem = Problem::from_file(&file)?;
-            problem.validate()?;
-            if let Method::Fem(FemMethod {
-                checkpoint: Some(c),
-                ..
-            }) = &problem.method
-            {
-                created.file(c);
-            }
-            check_out_dir(&out)?;
-            if let Some(d) = &out {
-                created.dir(d);
-            }
-            run_problem(&problem, json, out)
+            validate_and_run(&problem, json, out, created)
         }
     }
 }
@@ -819,6 +782,30 @@ impl Observer for CliObserver {
             );
         }
     }
+}
+
+/// Refuses bad input before any work or any file ([`Problem::validate`], an `--out` that
+/// is not a directory), records the checkpoint file and `--out` directory the run may
+/// create (removed again on an exit-2 path), then [`run_problem`].
+fn validate_and_run(
+    problem: &Problem,
+    json: bool,
+    out: Option<PathBuf>,
+    created: &mut Created,
+) -> Result<ExitCode, Error> {
+    problem.validate()?;
+    if let Method::Fem(FemMethod {
+        checkpoint: Some(c),
+        ..
+    }) = &problem.method
+    {
+        created.file(c);
+    }
+    check_out_dir(&out)?;
+    if let Some(d) = &out {
+        created.dir(d);
+    }
+    run_problem(problem, json, out)
 }
 
 /// Solves `problem` through the library's entry point, writes `--out`, prints the JSON or

@@ -59,19 +59,7 @@ fn check_out_dir(dir: &Path) -> Result<()> {
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
-        Err(e) => {
-            use clap::error::ErrorKind;
-            return match e.kind() {
-                ErrorKind::DisplayHelp | ErrorKind::DisplayVersion => {
-                    let _ = e.print();
-                    ExitCode::SUCCESS
-                }
-                _ => {
-                    eprintln!("{}", cli_error::one_line(&e));
-                    ExitCode::from(2)
-                }
-            };
-        }
+        Err(e) => return cli_error::exit_for(&e),
     };
     if let Err(e) = check_out_dir(&cli.out) {
         eprintln!("error: {e}");
