@@ -27,7 +27,7 @@ pub struct Stage {
     /// Number of calls.
     pub calls: usize,
     /// Peak resident set (MiB) over the calls (see [`set_peaks_per_stage`]); None where it
-    /// cannot be read.
+    /// cannot be read, or when every call was shorter than a millisecond.
     pub peak_rss_mib: Option<f64>,
 }
 
@@ -109,6 +109,10 @@ thread_local! {
     static COLLECTORS: RefCell<Vec<Collector>> = const { RefCell::new(Vec::new()) };
 }
 
+/// Calls shorter than this (seconds) do not sample the peak resident set (unless peaks
+/// are per stage): their `peak_rss_mib` stays from longer calls, or None.
+const MIN_SAMPLED_SECONDS: f64 = 1e-3;
+
 /// Whether [`timed`] resets the peak resident set at the start of every stage (see
 /// [`set_peaks_per_stage`]).
 static PEAKS_PER_STAGE: AtomicBool = AtomicBool::new(false);
@@ -177,7 +181,13 @@ pub fn timed<T>(name: &'static str, f: impl FnOnce() -> T) -> T {
     let t0 = Instant::now();
     let out = f();
     let dt = t0.elapsed().as_secs_f64();
-    let sampled = peak_rss_mib();
+    // Reading /proc costs tens of µs: skipped after calls shorter than a millisecond (an
+    // energy evaluation of a small mesh), whose peak the enclosing stage samples anyway.
+    let sampled = if per_stage || dt >= MIN_SAMPLED_SECONDS {
+        peak_rss_mib()
+    } else {
+        None
+    };
     COLLECTORS.with(|c| {
         if let Some(col) = c.borrow_mut().last_mut() {
             let full = stage_name(&col.stack);

@@ -349,7 +349,27 @@ fn fem_solution(
         Reason::Stability(_) => Status::NumericalError,
         _ => r.status,
     };
-    let state = Summary {
+    let state = relaxed_summary(&r);
+    Solution {
+        method: MethodKind::Fem,
+        params,
+        status,
+        reason,
+        state: Some(state),
+        detail: Detail::Fem(Box::new(FemDetail {
+            mesh,
+            relaxed: r,
+            eigenvalues,
+            ramp,
+        })),
+        timings: Default::default(),
+    }
+}
+
+/// The state summary of a relaxation: energy parts, area, volume, σ, P, residual and the
+/// wall (smallest contact pressure, norm of the total wall force) when confined.
+pub(super) fn relaxed_summary(r: &Relaxed) -> Summary {
+    Summary {
         energy: EnergyParts {
             total: r.energy,
             bending: r.bending,
@@ -365,20 +385,6 @@ fn fem_solution(
             line_force_min: None,
             force_total: norm(c.total_force),
         }),
-    };
-    Solution {
-        method: MethodKind::Fem,
-        params,
-        status,
-        reason,
-        state: Some(state),
-        detail: Detail::Fem(Box::new(FemDetail {
-            mesh,
-            relaxed: r,
-            eigenvalues,
-            ramp,
-        })),
-        timings: Default::default(),
     }
 }
 

@@ -11,7 +11,7 @@
 //! was solved for), status converged.
 
 use super::problem::FemMethod;
-use super::solution::{Detail, EnergyParts, FemDetail, MethodKind, Reason, Solution, Summary};
+use super::solution::{Detail, FemDetail, MethodKind, Reason, Solution};
 use crate::axisym::sphere::sphere_multipliers;
 use crate::error::Result;
 use crate::model::{Params, Status};
@@ -46,19 +46,8 @@ pub(super) fn sphere_solution(params: &Params, m: &FemMethod) -> Result<Solution
         status: Status::Converged,
         reason: RelaxReason::Converged,
     };
-    let state = Summary {
-        energy: EnergyParts {
-            total: r.energy,
-            bending: r.bending,
-            flexo: r.flexo,
-        },
-        area: r.area,
-        volume: r.volume,
-        sigma,
-        pressure,
-        residual: r.residual,
-        wall: None,
-    };
+    // the Relaxed above carries σ, P and no contact: its summary has no wall
+    let state = super::fem::relaxed_summary(&r);
     Ok(Solution {
         method: MethodKind::Fem,
         params: *params,
