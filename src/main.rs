@@ -481,140 +481,9 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
             free,
             csv,
             steps,
-        }) => {
-            let swept = match param {
-                SweepParam::Field => (field.is_some(), "--field"),
-                SweepParam::Area => (area.is_some(), "--area"),
-                SweepParam::Volume => (volume.is_some(), "--volume"),
-            };
-            if swept.0 {
-                return Err(Error::Infeasible(format!(
-                    "{} is the swept parameter: its values are --from and --to (drop {})",
-                    swept.1, swept.1
-                )));
-            }
-            let (mut a, mut v, mut e) = (
-                area.unwrap_or(1.2),
-                volume.unwrap_or(0.8),
-                field.unwrap_or(0.0),
-            );
-            let cp = match param {
-                SweepParam::Field => {
-                    e = from;
-                    axisym::continuation::Param::Field
-                }
-                SweepParam::Area => {
-                    a = from;
-                    axisym::continuation::Param::Area
-                }
-                SweepParam::Volume => {
-                    v = from;
-                    axisym::continuation::Param::Volume
-                }
-            };
-            let conf = if free {
-                Confinement::Free
-            } else {
-                Confinement::Confined
-            };
-            // validate both ends before any work
-            let end = match param {
-                SweepParam::Field => Params::new(a, Some(v), to, conf),
-                SweepParam::Area => Params::new(to, Some(v), e, conf),
-                SweepParam::Volume => Params::new(a, Some(to), e, conf),
-            };
-            end?;
-            let start_problem = Problem {
-                free,
-                ..Problem::axisym(a, v, e)
-            };
-            start_problem.validate()?;
-            if let Some(path) = csv.as_ref().filter(|p| p.is_dir()) {
-                return Err(Error::Infeasible(format!(
-                    "--csv {}: a directory, not a file",
-                    path.display()
-                )));
-            }
-            if let Some(path) = &csv {
-                created.file(path);
-            }
-            eprintln!("solving the start point ...");
-            let start = pipeline::solve(&start_problem)?;
-            let Some(s) = start.axisym().filter(|s| s.status.is_valid()) else {
-                eprintln!(
-                    "error: no valid equilibrium at the start point: {}",
-                    start.reason
-                );
-                return Ok(ExitCode::from(1));
-            };
-            let opts = pipeline::AxisymMethod::default().options();
-            eprintln!("continuing ...");
-            let c = match steps {
-                Some(n) => {
-                    let grid: Vec<f64> = (1..=n)
-                        .map(|i| from + (to - from) * i as f64 / n as f64)
-                        .collect();
-                    // progress on stderr once the sweep has run a second, at most once
-                    // a second
-                    let t0 = std::time::Instant::now();
-                    let mut last = 0.0;
-                    let n = grid.len();
-                    let mut progress = |i: usize, g: f64| {
-                        let t = t0.elapsed().as_secs_f64();
-                        if i > 0 && t >= 1.0 && t - last >= 1.0 {
-                            last = t;
-                            let left = t / i as f64 * (n - i) as f64;
-                            eprintln!(
-                                "  {i}/{n} grid values done, next {cp} = {g} ({t:.1} s, about \
-                                 {left:.0} s left)"
-                            );
-                        }
-                    };
-                    axisym::continuation::sweep_observed(s, cp, &grid, &opts, &mut progress)
-                }
-                None => axisym::continuation::continue_to(s, cp, to, &opts),
-            };
-            let mut text = String::from("value,energy,sigma,pressure,flexo_integral,topology,contacts_deg,contact_pressure_min,line_force_min\n");
-            for q in &c.path {
-                let ang: Vec<String> = q
-                    .contacts
-                    .iter()
-                    .map(|x| format!("{:.6}-{:.6}", x[0].to_degrees(), x[1].to_degrees()))
-                    .collect();
-                let opt = |x: Option<f64>| x.map_or(String::new(), |y| format!("{y:.10e}"));
-                text.push_str(&format!(
-                    "{:.10e},{:.12e},{:.10e},{:.10e},{:.10e},{},{},{},{}\n",
-                    q.value,
-                    q.energy,
-                    q.sigma,
-                    q.pressure,
-                    q.flexo_integral,
-                    q.topology,
-                    ang.join(" "),
-                    opt(q.contact_pressure_min),
-                    opt(q.line_force_min)
-                ));
-            }
-            for ev in &c.events {
-                eprintln!("event: {ev}");
-            }
-            match csv {
-                Some(path) => {
-                    write_atomic(&path, text.as_bytes())?;
-                    eprintln!("wrote {} ({} points)", path.display(), c.path.len());
-                }
-                None => print!("{text}"),
-            }
-            Ok(if c.reached {
-                ExitCode::SUCCESS
-            } else {
-                eprintln!(
-                    "the path stopped before the end value ({})",
-                    c.solution.reason
-                );
-                ExitCode::from(1)
-            })
-        }
+        }) => sweep_cmd(
+            param, from, to, area, volume, field, free, csv, steps, created,
+        ),
         Some(Cmd::Energy {
             mesh,
             level,
@@ -782,6 +651,155 @@ impl Observer for CliObserver {
             );
         }
     }
+}
+
+/// `flexovesicle sweep`: method (i) at the start point, then continuation in the swept
+/// parameter to `to` (through a grid of `steps` values when given), the path as CSV.
+#[allow(clippy::too_many_arguments)]
+fn sweep_cmd(
+    param: SweepParam,
+    from: f64,
+    to: f64,
+    area: Option<f64>,
+    volume: Option<f64>,
+    field: Option<f64>,
+    free: bool,
+    csv: Option<PathBuf>,
+    steps: Option<usize>,
+    created: &mut Created,
+) -> Result<ExitCode, Error> {
+    let swept = match param {
+        SweepParam::Field => (field.is_some(), "--field"),
+        SweepParam::Area => (area.is_some(), "--area"),
+        SweepParam::Volume => (volume.is_some(), "--volume"),
+    };
+    if swept.0 {
+        return Err(Error::Infeasible(format!(
+            "{} is the swept parameter: its values are --from and --to (drop {})",
+            swept.1, swept.1
+        )));
+    }
+    let (mut a, mut v, mut e) = (
+        area.unwrap_or(1.2),
+        volume.unwrap_or(0.8),
+        field.unwrap_or(0.0),
+    );
+    let cp = match param {
+        SweepParam::Field => {
+            e = from;
+            axisym::continuation::Param::Field
+        }
+        SweepParam::Area => {
+            a = from;
+            axisym::continuation::Param::Area
+        }
+        SweepParam::Volume => {
+            v = from;
+            axisym::continuation::Param::Volume
+        }
+    };
+    let conf = if free {
+        Confinement::Free
+    } else {
+        Confinement::Confined
+    };
+    // validate both ends before any work
+    let end = match param {
+        SweepParam::Field => Params::new(a, Some(v), to, conf),
+        SweepParam::Area => Params::new(to, Some(v), e, conf),
+        SweepParam::Volume => Params::new(a, Some(to), e, conf),
+    };
+    end?;
+    let start_problem = Problem {
+        free,
+        ..Problem::axisym(a, v, e)
+    };
+    start_problem.validate()?;
+    if let Some(path) = csv.as_ref().filter(|p| p.is_dir()) {
+        return Err(Error::Infeasible(format!(
+            "--csv {}: a directory, not a file",
+            path.display()
+        )));
+    }
+    if let Some(path) = &csv {
+        created.file(path);
+    }
+    eprintln!("solving the start point ...");
+    let start = pipeline::solve(&start_problem)?;
+    let Some(s) = start.axisym().filter(|s| s.status.is_valid()) else {
+        eprintln!(
+            "error: no valid equilibrium at the start point: {}",
+            start.reason
+        );
+        return Ok(ExitCode::from(1));
+    };
+    let opts = pipeline::AxisymMethod::default().options();
+    eprintln!("continuing ...");
+    let c = match steps {
+        Some(n) => {
+            let grid: Vec<f64> = (1..=n)
+                .map(|i| from + (to - from) * i as f64 / n as f64)
+                .collect();
+            // progress on stderr once the sweep has run a second, at most once
+            // a second
+            let t0 = std::time::Instant::now();
+            let mut last = 0.0;
+            let n = grid.len();
+            let mut progress = |i: usize, g: f64| {
+                let t = t0.elapsed().as_secs_f64();
+                if i > 0 && t >= 1.0 && t - last >= 1.0 {
+                    last = t;
+                    let left = t / i as f64 * (n - i) as f64;
+                    eprintln!(
+                        "  {i}/{n} grid values done, next {cp} = {g} ({t:.1} s, about \
+                         {left:.0} s left)"
+                    );
+                }
+            };
+            axisym::continuation::sweep_observed(s, cp, &grid, &opts, &mut progress)
+        }
+        None => axisym::continuation::continue_to(s, cp, to, &opts),
+    };
+    let mut text = String::from("value,energy,sigma,pressure,flexo_integral,topology,contacts_deg,contact_pressure_min,line_force_min\n");
+    for q in &c.path {
+        let ang: Vec<String> = q
+            .contacts
+            .iter()
+            .map(|x| format!("{:.6}-{:.6}", x[0].to_degrees(), x[1].to_degrees()))
+            .collect();
+        let opt = |x: Option<f64>| x.map_or(String::new(), |y| format!("{y:.10e}"));
+        text.push_str(&format!(
+            "{:.10e},{:.12e},{:.10e},{:.10e},{:.10e},{},{},{},{}\n",
+            q.value,
+            q.energy,
+            q.sigma,
+            q.pressure,
+            q.flexo_integral,
+            q.topology,
+            ang.join(" "),
+            opt(q.contact_pressure_min),
+            opt(q.line_force_min)
+        ));
+    }
+    for ev in &c.events {
+        eprintln!("event: {ev}");
+    }
+    match csv {
+        Some(path) => {
+            write_atomic(&path, text.as_bytes())?;
+            eprintln!("wrote {} ({} points)", path.display(), c.path.len());
+        }
+        None => print!("{text}"),
+    }
+    Ok(if c.reached {
+        ExitCode::SUCCESS
+    } else {
+        eprintln!(
+            "the path stopped before the end value ({})",
+            c.solution.reason
+        );
+        ExitCode::from(1)
+    })
 }
 
 /// Refuses bad input before any work or any file ([`Problem::validate`], an `--out` that
