@@ -8,7 +8,7 @@
 //! ([`pushed_out`]); after an accepted step the contact multipliers and the fixed set are
 //! updated by one rule ([`accept_contacts`]).
 
-use super::kkt::{model_step, StepFailure};
+use super::kkt::{model_step, StepFailure, TurnOperator};
 use crate::solve::constraint::ConstraintSet;
 use crate::solve::container::{solve_cone_qp, BallConstraint, ConeQp, ContactStatus};
 use crate::solve::linalg::ShiftedCholesky;
@@ -137,7 +137,7 @@ pub(super) fn identify_contacts(
 /// push each other out, block the next step at the wall and rejoin, and the contact set
 /// cycles) rejoins the working set and stays in it for this step. `fixed`: the working set
 /// is the fixed set of the previous steps; the step counts as on a fixed set only if
-/// nothing was released.
+/// nothing was released. `turn`: the turning of the normals ([`model_step`]).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn polish_step(
     set: &dyn ConstraintSet,
@@ -150,6 +150,7 @@ pub(super) fn polish_step(
     maps: &[Vec<(usize, [f64; 3])>],
     points: &[[f64; 3]],
     fixed: bool,
+    turn: Option<TurnOperator<'_>>,
 ) -> std::result::Result<ContactStep, StepFailure> {
     let nv = g.len();
     let mut act = working.to_vec();
@@ -164,7 +165,7 @@ pub(super) fn polish_step(
                 (set.dense_step_gradient(&maps[k], p, nv), -set.value(p))
             })
             .collect();
-        let (u, lam) = model_step(chol, hn, shift, g, wc, &eq)?;
+        let (u, lam) = model_step(chol, hn, shift, g, wc, &eq, turn)?;
         // released points the step pushes out: back into the working set, for good
         let back: Vec<usize> = out
             .iter()

@@ -212,3 +212,140 @@ pub(super) fn step_normals<'a>(
         None => std::borrow::Cow::Owned(limit_normals(mesh, x)),
     }
 }
+
+/// The turning of the limit normals under a normal step, contracted with a force field:
+/// `(T u)_i = g_iᵀ ∂n_i/∂u · u` for the step `d_j = u_j n_j` (the translation part of a
+/// confined step does not turn normals), with `n_i = N_i/|N_i|`, `N_i = t₁ × t₂`,
+/// `t₁ = Σ_j cos(2πj/k) x_j`, `t₂ = Σ_j sin(2πj/k) x_j` over the one-ring
+/// ([`crate::surface::limit_normals`]), so `∂n_i = (I − n_i n_iᵀ)(∂t₁ × t₂ + t₁ × ∂t₂)/|N_i|`.
+///
+/// Why: the normal residual `r_i = n_iᵀ g_i` (g the gradient of the Lagrangian) changes
+/// under a step by `Σ_j (n_iᵀ H_ij n_j) u_j + (T u)_i`; the symmetric model `NᵀHN` leaves
+/// the second term out. Where the tangential part of g is large (wide contact zones: tens
+/// of units at e = −10), that term makes the normal-space Newton iteration converge only
+/// linearly; [`super::kkt::model_step`] adds it back by a fixed-point iteration on the
+/// symmetric factorisation.
+pub(super) struct NormalTurning {
+    /// Per vertex: its ring, and its frame.
+    rings: Vec<Vec<usize>>,
+    frames: Vec<Frame>,
+    normals: Vec<[f64; 3]>,
+}
+
+/// `t₁`, `t₂`, `n`, `|N|` and the force `g_i` of one vertex ([`NormalTurning`]).
+type Frame = ([f64; 3], [f64; 3], [f64; 3], f64, [f64; 3]);
+
+impl NormalTurning {
+    /// The operator at control points `x` with step directions `normals` (the limit
+    /// normals at `x`) for the force field `g` (`3#V`).
+    pub(super) fn new(
+        mesh: &Mesh,
+        x: &[[f64; 3]],
+        normals: &[[f64; 3]],
+        g: &[f64],
+    ) -> NormalTurning {
+        let nv = mesh.n_vertices();
+        let mut rings = Vec::with_capacity(nv);
+        let mut frames = Vec::with_capacity(nv);
+        for v in 0..nv {
+            let ring = mesh.ring(v).to_vec();
+            let k = ring.len() as f64;
+            let (mut t1, mut t2) = ([0.0; 3], [0.0; 3]);
+            for (j, &w) in ring.iter().enumerate() {
+                let a = 2.0 * std::f64::consts::PI * j as f64 / k;
+                for c in 0..3 {
+                    t1[c] += a.cos() * x[w][c];
+                    t2[c] += a.sin() * x[w][c];
+                }
+            }
+            let nn = crate::vec3::cross(t1, t2);
+            let r = crate::vec3::norm(nn);
+            let n = [nn[0] / r, nn[1] / r, nn[2] / r];
+            frames.push((t1, t2, n, r, [g[3 * v], g[3 * v + 1], g[3 * v + 2]]));
+            rings.push(ring);
+        }
+        NormalTurning {
+            rings,
+            frames,
+            normals: normals.to_vec(),
+        }
+    }
+
+    /// `T u` (length of `u`; zero in the translation entries past `#V`).
+    pub(super) fn apply(&self, u: &[f64]) -> Vec<f64> {
+        let mut out = vec![0.0; u.len()];
+        for (v, (ring, &(t1, t2, n, r, g))) in self.rings.iter().zip(&self.frames).enumerate() {
+            let k = ring.len() as f64;
+            let (mut d1, mut d2) = ([0.0; 3], [0.0; 3]);
+            for (j, &w) in ring.iter().enumerate() {
+                let a = 2.0 * std::f64::consts::PI * j as f64 / k;
+                let m = self.normals[w];
+                for c in 0..3 {
+                    d1[c] += a.cos() * u[w] * m[c];
+                    d2[c] += a.sin() * u[w] * m[c];
+                }
+            }
+            let a = crate::vec3::cross(d1, t2);
+            let b = crate::vec3::cross(t1, d2);
+            let dn = [a[0] + b[0], a[1] + b[1], a[2] + b[2]];
+            let ndn = dotv(&n, &dn);
+            out[v] = (0..3).map(|c| (dn[c] - n[c] * ndn) * g[c]).sum::<f64>() / r;
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::surface::icosphere;
+
+    /// Taylor test of [`NormalTurning`]: for the step `d_j = u_j n_j` on a bumpy level-2
+    /// icosphere, `Σ_i g_iᵀ (n_i(x + h d) − n_i(x)) − h (T u)` has a first-order
+    /// remainder ∝ h² (observed order 2 ± 0.1 over h = 1e-2 … 1.25e-3), where the
+    /// remainder without `T u` is ∝ h.
+    #[test]
+    fn normal_turning_is_the_derivative_of_the_limit_normals() {
+        let (mesh, mut x) = icosphere(2).unwrap();
+        for (i, p) in x.iter_mut().enumerate() {
+            let s = 1.0 + 0.1 * (1.7 * i as f64).sin() + 0.05 * p[2] * p[0];
+            p.iter_mut().for_each(|c| *c *= s);
+        }
+        let nv = x.len();
+        let normals = limit_normals(&mesh, &x);
+        let g: Vec<f64> = (0..3 * nv).map(|k| (0.37 * k as f64).cos()).collect();
+        let u: Vec<f64> = (0..nv).map(|i| 0.3 + (0.91 * i as f64).sin()).collect();
+        let op = NormalTurning::new(&mesh, &x, &normals, &g);
+        let tu = op.apply(&u);
+        let lin: f64 = tu.iter().sum();
+        let contracted = |h: f64| -> f64 {
+            let xh: Vec<[f64; 3]> = (0..nv)
+                .map(|i| std::array::from_fn(|c| x[i][c] + h * u[i] * normals[i][c]))
+                .collect();
+            let nh = limit_normals(&mesh, &xh);
+            (0..nv)
+                .map(|i| {
+                    (0..3)
+                        .map(|c| g[3 * i + c] * (nh[i][c] - normals[i][c]))
+                        .sum::<f64>()
+                })
+                .sum()
+        };
+        let hs = [1e-2, 5e-3, 2.5e-3, 1.25e-3];
+        let r: Vec<f64> = hs
+            .iter()
+            .map(|&h| (contracted(h) - h * lin).abs())
+            .collect();
+        let r0: Vec<f64> = hs.iter().map(|&h| contracted(h).abs()).collect();
+        for k in 1..hs.len() {
+            let order = (r[k - 1] / r[k]).log2();
+            assert!(
+                (order - 2.0).abs() < 0.1,
+                "order {order} at h = {}: {r:?}",
+                hs[k]
+            );
+            let order0 = (r0[k - 1] / r0[k]).log2();
+            assert!((order0 - 1.0).abs() < 0.1, "order without T u {order0}");
+        }
+    }
+}

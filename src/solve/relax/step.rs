@@ -24,16 +24,22 @@ use super::active_set::{
 use super::driver::{Assessment, Problem};
 use super::kkt::{model_step, StepFailure};
 use super::line_search::backtrack;
-use super::normal_space::{normal_part, normal_traces, translation_part, NormalPattern};
+use super::normal_space::{
+    normal_part, normal_traces, translation_part, NormalPattern, NormalTurning,
+};
 use super::residual::rounding_bound;
 use super::result::{RelaxReason, Stage};
 use super::state::RelaxState;
-use super::vecops::{dotv, project_out};
+use super::vecops::{axpy, dotv, project_out};
 use super::Motion;
 use crate::model::Status;
 use crate::solve::augmented::Evaluation;
 use crate::solve::constraint::ConstraintSet;
 use crate::solve::linalg::ShiftedCholesky;
+
+/// The scaled optimality residual below which a step on a fixed contact set includes the
+/// turning of the normals (see [`Problem::newton_step`]).
+const TURN_RESIDUAL: f64 = 1e-3;
 
 impl Problem<'_> {
     /// One Newton step from `st` (measured by `a`, evaluated in `ev`): the new evaluation,
@@ -122,6 +128,27 @@ impl Problem<'_> {
                 set.add_curvature(hn, &maps[k], st.lambda[k]);
             }
         }
+        // On a fixed contact set and close to the solution (scaled residual ≤
+        // TURN_RESIDUAL): the turning of the normals under the step, contracted with the
+        // Lagrangian's gradient ∇Φ + Σ λ_k ∇c_k (normal_space::NormalTurning). It turns the
+        // linear end phase of a wide contact into Newton's quadratic one; far from the
+        // solution, where the contact set is still being found, the symmetric model's path
+        // is kept.
+        let near = res <= TURN_RESIDUAL;
+        let turning = match (
+            set,
+            st.polish.is_some() && near,
+            opts.motion,
+            &st.fixed_normals,
+        ) {
+            (Some(set), true, Motion::Normal, None) => {
+                let mut gl = set.force_gradient(points, &st.lambda);
+                axpy(1.0, g, &mut gl);
+                let op = NormalTurning::new(self.mesh, &st.positions, normals, &gl);
+                Some(move |u: &[f64]| op.apply(u))
+            }
+            _ => None,
+        };
         let cols = al.constraint_columns(ev);
         let mut gp = g.clone();
         if !confined {
@@ -152,7 +179,16 @@ impl Problem<'_> {
                 Motion::Full => {
                     let wc: Vec<(Vec<f64>, f64)> =
                         cols.iter().map(|c| (c.clone(), al.penalty)).collect();
-                    model_step(&mut factors.chol, &mut h, shift * scale, &gp, &wc, &[]).map(|r| r.0)
+                    model_step(
+                        &mut factors.chol,
+                        &mut h,
+                        shift * scale,
+                        &gp,
+                        &wc,
+                        &[],
+                        None,
+                    )
+                    .map(|r| r.0)
                 }
                 Motion::Normal => {
                     let hn = hn.as_mut().expect("reduced Hessian");
@@ -176,9 +212,8 @@ impl Problem<'_> {
                     }
                     let gr = red(&gp);
                     let reduced = match set {
-                        None => {
-                            model_step(&mut *nchol, hn, shift * scale_n, &gr, &wc, &[]).map(|r| r.0)
-                        }
+                        None => model_step(&mut *nchol, hn, shift * scale_n, &gr, &wc, &[], None)
+                            .map(|r| r.0),
                         Some(set) => {
                             let cands: Vec<usize> = (0..nv)
                                 .filter(|&k| st.forced[k] || set.near(points[k], CANDIDATE_BAND))
@@ -195,6 +230,7 @@ impl Problem<'_> {
                                     &maps,
                                     points,
                                     true,
+                                    turning.as_ref().map(|t| t as &dyn Fn(&[f64]) -> Vec<f64>),
                                 ),
                                 None => {
                                     if cone_ws.is_none() && !cands.is_empty() {
@@ -227,6 +263,7 @@ impl Problem<'_> {
                                         &maps,
                                         points,
                                         false,
+                                        None,
                                     )
                                 }
                             };
