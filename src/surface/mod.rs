@@ -12,6 +12,7 @@ pub mod icosphere;
 pub mod intersect;
 pub mod loop_basis;
 pub mod mesh;
+pub mod proximity;
 pub mod quadrature;
 
 pub use geometry::{point_geometry, Discretization, Jet, PointGeometry, QuadratureSpec, Warning};
