@@ -52,6 +52,7 @@ pub mod container;
 pub mod damped;
 mod linalg;
 pub mod relax;
+pub mod self_contact;
 pub mod start;
 pub mod warmup;
 

@@ -616,7 +616,10 @@ mod tests {
         let f0 = value(x);
         let rem = |h: f64| {
             let f = value(&moved(x, d, h));
-            ((f - f0 - h * g).abs(), (f - f0 - h * g - 0.5 * h * h * hdd).abs())
+            (
+                (f - f0 - h * g).abs(),
+                (f - f0 - h * g - 0.5 * h * h * hdd).abs(),
+            )
         };
         let (h1, h2) = (2e-4, 1e-4);
         let (a1, a2) = rem(h1);
@@ -791,7 +794,10 @@ mod tests {
         };
         let (ja, ra) = point_triangle_jet(&at(1e-7));
         let (jb, rb) = point_triangle_jet(&at(-1e-7));
-        assert_eq!((ra, rb), (PointTriangleRegion::Face, PointTriangleRegion::Edge(0)));
+        assert_eq!(
+            (ra, rb),
+            (PointTriangleRegion::Face, PointTriangleRegion::Edge(0))
+        );
         assert_ne!(ra, rb);
         for i in 0..12 {
             assert!((ja.gradient[i] - jb.gradient[i]).abs() < 1e-5, "{i}");
@@ -816,7 +822,10 @@ mod tests {
         assert!(a <= want && want - a < 1e-9, "{a} vs {want}");
         // moving away, or parallel to the face, never blocks
         let away = [[0.0, 0.0, 1.0], [0.0; 3], [0.0; 3], [0.0; 3]];
-        assert_eq!(advance(PairKind::PointTriangle, &x, &away, 0.1, 1.0, 1e-9), 1.0);
+        assert_eq!(
+            advance(PairKind::PointTriangle, &x, &away, 0.1, 1.0, 1e-9),
+            1.0
+        );
     }
 
     #[test]
