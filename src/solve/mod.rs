@@ -26,7 +26,11 @@
 //!   ([`contact::Wall`]) is its one implementation.
 //! - [`warmup`]: the argmin L-BFGS warm-up.
 //!
-//! Not here yet: self-contact, full (tangential) motion in the container.
+//! - [`self_contact`]: the self-contact constraint set (rows, chained Hessians, continuous
+//!   collision check, start checks, report numbers; docs/conventions.md §7), not yet wired
+//!   into the solver.
+//!
+//! Not here yet: self-contact in the solver, full (tangential) motion in the container.
 //!
 //! No I/O here: progress goes to an optional observer closure.
 

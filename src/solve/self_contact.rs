@@ -312,8 +312,10 @@ struct Proxy<'a> {
     /// Vertex → vertex of `near`'s mesh (`None`: the identity).
     parent: Option<&'a [u32]>,
     near: &'a [Vec<u32>],
-    /// Points `0..point_limit` are the point side of point–triangle pairs.
+    /// Points `0..point_limit` are the point side of point–triangle pairs, or those of
+    /// `point_ids` when given.
     point_limit: usize,
+    point_ids: Option<&'a [usize]>,
     edge_edge: bool,
 }
 
@@ -348,7 +350,12 @@ impl Proxy<'_> {
             .map(|f| union(&[point_box(f[0]), point_box(f[1]), point_box(f[2])]))
             .collect();
         let grid = Grid::new(tri_boxes, cell);
-        for p in 0..self.point_limit {
+        let all = 0..self.point_limit;
+        let ids: Box<dyn Iterator<Item = usize>> = match self.point_ids {
+            Some(ids) => Box::new(ids.iter().copied()),
+            None => Box::new(all),
+        };
+        for p in ids {
             grid.query(&point_box(p), &mut out);
             for &t in &out {
                 let f = self.faces[t as usize];
@@ -527,6 +534,7 @@ impl SelfContactSet {
             parent: None,
             near: &self.near,
             point_limit,
+            point_ids: None,
             edge_edge,
         }
     }
@@ -777,8 +785,34 @@ impl SelfContactSet {
     /// measured one subdivision finer than the constraint points: between the limit points,
     /// triangles and edges of the twice-subdivided mesh, distinctness decided on the fine
     /// mesh (each twice-subdivided vertex stands for its fine vertex, an edge point for the
-    /// lower-numbered end of its fine edge).
+    /// lower-numbered end of its fine edge). Searched only inside the fine faces around the
+    /// points of every distinct fine pair closer than `cutoff + h/2` (h the mean fine edge;
+    /// both proxies lie within O(h²) of the limit surface, and the faces around a pair's
+    /// points cover the finer primitives within about h of them), so the search follows the
+    /// contact zone; the twice-subdivided mesh itself is built whole.
     pub fn gap_min(&self, x: &[[f64; 3]], cutoff: f64) -> Result<Option<f64>> {
+        let p1 = self.limit_points(x);
+        let h = mean_edge(&self.edges, &p1);
+        let wide = cutoff + 0.5 * h;
+        let mut flagged = vec![false; self.fine.n_faces()];
+        let cell = (2.0 * h).max(wide);
+        self.proxy(false).for_each_pair(
+            |i| Aabb::of(&[p1[i]], 0.5 * wide),
+            cell,
+            |kind, idx| {
+                let d = crate::surface::proximity::pair_distance_sq(kind, &gather(&p1, &idx));
+                if d < wide * wide {
+                    for &v in &idx {
+                        for &f in self.fine.ring_faces(v) {
+                            flagged[f] = true;
+                        }
+                    }
+                }
+            },
+        );
+        if !flagged.iter().any(|&f| f) {
+            return Ok(None);
+        }
         let fine_x = apply(&self.subdivision, x);
         let (finer, finer_x) = loop_subdivide(&self.fine, &fine_x)?;
         let p = limit_positions(&finer, &finer_x);
@@ -790,13 +824,27 @@ impl SelfContactSet {
                 Some([a, b]) => (*a).min(*b) as u32,
             })
             .collect();
-        let edges = finer.edges();
+        let faces: Vec<[usize; 3]> = (0..self.fine.n_faces())
+            .filter(|&f| flagged[f])
+            .flat_map(|f| (0..4).map(move |c| 4 * f + c))
+            .map(|g| finer.faces()[g])
+            .collect();
+        let mut ids: Vec<usize> = faces.iter().flatten().copied().collect();
+        ids.sort_unstable();
+        ids.dedup();
+        let mut edges: Vec<[usize; 2]> = faces
+            .iter()
+            .flat_map(|f| (0..3).map(move |k| sorted2(f[k], f[(k + 1) % 3])))
+            .collect();
+        edges.sort_unstable();
+        edges.dedup();
         let proxy = Proxy {
-            faces: finer.faces(),
+            faces: &faces,
             edges: &edges,
             parent: Some(&parent),
             near: &self.near,
-            point_limit: p.len(),
+            point_limit: 0,
+            point_ids: Some(&ids),
             edge_edge: true,
         };
         let mut best = f64::INFINITY;
@@ -847,6 +895,12 @@ impl SelfContactSet {
     /// kept from crossing). Candidates: the pairs whose swept boxes, grown by `target/2`,
     /// overlap. Pairs within the neighbourhood are not checked (their crossing is a local
     /// fold, not contact).
+    ///
+    /// Cost: one advancement per candidate, one iteration for a head-on approach; a pair
+    /// that slides inside one triangle at a distance within a small fraction of `target`
+    /// advances `(dist − target)/L` per iteration and stops safe but short after
+    /// [`crate::surface::proximity::ADVANCE_ITERATIONS`] (choose `target = (1 − η) d` with η
+    /// well above the relative motion of such pairs inside a solve).
     pub fn max_step(&self, x: &[[f64; 3]], dx: &[[f64; 3]], target: f64) -> StepLimit {
         let p = self.limit_points(x);
         let q = self.limit_points(dx);
@@ -1029,15 +1083,14 @@ mod tests {
             let h = mean_edge(&set.edges, &p);
             let cons = set.constraints(&x, 0.01, 0.01);
             assert!(cons.is_empty(), "level {level}: {} pairs", cons.len());
-            let gap = set.gap_min(&x, 4.0 * h).unwrap();
-            let closest = set.constraints(&x, 4.0 * h, 0.0);
+            let closest = set.constraints(&x, 3.5 * h, 0.0);
             let dmin = closest
                 .iter()
                 .map(|c| c.distance)
                 .fold(f64::INFINITY, f64::min);
             assert!(
-                dmin > 1.5 * h && dmin < 4.0 * h,
-                "level {level}: closest distinct pair {dmin:.4} = {:.2} fine spacings {h:.4}; finer sampling {gap:?}",
+                dmin > 1.5 * h && dmin < 3.5 * h,
+                "level {level}: closest distinct pair {dmin:.4} = {:.2} fine spacings {h:.4}",
                 dmin / h
             );
             check_start(&mesh, &x, 0.01).unwrap();
