@@ -411,6 +411,34 @@ fn gather(p: &[[f64; 3]], idx: &[usize; 4]) -> [[f64; 3]; 4] {
     [p[idx[0]], p[idx[1]], p[idx[2]], p[idx[3]]]
 }
 
+/// A lower bound of the distance of a pair from bounding spheres (the triangle's centroid
+/// and farthest corner; the segments' midpoints and half lengths): cheap rejection before
+/// the exact distance.
+fn distance_lower_bound(kind: PairKind, x: &[[f64; 3]; 4]) -> f64 {
+    let mid = |a: [f64; 3], b: [f64; 3]| {
+        [
+            0.5 * (a[0] + b[0]),
+            0.5 * (a[1] + b[1]),
+            0.5 * (a[2] + b[2]),
+        ]
+    };
+    match kind {
+        PairKind::PointTriangle => {
+            let c = [
+                (x[1][0] + x[2][0] + x[3][0]) / 3.0,
+                (x[1][1] + x[2][1] + x[3][1]) / 3.0,
+                (x[1][2] + x[2][2] + x[3][2]) / 3.0,
+            ];
+            let r = dist(x[1], c).max(dist(x[2], c)).max(dist(x[3], c));
+            dist(x[0], c) - r
+        }
+        PairKind::EdgeEdge => {
+            let (ma, mb) = (mid(x[0], x[1]), mid(x[2], x[3]));
+            dist(ma, mb) - 0.5 * (dist(x[0], x[1]) + dist(x[2], x[3]))
+        }
+    }
+}
+
 fn sorted2(a: usize, b: usize) -> [usize; 2] {
     [a.min(b), a.max(b)]
 }
@@ -552,6 +580,9 @@ impl SelfContactSet {
             cell,
             |kind, idx| {
                 let xs = gather(&p, &idx);
+                if distance_lower_bound(kind, &xs) >= cutoff {
+                    return;
+                }
                 let (cl, mut feature) = closest(kind, &idx, &xs);
                 if crate::surface::proximity::closest_distance_sq(&xs, &cl) < cutoff * cutoff {
                     if let Feature::VertexFace { face, .. } = &mut feature {
@@ -800,7 +831,11 @@ impl SelfContactSet {
             |i| Aabb::of(&[p1[i]], 0.5 * wide),
             cell,
             |kind, idx| {
-                let d = crate::surface::proximity::pair_distance_sq(kind, &gather(&p1, &idx));
+                let xs = gather(&p1, &idx);
+                if distance_lower_bound(kind, &xs) >= wide {
+                    return;
+                }
+                let d = crate::surface::proximity::pair_distance_sq(kind, &xs);
                 if d < wide * wide {
                     for &v in &idx {
                         for &f in self.fine.ring_faces(v) {
@@ -853,8 +888,11 @@ impl SelfContactSet {
             |i| Aabb::of(&[p[i]], 0.5 * cutoff),
             cell,
             |kind, idx| {
-                let d = crate::surface::proximity::pair_distance_sq(kind, &gather(&p, &idx));
-                best = best.min(d);
+                let xs = gather(&p, &idx);
+                if distance_lower_bound(kind, &xs) >= cutoff {
+                    return;
+                }
+                best = best.min(crate::surface::proximity::pair_distance_sq(kind, &xs));
             },
         );
         let best = best.sqrt();
@@ -872,8 +910,9 @@ impl SelfContactSet {
             |i| Aabb::of(&[p[i]], 0.5 * cutoff),
             cell,
             |kind, idx| {
-                if crate::surface::proximity::pair_distance_sq(kind, &gather(&p, &idx))
-                    < cutoff * cutoff
+                let xs = gather(&p, &idx);
+                if distance_lower_bound(kind, &xs) < cutoff
+                    && crate::surface::proximity::pair_distance_sq(kind, &xs) < cutoff * cutoff
                 {
                     close += 1;
                 }

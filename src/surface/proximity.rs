@@ -447,14 +447,16 @@ impl Aabb {
 /// query scans (a step that moves a few points far stays near linear).
 const MAX_CELLS_PER_BOX: i64 = 512;
 
-/// A uniform grid over boxes: each box is entered in the cells it covers (cell keys
-/// sorted, so a query is a few binary searches). Queries return every box that overlaps
+/// A uniform grid over boxes: each box is entered in the cells it covers (entries sorted
+/// by cell key, one hash lookup per query cell). Queries return every box that overlaps
 /// the query box (exactly: the cell test is followed by the box test).
 #[derive(Debug, Clone)]
 pub struct Grid {
     cell: f64,
     /// `(cell key, box)` sorted by key.
     entries: Vec<(u64, u32)>,
+    /// Cell key → its range in `entries`.
+    ranges: std::collections::HashMap<u64, (u32, u32)>,
     /// Boxes covering more than [`MAX_CELLS_PER_BOX`] cells.
     big: Vec<u32>,
     boxes: Vec<Aabb>,
@@ -504,9 +506,21 @@ impl Grid {
             }
         }
         entries.sort_unstable();
+        let mut ranges = std::collections::HashMap::new();
+        let mut start = 0;
+        while start < entries.len() {
+            let key = entries[start].0;
+            let mut end = start + 1;
+            while end < entries.len() && entries[end].0 == key {
+                end += 1;
+            }
+            ranges.insert(key, (start as u32, end as u32));
+            start = end;
+        }
         Grid {
             cell,
             entries,
+            ranges,
             big,
             boxes,
         }
@@ -531,12 +545,10 @@ impl Grid {
         for i in lo[0]..=hi[0] {
             for j in lo[1]..=hi[1] {
                 for k in lo[2]..=hi[2] {
-                    let key = cell_key(i, j, k);
-                    let start = self.entries.partition_point(|e| e.0 < key);
-                    for e in &self.entries[start..] {
-                        if e.0 != key {
-                            break;
-                        }
+                    let Some(&(start, end)) = self.ranges.get(&cell_key(i, j, k)) else {
+                        continue;
+                    };
+                    for e in &self.entries[start as usize..end as usize] {
                         if self.boxes[e.1 as usize].overlaps(b) {
                             out.push(e.1);
                         }
