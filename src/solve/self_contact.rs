@@ -16,9 +16,9 @@
 //! the other. Default [`DEFAULT_RING`] = 3 fine rings (1.5 control spacings): closer
 //! primitives lie on one or two overlapping Loop patches (their stencils share control
 //! points), so their distance is set by the local curvature and the mesh spacing, not by
-//! contact; beyond it, on a smooth surface, a pair is at least about two fine spacings
-//! apart, far above d on the meshes used (a start where a distinct pair is closer than d is
-//! refused by [`check_start`]).
+//! contact; beyond it, on a smooth surface, a pair is about three fine spacings apart (3.1
+//! on a level-2 icosphere), far above d on the meshes used (a start where a distinct pair is
+//! closer than d is refused by [`check_start`]).
 //!
 //! **Constraints.** For gap d, every distinct pair closer than `d + band` gives one
 //! constraint `c = d − dist ≤ 0` (`dist` the proxy distance of the pair's closest features,
@@ -37,10 +37,11 @@
 //!    crossing start);
 //! 2. per Newton step: [`SelfContactSet::constraints`]`(x, d, band)` gives the rows: each
 //!    [`SelfContact`] has its value `c`, its Jacobian row on the control points
-//!    ([`SelfContactSet::gradient`], `Vec<(control vertex, [f64; 3])>`; project on the
-//!    limit normals for the normal step space) and its curvature chained through the
-//!    stencils ([`SelfContactSet::for_each_hessian_block`]: add `λ ∇²c` to the KKT matrix;
-//!    blocks of the same (i, j) are to be summed);
+//!    ([`SelfContactSet::gradient`], `Vec<(control vertex, [f64; 3])>`) and its curvature
+//!    chained through the stencils ([`SelfContactSet::for_each_hessian_block`]: add
+//!    `λ ∇²c` to the KKT matrix; blocks of the same (i, j) are to be summed); in the normal
+//!    step space `x_j = x_j⁰ + u_j n_j` the same as [`SelfContactSet::normal_gradient`] and
+//!    [`SelfContactSet::for_each_normal_hessian`];
 //! 3. per line search: [`SelfContactSet::max_step`]`(x, Δx, (1 − η) d)` is the largest
 //!    safe α along `x + α Δx` (continuous collision check on the swept boxes);
 //! 4. at the end: [`SelfContactSet::report`]`(x, constraints, λ)` for
@@ -728,6 +729,40 @@ impl SelfContactSet {
         }
     }
 
+    /// `∇_u c` in the normal step space `x_j = x_j⁰ + u_j n_j` (`normals` per control
+    /// vertex): `(j, ∇_{x_j} c · n_j)`, sorted by vertex.
+    pub fn normal_gradient(&self, c: &SelfContact, normals: &[[f64; 3]]) -> Vec<(usize, f64)> {
+        self.gradient(c)
+            .into_iter()
+            .map(|(j, g)| {
+                (
+                    j,
+                    g[0] * normals[j][0] + g[1] * normals[j][1] + g[2] * normals[j][2],
+                )
+            })
+            .collect()
+    }
+
+    /// Visits `∇²_u c` in the normal step space as entries `(i, j, n_iᵀ B n_j)` of the
+    /// blocks of [`SelfContactSet::for_each_hessian_block`] (repeated (i, j) to be summed).
+    pub fn for_each_normal_hessian(
+        &self,
+        c: &SelfContact,
+        normals: &[[f64; 3]],
+        mut visit: impl FnMut(usize, usize, f64),
+    ) {
+        self.for_each_hessian_block(c, |i, j, b| {
+            let (ni, nj) = (normals[i], normals[j]);
+            let mut v = 0.0;
+            for r in 0..3 {
+                for s in 0..3 {
+                    v += ni[r] * b[r][s] * nj[s];
+                }
+            }
+            visit(i, j, v);
+        });
+    }
+
     /// The forces of multipliers `lambda` on the control points, `−Σ_k λ_k ∇ₓ c_k` (#V).
     pub fn forces(&self, constraints: &[SelfContact], lambda: &[f64]) -> Vec<[f64; 3]> {
         let mut f = vec![[0.0; 3]; self.n_control];
@@ -1231,6 +1266,67 @@ mod tests {
             "{checked} constraints, {} feature kinds",
             kinds.len()
         );
+    }
+
+    /// The normal-space row and curvature are the control-point ones contracted with the
+    /// normals; the Vertices / no-edge–edge options keep a subset of the rows.
+    #[test]
+    fn normal_space_rows_and_row_options() {
+        let (mesh, x) = pancake(2, 0.06);
+        let set = SelfContactSet::new(&mesh, SelfContactOptions::default()).unwrap();
+        let cons = set.constraints(&x, 0.1, 0.05);
+        let normals = crate::surface::limit_normals(&mesh, &x);
+        let mut rng = Rng(2);
+        let u: Vec<f64> = (0..x.len()).map(|_| rng.next()).collect();
+        let du: Vec<[f64; 3]> = (0..x.len())
+            .map(|j| {
+                [
+                    u[j] * normals[j][0],
+                    u[j] * normals[j][1],
+                    u[j] * normals[j][2],
+                ]
+            })
+            .collect();
+        for c in cons.iter().take(40) {
+            let a: f64 = set
+                .normal_gradient(c, &normals)
+                .iter()
+                .map(|(j, v)| v * u[*j])
+                .sum();
+            let b: f64 = set
+                .gradient(c)
+                .iter()
+                .map(|(j, g)| g[0] * du[*j][0] + g[1] * du[*j][1] + g[2] * du[*j][2])
+                .sum();
+            assert!((a - b).abs() < 1e-14, "{a} vs {b}");
+            let mut ha = 0.0;
+            set.for_each_normal_hessian(c, &normals, |i, j, v| ha += u[i] * v * u[j]);
+            let mut hb = 0.0;
+            set.for_each_hessian_block(c, |i, j, blk| {
+                for r in 0..3 {
+                    for s in 0..3 {
+                        hb += du[i][r] * blk[r][s] * du[j][s];
+                    }
+                }
+            });
+            assert!((ha - hb).abs() < 1e-12 * (1.0 + hb.abs()), "{ha} vs {hb}");
+        }
+        let lean = SelfContactSet::new(
+            &mesh,
+            SelfContactOptions {
+                points: ContactPoints::Vertices,
+                edge_edge: false,
+                ..SelfContactOptions::default()
+            },
+        )
+        .unwrap();
+        let few = lean.constraints(&x, 0.1, 0.05);
+        assert!(!few.is_empty() && few.len() < cons.len());
+        let all: std::collections::HashSet<Feature> = cons.iter().map(|c| c.feature).collect();
+        for c in &few {
+            assert!(c.kind == PairKind::PointTriangle && c.points[0] < mesh.n_vertices());
+            assert!(all.contains(&c.feature), "{:?}", c.feature);
+        }
     }
 
     #[test]
