@@ -61,7 +61,7 @@ use crate::surface::proximity::{
     advance, distance_jet, edge_edge_closest, point_triangle_closest, Aabb, Closest,
     EdgeEdgeRegion, Grid, PairKind, PointTriangleRegion,
 };
-use crate::surface::{limit_position_stencil, limit_positions, loop_subdivide, Mesh};
+use crate::surface::{limit_position_stencil, loop_subdivide, Mesh};
 use crate::vec3::{cross, dist, norm, sub};
 
 /// The gap d of the model when none is given (container radii; docs/conventions.md §7).
@@ -847,6 +847,91 @@ impl SelfContactSet {
         }
     }
 
+    /// The limit points, parents and faces of the twice-subdivided mesh inside the fine
+    /// faces `flagged`, without building that mesh. Vertex numbering: a fine vertex keeps
+    /// its index, the point of fine edge `e` (index into the sorted fine edges) is
+    /// `#fine vertices + e`; parents map both to fine vertices (an edge point to the lower
+    /// end). Limit points are invariant under subdivision, so a fine vertex's is its fine
+    /// limit point; an edge point (valence 6) has the limit stencil of its six neighbours,
+    /// on positions from one more Loop step of the fine positions. Face layout as in
+    /// [`loop_subdivide`]. Points outside the region are NaN.
+    #[allow(clippy::type_complexity)]
+    fn finer_region(
+        &self,
+        x: &[[f64; 3]],
+        flagged: &[bool],
+    ) -> (Vec<[f64; 3]>, Vec<u32>, Vec<[usize; 3]>) {
+        let fine = &self.fine;
+        let n1 = fine.n_vertices();
+        let x1 = apply(&self.subdivision, x);
+        let p1 = self.limit_points(x);
+        let id = |a: usize, b: usize| {
+            n1 + self
+                .edges
+                .binary_search(&sorted2(a, b))
+                .expect("an edge of the fine mesh")
+        };
+        let third = |a: usize, b: usize| {
+            let f = fine.faces()[fine.face_of_edge(a, b).expect("closed mesh")];
+            f.iter()
+                .copied()
+                .find(|&v| v != a && v != b)
+                .expect("a face has three vertices")
+        };
+        let old = |a: usize| {
+            let ring = fine.ring(a);
+            let beta = crate::surface::loop_basis::loop_beta(ring.len());
+            let c = 1.0 - ring.len() as f64 * beta;
+            let mut q = [0.0; 3];
+            for k in 0..3 {
+                q[k] = c * x1[a][k] + beta * ring.iter().map(|&w| x1[w][k]).sum::<f64>();
+            }
+            q
+        };
+        let mid = |a: usize, b: usize| {
+            let (c, d) = (third(a, b), third(b, a));
+            let mut q = [0.0; 3];
+            for k in 0..3 {
+                q[k] = 0.375 * (x1[a][k] + x1[b][k]) + 0.125 * (x1[c][k] + x1[d][k]);
+            }
+            q
+        };
+        let (c6, chi6) = crate::surface::limit_position_weights(6);
+        let mut p = vec![[f64::NAN; 3]; n1 + self.edges.len()];
+        let mut faces = Vec::new();
+        for (f, corners) in fine.faces().iter().enumerate() {
+            if !flagged[f] {
+                continue;
+            }
+            let [f0, f1, f2] = *corners;
+            let m = [id(f0, f1), id(f1, f2), id(f2, f0)];
+            faces.push([f0, m[0], m[2]]);
+            faces.push([m[0], f1, m[1]]);
+            faces.push([m[2], m[1], f2]);
+            faces.push([m[1], m[2], m[0]]);
+            for &v in corners {
+                p[v] = p1[v];
+            }
+            for (e, &(a, b)) in m.iter().zip(&[(f0, f1), (f1, f2), (f2, f0)]) {
+                if !p[*e][0].is_nan() {
+                    continue;
+                }
+                let (c, d) = (third(a, b), third(b, a));
+                let ring = [old(a), old(b), mid(a, c), mid(b, c), mid(a, d), mid(b, d)];
+                let centre = mid(a, b);
+                let mut q = [0.0; 3];
+                for k in 0..3 {
+                    q[k] = c6 * centre[k] + chi6 * ring.iter().map(|r| r[k]).sum::<f64>();
+                }
+                p[*e] = q;
+            }
+        }
+        let parent = (0..n1 as u32)
+            .chain(self.edges.iter().map(|e| e[0].min(e[1]) as u32))
+            .collect();
+        (p, parent, faces)
+    }
+
     /// The smallest distance between distinct parts closer than `cutoff` (`None`: none),
     /// measured one subdivision finer than the constraint points: between the limit points,
     /// triangles and edges of the twice-subdivided mesh, distinctness decided on the fine
@@ -855,7 +940,8 @@ impl SelfContactSet {
     /// points of every distinct fine pair closer than `cutoff + h/2` (h the mean fine edge;
     /// both proxies lie within O(h²) of the limit surface, and the faces around a pair's
     /// points cover the finer primitives within about h of them), so the search follows the
-    /// contact zone; the twice-subdivided mesh itself is built whole.
+    /// contact zone; the twice-subdivided points are built only there
+    /// (`SelfContactSet::finer_region`).
     pub fn gap_min(&self, x: &[[f64; 3]], cutoff: f64) -> Result<Option<f64>> {
         let p1 = self.limit_points(x);
         let h = mean_edge(&self.edges, &p1);
@@ -883,22 +969,7 @@ impl SelfContactSet {
         if !flagged.iter().any(|&f| f) {
             return Ok(None);
         }
-        let fine_x = apply(&self.subdivision, x);
-        let (finer, finer_x) = loop_subdivide(&self.fine, &fine_x)?;
-        let p = limit_positions(&finer, &finer_x);
-        let parent: Vec<u32> = edge_points(&self.fine, &finer)
-            .iter()
-            .enumerate()
-            .map(|(v, e)| match e {
-                None => v as u32,
-                Some([a, b]) => (*a).min(*b) as u32,
-            })
-            .collect();
-        let faces: Vec<[usize; 3]> = (0..self.fine.n_faces())
-            .filter(|&f| flagged[f])
-            .flat_map(|f| (0..4).map(move |c| 4 * f + c))
-            .map(|g| finer.faces()[g])
-            .collect();
+        let (p, parent, faces) = self.finer_region(x, &flagged);
         let mut ids: Vec<usize> = faces.iter().flatten().copied().collect();
         ids.sort_unstable();
         ids.dedup();
@@ -1066,7 +1137,7 @@ pub fn check_start(mesh: &Mesh, x: &[[f64; 3]], gap: f64) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::surface::{icosphere, self_intersections};
+    use crate::surface::{icosphere, limit_positions, self_intersections};
 
     /// Deterministic pseudo-random numbers in [−1, 1) (splitmix64).
     struct Rng(u64);
@@ -1143,6 +1214,32 @@ mod tests {
         for i in 0..fine.n_vertices() {
             let s: f64 = set.stencil(i).iter().map(|e| e.1).sum();
             assert!((s - 1.0).abs() < 1e-14);
+        }
+    }
+
+    /// The twice-subdivided limit points built region by region are those of
+    /// `loop_subdivide` twice and `limit_positions`, face by face.
+    #[test]
+    fn finer_region_matches_subdividing_twice() {
+        let (mesh, mut x) = icosphere(2).unwrap();
+        let mut rng = Rng(6);
+        for p in &mut x {
+            for c in p.iter_mut() {
+                *c += 0.03 * rng.next();
+            }
+        }
+        let set = SelfContactSet::new(&mesh, SelfContactOptions::default()).unwrap();
+        let flagged = vec![true; set.fine.n_faces()];
+        let (p, _, faces) = set.finer_region(&x, &flagged);
+        let (fine, fx) = loop_subdivide(&mesh, &x).unwrap();
+        let (finer, ffx) = loop_subdivide(&fine, &fx).unwrap();
+        let want = limit_positions(&finer, &ffx);
+        assert_eq!(faces.len(), finer.n_faces());
+        for (g, f) in faces.iter().enumerate() {
+            for k in 0..3 {
+                let (a, b) = (p[f[k]], want[finer.faces()[g][k]]);
+                assert!(dist(a, b) < 1e-14, "face {g} corner {k}: {a:?} vs {b:?}");
+            }
         }
     }
 

@@ -14,7 +14,7 @@
 //! is closest to the other segment, none for two endpoints. Parallel segments (sin² of the
 //! angle ≤ [`PARALLEL_SIN2`]) have no unique interior pair; their distance is that of an
 //! endpoint to the other segment, which is exact there (the minimum of a convex quadratic
-//! over the square [0,1]² is attained on its boundary when it is not unique).
+//! over the square `[0, 1]²` is attained on its boundary when it is not unique).
 //!
 //! **Derivatives** (one formula for every type). With the squared distance
 //! `D(x) = min_β f(x, β)`, `f = |r|²`, at the minimiser (interior of its type):
