@@ -298,6 +298,10 @@ enum Cmd {
         /// Integrator tolerance (relative and absolute, per step), in (0, 1e-3).
         #[arg(long, default_value_t = 1e-12, allow_hyphen_values = true, value_parser = finite)]
         rtol: f64,
+        /// Gap d between distinct parts of the membrane (bilayer thickness, container
+        /// radii), in (0, 0.1]: a state whose distinct parts come closer is not valid.
+        #[arg(long, default_value_t = 0.01, allow_hyphen_values = true, value_parser = finite)]
+        gap: f64,
     },
 }
 
@@ -542,6 +546,7 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
             json,
             out,
             rtol,
+            gap,
         }) => {
             let problem = Problem {
                 area,
@@ -560,6 +565,7 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
                         BranchArg::Stomatocyte => Branch::Stomatocyte,
                     }),
                     rtol,
+                    gap,
                 }),
             };
             problem.validate()?;

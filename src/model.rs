@@ -229,6 +229,10 @@ pub enum Status {
     OutsideContainer,
     /// Converged, but the profile crosses itself.
     SelfIntersecting,
+    /// Converged, but distinct parts of the membrane come closer than the gap d (the
+    /// bilayer thickness; docs/conventions.md §7) without a self-contact zone holding them
+    /// at d.
+    SelfContact,
     /// The requested contact family has no solution here (e.g. past its fold).
     NoSolutionOnBranch,
     /// No stationary state was found to report (or, for method (i), none of the free branch

@@ -457,6 +457,7 @@ fn is_event(s: &AxisymSolution) -> bool {
             Status::NegativeReaction
                 | Status::OutsideContainer
                 | Status::SelfIntersecting
+                | Status::SelfContact
                 | Status::NoSolutionOnBranch
         )
 }

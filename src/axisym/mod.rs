@@ -24,6 +24,7 @@ pub mod continuation;
 pub mod discover;
 pub mod discrete;
 pub mod dual;
+pub mod gap;
 pub mod ode;
 pub mod shoot;
 pub mod solution;
@@ -198,7 +199,9 @@ fn solve_with(
     // reduced volume 1: the sphere is the only feasible shape (any contact model, any branch
     // label is moot: the near-sphere branches meet there)
     if sphere::is_sphere(p) {
-        return Ok(Ok(sphere::sphere_state(p)));
+        let mut s = sphere::sphere_state(p);
+        s.gap = solution::samples_gap(&s.eval, opts.gap);
+        return Ok(Ok(s));
     }
     let confined = p.confinement == Confinement::Confined;
     if confined && opts.contact == ContactMode::Cap {
@@ -304,23 +307,7 @@ fn discover_states(
         return;
     }
     stage("method (i): contact-set discovery (discrete minimisation, shooting per topology)");
-    let init = discrete::from_polyline(
-        &initial_shape(Branch::Stomatocyte, p.area, v, true),
-        N_COARSE,
-    );
-    // the discrete minimiser is continued in e from 0 in a few warm-started stages, so
-    // that a strong field deforms the shape gradually instead of from the start shape
-    let stages = (p.field.abs() / 2.5).ceil().max(1.0) as usize;
-    let mut dp = discrete_min(&init, &Params { field: 0.0, ..*p }, true);
-    if p.field != 0.0 {
-        for k in 1..=stages {
-            let pk = Params {
-                field: p.field * k as f64 / stages as f64,
-                ..*p
-            };
-            dp = discrete_min(&discrete::from_polyline(&dp.nodes(), N_COARSE), &pk, true);
-        }
-    }
+    let dp = discovery_profile(p, v);
     let mut tried: Vec<Topology> = Vec::new();
     // (topology, seed, clipping depth, generic): the read-off topology and its neighbours
     // first, then what clipping their converged outside-the-container states suggests,
@@ -408,6 +395,29 @@ fn discover_states(
             cands.push(s);
         }
     }
+}
+
+/// The discrete minimiser's profile from which contact-set discovery reads its topologies
+/// at the confined `p` (volume `v`): minimised from the stomatocyte start shape at e = 0,
+/// then continued in e in warm-started stages of |Δe| ≤ 2.5, so that a strong field deforms
+/// the shape gradually instead of from the start shape.
+pub fn discovery_profile(p: &Params, v: f64) -> DiscreteProfile {
+    let init = discrete::from_polyline(
+        &initial_shape(Branch::Stomatocyte, p.area, v, true),
+        N_COARSE,
+    );
+    let stages = (p.field.abs() / 2.5).ceil().max(1.0) as usize;
+    let mut dp = discrete_min(&init, &Params { field: 0.0, ..*p }, true);
+    if p.field != 0.0 {
+        for k in 1..=stages {
+            let pk = Params {
+                field: p.field * k as f64 / stages as f64,
+                ..*p
+            };
+            dp = discrete_min(&discrete::from_polyline(&dp.nodes(), N_COARSE), &pk, true);
+        }
+    }
+    dp
 }
 
 /// The free branch `b` at `p` (volume `v`): near the sphere (δ = 1 − v_red <

@@ -11,6 +11,7 @@
 
 use super::discover;
 use super::discrete::{self, DiscreteProfile, N_COARSE};
+use super::gap::{self, Gap};
 use super::shoot::{
     self, Evaluation, Layout, NewtonOptions, NewtonStatus, Targets, Topology, Unknown,
 };
@@ -53,6 +54,10 @@ pub struct AxisymOptions {
     pub contact: ContactMode,
     /// Branch (free only; None: the lowest energy found).
     pub branch: Option<Branch>,
+    /// Gap d between distinct parts of the membrane (mid-surface distance, container radii;
+    /// default [`gap::DEFAULT_GAP`] = 0.01): a state whose distinct profile parts come
+    /// closer is [`Status::SelfContact`] (docs/conventions.md §7).
+    pub gap: f64,
 }
 
 impl Default for AxisymOptions {
@@ -61,6 +66,7 @@ impl Default for AxisymOptions {
             newton: NewtonOptions::default(),
             contact: ContactMode::Auto,
             branch: None,
+            gap: gap::DEFAULT_GAP,
         }
     }
 }
@@ -121,6 +127,9 @@ pub struct AxisymSolution {
     /// Set when σ and P are not unique (the sphere, where ∇A ∥ ∇V): why, and which of them
     /// is reported (JSON `multipliers_unique: false` and `multipliers_note`). None otherwise.
     pub multipliers_note: Option<String>,
+    /// The gap between distinct parts of the profile, measured on its samples against the
+    /// solve's gap d ([`gap::profile_gap`]); None for a profile of fewer than two samples.
+    pub gap: Option<Gap>,
     pub(super) layout: Layout,
     /// The last Jacobian of the final polish (at or near `theta`), which starts the chord /
     /// Broyden corrections of the next solve nearby ([`AxisymSolution::resolve`]).
@@ -243,8 +252,9 @@ fn polish_from(
     )
     .ok()?;
     let confined = p.confinement == Confinement::Confined;
+    let gap = samples_gap(&ev, opts.gap);
     let (mut status, mut reason) = match res.status {
-        NewtonStatus::Converged => validity::judge(&ev, confined),
+        NewtonStatus::Converged => validity::judge(&ev, confined, gap.as_ref()),
         NewtonStatus::MaxIterations => (
             Status::MaxIterations,
             format!("Newton stopped at max |R| = {:.2e}", res.residual),
@@ -285,9 +295,17 @@ fn polish_from(
         candidates: vec![],
         field_requested: None,
         multipliers_note: None,
+        gap,
         layout: lay.clone(),
         jacobian: res.jacobian,
     })
+}
+
+/// The gap of an evaluated profile (its samples as a polyline) against the gap `d`.
+pub(crate) fn samples_gap(ev: &Evaluation, d: f64) -> Option<Gap> {
+    let pts: Vec<[f64; 2]> = ev.samples.iter().map(|q| [q.rho, q.z]).collect();
+    let s: Vec<f64> = ev.samples.iter().map(|q| q.s).collect();
+    gap::profile_gap(&pts, &s, d)
 }
 
 pub(crate) fn discrete_min(init: &DiscreteProfile, p: &Params, confined: bool) -> DiscreteProfile {

@@ -117,6 +117,7 @@ pub fn sphere_state(p: &Params) -> AxisymSolution {
         samples,
         flexo_integral,
     };
+    let gap = super::solution::samples_gap(&eval, super::gap::DEFAULT_GAP);
     let layout = Layout::new(&Topology::none(), -r);
     let pts: Vec<[f64; 2]> = eval.samples.iter().map(|q| [q.rho, q.z]).collect();
     let theta = super::discover::seed_with_angles(&pts, &Topology::none(), &[], sigma, pressure, e);
@@ -137,6 +138,7 @@ pub fn sphere_state(p: &Params) -> AxisymSolution {
         candidates: vec![],
         field_requested: None,
         multipliers_note: Some(multipliers_note(p).to_string()),
+        gap,
         layout,
         jacobian: None,
     }

@@ -3,6 +3,7 @@
 //! tolerances serves the judgement of a state ([`judge`]) and the topology-switch rules of
 //! continuation, which read the same violations as events.
 
+use super::gap::Gap;
 use super::shoot::Evaluation;
 use crate::model::Status;
 
@@ -20,6 +21,9 @@ pub struct Tolerances {
     pub ring_curvature: f64,
     /// A contact interval [t_a, t_b] has negative width when t_b < t_a − `band_width`.
     pub band_width: f64,
+    /// Distinct parts of the profile are in self-contact when their gap is below
+    /// d − `gap` (absolute, container radii).
+    pub gap: f64,
 }
 
 /// The tolerances used by [`judge`] and by continuation's switch rules.
@@ -28,16 +32,24 @@ pub const TOLERANCES: Tolerances = Tolerances {
     radius: 1e-9,
     ring_curvature: 1e-7,
     band_width: 1e-12,
+    gap: 1e-9,
 };
 
-/// Judges a converged state: inside the container, no self-crossing, reactions ≥ 0 (the
-/// first violation found, in that order, with its reason in words).
-pub(crate) fn judge(ev: &Evaluation, confined: bool) -> (Status, String) {
+/// Judges a converged state: no self-crossing, distinct parts at least the gap d apart
+/// (`gap`, measured on the samples; docs/conventions.md §7), inside the container,
+/// reactions ≥ 0 (the first violation found, in that order, with its reason in words).
+pub(crate) fn judge(ev: &Evaluation, confined: bool, gap: Option<&Gap>) -> (Status, String) {
     let tol = &TOLERANCES;
     if ev.self_intersecting {
         return (
             Status::SelfIntersecting,
             "the profile crosses itself".into(),
+        );
+    }
+    if let Some(g) = gap.filter(|g| g.violated(tol.gap)) {
+        return (
+            Status::SelfContact,
+            format!("self_contact: {}", g.describe()),
         );
     }
     if confined {
@@ -84,4 +96,97 @@ pub(crate) fn has_negative_width(ev: &Evaluation) -> bool {
     ev.contacts
         .iter()
         .any(|c| c[1] < c[0] - TOLERANCES.band_width)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::axisym::gap::{profile_gap, DEFAULT_GAP};
+    use crate::axisym::shoot::ProfileSample;
+    use std::f64::consts::PI;
+
+    /// An evaluation of a converged free profile with the samples `pts` (arc lengths from
+    /// the chords), everything else valid.
+    fn evaluation(pts: &[[f64; 2]]) -> Evaluation {
+        let mut s = 0.0;
+        let samples: Vec<ProfileSample> = pts
+            .iter()
+            .enumerate()
+            .map(|(i, q)| {
+                if i > 0 {
+                    s += (q[0] - pts[i - 1][0]).hypot(q[1] - pts[i - 1][1]);
+                }
+                ProfileSample {
+                    s,
+                    rho: q[0],
+                    z: q[1],
+                    psi: 0.0,
+                    u: 0.0,
+                    contact: false,
+                }
+            })
+            .collect();
+        Evaluation {
+            energy: 0.0,
+            bending: 0.0,
+            flexo: 0.0,
+            area: 1.0,
+            volume: 0.5,
+            contacts: vec![],
+            line_forces: vec![],
+            contact_pressure_min: None,
+            line_force_min: None,
+            wall_force_total: 0.0,
+            hamiltonian_max: 0.0,
+            max_radius: 0.9,
+            min_rho_interior: 0.0,
+            self_intersecting: false,
+            ring_curvature_margin: None,
+            samples,
+            flexo_integral: 0.0,
+        }
+    }
+
+    fn gap_of(ev: &Evaluation, d: f64) -> Option<Gap> {
+        let pts: Vec<[f64; 2]> = ev.samples.iter().map(|q| [q.rho, q.z]).collect();
+        let s: Vec<f64> = ev.samples.iter().map(|q| q.s).collect();
+        profile_gap(&pts, &s, d)
+    }
+
+    /// A cup (a hemisphere of radius 0.9 with a hemisphere of radius 0.9 − w inside it,
+    /// joined at the rim): valid at w = 0.05 > d, `self_contact` at w = 0.004 < d with
+    /// gap_min and the place in the reason.
+    #[test]
+    fn a_profile_closer_than_the_gap_is_self_contact() {
+        let cup = |w: f64| -> Vec<[f64; 2]> {
+            (0..=800)
+                .map(|i| {
+                    let u = i as f64 / 800.0;
+                    let (r, t) = if u <= 0.5 {
+                        (0.9, PI * u)
+                    } else {
+                        (0.9 - w, PI * (1.0 - u))
+                    };
+                    [r * t.sin(), -r * t.cos()]
+                })
+                .collect()
+        };
+        let ok = evaluation(&cup(0.05));
+        let g = gap_of(&ok, DEFAULT_GAP);
+        assert_eq!(judge(&ok, true, g.as_ref()).0, Status::Converged);
+        let bad = evaluation(&cup(0.004));
+        let g = gap_of(&bad, DEFAULT_GAP);
+        let (status, reason) = judge(&bad, true, g.as_ref());
+        assert_eq!(status, Status::SelfContact);
+        assert!(reason.starts_with("self_contact: "), "{reason}");
+        assert!(reason.contains("gap_min = 0.0040"), "{reason}");
+        assert!(reason.contains("between (ρ, z)"), "{reason}");
+        // a crossing is reported as such first
+        let mut crossing = bad.clone();
+        crossing.self_intersecting = true;
+        assert_eq!(
+            judge(&crossing, true, g.as_ref()).0,
+            Status::SelfIntersecting
+        );
+    }
 }

@@ -16,6 +16,7 @@ impl AxisymMethod {
         opts.newton.ode.atol = self.rtol;
         opts.contact = self.contact;
         opts.branch = self.branch;
+        opts.gap = self.gap;
         opts
     }
 }

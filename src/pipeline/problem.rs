@@ -98,7 +98,16 @@ pub struct AxisymMethod {
     pub branch: Option<Branch>,
     /// Integrator tolerance, relative and absolute per step, in (0, 1e-3) (default 1e-12).
     pub rtol: f64,
+    /// Gap d between distinct parts of the membrane, mid-surface to mid-surface, in
+    /// container radii, in (0, [`MAX_GAP`]] (default 0.01; docs/conventions.md §7): a state
+    /// whose distinct parts come closer is not valid (`self_contact`).
+    pub gap: f64,
 }
+
+/// Largest gap d accepted (container radii): a tenth of the container radius, far above a
+/// bilayer's thickness in any container the model describes; a larger d leaves no room
+/// for an invagination in the container.
+pub const MAX_GAP: f64 = 0.1;
 
 impl Default for AxisymMethod {
     fn default() -> Self {
@@ -106,6 +115,7 @@ impl Default for AxisymMethod {
             contact: ContactMode::Auto,
             branch: None,
             rtol: 1e-12,
+            gap: crate::axisym::gap::DEFAULT_GAP,
         }
     }
 }
@@ -384,6 +394,13 @@ impl Problem {
                     name: "rtol",
                     value: m.rtol,
                     allowed: "must be in (0, 1e-3)".into(),
+                });
+            }
+            if !(m.gap > 0.0 && m.gap <= MAX_GAP) {
+                return Err(Error::InvalidParameter {
+                    name: "gap",
+                    value: m.gap,
+                    allowed: format!("must be in (0, {MAX_GAP}]"),
                 });
             }
             if self.free && m.contact == ContactMode::Cap {

@@ -90,6 +90,24 @@ pub fn axisym_json(s: &AxisymSolution) -> Value {
         "flexo_integral": s.eval.flexo_integral,
         "candidates": s.candidates,
     });
+    // self-contact (docs/conventions.md §7): the gap d, the smallest distance between
+    // distinct parts and where; the contact zones by kind (shooting states have wall
+    // zones only: no self-contact pairs, pressures or forces)
+    v["gap"] = json!(s.gap.map(|g| g.d));
+    v["gap_min"] = json!(s.gap.map(|g| g.gap_min));
+    v["gap_min_at"] = match &s.gap {
+        Some(g) => json!({"s": g.s, "points": g.points, "across_axis": g.across_axis}),
+        None => Value::Null,
+    };
+    v["contact_zones"] = json!(s
+        .eval
+        .contacts
+        .iter()
+        .map(|c| json!({"kind": "wall", "from": c[0], "to": c[1]}))
+        .collect::<Vec<_>>());
+    v["self_contact_pairs"] = json!(0);
+    v["self_contact_pressure_min"] = Value::Null;
+    v["self_contact_force_total"] = json!(0.0);
     v["multipliers_unique"] = json!(s.multipliers_note.is_none());
     if let Some(note) = &s.multipliers_note {
         v["multipliers_note"] = json!(note);
