@@ -27,7 +27,7 @@ fn main() -> Result<(), flexovesicle::Error> {
     };
     for [a, v, e] in cases {
         let p = Params::new(a, Some(v), e, Confinement::Confined)?;
-        let dp = axisym::discovery_profile(&p, v);
+        let dp = axisym::discovery_profile(&p, v, Some(gap::DEFAULT_GAP));
         let nodes = dp.nodes();
         let h = dp.length / dp.psi.len() as f64;
         let s: Vec<f64> = (0..nodes.len()).map(|i| i as f64 * h).collect();
@@ -49,6 +49,9 @@ fn main() -> Result<(), flexovesicle::Error> {
         println!("  wall nodes (multiplier > 0): {wall:?}");
         println!("  narrowest neck (interior local min of ρ): {neck:?}");
         println!("  gap: {}", g.describe());
+        for z in dp.self_zones() {
+            println!("  self-contact zone: {z:?}");
+        }
         println!("  nodes (ρ, z):");
         for (i, q) in nodes.iter().enumerate() {
             println!(

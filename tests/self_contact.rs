@@ -29,7 +29,9 @@ fn the_gap_is_a_validity_condition_of_a_solved_state() {
         .unwrap()
         .unwrap();
     assert_eq!(s.status, Status::Converged, "{}", s.reason);
-    let g = s.gap.expect("facing parts");
+    let g = s.gap_min().expect("facing parts");
+    // validity reads the closest parts within 2d only: none here
+    assert!(s.gap.is_none());
     assert_eq!(g.d, 0.01);
     assert!(g.across_axis, "{g:?}");
     assert!((g.gap_min - 0.2734).abs() < 1e-3, "{}", g.gap_min);
@@ -79,7 +81,78 @@ fn a_bad_gap_is_refused_and_a_good_one_reported() {
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(v["gap"], 0.02);
+    // the neck, across the axis
+    assert!(
+        (v["gap_min"].as_f64().unwrap() - 0.2734).abs() < 1e-3,
+        "{}",
+        v["gap_min"]
+    );
+    assert_eq!(v["gap_min_at"]["across_axis"], true);
     assert!(v["gap_min"].as_f64().unwrap() > 0.02);
     assert_eq!(v["contact_zones"][0]["kind"], "wall");
     assert_eq!(v["self_contact_pairs"], 0);
+}
+
+/// (1.5, 0.7, 0): the discrete minimiser of contact-set discovery, without the gap, ends in
+/// a profile whose inner sheet passes through the outer one (gap 0); with the gap d = 0.01
+/// as an inequality it ends with the inner sheet held at d from the outer: a self-contact
+/// zone whose distance is d to the minimiser's tolerance, with pressure ≥ 0 and equal and
+/// opposite forces, and no crossing.
+#[test]
+fn the_discrete_minimiser_holds_distinct_sheets_at_the_gap() {
+    use flexovesicle::axisym::gap;
+    let p = Params::new(1.5, Some(0.7), 0.0, Confinement::Confined).unwrap();
+    let nodes_gap = |dp: &flexovesicle::axisym::discrete::DiscreteProfile| {
+        let nodes = dp.nodes();
+        let h = dp.length / dp.psi.len() as f64;
+        let s: Vec<f64> = (0..nodes.len()).map(|i| i as f64 * h).collect();
+        gap::profile_gap(&nodes, &s, 0.01).unwrap().gap_min
+    };
+    let free = axisym::discovery_profile(&p, 0.7, None);
+    assert!(free.converged);
+    assert!(nodes_gap(&free) < 1e-12, "{}", nodes_gap(&free));
+    let dp = axisym::discovery_profile(&p, 0.7, Some(0.01));
+    assert!(dp.converged, "violation {}", dp.violation);
+    assert!((nodes_gap(&dp) - 0.01).abs() < 1e-6, "{}", nodes_gap(&dp));
+    let zones = dp.self_zones();
+    assert!(!zones.is_empty());
+    for z in &zones {
+        assert!(!z.across_axis);
+        assert!(
+            (z.gap[0] - 0.01).abs() < 1e-6 && (z.gap[1] - 0.01).abs() < 1e-6,
+            "{z:?}"
+        );
+        assert!(z.pressure[0] > 0.0 && z.force > 0.0, "{z:?}");
+        assert!(z.force_total_z.abs() < 1e-12 * z.force.max(1.0), "{z:?}");
+        // an inner sheet (far along the profile) against the outer one
+        assert!(z.partner_s[0] - z.s[1] > 1.0, "{z:?}");
+    }
+}
+
+/// The cold solve of (1.5, 0.7, 0) ends with its reason: no valid state without
+/// self-contact, the discrete minimiser's self-contact state in `discrete_self_contact`
+/// (zones of kind "self" at gap d with pressure ≥ 0 beside the wall's), exit 1.
+#[test]
+fn a_case_that_needs_self_contact_says_so() {
+    let (code, out, err) = run(&[
+        "axisym", "--area", "1.5", "--volume", "0.7", "--field", "0", "--json",
+    ]);
+    assert_eq!(code, 1, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["status"], "self_contact");
+    assert_eq!(v["converged"], false);
+    let reason = v["reason"].as_str().unwrap();
+    assert!(reason.starts_with("self_contact: "), "{reason}");
+    let sc = &v["discrete_self_contact"];
+    let zones = sc["contact_zones"].as_array().unwrap();
+    assert!(zones.iter().any(|z| z["kind"] == "wall"));
+    let selfz: Vec<&serde_json::Value> = zones.iter().filter(|z| z["kind"] == "self").collect();
+    assert!(!selfz.is_empty());
+    for z in selfz {
+        assert!((z["gap"][0].as_f64().unwrap() - 0.01).abs() < 1e-6, "{z}");
+        assert!(z["pressure"][0].as_f64().unwrap() >= 0.0, "{z}");
+    }
+    assert!(sc["self_contact_pairs"].as_u64().unwrap() >= 1);
+    assert!(sc["self_contact_pressure_min"].as_f64().unwrap() >= 0.0);
+    assert!(sc["self_contact_force_total"].as_f64().unwrap() < 1e-9);
 }

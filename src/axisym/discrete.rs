@@ -7,9 +7,14 @@
 //! ρ_i = h Σ_{j≤i} cos ψ_j, z_i = z₀ + h Σ_{j≤i} sin ψ_j (ρ_0 = 0: the south axis point).
 //! Bending π Σ_i h ρ_i (κ_m + κ_p)² at interior nodes, κ_m = (ψ_{i+1} − ψ_i)/h,
 //! κ_p = sin(½(ψ_i + ψ_{i+1}))/ρ_i; flexo −πe Σ_j h ρ̄_j sin²ψ_j; frustum area and volume.
-//! Constraints: closure ρ_N = 0, area, volume (equalities), and ρ_i² + z_i² ≤ 1 (confined).
-//! Solved by an augmented Lagrangian (Rockafellar's form for the inequalities) with dense
-//! BFGS inner iterations on exact gradients (forward-mode duals).
+//! Constraints: closure ρ_N = 0, area, volume (equalities), ρ_i² + z_i² ≤ 1 (confined), and
+//! the self-contact gap d (docs/conventions.md §7, [`super::gap`]): every node keeps the
+//! distance d from every segment farther than c·d of arc along the profile,
+//! dist(P_i, [P_j, P_{j+1}]) ≥ d, and every interior node keeps ρ_i ≥ d/2 (the gap 2ρ_i to
+//! its mirror image across the axis: a neck closes to width d at most).
+//! Solved by an augmented Lagrangian (Rockafellar's form for the inequalities) with Newton
+//! inner iterations on exact gradients (a hand-written adjoint; the Hessian from central
+//! differences of it).
 
 #[cfg(test)]
 use super::dual::Dual;
@@ -34,6 +39,12 @@ pub struct DiscreteProfile {
     pub pressure: f64,
     /// Wall multipliers per node (≥ 0; > 0 means in contact).
     pub wall: Vec<f64>,
+    /// The gap d the profile was minimised with (None: without the self-contact
+    /// inequalities).
+    pub gap: Option<f64>,
+    /// The active self-contact constraints at the end: node–segment pairs and axis (neck)
+    /// bounds with their multipliers (> 0).
+    pub self_pairs: Vec<SelfPair>,
     /// Energy E/κ of the discrete profile.
     pub energy: f64,
     /// Largest constraint violation at the end.
@@ -56,6 +67,116 @@ impl DiscreteProfile {
             out.push([r, z]);
         }
         out
+    }
+}
+
+/// One active self-contact constraint of the discrete profile: node `node` against segment
+/// `segment` ([P_j, P_{j+1}], at the weight `t` of P_{j+1} of its closest point), or with
+/// `segment` None against its own mirror image across the axis (ρ_i ≥ d/2).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SelfPair {
+    /// The node pressed.
+    pub node: usize,
+    /// The segment it is pressed against (None: the axis bound).
+    pub segment: Option<usize>,
+    /// Weight of the segment's second node in the closest point.
+    pub t: f64,
+    /// Distance (to the segment, or 2ρ_i across the axis).
+    pub distance: f64,
+    /// Multiplier λ ≥ 0: the ring force pushing the node away (κ/R, the whole circle; the
+    /// segment's nodes get −(1 − t)λ and −tλ along the same normal).
+    pub force: f64,
+    /// Unit normal n from the segment's closest point to the node (ρ, z); (1, 0) for the
+    /// axis bound.
+    pub normal: [f64; 2],
+}
+
+/// A self-contact zone of a discrete profile: the active pairs grouped by where they are.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct SelfZone {
+    /// Arc-length range [s0, s1] of the first sheet (the one nearer the south axis point).
+    pub s: [f64; 2],
+    /// Arc-length range of the second sheet (for a neck, the same range).
+    pub partner_s: [f64; 2],
+    /// Whether the zone is a neck (the sheet against its mirror image across the axis).
+    pub across_axis: bool,
+    /// Number of active constraints in the zone.
+    pub pairs: usize,
+    /// Smallest and largest distance of its active pairs.
+    pub gap: [f64; 2],
+    /// Smallest and largest contact pressure λ/(2πρ_i h) of its pairs (κ/R³, ≥ 0).
+    pub pressure: [f64; 2],
+    /// Total ring force Σλ (κ/R).
+    pub force: f64,
+    /// z-component of the sum of the contact forces on all nodes of the zone's pairs
+    /// (each pair's forces are equal and opposite: ≈ 0).
+    pub force_total_z: f64,
+}
+
+impl DiscreteProfile {
+    /// The self-contact zones: the active pairs ([`SelfPair`]) grouped by arc length (pairs
+    /// within 2.5 segments of each other on both sheets form one zone).
+    pub fn self_zones(&self) -> Vec<SelfZone> {
+        let n = self.psi.len();
+        let h = self.length / n as f64;
+        let nodes = self.nodes();
+        // (u, w): the pair's arc lengths, u ≤ w
+        let mut items: Vec<(f64, f64, &SelfPair)> = self
+            .self_pairs
+            .iter()
+            .map(|q| {
+                let si = q.node as f64 * h;
+                let sj = q.segment.map_or(si, |j| (j as f64 + q.t) * h);
+                (si.min(sj), si.max(sj), q)
+            })
+            .collect();
+        items.sort_by(|a, b| {
+            (a.2.segment.is_none(), a.0)
+                .partial_cmp(&(b.2.segment.is_none(), b.0))
+                .unwrap_or(std::cmp::Ordering::Equal)
+        });
+        let mut zones: Vec<SelfZone> = Vec::new();
+        let mut last: Option<(f64, f64, bool)> = None;
+        for (u, w, q) in items {
+            let axis = q.segment.is_none();
+            let rho = nodes[q.node][0].max(1e-12);
+            let pressure = q.force / (2.0 * PI * rho * h);
+            // node +λn, segment nodes −(1 − t)λn and −tλn: z-components summed
+            let fz = match q.segment {
+                Some(_) => {
+                    q.force * q.normal[1]
+                        - q.force * (1.0 - q.t) * q.normal[1]
+                        - q.force * q.t * q.normal[1]
+                }
+                None => 0.0,
+            };
+            let join = last.is_some_and(|(lu, lw, la)| {
+                la == axis && u - lu <= 2.5 * h && (w - lw).abs() <= 2.5 * h
+            });
+            if join {
+                let z = zones.last_mut().unwrap();
+                z.s = [z.s[0].min(u), z.s[1].max(u)];
+                z.partner_s = [z.partner_s[0].min(w), z.partner_s[1].max(w)];
+                z.pairs += 1;
+                z.gap = [z.gap[0].min(q.distance), z.gap[1].max(q.distance)];
+                z.pressure = [z.pressure[0].min(pressure), z.pressure[1].max(pressure)];
+                z.force += q.force;
+                z.force_total_z += fz;
+            } else {
+                zones.push(SelfZone {
+                    s: [u, u],
+                    partner_s: [w, w],
+                    across_axis: axis,
+                    pairs: 1,
+                    gap: [q.distance, q.distance],
+                    pressure: [pressure, pressure],
+                    force: q.force,
+                    force_total_z: fz,
+                });
+            }
+            last = Some((u, w, axis));
+        }
+        zones
     }
 }
 
@@ -121,6 +242,111 @@ struct Alm {
     lam: [f64; 3], // closure, area, volume
     lam_w: Vec<f64>,
     mu: f64,
+    /// The self-contact inequalities (None: without them).
+    gap: Option<GapAlm>,
+}
+
+/// Multipliers of the self-contact inequalities g = d − dist ≤ 0: per node–segment pair
+/// (node i, segment j at `lam_s[i·N + j]`) and per node for the axis bound g = d/2 − ρ_i.
+struct GapAlm {
+    d: f64,
+    lam_s: Vec<f64>,
+    lam_a: Vec<f64>,
+}
+
+impl GapAlm {
+    fn new(d: f64, n: usize) -> GapAlm {
+        GapAlm {
+            d,
+            lam_s: vec![0.0; (n + 1) * n],
+            lam_a: vec![0.0; n + 1],
+        }
+    }
+}
+
+/// The node–segment pairs (node i, segment j) whose self-contact term can be active at the
+/// nodes (ρ, z): j not within c·d of arc of node i (nor one of its own segments), and
+/// node i within d + λ_max/μ + h/2 of an end of segment j (a closest point lies within h/2
+/// of an end, and a pair is active while dist < d + λ/μ). Sorted, without repeats.
+fn gap_candidates(rho: &[f64], z: &[f64], h: f64, alm: &Alm) -> Vec<(usize, usize)> {
+    let Some(g) = &alm.gap else {
+        return Vec::new();
+    };
+    let n = rho.len() - 1;
+    let lmax = g.lam_s.iter().fold(0.0f64, |m, &x| m.max(x));
+    let r = g.d + lmax / alm.mu + 0.5 * h + 1e-9;
+    let r2 = r * r;
+    let exclude = super::gap::DISTINCT_ARCLENGTHS * g.d;
+    let mut out = Vec::new();
+    for i in 0..=n {
+        for k in 0..=n {
+            if k == i {
+                continue;
+            }
+            let (dr, dz) = (rho[i] - rho[k], z[i] - z[k]);
+            if dr * dr + dz * dz >= r2 {
+                continue;
+            }
+            for j in [k.wrapping_sub(1), k] {
+                if j >= n || j + 1 == i || j == i {
+                    continue;
+                }
+                // arc from node i to the nearer end of segment j
+                let arc = h * (if j > i { j - i } else { i - j - 1 }) as f64;
+                if arc > exclude {
+                    out.push((i, j));
+                }
+            }
+        }
+    }
+    out.sort_unstable();
+    out.dedup();
+    out
+}
+
+/// The self-contact terms of the objective at the nodes (ρ, z) for the candidate pairs
+/// `pairs` ([`gap_candidates`]): Rockafellar's max(0, μg + λ)²/(2μ) for g = d − dist(P_i,
+/// segment j), with ∂dist/∂P_i = n, ∂dist/∂P_j = −(1 − t)n, ∂dist/∂P_{j+1} = −tn (n the unit
+/// vector from the closest point to P_i: the distance to a segment is C¹ off it), and for
+/// g = d/2 − ρ_i at the interior nodes; added to φ and to the node partials.
+fn gap_terms(
+    rho: &[f64],
+    z: &[f64],
+    alm: &Alm,
+    pairs: &[(usize, usize)],
+    phi: &mut f64,
+    d_rho: &mut [f64],
+    d_z: &mut [f64],
+) {
+    let Some(g) = &alm.gap else {
+        return;
+    };
+    let n = rho.len() - 1;
+    let mu = alm.mu;
+    for &(i, j) in pairs {
+        let p = [rho[i], z[i]];
+        let (q, t) = super::gap::closest_on_segment(p, [rho[j], z[j]], [rho[j + 1], z[j + 1]]);
+        let (dx, dz) = (p[0] - q[0], p[1] - q[1]);
+        let dist = dx.hypot(dz);
+        let s = mu * (g.d - dist) + g.lam_s[i * n + j];
+        if s > 0.0 && dist > 0.0 {
+            *phi += s * s / (2.0 * mu);
+            let (nx, nz) = (dx / dist, dz / dist);
+            d_rho[i] -= s * nx;
+            d_z[i] -= s * nz;
+            d_rho[j] += s * (1.0 - t) * nx;
+            d_z[j] += s * (1.0 - t) * nz;
+            d_rho[j + 1] += s * t * nx;
+            d_z[j + 1] += s * t * nz;
+        }
+    }
+    for i in 1..n {
+        let s = mu * (0.5 * g.d - rho[i]) + g.lam_a[i];
+        if s > 0.0 {
+            *phi += s * s / (2.0 * mu);
+            d_rho[i] -= s;
+        }
+    }
 }
 
 #[cfg(test)]
@@ -157,7 +383,7 @@ fn value_grad_adjoint(
     alm: &Alm,
 ) -> (f64, Vec<f64>) {
     let trig = Trig::new(&x[..x.len() - 2]);
-    value_grad_trig(x, a, v, e, confined, alm, &trig)
+    value_grad_trig(x, a, v, e, confined, alm, &trig, None)
 }
 
 /// sin and cos of the segment angles ψ_j and of the node midpoint angles
@@ -214,7 +440,9 @@ impl Trig {
     }
 }
 
-/// [`value_grad_adjoint`] with the trigonometric values of x's angles given.
+/// [`value_grad_adjoint`] with the trigonometric values of x's angles given, and the
+/// self-contact candidate pairs (None: found at x by [`gap_candidates`]).
+#[allow(clippy::too_many_arguments)]
 fn value_grad_trig(
     x: &[f64],
     a: f64,
@@ -223,6 +451,7 @@ fn value_grad_trig(
     confined: bool,
     alm: &Alm,
     trig: &Trig,
+    pairs: Option<&[(usize, usize)]>,
 ) -> (f64, Vec<f64>) {
     let n = x.len() - 2;
     let (psi, l, z0) = (&x[..n], x[n], x[n + 1]);
@@ -303,6 +532,17 @@ fn value_grad_trig(
             }
         }
     }
+    if alm.gap.is_some() {
+        let found;
+        let pairs = match pairs {
+            Some(p) => p,
+            None => {
+                found = gap_candidates(&rho, &z, h, alm);
+                &found
+            }
+        };
+        gap_terms(&rho, &z, alm, pairs, &mut phi, &mut d_rho, &mut d_z);
+    }
     // reverse sweep: suffix sums of the node partials
     let mut grad = vec![0.0; n + 2];
     let (mut rs, mut zs) = (0.0, 0.0);
@@ -344,9 +584,60 @@ fn value(x: &[f64], n: usize, a: f64, v: f64, e: f64, confined: bool, alm: &Alm)
     objective(&t, a, v, alm)
 }
 
+/// The nodes (ρ_i, z_i) of x = (ψ_0..ψ_{N−1}, L, z₀) and the segment length h.
+fn nodes_of(x: &[f64]) -> (Vec<f64>, Vec<f64>, f64) {
+    let n = x.len() - 2;
+    let h = x[n] / n as f64;
+    let mut rho = vec![0.0; n + 1];
+    let mut z = vec![x[n + 1]; n + 1];
+    for j in 0..n {
+        let (s, c) = x[j].sin_cos();
+        rho[j + 1] = rho[j] + h * c;
+        z[j + 1] = z[j] + h * s;
+    }
+    (rho, z, h)
+}
+
+/// Whether the polyline of x = (ψ, L, z₀) crosses itself (two non-adjacent segments
+/// properly intersect).
+fn crosses(x: &[f64]) -> bool {
+    let (rho, z, _) = nodes_of(x);
+    let n = rho.len() - 1;
+    let o = |a: usize, b: usize, c: usize| {
+        (rho[b] - rho[a]) * (z[c] - z[a]) - (z[b] - z[a]) * (rho[c] - rho[a])
+    };
+    for i in 0..n {
+        let (lo, hi) = (rho[i].min(rho[i + 1]), rho[i].max(rho[i + 1]));
+        let (zl, zh) = (z[i].min(z[i + 1]), z[i].max(z[i + 1]));
+        for j in i + 2..n {
+            if rho[j].max(rho[j + 1]) < lo
+                || rho[j].min(rho[j + 1]) > hi
+                || z[j].max(z[j + 1]) < zl
+                || z[j].min(z[j + 1]) > zh
+            {
+                continue;
+            }
+            if o(i, i + 1, j) * o(i, i + 1, j + 1) < 0.0
+                && o(j, j + 1, i) * o(j, j + 1, i + 1) < 0.0
+            {
+                return true;
+            }
+        }
+    }
+    false
+}
+
 /// Minimises the discrete energy from the starting profile `init` at reduced area `a`,
-/// volume `v`, field `e`.
-pub fn minimize(init: &DiscreteProfile, a: f64, v: f64, e: f64, confined: bool) -> DiscreteProfile {
+/// volume `v`, field `e`; in the container when `confined`; with the self-contact gap `gap`
+/// between distinct parts (module doc; None: without it).
+pub fn minimize(
+    init: &DiscreteProfile,
+    a: f64,
+    v: f64,
+    e: f64,
+    confined: bool,
+    gap: Option<f64>,
+) -> DiscreteProfile {
     let n = init.psi.len();
     let mut x: Vec<f64> = init.psi.clone();
     x.push(init.length);
@@ -355,6 +646,7 @@ pub fn minimize(init: &DiscreteProfile, a: f64, v: f64, e: f64, confined: bool) 
         lam: [0.0; 3],
         lam_w: vec![0.0; if confined { n + 1 } else { 0 }],
         mu: 1e4,
+        gap: gap.map(|d| GapAlm::new(d, n)),
     };
     let mut prev_viol = f64::INFINITY;
     let mut converged = false;
@@ -381,6 +673,7 @@ pub fn minimize(init: &DiscreteProfile, a: f64, v: f64, e: f64, confined: bool) 
         for (i, gw) in t.wall.iter().enumerate() {
             alm.lam_w[i] = (alm.lam_w[i] + alm.mu * gw).max(0.0);
         }
+        viol = viol.max(update_gap_multipliers(&x, &mut alm));
         if viol < 1e-8 {
             converged = true;
             break;
@@ -398,10 +691,84 @@ pub fn minimize(init: &DiscreteProfile, a: f64, v: f64, e: f64, confined: bool) 
         sigma: alm.lam[1] / (4.0 * PI),
         pressure: alm.lam[2] / (4.0 * PI / 3.0),
         wall: alm.lam_w.clone(),
+        gap,
+        self_pairs: active_pairs(&x, &alm),
         energy: t.energy,
         violation: viol,
         converged,
     }
+}
+
+/// The multiplier update λ ← max(0, λ + μg) of the self-contact inequalities at x (every
+/// pair that can be active is a candidate, the others' multipliers become 0), and their
+/// violation measure (as the wall's: g where violated, the complementarity gap where λ > 0).
+fn update_gap_multipliers(x: &[f64], alm: &mut Alm) -> f64 {
+    if alm.gap.is_none() {
+        return 0.0;
+    }
+    let (rho, z, h) = nodes_of(x);
+    let n = rho.len() - 1;
+    let cand = gap_candidates(&rho, &z, h, alm);
+    let mu = alm.mu;
+    let g = alm.gap.as_mut().unwrap();
+    let measure = |gv: f64, lam: f64| gv.max(-lam / mu).max(0.0).min(gv.abs());
+    let mut viol = 0.0f64;
+    let mut lam_s = vec![0.0; g.lam_s.len()];
+    for (i, j) in cand {
+        let (q, _) =
+            super::gap::closest_on_segment([rho[i], z[i]], [rho[j], z[j]], [rho[j + 1], z[j + 1]]);
+        let gv = g.d - (rho[i] - q[0]).hypot(z[i] - q[1]);
+        let lam = g.lam_s[i * n + j];
+        viol = viol.max(measure(gv, lam));
+        lam_s[i * n + j] = (lam + mu * gv).max(0.0);
+    }
+    g.lam_s = lam_s;
+    for i in 1..n {
+        let gv = 0.5 * g.d - rho[i];
+        viol = viol.max(measure(gv, g.lam_a[i]));
+        g.lam_a[i] = (g.lam_a[i] + mu * gv).max(0.0);
+    }
+    viol
+}
+
+/// The self-contact constraints with a positive multiplier at x ([`SelfPair`]).
+fn active_pairs(x: &[f64], alm: &Alm) -> Vec<SelfPair> {
+    let Some(g) = &alm.gap else {
+        return Vec::new();
+    };
+    let (rho, z, _) = nodes_of(x);
+    let n = rho.len() - 1;
+    let mut out = Vec::new();
+    for i in 0..=n {
+        for j in 0..n {
+            let lam = g.lam_s[i * n + j];
+            if lam > 0.0 {
+                let p = [rho[i], z[i]];
+                let (q, t) =
+                    super::gap::closest_on_segment(p, [rho[j], z[j]], [rho[j + 1], z[j + 1]]);
+                let dist = (p[0] - q[0]).hypot(p[1] - q[1]);
+                out.push(SelfPair {
+                    node: i,
+                    segment: Some(j),
+                    t,
+                    distance: dist,
+                    force: lam,
+                    normal: [(p[0] - q[0]) / dist, (p[1] - q[1]) / dist],
+                });
+            }
+        }
+        if g.lam_a[i] > 0.0 {
+            out.push(SelfPair {
+                node: i,
+                segment: None,
+                t: 0.0,
+                distance: 2.0 * rho[i],
+                force: g.lam_a[i],
+                normal: [1.0, 0.0],
+            });
+        }
+    }
+    out
 }
 
 /// Inner minimisation of the augmented Lagrangian by Newton's method with the Hessian from
@@ -411,6 +778,10 @@ fn newton_inner(x: &mut Vec<f64>, a: f64, v: f64, e: f64, confined: bool, alm: &
     use nalgebra::{DMatrix, DVector};
     let m = x.len();
     let n = m - 2;
+    // with the self-contact gap, a step whose polyline crosses itself is rejected (two
+    // segments can pass through each other between the nodes the gap constrains), unless
+    // the start already crosses
+    let guard = alm.gap.is_some() && !crosses(x);
     let (mut f, mut g) = value_grad_adjoint(x, a, v, e, confined, alm);
     let mut stall = 0;
     for _ in 0..200 {
@@ -419,6 +790,12 @@ fn newton_inner(x: &mut Vec<f64>, a: f64, v: f64, e: f64, confined: bool, alm: &
             break;
         }
         let mut hm = DMatrix::<f64>::zeros(m, m);
+        // the self-contact pairs that can be active near x: the same for every perturbed
+        // point (they move by ~1e-6)
+        let cand = {
+            let (rho, z, h) = nodes_of(x);
+            gap_candidates(&rho, &z, h, alm)
+        };
         let base = Trig::new(&x[..n]);
         let mut tp = base.clone();
         for k in 0..m {
@@ -431,11 +808,11 @@ fn newton_inner(x: &mut Vec<f64>, a: f64, v: f64, e: f64, confined: bool, alm: &
             if k < n {
                 tp.set(&xp[..n], k);
             }
-            let (_, gp) = value_grad_trig(&xp, a, v, e, confined, alm, &tp);
+            let (_, gp) = value_grad_trig(&xp, a, v, e, confined, alm, &tp, Some(&cand));
             if k < n {
                 tp.set(&xm[..n], k);
             }
-            let (_, gm) = value_grad_trig(&xm, a, v, e, confined, alm, &tp);
+            let (_, gm) = value_grad_trig(&xm, a, v, e, confined, alm, &tp, Some(&cand));
             if k < n {
                 tp.restore(&base, k);
             }
@@ -478,7 +855,7 @@ fn newton_inner(x: &mut Vec<f64>, a: f64, v: f64, e: f64, confined: bool, alm: &
         for _ in 0..40 {
             let xn: Vec<f64> = (0..m).map(|i| x[i] + step * dx[i]).collect();
             let (fnew, gnew) = value_grad_adjoint(&xn, a, v, e, confined, alm);
-            if fnew.is_finite() && fnew <= f + 1e-4 * step * slope {
+            if fnew.is_finite() && fnew <= f + 1e-4 * step * slope && !(guard && crosses(&xn)) {
                 // a decrease at the round-off level of f: the gradient cannot be reduced
                 // further (it stalls at ~1e-7..1e-9 near a contact set); stop after a few
                 stall = if f - fnew <= 1e-13 * f.abs().max(1.0) {
@@ -544,6 +921,8 @@ pub fn from_polyline(pts: &[[f64; 2]], n: usize) -> DiscreteProfile {
         sigma: 0.0,
         pressure: 0.0,
         wall: vec![],
+        gap: None,
+        self_pairs: vec![],
         energy: f64::NAN,
         violation: f64::INFINITY,
         converged: false,
@@ -613,6 +992,7 @@ mod tests {
             lam: [0.3, -1.0, 2.0],
             lam_w: vec![0.5; n + 1],
             mu: 10.0,
+            gap: None,
         };
         (x, alm)
     }
@@ -631,6 +1011,40 @@ mod tests {
                 "{i}: {} vs {}",
                 g1[i],
                 g2[i]
+            );
+        }
+    }
+
+    /// With the self-contact gap active (a stomatocyte whose inner sheet lies within a
+    /// large d = 0.3 of the outer one, some multipliers set), the adjoint gradient matches
+    /// central differences of its value, and the terms are there (the objective is larger
+    /// than without the gap).
+    #[test]
+    fn gap_terms_gradient_matches_central_differences() {
+        let n = 40;
+        let (x, mut alm) = test_point(&shapes::stomatocyte(0.95, 0.4), n, 0.01);
+        let (f0, _) = value_grad_adjoint(&x, 1.2, 0.8, 3.0, true, &alm);
+        let mut g = GapAlm::new(0.3, n);
+        g.lam_s[10 * n + 30] = 0.7;
+        g.lam_a[25] = 0.2;
+        alm.gap = Some(g);
+        let (rho, z, h) = nodes_of(&x);
+        assert!(gap_candidates(&rho, &z, h, &alm).len() > 10);
+        let (f, grad) = value_grad_adjoint(&x, 1.2, 0.8, 3.0, true, &alm);
+        assert!(f > f0 + 1e-3, "{f} vs {f0}");
+        for i in 0..n + 2 {
+            let hh = 1e-6;
+            let mut xp = x.clone();
+            xp[i] += hh;
+            let mut xm = x.clone();
+            xm[i] -= hh;
+            let fd = (value_grad_adjoint(&xp, 1.2, 0.8, 3.0, true, &alm).0
+                - value_grad_adjoint(&xm, 1.2, 0.8, 3.0, true, &alm).0)
+                / (2.0 * hh);
+            assert!(
+                (fd - grad[i]).abs() < 1e-5 * (1.0 + grad[i].abs()),
+                "{i}: {fd} vs {}",
+                grad[i]
             );
         }
     }

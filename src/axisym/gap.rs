@@ -97,6 +97,14 @@ type Closest = (f64, [f64; 2], [f64; 2], f64, f64, bool, bool);
 /// south axis point s = 0 to the north one s = L), measured against the gap `d` (module
 /// doc). None when no two distinct parts face each other.
 pub fn profile_gap(pts: &[[f64; 2]], s: &[f64], d: f64) -> Option<Gap> {
+    profile_gap_within(pts, s, d, f64::INFINITY)
+}
+
+/// [`profile_gap`] over the facing pairs closer than `within` only (None when there is
+/// none): the sweep in z then scans a band of height `within` around each segment, O(n)
+/// for a profile whose parts are apart, where the full search is O(n²) on shapes with
+/// facing parts far apart (a prolate's two sides).
+pub fn profile_gap_within(pts: &[[f64; 2]], s: &[f64], d: f64, within: f64) -> Option<Gap> {
     assert_eq!(pts.len(), s.len());
     let n = pts.len();
     if n < 2 {
@@ -151,7 +159,7 @@ pub fn profile_gap(pts: &[[f64; 2]], s: &[f64], d: f64) -> Option<Gap> {
         let g = segs[u];
         let top = zhi(&g);
         for h in &segs[u + 1..] {
-            let bound = best.map_or(f64::INFINITY, |b| b.0);
+            let bound = best.map_or(within, |b| b.0);
             if zlo(h) > top + bound {
                 break;
             }

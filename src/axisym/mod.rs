@@ -32,7 +32,9 @@ pub mod sphere;
 mod trace;
 pub mod validity;
 
-pub use solution::{AxisymOptions, AxisymSolution, Branch, Candidate, ContactMode};
+pub use solution::{
+    AxisymOptions, AxisymSolution, Branch, Candidate, ContactMode, DiscreteSelfContact,
+};
 
 use crate::error::{Error, Result};
 use crate::model::{Confinement, Params, Status};
@@ -123,6 +125,11 @@ enum Strategy {
     /// Confined, [`ContactMode::Auto`]: the free shapes grown into the container by
     /// continuation in their size ([`grow_into_container`]).
     GrowIntoContainer,
+    /// Confined, [`ContactMode::Auto`], nothing valid found: the discrete minimiser with
+    /// the self-contact gap d as an inequality ([`discovery_profile`] with the gap); when
+    /// its state is in self-contact, that is the reason reported ([`Status::SelfContact`]:
+    /// method (i) has no self-contact topology to shoot on).
+    SelfContact,
 }
 
 /// The stages of a cold solve ([`solve`]).
@@ -130,6 +137,7 @@ const COLD_SOLVE: &[Strategy] = &[
     Strategy::Discover,
     Strategy::FromAnchors,
     Strategy::GrowIntoContainer,
+    Strategy::SelfContact,
 ];
 
 /// The stages of the solver's own solves inside a stage (anchors, the free shapes to grow,
@@ -200,6 +208,7 @@ fn solve_with(
     // label is moot: the near-sphere branches meet there)
     if sphere::is_sphere(p) {
         let mut s = sphere::sphere_state(p);
+        s.gap_d = opts.gap;
         s.gap = solution::samples_gap(&s.eval, opts.gap);
         return Ok(Ok(s));
     }
@@ -210,6 +219,7 @@ fn solve_with(
     }
     let auto = confined && opts.contact == ContactMode::Auto;
     let mut cands: Vec<AxisymSolution> = Vec::new();
+    let mut self_contact: Option<DiscreteSelfContact> = None;
     for &strategy in strategies {
         let found_valid = cands.iter().any(|s| s.status.is_valid());
         match strategy {
@@ -222,7 +232,26 @@ fn solve_with(
                 stage("method (i): growing the free shapes into the container");
                 cands.extend(grow_into_container(p, opts));
             }
-            Strategy::FromAnchors | Strategy::GrowIntoContainer => {}
+            Strategy::SelfContact if auto && !found_valid => {
+                stage("method (i): the discrete minimiser with the self-contact gap");
+                let dp = discovery_profile(p, v, Some(opts.gap));
+                let sc = DiscreteSelfContact::of(&dp);
+                trace(|| {
+                    format!(
+                        "e = {}: discrete minimiser with the gap d = {}: E = {:.6}, {} \
+                         self-contact zone(s) {}",
+                        p.field,
+                        opts.gap,
+                        sc.energy,
+                        sc.zones.len(),
+                        sc.describe()
+                    )
+                });
+                if !sc.zones.is_empty() {
+                    self_contact = Some(sc);
+                }
+            }
+            Strategy::FromAnchors | Strategy::GrowIntoContainer | Strategy::SelfContact => {}
         }
     }
     let candidates: Vec<Candidate> = cands
@@ -257,6 +286,22 @@ fn solve_with(
         Some(i) => {
             let mut s = cands.swap_remove(i);
             s.candidates = candidates;
+            if let Some(sc) = self_contact.filter(|_| !s.status.is_valid()) {
+                s.reason = format!(
+                    "self_contact: no valid equilibrium without self-contact found (the state \
+                     shown: {}); the discrete minimiser with the gap d = {} ends in \
+                     self-contact ({}), which method (i) cannot shoot on yet",
+                    if s.reason.is_empty() {
+                        format!("{:?}", s.status)
+                    } else {
+                        s.reason.clone()
+                    },
+                    sc.gap,
+                    sc.describe()
+                );
+                s.status = Status::SelfContact;
+                s.discrete_self_contact = Some(sc);
+            }
             Ok(Ok(s))
         }
         None => Ok(Err(NotFound::NoCandidate)),
@@ -307,7 +352,7 @@ fn discover_states(
         return;
     }
     stage("method (i): contact-set discovery (discrete minimisation, shooting per topology)");
-    let dp = discovery_profile(p, v);
+    let dp = discovery_profile(p, v, None);
     let mut tried: Vec<Topology> = Vec::new();
     // (topology, seed, clipping depth, generic): the read-off topology and its neighbours
     // first, then what clipping their converged outside-the-container states suggests,
@@ -398,23 +443,29 @@ fn discover_states(
 }
 
 /// The discrete minimiser's profile from which contact-set discovery reads its topologies
-/// at the confined `p` (volume `v`): minimised from the stomatocyte start shape at e = 0,
+/// at the confined `p` (volume `v`; with the self-contact gap `gap`, or without it as
+/// discovery runs it): minimised from the stomatocyte start shape at e = 0,
 /// then continued in e in warm-started stages of |Δe| ≤ 2.5, so that a strong field deforms
 /// the shape gradually instead of from the start shape.
-pub fn discovery_profile(p: &Params, v: f64) -> DiscreteProfile {
+pub fn discovery_profile(p: &Params, v: f64, gap: Option<f64>) -> DiscreteProfile {
     let init = discrete::from_polyline(
         &initial_shape(Branch::Stomatocyte, p.area, v, true),
         N_COARSE,
     );
     let stages = (p.field.abs() / 2.5).ceil().max(1.0) as usize;
-    let mut dp = discrete_min(&init, &Params { field: 0.0, ..*p }, true);
+    let mut dp = discrete_min(&init, &Params { field: 0.0, ..*p }, true, gap);
     if p.field != 0.0 {
         for k in 1..=stages {
             let pk = Params {
                 field: p.field * k as f64 / stages as f64,
                 ..*p
             };
-            dp = discrete_min(&discrete::from_polyline(&dp.nodes(), N_COARSE), &pk, true);
+            dp = discrete_min(
+                &discrete::from_polyline(&dp.nodes(), N_COARSE),
+                &pk,
+                true,
+                gap,
+            );
         }
     }
     dp
@@ -443,7 +494,7 @@ fn free_branch(
         }
     }
     let init = discrete::from_polyline(&initial_shape(b, p.area, v, false), N_COARSE);
-    let dp = discrete_min(&init, p, false);
+    let dp = discrete_min(&init, p, false, None);
     let (_, th) = discover::seed_free(&dp, p.field);
     let lay = Layout::new(&Topology::none(), dp.z0);
     let mut s = polish(p, &lay, &th, Some(b), opts)?;

@@ -71,6 +71,90 @@ impl Default for AxisymOptions {
     }
 }
 
+/// The coarse discretised minimiser's state with the self-contact gap d as an inequality
+/// ([`discrete::minimize`] with `gap`): its energy and multipliers, its wall contact (polar
+/// angles of the runs of nodes with a positive wall multiplier) and its self-contact zones
+/// ([`discrete::SelfZone`]: gap d to the minimiser's tolerance, pressures ≥ 0, forces equal
+/// and opposite).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct DiscreteSelfContact {
+    /// The gap d.
+    pub gap: f64,
+    /// Discrete energy E/κ (64 segments: a few per cent above the continuum's).
+    pub energy: f64,
+    /// Tension σ and pressure P from the area and volume multipliers.
+    pub sigma: f64,
+    /// Pressure multiplier P.
+    pub pressure: f64,
+    /// Whether the augmented Lagrangian converged (violation < 1e-8).
+    pub converged: bool,
+    /// Its largest constraint violation.
+    pub violation: f64,
+    /// Wall contact runs [from, to] (polar angles from the south pole).
+    pub wall: Vec<[f64; 2]>,
+    /// Self-contact zones.
+    pub zones: Vec<discrete::SelfZone>,
+}
+
+impl DiscreteSelfContact {
+    /// The state of the discrete profile `dp` (minimised with a gap).
+    pub fn of(dp: &DiscreteProfile) -> DiscreteSelfContact {
+        let nodes = dp.nodes();
+        let flags = discover::contact_nodes(dp, 2e-3);
+        let mut wall = Vec::new();
+        let mut i = 0;
+        while i < flags.len() {
+            if flags[i] {
+                let i0 = i;
+                while i + 1 < flags.len() && flags[i + 1] {
+                    i += 1;
+                }
+                wall.push([discover::polar(nodes[i0]), discover::polar(nodes[i])]);
+            }
+            i += 1;
+        }
+        DiscreteSelfContact {
+            gap: dp.gap.unwrap_or(f64::NAN),
+            energy: dp.energy,
+            sigma: dp.sigma,
+            pressure: dp.pressure,
+            converged: dp.converged,
+            violation: dp.violation,
+            wall,
+            zones: dp.self_zones(),
+        }
+    }
+
+    /// The zones in words: where (arc lengths of both sheets, or a neck), the gap and the
+    /// pressures.
+    pub fn describe(&self) -> String {
+        let z: Vec<String> = self
+            .zones
+            .iter()
+            .map(|z| {
+                if z.across_axis {
+                    format!(
+                        "a neck closed to width {:.6} at s = {:.3} (pressure {:.3})",
+                        z.gap[0], z.s[0], z.pressure[0]
+                    )
+                } else {
+                    format!(
+                        "sheets at s ∈ [{:.3}, {:.3}] and [{:.3}, {:.3}] at distance {:.6} (pressure {:.3}..{:.3})",
+                        z.s[0],
+                        z.s[1],
+                        z.partner_s[0],
+                        z.partner_s[1],
+                        z.gap[0],
+                        z.pressure[0],
+                        z.pressure[1]
+                    )
+                }
+            })
+            .collect();
+        z.join("; ")
+    }
+}
+
 /// One stationary state found (valid or not).
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Candidate {
@@ -127,8 +211,15 @@ pub struct AxisymSolution {
     /// Set when σ and P are not unique (the sphere, where ∇A ∥ ∇V): why, and which of them
     /// is reported (JSON `multipliers_unique: false` and `multipliers_note`). None otherwise.
     pub multipliers_note: Option<String>,
-    /// The gap between distinct parts of the profile, measured on its samples against the
-    /// solve's gap d ([`gap::profile_gap`]); None for a profile of fewer than two samples.
+    /// The gap d between distinct parts of the membrane this state was solved with.
+    pub gap_d: f64,
+    /// Set when a cold solve found no valid state and the discrete minimiser with the gap
+    /// as an inequality ends in self-contact: that state (the reason for `status`
+    /// [`Status::SelfContact`]; method (i) has no self-contact topology to shoot on).
+    pub discrete_self_contact: Option<DiscreteSelfContact>,
+    /// The closest facing distinct parts of the profile if they are closer than 2d (on its
+    /// samples, [`gap::profile_gap_within`]; None: none that close): what validity reads.
+    /// [`AxisymSolution::gap_min`] measures at any distance.
     pub gap: Option<Gap>,
     pub(super) layout: Layout,
     /// The last Jacobian of the final polish (at or near `theta`), which starts the chord /
@@ -213,6 +304,15 @@ impl AxisymSolution {
         )
     }
 
+    /// The closest facing distinct parts of the profile at any distance (`gap_min` of the
+    /// JSON; [`gap::profile_gap`] on the samples, against d = `gap_d`); None for a profile
+    /// without facing parts (a convex one).
+    pub fn gap_min(&self) -> Option<Gap> {
+        let pts: Vec<[f64; 2]> = self.eval.samples.iter().map(|q| [q.rho, q.z]).collect();
+        let s: Vec<f64> = self.eval.samples.iter().map(|q| q.s).collect();
+        gap::profile_gap(&pts, &s, self.gap_d)
+    }
+
     /// The layout of the shooting problem.
     pub fn layout(&self) -> &Layout {
         &self.layout
@@ -294,22 +394,39 @@ fn polish_from(
         jacobians: res.jacobians,
         candidates: vec![],
         field_requested: None,
+        discrete_self_contact: None,
         multipliers_note: None,
+        gap_d: opts.gap,
         gap,
         layout: lay.clone(),
         jacobian: res.jacobian,
     })
 }
 
-/// The gap of an evaluated profile (its samples as a polyline) against the gap `d`.
+/// The closest facing distinct parts of an evaluated profile (its samples as a polyline)
+/// closer than 2d, against the gap `d`.
 pub(crate) fn samples_gap(ev: &Evaluation, d: f64) -> Option<Gap> {
     let pts: Vec<[f64; 2]> = ev.samples.iter().map(|q| [q.rho, q.z]).collect();
     let s: Vec<f64> = ev.samples.iter().map(|q| q.s).collect();
-    gap::profile_gap(&pts, &s, d)
+    gap::profile_gap_within(&pts, &s, d, 2.0 * d)
 }
 
-pub(crate) fn discrete_min(init: &DiscreteProfile, p: &Params, confined: bool) -> DiscreteProfile {
-    discrete::minimize(init, p.area, p.volume.unwrap_or(1.0), p.field, confined)
+/// The discrete minimiser at `p` from `init`, with the self-contact gap `gap` between
+/// distinct parts (None: without it, as contact-set discovery runs it).
+pub(crate) fn discrete_min(
+    init: &DiscreteProfile,
+    p: &Params,
+    confined: bool,
+    gap: Option<f64>,
+) -> DiscreteProfile {
+    discrete::minimize(
+        init,
+        p.area,
+        p.volume.unwrap_or(1.0),
+        p.field,
+        confined,
+        gap,
+    )
 }
 
 /// Newton options for trial solves from rough seeds: no Levenberg–Marquardt fallback and a
@@ -338,7 +455,7 @@ pub(crate) fn clipped_attempts(
             [q.rho * f, q.z * f]
         })
         .collect();
-    let dp = discrete_min(&discrete::from_polyline(&pts, N_COARSE), p, true);
+    let dp = discrete_min(&discrete::from_polyline(&pts, N_COARSE), p, true, None);
     let (t0, th0) = discover::seed(&dp, p.field);
     let mut attempts = vec![(t0.clone(), th0)];
     for alt in discover::neighbours(&t0) {

@@ -93,9 +93,10 @@ pub fn axisym_json(s: &AxisymSolution) -> Value {
     // self-contact (docs/conventions.md §7): the gap d, the smallest distance between
     // distinct parts and where; the contact zones by kind (shooting states have wall
     // zones only: no self-contact pairs, pressures or forces)
-    v["gap"] = json!(s.gap.map(|g| g.d));
-    v["gap_min"] = json!(s.gap.map(|g| g.gap_min));
-    v["gap_min_at"] = match &s.gap {
+    let gap = s.gap_min();
+    v["gap"] = json!(s.gap_d);
+    v["gap_min"] = json!(gap.map(|g| g.gap_min));
+    v["gap_min_at"] = match &gap {
         Some(g) => json!({"s": g.s, "points": g.points, "across_axis": g.across_axis}),
         None => Value::Null,
     };
@@ -105,6 +106,35 @@ pub fn axisym_json(s: &AxisymSolution) -> Value {
         .iter()
         .map(|c| json!({"kind": "wall", "from": c[0], "to": c[1]}))
         .collect::<Vec<_>>());
+    if let Some(sc) = &s.discrete_self_contact {
+        let mut zones: Vec<Value> = sc
+            .wall
+            .iter()
+            .map(|c| json!({"kind": "wall", "from": c[0], "to": c[1]}))
+            .collect();
+        zones.extend(sc.zones.iter().map(|z| {
+            let mut o = json!(z);
+            o["kind"] = json!("self");
+            o
+        }));
+        let pmin = sc
+            .zones
+            .iter()
+            .map(|z| z.pressure[0])
+            .fold(None, |m: Option<f64>, p| Some(m.map_or(p, |m| m.min(p))));
+        v["discrete_self_contact"] = json!({
+            "gap": sc.gap,
+            "energy": sc.energy,
+            "sigma": sc.sigma,
+            "pressure": sc.pressure,
+            "converged": sc.converged,
+            "violation": sc.violation,
+            "contact_zones": zones,
+            "self_contact_pairs": sc.zones.iter().map(|z| z.pairs).sum::<usize>(),
+            "self_contact_pressure_min": pmin,
+            "self_contact_force_total": sc.zones.iter().map(|z| z.force_total_z).sum::<f64>().abs(),
+        });
+    }
     v["self_contact_pairs"] = json!(0);
     v["self_contact_pressure_min"] = Value::Null;
     v["self_contact_force_total"] = json!(0.0);
