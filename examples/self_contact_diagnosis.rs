@@ -52,6 +52,39 @@ fn main() -> Result<(), flexovesicle::Error> {
         for z in dp.self_zones() {
             println!("  self-contact zone: {z:?}");
         }
+        // the same minimisation refined (the neck of a coarse profile cannot be narrower
+        // than about h/2)
+        let mut fine = dp.clone();
+        for nseg in [128, 256] {
+            fine = axisym::discrete::minimize(
+                &axisym::discrete::from_polyline(&fine.nodes(), nseg),
+                a,
+                v,
+                e,
+                true,
+                Some(gap::DEFAULT_GAP),
+            );
+            let fnodes = fine.nodes();
+            let neck = (2..fnodes.len() - 2)
+                .filter(|&i| fnodes[i][0] < fnodes[i - 1][0] && fnodes[i][0] <= fnodes[i + 1][0])
+                .map(|i| fnodes[i][0])
+                .fold(f64::INFINITY, f64::min);
+            let sc = axisym::DiscreteSelfContact::of(&fine);
+            let wall_deg: Vec<[f64; 2]> = sc
+                .wall
+                .iter()
+                .map(|w| [w[0].to_degrees(), w[1].to_degrees()])
+                .collect();
+            println!(
+                "  refined to {nseg} segments: E = {:.5}, converged {}, wall runs {wall_deg:.1?} (deg), narrowest neck ρ = {neck:.5}, zones {:?}",
+                fine.energy,
+                fine.converged,
+                fine.self_zones()
+                    .iter()
+                    .map(|z| (z.across_axis, z.s, z.partner_s, z.gap[0], z.pressure))
+                    .collect::<Vec<_>>()
+            );
+        }
         println!("  nodes (ρ, z):");
         for (i, q) in nodes.iter().enumerate() {
             println!(

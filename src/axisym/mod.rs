@@ -128,7 +128,9 @@ enum Strategy {
     /// Confined, [`ContactMode::Auto`], nothing valid found: the discrete minimiser with
     /// the self-contact gap d as an inequality ([`discovery_profile`] with the gap); when
     /// its state is in self-contact, that is the reason reported ([`Status::SelfContact`]:
-    /// method (i) has no self-contact topology to shoot on).
+    /// method (i) has no self-contact topology to shoot on); otherwise it is refined
+    /// ([`refined_states`]: a coarse neck is limited to about h/2) and seeds shooting once
+    /// more.
     SelfContact,
 }
 
@@ -249,6 +251,12 @@ fn solve_with(
                 });
                 if !sc.zones.is_empty() {
                     self_contact = Some(sc);
+                } else {
+                    // no self-contact at 64 segments: the coarse profile's necks are limited
+                    // to about h/2, and a neck on the wall there may open once resolved;
+                    // refined, its read-off topologies seed shooting once more
+                    stage("method (i): the discrete minimiser refined (128 segments)");
+                    cands.extend(refined_states(p, &dp, opts));
                 }
             }
             Strategy::FromAnchors | Strategy::GrowIntoContainer | Strategy::SelfContact => {}
@@ -469,6 +477,53 @@ pub fn discovery_profile(p: &Params, v: f64, gap: Option<f64>) -> DiscreteProfil
         }
     }
     dp
+}
+
+/// Segment counts of the refinement in [`refined_states`].
+const REFINED_SEGMENTS: [usize; 1] = [128];
+
+/// The confined discrete profile `dp` (with the gap) refined to [`REFINED_SEGMENTS`] in
+/// turn, each from the previous, and the states polished on the topology read off the
+/// finest and its neighbours (only the valid ones, and the converged invalid ones, are
+/// kept as candidates).
+fn refined_states(p: &Params, dp: &DiscreteProfile, opts: &AxisymOptions) -> Vec<AxisymSolution> {
+    let mut fine = dp.clone();
+    for n in REFINED_SEGMENTS {
+        fine = discrete_min(
+            &discrete::from_polyline(&fine.nodes(), n),
+            p,
+            true,
+            Some(opts.gap),
+        );
+    }
+    let (topo, th) = discover::seed(&fine, p.field);
+    let mut attempts = vec![(topo.clone(), th)];
+    for alt in discover::neighbours(&topo) {
+        attempts.push(discover::seed_topology(&fine, &alt, p.field));
+    }
+    let mut out = Vec::new();
+    for (topo, th) in attempts {
+        if !topo.is_well_formed() {
+            continue;
+        }
+        let lay = Layout::new(&topo, fine.z0);
+        let t0 = std::time::Instant::now();
+        let res = polish(p, &lay, &th, None, opts);
+        trace(|| {
+            format!(
+                "e = {}: refined attempt {}: {} in {:.3} s",
+                p.field,
+                topo.name(),
+                res.as_ref().map_or("evaluation failed".into(), |s| format!(
+                    "{:?}, max |R| = {:.1e}, E = {:.8}",
+                    s.status, s.residual, s.eval.energy
+                )),
+                t0.elapsed().as_secs_f64()
+            )
+        });
+        out.extend(res.filter(|s| s.residual < 1e-8));
+    }
+    out
 }
 
 /// The free branch `b` at `p` (volume `v`): near the sphere (δ = 1 − v_red <
@@ -870,4 +925,33 @@ pub fn polar_angle(rho: f64, z: f64) -> f64 {
 /// [`rediscover`]. Exposed for studies and tests.
 pub fn rediscover_pub(s: &AxisymSolution, opts: &AxisymOptions) -> Option<AxisymSolution> {
     rediscover(s, opts)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// (1.2, 0.9, 0), a coverage cell that stalled: the 64-segment discrete profile has its
+    /// neck on the wall at the north pole (ρ_n ≈ 0.4 h, what the coarse spacing allows) and
+    /// every topology read off it fails to shoot; refined to 128 segments the neck opens
+    /// (ρ_n ≈ 0.098) and the band read off it converges to a valid equilibrium
+    /// (E = 49.5707, band t ∈ [1.6e-4, 2.3534], uniform reaction 4.50 > 0).
+    #[test]
+    fn a_refined_discrete_profile_seeds_the_coverage_cell_1_2_0_9() {
+        let p = Params::new(1.2, Some(0.9), 0.0, Confinement::Confined).unwrap();
+        let opts = AxisymOptions::default();
+        let dp = discovery_profile(&p, 0.9, Some(opts.gap));
+        let (topo, th) = discover::seed(&dp, 0.0);
+        let coarse = polish(&p, &Layout::new(&topo, dp.z0), &th, None, &opts);
+        assert!(coarse.is_none_or(|s| !s.status.is_valid()));
+        let found = refined_states(&p, &dp, &opts);
+        let s = found
+            .iter()
+            .find(|s| s.status.is_valid())
+            .expect("a valid refined state");
+        assert_eq!(s.topology.name(), "band");
+        assert!((s.eval.energy - 49.5707).abs() < 1e-3, "{}", s.eval.energy);
+        assert!(s.eval.contact_pressure_min.unwrap() > 4.0);
+        assert!(s.residual < 1e-10);
+    }
 }
