@@ -24,6 +24,7 @@ pub mod continuation;
 pub mod discover;
 pub mod discrete;
 pub mod dual;
+pub mod gap;
 pub mod ode;
 pub mod shoot;
 pub mod solution;
@@ -31,7 +32,9 @@ pub mod sphere;
 mod trace;
 pub mod validity;
 
-pub use solution::{AxisymOptions, AxisymSolution, Branch, Candidate, ContactMode};
+pub use solution::{
+    AxisymOptions, AxisymSolution, Branch, Candidate, ContactMode, DiscreteSelfContact,
+};
 
 use crate::error::{Error, Result};
 use crate::model::{Confinement, Params, Status};
@@ -122,6 +125,13 @@ enum Strategy {
     /// Confined, [`ContactMode::Auto`]: the free shapes grown into the container by
     /// continuation in their size ([`grow_into_container`]).
     GrowIntoContainer,
+    /// Confined, [`ContactMode::Auto`], nothing valid found: the discrete minimiser with
+    /// the self-contact gap d as an inequality ([`discovery_profile`] with the gap); when
+    /// its state is in self-contact, that is the reason reported ([`Status::SelfContact`]:
+    /// method (i) has no self-contact topology to shoot on); otherwise it is refined
+    /// ([`refined_states`]: a coarse neck is limited to about h/2) and seeds shooting once
+    /// more.
+    SelfContact,
 }
 
 /// The stages of a cold solve ([`solve`]).
@@ -129,6 +139,7 @@ const COLD_SOLVE: &[Strategy] = &[
     Strategy::Discover,
     Strategy::FromAnchors,
     Strategy::GrowIntoContainer,
+    Strategy::SelfContact,
 ];
 
 /// The stages of the solver's own solves inside a stage (anchors, the free shapes to grow,
@@ -198,7 +209,10 @@ fn solve_with(
     // reduced volume 1: the sphere is the only feasible shape (any contact model, any branch
     // label is moot: the near-sphere branches meet there)
     if sphere::is_sphere(p) {
-        return Ok(Ok(sphere::sphere_state(p)));
+        let mut s = sphere::sphere_state(p);
+        s.gap_d = opts.gap;
+        s.gap = solution::samples_gap(&s.eval, opts.gap);
+        return Ok(Ok(s));
     }
     let confined = p.confinement == Confinement::Confined;
     if confined && opts.contact == ContactMode::Cap {
@@ -207,6 +221,7 @@ fn solve_with(
     }
     let auto = confined && opts.contact == ContactMode::Auto;
     let mut cands: Vec<AxisymSolution> = Vec::new();
+    let mut self_contact: Option<DiscreteSelfContact> = None;
     for &strategy in strategies {
         let found_valid = cands.iter().any(|s| s.status.is_valid());
         match strategy {
@@ -219,7 +234,32 @@ fn solve_with(
                 stage("method (i): growing the free shapes into the container");
                 cands.extend(grow_into_container(p, opts));
             }
-            Strategy::FromAnchors | Strategy::GrowIntoContainer => {}
+            Strategy::SelfContact if auto && !found_valid => {
+                stage("method (i): the discrete minimiser with the self-contact gap");
+                let dp = discovery_profile(p, v, Some(opts.gap));
+                let sc = DiscreteSelfContact::of(&dp);
+                trace(|| {
+                    format!(
+                        "e = {}: discrete minimiser with the gap d = {}: E = {:.6}, {} \
+                         self-contact zone(s) {}",
+                        p.field,
+                        opts.gap,
+                        sc.energy,
+                        sc.zones.len(),
+                        sc.describe()
+                    )
+                });
+                if !sc.zones.is_empty() {
+                    self_contact = Some(sc);
+                } else {
+                    // no self-contact at 64 segments: the coarse profile's necks are limited
+                    // to about h/2, and a neck on the wall there may open once resolved;
+                    // refined, its read-off topologies seed shooting once more
+                    stage("method (i): the discrete minimiser refined (128 segments)");
+                    cands.extend(refined_states(p, &dp, opts));
+                }
+            }
+            Strategy::FromAnchors | Strategy::GrowIntoContainer | Strategy::SelfContact => {}
         }
     }
     let candidates: Vec<Candidate> = cands
@@ -254,6 +294,22 @@ fn solve_with(
         Some(i) => {
             let mut s = cands.swap_remove(i);
             s.candidates = candidates;
+            if let Some(sc) = self_contact.filter(|_| !s.status.is_valid()) {
+                s.reason = format!(
+                    "self_contact: no valid equilibrium without self-contact found (the state \
+                     shown: {}); the discrete minimiser with the gap d = {} ends in \
+                     self-contact ({}), which method (i) cannot shoot on yet",
+                    if s.reason.is_empty() {
+                        format!("{:?}", s.status)
+                    } else {
+                        s.reason.clone()
+                    },
+                    sc.gap,
+                    sc.describe()
+                );
+                s.status = Status::SelfContact;
+                s.discrete_self_contact = Some(sc);
+            }
             Ok(Ok(s))
         }
         None => Ok(Err(NotFound::NoCandidate)),
@@ -304,23 +360,7 @@ fn discover_states(
         return;
     }
     stage("method (i): contact-set discovery (discrete minimisation, shooting per topology)");
-    let init = discrete::from_polyline(
-        &initial_shape(Branch::Stomatocyte, p.area, v, true),
-        N_COARSE,
-    );
-    // the discrete minimiser is continued in e from 0 in a few warm-started stages, so
-    // that a strong field deforms the shape gradually instead of from the start shape
-    let stages = (p.field.abs() / 2.5).ceil().max(1.0) as usize;
-    let mut dp = discrete_min(&init, &Params { field: 0.0, ..*p }, true);
-    if p.field != 0.0 {
-        for k in 1..=stages {
-            let pk = Params {
-                field: p.field * k as f64 / stages as f64,
-                ..*p
-            };
-            dp = discrete_min(&discrete::from_polyline(&dp.nodes(), N_COARSE), &pk, true);
-        }
-    }
+    let dp = discovery_profile(p, v, None);
     let mut tried: Vec<Topology> = Vec::new();
     // (topology, seed, clipping depth, generic): the read-off topology and its neighbours
     // first, then what clipping their converged outside-the-container states suggests,
@@ -410,6 +450,82 @@ fn discover_states(
     }
 }
 
+/// The discrete minimiser's profile from which contact-set discovery reads its topologies
+/// at the confined `p` (volume `v`; with the self-contact gap `gap`, or without it as
+/// discovery runs it): minimised from the stomatocyte start shape at e = 0,
+/// then continued in e in warm-started stages of |Δe| ≤ 2.5, so that a strong field deforms
+/// the shape gradually instead of from the start shape.
+pub fn discovery_profile(p: &Params, v: f64, gap: Option<f64>) -> DiscreteProfile {
+    let init = discrete::from_polyline(
+        &initial_shape(Branch::Stomatocyte, p.area, v, true),
+        N_COARSE,
+    );
+    let stages = (p.field.abs() / 2.5).ceil().max(1.0) as usize;
+    let mut dp = discrete_min(&init, &Params { field: 0.0, ..*p }, true, gap);
+    if p.field != 0.0 {
+        for k in 1..=stages {
+            let pk = Params {
+                field: p.field * k as f64 / stages as f64,
+                ..*p
+            };
+            dp = discrete_min(
+                &discrete::from_polyline(&dp.nodes(), N_COARSE),
+                &pk,
+                true,
+                gap,
+            );
+        }
+    }
+    dp
+}
+
+/// Segment counts of the refinement in [`refined_states`].
+const REFINED_SEGMENTS: [usize; 1] = [128];
+
+/// The confined discrete profile `dp` (with the gap) refined to [`REFINED_SEGMENTS`] in
+/// turn, each from the previous, and the states polished on the topology read off the
+/// finest and its neighbours (only the valid ones, and the converged invalid ones, are
+/// kept as candidates).
+fn refined_states(p: &Params, dp: &DiscreteProfile, opts: &AxisymOptions) -> Vec<AxisymSolution> {
+    let mut fine = dp.clone();
+    for n in REFINED_SEGMENTS {
+        fine = discrete_min(
+            &discrete::from_polyline(&fine.nodes(), n),
+            p,
+            true,
+            Some(opts.gap),
+        );
+    }
+    let (topo, th) = discover::seed(&fine, p.field);
+    let mut attempts = vec![(topo.clone(), th)];
+    for alt in discover::neighbours(&topo) {
+        attempts.push(discover::seed_topology(&fine, &alt, p.field));
+    }
+    let mut out = Vec::new();
+    for (topo, th) in attempts {
+        if !topo.is_well_formed() {
+            continue;
+        }
+        let lay = Layout::new(&topo, fine.z0);
+        let t0 = std::time::Instant::now();
+        let res = polish(p, &lay, &th, None, opts);
+        trace(|| {
+            format!(
+                "e = {}: refined attempt {}: {} in {:.3} s",
+                p.field,
+                topo.name(),
+                res.as_ref().map_or("evaluation failed".into(), |s| format!(
+                    "{:?}, max |R| = {:.1e}, E = {:.8}",
+                    s.status, s.residual, s.eval.energy
+                )),
+                t0.elapsed().as_secs_f64()
+            )
+        });
+        out.extend(res.filter(|s| s.residual < 1e-8));
+    }
+    out
+}
+
 /// The free branch `b` at `p` (volume `v`): near the sphere (δ = 1 − v_red <
 /// [`NEAR_SPHERE_DELTA`]) the prolate and oblate branches from their second-order shapes
 /// and multipliers ([`sphere::seed_profile`]; the discrete minimiser cannot tell them apart
@@ -433,7 +549,7 @@ fn free_branch(
         }
     }
     let init = discrete::from_polyline(&initial_shape(b, p.area, v, false), N_COARSE);
-    let dp = discrete_min(&init, p, false);
+    let dp = discrete_min(&init, p, false, None);
     let (_, th) = discover::seed_free(&dp, p.field);
     let lay = Layout::new(&Topology::none(), dp.z0);
     let mut s = polish(p, &lay, &th, Some(b), opts)?;
@@ -809,4 +925,33 @@ pub fn polar_angle(rho: f64, z: f64) -> f64 {
 /// [`rediscover`]. Exposed for studies and tests.
 pub fn rediscover_pub(s: &AxisymSolution, opts: &AxisymOptions) -> Option<AxisymSolution> {
     rediscover(s, opts)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// (1.2, 0.9, 0), a coverage cell that stalled: the 64-segment discrete profile has its
+    /// neck on the wall at the north pole (ρ_n ≈ 0.4 h, what the coarse spacing allows) and
+    /// every topology read off it fails to shoot; refined to 128 segments the neck opens
+    /// (ρ_n ≈ 0.098) and the band read off it converges to a valid equilibrium
+    /// (E = 49.5707, band t ∈ [1.6e-4, 2.3534], uniform reaction 4.50 > 0).
+    #[test]
+    fn a_refined_discrete_profile_seeds_the_coverage_cell_1_2_0_9() {
+        let p = Params::new(1.2, Some(0.9), 0.0, Confinement::Confined).unwrap();
+        let opts = AxisymOptions::default();
+        let dp = discovery_profile(&p, 0.9, Some(opts.gap));
+        let (topo, th) = discover::seed(&dp, 0.0);
+        let coarse = polish(&p, &Layout::new(&topo, dp.z0), &th, None, &opts);
+        assert!(coarse.is_none_or(|s| !s.status.is_valid()));
+        let found = refined_states(&p, &dp, &opts);
+        let s = found
+            .iter()
+            .find(|s| s.status.is_valid())
+            .expect("a valid refined state");
+        assert_eq!(s.topology.name(), "band");
+        assert!((s.eval.energy - 49.5707).abs() < 1e-3, "{}", s.eval.energy);
+        assert!(s.eval.contact_pressure_min.unwrap() > 4.0);
+        assert!(s.residual < 1e-10);
+    }
 }
