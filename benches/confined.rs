@@ -6,6 +6,13 @@
 //! outside the timed region. The issue's target: level 4 from the revolved start ≤ 10 s on
 //! one core.
 //!
+//! Second group (issue 15, the contact machinery on large contact sets): the whole method
+//! (ii) solve of the pipeline (start, continuation in e where the revolved start is too
+//! rough, relax; no eigenvalues) at level 4 for e = 0 (the baseline: 42 contact vertices),
+//! e = 10 (155) and e = −10 (a band of 424 contact vertices, reached through the
+//! continuation e = −1, −2.8, …, −8.2): the goal is every e in [−10, 10] within 5× the e = 0
+//! median of the same run.
+//!
 //! Run: `RAYON_NUM_THREADS=1 cargo bench --bench confined`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -54,5 +61,25 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+fn bench_pipeline(c: &mut Criterion) {
+    use flexovesicle::pipeline::{self, Method, Problem};
+    let mut g = c.benchmark_group("pipeline_confined_level4_a1.2_v0.8");
+    g.sample_size(10)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(60));
+    for e in [0.0, 10.0, -10.0] {
+        let mut p = Problem::fem(1.2, Some(0.8), e, 4);
+        if let Method::Fem(m) = &mut p.method {
+            m.eigenvalues = 0;
+        }
+        let s = pipeline::solve(&p).unwrap();
+        assert!(s.is_valid(), "e = {e}: {}", s.reason);
+        g.bench_function(format!("e{e}"), |b| {
+            b.iter(|| black_box(pipeline::solve(&p).unwrap().status))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench, bench_pipeline);
 criterion_main!(benches);

@@ -48,6 +48,18 @@
 //!    `self_contact_pairs`, `self_contact_pressure_min`, `self_contact_force_total`, and
 //!    [`SelfContactSet::gap_min`] for `gap_min` (one subdivision finer).
 //!
+//! **Known limit (not wired into the solver yet).** "Distinct" is topological (fine rings),
+//! not an arclength: on a graded start mesh (a revolved method-(i) shape, dense where the
+//! profile is strongly curved) three fine rings span far less than the gap, and points
+//! that are neighbours on the surface count as distinct. Measured on relaxed confined
+//! states at level 3: [`SelfContactSet::gap_min`] = 0.026 at (a, v, e) = (1.2, 0.8, 0) and
+//! 0.021 at e = −10, where method (i)'s smallest distance between distinct parts (an
+//! arclength of 2d apart) is 0.273 and 0.056; and as the mesh is refined the ring
+//! neighbourhood shrinks (≈ 1.5 fine spacings), so `gap_min` of a smooth surface tends to
+//! zero with h. Before this set decides validity or enters the KKT step, the neighbourhood
+//! must also exclude pairs closer than an arclength c·d along the surface (as method (i)
+//! does with c = 2).
+//!
 //! The rows are redundant where two sheets lie flat against each other (vertex–face pairs
 //! both ways and crossing edge–edge pairs all sit at distance d): the multipliers are then
 //! not unique, as for more wall samples than unknowns. [`SelfContactOptions::points`] and
