@@ -4,19 +4,9 @@
 
 use flexovesicle::axisym::{self, AxisymOptions};
 use flexovesicle::model::{Confinement, Params, Status};
-use std::process::Command;
 
-fn run(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_flexovesicle"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into(),
-        String::from_utf8_lossy(&out.stderr).into(),
-    )
-}
+mod common;
+use common::run;
 
 /// (1.2, 0.8, 0), the paper's invagination, is valid with the default gap d = 0.01: its
 /// closest facing parts are the two sides of its neck, 2ρ_n ≈ 0.273 apart across the axis.

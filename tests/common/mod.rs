@@ -2,6 +2,7 @@
 //! Shared helpers for the integration tests.
 
 use flexovesicle::surface::{icosphere, Mesh};
+use std::process::Command;
 
 /// Deterministic xorshift generator (uniform in [−1, 1)).
 pub struct Rng(pub u64);
@@ -79,4 +80,17 @@ pub fn envelope_errors(
         predicted[2], rel[2]
     );
     [rel[0], rel[1], rel[2]]
+}
+
+/// Runs the `flexovesicle` binary with `args`: (exit code, stdout, stderr).
+pub fn run(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_flexovesicle"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
 }
