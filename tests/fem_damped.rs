@@ -11,7 +11,9 @@ use flexovesicle::solve::{
     relax, relax_damped, start, Damped, DampedOptions, DampedStatus, RelaxOptions,
 };
 use std::f64::consts::PI;
-use std::process::Command;
+
+mod common;
+use common::run;
 
 fn damped(level: usize, area: f64, k: f64, volume: Option<f64>, opts: &DampedOptions) -> Damped {
     let (mesh, x0) = start::spheroid(level, area, k).unwrap();
@@ -216,18 +218,6 @@ fn bad_options_are_refused() {
         assert!(err.contains(needle), "{err}");
     }
     assert!(relax_damped(&mesh, &x0[1..], &p, &d(), None).is_err());
-}
-
-fn run(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_flexovesicle"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into(),
-        String::from_utf8_lossy(&out.stderr).into(),
-    )
 }
 
 /// `relax --method damped --time-cap` prints the damped JSON (exit 1 when capped, 0 at

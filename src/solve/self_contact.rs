@@ -1149,20 +1149,8 @@ pub fn check_start(mesh: &Mesh, x: &[[f64; 3]], gap: f64) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::surface::proximity::tests::Rng;
     use crate::surface::{icosphere, limit_positions, self_intersections};
-
-    /// Deterministic pseudo-random numbers in [−1, 1) (splitmix64).
-    struct Rng(u64);
-    impl Rng {
-        fn next(&mut self) -> f64 {
-            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            z ^= z >> 31;
-            (z >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-        }
-    }
 
     /// An icosphere of `level` flattened to the oblate spheroid of semi-axes (1, 1, c):
     /// its top and bottom sheets are 2c apart at the centre.

@@ -573,13 +573,14 @@ pub fn triangle_normal(t: &[[f64; 3]; 3]) -> [f64; 3] {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    /// Deterministic pseudo-random numbers in [−1, 1) (splitmix64).
-    struct Rng(u64);
+    /// Deterministic pseudo-random numbers in [−1, 1) (splitmix64); also the generator of
+    /// the self-contact tests (`solve::self_contact`).
+    pub(crate) struct Rng(pub(crate) u64);
     impl Rng {
-        fn next(&mut self) -> f64 {
+        pub(crate) fn next(&mut self) -> f64 {
             self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
             let mut z = self.0;
             z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
