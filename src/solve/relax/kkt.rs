@@ -92,13 +92,17 @@ pub(super) fn model_step(
     let t = m + na;
     let mut big = nalgebra::DMatrix::<f64>::zeros(t, t);
     let mut b = nalgebra::DVector::<f64>::zeros(t);
+    // The lower triangle, mirrored: the symmetrised entry is the same sum either way
+    // round (floating-point addition commutes), at half the products.
     for i in 0..t {
-        for j in 0..t {
-            big[(i, j)] = if i < m && j < m {
+        for j in 0..=i {
+            let v = if i < m {
                 s[i][j]
             } else {
                 0.5 * (ydot(i, &rhs[1 + j]) + ydot(j, &rhs[1 + i]))
             };
+            big[(i, j)] = v;
+            big[(j, i)] = v;
         }
         b[i] = ydot(i, &rhs[0]);
         if i >= m {
