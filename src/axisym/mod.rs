@@ -29,7 +29,7 @@ pub mod ode;
 pub mod shoot;
 pub mod solution;
 pub mod sphere;
-mod trace;
+pub(crate) mod trace;
 pub mod validity;
 
 pub use solution::{

@@ -38,7 +38,8 @@ struct Cli {
     #[arg(long, default_value = "validation")]
     out: PathBuf,
     /// Run one study only and write it as `<out>/<name>.md` with its pictures (REPORT.md is
-    /// left as it is). Names: `near-sphere`.
+    /// left as it is). Names: `near-sphere`, `confined-levels` (method (ii) confined at levels
+    /// 4–6, about an hour).
     #[arg(long, value_name = "NAME")]
     section: Option<String>,
 }
@@ -98,9 +99,12 @@ fn write_section(name: &str, quick: bool, dir: &Path) -> std::result::Result<Pat
     let mut data = studies::ReportData::default();
     let section = match name {
         "near-sphere" => studies::study_near_sphere(quick, &mut data),
+        "confined-levels" => {
+            scaling::study_confined_levels(quick, |what| eprintln!("[validate] {what} ..."))
+        }
         other => {
             return Err(format!(
-                "--section {other}: unknown study (allowed: near-sphere)"
+                "--section {other}: unknown study (allowed: near-sphere, confined-levels)"
             ))
         }
     }

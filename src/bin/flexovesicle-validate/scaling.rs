@@ -216,3 +216,122 @@ mod tests {
         assert!(richardson(1.0, 1.1, 1.3).is_none());
     }
 }
+
+/// One confined relaxation of [`study_confined_levels`].
+struct ConfinedRun {
+    energy: f64,
+    status: flexovesicle::model::Status,
+    residual: f64,
+    newton_steps: usize,
+    contacts: usize,
+    seconds: f64,
+}
+
+/// The confined (1.2, 0.8) vesicle relaxed from the revolved method-(i) shape at `level`
+/// (the pipeline of `relax`, default options).
+fn run_confined(e: f64, level: usize) -> Result<ConfinedRun> {
+    let problem = Problem::fem(1.2, Some(0.8), e, level);
+    let t0 = Instant::now();
+    let sol = pipeline::solve(&problem)?;
+    let seconds = t0.elapsed().as_secs_f64();
+    let Detail::Fem(d) = &sol.detail else {
+        return Err(StudyError::Failed("not a method-(ii) solution".into()));
+    };
+    let st = sol.state.as_ref().ok_or_else(|| {
+        StudyError::Failed(format!(
+            "the confined vesicle at e = {e}, level {level}, has no state: {}",
+            sol.reason
+        ))
+    })?;
+    Ok(ConfinedRun {
+        energy: st.energy.total,
+        status: sol.status,
+        residual: st.residual,
+        newton_steps: d.relaxed.iterations,
+        contacts: d.relaxed.contact.as_ref().map_or(0, |c| c.contact_vertices),
+        seconds,
+    })
+}
+
+/// Levels 4–6 of the confined (a, v) = (1.2, 0.8) vesicle at e = 0, ±1 (issue 19): the
+/// energies, their observed order and the Richardson extrapolation over levels 4–6
+/// against method (i) (quick: levels 2–4 at e = 0).
+pub fn study_confined_levels(q: bool, mut progress: impl FnMut(&str)) -> Result<Section> {
+    let t0 = Instant::now();
+    let (levels, fields): (Vec<usize>, Vec<f64>) = if q {
+        (vec![2, 3, 4], vec![0.0])
+    } else {
+        (vec![4, 5, 6], vec![0.0, 1.0, -1.0])
+    };
+    let mut body = format!(
+        "The confined vesicle at (a, v) = (1.2, 0.8) by method (ii) at levels {}–{} \
+         (`flexovesicle relax --area 1.2 --volume 0.8 --field e --level L`, default options: \
+         residual tolerance 1e-8) against method (i). Observed order p = log₂(d_{{l−1}}/d_l) of \
+         the differences d_l = E_l − E_{{l−1}} between consecutive levels; Richardson: E∞ = E_l − \
+         d_l/(2^p − 1) from the three levels, with that p. Wall time: the whole solve (method \
+         (i) start, revolve, set-up, relax, eigenvalues), one process, this machine.\n\n\
+         | e | level | vertices | E (FE) | E − E(i) | relative | status | residual | Newton steps | contact vertices | wall time (s) |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|\n",
+        levels[0],
+        levels[levels.len() - 1]
+    );
+    let mut extrapolated = String::from(
+        "\nRichardson extrapolation over the three levels:\n\n\
+         | e | E (method i) | observed order p | E∞ | E∞ − E(i) | relative |\n|---|---|---|---|---|---|\n",
+    );
+    for &e in &fields {
+        let ax = flexovesicle::axisym::solve(
+            &flexovesicle::model::Params::new(
+                1.2,
+                Some(0.8),
+                e,
+                flexovesicle::model::Confinement::Confined,
+            )?,
+            &flexovesicle::axisym::AxisymOptions::default(),
+        )?
+        .map_err(|nf| StudyError::Failed(format!("method (i) at e = {e}: {nf}")))?;
+        let ei = ax.eval.energy;
+        let mut es = Vec::new();
+        for &level in &levels {
+            progress(&format!("confined (1.2, 0.8, e = {e}) at level {level}"));
+            let r = run_confined(e, level)?;
+            let _ = writeln!(
+                body,
+                "| {e} | {level} | {} | {:.10} | {:+.3e} | {:.3e} | {:?} | {:.1e} | {} | {} | {:.1} |",
+                10 * 4usize.pow(level as u32) + 2,
+                r.energy,
+                r.energy - ei,
+                (r.energy - ei) / ei,
+                r.status,
+                r.residual,
+                r.newton_steps,
+                r.contacts,
+                r.seconds
+            );
+            es.push(r.energy);
+        }
+        match richardson(es[0], es[1], es[2]) {
+            Some((inf, p)) => {
+                let _ = writeln!(
+                    extrapolated,
+                    "| {e} | {ei:.10} | {p:.2} | {inf:.10} | {:+.2e} | {:.2e} |",
+                    inf - ei,
+                    (inf - ei).abs() / ei.abs()
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    extrapolated,
+                    "| {e} | {ei:.10} | — (differences not monotone) | — | — | — |"
+                );
+            }
+        }
+    }
+    body.push_str(&extrapolated);
+    Ok(Section {
+        title: "Method (ii) confined at levels 4–6 against method (i)".into(),
+        body,
+        images: Vec::new(),
+        seconds: t0.elapsed().as_secs_f64(),
+    })
+}

@@ -181,6 +181,9 @@ pub(super) fn model_step(
         if turning {
             let size = dotv(&du, &du).sqrt();
             let dn = dotv(&d, &d).sqrt();
+            crate::axisym::trace::trace(|| {
+                format!("model_step: turning sweep {sweep}: |du| = {size:.3e}, |d| = {dn:.3e}")
+            });
             if (size.is_nan() || size > 0.7 * last_du) && sweep > REFINEMENT_STEPS {
                 // not contracting: the symmetric model's step
                 if let Some((d0, z0)) = symmetric.take() {

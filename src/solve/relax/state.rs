@@ -23,7 +23,13 @@ pub(super) const FROZEN_STEPS: usize = 10;
 /// with the energy unchanged. By then t has balanced the wall forces (translation part of
 /// the residual 3e-14); the normal steps without it converge in one step, the total wall
 /// force still P ∂V_h/∂t to 2e-10 of Σ λ.
-pub const TRANSLATION_FROZEN_STEPS: usize = 3;
+///
+/// Six, not three: with t in the space the translation part of the residual (the net wall
+/// force) falls only linearly, by ×0.8–0.9 a step, and three such steps do not halve it. At
+/// 40962 vertices, (1.2, 0.8, e = 0), three took t out at residual 2.3e-8 (net wall force
+/// 7.8e-8 of Σ λ), which the normal steps cannot lower: the run stalled at 1.12e-8, above
+/// the 1e-8 tolerance. With six it converges at Newton step 56 (9.5e-9).
+pub const TRANSLATION_FROZEN_STEPS: usize = 6;
 /// The checkpoint format this build writes and reads. Files without a `format_version`
 /// (written before it was recorded) have the layout of version 1 and are read as such.
 pub const CHECKPOINT_VERSION: u32 = 1;
