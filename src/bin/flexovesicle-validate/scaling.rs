@@ -201,22 +201,6 @@ pub fn study_mesh_scaling(q: bool, mut progress: impl FnMut(&str)) -> Result<Sec
     })
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Richardson recovers the limit and the order of an exact power law, and refuses
-    /// differences that do not shrink.
-    #[test]
-    fn richardson_recovers_a_power_law() {
-        let e = |l: i32| 3.0 + 0.7 * 2f64.powi(-2 * l);
-        let (lim, p) = richardson(e(3), e(4), e(5)).unwrap();
-        assert!((lim - 3.0).abs() < 1e-14 && (p - 2.0).abs() < 1e-10);
-        assert!(richardson(1.0, 2.0, 1.5).is_none());
-        assert!(richardson(1.0, 1.1, 1.3).is_none());
-    }
-}
-
 /// One confined relaxation of [`study_confined_levels`].
 struct ConfinedRun {
     energy: f64,
@@ -334,4 +318,20 @@ pub fn study_confined_levels(q: bool, mut progress: impl FnMut(&str)) -> Result<
         images: Vec::new(),
         seconds: t0.elapsed().as_secs_f64(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Richardson recovers the limit and the order of an exact power law, and refuses
+    /// differences that do not shrink.
+    #[test]
+    fn richardson_recovers_a_power_law() {
+        let e = |l: i32| 3.0 + 0.7 * 2f64.powi(-2 * l);
+        let (lim, p) = richardson(e(3), e(4), e(5)).unwrap();
+        assert!((lim - 3.0).abs() < 1e-14 && (p - 2.0).abs() < 1e-10);
+        assert!(richardson(1.0, 2.0, 1.5).is_none());
+        assert!(richardson(1.0, 1.1, 1.3).is_none());
+    }
 }

@@ -38,6 +38,16 @@ pub(super) struct ContactStep {
 /// auxiliary variables. Clarabel needs `K = hn + shift·s·I` positive semidefinite on its
 /// own: `cone_shift` (relative to `s`) is raised until the factorisation shows it, and
 /// lowered after. If Clarabel fails: the candidates now at the wall.
+///
+/// Cost, super-linear in the mesh size, and why: Clarabel's interior-point method
+/// factorises its whole KKT matrix (the #V × #V Hessian with the cone rows of every
+/// candidate) once per iteration, 20–30 iterations, by its own sparse LDLᵀ (qdldl, one
+/// thread, AMD ordering): a direct factorisation of a surface-mesh matrix, whose flops grow
+/// at best as n^1.5 (nested dissection; ours, faer's supernodal LDLᵀ, measured n^1.5–1.9 at
+/// levels 5–7, REPORT §12). Measured at (1.2, 0.8, e = 0): 168 s a call at level 6
+/// (40962 vertices, 2 calls, loaded machine). It is called only when the contact set has
+/// to change (2 calls at level 6, 17–20 through the e-ramp at e = −10, level 4); the steps
+/// on a fixed set use the bordered Newton step instead.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn identify_contacts(
     set: &dyn ConstraintSet,
