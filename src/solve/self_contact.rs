@@ -13,12 +13,18 @@
 //!
 //! **Distinct.** A point and a triangle (or two segments) are a pair only when every vertex
 //! of one lies more than `ring` edges (graph distance on the fine mesh) from every vertex of
-//! the other. Default [`DEFAULT_RING`] = 3 fine rings (1.5 control spacings): closer
-//! primitives lie on one or two overlapping Loop patches (their stencils share control
-//! points), so their distance is set by the local curvature and the mesh spacing, not by
-//! contact; beyond it, on a smooth surface, a pair is about three fine spacings apart (3.1
-//! on a level-2 icosphere), far above d on the meshes used (a start where a distinct pair is
-//! closer than d is refused by [`check_start`]).
+//! the other, and when they face each other ([`FACING_COS`]: the line between their closest
+//! points within 60° of the limit normal on both sides). Default [`DEFAULT_RING`] = 3 fine
+//! rings (1.5 control spacings): closer primitives lie on one or two overlapping Loop
+//! patches (their stencils share control points), so their distance is set by the local
+//! curvature and the mesh spacing, not by contact. The facing test is what makes the
+//! criterion a property of the surface rather than of the mesh: on a graded start (a
+//! revolved method-(i) shape, dense where the profile bends) three fine rings can span far
+//! less than d, and the ring criterion alone counted neighbours along one sheet as
+//! distinct (`gap_min` 0.026 at (a, v, e) = (1.2, 0.8, 0), level 3, and 0.021 at e = −10);
+//! between neighbours on a sheet the line is tangent to it. It differs from method (i)'s
+//! arclength criterion at a U-shaped fold, whose arms face each other (docs/conventions.md
+//! §7).
 //!
 //! **Constraints.** For gap d, every distinct pair closer than `d + band` gives one
 //! constraint `c = d − dist ≤ 0` (`dist` the proxy distance of the pair's closest features,
@@ -48,17 +54,8 @@
 //!    `self_contact_pairs`, `self_contact_pressure_min`, `self_contact_force_total`, and
 //!    [`SelfContactSet::gap_min`] for `gap_min` (one subdivision finer).
 //!
-//! **Known limit (not wired into the solver yet).** "Distinct" is topological (fine rings),
-//! not an arclength: on a graded start mesh (a revolved method-(i) shape, dense where the
-//! profile is strongly curved) three fine rings span far less than the gap, and points
-//! that are neighbours on the surface count as distinct. Measured on relaxed confined
-//! states at level 3: [`SelfContactSet::gap_min`] = 0.026 at (a, v, e) = (1.2, 0.8, 0) and
-//! 0.021 at e = −10, where method (i)'s smallest distance between distinct parts (an
-//! arclength of 2d apart) is 0.273 and 0.056; and as the mesh is refined the ring
-//! neighbourhood shrinks (≈ 1.5 fine spacings), so `gap_min` of a smooth surface tends to
-//! zero with h. Before this set decides validity or enters the KKT step, the neighbourhood
-//! must also exclude pairs closer than an arclength c·d along the surface (as method (i)
-//! does with c = 2).
+//! **Not wired into the solver yet** (issue 15): the step of the 3D solver takes one point
+//! per constraint row ([`crate::solve::constraint::ConstraintSet`]); a pair's row has four.
 //!
 //! The rows are redundant where two sheets lie flat against each other (vertex–face pairs
 //! both ways and crossing edge–edge pairs all sit at distance d): the multipliers are then
@@ -404,6 +401,46 @@ impl Proxy<'_> {
     }
 }
 
+/// |u·n| of both sides at least this for a pair to face (60°; module docs, "Distinct").
+pub const FACING_COS: f64 = 0.5;
+
+/// Whether a pair faces: the unit vector u between its closest points lies within
+/// arccos(`cos_min`) of the surface normal on both sides (each side's normal the
+/// closest-point-weighted mean of its vertices' limit normals, `normal_of`). At the closest
+/// pair of two distinct sheets u is normal to both; between neighbours on one sheet it is
+/// tangent to it (|u·n| ≈ δ/2R for distance δ and curvature radius R). Touching points
+/// face.
+fn facing(
+    kind: PairKind,
+    idx: &[usize; 4],
+    xs: &[[f64; 3]; 4],
+    cl: &Closest,
+    normal_of: impl Fn(usize) -> [f64; 3],
+    cos_min: f64,
+) -> bool {
+    let first = match kind {
+        PairKind::PointTriangle => 1,
+        PairKind::EdgeEdge => 2,
+    };
+    let mut r = [0.0; 3];
+    let mut n = [[0.0; 3]; 2];
+    for a in 0..4 {
+        let na = normal_of(idx[a]);
+        for k in 0..3 {
+            r[k] += cl.c[a] * xs[a][k];
+            n[usize::from(a >= first)][k] += cl.c[a].abs() * na[k];
+        }
+    }
+    let lr = norm(r);
+    if lr == 0.0 {
+        return true;
+    }
+    n.iter().all(|ns| {
+        let ln = norm(*ns);
+        ln > 0.0 && (r[0] * ns[0] + r[1] * ns[1] + r[2] * ns[2]).abs() >= cos_min * lr * ln
+    })
+}
+
 fn union(boxes: &[Aabb]) -> Aabb {
     let mut b = boxes[0];
     for o in &boxes[1..] {
@@ -557,6 +594,11 @@ impl SelfContactSet {
         apply(&self.stencils, x)
     }
 
+    /// The limit normals at the fine vertices for control points `x`.
+    pub fn fine_normals(&self, x: &[[f64; 3]]) -> Vec<[f64; 3]> {
+        crate::surface::limit_normals(&self.fine, &apply(&self.subdivision, x))
+    }
+
     fn proxy(&self, rows: bool) -> Proxy<'_> {
         let (point_limit, edge_edge) = if rows {
             (
@@ -587,6 +629,7 @@ impl SelfContactSet {
         let cutoff = gap + band;
         let mut found: Vec<(Feature, PairKind, [usize; 4], Closest)> = Vec::new();
         let proxy = self.proxy(true);
+        let normals = self.fine_normals(x);
         let cell = (2.0 * mean_edge(&self.edges, &p)).max(cutoff);
         proxy.for_each_pair(
             |i| Aabb::of(&[p[i]], 0.5 * cutoff),
@@ -597,7 +640,9 @@ impl SelfContactSet {
                     return;
                 }
                 let (cl, mut feature) = closest(kind, &idx, &xs);
-                if crate::surface::proximity::closest_distance_sq(&xs, &cl) < cutoff * cutoff {
+                if crate::surface::proximity::closest_distance_sq(&xs, &cl) < cutoff * cutoff
+                    && facing(kind, &idx, &xs, &cl, |i| normals[i], FACING_COS)
+                {
                     if let Feature::VertexFace { face, .. } = &mut feature {
                         *face = self.face_of(&idx[1..4]);
                     }
@@ -944,7 +989,7 @@ impl SelfContactSet {
         (p, parent, faces)
     }
 
-    /// The smallest distance between distinct parts closer than `cutoff` (`None`: none),
+    /// The smallest distance between distinct parts that face each other (module docs), closer than `cutoff` (`None`: none),
     /// measured one subdivision finer than the constraint points: between the limit points,
     /// triangles and edges of the twice-subdivided mesh, distinctness decided on the fine
     /// mesh (each twice-subdivided vertex stands for its fine vertex, an edge point for the
@@ -960,6 +1005,7 @@ impl SelfContactSet {
         let wide = cutoff + 0.5 * h;
         let mut flagged = vec![false; self.fine.n_faces()];
         let cell = (2.0 * h).max(wide);
+        let normals = self.fine_normals(x);
         self.proxy(false).for_each_pair(
             |i| Aabb::of(&[p1[i]], 0.5 * wide),
             cell,
@@ -969,7 +1015,17 @@ impl SelfContactSet {
                     return;
                 }
                 let d = crate::surface::proximity::pair_distance_sq(kind, &xs);
-                if d < wide * wide {
+                // looser than FACING_COS: the finer pair's normals differ by O(h/R)
+                if d < wide * wide
+                    && facing(
+                        kind,
+                        &idx,
+                        &xs,
+                        &closest(kind, &idx, &xs).0,
+                        |i| normals[i],
+                        0.25,
+                    )
+                {
                     for &v in &idx {
                         for &f in self.fine.ring_faces(v) {
                             flagged[f] = true;
@@ -1010,7 +1066,20 @@ impl SelfContactSet {
                 if distance_lower_bound(kind, &xs) >= cutoff {
                     return;
                 }
-                best = best.min(crate::surface::proximity::pair_distance_sq(kind, &xs));
+                let d = crate::surface::proximity::pair_distance_sq(kind, &xs);
+                if d < best {
+                    let cl = closest(kind, &idx, &xs).0;
+                    if facing(
+                        kind,
+                        &idx,
+                        &xs,
+                        &cl,
+                        |i| normals[parent[i] as usize],
+                        FACING_COS,
+                    ) {
+                        best = d;
+                    }
+                }
             },
         );
         let best = best.sqrt();
@@ -1245,27 +1314,53 @@ mod tests {
 
     #[test]
     fn a_round_sphere_has_no_distinct_pair_near_the_gap() {
-        // the smallest distance of a distinct pair on a sphere is about two fine spacings
-        // at ring 3 (measured: see the assert message), far above d = 0.01
+        // neighbours along the sphere do not face each other (u is tangent to it), and the
+        // only facing pairs are antipodal, 2 apart
         for level in [2, 3] {
             let (mesh, x) = icosphere(level).unwrap();
             let set = SelfContactSet::new(&mesh, SelfContactOptions::default()).unwrap();
             let p = set.limit_points(&x);
             let h = mean_edge(&set.edges, &p);
-            let cons = set.constraints(&x, 0.01, 0.01);
-            assert!(cons.is_empty(), "level {level}: {} pairs", cons.len());
-            let closest = set.constraints(&x, 3.5 * h, 0.0);
-            let dmin = closest
-                .iter()
-                .map(|c| c.distance)
-                .fold(f64::INFINITY, f64::min);
+            assert!(set.constraints(&x, 0.01, 0.01).is_empty(), "level {level}");
             assert!(
-                dmin > 1.5 * h && dmin < 3.5 * h,
-                "level {level}: closest distinct pair {dmin:.4} = {:.2} fine spacings {h:.4}",
-                dmin / h
+                set.constraints(&x, 3.5 * h, 0.0).is_empty(),
+                "level {level}"
             );
+            // a chord at angle θ makes the angle θ/2 with the normals: facing (60°) from a
+            // chord of 1 (the radius) on; the coarse level-2 proxy from 0.86
+            assert_eq!(set.gap_min(&x, 0.5).unwrap(), None, "level {level}");
+            let g = set.gap_min(&x, 1.5).unwrap().expect("far pairs face");
+            assert!(g > 0.8 && g < 1.1, "level {level}: {g}");
             check_start(&mesh, &x, 0.01).unwrap();
         }
+    }
+
+    /// On a graded mesh, the revolved method-(i) invagination at (1.2, 0.8, 0), level 3
+    /// (dense where the profile bends): by the ring criterion alone, neighbours along one
+    /// sheet 0.026 apart counted as distinct parts (measured before the facing test); with
+    /// it no parts face within 0.1, the state is valid at d = 0.01, and the closest facing
+    /// parts are the two arms of the neck's meridional fold (0.104: about twice its
+    /// curvature radius), closer than the neck's width across the axis, method (i)'s
+    /// `gap_min` (which counts the fold as one sheet: the arc through it is shorter than
+    /// c·δ).
+    #[test]
+    fn a_revolved_invagination_is_valid_and_its_fold_faces_itself() {
+        use crate::model::{Confinement, Params};
+        let p = Params::new(1.2, Some(0.8), 0.0, Confinement::Confined).unwrap();
+        let ax = crate::axisym::solve(&p, &crate::axisym::AxisymOptions::default())
+            .unwrap()
+            .unwrap();
+        let neck = ax.gap_min().expect("facing parts").gap_min;
+        let (mesh, x) = crate::solve::start::revolve(3, &ax.eval.samples).unwrap();
+        let set = SelfContactSet::new(&mesh, SelfContactOptions::default()).unwrap();
+        assert_eq!(set.gap_min(&x, 0.1).unwrap(), None);
+        let g = set
+            .gap_min(&x, 0.5)
+            .unwrap()
+            .expect("the neck's fold faces itself");
+        assert!(g > 0.1 && g < neck, "gap_min {g}, method (i) {neck}");
+        assert!(set.constraints(&x, 0.01, 0.01).is_empty());
+        check_start(&mesh, &x, 0.01).unwrap();
     }
 
     #[test]
