@@ -214,6 +214,11 @@ enum Cmd {
         /// default 60).
         #[arg(long, allow_hyphen_values = true, value_parser = finite)]
         time_cap: Option<f64>,
+        /// Gap d between distinct parts of the membrane (bilayer thickness, container
+        /// radii), in (0, 0.1]: a relaxed state whose facing parts come closer is not valid
+        /// (checked after the solve; method newton; default 0.01).
+        #[arg(long, allow_hyphen_values = true, value_parser = finite)]
+        gap: Option<f64>,
     },
     /// Continuation of the axisymmetric equilibrium in one parameter (method i), with
     /// contact-topology switches on events; a table (or CSV) of the path.
@@ -400,6 +405,7 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
             tolerance,
             method,
             time_cap,
+            gap,
         }) => {
             let start = init.map(|i| match i.as_str() {
                 "sphere" => Start::Sphere,
@@ -419,6 +425,7 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
                     (lbfgs.is_some(), "--lbfgs"),
                     (checkpoint.is_some(), "--checkpoint"),
                     (checkpoint_every.is_some(), "--checkpoint-every"),
+                    (gap.is_some(), "--gap"),
                 ] {
                     if given {
                         return refuse(&format!(
@@ -469,6 +476,7 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
                     checkpoint,
                     resume,
                     time_cap,
+                    gap: gap.unwrap_or(FemMethod::default().gap),
                     ..FemMethod::default()
                 }),
             };

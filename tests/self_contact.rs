@@ -146,3 +146,50 @@ fn a_case_that_needs_self_contact_says_so() {
     assert!(sc["self_contact_pressure_min"].as_f64().unwrap() >= 0.0);
     assert!(sc["self_contact_force_total"].as_f64().unwrap() < 1e-9);
 }
+
+/// Method (ii) checks a relaxed state for self-contact (docs/conventions.md §7; not yet a
+/// constraint of its solve): at (1.2, 0.8, e = −10), level 3, the converged state's closest
+/// facing parts (the arms of the neck's fold) are 0.077 apart, so it is valid with the
+/// default gap (no facing parts within 2d: `gap_min` null) and `self_contact` (exit 1, the
+/// distance in the reason, no stability analysis) with d = 0.1; `--gap` is refused out of
+/// range and with the damped baseline.
+#[test]
+fn relax_checks_a_converged_state_for_self_contact() {
+    let args = [
+        "relax", "--area", "1.2", "--volume", "0.8", "--field", "-10", "--level", "3", "--json",
+    ];
+    let (code, out, err) = run(&args);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["status"], "converged");
+    assert_eq!(v["gap"], 0.01);
+    assert!(v["gap_min"].is_null(), "{}", v["gap_min"]);
+    let mut wide = args.to_vec();
+    wide.extend(["--gap", "0.1"]);
+    let (code, out, err) = run(&wide);
+    assert_eq!(code, 1, "{err}");
+    let w: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(w["status"], "self_contact");
+    let g = w["gap_min"].as_f64().unwrap();
+    assert!(g > 0.05 && g < 0.1, "{g}");
+    assert!(w["reason"]
+        .as_str()
+        .unwrap()
+        .contains("closer than the gap d = 0.1"));
+    assert!(w["lowest_eigenvalues"].is_null());
+    // the same shape either way: the check does not change the solve
+    assert_eq!(w["energy"], v["energy"]);
+    for bad in [["--gap", "0.5"], ["--gap", "0"]] {
+        let (code, _, err) = run(&["relax", "--volume", "0.8", bad[0], bad[1]]);
+        assert_eq!(code, 2);
+        assert!(err.contains("gap") && err.contains("(0, 0.1]"), "{err}");
+    }
+    let (code, _, err) = run(&[
+        "relax", "--method", "damped", "--volume", "0.8", "--gap", "0.02",
+    ]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("--gap is an option of --method newton"),
+        "{err}"
+    );
+}

@@ -303,11 +303,30 @@ pub(crate) fn solve(
     if let Some(e) = ckpt_error {
         return Err(e);
     }
+    // Self-contact (docs/conventions.md §7): not yet a constraint of the solve, so a valid
+    // state is checked: facing distinct parts of the limit surface closer than d make it
+    // `self_contact`. Measured one subdivision finer than the constraint points, up to 2d.
+    let mut reason = relax_reason(&r);
+    let mut gap_min = None;
+    if r.status.is_valid() {
+        let set = solve::self_contact::SelfContactSet::new(
+            &start.mesh,
+            solve::self_contact::SelfContactOptions::default(),
+        )?;
+        gap_min = timed("self-contact check", || {
+            set.gap_min(&r.positions, 2.0 * m.gap)
+        })?;
+        if let Some(g) = gap_min.filter(|&g| g < m.gap * (1.0 - 1e-6)) {
+            reason = Reason::SelfContact {
+                gap: m.gap,
+                gap_min: g,
+            };
+        }
+    }
     // Stability: the lowest eigenvalues of the constrained second variation (dense up to
     // a thousand vertices, sparse shift-invert above), for a valid state.
-    let mut reason = relax_reason(&r);
     let mut eig = None;
-    if r.status.is_valid() && m.eigenvalues > 0 {
+    if r.status.is_valid() && !matches!(reason, Reason::SelfContact { .. }) && m.eigenvalues > 0 {
         if start.x.len() > 10_000 {
             observer.stage(&format!(
                 "the {} lowest eigenvalues of the constrained Hessian",
@@ -321,9 +340,12 @@ pub(crate) fn solve(
             Err(f) => reason = Reason::Stability(f),
         }
     }
-    Ok(fem_solution(
-        *params, start.mesh, r, eig, start.ramp, reason,
-    ))
+    let mut sol = fem_solution(*params, start.mesh, r, eig, start.ramp, reason);
+    if let Detail::Fem(d) = &mut sol.detail {
+        d.gap = m.gap;
+        d.gap_min = gap_min;
+    }
+    Ok(sol)
 }
 
 /// The reason of a relaxation.
@@ -347,6 +369,7 @@ fn fem_solution(
 ) -> Solution {
     let status = match reason {
         Reason::Stability(_) => Status::NumericalError,
+        Reason::SelfContact { .. } => Status::SelfContact,
         _ => r.status,
     };
     let state = relaxed_summary(&r);
@@ -361,6 +384,8 @@ fn fem_solution(
             relaxed: r,
             eigenvalues,
             ramp,
+            gap: crate::axisym::gap::DEFAULT_GAP,
+            gap_min: None,
         })),
         timings: Default::default(),
     }

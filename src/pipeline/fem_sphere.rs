@@ -59,6 +59,8 @@ pub(super) fn sphere_solution(params: &Params, m: &FemMethod) -> Result<Solution
             relaxed: r,
             eigenvalues: None,
             ramp: Vec::new(),
+            gap: m.gap,
+            gap_min: None,
         })),
         timings: Default::default(),
     })

@@ -109,6 +109,19 @@ pub struct AxisymMethod {
 /// for an invagination in the container.
 pub const MAX_GAP: f64 = 0.1;
 
+/// `Ok` for a gap d in (0, [`MAX_GAP`]].
+fn check_gap(gap: f64) -> Result<()> {
+    if gap > 0.0 && gap <= MAX_GAP {
+        Ok(())
+    } else {
+        Err(Error::InvalidParameter {
+            name: "gap",
+            value: gap,
+            allowed: format!("must be in (0, {MAX_GAP}]"),
+        })
+    }
+}
+
 impl Default for AxisymMethod {
     fn default() -> Self {
         AxisymMethod {
@@ -174,6 +187,10 @@ pub struct FemMethod {
     /// Lowest eigenvalues of the constrained Hessian to report after a converged solve
     /// (default 6; 0: no stability analysis).
     pub eigenvalues: usize,
+    /// Gap d between distinct parts of the membrane, in (0, [`MAX_GAP`]] (default 0.01;
+    /// docs/conventions.md §7): a relaxed state whose facing distinct parts come closer is
+    /// not valid (`self_contact`). Checked after the solve; not yet a constraint of it.
+    pub gap: f64,
 }
 
 impl Default for FemMethod {
@@ -188,6 +205,7 @@ impl Default for FemMethod {
             resume: None,
             time_cap: None,
             eigenvalues: 6,
+            gap: crate::axisym::gap::DEFAULT_GAP,
         }
     }
 }
@@ -387,6 +405,7 @@ impl Problem {
             at_most("lbfgs", n.lbfgs_iterations as f64, MAX_LBFGS as f64)?;
             at_most("lbfgs", m.lbfgs.unwrap_or(0) as f64, MAX_LBFGS as f64)?;
             at_most("eigenvalues", m.eigenvalues as f64, MAX_EIGENVALUES as f64)?;
+            check_gap(m.gap)?;
         }
         if let Method::Axisym(m) = &self.method {
             if !(m.rtol > 0.0 && m.rtol < 1e-3) {
@@ -396,13 +415,7 @@ impl Problem {
                     allowed: "must be in (0, 1e-3)".into(),
                 });
             }
-            if !(m.gap > 0.0 && m.gap <= MAX_GAP) {
-                return Err(Error::InvalidParameter {
-                    name: "gap",
-                    value: m.gap,
-                    allowed: format!("must be in (0, {MAX_GAP}]"),
-                });
-            }
+            check_gap(m.gap)?;
             if self.free && m.contact == ContactMode::Cap {
                 return Err(Error::Infeasible(
                     "--contact cap is the paper's model of a confined vesicle; a free one \

@@ -40,6 +40,9 @@ pub fn json(s: &Solution) -> Value {
             if let super::Reason::Stability(f) = &s.reason {
                 v["stability_failure"] = json!(f.to_string());
             }
+            // self-contact check (docs/conventions.md §7): facing distinct parts within 2d
+            v["gap"] = json!(d.gap);
+            v["gap_min"] = json!(d.gap_min);
             v
         }
         #[cfg(feature = "damped")]

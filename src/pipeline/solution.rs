@@ -79,6 +79,14 @@ pub enum Reason {
     },
     /// A converged state whose stability analysis (lowest eigenvalues) broke down.
     Stability(EigenFailure),
+    /// A converged state whose facing distinct parts come closer than the gap d
+    /// (`Status::SelfContact`; method (ii) checks it after the solve).
+    SelfContact {
+        /// The gap d.
+        gap: f64,
+        /// The smallest distance between facing distinct parts.
+        gap_min: f64,
+    },
 }
 
 impl std::fmt::Display for Reason {
@@ -92,6 +100,12 @@ impl std::fmt::Display for Reason {
                 write!(f, "the continuation in e stopped at e = {field}: {reason}")
             }
             Reason::Stability(s) => write!(f, "converged, but the stability analysis failed: {s}"),
+            Reason::SelfContact { gap, gap_min } => write!(
+                f,
+                "self_contact: converged without self-contact constraints, but distinct parts \
+                 of the limit surface face each other at {gap_min:.6}, closer than the gap d = \
+                 {gap} (self-contact is not yet a constraint of method (ii))"
+            ),
         }
     }
 }
@@ -108,6 +122,12 @@ pub struct FemDetail {
     pub eigenvalues: Option<Vec<f64>>,
     /// The field values method (ii) relaxed at before the target (continuation in e).
     pub ramp: Vec<f64>,
+    /// The gap d of the self-contact check (docs/conventions.md §7), and the smallest
+    /// distance between facing distinct parts of the relaxed limit surface below 2d (None:
+    /// none that close, or not checked: a state that is not valid otherwise).
+    pub gap: f64,
+    /// See `gap`.
+    pub gap_min: Option<f64>,
 }
 
 /// The damped baseline's detail.
