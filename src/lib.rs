@@ -36,6 +36,7 @@ pub mod solve;
 pub use error::{Error, Result};
 pub mod meshio;
 pub mod surface;
+pub mod sweep;
 pub mod terms;
 pub mod timing;
 pub mod vec3;

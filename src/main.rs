@@ -9,6 +9,7 @@ use flexovesicle::pipeline::problem::{MAX_LBFGS, MAX_LEVEL, MAX_NEWTON_STEPS};
 use flexovesicle::pipeline::{
     self, AxisymMethod, FemMethod, FemSolver, Method, Observer, Problem, Solution, Start,
 };
+use flexovesicle::sweep;
 use flexovesicle::Error;
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
@@ -124,6 +125,20 @@ enum SweepParam {
     Volume,
 }
 
+#[derive(Subcommand)]
+enum SweepAction {
+    /// Join the record files of a sharded grid sweep into one table (sorted by point and
+    /// branch), reporting missing and duplicate points (exit 1 if there are any).
+    Merge {
+        /// The shard files.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// The merged table (written atomically).
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum MethodArg {
     /// Augmented Lagrangian with Newton steps on the exact Hessian (ours).
@@ -221,37 +236,59 @@ enum Cmd {
         gap: Option<f64>,
     },
     /// Continuation of the axisymmetric equilibrium in one parameter (method i), with
-    /// contact-topology switches on events; a table (or CSV) of the path.
+    /// contact-topology switches on events (a table or CSV of the path); or, with a range
+    /// `from:to:step` for --area, --volume or --field and no --param, a grid sweep for phase
+    /// diagrams: one JSON line per point and branch (docs/conventions.md §9).
+    #[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
     Sweep {
-        /// Which parameter to vary.
+        #[command(subcommand)]
+        action: Option<SweepAction>,
+        /// Which parameter to vary (one-parameter continuation).
         #[arg(long, value_enum)]
-        param: SweepParam,
-        /// Start value.
+        param: Option<SweepParam>,
+        /// Start value (with --param).
         #[arg(long, allow_hyphen_values = true, value_parser = finite)]
-        from: f64,
-        /// End value.
+        from: Option<f64>,
+        /// End value (with --param).
         #[arg(long, allow_hyphen_values = true, value_parser = finite)]
-        to: f64,
-        /// Reduced area (fixed; default 1.2; not with --param area).
-        #[arg(long, allow_hyphen_values = true, value_parser = finite)]
-        area: Option<f64>,
-        /// Reduced volume (fixed; default 0.8; not with --param volume).
-        #[arg(long, allow_hyphen_values = true, value_parser = finite)]
-        volume: Option<f64>,
-        /// Field (fixed; default 0; not with --param field).
-        #[arg(long, allow_hyphen_values = true, value_parser = finite)]
-        field: Option<f64>,
+        to: Option<f64>,
+        /// Reduced area: a value (default 1.2), or a grid axis `from:to:step`.
+        #[arg(long, allow_hyphen_values = true)]
+        area: Option<String>,
+        /// Reduced volume: a value (default 0.8), or a grid axis `from:to:step`.
+        #[arg(long, allow_hyphen_values = true)]
+        volume: Option<String>,
+        /// Field: a value (default 0), or a grid axis `from:to:step`.
+        #[arg(long, allow_hyphen_values = true)]
+        field: Option<String>,
         /// No container.
         #[arg(long)]
         free: bool,
-        /// Write the path as CSV to this file (atomically).
+        /// Write the path as CSV to this file (atomically; with --param).
         #[arg(long)]
         csv: Option<PathBuf>,
         /// Pass through N equal steps from --from to --to, 1..=100000, each grid value a
         /// point of the path (default: adaptive steps, only the event points and the end are
-        /// certain).
+        /// certain; with --param).
         #[arg(long, allow_hyphen_values = true, value_parser = count(1, MAX_SWEEP_STEPS))]
         steps: Option<usize>,
+        /// Grid sweep: append the JSON records to this file, each point whole (default:
+        /// stdout).
+        #[arg(long)]
+        records: Option<PathBuf>,
+        /// Grid sweep: keep the finished points of --records and solve the rest.
+        #[arg(long)]
+        resume: bool,
+        /// Grid sweep: solve shard k of N (k/N, 1 ≤ k ≤ N), a contiguous block of the
+        /// solving order (default from SLURM_ARRAY_TASK_ID, SLURM_ARRAY_TASK_MIN and
+        /// SLURM_ARRAY_TASK_COUNT when set).
+        #[arg(long)]
+        shard: Option<String>,
+        /// Grid sweep: solve every point cold as well as by continuation, so that a lower
+        /// branch that continuation does not reach is found (slower: a cold solve takes
+        /// 0.01-10 s).
+        #[arg(long)]
+        cold_check: bool,
     },
     /// Score the limit surface of a control mesh as it is (no solving).
     Energy {
@@ -484,6 +521,11 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
             validate_and_run(&problem, json, out, created)
         }
         Some(Cmd::Sweep {
+            action: Some(SweepAction::Merge { files, out }),
+            ..
+        }) => merge_cmd(&files, &out, created),
+        Some(Cmd::Sweep {
+            action: None,
             param,
             from,
             to,
@@ -493,9 +535,73 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
             free,
             csv,
             steps,
-        }) => sweep_cmd(
-            param, from, to, area, volume, field, free, csv, steps, created,
-        ),
+            records,
+            resume,
+            shard,
+            cold_check,
+        }) => match param {
+            Some(param) => {
+                for (given, name) in [
+                    (records.is_some(), "--records"),
+                    (resume, "--resume"),
+                    (shard.is_some(), "--shard"),
+                    (cold_check, "--cold-check"),
+                ] {
+                    if given {
+                        return Err(Error::Infeasible(format!(
+                            "{name} belongs to a grid sweep (ranges from:to:step, no --param)"
+                        )));
+                    }
+                }
+                let one = |name: &'static str, x: Option<String>| -> Result<Option<f64>, Error> {
+                    x.map(|s| {
+                        let ax = sweep::Axis::parse(name, &s)?;
+                        match ax.values.as_slice() {
+                            [x] => Ok(*x),
+                            _ => Err(Error::Infeasible(format!(
+                                "--{} {s}: a range makes a grid sweep, which has no --param",
+                                ax_long(name)
+                            ))),
+                        }
+                    })
+                    .transpose()
+                };
+                let (Some(from), Some(to)) = (from, to) else {
+                    return Err(Error::Infeasible(
+                        "--param needs --from and --to (the start and end values)".into(),
+                    ));
+                };
+                sweep_cmd(
+                    param,
+                    from,
+                    to,
+                    one("a", area)?,
+                    one("v", volume)?,
+                    one("e", field)?,
+                    free,
+                    csv,
+                    steps,
+                    created,
+                )
+            }
+            None => {
+                for (given, name) in [
+                    (from.is_some(), "--from"),
+                    (to.is_some(), "--to"),
+                    (csv.is_some(), "--csv"),
+                    (steps.is_some(), "--steps"),
+                ] {
+                    if given {
+                        return Err(Error::Infeasible(format!(
+                            "{name} belongs to a one-parameter sweep (--param)"
+                        )));
+                    }
+                }
+                grid_cmd(
+                    area, volume, field, free, records, resume, shard, cold_check, created,
+                )
+            }
+        },
         Some(Cmd::Energy {
             mesh,
             level,
@@ -812,6 +918,293 @@ fn sweep_cmd(
             "the path stopped before the end value ({})",
             c.solution.reason
         );
+        ExitCode::from(1)
+    })
+}
+
+/// The long option of an axis name.
+fn ax_long(name: &str) -> &'static str {
+    match name {
+        "a" => "area",
+        "v" => "volume",
+        _ => "field",
+    }
+}
+
+/// `--shard k/N`, else from SLURM's array variables, else the whole grid (1/1).
+fn shard_of(arg: Option<&str>) -> Result<(usize, usize), Error> {
+    let parse = |s: &str, what: &str| -> Result<(usize, usize), Error> {
+        let bad = || {
+            Error::Infeasible(format!(
+                "{what} {s:?}: a shard is k/N with whole numbers 1 ≤ k ≤ N ≤ 100000"
+            ))
+        };
+        let (k, n) = s.split_once('/').ok_or_else(bad)?;
+        let (k, n): (usize, usize) = (
+            k.trim().parse().map_err(|_| bad())?,
+            n.trim().parse().map_err(|_| bad())?,
+        );
+        if k >= 1 && k <= n && n <= 100_000 {
+            Ok((k, n))
+        } else {
+            Err(bad())
+        }
+    };
+    if let Some(s) = arg {
+        return parse(s, "--shard");
+    }
+    let var = |n: &str| std::env::var(n).ok();
+    match (
+        var("SLURM_ARRAY_TASK_ID"),
+        var("SLURM_ARRAY_TASK_COUNT"),
+        var("SLURM_ARRAY_TASK_MIN"),
+    ) {
+        (Some(id), Some(count), min) => {
+            let num = |x: &str| x.trim().parse::<usize>().ok();
+            let (Some(id), Some(count)) = (num(&id), num(&count)) else {
+                return Err(Error::Infeasible(format!(
+                    "SLURM_ARRAY_TASK_ID = {id:?}, SLURM_ARRAY_TASK_COUNT = {count:?}: not whole \
+                     numbers (give --shard k/N)"
+                )));
+            };
+            let min = min.as_deref().and_then(num).unwrap_or(0);
+            parse(
+                &format!("{}/{count}", id.saturating_sub(min) + 1),
+                "the SLURM array task",
+            )
+        }
+        _ => Ok((1, 1)),
+    }
+}
+
+/// `flexovesicle sweep` over a grid: method (i) at every point by continuation from solved
+/// neighbours (the library's `sweep`), records appended point by point to `--records` (or
+/// printed), progress with ETA on stderr, and the table of classes at the end. Exit 1 when
+/// a point has no valid state (its record says why).
+#[allow(clippy::too_many_arguments)]
+fn grid_cmd(
+    area: Option<String>,
+    volume: Option<String>,
+    field: Option<String>,
+    free: bool,
+    records: Option<PathBuf>,
+    resume: bool,
+    shard: Option<String>,
+    cold_check: bool,
+    created: &mut Created,
+) -> Result<ExitCode, Error> {
+    let axis = |name: &'static str, x: Option<String>, default: &str| {
+        sweep::Axis::parse(name, x.as_deref().unwrap_or(default))
+    };
+    let grid = sweep::Grid::new(
+        axis("a", area, "1.2")?,
+        axis("v", volume, "0.8")?,
+        axis("e", field, "0")?,
+        free,
+    )?;
+    if grid.len() == 1 {
+        return Err(Error::Infeasible(
+            "a sweep needs a range: --param with --from/--to, or from:to:step for --area, \
+             --volume or --field"
+                .into(),
+        ));
+    }
+    let (k, n) = shard_of(shard.as_deref())?;
+    if resume && records.is_none() {
+        return Err(Error::Infeasible(
+            "--resume continues a --records file; give it".into(),
+        ));
+    }
+    if let Some(path) = records.as_ref().filter(|p| p.is_dir()) {
+        return Err(Error::Infeasible(format!(
+            "--records {}: a directory, not a file",
+            path.display()
+        )));
+    }
+    let points = grid.shard(k, n);
+    let (mut file, done) = match &records {
+        Some(path) => {
+            created.file(path);
+            let (f, d) = sweep::prepare_file(path, &grid, resume)?;
+            (Some(f), d)
+        }
+        None => (None, Default::default()),
+    };
+    let todo = points
+        .iter()
+        .filter(|p| !done.contains_key(&p.index))
+        .count();
+    eprintln!(
+        "sweep: {} points ({} a × {} v × {} e){}, {} to solve{}",
+        grid.len(),
+        grid.a.values.len(),
+        grid.v.values.len(),
+        grid.e.values.len(),
+        if n > 1 {
+            format!(", shard {k}/{n}: {} points", points.len())
+        } else {
+            String::new()
+        },
+        todo,
+        if done.is_empty() {
+            String::new()
+        } else {
+            format!(" ({} finished points kept)", done.len())
+        }
+    );
+    let mut table: std::collections::BTreeMap<usize, Vec<serde_json::Value>> = done
+        .iter()
+        .filter(|(p, _)| points.iter().any(|q| q.index == **p))
+        .map(|(p, l)| (*p, l.clone()))
+        .collect();
+    let path_name = records
+        .as_ref()
+        .map_or("stdout".to_string(), |p| p.display().to_string());
+    let mut sink = |lines: &[serde_json::Value]| -> Result<(), Error> {
+        match file.as_mut() {
+            Some(f) => sweep::append_point(f, lines).map_err(|e| Error::Io {
+                path: path_name.clone(),
+                source: e,
+            })?,
+            None => {
+                for l in lines {
+                    println!("{l}");
+                }
+            }
+        }
+        if let Some(p) = lines.first().and_then(|l| l["point"].as_u64()) {
+            table.insert(p as usize, lines.to_vec());
+        }
+        Ok(())
+    };
+    let mut last = Instant::now();
+    let mut progress = |p: &sweep::SweepProgress| {
+        if last.elapsed().as_secs_f64() >= 1.0 || p.done == p.total {
+            last = Instant::now();
+            let rate = p.elapsed / p.solved.max(1) as f64;
+            let left = rate * (p.total - p.done) as f64;
+            let v = p.last.point.values;
+            let what = match p.last.branches.first() {
+                Some((s, _)) => format!(
+                    "E = {:.8}, {}",
+                    s.eval.energy,
+                    sweep::class_of(s).unwrap_or_default()
+                ),
+                None => "no valid state".into(),
+            };
+            eprintln!(
+                "  {}/{} (a, v, e) = ({}, {}, {}): {what}  [{:.1} s, about {left:.0} s left]",
+                p.done, p.total, v[0], v[1], v[2], p.elapsed
+            );
+        }
+    };
+    let opts = pipeline::AxisymMethod::default().options();
+    let t0 = Instant::now();
+    let sum = sweep::run(
+        &grid,
+        &points,
+        &opts,
+        cold_check,
+        &done,
+        &mut sink,
+        &mut progress,
+    )?;
+    eprintln!(
+        "sweep: {} points solved in {:.1} s ({} cold, {} with a second branch, {} without a \
+         valid state){}",
+        sum.solved,
+        t0.elapsed().as_secs_f64(),
+        sum.cold,
+        sum.multi_branch,
+        sum.failed,
+        records
+            .as_ref()
+            .map_or(String::new(), |p| format!("; records in {}", p.display()))
+    );
+    print_class_table(&grid, &table);
+    let failed = table.values().filter(|l| l[0]["class"].is_null()).count();
+    Ok(if failed == 0 {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}
+
+/// The class of the lowest valid state at each point, a table per field (rows a, columns
+/// v; `-` no valid state, blank: not in this run).
+fn print_class_table(
+    grid: &sweep::Grid,
+    table: &std::collections::BTreeMap<usize, Vec<serde_json::Value>>,
+) {
+    for (ie, e) in grid.e.values.iter().enumerate() {
+        eprintln!("class of the lowest valid state at e = {e} (rows a, columns v; - none):");
+        let mut head = format!("{:>8}", "a \\ v");
+        for v in &grid.v.values {
+            head.push_str(&format!(" {v:>9}"));
+        }
+        eprintln!("{head}");
+        for (ia, a) in grid.a.values.iter().enumerate() {
+            let mut row = format!("{a:>8}");
+            for iv in 0..grid.v.values.len() {
+                let p = grid.point([ia, iv, ie]).index;
+                let cell = match table.get(&p) {
+                    Some(l) => l[0]["class"].as_str().unwrap_or("-").to_string(),
+                    None => String::new(),
+                };
+                row.push_str(&format!(" {cell:>9}"));
+            }
+            eprintln!("{row}");
+        }
+    }
+}
+
+/// `flexovesicle sweep merge`: the shard files joined into one table (atomically), missing
+/// and duplicate points reported; exit 1 if there are any.
+fn merge_cmd(files: &[PathBuf], out: &Path, created: &mut Created) -> Result<ExitCode, Error> {
+    if out.is_dir() {
+        return Err(Error::Infeasible(format!(
+            "--out {}: a directory, not a file",
+            out.display()
+        )));
+    }
+    let paths: Vec<&Path> = files.iter().map(PathBuf::as_path).collect();
+    let m = sweep::merge(&paths)?;
+    let text: String = m.records.iter().map(|r| format!("{r}\n")).collect();
+    created.file(out);
+    write_atomic(out, text.as_bytes())?;
+    let shown = |v: &[usize]| {
+        let s: Vec<String> = v.iter().take(20).map(|x| x.to_string()).collect();
+        format!(
+            "{}{}",
+            s.join(", "),
+            if v.len() > 20 { ", ..." } else { "" }
+        )
+    };
+    eprintln!(
+        "merged {} files: {} of {} points ({} records) into {}",
+        files.len(),
+        m.grid_points - m.missing.len(),
+        m.grid_points,
+        m.records.len(),
+        out.display()
+    );
+    if !m.missing.is_empty() {
+        eprintln!(
+            "missing points ({}): {}",
+            m.missing.len(),
+            shown(&m.missing)
+        );
+    }
+    if !m.duplicates.is_empty() {
+        eprintln!(
+            "duplicate points ({}, the first file's records kept): {}",
+            m.duplicates.len(),
+            shown(&m.duplicates)
+        );
+    }
+    Ok(if m.missing.is_empty() && m.duplicates.is_empty() {
+        ExitCode::SUCCESS
+    } else {
         ExitCode::from(1)
     })
 }

@@ -1,0 +1,807 @@
+//! Grid sweeps of method (i) over (a, v, e) for phase diagrams (the paper's Fig. 2;
+//! docs/conventions.md §9): every grid point started from a solved neighbour by the
+//! one-parameter continuation of [`crate::axisym::continuation`], cold solves only where no
+//! neighbour is solved, one JSON record per point and branch appended whole, resumable, and
+//! split into contiguous shards that merge into the one-process table.
+//!
+//! **Order.** Points are indexed row-major, `point = (i_e·n_a + i_a)·n_v + i_v`, and solved
+//! in boustrophedon order ([`Grid::order`]): v runs forward and backward on alternate rows,
+//! a forward and backward on alternate field layers, so consecutive points are always grid
+//! neighbours and a contiguous block of that order (a shard, [`Grid::shard`]) continues
+//! from point to point as the whole grid does.
+//!
+//! **Branches.** A point is continued from each of its solved neighbours (the previous point
+//! of the order first, at most [`MAX_SOURCES`]); valid states that differ in energy by more
+//! than [`SAME_STATE`] (relative) are distinct branches, listed
+//! lowest first (`branch` 0 is the one a diagram marks). A point no continuation reaches
+//! with a valid state is solved cold (the strategies of [`crate::axisym::solve`]); if that
+//! finds no valid state either, its one record carries the status and reason.
+
+use crate::axisym::continuation::{self, Param};
+use crate::axisym::{AxisymOptions, AxisymSolution};
+use crate::error::{Error, Result};
+use crate::model::{Confinement, Params};
+use crate::pipeline::{self, Problem};
+use serde_json::{json, Value};
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::Path;
+use std::time::Instant;
+
+/// Most grid points of one sweep (a larger request is refused before any work).
+pub const MAX_GRID_POINTS: usize = 1_000_000;
+
+/// Neighbours a point is continued from, at most.
+pub const MAX_SOURCES: usize = 2;
+
+/// Relative energy difference below which two valid states at one point are the same
+/// branch. Their classes may differ: at e = 0 the wall reaction is uniform and a contact
+/// piece of zero reaction has an undetermined width, so a cap and a band of one energy (to
+/// 1e-12) are one degenerate family; the first found (continuation before cold) is kept.
+pub const SAME_STATE: f64 = 1e-8;
+
+/// One axis of a grid: a name (`a`, `v` or `e`) and its values, ascending or descending.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Axis {
+    /// `a`, `v` or `e`.
+    pub name: &'static str,
+    /// The values, in the order given.
+    pub values: Vec<f64>,
+    /// The specification as written (`1.0:1.6:0.05` or `0.8`).
+    pub spec: String,
+}
+
+impl Axis {
+    /// Parses `x` (one value) or `from:to:step` (from, from ± step, ... to, both ends
+    /// included; (to − from)/step must be a whole number to 1e-9, step > 0 in either
+    /// direction). Values are rounded to 12 decimals (1.15, not 1.1500000000000001).
+    pub fn parse(name: &'static str, spec: &str) -> Result<Axis> {
+        let num = |s: &str| -> Result<f64> {
+            match s.trim().parse::<f64>() {
+                Ok(x) if x.is_finite() => Ok(x),
+                _ => Err(Error::Infeasible(format!(
+                    "--{}: {s:?} is not a finite number (an axis is `x` or `from:to:step`)",
+                    long_name(name)
+                ))),
+            }
+        };
+        let parts: Vec<&str> = spec.split(':').collect();
+        let values = match parts.as_slice() {
+            [x] => vec![num(x)?],
+            [from, to, step] => {
+                let (from, to, step) = (num(from)?, num(to)?, num(step)?);
+                if step <= 0.0 {
+                    return Err(Error::Infeasible(format!(
+                        "--{} {spec}: the step must be > 0 (the direction is from `from` to \
+                         `to`)",
+                        long_name(name)
+                    )));
+                }
+                let n = (to - from).abs() / step;
+                if n > MAX_GRID_POINTS as f64 || (n - n.round()).abs() > 1e-9 * n.max(1.0) {
+                    return Err(Error::Infeasible(format!(
+                        "--{} {spec}: (to − from)/step = {n} must be a whole number of at most \
+                         {MAX_GRID_POINTS}",
+                        long_name(name)
+                    )));
+                }
+                let n = n.round() as usize;
+                let round = |x: f64| (x * 1e12).round() / 1e12;
+                (0..=n)
+                    .map(|i| {
+                        if n == 0 {
+                            from
+                        } else {
+                            round(from + (to - from) * i as f64 / n as f64)
+                        }
+                    })
+                    .collect()
+            }
+            _ => {
+                return Err(Error::Infeasible(format!(
+                    "--{} {spec}: an axis is one value `x` or a range `from:to:step`",
+                    long_name(name)
+                )))
+            }
+        };
+        Ok(Axis {
+            name,
+            values,
+            spec: spec.trim().to_string(),
+        })
+    }
+}
+
+fn long_name(name: &str) -> &'static str {
+    match name {
+        "a" => "area",
+        "v" => "volume",
+        _ => "field",
+    }
+}
+
+/// A grid over (a, v, e), confined or free.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Grid {
+    /// Reduced areas.
+    pub a: Axis,
+    /// Reduced volumes.
+    pub v: Axis,
+    /// Fields.
+    pub e: Axis,
+    /// No container.
+    pub free: bool,
+}
+
+/// A grid point: its index, its axis indices and its parameters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Point {
+    /// Row-major index `(i_e·n_a + i_a)·n_v + i_v`.
+    pub index: usize,
+    /// (i_a, i_v, i_e).
+    pub at: [usize; 3],
+    /// (a, v, e).
+    pub values: [f64; 3],
+}
+
+impl Grid {
+    /// The grid of three axes; refused when it has more than [`MAX_GRID_POINTS`] points
+    /// or a point that is not a valid parameter set (the message names it).
+    pub fn new(a: Axis, v: Axis, e: Axis, free: bool) -> Result<Grid> {
+        let g = Grid { a, v, e, free };
+        let n = g.a.values.len() * g.v.values.len() * g.e.values.len();
+        if n > MAX_GRID_POINTS {
+            return Err(Error::Infeasible(format!(
+                "the grid has {n} points, more than {MAX_GRID_POINTS}"
+            )));
+        }
+        for p in g.points() {
+            g.params(&p)?;
+        }
+        Ok(g)
+    }
+
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.a.values.len() * self.v.values.len() * self.e.values.len()
+    }
+
+    /// True for a grid without points (never: every axis has a value).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The point of axis indices (i_a, i_v, i_e).
+    pub fn point(&self, at: [usize; 3]) -> Point {
+        let (na, nv) = (self.a.values.len(), self.v.values.len());
+        Point {
+            index: (at[2] * na + at[0]) * nv + at[1],
+            at,
+            values: [
+                self.a.values[at[0]],
+                self.v.values[at[1]],
+                self.e.values[at[2]],
+            ],
+        }
+    }
+
+    /// All points by index.
+    pub fn points(&self) -> Vec<Point> {
+        let (na, nv, ne) = (
+            self.a.values.len(),
+            self.v.values.len(),
+            self.e.values.len(),
+        );
+        let mut out = Vec::with_capacity(self.len());
+        for ie in 0..ne {
+            for ia in 0..na {
+                for iv in 0..nv {
+                    out.push(self.point([ia, iv, ie]));
+                }
+            }
+        }
+        out
+    }
+
+    /// The solving order: boustrophedon over v (fastest), a, e, so that consecutive points
+    /// are grid neighbours.
+    pub fn order(&self) -> Vec<Point> {
+        let (na, nv, ne) = (
+            self.a.values.len(),
+            self.v.values.len(),
+            self.e.values.len(),
+        );
+        let mut out = Vec::with_capacity(self.len());
+        let mut row = 0usize;
+        for ie in 0..ne {
+            for k in 0..na {
+                let ia = if ie % 2 == 0 { k } else { na - 1 - k };
+                for j in 0..nv {
+                    let iv = if row % 2 == 0 { j } else { nv - 1 - j };
+                    out.push(self.point([ia, iv, ie]));
+                }
+                row += 1;
+            }
+        }
+        out
+    }
+
+    /// Shard k of n (1-based): the k-th of n contiguous blocks of [`Grid::order`], their
+    /// sizes differing by at most one.
+    pub fn shard(&self, k: usize, n: usize) -> Vec<Point> {
+        let order = self.order();
+        let len = order.len();
+        let lo = (k - 1) * len / n;
+        let hi = k * len / n;
+        order[lo..hi].to_vec()
+    }
+
+    /// The grid neighbours of `p` (one axis index ±1) with the parameter they differ in.
+    pub fn neighbours(&self, p: &Point) -> Vec<(Point, Param)> {
+        let dims = [
+            self.a.values.len(),
+            self.v.values.len(),
+            self.e.values.len(),
+        ];
+        let params = [Param::Area, Param::Volume, Param::Field];
+        let mut out = Vec::new();
+        for d in 0..3 {
+            for up in [false, true] {
+                let mut at = p.at;
+                if up {
+                    if at[d] + 1 >= dims[d] {
+                        continue;
+                    }
+                    at[d] += 1;
+                } else {
+                    if at[d] == 0 {
+                        continue;
+                    }
+                    at[d] -= 1;
+                }
+                out.push((self.point(at), params[d]));
+            }
+        }
+        out
+    }
+
+    /// The parameters of a point.
+    pub fn params(&self, p: &Point) -> Result<Params> {
+        let conf = if self.free {
+            Confinement::Free
+        } else {
+            Confinement::Confined
+        };
+        Params::new(p.values[0], Some(p.values[1]), p.values[2], conf)
+    }
+
+    /// The signature every record carries (`sweep_grid`): a resumed or merged file must
+    /// have been written for the same grid.
+    pub fn signature(&self) -> String {
+        format!(
+            "a={};v={};e={};{}",
+            self.a.spec,
+            self.v.spec,
+            self.e.spec,
+            if self.free { "free" } else { "confined" }
+        )
+    }
+}
+
+/// Polar angle (rad) within which a contact interval's edge counts as at the pole: a band
+/// from 4e-7 rad to 2.02 is the south cap it becomes (continuation can carry a band whose
+/// edge has run into the pole, with the cap's energy to 1e-14).
+pub const POLE: f64 = 1e-4;
+
+/// Line force below which a ring is a touch (class `free`): at (1.25, 0.75, 0) the cold
+/// solve finds a ring with F = 2e-12 and continuation the same state (to 1e-11 in E) as
+/// a free one tangent to the wall.
+pub const TOUCH: f64 = 1e-8;
+
+/// The phase-diagram class of a state (docs/conventions.md §9): `free` without contact,
+/// else the kinds of its contact intervals in the order cap, band, ring joined by `+`
+/// (`cap+ring`) — a cap an interval reaching a pole (within [`POLE`]), a ring one of zero
+/// width, a band any other; a ring of line force below [`TOUCH`] does not count — and
+/// `self` for self-contact; None for a state that is not
+/// valid.
+pub fn class_of(s: &AxisymSolution) -> Option<String> {
+    if s.status == crate::model::Status::SelfContact {
+        return Some("self".into());
+    }
+    if !s.status.is_valid() {
+        return None;
+    }
+    // a ring carrying no line force (below TOUCH) is a touch, not a contact
+    let touch = |x: &[f64; 2]| {
+        x[0] == x[1]
+            && s.eval
+                .line_forces
+                .iter()
+                .any(|f| f[0] == x[0] && f[1].abs() < TOUCH)
+    };
+    let c: Vec<[f64; 2]> = s
+        .eval
+        .contacts
+        .iter()
+        .copied()
+        .filter(|x| !touch(x))
+        .collect();
+    if c.is_empty() {
+        return Some("free".into());
+    }
+    let pi = std::f64::consts::PI;
+    let cap = |x: &[f64; 2]| x[0] < POLE || x[1] > pi - POLE;
+    let ring = |x: &[f64; 2]| !cap(x) && x[0] == x[1];
+    let mut parts = Vec::new();
+    if c.iter().any(cap) {
+        parts.push("cap");
+    }
+    if c.iter().any(|x| !cap(x) && !ring(x)) {
+        parts.push("band");
+    }
+    if c.iter().any(ring) {
+        parts.push("ring");
+    }
+    Some(parts.join("+"))
+}
+
+/// Where a state came from: a neighbour's index, or a cold solve.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Source {
+    /// Continued from this point.
+    Neighbour(usize),
+    /// Solved cold.
+    Cold,
+}
+
+/// The outcome at one point: its valid branches lowest first (with their sources), or the
+/// cold solve's failure.
+pub struct PointResult {
+    /// The point.
+    pub point: Point,
+    /// Valid states, lowest energy first.
+    pub branches: Vec<(AxisymSolution, Source)>,
+    /// Without a valid state: the cold solve's solution (its status and reason).
+    pub failure: Option<pipeline::Solution>,
+    /// Wall time of the point (s).
+    pub seconds: f64,
+}
+
+/// Solves one point: continued from each solved neighbour in `sources` (at most
+/// [`MAX_SOURCES`], in the order given), cold where none reaches a valid state — or
+/// always with `cold_check`, so that a lower branch continuation does not reach is found
+/// too.
+pub fn solve_point(
+    grid: &Grid,
+    point: &Point,
+    sources: &[(Point, Param, &AxisymSolution)],
+    opts: &AxisymOptions,
+    cold_check: bool,
+) -> Result<PointResult> {
+    let t0 = Instant::now();
+    let mut found: Vec<(AxisymSolution, Source)> = Vec::new();
+    for (q, param, s) in sources.iter().take(MAX_SOURCES) {
+        let target = match param {
+            Param::Area => point.values[0],
+            Param::Volume => point.values[1],
+            _ => point.values[2],
+        };
+        let c = continuation::continue_to(s, *param, target, opts);
+        if c.reached && c.solution.status.is_valid() {
+            found.push((c.solution, Source::Neighbour(q.index)));
+        }
+    }
+    let mut failure = None;
+    if found.is_empty() || cold_check {
+        let params = grid.params(point)?;
+        let problem = Problem {
+            free: grid.free,
+            ..Problem::axisym(params.area, params.volume.unwrap_or(1.0), params.field)
+        };
+        let sol = pipeline::solve(&problem)?;
+        match sol.axisym().filter(|s| s.status.is_valid()) {
+            Some(s) => found.push((s.clone(), Source::Cold)),
+            None if found.is_empty() => failure = Some(sol),
+            None => {}
+        }
+    }
+    // distinct branches, lowest first
+    found.sort_by(|x, y| x.0.eval.energy.total_cmp(&y.0.eval.energy));
+    let mut branches: Vec<(AxisymSolution, Source)> = Vec::new();
+    for (s, src) in found {
+        let same = branches.iter().any(|(b, _)| {
+            (b.eval.energy - s.eval.energy).abs() <= SAME_STATE * b.eval.energy.abs().max(1.0)
+        });
+        if !same {
+            branches.push((s, src));
+        }
+    }
+    Ok(PointResult {
+        point: *point,
+        branches,
+        failure,
+        seconds: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// The JSON lines of a point (docs/conventions.md §9): one per branch (or one for a point
+/// without a valid state), each the §5 keys of the state plus `point`, `grid_index`
+/// ([i_a, i_v, i_e]), `from` (a neighbour's index or "cold"), `branch` (0 lowest; a free
+/// vesicle's branch label moves to `free_branch`), `branches`, `class`, `time_s` (the
+/// point's wall time) and `sweep_grid`; `timings` and `candidates` are left out.
+pub fn records(grid: &Grid, r: &PointResult) -> Vec<Value> {
+    let base = |mut v: Value, from: Value, branch: usize, class: Option<String>| {
+        if let Some(o) = v.as_object_mut() {
+            o.remove("timings");
+            o.remove("candidates");
+            if let Some(label) = o.remove("branch") {
+                o.insert("free_branch".into(), label);
+            }
+        }
+        v["point"] = json!(r.point.index);
+        v["grid_index"] = json!(r.point.at);
+        v["from"] = from;
+        v["branch"] = json!(branch);
+        v["branches"] = json!(r.branches.len().max(1));
+        v["class"] = json!(class);
+        v["time_s"] = json!(r.seconds);
+        v["sweep_grid"] = json!(grid.signature());
+        v
+    };
+    if let Some(f) = &r.failure {
+        let class = f.axisym().and_then(class_of);
+        return vec![base(pipeline::report::json(f), json!("cold"), 0, class)];
+    }
+    r.branches
+        .iter()
+        .enumerate()
+        .map(|(i, (s, src))| {
+            let from = match src {
+                Source::Neighbour(q) => json!(q),
+                Source::Cold => json!("cold"),
+            };
+            base(pipeline::report::axisym_json(s), from, i, class_of(s))
+        })
+        .collect()
+}
+
+/// The finished points of a sweep file: its complete records grouped by point (a point
+/// counts when all its `branches` lines are there). Records of another grid are refused.
+pub fn read_records(path: &Path, grid: Option<&Grid>) -> Result<BTreeMap<usize, Vec<Value>>> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
+        path: path.display().to_string(),
+        source: e,
+    })?;
+    let mut by_point: BTreeMap<usize, Vec<Value>> = BTreeMap::new();
+    let sig = grid.map(Grid::signature);
+    for (i, line) in text.split_inclusive('\n').enumerate() {
+        // a last line without its newline was cut off mid-write: not a record
+        if !line.ends_with('\n') || line.trim().is_empty() {
+            continue;
+        }
+        let v: Value = serde_json::from_str(line).map_err(|e| Error::Parse {
+            path: path.display().to_string(),
+            line: i + 1,
+            msg: format!("not a sweep record: {e}"),
+        })?;
+        let (Some(p), Some(s)) = (v["point"].as_u64(), v["sweep_grid"].as_str()) else {
+            return Err(Error::Parse {
+                path: path.display().to_string(),
+                line: i + 1,
+                msg: "not a sweep record (no `point` or `sweep_grid`)".into(),
+            });
+        };
+        if let Some(sig) = &sig {
+            if s != sig {
+                return Err(Error::Infeasible(format!(
+                    "{}:{}: written for the grid {s}, not {sig}",
+                    path.display(),
+                    i + 1
+                )));
+            }
+        }
+        by_point.entry(p as usize).or_default().push(v);
+    }
+    by_point.retain(|_, lines| {
+        let n = lines[0]["branches"].as_u64().unwrap_or(0) as usize;
+        let mut b: Vec<u64> = lines.iter().filter_map(|l| l["branch"].as_u64()).collect();
+        b.sort_unstable();
+        b.dedup();
+        b.len() == n && lines.len() == n
+    });
+    Ok(by_point)
+}
+
+/// Appends the lines of one point to an open sweep file in one write, then flushes it to
+/// disk: a point is in the file whole or (cut off mid-write) as a last line without its
+/// newline, which [`read_records`] skips and [`prepare_file`] removes.
+pub fn append_point(file: &mut std::fs::File, lines: &[Value]) -> std::io::Result<()> {
+    let mut buf = String::new();
+    for l in lines {
+        buf.push_str(&l.to_string());
+        buf.push('\n');
+    }
+    file.write_all(buf.as_bytes())?;
+    file.sync_data()
+}
+
+/// Opens the sweep file for appending. Without `resume` an existing non-empty file is
+/// refused; with it, the file's finished points (of this grid) are kept, rewritten
+/// atomically when it held anything else (a cut-off line, an incomplete point), and
+/// returned so that the sweep skips them.
+pub fn prepare_file(
+    path: &Path,
+    grid: &Grid,
+    resume: bool,
+) -> Result<(std::fs::File, BTreeMap<usize, Vec<Value>>)> {
+    let io = |e| Error::Io {
+        path: path.display().to_string(),
+        source: e,
+    };
+    let exists = path.metadata().map(|m| m.len() > 0).unwrap_or(false);
+    let mut done = BTreeMap::new();
+    if exists {
+        if !resume {
+            return Err(Error::Infeasible(format!(
+                "{} exists: --resume continues it, or remove it",
+                path.display()
+            )));
+        }
+        done = read_records(path, Some(grid))?;
+        let kept: String = done.values().flatten().map(|v| format!("{v}\n")).collect();
+        let now = std::fs::read_to_string(path).map_err(io)?;
+        if kept.len() != now.len() {
+            crate::io::write_atomic(path, kept.as_bytes())?;
+        }
+    }
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .map_err(io)?;
+    Ok((file, done))
+}
+
+/// The outcome of merging shard files.
+pub struct Merged {
+    /// The records of every point found, by point then branch.
+    pub records: Vec<Value>,
+    /// Grid points with no finished record in any file.
+    pub missing: Vec<usize>,
+    /// Points finished in more than one file (the first file's records are kept).
+    pub duplicates: Vec<usize>,
+    /// The grid size the records state.
+    pub grid_points: usize,
+}
+
+/// Merges shard files (all of one grid) into one table, sorted by point and branch,
+/// listing missing and duplicate points.
+pub fn merge(paths: &[&Path]) -> Result<Merged> {
+    let mut all: BTreeMap<usize, Vec<Value>> = BTreeMap::new();
+    let mut duplicates = Vec::new();
+    let mut sig: Option<String> = None;
+    let mut grid_points = 0;
+    for p in paths {
+        let recs = read_records(p, None)?;
+        for (point, lines) in recs {
+            let s = lines[0]["sweep_grid"].as_str().unwrap_or("").to_string();
+            match &sig {
+                None => {
+                    grid_points = grid_size(&s)?;
+                    sig = Some(s);
+                }
+                Some(first) if *first != s => {
+                    return Err(Error::Infeasible(format!(
+                        "{}: records of the grid {s}, not {first} as in the files before",
+                        p.display()
+                    )))
+                }
+                _ => {}
+            }
+            if all.contains_key(&point) {
+                duplicates.push(point);
+            } else {
+                all.insert(point, lines);
+            }
+        }
+    }
+    let missing = (0..grid_points).filter(|p| !all.contains_key(p)).collect();
+    let mut records: Vec<Value> = Vec::new();
+    for (_, mut lines) in all {
+        lines.sort_by_key(|l| l["branch"].as_u64());
+        records.extend(lines);
+    }
+    duplicates.sort_unstable();
+    duplicates.dedup();
+    Ok(Merged {
+        records,
+        missing,
+        duplicates,
+        grid_points,
+    })
+}
+
+/// The grid a signature (`a=..;v=..;e=..;confined`) describes.
+pub fn grid_of(sig: &str) -> Result<Grid> {
+    let bad = || Error::Infeasible(format!("{sig:?} is not a sweep grid signature"));
+    let parts: Vec<&str> = sig.split(';').collect();
+    let [a, v, e, conf] = parts.as_slice() else {
+        return Err(bad());
+    };
+    let ax = |name: &'static str, s: &str| {
+        s.strip_prefix(&format!("{name}="))
+            .ok_or_else(bad)
+            .and_then(|x| Axis::parse(name, x))
+    };
+    Grid::new(ax("a", a)?, ax("v", v)?, ax("e", e)?, *conf == "free")
+}
+
+fn grid_size(sig: &str) -> Result<usize> {
+    Ok(grid_of(sig)?.len())
+}
+
+/// Progress of a sweep, for the caller to show.
+pub struct SweepProgress<'a> {
+    /// Points done (this run and resumed).
+    pub done: usize,
+    /// Points of this run's share.
+    pub total: usize,
+    /// The point just finished.
+    pub last: &'a PointResult,
+    /// Seconds this run has taken.
+    pub elapsed: f64,
+    /// Points solved by this run (for the rate).
+    pub solved: usize,
+}
+
+/// Summary of a sweep run.
+pub struct SweepSummary {
+    /// Points solved by this run.
+    pub solved: usize,
+    /// Points skipped as finished (resume).
+    pub skipped: usize,
+    /// Points without a valid state.
+    pub failed: usize,
+    /// Points with more than one branch.
+    pub multi_branch: usize,
+    /// Cold solves.
+    pub cold: usize,
+}
+
+/// Runs a sweep over `points` (the whole order, or a shard), handing each point's records
+/// to `sink` (e.g. [`append_point`]) as soon as it is solved; `done` holds finished points
+/// to skip. Each point is continued from its neighbours solved in this run (a resumed
+/// run's first point is solved cold), and with `cold_check` solved cold too
+/// ([`solve_point`]); the lowest branch is what later points continue from.
+pub fn run(
+    grid: &Grid,
+    points: &[Point],
+    opts: &AxisymOptions,
+    cold_check: bool,
+    done: &BTreeMap<usize, Vec<Value>>,
+    sink: &mut dyn FnMut(&[Value]) -> Result<()>,
+    progress: &mut dyn FnMut(&SweepProgress),
+) -> Result<SweepSummary> {
+    let t0 = Instant::now();
+    let mut states: BTreeMap<usize, AxisymSolution> = BTreeMap::new();
+    let mut sum = SweepSummary {
+        solved: 0,
+        skipped: 0,
+        failed: 0,
+        multi_branch: 0,
+        cold: 0,
+    };
+    let mut prev: Option<usize> = None;
+    for (k, p) in points.iter().enumerate() {
+        if done.contains_key(&p.index) {
+            sum.skipped += 1;
+            prev = None;
+            continue;
+        }
+        // solved neighbours: the previous point of the order first
+        let mut srcs: Vec<(Point, Param, &AxisymSolution)> = grid
+            .neighbours(p)
+            .into_iter()
+            .filter_map(|(q, par)| states.get(&q.index).map(|s| (q, par, s)))
+            .collect();
+        srcs.sort_by_key(|(q, _, _)| Some(q.index) != prev);
+        let r = solve_point(grid, p, &srcs, opts, cold_check)?;
+        let lines = records(grid, &r);
+        sink(&lines)?;
+        sum.solved += 1;
+        if r.branches.is_empty() {
+            sum.failed += 1;
+        }
+        if r.branches.len() > 1 {
+            sum.multi_branch += 1;
+        }
+        if r.branches.first().is_some_and(|b| b.1 == Source::Cold) || r.failure.is_some() {
+            sum.cold += 1;
+        }
+        progress(&SweepProgress {
+            done: k + 1,
+            total: points.len(),
+            last: &r,
+            elapsed: t0.elapsed().as_secs_f64(),
+            solved: sum.solved,
+        });
+        if let Some((s, _)) = r.branches.into_iter().next() {
+            states.insert(p.index, s);
+        }
+        prev = Some(p.index);
+    }
+    Ok(sum)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn grid(a: &str, v: &str, e: &str) -> Grid {
+        Grid::new(
+            Axis::parse("a", a).unwrap(),
+            Axis::parse("v", v).unwrap(),
+            Axis::parse("e", e).unwrap(),
+            false,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn axes_parse_ranges_with_both_ends_and_refuse_bad_ones() {
+        let a = Axis::parse("a", "1.0:1.6:0.05").unwrap();
+        assert_eq!(a.values.len(), 13);
+        assert_eq!(a.values[3], 1.15);
+        assert_eq!(*a.values.last().unwrap(), 1.6);
+        let d = Axis::parse("v", "0.9:0.7:0.1").unwrap();
+        assert_eq!(d.values, vec![0.9, 0.8, 0.7]);
+        assert_eq!(Axis::parse("e", "-10").unwrap().values, vec![-10.0]);
+        for bad in [
+            "1:2:0.3",
+            "1:2:0",
+            "1:2:-0.5",
+            "1:2",
+            "x",
+            "1:nan:0.1",
+            "0:1e9:1e-3",
+        ] {
+            assert!(Axis::parse("a", bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn the_order_visits_every_point_once_stepping_between_neighbours() {
+        let g = grid("1.1:1.3:0.1", "0.7:0.9:0.05", "-1:1:1");
+        let order = g.order();
+        assert_eq!(order.len(), g.len());
+        let mut seen: Vec<usize> = order.iter().map(|p| p.index).collect();
+        seen.sort_unstable();
+        assert_eq!(seen, (0..g.len()).collect::<Vec<_>>());
+        for w in order.windows(2) {
+            let d: usize = (0..3).map(|i| w[0].at[i].abs_diff(w[1].at[i])).sum();
+            assert_eq!(d, 1, "{:?} → {:?}", w[0].at, w[1].at);
+        }
+        // shards: contiguous, covering, sizes within one
+        let n = 4;
+        let shards: Vec<Vec<Point>> = (1..=n).map(|k| g.shard(k, n)).collect();
+        let joined: Vec<usize> = shards.iter().flatten().map(|p| p.index).collect();
+        assert_eq!(joined, order.iter().map(|p| p.index).collect::<Vec<_>>());
+        let sizes: Vec<usize> = shards.iter().map(Vec::len).collect();
+        assert!(sizes.iter().max().unwrap() - sizes.iter().min().unwrap() <= 1);
+        // the signature describes the same grid
+        assert_eq!(grid_of(&g.signature()).unwrap(), g);
+    }
+
+    #[test]
+    fn a_point_outside_the_parameter_range_is_refused_naming_it() {
+        let err = Grid::new(
+            Axis::parse("a", "1.0:1.2:0.1").unwrap(),
+            Axis::parse("v", "0.8:1.1:0.1").unwrap(),
+            Axis::parse("e", "0").unwrap(),
+            false,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("1.1"), "{err}");
+    }
+}

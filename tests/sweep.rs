@@ -1,0 +1,274 @@
+//! Grid sweeps (issue 17, docs/conventions.md §9): continuation over (a, v) reaches the
+//! equilibria independent cold solves find, the records satisfy the envelope identity
+//! ∂E*/∂a = −4πσ between grid neighbours, a cut-off file resumes to the same table, and
+//! shards merge into the one-process table.
+
+mod common;
+
+use common::run;
+use flexovesicle::pipeline::{solve, Problem};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+/// The small grid of these tests: a ∈ {1.15, 1.2, 1.25} × v ∈ {0.75, 0.8} at e = 0
+/// (free states at v = 0.75, ring contacts at v = 0.8).
+const GRID: [&str; 6] = [
+    "--area",
+    "1.15:1.25:0.05",
+    "--volume",
+    "0.75:0.8:0.05",
+    "--field",
+    "0",
+];
+
+fn dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("fv-sweep-{}-{tag}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn records(path: &Path) -> Vec<Value> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+/// (point, branch) → (energy, class), for comparing tables.
+fn table(recs: &[Value]) -> Vec<(u64, u64, f64, String)> {
+    let mut t: Vec<_> = recs
+        .iter()
+        .map(|r| {
+            (
+                r["point"].as_u64().unwrap(),
+                r["branch"].as_u64().unwrap(),
+                r["energy"].as_f64().unwrap(),
+                r["class"].as_str().unwrap_or("-").to_string(),
+            )
+        })
+        .collect();
+    t.sort_by_key(|x| (x.0, x.1));
+    t
+}
+
+fn same_tables(a: &[(u64, u64, f64, String)], b: &[(u64, u64, f64, String)]) {
+    assert_eq!(a.len(), b.len());
+    for (x, y) in a.iter().zip(b) {
+        assert_eq!((x.0, x.1, &x.3), (y.0, y.1, &y.3));
+        assert!((x.2 - y.2).abs() < 1e-9 * x.2.abs(), "{x:?} vs {y:?}");
+    }
+}
+
+#[test]
+fn a_grid_sweep_reaches_the_cold_solves_states_and_its_records_obey_the_envelope_identity() {
+    let d = dir("grid");
+    let f = d.join("g.jsonl");
+    let mut args = vec!["sweep", "--records", f.to_str().unwrap()];
+    args.extend(GRID);
+    let (code, _, err) = run(&args);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("class of the lowest valid state"), "{err}");
+    let recs = records(&f);
+    assert_eq!(recs.len(), 6, "one branch per point here");
+    let mut continued = 0;
+    for r in &recs {
+        for key in [
+            "point",
+            "grid_index",
+            "from",
+            "branch",
+            "branches",
+            "class",
+            "time_s",
+        ] {
+            assert!(r.get(key).is_some(), "{key} missing: {r}");
+        }
+        assert_eq!(r["status"], "converged");
+        continued += usize::from(r["from"] != "cold");
+        // an independent cold solve at the same point finds the same state
+        let (a, v) = (r["area"].as_f64().unwrap(), r["volume"].as_f64().unwrap());
+        let (a, v) = ((a * 100.0).round() / 100.0, (v * 100.0).round() / 100.0);
+        let cold = solve(&Problem::axisym(a, v, 0.0)).unwrap();
+        let e = cold.state.unwrap().energy.total;
+        let got = r["energy"].as_f64().unwrap();
+        assert!((got - e).abs() < 1e-8 * e, "({a}, {v}): {got} vs cold {e}");
+        let want = if v == 0.8 { "ring" } else { "free" };
+        assert_eq!(r["class"], want, "({a}, {v})");
+    }
+    assert!(
+        continued >= 4,
+        "most points by continuation: {continued} of 6"
+    );
+    // envelope identity ∂E*/∂a = −4πσ along each row: E(1.25) − E(1.15) = ∫ −4πσ da by
+    // Simpson's rule on the three points (σ varies by a factor 2 over the row; Simpson's
+    // error is 1.4e-3 of the integral at v = 0.75; a sign or factor error is 100%)
+    let at = |a: f64, v: f64| {
+        recs.iter()
+            .find(|r| {
+                (r["area"].as_f64().unwrap() - a).abs() < 1e-6
+                    && (r["volume"].as_f64().unwrap() - v).abs() < 1e-6
+            })
+            .unwrap()
+    };
+    for v in [0.75, 0.8] {
+        let de = at(1.25, v)["energy"].as_f64().unwrap() - at(1.15, v)["energy"].as_f64().unwrap();
+        let g = |a: f64| -4.0 * std::f64::consts::PI * at(a, v)["sigma"].as_f64().unwrap();
+        let want = 0.1 / 6.0 * (g(1.15) + 4.0 * g(1.2) + g(1.25));
+        assert!(
+            (de - want).abs() < 5e-3 * want.abs(),
+            "v = {v}: ΔE = {de}, ∫−4πσ da = {want}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn a_cut_off_sweep_resumes_and_shards_merge_into_the_one_process_table() {
+    let d = dir("resume");
+    let whole = d.join("whole.jsonl");
+    let mut args = vec!["sweep", "--records", whole.to_str().unwrap()];
+    args.extend(GRID);
+    assert_eq!(run(&args).0, 0);
+    let reference = table(&records(&whole));
+
+    // an existing file is not overwritten without --resume
+    let before = std::fs::read(&whole).unwrap();
+    let (code, _, err) = run(&args);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--resume"), "{err}");
+    assert_eq!(std::fs::read(&whole).unwrap(), before);
+
+    // cut off: the first two points whole, the third's line half written
+    let text = String::from_utf8(before).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let cut = d.join("cut.jsonl");
+    let kept = format!("{}\n{}\n", lines[0], lines[1]);
+    std::fs::write(&cut, format!("{kept}{}", &lines[2][..lines[2].len() / 2])).unwrap();
+    let mut args = vec!["sweep", "--resume", "--records", cut.to_str().unwrap()];
+    args.extend(GRID);
+    let (code, _, err) = run(&args);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("2 finished points kept"), "{err}");
+    let resumed = std::fs::read_to_string(&cut).unwrap();
+    assert!(
+        resumed.starts_with(&kept),
+        "finished points kept as they were"
+    );
+    same_tables(&table(&records(&cut)), &reference);
+
+    // a resume of a file of another grid is refused
+    let other = [
+        "--area",
+        "1.15:1.25:0.05",
+        "--volume",
+        "0.75:0.8:0.05",
+        "--field",
+        "1",
+    ];
+    let mut args = vec!["sweep", "--resume", "--records", cut.to_str().unwrap()];
+    args.extend(other);
+    let (code, _, err) = run(&args);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("written for the grid"), "{err}");
+
+    // shards: two by --shard, the third and fourth of four from SLURM's variables
+    let mut files = Vec::new();
+    for k in 1..=2 {
+        let f = d.join(format!("s{k}.jsonl"));
+        let shard = format!("{k}/4");
+        let mut args = vec!["sweep", "--shard", &shard, "--records", f.to_str().unwrap()];
+        args.extend(GRID);
+        assert_eq!(run(&args).0, 0);
+        files.push(f);
+    }
+    for id in [7, 8] {
+        let f = d.join(format!("s{id}.jsonl"));
+        let mut args = vec!["sweep", "--records", f.to_str().unwrap()];
+        args.extend(GRID);
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_flexovesicle"))
+            .args(&args)
+            .env("SLURM_ARRAY_TASK_ID", id.to_string())
+            .env("SLURM_ARRAY_TASK_MIN", "5")
+            .env("SLURM_ARRAY_TASK_COUNT", "4")
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{err}");
+        assert!(err.contains(&format!("shard {}/4", id - 4)), "{err}");
+        files.push(f);
+    }
+    let merged = d.join("merged.jsonl");
+    let mut args = vec!["sweep", "merge", "--out", merged.to_str().unwrap()];
+    let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
+    args.extend(names.iter().map(String::as_str));
+    let (code, _, err) = run(&args);
+    assert_eq!(code, 0, "{err}");
+    same_tables(&table(&records(&merged)), &reference);
+
+    // a shard left out, and one given twice: reported, exit 1
+    let mut args = vec!["sweep", "merge", "--out", merged.to_str().unwrap()];
+    args.extend([names[0].as_str(), names[1].as_str(), names[1].as_str()]);
+    let (code, _, err) = run(&args);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("missing points") && err.contains("duplicate points"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn bad_grid_requests_are_refused_before_any_work() {
+    let d = dir("bad");
+    let f = d.join("x.jsonl");
+    let fs = f.to_str().unwrap();
+    for (args, says) in [
+        (
+            vec!["sweep", "--area", "1:1.2:0.07", "--records", fs],
+            "whole number",
+        ),
+        (
+            vec![
+                "sweep",
+                "--area",
+                "1:1.2:0.1",
+                "--shard",
+                "3/2",
+                "--records",
+                fs,
+            ],
+            "k/N",
+        ),
+        (
+            vec![
+                "sweep",
+                "--area",
+                "1:1.2:0.1",
+                "--volume",
+                "1.5",
+                "--records",
+                fs,
+            ],
+            "volume",
+        ),
+        (
+            vec!["sweep", "--area", "1:1.2:0.1", "--resume"],
+            "--records",
+        ),
+        (
+            vec![
+                "sweep", "--param", "area", "--from", "1", "--to", "1.1", "--shard", "1/2",
+            ],
+            "grid",
+        ),
+        (vec!["sweep", "--area", "1.2"], "range"),
+    ] {
+        let (code, _, err) = run(&args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains(says), "{args:?}: {err}");
+        assert!(!f.exists(), "{args:?} left a file");
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
