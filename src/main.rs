@@ -1110,11 +1110,12 @@ fn grid_cmd(
         &mut progress,
     )?;
     eprintln!(
-        "sweep: {} points solved in {:.1} s ({} cold, {} with a second branch, {} without a \
-         valid state){}",
+        "sweep: {} points solved in {:.1} s ({} cold, {} warmed up from earlier points, {} \
+         with a second branch, {} without a valid state){}",
         sum.solved,
         t0.elapsed().as_secs_f64(),
         sum.cold,
+        sum.warm_up,
         sum.multi_branch,
         sum.failed,
         records

@@ -288,10 +288,13 @@ impl Grid {
     }
 }
 
-/// Polar angle (rad) within which a contact interval's edge counts as at the pole: a band
-/// from 4e-7 rad to 2.02 is the south cap it becomes (continuation can carry a band whose
-/// edge has run into the pole, with the cap's energy to 1e-14).
-pub const POLE: f64 = 1e-4;
+/// Polar angle (rad) within which a contact interval's edge counts as at the pole: 0.01,
+/// a hole in the contact of the radius of the bilayer thickness d. Near the pole a band's
+/// inner edge is exponentially sensitive to the parameters and carries a vanishing line
+/// force: at (1.2, 0.85, 0) a cold solve ends on a band from 3.3e-4 rad (line force
+/// 3.5e-5) and continuation on one from 9.6e-5 (1.0e-5), both with the cap's energy to
+/// 1e-14; at (1.1, 0.9, 0) continuation carries one from 4e-7.
+pub const POLE: f64 = 0.01;
 
 /// Line force below which a ring is a touch (class `free`): at (1.25, 0.75, 0) the cold
 /// solve finds a ring with F = 2e-12 and continuation the same state (to 1e-11 in E) as
@@ -666,12 +669,67 @@ pub struct SweepSummary {
     pub multi_branch: usize,
     /// Cold solves.
     pub cold: usize,
+    /// Warm-ups: points without a solved neighbour (a shard's first, or the first after
+    /// a resume's skipped ones) reached from earlier points of the order.
+    pub warm_up: usize,
+}
+
+/// Points of the order a warm-up goes back at most.
+pub const MAX_WARM_UP: usize = 4;
+
+/// The parameter two grid neighbours differ in.
+fn param_between(p: &Point, q: &Point) -> Param {
+    if p.at[0] != q.at[0] {
+        Param::Area
+    } else if p.at[1] != q.at[1] {
+        Param::Volume
+    } else {
+        Param::Field
+    }
+}
+
+/// The state at `order[pos − 1]` as the one-process sweep reaches it, near enough: from
+/// each of the [`MAX_WARM_UP`] points before `pos` where a cold solve is valid, continued
+/// forward point by point, the lowest-energy arrival (a cold solve alone can land on a
+/// higher branch: at (1.15, 0.7, 0) it returns a free state of E = 99.5 where the sweep
+/// continues one of 49.8). None at the order's start, or when no start gets through.
+fn warm_up(
+    grid: &Grid,
+    order: &[Point],
+    pos: usize,
+    opts: &AxisymOptions,
+) -> Result<Option<AxisymSolution>> {
+    let mut best: Option<AxisymSolution> = None;
+    'start: for back in 1..=MAX_WARM_UP.min(pos) {
+        let j = pos - back;
+        let r = solve_point(grid, &order[j], &[], opts, false)?;
+        let Some((mut cur, _)) = r.branches.into_iter().next() else {
+            continue;
+        };
+        for i in j + 1..pos {
+            let (q, p) = (&order[i - 1], &order[i]);
+            let r = solve_point(grid, p, &[(*q, param_between(q, p), &cur)], opts, false)?;
+            match r.branches.into_iter().next() {
+                Some((s, _)) => cur = s,
+                None => continue 'start,
+            }
+        }
+        if best
+            .as_ref()
+            .is_none_or(|b| cur.eval.energy < b.eval.energy)
+        {
+            best = Some(cur);
+        }
+    }
+    Ok(best)
 }
 
 /// Runs a sweep over `points` (the whole order, or a shard), handing each point's records
 /// to `sink` (e.g. [`append_point`]) as soon as it is solved; `done` holds finished points
-/// to skip. Each point is continued from its neighbours solved in this run (a resumed
-/// run's first point is solved cold), and with `cold_check` solved cold too
+/// to skip. Each point is continued from its neighbours solved in this run; a point
+/// without one (a shard's first, the first after skipped points) is warmed up from the
+/// points before it in the order, so that shards and resumed runs continue as the
+/// one-process sweep does (see `warm_up`); with `cold_check` solved cold too
 /// ([`solve_point`]); the lowest branch is what later points continue from.
 pub fn run(
     grid: &Grid,
@@ -690,13 +748,30 @@ pub fn run(
         failed: 0,
         multi_branch: 0,
         cold: 0,
+        warm_up: 0,
     };
     let mut prev: Option<usize> = None;
+    let order = grid.order();
     for (k, p) in points.iter().enumerate() {
         if done.contains_key(&p.index) {
             sum.skipped += 1;
             prev = None;
             continue;
+        }
+        // the first point of a shard, or after a resume's skipped points: warm up from
+        // the points before it in the order (not recorded), so that it is continued as
+        // in the one-process sweep
+        let has_source = grid
+            .neighbours(p)
+            .iter()
+            .any(|(q, _)| states.contains_key(&q.index));
+        if !has_source {
+            let pos = order.iter().position(|q| q.index == p.index).unwrap_or(0);
+            if let Some(s) = warm_up(grid, &order, pos, opts)? {
+                states.insert(order[pos - 1].index, s);
+                prev = Some(order[pos - 1].index);
+                sum.warm_up += 1;
+            }
         }
         // solved neighbours: the previous point of the order first
         let mut srcs: Vec<(Point, Param, &AxisymSolution)> = grid
