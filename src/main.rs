@@ -137,6 +137,23 @@ enum SweepAction {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Draw the phase diagram of a sweep file at one field: cells coloured by the class of
+    /// each point's lowest valid state, boundary files drawn over it (the first in black,
+    /// e.g. those of e = 10 and −10 after those of e = 0, as in the paper's Fig. 2b).
+    Diagram {
+        /// The sweep records.
+        #[arg(long)]
+        records: PathBuf,
+        /// Boundary files (from `sweep --boundaries`), drawn in order.
+        #[arg(long)]
+        boundaries: Vec<PathBuf>,
+        /// The field of the regions drawn (default: the records' first).
+        #[arg(long, allow_hyphen_values = true, value_parser = finite)]
+        field: Option<f64>,
+        /// The PNG to write.
+        #[arg(long)]
+        png: PathBuf,
+    },
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -289,6 +306,17 @@ enum Cmd {
         /// 0.01-10 s).
         #[arg(long)]
         cold_check: bool,
+        /// Grid sweep: locate the phase boundaries between neighbours of different class
+        /// by bisection along the grid line and write them to this file (JSON lines).
+        #[arg(long)]
+        boundaries: Option<PathBuf>,
+        /// Grid sweep: bisect boundaries to this width in a or v, in (0, 0.1] (default
+        /// 1e-3).
+        #[arg(long, allow_hyphen_values = true, value_parser = finite)]
+        tol: Option<f64>,
+        /// Grid sweep: draw the phase diagram of this run (and its boundaries) as a PNG.
+        #[arg(long)]
+        png: Option<PathBuf>,
     },
     /// Score the limit surface of a control mesh as it is (no solving).
     Energy {
@@ -525,6 +553,16 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
             ..
         }) => merge_cmd(&files, &out, created),
         Some(Cmd::Sweep {
+            action:
+                Some(SweepAction::Diagram {
+                    records,
+                    boundaries,
+                    field,
+                    png,
+                }),
+            ..
+        }) => diagram_cmd(&records, &boundaries, field, &png, created),
+        Some(Cmd::Sweep {
             action: None,
             param,
             from,
@@ -539,6 +577,9 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
             resume,
             shard,
             cold_check,
+            boundaries,
+            tol,
+            png,
         }) => match param {
             Some(param) => {
                 for (given, name) in [
@@ -546,6 +587,9 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
                     (resume, "--resume"),
                     (shard.is_some(), "--shard"),
                     (cold_check, "--cold-check"),
+                    (boundaries.is_some(), "--boundaries"),
+                    (tol.is_some(), "--tol"),
+                    (png.is_some(), "--png"),
                 ] {
                     if given {
                         return Err(Error::Infeasible(format!(
@@ -598,7 +642,20 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
                     }
                 }
                 grid_cmd(
-                    area, volume, field, free, records, resume, shard, cold_check, created,
+                    GridArgs {
+                        area,
+                        volume,
+                        field,
+                        free,
+                        records,
+                        resume,
+                        shard,
+                        cold_check,
+                        boundaries,
+                        tol,
+                        png,
+                    },
+                    created,
                 )
             }
         },
@@ -981,8 +1038,8 @@ fn shard_of(arg: Option<&str>) -> Result<(usize, usize), Error> {
 /// neighbours (the library's `sweep`), records appended point by point to `--records` (or
 /// printed), progress with ETA on stderr, and the table of classes at the end. Exit 1 when
 /// a point has no valid state (its record says why).
-#[allow(clippy::too_many_arguments)]
-fn grid_cmd(
+/// The options of a grid sweep.
+struct GridArgs {
     area: Option<String>,
     volume: Option<String>,
     field: Option<String>,
@@ -991,8 +1048,47 @@ fn grid_cmd(
     resume: bool,
     shard: Option<String>,
     cold_check: bool,
-    created: &mut Created,
-) -> Result<ExitCode, Error> {
+    boundaries: Option<PathBuf>,
+    tol: Option<f64>,
+    png: Option<PathBuf>,
+}
+
+fn grid_cmd(g: GridArgs, created: &mut Created) -> Result<ExitCode, Error> {
+    let GridArgs {
+        area,
+        volume,
+        field,
+        free,
+        records,
+        resume,
+        shard,
+        cold_check,
+        boundaries,
+        tol,
+        png,
+    } = g;
+    let tol = tol.unwrap_or(1e-3);
+    if !(tol > 0.0 && tol <= 0.1) {
+        return Err(Error::InvalidParameter {
+            name: "tol",
+            value: tol,
+            allowed: "must be in (0, 0.1]".into(),
+        });
+    }
+    for (path, name) in [(&boundaries, "--boundaries"), (&png, "--png")] {
+        if let Some(p) = path.as_ref().filter(|p| p.is_dir()) {
+            return Err(Error::Infeasible(format!(
+                "{name} {}: a directory, not a file",
+                p.display()
+            )));
+        }
+    }
+    #[cfg(not(feature = "render"))]
+    if png.is_some() {
+        return Err(Error::Infeasible(
+            "--png needs the `render` feature (built without it)".into(),
+        ));
+    }
     let axis = |name: &'static str, x: Option<String>, default: &str| {
         sweep::Axis::parse(name, x.as_deref().unwrap_or(default))
     };
@@ -1123,6 +1219,60 @@ fn grid_cmd(
             .map_or(String::new(), |p| format!("; records in {}", p.display()))
     );
     print_class_table(&grid, &table);
+    let mut bounds: Vec<serde_json::Value> = Vec::new();
+    if let Some(path) = &boundaries {
+        let t1 = Instant::now();
+        let mut last = Instant::now();
+        let b = sweep::boundaries(&grid, &sum.states, &opts, tol, &mut |k, n| {
+            if last.elapsed().as_secs_f64() >= 1.0 {
+                last = Instant::now();
+                eprintln!("  boundaries: {k}/{n} brackets bisected");
+            }
+        });
+        bounds = b.iter().map(|x| serde_json::json!(x)).collect();
+        let text: String = bounds.iter().map(|x| format!("{x}\n")).collect();
+        created.file(path);
+        write_atomic(path, text.as_bytes())?;
+        eprintln!(
+            "boundaries: {} points ({} unresolved) to {tol} in {:.1} s; in {}",
+            b.len(),
+            b.iter().filter(|x| !x.resolved).count(),
+            t1.elapsed().as_secs_f64(),
+            path.display()
+        );
+    }
+    #[cfg(feature = "render")]
+    if let Some(path) = &png {
+        let recs: Vec<serde_json::Value> = table.values().flatten().cloned().collect();
+        let step = grid_step(&grid);
+        for (ie, e) in grid.e.values.iter().enumerate() {
+            let p = if grid.e.values.len() == 1 {
+                path.clone()
+            } else {
+                path.with_extension(format!("e{ie}.png"))
+            };
+            let at_e: Vec<serde_json::Value> = bounds
+                .iter()
+                .filter(|b| (b["at"][2].as_f64().unwrap_or(f64::NAN) - e).abs() < 1e-9)
+                .cloned()
+                .collect();
+            let canvas = flexovesicle::render::phase::render_phase_diagram(
+                &format!("phase diagram at e = {e} (method (i))"),
+                &recs,
+                *e,
+                &[(format!("boundaries, e = {e}"), at_e)],
+                step,
+                900,
+                700,
+            );
+            created.file(&p);
+            canvas.save_png(&p).map_err(|err| Error::Io {
+                path: p.display().to_string(),
+                source: err,
+            })?;
+            eprintln!("wrote {}", p.display());
+        }
+    }
     let failed = table.values().filter(|l| l[0]["class"].is_null()).count();
     Ok(if failed == 0 {
         ExitCode::SUCCESS
@@ -1156,6 +1306,104 @@ fn print_class_table(
             }
             eprintln!("{row}");
         }
+    }
+}
+
+/// The smallest step of a grid's a and v axes (the boundary joining distance).
+fn grid_step(grid: &sweep::Grid) -> f64 {
+    [&grid.a.values, &grid.v.values]
+        .iter()
+        .flat_map(|v| v.windows(2).map(|w| (w[1] - w[0]).abs()))
+        .fold(f64::INFINITY, f64::min)
+        .min(1.0)
+}
+
+/// `flexovesicle sweep diagram`: the phase diagram of a sweep file with boundary files
+/// drawn over it, as a PNG.
+fn diagram_cmd(
+    records: &Path,
+    boundaries: &[PathBuf],
+    field: Option<f64>,
+    png: &Path,
+    created: &mut Created,
+) -> Result<ExitCode, Error> {
+    #[cfg(not(feature = "render"))]
+    {
+        let _ = (records, boundaries, field, png, created);
+        Err(Error::Infeasible(
+            "sweep diagram needs the `render` feature (built without it)".into(),
+        ))
+    }
+    #[cfg(feature = "render")]
+    {
+        let read = |p: &Path| -> Result<Vec<serde_json::Value>, Error> {
+            let text = std::fs::read_to_string(p).map_err(|e| Error::Io {
+                path: p.display().to_string(),
+                source: e,
+            })?;
+            text.lines()
+                .enumerate()
+                .filter(|(_, l)| !l.trim().is_empty())
+                .map(|(i, l)| {
+                    serde_json::from_str(l).map_err(|e| Error::Parse {
+                        path: p.display().to_string(),
+                        line: i + 1,
+                        msg: e.to_string(),
+                    })
+                })
+                .collect()
+        };
+        let recs = read(records)?;
+        let first = recs
+            .first()
+            .ok_or_else(|| Error::Infeasible(format!("{}: no records", records.display())))?;
+        let sig = first["sweep_grid"]
+            .as_str()
+            .ok_or_else(|| Error::Infeasible(format!("{}: not a sweep file", records.display())))?;
+        let grid = sweep::grid_of(sig)?;
+        let e = field.unwrap_or(grid.e.values[0]);
+        if !grid.e.values.iter().any(|x| (x - e).abs() < 1e-9) {
+            return Err(Error::Infeasible(format!(
+                "--field {e}: the sweep's fields are {:?}",
+                grid.e.values
+            )));
+        }
+        let mut sets = Vec::new();
+        for b in boundaries {
+            let pts = read(b)?;
+            let es: Vec<String> = {
+                let mut v: Vec<String> = pts
+                    .iter()
+                    .filter_map(|p| p["at"][2].as_f64())
+                    .map(|x| x.to_string())
+                    .collect();
+                v.dedup();
+                v
+            };
+            sets.push((format!("boundaries, e = {}", es.join(", ")), pts));
+        }
+        if png.is_dir() {
+            return Err(Error::Infeasible(format!(
+                "--png {}: a directory, not a file",
+                png.display()
+            )));
+        }
+        let canvas = flexovesicle::render::phase::render_phase_diagram(
+            &format!("phase diagram at e = {e} (method (i))"),
+            &recs,
+            e,
+            &sets,
+            grid_step(&grid),
+            900,
+            700,
+        );
+        created.file(png);
+        canvas.save_png(png).map_err(|err| Error::Io {
+            path: png.display().to_string(),
+            source: err,
+        })?;
+        eprintln!("wrote {}", png.display());
+        Ok(ExitCode::SUCCESS)
     }
 }
 

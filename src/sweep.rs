@@ -672,6 +672,8 @@ pub struct SweepSummary {
     /// Warm-ups: points without a solved neighbour (a shard's first, or the first after
     /// a resume's skipped ones) reached from earlier points of the order.
     pub warm_up: usize,
+    /// The lowest valid state of every point this run solved (for [`boundaries`]).
+    pub states: BTreeMap<usize, AxisymSolution>,
 }
 
 /// Points of the order a warm-up goes back at most.
@@ -749,7 +751,9 @@ pub fn run(
         multi_branch: 0,
         cold: 0,
         warm_up: 0,
+        states: BTreeMap::new(),
     };
+    let mut solved_here = std::collections::BTreeSet::new();
     let mut prev: Option<usize> = None;
     let order = grid.order();
     for (k, p) in points.iter().enumerate() {
@@ -802,10 +806,110 @@ pub fn run(
         });
         if let Some((s, _)) = r.branches.into_iter().next() {
             states.insert(p.index, s);
+            solved_here.insert(p.index);
         }
         prev = Some(p.index);
     }
+    states.retain(|k, _| solved_here.contains(k));
+    sum.states = states;
     Ok(sum)
+}
+
+/// A point of a phase boundary: where the class of the lowest valid state changes between
+/// two grid neighbours, located by bisection along their grid line.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct BoundaryPoint {
+    /// The classes on the lower and upper side of the bracket (in the swept parameter).
+    pub classes: [String; 2],
+    /// The parameter bisected: `a` or `v`.
+    pub along: &'static str,
+    /// (a, v, e) at the middle of the final bracket.
+    pub at: [f64; 3],
+    /// The final bracket in the bisected parameter.
+    pub bracket: [f64; 2],
+    /// False when the bisection stopped early: no valid state at a midpoint (the bracket is
+    /// then the last one with valid states at both ends).
+    pub resolved: bool,
+}
+
+/// The lowest valid state at `x` of the parameter `param`, continued from each of `from`.
+fn lowest_at(
+    from: &[&AxisymSolution],
+    param: Param,
+    x: f64,
+    opts: &AxisymOptions,
+) -> Option<AxisymSolution> {
+    from.iter()
+        .map(|s| continuation::continue_to(s, param, x, opts))
+        .filter(|c| c.reached && c.solution.status.is_valid())
+        .map(|c| c.solution)
+        .min_by(|a, b| a.eval.energy.total_cmp(&b.eval.energy))
+}
+
+/// The phase boundaries between grid neighbours (along a and v) whose lowest valid states
+/// (`states`) differ in class: at each midpoint of the bracket the lowest valid state
+/// continued from both ends decides which end it joins, until the bracket is shorter than
+/// `tol`; with a third class at a midpoint the bracket follows the upper side's change.
+/// Neighbours without a valid state are skipped (a coverage gap, not a boundary).
+pub fn boundaries(
+    grid: &Grid,
+    states: &BTreeMap<usize, AxisymSolution>,
+    opts: &AxisymOptions,
+    tol: f64,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Vec<BoundaryPoint> {
+    let mut pairs = Vec::new();
+    for p in grid.points() {
+        for (q, param) in grid.neighbours(&p) {
+            if q.index <= p.index || param == Param::Field {
+                continue;
+            }
+            let (Some(sp), Some(sq)) = (states.get(&p.index), states.get(&q.index)) else {
+                continue;
+            };
+            let (cp, cq) = (class_of(sp), class_of(sq));
+            if cp != cq {
+                pairs.push((p, q, param, sp, sq));
+            }
+        }
+    }
+    let mut out = Vec::new();
+    let n = pairs.len();
+    for (k, (p, q, param, sp, sq)) in pairs.into_iter().enumerate() {
+        progress(k, n);
+        let d = if param == Param::Area { 0 } else { 1 };
+        let (mut lo, mut hi) = (p.values[d], q.values[d]);
+        let (mut s_lo, mut s_hi) = (sp.clone(), sq.clone());
+        let class_lo = class_of(sp).unwrap_or_default();
+        let mut class_hi = class_of(sq).unwrap_or_default();
+        let mut resolved = true;
+        while (hi - lo).abs() > tol {
+            let mid = 0.5 * (lo + hi);
+            let Some(s) = lowest_at(&[&s_lo, &s_hi], param, mid, opts) else {
+                resolved = false;
+                break;
+            };
+            let c = class_of(&s).unwrap_or_default();
+            if c == class_lo {
+                lo = mid;
+                s_lo = s;
+            } else {
+                hi = mid;
+                class_hi = c;
+                s_hi = s;
+            }
+        }
+        let mut at = p.values;
+        at[d] = 0.5 * (lo + hi);
+        out.push(BoundaryPoint {
+            classes: [class_lo, class_hi],
+            along: if d == 0 { "a" } else { "v" },
+            at,
+            bracket: [lo, hi],
+            resolved,
+        });
+    }
+    out
 }
 
 #[cfg(test)]

@@ -272,3 +272,58 @@ fn bad_grid_requests_are_refused_before_any_work() {
     }
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn a_phase_boundary_is_bracketed_by_the_classes_it_separates() {
+    // a = 1.1, v from 0.75 (free) to 0.8 (ring): the vesicle meets the wall in between
+    let d = dir("bounds");
+    let (f, b, png) = (d.join("r.jsonl"), d.join("b.jsonl"), d.join("p.png"));
+    let (code, _, err) = run(&[
+        "sweep",
+        "--area",
+        "1.1",
+        "--volume",
+        "0.75:0.8:0.05",
+        "--records",
+        f.to_str().unwrap(),
+        "--boundaries",
+        b.to_str().unwrap(),
+        "--tol",
+        "1e-4",
+        "--png",
+        png.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let bs = records(&b);
+    assert_eq!(bs.len(), 1, "{bs:?}");
+    let bp = &bs[0];
+    assert_eq!(bp["classes"], serde_json::json!(["free", "ring"]));
+    assert_eq!(bp["along"], "v");
+    let lo = bp["bracket"][0].as_f64().unwrap();
+    let hi = bp["bracket"][1].as_f64().unwrap();
+    assert!(hi - lo <= 1e-4 && lo > 0.75 && hi < 0.8, "{bp}");
+    // just outside the bracket: the free state continued from v = 0.75 (a cold solve there
+    // finds the same state, E equal to 1e-11, but flags it a hair outside the wall: it is
+    // tangent to it), and an independent cold solve on the ring side; the ring's line
+    // force vanishes at the boundary (a touch: F grows from 0 with v − v*)
+    use flexovesicle::axisym::continuation::{continue_to, Param};
+    use flexovesicle::sweep::class_of;
+    let cold = |v: f64| solve(&Problem::axisym(1.1, v, 0.0)).unwrap();
+    let start = cold(0.75);
+    let opts = flexovesicle::pipeline::AxisymMethod::default().options();
+    let below = continue_to(start.axisym().unwrap(), Param::Volume, lo - 1e-3, &opts);
+    assert!(below.reached);
+    assert_eq!(class_of(&below.solution).as_deref(), Some("free"));
+    let above = cold(hi + 1e-3);
+    assert_eq!(class_of(above.axisym().unwrap()).as_deref(), Some("ring"));
+    let f_near = above.axisym().unwrap().eval.line_force_min.unwrap();
+    let f_grid = cold(0.8).axisym().unwrap().eval.line_force_min.unwrap();
+    assert!(
+        f_near > 0.0 && f_near < 0.1 * f_grid,
+        "F = {f_near} at v* + 1e-3, {f_grid} at 0.8"
+    );
+    // the diagram: a PNG with cells of both classes' colours
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[1..4], b"PNG");
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -38,6 +38,7 @@ pub mod canvas;
 pub mod colormap;
 pub mod font;
 pub mod mesh;
+pub mod phase;
 pub mod plot;
 pub mod profile;
 pub mod ticks;

@@ -54,6 +54,9 @@ pub enum SeriesStyle {
     Markers,
     /// Both.
     LineMarkers,
+    /// A filled rectangle centred on each point, as wide and high as the closest spacing
+    /// of the series' points in x and in y (a grid's cells: a phase diagram).
+    Cells,
 }
 
 /// One data series.
@@ -469,6 +472,33 @@ impl Plot {
         }
         let lw = (2.0 * unit).max(1.0);
         let mr = (3.5 * unit).max(2.0);
+        // cells: the closest spacing in x and in y over all cell series (one grid)
+        let cell = {
+            let px: Vec<(f64, f64)> = self
+                .series
+                .iter()
+                .zip(&data)
+                .filter(|(s, _)| s.style == SeriesStyle::Cells)
+                .flat_map(|(_, p)| p.iter().flatten().map(|&(x, y)| fr.px(x, y)))
+                .collect();
+            let spacing = |mut v: Vec<f64>| {
+                v.sort_by(f64::total_cmp);
+                let d = v
+                    .windows(2)
+                    .map(|w| w[1] - w[0])
+                    .filter(|d| *d > 0.5)
+                    .fold(f64::INFINITY, f64::min);
+                if d.is_finite() {
+                    d
+                } else {
+                    12.0 * unit
+                }
+            };
+            (
+                spacing(px.iter().map(|p| p.0).collect()),
+                spacing(px.iter().map(|p| p.1).collect()),
+            )
+        };
         for (i, (ser, pts)) in self.series.iter().zip(&data).enumerate() {
             let col = ser.color.unwrap_or_else(|| palette(i));
             if matches!(ser.style, SeriesStyle::Line | SeriesStyle::LineMarkers) {
@@ -479,6 +509,14 @@ impl Plot {
                         c.polyline(&px, lw, col);
                     }
                 }
+            }
+            if ser.style == SeriesStyle::Cells {
+                let px: Vec<(f64, f64)> = pts.iter().flatten().map(|&(x, y)| fr.px(x, y)).collect();
+                let (cw, ch) = cell;
+                for (x, y) in px {
+                    c.fill_rect(x - cw / 2.0, y - ch / 2.0, x + cw / 2.0, y + ch / 2.0, col);
+                }
+                continue;
             }
             if matches!(ser.style, SeriesStyle::Markers | SeriesStyle::LineMarkers)
                 || pts.iter().flatten().count() == 1
@@ -609,6 +647,10 @@ impl Plot {
                     }
                     if matches!(st, SeriesStyle::Markers | SeriesStyle::LineMarkers) {
                         c.fill_circle((xa + xb) / 2.0, y, mr, *col);
+                    }
+                    if *st == SeriesStyle::Cells {
+                        let m = (xa + xb) / 2.0;
+                        c.fill_rect(m - 2.0 * mr, y - 1.5 * mr, m + 2.0 * mr, y + 1.5 * mr, *col);
                     }
                 }
             }
