@@ -317,6 +317,16 @@ enum Cmd {
         /// Grid sweep: draw the phase diagram of this run (and its boundaries) as a PNG.
         #[arg(long)]
         png: Option<PathBuf>,
+        /// Grid sweep: container radius R in µm for the physical σ and P of the records
+        /// (default 0.5).
+        #[arg(long, allow_hyphen_values = true, value_parser = finite)]
+        radius_um: Option<f64>,
+        /// Grid sweep: bending rigidity κ in k_BT at 298.15 K (default 20).
+        #[arg(long, allow_hyphen_values = true, value_parser = finite)]
+        kappa_kt: Option<f64>,
+        /// Grid sweep: rupture tension in mN/m; records above it are flagged (default 5).
+        #[arg(long, allow_hyphen_values = true, value_parser = finite)]
+        rupture_mn: Option<f64>,
     },
     /// Score the limit surface of a control mesh as it is (no solving).
     Energy {
@@ -580,6 +590,9 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
             boundaries,
             tol,
             png,
+            radius_um,
+            kappa_kt,
+            rupture_mn,
         }) => match param {
             Some(param) => {
                 for (given, name) in [
@@ -590,6 +603,9 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
                     (boundaries.is_some(), "--boundaries"),
                     (tol.is_some(), "--tol"),
                     (png.is_some(), "--png"),
+                    (radius_um.is_some(), "--radius-um"),
+                    (kappa_kt.is_some(), "--kappa-kt"),
+                    (rupture_mn.is_some(), "--rupture-mn"),
                 ] {
                     if given {
                         return Err(Error::Infeasible(format!(
@@ -654,6 +670,7 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
                         boundaries,
                         tol,
                         png,
+                        units: (radius_um, kappa_kt, rupture_mn),
                     },
                     created,
                 )
@@ -1051,6 +1068,8 @@ struct GridArgs {
     boundaries: Option<PathBuf>,
     tol: Option<f64>,
     png: Option<PathBuf>,
+    /// R in µm, κ in k_BT, rupture tension in mN/m.
+    units: (Option<f64>, Option<f64>, Option<f64>),
 }
 
 fn grid_cmd(g: GridArgs, created: &mut Created) -> Result<ExitCode, Error> {
@@ -1066,7 +1085,29 @@ fn grid_cmd(g: GridArgs, created: &mut Created) -> Result<ExitCode, Error> {
         boundaries,
         tol,
         png,
+        units,
     } = g;
+    let mut u = sweep::Units::default();
+    for (x, name, slot, scale) in [
+        (units.0, "radius-um", &mut u.radius, 1e-6),
+        (units.1, "kappa-kt", &mut u.kappa, sweep::KBT_298),
+        (units.2, "rupture-mn", &mut u.rupture, 1e-3),
+    ] {
+        if let Some(x) = x {
+            if !(x > 0.0 && x < 1e9) {
+                return Err(Error::InvalidParameter {
+                    name,
+                    value: x,
+                    allowed: "must be in (0, 1e9)".into(),
+                });
+            }
+            *slot = x * scale;
+        }
+    }
+    let so = sweep::SweepOptions {
+        cold_check,
+        units: u,
+    };
     let tol = tol.unwrap_or(1e-3);
     if !(tol > 0.0 && tol <= 0.1) {
         return Err(Error::InvalidParameter {
@@ -1196,15 +1237,7 @@ fn grid_cmd(g: GridArgs, created: &mut Created) -> Result<ExitCode, Error> {
     };
     let opts = pipeline::AxisymMethod::default().options();
     let t0 = Instant::now();
-    let sum = sweep::run(
-        &grid,
-        &points,
-        &opts,
-        cold_check,
-        &done,
-        &mut sink,
-        &mut progress,
-    )?;
+    let sum = sweep::run(&grid, &points, &opts, &so, &done, &mut sink, &mut progress)?;
     eprintln!(
         "sweep: {} points solved in {:.1} s ({} cold, {} warmed up from earlier points, {} \
          with a second branch, {} without a valid state){}",

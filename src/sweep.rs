@@ -427,12 +427,69 @@ pub fn solve_point(
     })
 }
 
+/// Physical units for the records (issue 17; the paper's discussion): σ in κ/R², P in
+/// κ/R³ converted with a container radius R and bending rigidity κ, and a flag for
+/// tensions above a rupture tension.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Units {
+    /// Container radius R (m); default 0.5 µm.
+    pub radius: f64,
+    /// Bending rigidity κ (J); default 20 k_BT at 298.15 K (8.23e-20 J).
+    pub kappa: f64,
+    /// Rupture tension (N/m); default 5 mN/m (a fluid phospholipid bilayer).
+    pub rupture: f64,
+}
+
+/// k_BT at 298.15 K (J).
+pub const KBT_298: f64 = 1.380649e-23 * 298.15;
+
+impl Default for Units {
+    fn default() -> Self {
+        Units {
+            radius: 0.5e-6,
+            kappa: 20.0 * KBT_298,
+            rupture: 5e-3,
+        }
+    }
+}
+
+impl Units {
+    /// The keys `sigma_mn_per_m` (σ κ/R² in mN/m), `pressure_pa` (P κ/R³ in Pa),
+    /// `rupture_risk` (|σ| κ/R² above the rupture tension; the magnitude, whatever the
+    /// sign convention of the multiplier) and `units` (R in µm, κ in k_BT, rupture in
+    /// mN/m) on a record with `sigma` and `pressure`.
+    pub fn annotate(&self, v: &mut Value) {
+        let (Some(sigma), Some(p)) = (v["sigma"].as_f64(), v["pressure"].as_f64()) else {
+            return;
+        };
+        let tension = sigma * self.kappa / (self.radius * self.radius);
+        v["sigma_mn_per_m"] = json!(tension * 1e3);
+        v["pressure_pa"] = json!(p * self.kappa / self.radius.powi(3));
+        v["rupture_risk"] = json!(tension.abs() > self.rupture);
+        v["units"] = json!({
+            "radius_um": self.radius * 1e6,
+            "kappa_kt": self.kappa / KBT_298,
+            "rupture_mn_per_m": self.rupture * 1e3,
+        });
+    }
+}
+
+/// The options of a sweep run.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SweepOptions {
+    /// Solve every point cold as well as by continuation ([`solve_point`]).
+    pub cold_check: bool,
+    /// Physical units of the records.
+    pub units: Units,
+}
+
 /// The JSON lines of a point (docs/conventions.md §9): one per branch (or one for a point
 /// without a valid state), each the §5 keys of the state plus `point`, `grid_index`
 /// ([i_a, i_v, i_e]), `from` (a neighbour's index or "cold"), `branch` (0 lowest; a free
 /// vesicle's branch label moves to `free_branch`), `branches`, `class`, `time_s` (the
-/// point's wall time) and `sweep_grid`; `timings` and `candidates` are left out.
-pub fn records(grid: &Grid, r: &PointResult) -> Vec<Value> {
+/// point's wall time) and `sweep_grid`, and the physical values of [`Units::annotate`];
+/// `timings` and `candidates` are left out.
+pub fn records(grid: &Grid, r: &PointResult, units: &Units) -> Vec<Value> {
     let base = |mut v: Value, from: Value, branch: usize, class: Option<String>| {
         if let Some(o) = v.as_object_mut() {
             o.remove("timings");
@@ -449,6 +506,7 @@ pub fn records(grid: &Grid, r: &PointResult) -> Vec<Value> {
         v["class"] = json!(class);
         v["time_s"] = json!(r.seconds);
         v["sweep_grid"] = json!(grid.signature());
+        units.annotate(&mut v);
         v
     };
     if let Some(f) = &r.failure {
@@ -737,7 +795,7 @@ pub fn run(
     grid: &Grid,
     points: &[Point],
     opts: &AxisymOptions,
-    cold_check: bool,
+    so: &SweepOptions,
     done: &BTreeMap<usize, Vec<Value>>,
     sink: &mut dyn FnMut(&[Value]) -> Result<()>,
     progress: &mut dyn FnMut(&SweepProgress),
@@ -784,8 +842,8 @@ pub fn run(
             .filter_map(|(q, par)| states.get(&q.index).map(|s| (q, par, s)))
             .collect();
         srcs.sort_by_key(|(q, _, _)| Some(q.index) != prev);
-        let r = solve_point(grid, p, &srcs, opts, cold_check)?;
-        let lines = records(grid, &r);
+        let r = solve_point(grid, p, &srcs, opts, so.cold_check)?;
+        let lines = records(grid, &r, &so.units);
         sink(&lines)?;
         sum.solved += 1;
         if r.branches.is_empty() {
@@ -969,6 +1027,23 @@ mod tests {
         assert!(sizes.iter().max().unwrap() - sizes.iter().min().unwrap() <= 1);
         // the signature describes the same grid
         assert_eq!(grid_of(&g.signature()).unwrap(), g);
+    }
+
+    #[test]
+    fn physical_units_follow_kappa_over_r_squared_and_flag_rupture() {
+        // κ/R² = 20 k_BT / (0.5 µm)² = 3.29e-7 N/m: the paper's σ ≈ 3000 is about 1 mN/m
+        let u = Units::default();
+        let mut v = json!({"sigma": 3000.0, "pressure": 1.0});
+        u.annotate(&mut v);
+        let t = v["sigma_mn_per_m"].as_f64().unwrap();
+        assert!((t - 3000.0 * 20.0 * KBT_298 / 0.25e-12 * 1e3).abs() < 1e-12);
+        assert!((t - 0.988).abs() < 1e-3, "{t}");
+        let pa = v["pressure_pa"].as_f64().unwrap();
+        assert!((pa - 20.0 * KBT_298 / 0.125e-18).abs() < 1e-9, "{pa}");
+        assert_eq!(v["rupture_risk"], false);
+        let mut w = json!({"sigma": -20000.0, "pressure": 0.0});
+        u.annotate(&mut w);
+        assert_eq!(w["rupture_risk"], true, "6.6 mN/m > 5");
     }
 
     #[test]
