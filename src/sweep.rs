@@ -659,10 +659,11 @@ pub fn merge(paths: &[&Path]) -> Result<Merged> {
                 }
                 _ => {}
             }
-            if all.contains_key(&point) {
-                duplicates.push(point);
-            } else {
-                all.insert(point, lines);
+            match all.entry(point) {
+                std::collections::btree_map::Entry::Occupied(_) => duplicates.push(point),
+                std::collections::btree_map::Entry::Vacant(slot) => {
+                    slot.insert(lines);
+                }
             }
         }
     }
