@@ -1252,28 +1252,33 @@ fn grid_cmd(g: GridArgs, created: &mut Created) -> Result<ExitCode, Error> {
             .map_or(String::new(), |p| format!("; records in {}", p.display()))
     );
     print_class_table(&grid, &table);
-    let mut bounds: Vec<serde_json::Value> = Vec::new();
-    if let Some(path) = &boundaries {
-        let t1 = Instant::now();
-        let mut last = Instant::now();
-        let b = sweep::boundaries(&grid, &sum.states, &opts, tol, &mut |k, n| {
-            if last.elapsed().as_secs_f64() >= 1.0 {
-                last = Instant::now();
-                eprintln!("  boundaries: {k}/{n} brackets bisected");
-            }
-        });
-        bounds = b.iter().map(|x| serde_json::json!(x)).collect();
-        let text: String = bounds.iter().map(|x| format!("{x}\n")).collect();
-        created.file(path);
-        write_atomic(path, text.as_bytes())?;
-        eprintln!(
-            "boundaries: {} points ({} unresolved) to {tol} in {:.1} s; in {}",
-            b.len(),
-            b.iter().filter(|x| !x.resolved).count(),
-            t1.elapsed().as_secs_f64(),
-            path.display()
-        );
-    }
+    let bounds: Vec<serde_json::Value> = match &boundaries {
+        None => Vec::new(),
+        Some(path) => {
+            let t1 = Instant::now();
+            let mut last = Instant::now();
+            let b = sweep::boundaries(&grid, &sum.states, &opts, tol, &mut |k, n| {
+                if last.elapsed().as_secs_f64() >= 1.0 {
+                    last = Instant::now();
+                    eprintln!("  boundaries: {k}/{n} brackets bisected");
+                }
+            });
+            let bounds: Vec<serde_json::Value> = b.iter().map(|x| serde_json::json!(x)).collect();
+            let text: String = bounds.iter().map(|x| format!("{x}\n")).collect();
+            created.file(path);
+            write_atomic(path, text.as_bytes())?;
+            eprintln!(
+                "boundaries: {} points ({} unresolved) to {tol} in {:.1} s; in {}",
+                b.len(),
+                b.iter().filter(|x| !x.resolved).count(),
+                t1.elapsed().as_secs_f64(),
+                path.display()
+            );
+            bounds
+        }
+    };
+    #[cfg(not(feature = "render"))]
+    let _ = bounds;
     #[cfg(feature = "render")]
     if let Some(path) = &png {
         let recs: Vec<serde_json::Value> = table.values().flatten().cloned().collect();
@@ -1343,6 +1348,7 @@ fn print_class_table(
 }
 
 /// The smallest step of a grid's a and v axes (the boundary joining distance).
+#[cfg(feature = "render")]
 fn grid_step(grid: &sweep::Grid) -> f64 {
     [&grid.a.values, &grid.v.values]
         .iter()
