@@ -279,8 +279,7 @@ pub fn study_confined_levels(q: bool, mut progress: impl FnMut(&str)) -> Result<
         for &level in &levels {
             progress(&format!("confined (1.2, 0.8, e = {e}) at level {level}"));
             let r = run_confined(e, level)?;
-            let _ = writeln!(
-                body,
+            let row = format!(
                 "| {e} | {level} | {} | {:.10} | {:+.3e} | {:.3e} | {:?} | {:.1e} | {} | {} | {:.1} |",
                 10 * 4usize.pow(level as u32) + 2,
                 r.energy,
@@ -292,6 +291,9 @@ pub fn study_confined_levels(q: bool, mut progress: impl FnMut(&str)) -> Result<
                 r.contacts,
                 r.seconds
             );
+            // each row as it is measured: an hour-long study that is stopped keeps them
+            progress(&row);
+            let _ = writeln!(body, "{row}");
             es.push(r.energy);
         }
         match richardson(es[0], es[1], es[2]) {
