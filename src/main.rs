@@ -620,7 +620,7 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
                             [x] => Ok(*x),
                             _ => Err(Error::Infeasible(format!(
                                 "--{} {s}: a range makes a grid sweep, which has no --param",
-                                ax_long(name)
+                                sweep::long_name(name)
                             ))),
                         }
                     })
@@ -994,15 +994,6 @@ fn sweep_cmd(
         );
         ExitCode::from(1)
     })
-}
-
-/// The long option of an axis name.
-fn ax_long(name: &str) -> &'static str {
-    match name {
-        "a" => "area",
-        "v" => "volume",
-        _ => "field",
-    }
 }
 
 /// `--shard k/N`, else from SLURM's array variables, else the whole grid (1/1).

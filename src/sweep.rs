@@ -112,7 +112,8 @@ impl Axis {
     }
 }
 
-fn long_name(name: &str) -> &'static str {
+/// The long option of an axis name (`a` → `area`, `v` → `volume`, else `field`).
+pub fn long_name(name: &str) -> &'static str {
     match name {
         "a" => "area",
         "v" => "volume",
