@@ -251,6 +251,19 @@ enum Cmd {
         /// (checked after the solve; method newton; default 0.01).
         #[arg(long, allow_hyphen_values = true, value_parser = finite)]
         gap: Option<f64>,
+        /// Keep a saddle: do not step along its unstable modes to a lower state (by default a
+        /// converged state of stability index k > 0 is left along each unstable mode, both
+        /// signs, and relaxed again; docs/conventions.md §8).
+        #[arg(long)]
+        no_descend: bool,
+        /// From a minimum, also step along this many softest modes (both signs) and relax,
+        /// looking for lower states (at most 20; default 0).
+        #[arg(long, value_name = "M")]
+        explore: Option<usize>,
+        /// Amplitude of the --explore steps (largest normal displacement, container radii),
+        /// in (0, 0.5] (default 0.05).
+        #[arg(long, allow_hyphen_values = true, value_parser = finite)]
+        explore_amplitude: Option<f64>,
     },
     /// Continuation of the axisymmetric equilibrium in one parameter (method i), with
     /// contact-topology switches on events (a table or CSV of the path); or, with a range
@@ -481,6 +494,9 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
             method,
             time_cap,
             gap,
+            no_descend,
+            explore,
+            explore_amplitude,
         }) => {
             let start = init.map(|i| match i.as_str() {
                 "sphere" => Start::Sphere,
@@ -501,6 +517,9 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
                     (checkpoint.is_some(), "--checkpoint"),
                     (checkpoint_every.is_some(), "--checkpoint-every"),
                     (gap.is_some(), "--gap"),
+                    (no_descend, "--no-descend"),
+                    (explore.is_some(), "--explore"),
+                    (explore_amplitude.is_some(), "--explore-amplitude"),
                 ] {
                     if given {
                         return refuse(&format!(
@@ -552,6 +571,10 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
                     resume,
                     time_cap,
                     gap: gap.unwrap_or(FemMethod::default().gap),
+                    descend: !no_descend,
+                    explore: explore.unwrap_or(0),
+                    explore_amplitude: explore_amplitude
+                        .unwrap_or(FemMethod::default().explore_amplitude),
                     ..FemMethod::default()
                 }),
             };
@@ -1747,6 +1770,41 @@ fn print_fem(s: &Solution, d: &pipeline::FemDetail) {
             }
         ),
         None => println!("stability  not computed (dense analysis up to 1000 vertices)"),
+    }
+    if let Some(k) = d.stability_index {
+        println!(
+            "index      {k} ({})",
+            if k == 0 { "a minimum" } else { "a saddle" }
+        );
+    }
+    if let Some(sym) = &d.symmetry {
+        let planes = match sym.mirror_planes {
+            flexovesicle::surface::MirrorCount::Finite(n) => n.to_string(),
+            flexovesicle::surface::MirrorCount::Infinite => "infinitely many".into(),
+        };
+        let axis = sym.axis.map_or("none".to_string(), |a| {
+            format!("({}, {}, {})", fx(a[0], 4), fx(a[1], 4), fx(a[2], 4))
+        });
+        let slit = sym.slit_angle_to_field.map_or(String::new(), |t| {
+            format!("; slit at {}° to the field", fx(t, 1))
+        });
+        println!(
+            "symmetry   {} (axis {axis}, {planes} mirror planes{slit})",
+            sym.group
+        );
+    }
+    if d.equilibria.len() > 1 {
+        println!("equilibria {} met (lowest first):", d.equilibria.len());
+        for e in &d.equilibria {
+            println!(
+                "           E = {}  {}  index {}  {}  from {}",
+                fx(e.energy, 10),
+                e.status,
+                e.stability_index.map_or("—".into(), |i| i.to_string()),
+                e.symmetry.as_ref().map_or("—".into(), |s| s.group.clone()),
+                e.origin
+            );
+        }
     }
     if let Some(c) = &r.contact {
         let segs: Vec<String> = c

@@ -305,56 +305,35 @@ pub(crate) fn solve(
     }
     // Self-contact (docs/conventions.md §7): not yet a constraint of the solve, so a valid
     // state is checked: facing distinct parts of the limit surface closer than d make it
-    // `self_contact`. Measured one subdivision finer than the constraint points, up to 2d.
-    let mut reason = relax_reason(&r);
-    let mut gap_min = None;
-    if r.status.is_valid() {
-        let set = solve::self_contact::SelfContactSet::new(
-            &start.mesh,
-            solve::self_contact::SelfContactOptions::default(),
-        )?;
-        gap_min = timed("self-contact check", || {
-            set.gap_min(&r.positions, 2.0 * m.gap)
-        })?;
-        if let Some(g) = gap_min.filter(|&g| g < m.gap * (1.0 - 1e-6)) {
-            reason = Reason::SelfContact {
-                gap: m.gap,
-                gap_min: g,
-            };
-        }
-    }
-    // Stability: the lowest eigenvalues of the constrained second variation (dense up to
-    // a thousand vertices, sparse shift-invert above), for a valid state.
-    let mut eig = None;
-    if r.status.is_valid() && !matches!(reason, Reason::SelfContact { .. }) && m.eigenvalues > 0 {
-        if start.x.len() > 10_000 {
-            observer.stage(&format!(
-                "the {} lowest eigenvalues of the constrained Hessian",
-                m.eigenvalues
-            ));
-        }
-        match timed("eigenvalues", || {
-            relaxer.lowest_eigenvalues(&r, params, m.eigenvalues)
-        })? {
-            Ok(ev) => eig = Some(ev),
-            Err(f) => reason = Reason::Stability(f),
-        }
-    }
-    let mut sol = fem_solution(*params, start.mesh, r, eig, start.ramp, reason);
+    // `self_contact`. Stability: the lowest eigenvalues of the constrained second variation
+    // (dense up to a thousand vertices, sparse shift-invert above), and the symmetry, for a
+    // valid state. From a saddle (and with `explore` from a minimum) the solve steps along
+    // the unstable (softest) modes to a lower state (pipeline::descend).
+    let a = super::descend::assess(&relaxer, &start.mesh, r, params, m, observer)?;
+    let unstable = a.index().is_some_and(|i| i > 0);
+    let (a, equilibria) = if a.valid() && ((m.descend && unstable) || m.explore > 0) {
+        super::descend::descend(&mut relaxer, &start.mesh, a, params, m, &opts, observer)?
+    } else {
+        let e = vec![a.summary_of_start()];
+        (a, e)
+    };
+    let stability_index = a.index();
+    let mut sol = fem_solution(
+        *params,
+        start.mesh,
+        a.r,
+        a.eigenvalues,
+        start.ramp,
+        a.reason,
+    );
     if let Detail::Fem(d) = &mut sol.detail {
         d.gap = m.gap;
-        d.gap_min = gap_min;
+        d.gap_min = a.gap_min;
+        d.symmetry = a.symmetry;
+        d.stability_index = stability_index;
+        d.equilibria = equilibria;
     }
     Ok(sol)
-}
-
-/// The reason of a relaxation.
-fn relax_reason(r: &Relaxed) -> Reason {
-    if r.status.is_valid() {
-        Reason::Converged
-    } else {
-        Reason::Fem(r.reason.clone())
-    }
 }
 
 /// A relaxed state as a [`Solution`]; a [`Reason::Stability`] makes a converged state a
@@ -386,6 +365,9 @@ fn fem_solution(
             ramp,
             gap: crate::axisym::gap::DEFAULT_GAP,
             gap_min: None,
+            symmetry: None,
+            stability_index: None,
+            equilibria: Vec::new(),
         })),
         timings: Default::default(),
     }

@@ -61,6 +61,9 @@ pub(super) fn sphere_solution(params: &Params, m: &FemMethod) -> Result<Solution
             ramp: Vec::new(),
             gap: m.gap,
             gap_min: None,
+            symmetry: None,
+            stability_index: None,
+            equilibria: Vec::new(),
         })),
         timings: Default::default(),
     })

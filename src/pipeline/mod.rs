@@ -24,6 +24,7 @@
 //! ```
 
 mod axisym;
+pub mod descend;
 mod fem;
 mod fem_sphere;
 pub mod output;

@@ -109,6 +109,12 @@ pub struct AxisymMethod {
 /// for an invagination in the container.
 pub const MAX_GAP: f64 = 0.1;
 
+/// The most softest modes `explore` steps along.
+pub const MAX_EXPLORE: usize = 20;
+
+/// The largest `explore` amplitude (container radii).
+pub const MAX_EXPLORE_AMPLITUDE: f64 = 0.5;
+
 /// `Ok` for a gap d in (0, [`MAX_GAP`]].
 fn check_gap(gap: f64) -> Result<()> {
     if gap > 0.0 && gap <= MAX_GAP {
@@ -191,6 +197,14 @@ pub struct FemMethod {
     /// docs/conventions.md §7): a relaxed state whose facing distinct parts come closer is
     /// not valid (`self_contact`). Checked after the solve; not yet a constraint of it.
     pub gap: f64,
+    /// From a saddle (stability index > 0), step along each unstable mode and relax to a
+    /// lower state (default true; pipeline::descend).
+    pub descend: bool,
+    /// From a minimum, also step along this many softest modes looking for lower states
+    /// (default 0).
+    pub explore: usize,
+    /// The amplitude of the `explore` steps (container radii, default 0.05).
+    pub explore_amplitude: f64,
 }
 
 impl Default for FemMethod {
@@ -206,6 +220,9 @@ impl Default for FemMethod {
             time_cap: None,
             eigenvalues: 6,
             gap: crate::axisym::gap::DEFAULT_GAP,
+            descend: true,
+            explore: 0,
+            explore_amplitude: 0.05,
         }
     }
 }
@@ -406,6 +423,20 @@ impl Problem {
             at_most("lbfgs", m.lbfgs.unwrap_or(0) as f64, MAX_LBFGS as f64)?;
             at_most("eigenvalues", m.eigenvalues as f64, MAX_EIGENVALUES as f64)?;
             check_gap(m.gap)?;
+            at_most("explore", m.explore as f64, MAX_EXPLORE as f64)?;
+            if !(m.explore_amplitude > 0.0 && m.explore_amplitude <= MAX_EXPLORE_AMPLITUDE) {
+                return Err(Error::InvalidParameter {
+                    name: "explore_amplitude",
+                    value: m.explore_amplitude,
+                    allowed: format!("must be in (0, {MAX_EXPLORE_AMPLITUDE}] (container radii)"),
+                });
+            }
+            if m.explore > 0 && m.eigenvalues == 0 {
+                return Err(Error::Infeasible(
+                    "--explore steps along the softest modes of the stability analysis; it                      needs --eigenvalues > 0"
+                        .into(),
+                ));
+            }
         }
         if let Method::Axisym(m) = &self.method {
             if !(m.rtol > 0.0 && m.rtol < 1e-3) {

@@ -24,6 +24,15 @@ pub fn json(s: &Solution) -> Value {
             if let Some(ev) = &d.eigenvalues {
                 v["lowest_eigenvalues"] = json!(ev);
             }
+            // docs/conventions.md §8: stability index, symmetry, the equilibria met
+            v["stability_index"] = json!(d.stability_index);
+            match &d.symmetry {
+                Some(sym) => extend(&mut v, sym.json()),
+                None => v["symmetry"] = Value::Null,
+            }
+            if !d.equilibria.is_empty() {
+                v["equilibria"] = Value::Array(d.equilibria.iter().map(|e| e.json()).collect());
+            }
             v["status"] = json!(s.status);
             v["reason"] = json!(s.reason.to_string());
             v["converged"] = json!(s.status.is_valid());

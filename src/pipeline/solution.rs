@@ -128,6 +128,14 @@ pub struct FemDetail {
     pub gap: f64,
     /// See `gap`.
     pub gap_min: Option<f64>,
+    /// The point group, mirror planes and slit orientation of a valid state
+    /// (docs/conventions.md §8).
+    pub symmetry: Option<crate::surface::Symmetry>,
+    /// The number of negative constrained eigenvalues (rigid modes deflated).
+    pub stability_index: Option<usize>,
+    /// Every distinct equilibrium the solve met (the start's, and those reached by stepping
+    /// off saddles or exploring), lowest first.
+    pub equilibria: Vec<super::descend::Equilibrium>,
 }
 
 /// The damped baseline's detail.

@@ -14,6 +14,7 @@ pub mod loop_basis;
 pub mod mesh;
 pub mod proximity;
 pub mod quadrature;
+pub mod symmetry;
 
 pub use geometry::{point_geometry, Discretization, Jet, PointGeometry, QuadratureSpec, Warning};
 pub use icosphere::{icosphere, refined_sphere};
@@ -25,3 +26,4 @@ pub use loop_basis::{
 };
 pub use mesh::Mesh;
 pub use quadrature::Rule;
+pub use symmetry::{symmetry, MirrorCount, Symmetry, SymmetryOptions};

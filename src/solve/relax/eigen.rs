@@ -68,6 +68,40 @@ impl std::error::Error for EigenFailure {}
 /// The lowest eigenvalues (ascending), or why they could not be computed.
 pub type EigenOutcome = std::result::Result<Vec<f64>, EigenFailure>;
 
+/// An eigenpair of the constrained second variation: `value` (κ/R⁴) and the mode as a
+/// normal displacement per vertex (`normal[i]` along vertex i's limit normal), scaled to
+/// `max |normal[i]| = 1`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EigenPair {
+    /// The eigenvalue λ of `K v = λ M v`.
+    pub value: f64,
+    /// The mode v (normal displacements, max norm 1).
+    pub normal: Vec<f64>,
+}
+
+/// The lowest eigenpairs (ascending), or why they could not be computed.
+pub type EigenPairOutcome = std::result::Result<Vec<EigenPair>, EigenFailure>;
+
+/// The stability operator of a relaxed state ([`Relaxer::stability_operator`]).
+struct StabilityOperator {
+    /// `K̃ = M^{-1/2} K M^{-1/2}` on the normal-displacement pattern.
+    k: SparseColMat<usize, f64>,
+    /// Orthonormal basis of the directions K̃ is restricted against.
+    basis: Vec<nalgebra::DVector<f64>>,
+    /// `M^{1/2}` (square roots of the lumped areas).
+    sqrt_mass: Vec<f64>,
+}
+
+/// A mode `w` of K̃ as a normal displacement `v = M^{-1/2} w`, scaled to max norm 1.
+fn mode_of(w: &[f64], sqrt_mass: &[f64]) -> Vec<f64> {
+    let mut v: Vec<f64> = w.iter().zip(sqrt_mass).map(|(a, s)| a / s).collect();
+    let m = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    if m > 0.0 {
+        v.iter_mut().for_each(|x| *x /= m);
+    }
+    v
+}
+
 /// Vertices up to which [`Relaxer::lowest_eigenvalues`] uses the dense eigensolver (above:
 /// the sparse one, faster from about a thousand vertices on).
 pub const DENSE_EIGEN_VERTICES: usize = 1000;
@@ -100,6 +134,22 @@ impl Relaxer {
         }
     }
 
+    /// The lowest `count` eigenpairs of the constrained second variation (the operator of
+    /// [`Relaxer::lowest_eigenvalues`], the same eigenvalues): each mode as normal
+    /// displacements per vertex ([`EigenPair`]), for stepping off a saddle.
+    pub fn lowest_eigenpairs(
+        &self,
+        r: &Relaxed,
+        params: &Params,
+        count: usize,
+    ) -> Result<EigenPairOutcome> {
+        if self.mesh.n_vertices() > DENSE_EIGEN_VERTICES {
+            self.sparse_eigen(r, params, count, true)
+        } else {
+            self.dense_eigen(r, params, count, true)
+        }
+    }
+
     /// [`Relaxer::lowest_eigenvalues`] by the dense symmetric eigensolver (O(#V³), any
     /// size: the reference for the sparse path).
     pub fn lowest_eigenvalues_dense(
@@ -108,7 +158,25 @@ impl Relaxer {
         params: &Params,
         count: usize,
     ) -> Result<EigenOutcome> {
-        let (k, basis) = self.stability_operator(r, params)?;
+        Ok(self
+            .dense_eigen(r, params, count, false)?
+            .map(|pairs| pairs.into_iter().map(|p| p.value).collect()))
+    }
+
+    /// The dense eigen-solve; with `vectors`, by the symmetric eigen-decomposition (the
+    /// modes too), else by the eigenvalues alone (empty modes).
+    fn dense_eigen(
+        &self,
+        r: &Relaxed,
+        params: &Params,
+        count: usize,
+        vectors: bool,
+    ) -> Result<EigenPairOutcome> {
+        let StabilityOperator {
+            k,
+            basis,
+            sqrt_mass,
+        } = self.stability_operator(r, params)?;
         let nv = self.mesh.n_vertices();
         let mut kt = nalgebra::DMatrix::<f64>::zeros(nv, nv);
         {
@@ -128,11 +196,32 @@ impl Relaxer {
         let proj = &kt - &kb * b.transpose() - &b * kb.transpose()
             + &b * &btkb * b.transpose()
             + &b * b.transpose() * alpha;
+        if vectors {
+            let dec = nalgebra::SymmetricEigen::new(proj);
+            let mut idx: Vec<usize> = (0..nv).collect();
+            idx.sort_by(|&a, &b| dec.eigenvalues[a].total_cmp(&dec.eigenvalues[b]));
+            idx.truncate(nv - nb);
+            idx.truncate(count);
+            let pairs = idx
+                .iter()
+                .map(|&i| EigenPair {
+                    value: dec.eigenvalues[i],
+                    normal: mode_of(dec.eigenvectors.column(i).as_slice(), &sqrt_mass),
+                })
+                .collect();
+            return Ok(Ok(pairs));
+        }
         let mut eig: Vec<f64> = proj.symmetric_eigenvalues().iter().copied().collect();
         eig.sort_by(|a, b| a.total_cmp(b));
         eig.truncate(nv - nb);
         eig.truncate(count);
-        Ok(Ok(eig))
+        Ok(Ok(eig
+            .into_iter()
+            .map(|value| EigenPair {
+                value,
+                normal: Vec::new(),
+            })
+            .collect()))
     }
 
     /// [`Relaxer::lowest_eigenvalues`] by shift-invert Lanczos, for any mesh size: with
@@ -151,7 +240,24 @@ impl Relaxer {
         params: &Params,
         count: usize,
     ) -> Result<EigenOutcome> {
-        let (mut k, basis) = self.stability_operator(r, params)?;
+        Ok(self
+            .sparse_eigen(r, params, count, false)?
+            .map(|pairs| pairs.into_iter().map(|p| p.value).collect()))
+    }
+
+    /// The shift-invert block Krylov eigen-solve; with `vectors` the Ritz vectors too.
+    fn sparse_eigen(
+        &self,
+        r: &Relaxed,
+        params: &Params,
+        count: usize,
+        vectors: bool,
+    ) -> Result<EigenPairOutcome> {
+        let StabilityOperator {
+            mut k,
+            basis,
+            sqrt_mass,
+        } = self.stability_operator(r, params)?;
         let nv = self.mesh.n_vertices();
         let nb = basis.len();
         let count = count.min(nv.saturating_sub(nb));
@@ -273,9 +379,27 @@ impl Relaxer {
                 if !converged {
                     return Ok(Err(EigenFailure::NotConverged { vectors: m }));
                 }
-                let mut lam: Vec<f64> = top.iter().map(|&i| s + 1.0 / eig.eigenvalues[i]).collect();
-                lam.sort_by(|a, b| a.total_cmp(b));
-                return Ok(Ok(lam));
+                let mut pairs: Vec<EigenPair> = top
+                    .iter()
+                    .map(|&i| EigenPair {
+                        value: s + 1.0 / eig.eigenvalues[i],
+                        normal: if vectors {
+                            // the Ritz vector Q y
+                            let y = eig.eigenvectors.column(i);
+                            let mut w = vec![0.0; nv];
+                            for (col, qc) in q.iter().enumerate().take(m) {
+                                for (wi, qi) in w.iter_mut().zip(qc) {
+                                    *wi += y[col] * qi;
+                                }
+                            }
+                            mode_of(&w, &sqrt_mass)
+                        } else {
+                            Vec::new()
+                        },
+                    })
+                    .collect();
+                pairs.sort_by(|a, b| a.value.total_cmp(&b.value));
+                return Ok(Ok(pairs));
             }
             // the next block: G times the last block, orthonormalised against Q
             block.clear();
@@ -294,12 +418,7 @@ impl Relaxer {
     /// The stability operator of a relaxed state: `K̃ = M^{-1/2} K M^{-1/2}` (sparse, on the
     /// normal-displacement pattern) and an orthonormal basis of the directions it is
     /// restricted against (constraint gradients, active contacts, rigid-mode traces).
-    #[allow(clippy::type_complexity)]
-    fn stability_operator(
-        &self,
-        r: &Relaxed,
-        params: &Params,
-    ) -> Result<(SparseColMat<usize, f64>, Vec<nalgebra::DVector<f64>>)> {
+    fn stability_operator(&self, r: &Relaxed, params: &Params) -> Result<StabilityOperator> {
         let nv = self.mesh.n_vertices();
         self.mesh.check_positions(&r.positions)?;
         let x = &r.positions;
@@ -392,6 +511,10 @@ impl Relaxer {
                 basis.push(v / nn);
             }
         }
-        Ok((k, basis))
+        Ok(StabilityOperator {
+            k,
+            basis,
+            sqrt_mass: sq,
+        })
     }
 }

@@ -42,7 +42,7 @@ pub mod state;
 mod step;
 mod vecops;
 
-pub use eigen::{EigenFailure, EigenOutcome, DENSE_EIGEN_VERTICES};
+pub use eigen::{EigenFailure, EigenOutcome, EigenPair, EigenPairOutcome, DENSE_EIGEN_VERTICES};
 pub use normal_space::rigid_modes;
 pub use options::{Motion, RelaxOptions};
 pub use residual::lumped_areas;

@@ -1,0 +1,389 @@
+//! From saddles to minima (issue 16, docs/conventions.md §8): a relaxed method-(ii) state is
+//! classified by the constrained Hessian's lowest eigenvalues (the stability index: the
+//! number below [`NEGATIVE_EIGENVALUE`], rigid modes deflated); from a saddle the solve
+//! steps along each unstable mode, both signs, and relaxes again, until a state of index 0
+//! is reached or no step lowers the energy; `explore` does the same from a minimum along
+//! its softest modes. Every distinct equilibrium met is kept ([`Equilibrium`]); the answer is
+//! the lowest valid one.
+//!
+//! The step off a saddle x along a mode v (normal displacements, max norm 1, along the
+//! limit normals n_i) is `x + α s v_i n_i` (s = ±1), with α the first minimum of the
+//! Lagrangian `L(α) = E + σ(A − Ā) + P(V − V̄)` (whose second derivative along a tangent
+//! direction is the mode's curvature λ) over α = h · 2^k, k = −10, −9, … up to [`MAX_STEP`],
+//! h the mean control edge (a soft mode, |λ| ≪ 1, has its minimum at a small fraction of h); in the container α is halved until every vertex limit point is inside the
+//! wall. From a minimum (`explore`) α is the given amplitude.
+
+use super::problem::FemMethod;
+use super::solution::Reason;
+use super::Observer;
+use crate::error::Result;
+use crate::model::{Confinement, Params};
+use crate::solve::{self, EigenPair, Progress, RelaxOptions, Relaxed, Relaxer};
+use crate::surface::{limit_normals, limit_positions, Mesh, Symmetry, SymmetryOptions};
+use crate::vec3::{norm, sub};
+
+/// Eigenvalues (κ/R⁴) below this count as negative (the stability index).
+pub const NEGATIVE_EIGENVALUE: f64 = -1e-6;
+
+/// The largest step off a saddle (container radii).
+pub const MAX_STEP: f64 = 0.3;
+
+/// At most this many rounds of stepping off saddles.
+pub const MAX_ROUNDS: usize = 4;
+
+/// At most this many unstable modes are tried per saddle.
+pub const MAX_MODES: usize = 3;
+
+/// Relative energy difference below which two equilibria are the same.
+pub const SAME_ENERGY: f64 = 1e-8;
+
+/// One equilibrium met by a solve.
+#[derive(Debug, Clone)]
+pub struct Equilibrium {
+    /// Total energy (κ).
+    pub energy: f64,
+    /// Valid: converged, one-sided wall, no crossing, distinct parts at least d apart.
+    pub valid: bool,
+    /// Its status word (as in the JSON `status`).
+    pub status: String,
+    /// The number of negative constrained eigenvalues (None: not computed).
+    pub stability_index: Option<usize>,
+    /// The lowest non-rigid eigenvalues.
+    pub lowest_eigenvalues: Option<Vec<f64>>,
+    /// The point group and slit orientation.
+    pub symmetry: Option<Symmetry>,
+    /// Vertices in wall contact.
+    pub contact_vertices: usize,
+    /// How it was reached: "start", or "saddle k mode j ±" / "explore mode j ±".
+    pub origin: String,
+}
+
+impl Equilibrium {
+    /// The JSON object of an entry of `equilibria`.
+    pub fn json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "energy": self.energy,
+            "valid": self.valid,
+            "status": self.status,
+            "stability_index": self.stability_index,
+            "lowest_eigenvalues": self.lowest_eigenvalues,
+            "symmetry": self.symmetry.as_ref().map(|s| s.group.clone()),
+            "slit_angle_to_field": self.symmetry.as_ref().and_then(|s| s.slit_angle_to_field),
+            "contact_vertices": self.contact_vertices,
+            "origin": self.origin,
+        })
+    }
+}
+
+/// A relaxed state with what was found out about it.
+#[derive(Debug, Clone)]
+pub struct Assessed {
+    /// The relaxed state.
+    pub r: Relaxed,
+    /// Why it ended (converged, self-contact, stability failure, the relaxation's reason).
+    pub reason: Reason,
+    /// Smallest distance of facing distinct parts below 2d.
+    pub gap_min: Option<f64>,
+    /// The lowest eigenvalues.
+    pub eigenvalues: Option<Vec<f64>>,
+    /// Its symmetry (valid states).
+    pub symmetry: Option<Symmetry>,
+}
+
+impl Assessed {
+    /// Valid: the relaxation converged, and neither the self-contact check nor the
+    /// stability analysis failed.
+    pub fn valid(&self) -> bool {
+        matches!(self.reason, Reason::Converged)
+    }
+
+    /// The stability index.
+    pub fn index(&self) -> Option<usize> {
+        self.eigenvalues
+            .as_ref()
+            .map(|ev| ev.iter().filter(|&&l| l < NEGATIVE_EIGENVALUE).count())
+    }
+
+    /// Its entry of `equilibria` as the start of a solve.
+    pub fn summary_of_start(&self) -> Equilibrium {
+        self.summary("start")
+    }
+
+    fn summary(&self, origin: &str) -> Equilibrium {
+        Equilibrium {
+            energy: self.r.energy,
+            valid: self.valid(),
+            status: self.status_word(),
+            stability_index: self.index(),
+            lowest_eigenvalues: self.eigenvalues.clone(),
+            symmetry: self.symmetry.clone(),
+            contact_vertices: self.r.contact.as_ref().map_or(0, |c| c.contact_vertices),
+            origin: origin.to_string(),
+        }
+    }
+
+    fn status_word(&self) -> String {
+        match self.reason {
+            Reason::SelfContact { .. } => "self_contact".into(),
+            Reason::Stability(_) => "numerical_error".into(),
+            _ => serde_json::to_value(self.r.status)
+                .ok()
+                .and_then(|v| v.as_str().map(str::to_string))
+                .unwrap_or_default(),
+        }
+    }
+}
+
+/// Checks a relaxed state: the self-contact gap (docs/conventions.md §7, one subdivision
+/// finer than the constraint points, up to 2d), the lowest eigenvalues, the symmetry.
+pub(super) fn assess(
+    relaxer: &Relaxer,
+    mesh: &Mesh,
+    r: Relaxed,
+    params: &Params,
+    m: &FemMethod,
+    observer: &mut dyn Observer,
+) -> Result<Assessed> {
+    use crate::timing::timed;
+    let mut reason = if r.status.is_valid() {
+        Reason::Converged
+    } else {
+        Reason::Fem(r.reason.clone())
+    };
+    let mut gap_min = None;
+    if r.status.is_valid() {
+        let set = solve::self_contact::SelfContactSet::new(
+            mesh,
+            solve::self_contact::SelfContactOptions::default(),
+        )?;
+        gap_min = timed("self-contact check", || {
+            set.gap_min(&r.positions, 2.0 * m.gap)
+        })?;
+        if let Some(g) = gap_min.filter(|&g| g < m.gap * (1.0 - 1e-6)) {
+            reason = Reason::SelfContact {
+                gap: m.gap,
+                gap_min: g,
+            };
+        }
+    }
+    let mut eigenvalues = None;
+    if matches!(reason, Reason::Converged) && m.eigenvalues > 0 {
+        if r.positions.len() > 10_000 {
+            observer.stage(&format!(
+                "the {} lowest eigenvalues of the constrained Hessian",
+                m.eigenvalues
+            ));
+        }
+        match timed("eigenvalues", || {
+            relaxer.lowest_eigenvalues(&r, params, m.eigenvalues)
+        })? {
+            Ok(ev) => eigenvalues = Some(ev),
+            Err(f) => reason = Reason::Stability(f),
+        }
+    }
+    let symmetry = if matches!(reason, Reason::Converged) {
+        Some(timed("symmetry", || {
+            crate::surface::symmetry(
+                mesh,
+                &r.positions,
+                params.field_dir,
+                &SymmetryOptions::default(),
+            )
+        })?)
+    } else {
+        None
+    };
+    Ok(Assessed {
+        r,
+        reason,
+        gap_min,
+        eigenvalues,
+        symmetry,
+    })
+}
+
+/// The mean edge length of the control mesh at `x`.
+fn mean_edge(mesh: &Mesh, x: &[[f64; 3]]) -> f64 {
+    let edges = mesh.edges();
+    edges
+        .iter()
+        .map(|&[a, b]| norm(sub(x[a], x[b])))
+        .sum::<f64>()
+        / edges.len().max(1) as f64
+}
+
+/// `x + α s v_i n_i`.
+fn displaced(x: &[[f64; 3]], normals: &[[f64; 3]], mode: &[f64], t: f64) -> Vec<[f64; 3]> {
+    x.iter()
+        .zip(normals)
+        .zip(mode)
+        .map(|((p, n), &v)| {
+            [
+                p[0] + t * v * n[0],
+                p[1] + t * v * n[1],
+                p[2] + t * v * n[2],
+            ]
+        })
+        .collect()
+}
+
+/// Every vertex limit point of `x` inside the unit wall.
+fn inside(mesh: &Mesh, x: &[[f64; 3]]) -> bool {
+    limit_positions(mesh, x).iter().all(|&p| norm(p) <= 1.0)
+}
+
+/// The start of a relaxation off `a` along `mode` with sign `s`: the step of the module
+/// documentation (line search when `amplitude` is None), or None when no step fits in the
+/// container or the Lagrangian does not decrease.
+fn step_off(
+    relaxer: &Relaxer,
+    a: &Relaxed,
+    params: &Params,
+    mode: &EigenPair,
+    s: f64,
+    amplitude: Option<f64>,
+) -> Result<Option<Vec<[f64; 3]>>> {
+    let mesh = relaxer.mesh();
+    let x = &a.positions;
+    let normals = limit_normals(mesh, x);
+    let confined = params.confinement == Confinement::Confined;
+    let fits = |y: &[[f64; 3]]| !confined || inside(mesh, y);
+    let mut alpha = match amplitude {
+        Some(t) => t,
+        None => {
+            let mut constraints = vec![(solve::Quantity::Area, params.area_abs())];
+            let mut nu = vec![a.sigma * params.area_abs()];
+            if let Some(v) = params.volume_abs() {
+                constraints.push((solve::Quantity::Volume, v));
+                nu.push(a.pressure * v);
+            }
+            let mut al = solve::AugmentedLagrangian::new(
+                relaxer.discretization(),
+                params.field,
+                params.field_dir,
+                constraints,
+                0.0,
+            );
+            al.multipliers = nu;
+            let l0 = al.value(x)?;
+            let h = mean_edge(mesh, x);
+            let mut t = h / 1024.0;
+            let mut best: Option<(f64, f64)> = None;
+            while t <= MAX_STEP {
+                let y = displaced(x, &normals, &mode.normal, s * t);
+                if !fits(&y) {
+                    break;
+                }
+                let l = al.value(&y)?;
+                match best {
+                    Some((_, lb)) if l >= lb => break,
+                    _ => best = Some((t, l)),
+                }
+                t *= 2.0;
+            }
+            match best {
+                Some((t, l)) if l < l0 => t,
+                // the first trial already fails to fit: try smaller ones below
+                None => h / 1024.0,
+                Some(_) => return Ok(None),
+            }
+        }
+    };
+    for _ in 0..10 {
+        let y = displaced(x, &normals, &mode.normal, s * alpha);
+        if fits(&y) {
+            return Ok(Some(y));
+        }
+        alpha *= 0.5;
+    }
+    Ok(None)
+}
+
+/// Steps off saddles (and, with `m.explore > 0`, off the start's softest modes) from the
+/// assessed state `start`; returns the lowest valid state met (or `start`) and every
+/// distinct equilibrium, lowest first.
+pub(super) fn descend(
+    relaxer: &mut Relaxer,
+    mesh: &Mesh,
+    start: Assessed,
+    params: &Params,
+    m: &FemMethod,
+    opts: &RelaxOptions,
+    observer: &mut dyn Observer,
+) -> Result<(Assessed, Vec<Equilibrium>)> {
+    let mut found = vec![start.summary("start")];
+    let mut current = start;
+    let mut explored = m.explore == 0;
+    for round in 0..MAX_ROUNDS {
+        if !current.valid() {
+            break;
+        }
+        let index = current.index().unwrap_or(0);
+        let (modes, amplitude, label) = if index > 0 {
+            (
+                index.min(MAX_MODES),
+                None,
+                format!("saddle {round} (index {index})"),
+            )
+        } else if !explored {
+            explored = true;
+            (m.explore, Some(m.explore_amplitude), "explore".to_string())
+        } else {
+            break;
+        };
+        observer.stage(&format!(
+            "{label}: stepping along {modes} mode{} of the constrained Hessian, both signs",
+            if modes == 1 { "" } else { "s" }
+        ));
+        let pairs = match crate::timing::timed("eigenvalues", || {
+            relaxer.lowest_eigenpairs(&current.r, params, modes)
+        })? {
+            Ok(p) => p,
+            Err(_) => break,
+        };
+        let mut best: Option<Assessed> = None;
+        for (j, pair) in pairs.iter().enumerate() {
+            for s in [1.0, -1.0] {
+                let Some(y) = step_off(relaxer, &current.r, params, pair, s, amplitude)? else {
+                    continue;
+                };
+                let mut obs = |p: &Progress| observer.relax_step(p);
+                let r = crate::timing::timed("relax", || {
+                    relaxer.relax_with(&y, params, opts, Some(&mut obs), None, None)
+                })?;
+                let a = assess(relaxer, mesh, r, params, m, observer)?;
+                let origin = format!(
+                    "{label} mode {j} (λ = {:.4e}) {}",
+                    pair.value,
+                    if s > 0.0 { "+" } else { "−" }
+                );
+                observer.stage(&format!(
+                    "{origin}: E = {:.10}, {}, index {}",
+                    a.r.energy,
+                    a.status_word(),
+                    a.index().map_or("—".to_string(), |i| i.to_string())
+                ));
+                let same = |e: &Equilibrium| {
+                    (e.energy - a.r.energy).abs() <= SAME_ENERGY * a.r.energy.abs().max(1.0)
+                };
+                if !found.iter().any(same) {
+                    found.push(a.summary(&origin));
+                }
+                if a.valid() && best.as_ref().is_none_or(|b| a.r.energy < b.r.energy) {
+                    best = Some(a);
+                }
+            }
+        }
+        match best {
+            Some(b)
+                if b.r.energy
+                    < current.r.energy - SAME_ENERGY * current.r.energy.abs().max(1.0) =>
+            {
+                current = b
+            }
+            _ => break,
+        }
+    }
+    found.sort_by(|a, b| a.energy.total_cmp(&b.energy));
+    Ok((current, found))
+}
