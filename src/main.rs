@@ -205,7 +205,9 @@ enum Cmd {
         /// 7: 163,842 vertices, about 4 GB; not with a mesh file as --init, which brings its own).
         #[arg(long, allow_hyphen_values = true, value_parser = count(1, MAX_LEVEL))]
         level: Option<usize>,
-        /// Starting shape: sphere, axisym (revolved method-(i) solution), or a mesh file.
+        /// Starting shape: sphere, axisym (revolved method-(i) solution), grow (without method
+        /// (i): a small near-sphere grown along a path in (a, v), then e, to the target, each
+        /// state an equilibrium of its own parameters; the path in the JSON), or a mesh file.
         #[arg(long)]
         init: Option<String>,
         /// No container.
@@ -501,6 +503,7 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
             let start = init.map(|i| match i.as_str() {
                 "sphere" => Start::Sphere,
                 "axisym" => Start::Axisym,
+                "grow" => Start::Grow,
                 path => Start::Mesh(PathBuf::from(path)),
             });
             let refuse = |what: &str| Err(Error::Infeasible(what.into()));
@@ -1791,6 +1794,30 @@ fn print_fem(s: &Solution, d: &pipeline::FemDetail) {
         println!(
             "symmetry   {} (axis {axis}, {planes} mirror planes{slit})",
             sym.group
+        );
+    }
+    if !d.path.is_empty() {
+        let events: Vec<String> = flexovesicle::pipeline::descend::path_events(&d.path)
+            .iter()
+            .map(|(e, i)| {
+                let p = &d.path[*i].params;
+                format!(
+                    "{} at a = {}, v = {}, e = {}",
+                    e.replace('_', " "),
+                    fx(p.area, 4),
+                    p.volume.map_or("free".into(), |v| fx(v, 4)),
+                    p.field
+                )
+            })
+            .collect();
+        println!(
+            "path       {} states before the target{}",
+            d.path.len(),
+            if events.is_empty() {
+                String::new()
+            } else {
+                format!("; {}", events.join("; "))
+            }
         );
     }
     if d.equilibria.len() > 1 {

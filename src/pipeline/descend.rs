@@ -387,3 +387,199 @@ pub(super) fn descend(
     found.sort_by(|a, b| a.energy.total_cmp(&b.energy));
     Ok((current, found))
 }
+
+/// The growth path of `--init grow` (issue 16 item 0): from a nearly spherical oblate
+/// vesicle well inside the container (volume `v₁ = min(v̄, 0.6)`, area `a₁ = 1.01 v₁^{2/3}`:
+/// own reduced volume 0.985, radius at most 0.85) along the straight line in (a, v) to the
+/// target's area and volume in steps of at most [`GROW_DA`] in each (the vesicle grows and
+/// deflates until it presses against the wall, the way an invagination forms as the area
+/// outgrows the container), then the field from 0 to the target in steps of at most
+/// [`GROW_DE`]. The parameters of each state, the target last.
+pub fn grow_path(target: &Params) -> Vec<Params> {
+    let Some(vt) = target.volume else {
+        return vec![*target];
+    };
+    let v1 = vt.min(GROW_START_VOLUME);
+    let a1 = (1.01 * v1.powf(2.0 / 3.0)).min(target.area);
+    let na = ((target.area - a1).abs().max((vt - v1).abs()) / GROW_DA).ceil() as usize;
+    let ne = (target.field.abs() / GROW_DE).ceil() as usize;
+    let mut path = Vec::with_capacity(na + ne + 1);
+    for k in 0..=na {
+        let t = if na == 0 { 1.0 } else { k as f64 / na as f64 };
+        path.push(Params {
+            area: a1 + t * (target.area - a1),
+            volume: Some(v1 + t * (vt - v1)),
+            field: 0.0,
+            ..*target
+        });
+    }
+    for k in 1..=ne {
+        path.push(Params {
+            field: target.field * k as f64 / ne as f64,
+            ..*target
+        });
+    }
+    if let Some(last) = path.last_mut() {
+        *last = *target;
+    }
+    path
+}
+
+/// The residual tolerance of the states on the growth path before the target.
+pub const PATH_TOLERANCE: f64 = 1e-6;
+
+/// The largest volume the growth path starts from.
+pub const GROW_START_VOLUME: f64 = 0.6;
+
+/// Largest area step of the growth path (reduced area).
+pub const GROW_DA: f64 = 0.025;
+
+/// Largest field step of the growth path.
+pub const GROW_DE: f64 = 2.5;
+
+/// One state of the growth path.
+#[derive(Debug, Clone)]
+pub struct PathStep {
+    /// Its parameters.
+    pub params: Params,
+    /// What was found there.
+    pub state: Equilibrium,
+    /// The smallest distance of facing distinct parts (below 2d).
+    pub gap_min: Option<f64>,
+}
+
+impl PathStep {
+    /// The JSON object of an entry of `path`.
+    pub fn json(&self) -> serde_json::Value {
+        let mut v = self.state.json();
+        v["area"] = serde_json::json!(self.params.area);
+        v["volume"] = serde_json::json!(self.params.volume);
+        v["field"] = serde_json::json!(self.params.field);
+        v["gap_min"] = serde_json::json!(self.gap_min);
+        v
+    }
+}
+
+/// The events of a growth path: the first state with wall contact, the first with
+/// self-contact, the first that is not a minimum (index > 0), as `(event, step)`.
+pub fn path_events(path: &[PathStep]) -> Vec<(&'static str, usize)> {
+    let mut ev = Vec::new();
+    if let Some(i) = path.iter().position(|s| s.state.contact_vertices > 0) {
+        ev.push(("first_contact", i));
+    }
+    if let Some(i) = path.iter().position(|s| s.state.status == "self_contact") {
+        ev.push(("first_self_contact", i));
+    }
+    if let Some(i) = path
+        .iter()
+        .position(|s| s.state.stability_index.is_some_and(|k| k > 0))
+    {
+        ev.push(("loss_of_stability", i));
+    }
+    ev
+}
+
+/// Follows the growth path `path` (its last entry the target, not relaxed here) from `x`:
+/// each state relaxed from the previous one, its multipliers warm-started at the previous
+/// σ and P ([`Relaxer::warm_start`]; to the residual [`PATH_TOLERANCE`] or the
+/// run's tolerance if larger, in at most [`PATH_ITERATIONS`] Newton steps) and assessed; a
+/// step whose state is not valid is halved (the midpoint in (a, v, e) relaxed first), up to
+/// [`PATH_HALVINGS`] times; a saddle on the way is left downhill ([`descend`], with
+/// `m.descend`). Returns the control points, σ and P of the last state before the target
+/// and the steps, or at a state that stays invalid the steps so far (that state last).
+#[allow(clippy::too_many_arguments)]
+pub(super) fn follow_path(
+    relaxer: &mut Relaxer,
+    mesh: &Mesh,
+    x0: &[[f64; 3]],
+    path: &[Params],
+    m: &FemMethod,
+    opts: &RelaxOptions,
+    observer: &mut dyn Observer,
+) -> Result<PathOutcome> {
+    let mut x = x0.to_vec();
+    let mut steps: Vec<PathStep> = Vec::new();
+    let n = path.len().saturating_sub(1);
+    // the states on the way need not be tight: the target is relaxed to `opts.tolerance`
+    let opts = &RelaxOptions {
+        tolerance: opts.tolerance.max(PATH_TOLERANCE),
+        max_iterations: opts.max_iterations.min(PATH_ITERATIONS),
+        ..opts.clone()
+    };
+    let mut prev: Option<Params> = None;
+    let mut warm: Option<(f64, f64)> = None;
+    for (k, &target) in path.iter().take(n).enumerate() {
+        // the pending states between the last valid one and `target` (a stack, nearest last)
+        let mut pending = vec![(target, 0usize)];
+        while let Some((p, depth)) = pending.pop() {
+            observer.stage(&format!(
+                "growth path {}/{n}{}: a = {:.4}, v = {}, e = {}",
+                k + 1,
+                if depth > 0 {
+                    format!(" (step halved {depth}x)")
+                } else {
+                    String::new()
+                },
+                p.area,
+                p.volume.map_or("free".into(), |v| format!("{v:.4}")),
+                p.field
+            ));
+            if let Some((sigma, pressure)) = warm {
+                relaxer.warm_start(sigma, pressure);
+            }
+            let r = {
+                let mut obs = |q: &Progress| observer.relax_step(q);
+                crate::timing::timed("relax", || {
+                    relaxer.relax_with(&x, &p, opts, Some(&mut obs), None, None)
+                })?
+            };
+            let mut a = assess(relaxer, mesh, r, &p, m, observer)?;
+            if a.valid() && m.descend && a.index().is_some_and(|i| i > 0) {
+                a = descend(relaxer, mesh, a, &p, m, opts, observer)?.0;
+            }
+            if !a.valid() {
+                if let (Some(q), true) = (prev, depth < PATH_HALVINGS) {
+                    // retry through the midpoint between the last valid state and p
+                    let mid = Params {
+                        area: 0.5 * (q.area + p.area),
+                        volume: match (q.volume, p.volume) {
+                            (Some(u), Some(w)) => Some(0.5 * (u + w)),
+                            (_, w) => w,
+                        },
+                        field: 0.5 * (q.field + p.field),
+                        ..p
+                    };
+                    pending.push((p, depth + 1));
+                    pending.push((mid, depth + 1));
+                    continue;
+                }
+                steps.push(PathStep {
+                    params: p,
+                    state: a.summary(&format!("path {k}")),
+                    gap_min: a.gap_min,
+                });
+                return Ok(Err((a, steps)));
+            }
+            steps.push(PathStep {
+                params: p,
+                state: a.summary(&format!("path {k}")),
+                gap_min: a.gap_min,
+            });
+            warm = Some((a.r.sigma, a.r.pressure));
+            x = a.r.positions;
+            prev = Some(p);
+        }
+    }
+    Ok(Ok((x, steps, warm.unwrap_or((0.0, 0.0)))))
+}
+
+/// What [`follow_path`] gives: the control points, the steps and σ, P of the last state
+/// before the target, or the state that stayed invalid and the steps so far.
+pub(super) type PathOutcome =
+    std::result::Result<(Vec<[f64; 3]>, Vec<PathStep>, (f64, f64)), (Assessed, Vec<PathStep>)>;
+
+/// Newton steps allowed for a state on the growth path before the target.
+pub const PATH_ITERATIONS: usize = 120;
+
+/// How often a step of the growth path may be halved.
+pub const PATH_HALVINGS: usize = 3;

@@ -25,6 +25,8 @@ struct StartShape {
     ramp: Vec<f64>,
     /// The start is a sphere (the L-BFGS warm-up's default is on).
     sphere: bool,
+    /// The growth path to relax through before the target (`--init grow`; the target last).
+    path: Vec<Params>,
 }
 
 /// The start of `m` at `params`; `Err(reason)` inside `Ok` when method (i) has no valid
@@ -48,6 +50,7 @@ fn start_shape(
             x,
             ramp: Vec::new(),
             sphere,
+            path: Vec::new(),
         }))
     };
     if resuming {
@@ -111,6 +114,36 @@ fn start_shape(
                 x,
                 ramp: st.ramp,
                 sphere: false,
+                path: Vec::new(),
+            }))
+        }
+        Start::Grow => {
+            if params.volume.is_none() {
+                return Err(Error::Infeasible("--init grow needs --volume".into()));
+            }
+            let path = super::descend::grow_path(params);
+            let first = path[0];
+            let v = first.volume.unwrap_or(1.0);
+            // the oblate spheroid of the first state's area and volume, its axis along f
+            let nu = v / first.area.powf(1.5);
+            let k = solve::start::spheroid_aspect(nu.min(1.0), true)?;
+            let (mesh, x) = solve::start::spheroid(m.level, first.area, k)?;
+            observer.stage(&format!(
+                "starting shape: the oblate spheroid (aspect {k:.4}) of a = {:.4}, v = {v}; \
+                 growing to (a, v) = ({}, {}), then e = 0 → {} ({} states)",
+                first.area,
+                params.area,
+                params.volume.unwrap_or(1.0),
+                params.field,
+                path.len()
+            ));
+            let x = solve::start::rotate_z_to(&x, params.field_dir);
+            Ok(Ok(StartShape {
+                mesh,
+                x,
+                ramp: Vec::new(),
+                sphere: false,
+                path,
             }))
         }
         Start::Mesh(path) => plain(crate::meshio::load_mesh(&path)?),
@@ -273,9 +306,47 @@ pub(crate) fn solve(
             list(&start.ramp)
         ));
     }
+    // --init grow: through the growth path to the target's neighbour
+    let mut path_steps = Vec::new();
+    let mut grown = None;
+    if !start.path.is_empty() {
+        match super::descend::follow_path(
+            &mut relaxer,
+            &start.mesh,
+            &start.x,
+            &start.path,
+            m,
+            &opts,
+            observer,
+        )? {
+            Ok((x, steps, (sigma, pressure))) => {
+                grown = Some(x);
+                relaxer.warm_start(sigma, pressure);
+                path_steps = steps;
+            }
+            Err((a, steps)) => {
+                let last = steps.last().map(|s| s.params).unwrap_or(*params);
+                let reason = Reason::GrowthPath {
+                    area: last.area,
+                    field: last.field,
+                    reason: a.reason.to_string(),
+                };
+                let mut sol =
+                    fem_solution(last, start.mesh, a.r, a.eigenvalues, Vec::new(), reason);
+                if let Detail::Fem(d) = &mut sol.detail {
+                    d.gap = m.gap;
+                    d.gap_min = a.gap_min;
+                    d.path = steps;
+                }
+                sol.status = Status::NotFound;
+                return Ok(sol);
+            }
+        }
+    }
+    let start_x = grown.unwrap_or_else(|| start.x.clone());
     let mut obs = |p: &Progress| observer.relax_step(p);
     let x0 = match timed("relax", || {
-        relaxer.relax_through_fields(&start.x, params, &start.ramp, &opts, Some(&mut obs))
+        relaxer.relax_through_fields(&start_x, params, &start.ramp, &opts, Some(&mut obs))
     })? {
         Ok(x) => x,
         Err((ek, rk)) => {
@@ -332,6 +403,7 @@ pub(crate) fn solve(
         d.symmetry = a.symmetry;
         d.stability_index = stability_index;
         d.equilibria = equilibria;
+        d.path = path_steps;
     }
     Ok(sol)
 }
@@ -368,6 +440,7 @@ fn fem_solution(
             symmetry: None,
             stability_index: None,
             equilibria: Vec::new(),
+            path: Vec::new(),
         })),
         timings: Default::default(),
     }

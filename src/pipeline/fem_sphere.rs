@@ -64,6 +64,7 @@ pub(super) fn sphere_solution(params: &Params, m: &FemMethod) -> Result<Solution
             symmetry: None,
             stability_index: None,
             equilibria: Vec::new(),
+            path: Vec::new(),
         })),
         timings: Default::default(),
     })

@@ -150,6 +150,10 @@ pub enum Start {
     /// curvature (needs a volume). Where the mesh does not resolve it, the start is taken
     /// at e = ±1 and method (ii) is continued in e to the target.
     Axisym,
+    /// Without method (i): the oblate spheroid of the target's volume, grown at that volume
+    /// to the target area and then brought to the target field, each state an equilibrium
+    /// of its own parameters (needs a volume; pipeline::descend::grow_path).
+    Grow,
     /// A control mesh from a file (OFF, OBJ or PLY).
     Mesh(PathBuf),
 }

@@ -30,6 +30,18 @@ pub fn json(s: &Solution) -> Value {
                 Some(sym) => extend(&mut v, sym.json()),
                 None => v["symmetry"] = Value::Null,
             }
+            if !d.path.is_empty() {
+                v["path"] = Value::Array(d.path.iter().map(|p| p.json()).collect());
+                v["path_events"] = Value::Array(
+                    super::descend::path_events(&d.path)
+                        .iter()
+                        .map(|(e, i)| {
+                            json!({"event": e, "step": i, "area": d.path[*i].params.area,
+                                   "field": d.path[*i].params.field})
+                        })
+                        .collect(),
+                );
+            }
             if !d.equilibria.is_empty() {
                 v["equilibria"] = Value::Array(d.equilibria.iter().map(|e| e.json()).collect());
             }

@@ -69,6 +69,15 @@ pub enum Reason {
     NotFound(crate::axisym::NotFound),
     /// Method (ii) could not start: method (i) found no valid shape to revolve.
     NoStartShape(String),
+    /// The growth path of `--init grow` stopped at a state that is not valid.
+    GrowthPath {
+        /// Its area.
+        area: f64,
+        /// Its field.
+        field: f64,
+        /// Why it is not valid.
+        reason: String,
+    },
     /// Method (ii)'s continuation in e stopped at `field` before the target, with the
     /// relaxation's own reason.
     FieldRamp {
@@ -96,6 +105,14 @@ impl std::fmt::Display for Reason {
             Reason::Fem(r) => write!(f, "{r}"),
             Reason::NotFound(nf) => write!(f, "{nf}"),
             Reason::Axisym(s) | Reason::Damped(s) | Reason::NoStartShape(s) => f.write_str(s),
+            Reason::GrowthPath {
+                area,
+                field,
+                reason,
+            } => write!(
+                f,
+                "the growth path stopped at a = {area:.6}, e = {field}: {reason}"
+            ),
             Reason::FieldRamp { field, reason } => {
                 write!(f, "the continuation in e stopped at e = {field}: {reason}")
             }
@@ -136,6 +153,8 @@ pub struct FemDetail {
     /// Every distinct equilibrium the solve met (the start's, and those reached by stepping
     /// off saddles or exploring), lowest first.
     pub equilibria: Vec<super::descend::Equilibrium>,
+    /// The states of the growth path of `--init grow` before the target, and its events.
+    pub path: Vec<super::descend::PathStep>,
 }
 
 /// The damped baseline's detail.

@@ -80,6 +80,8 @@ pub struct Relaxer {
     normal: NormalPattern,
     factors: Factors,
     wall: Wall,
+    /// σ and P for the multipliers of the next fresh relaxation ([`Relaxer::warm_start`]).
+    warm: Option<[f64; 2]>,
 }
 
 /// The factorisations of the step spaces (symbolic analysis once per mesh, numeric per
@@ -123,7 +125,17 @@ impl Relaxer {
                 translated: None,
             },
             wall: Wall::new(mesh),
+            warm: None,
         })
+    }
+
+    /// Starts the augmented Lagrangian of the next [`Relaxer::relax_with`] without a
+    /// checkpoint at the multipliers of σ and P (`ν_A = σ Ā`, `ν_V = P V̄` of that run's
+    /// targets) instead of 0: for a continuation step from a neighbouring equilibrium, whose
+    /// multipliers are close, so that the first outer iteration already holds the constraints
+    /// near their targets. Used once, then cleared.
+    pub fn warm_start(&mut self, sigma: f64, pressure: f64) {
+        self.warm = Some([sigma, pressure]);
     }
 
     /// The discretisation in use.
@@ -344,6 +356,16 @@ impl Relaxer {
                 }
             }
         };
+        if let (Some([sigma, pressure]), None) = (self.warm.take(), resume) {
+            st.multipliers = al
+                .constraints
+                .iter()
+                .map(|&(q, t)| match q {
+                    Quantity::Area => sigma * t,
+                    Quantity::Volume => pressure * t,
+                })
+                .collect();
+        }
         al.multipliers.clone_from(&st.multipliers);
         al.penalty = st.penalty;
         let ev: Evaluation = al.evaluate_split(&st.positions, Some(&st.positions_lo))?;

@@ -1,0 +1,85 @@
+//! `--init grow` (issue 16 item 0): a start that does not need method (i). The path in
+//! (a, v, e) from a small near-sphere to the target, each state an equilibrium of its own
+//! parameters, with its events.
+
+use flexovesicle::model::{Confinement, Params};
+use flexovesicle::pipeline::descend::{grow_path, GROW_DA, GROW_DE, GROW_START_VOLUME};
+use flexovesicle::pipeline::{self, Detail, FemMethod, Method, Problem, Start};
+
+#[test]
+fn the_growth_path_starts_inside_and_ends_at_the_target_in_small_steps() {
+    for (a, v, e) in [
+        (1.3, 0.7, 100.0),
+        (1.1, 0.7, -50.0),
+        (0.5, 0.3, 2.0),
+        (1.2, 0.95, 0.0),
+    ] {
+        let t = Params::new(a, Some(v), e, Confinement::Confined).unwrap();
+        let path = grow_path(&t);
+        assert_eq!(*path.last().unwrap(), t);
+        let first = path[0];
+        let (a1, v1) = (first.area, first.volume.unwrap());
+        assert!(v1 <= GROW_START_VOLUME && first.field == 0.0);
+        // own reduced volume 0.985 (a near-sphere), radius below 0.85
+        let nu = v1 / a1.powf(1.5);
+        assert!((nu - 1.01f64.powf(-1.5)).abs() < 1e-12, "{nu}");
+        assert!(a1.sqrt() < 0.86, "{a1}");
+        for w in path.windows(2) {
+            let (p, q) = (w[0], w[1]);
+            let da = (q.area - p.area).abs();
+            let dv = (q.volume.unwrap() - p.volume.unwrap()).abs();
+            let de = (q.field - p.field).abs();
+            assert!(da <= GROW_DA + 1e-12 && dv <= GROW_DA + 1e-12 && de <= GROW_DE + 1e-12);
+            // area and volume first, then the field
+            assert!(de == 0.0 || (da == 0.0 && dv == 0.0), "{p:?} → {q:?}");
+            assert!(q.area >= p.area - 1e-15 && q.field.abs() >= p.field.abs());
+        }
+    }
+}
+
+/// (0.5, 0.3, 2) at level 3: the revolved method-(i) start does not converge there (300
+/// Newton steps, residual ~5e5, measured); the grown start reaches a valid minimum, with
+/// first contact on the way.
+#[test]
+fn grow_reaches_a_confined_minimum_without_method_i() {
+    let mut p = Problem::fem(0.5, Some(0.3), 2.0, 3);
+    p.method = Method::Fem(FemMethod {
+        level: 3,
+        start: Some(Start::Grow),
+        ..FemMethod::default()
+    });
+    let sol = pipeline::solve(&p).unwrap();
+    assert!(sol.is_valid(), "{}", sol.reason);
+    let Detail::Fem(d) = &sol.detail else {
+        panic!("a method-(ii) solution")
+    };
+    // the states before the target, each converged at its own parameters
+    let path = grow_path(&p.validate().unwrap());
+    assert_eq!(d.path.len(), path.len() - 1);
+    for (s, q) in d.path.iter().zip(&path) {
+        assert_eq!(s.params, *q);
+        assert!(s.state.valid, "{:?}", s.state);
+        assert_eq!(s.state.stability_index, Some(0));
+    }
+    assert_eq!(
+        d.path[0].state.contact_vertices, 0,
+        "the start does not touch the wall"
+    );
+    let events = pipeline::descend::path_events(&d.path);
+    assert!(
+        events.iter().any(|(e, _)| *e == "first_contact"),
+        "{events:?}"
+    );
+    // the answer: a minimum in contact, at the target's constraints
+    let st = sol.state.as_ref().unwrap();
+    assert!((st.area - 0.5).abs() < 1e-8, "reduced area {}", st.area);
+    assert_eq!(d.stability_index, Some(0));
+    assert!(d
+        .relaxed
+        .contact
+        .as_ref()
+        .is_some_and(|c| c.contact_vertices > 0));
+    let js = pipeline::report::json(&sol);
+    assert_eq!(js["path"].as_array().unwrap().len(), d.path.len());
+    assert_eq!(js["path_events"][0]["event"], "first_contact");
+}
