@@ -189,3 +189,30 @@ fn slit_orientation_of_an_elongated_dent() {
     let s = group(&mesh, &x, [0.0, 1.0, 0.0]);
     assert!(s.slit_angle_to_field.unwrap() > 85.0, "{s:?}");
 }
+
+/// Method (i)'s states: the surface of revolution is D∞h when its profile is its own
+/// mirror image (the free prolate), C∞v otherwise (the stomatocyte); the JSON carries the
+/// §8 keys, and the sweep records through it.
+#[test]
+fn method_i_profiles_are_dinfh_or_cinfv() {
+    use flexovesicle::axisym::{solve, AxisymOptions, Branch};
+    use flexovesicle::model::{Confinement, Params};
+    let run = |v: f64, branch: Branch| {
+        let p = Params::new(1.0, Some(v), 0.0, Confinement::Free).unwrap();
+        let opts = AxisymOptions {
+            branch: Some(branch),
+            ..AxisymOptions::default()
+        };
+        solve(&p, &opts).unwrap().unwrap()
+    };
+    let prolate = run(0.8, Branch::Prolate);
+    let js = flexovesicle::pipeline::report::axisym_json(&prolate);
+    assert_eq!(js["symmetry"], "D∞h", "{}", js["symmetry_defect"]);
+    assert!(js["symmetry_defect"].as_f64().unwrap() < 1e-5);
+    assert_eq!(js["mirror_planes"], "infinite");
+    assert!(js["stability_index"].is_null());
+    let stomatocyte = run(0.6, Branch::Stomatocyte);
+    let js = flexovesicle::pipeline::report::axisym_json(&stomatocyte);
+    assert_eq!(js["symmetry"], "C∞v");
+    assert!(js["symmetry_defect"].as_f64().unwrap() > 1e-3);
+}

@@ -114,6 +114,24 @@ pub fn axisym_json(s: &AxisymSolution) -> Value {
         "flexo_integral": s.eval.flexo_integral,
         "candidates": s.candidates,
     });
+    // docs/conventions.md §8: the symmetry of the surface of revolution, from its profile
+    // (the axis is the field's, z); no second variation in method (i)
+    if !s.eval.samples.is_empty() {
+        let prof: Vec<(f64, f64)> = s.eval.samples.iter().map(|q| (q.rho, q.z)).collect();
+        let (group, defect) = crate::surface::symmetry::profile_symmetry(&prof);
+        v["symmetry"] = json!(group);
+        v["mirror_planes"] = json!("infinite");
+        v["mirror_normals"] = if group == "D∞h" {
+            json!([[0.0, 0.0, 1.0]])
+        } else {
+            json!([])
+        };
+        v["axis"] = json!([0.0, 0.0, 1.0]);
+        v["axis_order"] = Value::Null;
+        v["slit_angle_to_field"] = Value::Null;
+        v["symmetry_defect"] = json!(defect);
+        v["stability_index"] = Value::Null;
+    }
     // self-contact (docs/conventions.md §7): the gap d, the smallest distance between
     // distinct parts and where; the contact zones by kind (shooting states have wall
     // zones only: no self-contact pairs, pressures or forces)

@@ -597,3 +597,68 @@ fn orient(d: [f64; 3], f: [f64; 3]) -> [f64; 3] {
         d
     }
 }
+
+/// The point group of a surface of revolution given by its profile `(ρ, z)` from one axis
+/// point to the other (method (i), docs/conventions.md §8): "D∞h" when the profile is its
+/// own mirror image in the plane z = z_c normal to the axis (z_c the area-weighted mean
+/// height), else "C∞v"; with the defect, the area-weighted (ρ ds) RMS distance of the
+/// mirrored samples from the profile polyline, relative to the profile's length. The
+/// tolerance is [`PROFILE_TOLERANCE`] (method (i) profiles are exact to the integrator's
+/// tolerance; the polyline's chord error is below 1e-5 of the length for the usual sampling).
+pub fn profile_symmetry(profile: &[(f64, f64)]) -> (&'static str, f64) {
+    let n = profile.len();
+    if n < 3 {
+        return ("C∞v", f64::INFINITY);
+    }
+    let seg = |i: usize| {
+        let (a, b) = (profile[i], profile[i + 1]);
+        ((b.0 - a.0).powi(2) + (b.1 - a.1).powi(2)).sqrt()
+    };
+    let length: f64 = (0..n - 1).map(seg).sum();
+    // area weights ρ ds at the samples
+    let w: Vec<f64> = (0..n)
+        .map(|i| {
+            let ds =
+                0.5 * (if i > 0 { seg(i - 1) } else { 0.0 } + if i + 1 < n { seg(i) } else { 0.0 });
+            profile[i].0.abs() * ds
+        })
+        .collect();
+    let wsum: f64 = w.iter().sum();
+    if !(wsum > 0.0 && length > 0.0) {
+        return ("C∞v", f64::INFINITY);
+    }
+    let zc = profile.iter().zip(&w).map(|(p, wi)| p.1 * wi).sum::<f64>() / wsum;
+    let dist_to_polyline = |q: (f64, f64)| {
+        (0..n - 1)
+            .map(|i| {
+                let (a, b) = (profile[i], profile[i + 1]);
+                let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+                let l2 = dx * dx + dy * dy;
+                let t = if l2 > 0.0 {
+                    (((q.0 - a.0) * dx + (q.1 - a.1) * dy) / l2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                let (px, py) = (a.0 + t * dx, a.1 + t * dy);
+                ((q.0 - px).powi(2) + (q.1 - py).powi(2)).sqrt()
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    let s: f64 = profile
+        .iter()
+        .zip(&w)
+        .map(|(p, wi)| wi * dist_to_polyline((p.0, 2.0 * zc - p.1)).powi(2))
+        .sum();
+    let defect = (s / wsum).sqrt() / length;
+    (
+        if defect <= PROFILE_TOLERANCE {
+            "D∞h"
+        } else {
+            "C∞v"
+        },
+        defect,
+    )
+}
+
+/// The relative defect below which a profile is mirror-symmetric ([`profile_symmetry`]).
+pub const PROFILE_TOLERANCE: f64 = 1e-3;
