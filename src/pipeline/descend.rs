@@ -482,7 +482,7 @@ pub fn path_events(path: &[PathStep]) -> Vec<(&'static str, usize)> {
 /// Follows the growth path `path` (its last entry the target, not relaxed here) from `x`:
 /// each state relaxed from the previous one, its multipliers warm-started at the previous
 /// σ and P ([`Relaxer::warm_start`]; to the residual [`PATH_TOLERANCE`] or the
-/// run's tolerance if larger, in at most [`PATH_ITERATIONS`] Newton steps) and assessed; a
+/// run's tolerance if larger) and assessed; a
 /// step whose state is not valid is halved (the midpoint in (a, v, e) relaxed first), up to
 /// [`PATH_HALVINGS`] times; a saddle on the way is left downhill ([`descend`], with
 /// `m.descend`). Returns the control points, σ and P of the last state before the target
@@ -503,7 +503,6 @@ pub(super) fn follow_path(
     // the states on the way need not be tight: the target is relaxed to `opts.tolerance`
     let opts = &RelaxOptions {
         tolerance: opts.tolerance.max(PATH_TOLERANCE),
-        max_iterations: opts.max_iterations.min(PATH_ITERATIONS),
         ..opts.clone()
     };
     let mut prev: Option<Params> = None;
@@ -577,9 +576,6 @@ pub(super) fn follow_path(
 /// before the target, or the state that stayed invalid and the steps so far.
 pub(super) type PathOutcome =
     std::result::Result<(Vec<[f64; 3]>, Vec<PathStep>, (f64, f64)), (Assessed, Vec<PathStep>)>;
-
-/// Newton steps allowed for a state on the growth path before the target.
-pub const PATH_ITERATIONS: usize = 120;
 
 /// How often a step of the growth path may be halved.
 pub const PATH_HALVINGS: usize = 3;

@@ -96,7 +96,9 @@ pub struct Symmetry {
     /// See `spacing`.
     pub tolerance: f64,
     /// The largest defect among the maps accepted as symmetries and the smallest among those
-    /// rejected, in units of h (the margins of the decision; None where there were none).
+    /// rejected, in units of h (the margins of the decision; None where there were none; a
+    /// rejected defect is summed only up to [`REJECT_CAP`] tolerances, so a value there is a
+    /// lower bound).
     pub accepted_max: Option<f64>,
     /// See `accepted_max`.
     pub rejected_min: Option<f64>,
@@ -198,19 +200,31 @@ impl Sampled {
     }
 
     /// The defect D(g) of the orthogonal map `g` (a 3×3 matrix, rows) about the centroid, in
-    /// units of h; over every `stride`-th sample.
-    fn defect(&self, g: &[[f64; 3]; 3], stride: usize) -> f64 {
+    /// units of h; over every `stride`-th sample. With `cap`, the sum stops as soon as it
+    /// proves D > cap (the partial sum over the total weight already exceeds cap²h²: the
+    /// terms are ≥ 0), and that lower bound is returned.
+    fn defect_capped(&self, g: &[[f64; 3]; 3], stride: usize, cap: Option<f64>) -> f64 {
         let mut buf = Vec::new();
-        let (mut s, mut ws) = (0.0, 0.0);
-        for i in (0..self.p.len()).step_by(stride.max(1)) {
+        let stride = stride.max(1);
+        let wt: f64 = self.w.iter().step_by(stride).sum();
+        let limit = cap.map_or(f64::INFINITY, |c| (c * self.h).powi(2) * wt);
+        let mut s = 0.0;
+        for (k, i) in (0..self.p.len()).step_by(stride).enumerate() {
             let r = sub(self.p[i], self.c);
             let gr = [dot(g[0], r), dot(g[1], r), dot(g[2], r)];
             let q = [self.c[0] + gr[0], self.c[1] + gr[1], self.c[2] + gr[2]];
             let d = self.distance(q, &mut buf);
             s += self.w[i] * d * d;
-            ws += self.w[i];
+            if k % 64 == 63 && s > limit {
+                break;
+            }
         }
-        (s / ws).sqrt() / self.h
+        (s / wt).sqrt() / self.h
+    }
+
+    /// [`Sampled::defect_capped`] without a cap.
+    fn defect(&self, g: &[[f64; 3]; 3], stride: usize) -> f64 {
+        self.defect_capped(g, stride, None)
     }
 
     /// The samples deeper than [`INVAGINATION_DEPTH`] inside the (polyhedral) convex hull.
@@ -322,6 +336,11 @@ fn normal_to(a: [f64; 3]) -> [f64; 3] {
     normalize(cross(a, t))
 }
 
+/// A candidate's defect is summed only until it exceeds this many tolerances (then it is
+/// rejected and its recorded defect is that lower bound: `rejected_min` ≥ 10 tolerances
+/// means "at least").
+pub const REJECT_CAP: f64 = 10.0;
+
 /// The most samples a defect is computed on.
 pub const MAX_SAMPLES: usize = 20_000;
 
@@ -361,7 +380,7 @@ pub fn symmetry(
     let mut rejected_min: Option<f64> = None;
     let stride = s.p.len().div_ceil(MAX_SAMPLES);
     let mut passes = |g: &[[f64; 3]; 3]| {
-        let d = s.defect(g, stride);
+        let d = s.defect_capped(g, stride, Some(REJECT_CAP * tol));
         if d > tol {
             rejected_min = Some(rejected_min.map_or(d, |r: f64| r.min(d)));
         } else {
