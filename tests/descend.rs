@@ -97,3 +97,52 @@ fn a_saddle_in_a_field_descends_to_a_turned_minimum() {
     assert_eq!(js["equilibria"].as_array().unwrap().len(), eq.len());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Reorientation (issue 16, the paper's footnote): a prolate whose axis is not along the
+/// field (e = 1 favours normals ⊥ f, so the prolate along f) turns until its axis and f
+/// coincide, and its energy is that of the prolate started along f up to the distortion of
+/// the control mesh by the rotation (normal steps; 2.1e-4 relative measured at level 3);
+/// the aligned solve itself does not depend on the direction of f (the start is rotated
+/// with it) to rounding.
+#[test]
+fn a_tilted_prolate_turns_to_the_field() {
+    let dir = std::env::temp_dir().join(format!("fv-turn-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let start = pipeline::solve(&fem(0.0, None, true)).unwrap();
+    let Detail::Fem(d0) = &start.detail else {
+        panic!()
+    };
+    let path = dir.join("prolate.off");
+    flexovesicle::meshio::save_mesh(&path, &d0.mesh, &d0.relaxed.positions).unwrap();
+    let f = [0.5, 0.0, 0.75f64.sqrt()];
+    let with_dir = |start: Option<Start>, dir: [f64; 3]| {
+        let mut p = fem(1.0, start, true);
+        p.field_dir = dir;
+        pipeline::solve(&p).unwrap()
+    };
+    let turned = with_dir(Some(Start::Mesh(path)), f);
+    assert!(turned.is_valid(), "{}", turned.reason);
+    let Detail::Fem(dt) = &turned.detail else {
+        panic!()
+    };
+    // the symmetry axis (the vertex limit points' own moments are biased by the mesh's
+    // spacing, which the rotation left uneven)
+    let sym = dt.symmetry.as_ref().unwrap();
+    assert_eq!(sym.group, "D∞h");
+    let a = sym.axis.unwrap();
+    let cos = (a[0] * f[0] + a[1] * f[1] + a[2] * f[2]).abs();
+    assert!(cos > 1f64.to_radians().cos(), "axis {a:?} against f {f:?}");
+    let aligned = with_dir(None, f);
+    let along_z = with_dir(None, [0.0, 0.0, 1.0]);
+    let (et, ea, ez) = (
+        turned.energy().unwrap(),
+        aligned.energy().unwrap(),
+        along_z.energy().unwrap(),
+    );
+    assert!((ea - ez).abs() < 1e-10 * ez, "{ea} against {ez}");
+    assert!(
+        et >= ea - 1e-9 && (et - ea) / ea < 5e-4,
+        "{et} against {ea}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
