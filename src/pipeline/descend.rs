@@ -34,8 +34,11 @@ pub const MAX_ROUNDS: usize = 4;
 /// At most this many unstable modes are tried per saddle.
 pub const MAX_MODES: usize = 3;
 
-/// Relative energy difference below which two equilibria are the same.
-pub const SAME_ENERGY: f64 = 1e-8;
+/// Relative energy difference below which two equilibria of the same point group are the
+/// same state: the spread of one state relaxed from different starts by normal steps (the
+/// control mesh's tangential distribution differs), measured 3e-6 for the free prolate at
+/// level 3 (`--explore 3`). A state is lower only by more than this.
+pub const SAME_ENERGY: f64 = 1e-5;
 
 /// One equilibrium met by a solve.
 #[derive(Debug, Clone)]
@@ -363,8 +366,10 @@ pub(super) fn descend(
                     a.status_word(),
                     a.index().map_or("—".to_string(), |i| i.to_string())
                 ));
+                let group = a.symmetry.as_ref().map(|s| s.group.clone());
                 let same = |e: &Equilibrium| {
                     (e.energy - a.r.energy).abs() <= SAME_ENERGY * a.r.energy.abs().max(1.0)
+                        && e.symmetry.as_ref().map(|s| s.group.clone()) == group
                 };
                 if !found.iter().any(same) {
                     found.push(a.summary(&origin));
