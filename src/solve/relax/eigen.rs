@@ -92,6 +92,11 @@ struct StabilityOperator {
     sqrt_mass: Vec<f64>,
 }
 
+/// The eigenvalues of an eigenpair outcome.
+fn values(o: EigenPairOutcome) -> EigenOutcome {
+    o.map(|pairs| pairs.into_iter().map(|p| p.value).collect())
+}
+
 /// A mode `w` of K̃ as a normal displacement `v = M^{-1/2} w`, scaled to max norm 1.
 fn mode_of(w: &[f64], sqrt_mass: &[f64]) -> Vec<f64> {
     let mut v: Vec<f64> = w.iter().zip(sqrt_mass).map(|(a, s)| a / s).collect();
@@ -158,9 +163,7 @@ impl Relaxer {
         params: &Params,
         count: usize,
     ) -> Result<EigenOutcome> {
-        Ok(self
-            .dense_eigen(r, params, count, false)?
-            .map(|pairs| pairs.into_iter().map(|p| p.value).collect()))
+        Ok(values(self.dense_eigen(r, params, count, false)?))
     }
 
     /// The dense eigen-solve; with `vectors`, by the symmetric eigen-decomposition (the
@@ -240,9 +243,7 @@ impl Relaxer {
         params: &Params,
         count: usize,
     ) -> Result<EigenOutcome> {
-        Ok(self
-            .sparse_eigen(r, params, count, false)?
-            .map(|pairs| pairs.into_iter().map(|p| p.value).collect()))
+        Ok(values(self.sparse_eigen(r, params, count, false)?))
     }
 
     /// The shift-invert block Krylov eigen-solve; with `vectors` the Ritz vectors too.
