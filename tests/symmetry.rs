@@ -72,7 +72,7 @@ fn sphere_is_kh() {
 }
 
 #[test]
-fn spheroid_is_dinfh_and_egg_is_cinfv() {
+fn spheroid_is_dinfh_and_pear_is_cinfv() {
     let z = [0.0, 0.0, 1.0];
     let (mesh, x) = shaped(3, |p| [0.8 * p[0], 0.8 * p[1], 1.3 * p[2]]);
     let s = group(&mesh, &x, z);
@@ -81,9 +81,10 @@ fn spheroid_is_dinfh_and_egg_is_cinfv() {
     assert_eq!(s.axis_order, None);
     assert_eq!(s.mirror_planes, MirrorCount::Infinite);
     assert!(s.slit_normal.is_none());
-    // an egg: r(θ) = 1 + 0.25 cos θ about z (no mirror normal to the axis)
+    // a pear: r(θ) = 1 + 0.15 P₃(cos θ) about z (no mirror normal to the axis; r = 1 +
+    // ε cos θ would be a shifted sphere to first order, nearly D∞h)
     let (mesh, x) = shaped(3, |p| {
-        let r = 1.0 + 0.25 * p[2];
+        let r = 1.0 + 0.15 * 0.5 * (5.0 * p[2].powi(3) - 3.0 * p[2]);
         [r * p[0], r * p[1], r * p[2]]
     });
     let s = group(&mesh, &x, z);

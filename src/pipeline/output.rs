@@ -123,6 +123,10 @@ fn save_png(c: &crate::render::Canvas, path: &Path) -> Result<()> {
     })
 }
 
+/// The picture of a method-(ii) solution as `shape.png` draws it.
+#[cfg(feature = "render")]
+pub use pictures::shape_picture;
+
 #[cfg(feature = "render")]
 mod pictures {
     use super::super::solution::{FemDetail, Solution};
@@ -160,7 +164,7 @@ mod pictures {
     }
 
     /// Method (ii)'s limit surface coloured by the energy density, in panels.
-    pub(super) fn shape_picture(s: &Solution, d: &FemDetail) -> Result<Canvas> {
+    pub fn shape_picture(s: &Solution, d: &FemDetail) -> Result<Canvas> {
         let r = &d.relaxed;
         let lim = crate::surface::limit_positions(&d.mesh, &r.positions);
         let (_, u) = crate::io::vtu::vertex_fields(

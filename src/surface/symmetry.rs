@@ -10,9 +10,12 @@
 //! `D(g) = ( Σ_p w_p dist(c + g(p − c), S_h)² / Σ_p w_p )^{1/2}`,
 //!
 //! the weighted RMS distance of the mapped samples from the piecewise-linear fine limit
-//! surface `S_h`, is at most `tolerance · h` (default 0.05 h). Measured on the relaxed
+//! surface `S_h`, is at most `tolerance · h` (default 0.1 h). Measured on the relaxed
 //! confined (1.2, 0.8, 0) state at level 4: its symmetries have defects up to 0.010 h (the
-//! chord error of `S_h` and the mesh's own asymmetry), the nearest non-symmetry 0.70 h.
+//! chord error of `S_h` and the mesh's own asymmetry), the nearest non-symmetry 0.70 h; on
+//! shapes fitted at level 3 (validation section `symmetry`) a bump of amplitude 0.2 breaks
+//! a mirror plane by 0.21 h, while r = 1 + 0.25 cos θ (a sphere shifted by 0.25 to first
+//! order) misses its σh only by 0.053 h.
 //! Distances are capped at 2h (a grid query of that radius); above [`MAX_SAMPLES`] samples
 //! every k-th one is used (k the smallest that keeps at most that many).
 //!
@@ -54,7 +57,7 @@ pub struct SymmetryOptions {
 
 impl Default for SymmetryOptions {
     fn default() -> Self {
-        SymmetryOptions { tolerance: 0.05 }
+        SymmetryOptions { tolerance: 0.1 }
     }
 }
 

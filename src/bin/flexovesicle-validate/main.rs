@@ -14,6 +14,7 @@
 mod cli_error;
 mod scaling;
 mod studies;
+mod symmetry;
 
 use clap::Parser;
 use flexovesicle::error::{Error, Result};
@@ -39,7 +40,8 @@ struct Cli {
     out: PathBuf,
     /// Run one study only and write it as `<out>/<name>.md` with its pictures (REPORT.md is
     /// left as it is). Names: `near-sphere`, `confined-levels` (method (ii) confined at levels
-    /// 4–6, about an hour).
+    /// 4–6, about an hour), `symmetry` (point groups, a saddle and its descent,
+    /// reorientation, `--init grow`; about two minutes).
     #[arg(long, value_name = "NAME")]
     section: Option<String>,
 }
@@ -102,9 +104,11 @@ fn write_section(name: &str, quick: bool, dir: &Path) -> std::result::Result<Pat
         "confined-levels" => {
             scaling::study_confined_levels(quick, |what| eprintln!("[validate] {what} ..."))
         }
+        "symmetry" => symmetry::study_symmetry(quick, |what| eprintln!("[validate] {what} ...")),
         other => {
             return Err(format!(
-                "--section {other}: unknown study (allowed: near-sphere, confined-levels)"
+                "--section {other}: unknown study (allowed: near-sphere, confined-levels, \
+                 symmetry)"
             ))
         }
     }
