@@ -18,6 +18,7 @@ use super::solution::Reason;
 use super::Observer;
 use crate::error::Result;
 use crate::model::{Confinement, Params};
+use crate::solve::self_contact::SelfContactSet;
 use crate::solve::{self, EigenPair, Progress, RelaxOptions, Relaxed, Relaxer};
 use crate::surface::{limit_normals, limit_positions, Mesh, Symmetry, SymmetryOptions};
 use crate::vec3::{norm, sub};
@@ -137,11 +138,12 @@ impl Assessed {
     }
 }
 
-/// Checks a relaxed state: the self-contact gap (docs/conventions.md §7, one subdivision
-/// finer than the constraint points, up to 2d), the lowest eigenvalues, the symmetry.
+/// Checks a relaxed state: the self-contact gap by `gaps` (docs/conventions.md §7, one
+/// subdivision finer than the constraint points, up to 2d; the set is built once per
+/// solve), the lowest eigenvalues, the symmetry.
 pub(super) fn assess(
     relaxer: &Relaxer,
-    mesh: &Mesh,
+    gaps: &SelfContactSet,
     r: Relaxed,
     params: &Params,
     m: &FemMethod,
@@ -155,12 +157,8 @@ pub(super) fn assess(
     };
     let mut gap_min = None;
     if r.status.is_valid() {
-        let set = solve::self_contact::SelfContactSet::new(
-            mesh,
-            solve::self_contact::SelfContactOptions::default(),
-        )?;
         gap_min = timed("self-contact check", || {
-            set.gap_min(&r.positions, 2.0 * m.gap)
+            gaps.gap_min(&r.positions, 2.0 * m.gap)
         })?;
         if let Some(g) = gap_min.filter(|&g| g < m.gap * (1.0 - 1e-6)) {
             reason = Reason::SelfContact {
@@ -187,7 +185,7 @@ pub(super) fn assess(
     let symmetry = if matches!(reason, Reason::Converged) {
         Some(timed("symmetry", || {
             crate::surface::symmetry(
-                mesh,
+                relaxer.mesh(),
                 &r.positions,
                 params.field_dir,
                 &SymmetryOptions::default(),
@@ -307,7 +305,7 @@ fn step_off(
 /// distinct equilibrium, lowest first.
 pub(super) fn descend(
     relaxer: &mut Relaxer,
-    mesh: &Mesh,
+    gaps: &SelfContactSet,
     start: Assessed,
     params: &Params,
     m: &FemMethod,
@@ -354,7 +352,7 @@ pub(super) fn descend(
                 let r = crate::timing::timed("relax", || {
                     relaxer.relax_with(&y, params, opts, Some(&mut obs), None, None)
                 })?;
-                let a = assess(relaxer, mesh, r, params, m, observer)?;
+                let a = assess(relaxer, gaps, r, params, m, observer)?;
                 let origin = format!(
                     "{label} mode {j} (λ = {:.4e}) {}",
                     pair.value,
@@ -495,7 +493,7 @@ pub fn path_events(path: &[PathStep]) -> Vec<(&'static str, usize)> {
 #[allow(clippy::too_many_arguments)]
 pub(super) fn follow_path(
     relaxer: &mut Relaxer,
-    mesh: &Mesh,
+    gaps: &SelfContactSet,
     x0: &[[f64; 3]],
     path: &[Params],
     m: &FemMethod,
@@ -537,9 +535,9 @@ pub(super) fn follow_path(
                     relaxer.relax_with(&x, &p, opts, Some(&mut obs), None, None)
                 })?
             };
-            let mut a = assess(relaxer, mesh, r, &p, m, observer)?;
+            let mut a = assess(relaxer, gaps, r, &p, m, observer)?;
             if a.valid() && m.descend && a.index().is_some_and(|i| i > 0) {
-                a = descend(relaxer, mesh, a, &p, m, opts, observer)?.0;
+                a = descend(relaxer, gaps, a, &p, m, opts, observer)?.0;
             }
             if !a.valid() {
                 if let (Some(q), true) = (prev, depth < PATH_HALVINGS) {

@@ -306,13 +306,18 @@ pub(crate) fn solve(
             list(&start.ramp)
         ));
     }
+    // the self-contact check of every relaxed state (docs/conventions.md §7)
+    let gaps = solve::self_contact::SelfContactSet::new(
+        &start.mesh,
+        solve::self_contact::SelfContactOptions::default(),
+    )?;
     // --init grow: through the growth path to the target's neighbour
     let mut path_steps = Vec::new();
     let mut grown = None;
     if !start.path.is_empty() {
         match super::descend::follow_path(
             &mut relaxer,
-            &start.mesh,
+            &gaps,
             &start.x,
             &start.path,
             m,
@@ -380,10 +385,10 @@ pub(crate) fn solve(
     // (dense up to a thousand vertices, sparse shift-invert above), and the symmetry, for a
     // valid state. From a saddle (and with `explore` from a minimum) the solve steps along
     // the unstable (softest) modes to a lower state (pipeline::descend).
-    let a = super::descend::assess(&relaxer, &start.mesh, r, params, m, observer)?;
+    let a = super::descend::assess(&relaxer, &gaps, r, params, m, observer)?;
     let unstable = a.index().is_some_and(|i| i > 0);
     let (a, equilibria) = if a.valid() && ((m.descend && unstable) || m.explore > 0) {
-        super::descend::descend(&mut relaxer, &start.mesh, a, params, m, &opts, observer)?
+        super::descend::descend(&mut relaxer, &gaps, a, params, m, &opts, observer)?
     } else {
         let e = vec![a.summary_of_start()];
         (a, e)

@@ -131,6 +131,15 @@ impl Symmetry {
     }
 }
 
+/// The slit of a shape ([`Sampled::slit`]).
+#[derive(Debug, Default)]
+struct Slit {
+    fraction: f64,
+    normal: Option<[f64; 3]>,
+    angle: Option<f64>,
+    aspect: Option<f64>,
+}
+
 /// The sampled limit surface: points, weights, normals, and a grid over its fine triangles.
 struct Sampled {
     p: Vec<[f64; 3]>,
@@ -228,6 +237,34 @@ impl Sampled {
     /// [`Sampled::defect_capped`] without a cap.
     fn defect(&self, g: &[[f64; 3]; 3], stride: usize) -> f64 {
         self.defect_capped(g, stride, None)
+    }
+
+    /// The slit of the module documentation: the invaginated part's area fraction and, for a
+    /// shape that is not `round` (C∞ or spherical) with at least 1 % of its area there, the
+    /// direction of its smallest second moment (sign towards `f`), its angle to `f` and
+    /// `√(m₂/m₁)`.
+    fn slit(&self, f: [f64; 3], round: bool) -> Slit {
+        let inv = self.invaginated();
+        let total: f64 = self.w.iter().sum();
+        let fraction = inv.iter().map(|&i| self.w[i]).sum::<f64>() / total;
+        if round || fraction < 0.01 || inv.len() < 3 {
+            return Slit {
+                fraction,
+                ..Slit::default()
+            };
+        }
+        let (m, v, _, _) = self.moments(&inv);
+        let normal = orient(v[0], f);
+        Slit {
+            fraction,
+            normal: Some(normal),
+            angle: Some(dot(normal, f).abs().min(1.0).asin().to_degrees()),
+            aspect: Some(if m[0] > 0.0 {
+                (m[1] / m[0]).sqrt()
+            } else {
+                f64::INFINITY
+            }),
+        }
     }
 
     /// The samples deeper than [`INVAGINATION_DEPTH`] inside the (polyhedral) convex hull.
@@ -566,35 +603,18 @@ pub fn symmetry(
         (g.to_string(), None, Some(1), MirrorCount::Finite(0))
     };
     let mirror_normals: Vec<[f64; 3]> = mirrors.iter().map(|&m| orient(m, f)).collect();
-    // the invaginated part and its slit
-    let inv = s.invaginated();
-    let total: f64 = s.w.iter().sum();
-    let inv_area: f64 = inv.iter().map(|&i| s.w[i]).sum();
-    let fraction = inv_area / total;
     let round = axis_order.is_none() && axis.is_some() || sphere;
-    let (slit_normal, slit_angle, slit_aspect) = if !round && fraction >= 0.01 && inv.len() >= 3 {
-        let (m, v, _, _) = s.moments(&inv);
-        let sn = orient(v[0], f);
-        let angle = dot(sn, f).abs().min(1.0).asin().to_degrees();
-        let aspect = if m[0] > 0.0 {
-            (m[1] / m[0]).sqrt()
-        } else {
-            f64::INFINITY
-        };
-        (Some(sn), Some(angle), Some(aspect))
-    } else {
-        (None, None, None)
-    };
+    let slit = s.slit(f, round);
     Ok(Symmetry {
         group,
         axis,
         axis_order,
         mirror_planes,
         mirror_normals,
-        slit_normal,
-        slit_angle_to_field: slit_angle,
-        slit_aspect,
-        invaginated_fraction: fraction,
+        slit_normal: slit.normal,
+        slit_angle_to_field: slit.angle,
+        slit_aspect: slit.aspect,
+        invaginated_fraction: slit.fraction,
         spacing: s.h,
         tolerance: tol * s.h,
         accepted_max,
