@@ -9,6 +9,7 @@ use flexovesicle::pipeline::problem::{MAX_LBFGS, MAX_LEVEL, MAX_NEWTON_STEPS};
 use flexovesicle::pipeline::{
     self, AxisymMethod, FemMethod, FemSolver, Method, Observer, Problem, Solution, Start,
 };
+use flexovesicle::solve::ContactSolver;
 use flexovesicle::sweep;
 use flexovesicle::Error;
 use std::ffi::OsString;
@@ -165,6 +166,16 @@ enum MethodArg {
     Damped,
 }
 
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum ContactSolverArg {
+    /// Clarabel on small meshes, the interior-point method from 20,000 vertices on.
+    Auto,
+    /// Clarabel (its own sequential LDLᵀ) at every size.
+    Clarabel,
+    /// The interior-point method on the solver's supernodal LDLᵀ at every size.
+    Ipm,
+}
+
 #[derive(Clone, ValueEnum)]
 enum InitArg {
     /// A sphere of the requested area.
@@ -258,6 +269,10 @@ enum Cmd {
         /// signs, and relaxed again; docs/conventions.md §8).
         #[arg(long)]
         no_descend: bool,
+        /// Solver of the contact subproblem that picks the working contact set (method
+        /// newton, in the container; default auto).
+        #[arg(long, value_enum)]
+        contact_solver: Option<ContactSolverArg>,
         /// From a minimum, also step along this many softest modes (both signs) and relax,
         /// looking for lower states (at most 20; default 0).
         #[arg(long, value_name = "M")]
@@ -497,6 +512,7 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
             time_cap,
             gap,
             no_descend,
+            contact_solver,
             explore,
             explore_amplitude,
         }) => {
@@ -521,6 +537,7 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
                     (checkpoint_every.is_some(), "--checkpoint-every"),
                     (gap.is_some(), "--gap"),
                     (no_descend, "--no-descend"),
+                    (contact_solver.is_some(), "--contact-solver"),
                     (explore.is_some(), "--explore"),
                     (explore_amplitude.is_some(), "--explore-amplitude"),
                 ] {
@@ -567,6 +584,11 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
                     newton: flexovesicle::solve::RelaxOptions {
                         tolerance: tolerance.unwrap_or(defaults.tolerance),
                         checkpoint_every: checkpoint_every.unwrap_or(defaults.checkpoint_every),
+                        contact_solver: match contact_solver {
+                            None | Some(ContactSolverArg::Auto) => ContactSolver::Auto,
+                            Some(ContactSolverArg::Clarabel) => ContactSolver::Clarabel,
+                            Some(ContactSolverArg::Ipm) => ContactSolver::InteriorPoint,
+                        },
                         ..defaults
                     },
                     lbfgs: lbfgs.map(|n| n as u64),

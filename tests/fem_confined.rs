@@ -425,3 +425,43 @@ fn the_split_iterate_resolves_the_residual_below_f64_rounding() {
         r.residual
     );
 }
+
+/// The contact subproblem by the interior-point method on the solver's own LDLᵀ (the
+/// default from 20,000 vertices on) gives the equilibrium that Clarabel's gives: at
+/// (1.2, 0.8, e = −1), level 3, a contact band that changes on the way, both
+/// valid, the same energy to 1e-8 (relative) and the same contact set size within 2
+/// vertices (the active-set iterations may take different paths to it; measured: the same
+/// 44 vertices and the same energy to the last digit).
+#[test]
+fn interior_point_contact_subproblem_matches_clarabel() {
+    use flexovesicle::solve::ContactSolver;
+    let p = params(1.2, 0.8, -1.0);
+    let ax = axisym_at(&p);
+    let (mesh, x0) = start::revolve(3, &ax.eval.samples).unwrap();
+    let run = |contact_solver| {
+        let opts = RelaxOptions {
+            contact_solver,
+            ..RelaxOptions::default()
+        };
+        relax(&mesh, &x0, &p, &opts, None).unwrap()
+    };
+    let (a, b) = (
+        run(ContactSolver::Clarabel),
+        run(ContactSolver::InteriorPoint),
+    );
+    valid(&mesh, &a);
+    valid(&mesh, &b);
+    let rel = (a.energy - b.energy).abs() / a.energy.abs();
+    assert!(
+        rel <= 1e-8,
+        "E = {} (Clarabel) vs {} (IPM)",
+        a.energy,
+        b.energy
+    );
+    let (ca, cb) = (
+        a.contact.as_ref().unwrap().contact_vertices,
+        b.contact.as_ref().unwrap().contact_vertices,
+    );
+    assert!(ca.abs_diff(cb) <= 2, "{ca} vs {cb} contact vertices");
+    assert!(ca >= 30, "a contact band: {ca}");
+}

@@ -65,7 +65,8 @@ pub use constraint::ConstraintSet;
 #[cfg(feature = "damped")]
 pub use damped::{relax_damped, Damped, DampedOptions, DampedSample, DampedStatus, DampedWall};
 pub use relax::{
-    lumped_areas, relax, rigid_modes, ContactReport, EigenFailure, EigenOutcome, EigenPair,
-    EigenPairOutcome, Motion, Progress, RelaxOptions, RelaxReason, RelaxState, Relaxed, Relaxer,
-    CHECKPOINT_VERSION, CHECKPOINT_WALL_TOLERANCE, DENSE_EIGEN_VERTICES,
+    lumped_areas, relax, rigid_modes, ContactReport, ContactSolver, EigenFailure, EigenOutcome,
+    EigenPair, EigenPairOutcome, Motion, Progress, RelaxOptions, RelaxReason, RelaxState, Relaxed,
+    Relaxer, AUTO_IPM_UNKNOWNS, CHECKPOINT_VERSION, CHECKPOINT_WALL_TOLERANCE,
+    DENSE_EIGEN_VERTICES,
 };

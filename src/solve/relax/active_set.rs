@@ -8,7 +8,9 @@
 //! ([`pushed_out`]); after an accepted step the contact multipliers and the fixed set are
 //! updated by one rule ([`accept_contacts`]).
 
+use super::cone_ipm::{solve_ball_qp, IpmStatus};
 use super::kkt::{model_step, StepFailure, TurnOperator};
+use super::options::{ContactSolver, AUTO_IPM_UNKNOWNS};
 use crate::solve::constraint::ConstraintSet;
 use crate::solve::container::{solve_cone_qp, BallConstraint, ConeQp, ContactStatus};
 use crate::solve::linalg::ShiftedCholesky;
@@ -39,6 +41,13 @@ pub(super) struct ContactStep {
 /// own: `cone_shift` (relative to `s`) is raised until the factorisation shows it, and
 /// lowered after. If Clarabel fails: the candidates now at the wall.
 ///
+/// `solver` chooses Clarabel or the interior-point method of [`super::cone_ipm`] (the same
+/// problem on faer's supernodal LDLᵀ of its quasi-definite KKT matrix;
+/// [`ContactSolver::Auto`]: from [`AUTO_IPM_UNKNOWNS`] unknowns on). The interior-point
+/// method names the active cones by its identification function
+/// ([`super::cone_ipm::IpmSolution::active`]); where it does not converge, Clarabel solves
+/// the problem.
+///
 /// Cost, super-linear in the mesh size, and why: Clarabel's interior-point method
 /// factorises its whole KKT matrix (the #V × #V Hessian with the cone rows of every
 /// candidate) once per iteration, 20–30 iterations, by its own sparse LDLᵀ (qdldl, one
@@ -60,6 +69,7 @@ pub(super) fn identify_contacts(
     cands: &[usize],
     maps: &[Vec<(usize, [f64; 3])>],
     points: &[[f64; 3]],
+    solver: ContactSolver,
 ) -> Vec<usize> {
     let at_wall = || -> Vec<usize> {
         cands
@@ -81,6 +91,61 @@ pub(super) fn identify_contacts(
     }
     let shift = *cone_shift * scale;
     *cone_shift /= 2.0;
+    let nv = g.len();
+    let ipm = match solver {
+        ContactSolver::Auto => nv >= AUTO_IPM_UNKNOWNS,
+        ContactSolver::Clarabel => false,
+        ContactSolver::InteriorPoint => true,
+    };
+    let balls: Vec<BallConstraint> = cands
+        .iter()
+        .map(|&k| set.cone(points[k], &maps[k]))
+        .collect();
+    let active = |y: &[f64]| -> Vec<usize> {
+        cands
+            .iter()
+            .zip(&balls)
+            .filter(|(_, b)| set.near(b.point(y), ACTIVE_BAND))
+            .map(|(&k, _)| k)
+            .collect()
+    };
+    if ipm {
+        if let Some(sol) = solve_ball_qp(hn, shift, g, wc, &balls, CONE_TOL) {
+            crate::axisym::trace::trace(|| {
+                format!(
+                    "cone ipm: {:?} after {} iterations, residuals {:.2e} {:.2e} {:.2e}",
+                    sol.status,
+                    sol.iterations,
+                    sol.residuals[0],
+                    sol.residuals[1],
+                    sol.residuals[2]
+                )
+            });
+            if sol.status != IpmStatus::Failed {
+                return cands
+                    .iter()
+                    .zip(sol.active(ACTIVE_BAND))
+                    .filter(|(_, a)| *a)
+                    .map(|(&k, _)| k)
+                    .collect();
+            }
+        }
+    }
+    match clarabel_step(hn, shift, g, wc, &balls) {
+        Some(y) => active(&y),
+        None => at_wall(),
+    }
+}
+
+/// The step `u` of the contact subproblem by Clarabel (None if it fails): `P` is the
+/// shifted Hessian with `t = Uᵀu` as auxiliary variables of weights `W`.
+pub(super) fn clarabel_step(
+    hn: &SparseColMat<usize, f64>,
+    shift: f64,
+    g: &[f64],
+    wc: &[(Vec<f64>, f64)],
+    balls: &[BallConstraint],
+) -> Option<Vec<f64>> {
     let nv = g.len();
     let m = wc.len();
     let hr = hn.as_ref();
@@ -115,29 +180,22 @@ pub(super) fn identify_contacts(
             (row, 0.0)
         })
         .collect();
-    let balls: Vec<BallConstraint> = cands
-        .iter()
-        .map(|&k| set.cone(points[k], &maps[k]))
-        .collect();
     let sol = match solve_cone_qp(
         &ConeQp {
             n: nv + m,
             p_upper: &p_upper,
             q: &q,
             equalities: &equalities,
-            balls: &balls,
+            balls,
         },
         CONE_TOL,
     ) {
         Ok(s) if s.status != ContactStatus::Failed && s.y.iter().all(|v| v.is_finite()) => s,
-        _ => return at_wall(),
+        _ => return None,
     };
-    cands
-        .iter()
-        .zip(&balls)
-        .filter(|(_, b)| set.near(b.point(&sol.y), ACTIVE_BAND))
-        .map(|(&k, _)| k)
-        .collect()
+    let mut y = sol.y;
+    y.truncate(nv);
+    Some(y)
 }
 
 /// An active-set Newton step: [`model_step`] with the working contacts as linearised

@@ -30,6 +30,7 @@
 //! - [`result`]: [`Relaxed`], [`ContactReport`], [`Progress`], [`RelaxReason`].
 
 mod active_set;
+mod cone_ipm;
 mod driver;
 pub mod eigen;
 mod kkt;
@@ -44,7 +45,7 @@ mod vecops;
 
 pub use eigen::{EigenFailure, EigenOutcome, EigenPair, EigenPairOutcome, DENSE_EIGEN_VERTICES};
 pub use normal_space::rigid_modes;
-pub use options::{Motion, RelaxOptions};
+pub use options::{ContactSolver, Motion, RelaxOptions, AUTO_IPM_UNKNOWNS};
 pub use residual::lumped_areas;
 pub use result::{
     ContactReport, FieldContinuation, FrozenCause, Progress, RelaxReason, Relaxed, Stage,

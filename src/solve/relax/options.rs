@@ -22,6 +22,25 @@ pub enum Motion {
     Full,
 }
 
+/// Which solver finds the working contact set when it has to change (the convex
+/// subproblem of [`super::active_set`]; docs/conventions.md §3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactSolver {
+    /// Clarabel below [`AUTO_IPM_UNKNOWNS`] unknowns, the interior-point method of
+    /// [`super::cone_ipm`] from there on (where Clarabel's sequential LDLᵀ dominates the run).
+    #[default]
+    Auto,
+    /// Clarabel at every size.
+    Clarabel,
+    /// The interior-point method on the solver's own supernodal LDLᵀ at every size.
+    InteriorPoint,
+}
+
+/// The size (unknowns of the normal step space) from which [`ContactSolver::Auto`] uses the
+/// interior-point method.
+pub const AUTO_IPM_UNKNOWNS: usize = 20_000;
+
 /// Options of [`super::relax()`].
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -65,6 +84,8 @@ pub struct RelaxOptions {
     /// of the parameters from a relaxed start (continuation, derivatives); with moving normals
     /// the relaxed state depends on the path by the tangential residual times the drift.
     pub fixed_normals: bool,
+    /// The solver of the contact subproblem (default [`ContactSolver::Auto`]).
+    pub contact_solver: ContactSolver,
 }
 
 impl Default for RelaxOptions {
@@ -85,6 +106,7 @@ impl Default for RelaxOptions {
             checkpoint_every: 10,
             lbfgs_iterations: 0,
             fixed_normals: false,
+            contact_solver: ContactSolver::Auto,
         }
     }
 }

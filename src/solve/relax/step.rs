@@ -246,6 +246,7 @@ impl Problem<'_> {
                                             &cands,
                                             &maps,
                                             points,
+                                            opts.contact_solver,
                                         ));
                                     }
                                     let mut working = cone_ws.clone().unwrap_or_default();
