@@ -13,6 +13,13 @@
 //! continuation e = −1, −2.8, …, −8.2): the goal is every e in [−10, 10] within 5× the e = 0
 //! median of the same run.
 //!
+//! Third group (issue 19, the contact subproblem at large n): the confined relax at
+//! (1.2, 0.8, e = −1) from the revolved start at level 4 (timed) and 5 (one run each,
+//! printed), once with Clarabel and once
+//! with the interior-point method on faer's LDLᵀ (`RelaxOptions::contact_solver`), with the
+//! time in the contact subproblems printed for one run of each: the ratio of the medians and
+//! of the subproblem times is the speed-up.
+//!
 //! Run: `RAYON_NUM_THREADS=1 cargo bench --bench confined`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -81,5 +88,53 @@ fn bench_pipeline(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench, bench_pipeline);
+fn bench_contact_solver(c: &mut Criterion) {
+    use flexovesicle::solve::ContactSolver;
+    let mut g = c.benchmark_group("contact_solver_a1.2_v0.8_e-1");
+    g.sample_size(10)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(60));
+    let p = Params::new(1.2, Some(0.8), -1.0, Confinement::Confined).unwrap();
+    let ax = axisym::solve(&p, &AxisymOptions::default())
+        .unwrap()
+        .unwrap();
+    for level in [4usize, 5] {
+        let (mesh, x0) = start::revolve(level, &ax.eval.samples).unwrap();
+        let mut solver = Relaxer::new(&mesh).unwrap();
+        for (name, cs) in [
+            ("clarabel", ContactSolver::Clarabel),
+            ("ipm", ContactSolver::InteriorPoint),
+        ] {
+            let opts = RelaxOptions {
+                contact_solver: cs,
+                ..RelaxOptions::default()
+            };
+            let (r, timings) =
+                flexovesicle::timing::scope(|| solver.relax(&x0, &p, &opts, None).unwrap());
+            assert_eq!(r.status, Status::Converged, "{}", r.reason);
+            let sub = timings
+                .stages()
+                .iter()
+                .filter(|s| s.stage.ends_with("contact subproblem"))
+                .map(|s| (s.seconds, s.calls))
+                .fold((0.0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+            eprintln!(
+                "level {level}, {name}: {} Newton steps, {} contact vertices, E = {:.12}, contact subproblems {:.2} s in {} calls",
+                r.iterations,
+                r.contact.as_ref().unwrap().contact_vertices,
+                r.energy,
+                sub.0,
+                sub.1
+            );
+            if level == 4 {
+                g.bench_function(format!("{name}_level{level}"), |b| {
+                    b.iter(|| black_box(solver.relax(&x0, &p, &opts, None).unwrap().energy))
+                });
+            }
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench, bench_pipeline, bench_contact_solver);
 criterion_main!(benches);
