@@ -242,13 +242,14 @@ type Factor = (
 const REFINEMENT_STEPS: usize = 2;
 
 /// Solves the conic QP above by the NT-scaled Mehrotra predictor–corrector. `h` holds `H`
-/// (lower triangle used) on the pattern `chol` was analysed for; `wc = [(u_r, w_r)]` the
-/// rank-m part; `balls` the candidate cones. Stops when the stationarity and feasibility
-/// residuals are below `tol` (relative to `1 + ‖g‖∞`, resp. absolute) and the duality gap
-/// per cone below `GAP_TOLERANCE_FACTOR · tol · max(1, max z₀)`; where the step stalls,
-/// the best iterate if its residuals are within [`REDUCED_TOLERANCE`] of that
-/// ([`IpmStatus::AlmostSolved`]). None if a cone's map leaves the pattern (the caller falls back to
-/// Clarabel).
+/// (symmetric, its lower triangle is read); `wc = [(u_r, w_r)]` the rank-m part; `balls` the
+/// candidate cones. Stops when the stationarity and feasibility residuals are below `tol`
+/// (relative to `1 + ‖g‖∞`, resp. absolute) and the duality gap per cone below
+/// `GAP_TOLERANCE_FACTOR · tol · max(1, max z₀)` ([`IpmStatus::Solved`]); where the step
+/// stalls, the best iterate if its residuals are within [`REDUCED_TOLERANCE`] of that
+/// ([`IpmStatus::AlmostSolved`]), else [`IpmStatus::Failed`]. None if the KKT matrix cannot
+/// be set up or factorised at the start, or an iterate leaves the cone interior (the caller
+/// falls back to Clarabel).
 pub(crate) fn solve_ball_qp(
     h: &SparseColMat<usize, f64>,
     shift: f64,
