@@ -13,21 +13,23 @@
 //! Each iteration is one Nesterov–Todd scaled Newton step with Mehrotra's
 //! predictor–corrector (Vandenberghe, *The CVXOPT linear and quadratic cone program
 //! solvers*, 2010, §§3–5): with the scaling `W_k` (`W_k z_k = W_k⁻¹ s_k = λ_k`) the
-//! reduced system is
+//! direction solves the quasi-definite KKT system
 //!
 //! ```text
-//! (K + U W Uᵀ + Σ_k V_kᵀ [W_k⁻²]₁:₃,₁:₃ V_k) Δu = r,
+//! [K + U W Uᵀ   Gᵀ ] [Δu]   [−r_x              ]
+//! [G           −W² ] [Δz] = [−r_z + W(λ ⧵ r_c)],   Δs = −r_z − GΔu,
 //! ```
 //!
-//! on the pattern of `K` (the one-ring of k lies inside the stencil of every face at k),
-//! factorised by the caller's [`ShiftedCholesky`] (symbolic analysis of the mesh, done
-//! once) and the rank-m part by Sherman–Morrison–Woodbury.
+//! ([`Augmented`], faer's supernodal LDLᵀ on its own pattern, analysed once per call; the
+//! rank-m part by Sherman–Morrison–Woodbury). The reduced form `K + GᵀW⁻²G` on K's pattern
+//! was tried first: its blocks grow like 1/μ on the active cones and the method stalled at a
+//! relative gap of ~1e-8, where it named other active sets than Clarabel.
 //!
-//! Why not Clarabel here: Clarabel factorises the same matrix plus the cone rows by its own
-//! sequential LDLᵀ (qdldl), measured 168 s a call at level 6 (40,962 unknowns); this
-//! factorisation is faer's supernodal one, 0.8 s at level 6. The cost per iteration is one
-//! numeric factorisation (∝ n^1.5, [`ShiftedCholesky`]) and 2 + 2m triangular solves;
-//! 20–40 iterations.
+//! Why not Clarabel here: Clarabel factorises the same matrix by its own sequential LDLᵀ
+//! (qdldl), measured 168 s a call at level 6 (40,962 unknowns); faer's supernodal
+//! factorisation of it takes about 0.7 s there. The cost per iteration is one numeric
+//! factorisation (∝ n^1.5, [`ShiftedCholesky`]) and 2–6 + m triangular solves; 7–15
+//! iterations (measured at levels 3–6), one call 8 s at level 6.
 
 use super::kkt::sym_lower_matvec;
 use super::vecops::{axpy, dotv};
