@@ -35,6 +35,7 @@ use super::kkt::sym_lower_matvec;
 use super::vecops::{axpy, dotv};
 use crate::solve::container::BallConstraint;
 use crate::solve::linalg::ShiftedCholesky;
+use crate::vec3::norm as norm3;
 use faer::sparse::SparseColMat;
 
 /// The factor on the tolerances for [`IpmStatus::AlmostSolved`].
@@ -536,39 +537,19 @@ fn solve_untimed(
     }
     let x = solve(&mut aug, h, &fac, &ones, rhs)?;
     let mut u = x[..n].to_vec();
-    let mut s: Vec<Soc> = balls
-        .iter()
-        .map(|b| {
-            let q = map_apply(&b.map, &u);
-            [
-                1.0,
-                b.center[0] + q[0],
-                b.center[1] + q[1],
-                b.center[2] + q[2],
-            ]
-        })
-        .collect();
-    let mut z: Vec<Soc> = s.iter().map(|x| [-x[0], -x[1], -x[2], -x[3]]).collect();
-    let depth = |x: &Soc| (x[1] * x[1] + x[2] * x[2] + x[3] * x[3]).sqrt() - x[0];
-    let ap = s.iter().map(depth).fold(f64::NEG_INFINITY, f64::max);
-    if ap >= -1e-8 {
-        s.iter_mut().for_each(|x| x[0] += 1.0 + ap);
-    }
-    let ad = z.iter().map(depth).fold(f64::NEG_INFINITY, f64::max);
-    if ad >= -1e-8 {
-        z.iter_mut().for_each(|x| x[0] += 1.0 + ad);
-    }
+    let (mut s, mut z) = start_cones(balls, &u);
 
-    let mut residuals;
-    // (excess over the tolerances, u, forces, iteration, residuals) of the best iterate
-    #[allow(clippy::type_complexity)]
-    let mut best: (f64, Vec<f64>, Vec<f64>, Vec<f64>, usize, [f64; 3]) = (
+    // (excess over the tolerances, solution) of the best iterate
+    let mut best: (f64, IpmSolution) = (
         f64::INFINITY,
-        u.clone(),
-        vec![0.0; nc],
-        vec![1.0; nc],
-        0,
-        [f64::INFINITY; 3],
+        IpmSolution {
+            u: u.clone(),
+            forces: vec![0.0; nc],
+            slacks: vec![1.0; nc],
+            iterations: 0,
+            status: IpmStatus::Failed,
+            residuals: [f64::INFINITY; 3],
+        },
     );
     for it in 0..MAX_ITERATIONS {
         // residuals r_x = K̃u + g + Gᵀz, r_z = s + Gu − h
@@ -577,19 +558,7 @@ fn solve_untimed(
         for (b, zk) in balls.iter().zip(&z) {
             map_transpose_add(&b.map, [-zk[1], -zk[2], -zk[3]], &mut rx);
         }
-        let rz: Vec<Soc> = balls
-            .iter()
-            .zip(&s)
-            .map(|(b, sk)| {
-                let q = map_apply(&b.map, &u);
-                [
-                    sk[0] - 1.0,
-                    sk[1] - b.center[0] - q[0],
-                    sk[2] - b.center[1] - q[1],
-                    sk[3] - b.center[2] - q[2],
-                ]
-            })
-            .collect();
+        let rz = cone_residuals(balls, &s, &u);
         let gap: f64 = s
             .iter()
             .zip(&z)
@@ -597,7 +566,7 @@ fn solve_untimed(
             .sum();
         let zmax = z.iter().fold(1.0f64, |m, x| m.max(x[0]));
         let mu = gap / nc.max(1) as f64;
-        residuals = [
+        let residuals = [
             rx.iter().fold(0.0f64, |m, x| m.max(x.abs())) / (1.0 + gnorm),
             rz.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs())),
             mu / zmax,
@@ -607,26 +576,20 @@ fn solve_untimed(
             .iter()
             .zip(&limits)
             .fold(0.0f64, |m, (r, l)| m.max(r / l));
+        let here = || IpmSolution {
+            u: u.clone(),
+            forces: z.iter().map(|x| x[0]).collect(),
+            slacks: s.iter().map(|x| x[0] - norm3([x[1], x[2], x[3]])).collect(),
+            iterations: it,
+            status: IpmStatus::Solved,
+            residuals,
+        };
         if excess <= 1.0 {
-            return Some(IpmSolution {
-                u,
-                forces: z.iter().map(|x| x[0]).collect(),
-                slacks: s.iter().map(depth).map(|d| -d).collect(),
-                iterations: it,
-                status: IpmStatus::Solved,
-                residuals,
-            });
+            return Some(here());
         }
         if excess < best.0 {
-            best = (
-                excess,
-                u.clone(),
-                z.iter().map(|x| x[0]).collect(),
-                s.iter().map(depth).map(|d| -d).collect(),
-                it,
-                residuals,
-            );
-        } else if it > best.4 + STALL_ITERATIONS {
+            best = (excess, here());
+        } else if it > best.1.iterations + STALL_ITERATIONS {
             break;
         }
         let scalings: Vec<NtScaling> = s
@@ -712,28 +675,11 @@ fn solve_untimed(
             crate::axisym::trace::trace(|| "cone ipm: stops at the corrector".into());
             break;
         };
-        let mut alpha = (STEP_FRACTION * step_to_boundary(&ds, &dz)).min(1.0);
-        // In floating point the step to the boundary can land a cone with a slack of
-        // ~1e-16 of its size just outside: halve the step until every cone is interior.
-        let interior = |x: &Soc| x[0] > 0.0 && jdot(x, x) > 0.0;
-        let moved = |x: &[Soc], d: &[Soc], a: f64| -> Vec<Soc> {
-            x.iter()
-                .zip(d)
-                .map(|(x, d)| std::array::from_fn(|i| x[i] + a * d[i]))
-                .collect()
-        };
-        let (mut s1, mut z1) = (moved(&s, &ds, alpha), moved(&z, &dz, alpha));
-        let mut halvings = 0;
-        while !(s1.iter().all(interior) && z1.iter().all(interior)) && halvings < 30 {
-            alpha /= 2.0;
-            halvings += 1;
-            s1 = moved(&s, &ds, alpha);
-            z1 = moved(&z, &dz, alpha);
-        }
-        if alpha <= 1e-12 || halvings == 30 {
+        let alpha = (STEP_FRACTION * step_to_boundary(&ds, &dz)).min(1.0);
+        let Some((alpha, s1, z1)) = interior_step(&s, &z, &ds, &dz, alpha) else {
             crate::axisym::trace::trace(|| "cone ipm: stops at the step".into());
             break;
-        }
+        };
         axpy(alpha, &du, &mut u);
         s = s1;
         z = z1;
@@ -744,19 +690,90 @@ fn solve_untimed(
             )
         });
     }
-    let (excess, u, forces, slacks, iterations, residuals) = best;
+    let (excess, sol) = best;
     Some(IpmSolution {
-        u,
-        forces,
-        slacks,
-        iterations,
         status: if excess <= REDUCED_TOLERANCE {
             IpmStatus::AlmostSolved
         } else {
             IpmStatus::Failed
         },
-        residuals,
+        ..sol
     })
+}
+
+/// The start's cones (CVXOPT §5.3): `s = h − Gu = (1, c_k + V_k u)` and `z = −s`, each set
+/// shifted along `e = (1, 0, 0, 0)` into the cone interior (by `1 + α`, α its deepest
+/// excursion, if any cone is not at least 1e-8 inside).
+fn start_cones(balls: &[BallConstraint], u: &[f64]) -> (Vec<Soc>, Vec<Soc>) {
+    let mut s: Vec<Soc> = balls
+        .iter()
+        .map(|b| {
+            let q = map_apply(&b.map, u);
+            [
+                1.0,
+                b.center[0] + q[0],
+                b.center[1] + q[1],
+                b.center[2] + q[2],
+            ]
+        })
+        .collect();
+    let mut z: Vec<Soc> = s.iter().map(|x| [-x[0], -x[1], -x[2], -x[3]]).collect();
+    let depth = |x: &Soc| norm3([x[1], x[2], x[3]]) - x[0];
+    for set in [&mut s, &mut z] {
+        let a = set.iter().map(depth).fold(f64::NEG_INFINITY, f64::max);
+        if a >= -1e-8 {
+            set.iter_mut().for_each(|x| x[0] += 1.0 + a);
+        }
+    }
+    (s, z)
+}
+
+/// `r_z = s + Gu − h` per cone: `(s₀ − 1, s⃗ − c_k − V_k u)`.
+fn cone_residuals(balls: &[BallConstraint], s: &[Soc], u: &[f64]) -> Vec<Soc> {
+    balls
+        .iter()
+        .zip(s)
+        .map(|(b, sk)| {
+            let q = map_apply(&b.map, u);
+            [
+                sk[0] - 1.0,
+                sk[1] - b.center[0] - q[0],
+                sk[2] - b.center[1] - q[1],
+                sk[3] - b.center[2] - q[2],
+            ]
+        })
+        .collect()
+}
+
+/// The step `(α, s + αΔs, z + αΔz)` from the fraction `alpha` of the step to the cone
+/// boundary, halved (≤ 30 times) while a cone is not strictly interior: in floating point
+/// that step can land a cone with a slack of ~1e-16 of its size just outside. None if no
+/// step above 1e-12 is left.
+fn interior_step(
+    s: &[Soc],
+    z: &[Soc],
+    ds: &[Soc],
+    dz: &[Soc],
+    mut alpha: f64,
+) -> Option<(f64, Vec<Soc>, Vec<Soc>)> {
+    let interior = |x: &Soc| x[0] > 0.0 && jdot(x, x) > 0.0;
+    let moved = |x: &[Soc], d: &[Soc], a: f64| -> Vec<Soc> {
+        x.iter()
+            .zip(d)
+            .map(|(x, d)| std::array::from_fn(|i| x[i] + a * d[i]))
+            .collect()
+    };
+    for _ in 0..=30 {
+        if alpha <= 1e-12 {
+            return None;
+        }
+        let (s1, z1) = (moved(s, ds, alpha), moved(z, dz, alpha));
+        if s1.iter().all(interior) && z1.iter().all(interior) {
+            return Some((alpha, s1, z1));
+        }
+        alpha /= 2.0;
+    }
+    None
 }
 
 #[cfg(test)]
