@@ -214,11 +214,9 @@ pub fn add_gram(h: &mut SparseColMat<usize, f64>, map: &[(usize, [f64; 3])], lam
     if lambda == 0.0 {
         return;
     }
-    let (cp, ri) = {
-        let s = h.symbolic();
-        (s.col_ptr().to_vec(), s.row_idx().to_vec())
-    };
-    let vals = h.val_mut();
+    // the pattern borrowed beside the values (copying it cost O(nnz) per contact and step)
+    let (sym, vals) = h.parts_mut();
+    let (cp, ri) = (sym.col_ptr(), sym.row_idx());
     for &(j, vj) in map {
         let rows = &ri[cp[j]..cp[j + 1]];
         for &(i, vi) in map {
