@@ -165,6 +165,45 @@ fn contact_free_equilibrium_stays_off_the_wall() {
     assert!((r.energy - ax.eval.energy).abs() / ax.eval.energy < 1e-2);
 }
 
+/// Without contact forces the wall does not act and a confined shape is a free one: its
+/// translations are zero modes, pinned in the step and left out of the residual as for a
+/// free vesicle (unpinned, the weakly shifted Newton steps drifted along their normal
+/// traces into the wall at level 6, e = 1). So the e = 1 state converges off the wall with
+/// the residual it reports ≤ the tolerance (the same modes in the report as in the step),
+/// and a translated start ends at the same energy up to the path dependence of the normal
+/// step space (which tangential parametrisation the mesh keeps: 6.5e-6 relative at level
+/// 3, within the discretisation error of 8e-3).
+#[test]
+fn a_contact_free_confined_state_keeps_its_place() {
+    let p = params(1.2, 0.8, 1.0);
+    let ax = axisym_at(&p);
+    let (mesh, x0) = start::revolve(3, &ax.eval.samples).unwrap();
+    let opts = RelaxOptions::default();
+    let r = relax(&mesh, &x0, &p, &opts, None).unwrap();
+    valid(&mesh, &r);
+    assert_eq!(r.contact.as_ref().unwrap().contact_vertices, 0);
+    // the same start moved by t, still inside the wall
+    let t = [2e-3, -1e-3, 1.5e-3];
+    let xt: Vec<[f64; 3]> = x0
+        .iter()
+        .map(|q| [q[0] + t[0], q[1] + t[1], q[2] + t[2]])
+        .collect();
+    let rt = relax(&mesh, &xt, &p, &opts, None).unwrap();
+    valid(&mesh, &rt);
+    let rel = (rt.energy - r.energy).abs() / r.energy;
+    assert!(
+        rel < 1e-4,
+        "E {} vs translated start {}",
+        r.energy,
+        rt.energy
+    );
+    let disc = (r.energy - ax.eval.energy) / ax.eval.energy;
+    assert!(
+        disc > 0.0 && rel < 1e-2 * disc,
+        "{rel:.2e} against {disc:.2e}"
+    );
+}
+
 /// The container is a sphere: at e = 0, rotating the start mesh is an exact symmetry of
 /// the discrete problem, so E, σ, P and the contact polar angles about the rotated axis
 /// agree to solver accuracy.

@@ -207,13 +207,21 @@ impl Problem<'_> {
         let area_now = ev.values[0];
         let normals = step_normals(self.mesh, x, st.fixed_normals.as_deref()).into_owned();
         let confined = self.confined();
-        let modes = rigid_modes(x, self.axis, confined);
+        // Without contact forces a confined shape is a free one: its translations are
+        // near-zero modes of the normal step space too (Φ depends on a translation only
+        // through the volume quadrature, and their normal traces only through the
+        // tangential residual), pinned in the step and left out of the residual as for a
+        // free vesicle. Unpinned, the weakly shifted Newton steps drifted along them until
+        // the shape was pressed into the wall (level 6, (1.2, 0.8, e = 1): 1112 contacts
+        // after 17 steps, and an active set that did not settle).
+        let in_contact = st.lambda.iter().any(|&l| l > 0.0);
+        let modes = rigid_modes(x, self.axis, confined && in_contact);
         let e_ref = self.e_ref;
         let res = match self.opts.motion {
             Motion::Full => scaled_norm(&gres, &mass, area_now, e_ref),
             Motion::Normal => {
                 let rn = split_norms(&gres, &normals, &modes, &mass, area_now, e_ref).0;
-                if confined && st.lambda.iter().any(|&l| l > 0.0) {
+                if confined && in_contact {
                     rn.hypot(translation_norm(&gres, area_now, e_ref))
                 } else {
                     rn

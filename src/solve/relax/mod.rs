@@ -396,7 +396,10 @@ impl Relaxer {
         let mut g = al.gradient(&ev);
         let mass = lumped_areas(&self.disc, &x);
         let normals = step_normals(&self.mesh, &x, st.fixed_normals.as_deref());
-        let modes = rigid_modes(&x, axis, confined);
+        // the modes of the step and of the residual (`Problem::assess`): with a translation
+        // of a contact-free confined shape among them
+        let in_contact = lambda.iter().any(|&l| l > 0.0);
+        let modes = rigid_modes(&x, axis, confined && in_contact);
         let contact = match contact {
             Some(set) => {
                 let points = set.points(&x);
@@ -427,7 +430,7 @@ impl Relaxer {
         let (res_n, res_t) = split_norms(&g, &normals, &modes, &mass, ev.values[0], e_ref);
         let residual = match opts.motion {
             Motion::Full => scaled_norm(&g, &mass, ev.values[0], e_ref),
-            Motion::Normal if confined && lambda.iter().any(|&l| l > 0.0) => {
+            Motion::Normal if confined && in_contact => {
                 res_n.hypot(translation_norm(&g, ev.values[0], e_ref))
             }
             Motion::Normal => res_n,
