@@ -471,3 +471,30 @@ fn lbfgs_warmup_saves_newton_steps_from_a_far_start() {
     );
     assert!(cold.warmup.is_none());
 }
+
+/// An up–down asymmetric free vesicle: the stomatocyte at (a, v, e) = (1.2, 0.8, 1). Its
+/// discrete gradient has a component along the normal trace of the axial translation (a
+/// rigid motion only up to a tangential reparametrisation, which the discrete energy
+/// feels): with it in the step's gradient every step drifted along the pinned trace and
+/// level 3 ended after 300 Newton steps at residual 5.1e-8. It converges, and approaches
+/// method (i) with refinement.
+#[test]
+fn an_asymmetric_free_vesicle_converges() {
+    let p = Params::new(1.2, Some(0.8), 1.0, Confinement::Free).unwrap();
+    let ax = axisym::solve(&p, &AxisymOptions::default())
+        .unwrap()
+        .unwrap();
+    assert_eq!(ax.status, Status::Converged);
+    let mut rel = Vec::new();
+    for l in [3usize, 4] {
+        let r = revolved_fem(l, &p, &ax, &RelaxOptions::default());
+        converged(&r);
+        assert!(
+            r.iterations < 50,
+            "level {l}: {} Newton steps",
+            r.iterations
+        );
+        rel.push(((r.energy - ax.eval.energy) / ax.eval.energy).abs());
+    }
+    assert!(rel[1] < rel[0] / 2.0 && rel[1] < 1e-2, "{rel:?}");
+}

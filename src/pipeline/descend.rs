@@ -369,8 +369,15 @@ pub(super) fn descend(
                     (e.energy - a.r.energy).abs() <= SAME_ENERGY * a.r.energy.abs().max(1.0)
                         && e.symmetry.as_ref().map(|s| s.group.clone()) == group
                 };
-                if !found.iter().any(same) {
-                    found.push(a.summary(&origin));
+                // one entry per distinct equilibrium, the lowest of those that count as
+                // the same (the answer below is the lowest valid state met; the start keeps
+                // its entry)
+                match found.iter().position(same) {
+                    None => found.push(a.summary(&origin)),
+                    Some(i) if a.r.energy < found[i].energy && found[i].origin != "start" => {
+                        found[i] = a.summary(&origin)
+                    }
+                    Some(_) => {}
                 }
                 if a.valid() && best.as_ref().is_none_or(|b| a.r.energy < b.r.energy) {
                     best = Some(a);

@@ -203,14 +203,24 @@ impl Problem<'_> {
                     let mut wc: Vec<(Vec<f64>, f64)> =
                         cols.iter().map(|c| (red(c), al.penalty)).collect();
                     // Pin the normal parts of the rigid motions (near-zero modes of
-                    // Nᵀ H N) with a stiff rank-one term each.
+                    // Nᵀ H N) with a stiff rank-one term each, and take their components
+                    // out of the step's gradient, as out of the residual
+                    // (`residual::split_norms`). A normal trace is a rigid motion only up
+                    // to a tangential reparametrisation, which the discrete energy feels:
+                    // an up–down asymmetric shape has a gradient along the axial
+                    // translation's trace (4.4e-2 for the free (1.2, 0.8, e = 1)
+                    // stomatocyte at level 3), and with it in the gradient every step
+                    // drifted by γ/(10³ s) along the pinned trace and regenerated a residual
+                    // of 5e-8 in the other directions (300 steps, not converged).
+                    let mut gr = red(&gp);
                     for mut q in normal_traces(modes, normals) {
                         if translating {
                             q.extend([0.0; 3]);
                         }
+                        let a = dotv(&q, &gr);
+                        axpy(-a, &q, &mut gr);
                         wc.push((q, 1e3 * scale_n));
                     }
-                    let gr = red(&gp);
                     let reduced = match set {
                         None => model_step(&mut *nchol, hn, shift * scale_n, &gr, &wc, &[], None)
                             .map(|r| r.0),
