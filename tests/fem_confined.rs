@@ -162,6 +162,8 @@ fn contact_free_equilibrium_stays_off_the_wall() {
     valid(&mesh, &r);
     let c = r.contact.as_ref().unwrap();
     assert_eq!(c.contact_vertices, 0);
+    // zero, not −0 (an empty f64 sum is −0 and was printed as "contact_fraction": -0.0)
+    assert!(c.contact_fraction == 0.0 && c.contact_fraction.is_sign_positive());
     assert!((r.energy - ax.eval.energy).abs() / ax.eval.energy < 1e-2);
 }
 

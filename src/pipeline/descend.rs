@@ -11,7 +11,7 @@
 //! Lagrangian `L(α) = E + σ(A − Ā) + P(V − V̄)` (whose second derivative along a tangent
 //! direction is the mode's curvature λ) over α = h · 2^k, k = −10, −9, … up to [`MAX_STEP`],
 //! h the mean control edge (a soft mode, |λ| ≪ 1, has its minimum at a small fraction of h); in the container α is halved until every vertex limit point is inside the
-//! wall. From a minimum (`explore`) α is the given amplitude.
+//! wall (to the relaxation's wall tolerance). From a minimum (`explore`) α is the given amplitude.
 
 use super::problem::FemMethod;
 use super::solution::Reason;
@@ -228,9 +228,14 @@ fn displaced(x: &[[f64; 3]], normals: &[[f64; 3]], mode: &[f64], t: f64) -> Vec<
         .collect()
 }
 
-/// Every vertex limit point of `x` inside the unit wall.
-fn inside(mesh: &Mesh, x: &[[f64; 3]]) -> bool {
-    limit_positions(mesh, x).iter().all(|&p| norm(p) <= 1.0)
+/// Every vertex limit point of `x` inside the unit wall up to `tol` (`|p| ≤ 1 + tol`): the
+/// relaxation's wall tolerance ([`RelaxOptions::wall_tolerance`]), to which a converged
+/// state may lie outside and a start is accepted. With `tol` = 0, a state with one limit
+/// point at |p| = 1 + 1e-12 let no step off it fit, along any mode, of either sign.
+fn inside(mesh: &Mesh, x: &[[f64; 3]], tol: f64) -> bool {
+    limit_positions(mesh, x)
+        .iter()
+        .all(|&p| norm(p) <= 1.0 + tol)
 }
 
 /// The start of a relaxation off `a` along `mode` with sign `s`: the step of the module
@@ -243,12 +248,13 @@ fn step_off(
     mode: &EigenPair,
     s: f64,
     amplitude: Option<f64>,
+    wall_tolerance: f64,
 ) -> Result<Option<Vec<[f64; 3]>>> {
     let mesh = relaxer.mesh();
     let x = &a.positions;
     let normals = limit_normals(mesh, x);
     let confined = params.confinement == Confinement::Confined;
-    let fits = |y: &[[f64; 3]]| !confined || inside(mesh, y);
+    let fits = |y: &[[f64; 3]]| !confined || inside(mesh, y, wall_tolerance);
     let mut alpha = match amplitude {
         Some(t) => t,
         None => {
@@ -337,15 +343,47 @@ pub(super) fn descend(
             if modes == 1 { "" } else { "s" }
         ));
         let pairs = match crate::timing::timed("eigenvalues", || {
-            relaxer.lowest_eigenpairs(&current.r, params, modes)
+            // as many as the assessment computed (its Krylov block and space, which
+            // converged): a block of `modes` + 2 may not (at level 6, (1.2, 0.8, e = 1):
+            // not in 160 vectors for 2 modes, where 6 converged)
+            relaxer.lowest_eigenpairs(&current.r, params, modes.max(m.eigenvalues))
         })? {
-            Ok(p) => p,
-            Err(_) => break,
+            Ok(mut p) => {
+                p.truncate(modes);
+                p
+            }
+            Err(failure) => {
+                observer.stage(&format!(
+                    "{label}: the modes to step along could not be computed ({failure}); the \
+                     descent stops here"
+                ));
+                break;
+            }
         };
         let mut best: Option<Assessed> = None;
         for (j, pair) in pairs.iter().enumerate() {
             for s in [1.0, -1.0] {
-                let Some(y) = step_off(relaxer, &current.r, params, pair, s, amplitude)? else {
+                let Some(y) = step_off(
+                    relaxer,
+                    &current.r,
+                    params,
+                    pair,
+                    s,
+                    amplitude,
+                    opts.wall_tolerance,
+                )?
+                else {
+                    observer.stage(&format!(
+                        "{label} mode {j} (λ = {:.4e}) {}: no step along it lowers the \
+                         Lagrangian{}",
+                        pair.value,
+                        if s > 0.0 { "+" } else { "−" },
+                        if params.confinement == Confinement::Confined {
+                            " inside the container"
+                        } else {
+                            ""
+                        }
+                    ));
                     continue;
                 };
                 let mut obs = |p: &Progress| observer.relax_step(p);
@@ -589,3 +627,28 @@ pub(super) type PathOutcome =
 
 /// How often a step of the growth path may be halved.
 pub const PATH_HALVINGS: usize = 3;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A state a little outside the wall, within the relaxation's tolerance, still lets a
+    /// step fit (the tolerance the relaxation accepts a start with); beyond it, none.
+    #[test]
+    fn the_wall_test_of_a_step_has_the_relaxations_tolerance() {
+        let (mesh, x) = crate::surface::icosphere(2).unwrap();
+        let r0 = limit_positions(&mesh, &x)
+            .iter()
+            .map(|&p| norm(p))
+            .fold(0.0f64, f64::max);
+        let scaled = |r: f64| -> Vec<[f64; 3]> {
+            let k = r / r0;
+            x.iter().map(|p| [k * p[0], k * p[1], k * p[2]]).collect()
+        };
+        let tol = RelaxOptions::default().wall_tolerance;
+        assert!(inside(&mesh, &scaled(1.0 + 0.5 * tol), tol));
+        assert!(!inside(&mesh, &scaled(1.0 + 0.5 * tol), 0.0));
+        assert!(!inside(&mesh, &scaled(1.0 + 2.0 * tol), tol));
+        assert!(inside(&mesh, &scaled(0.99), 0.0));
+    }
+}

@@ -189,7 +189,8 @@ impl ConstraintSet for Wall {
         let segments = angle_segments(angles, 2.5 * spacing);
         let mut bulge = 0.0f64;
         disc.for_each_geometry(x, |_, _, g| bulge = bulge.max(norm3(g.x) - 1.0));
-        let contact_area: f64 = contact.iter().map(|&k| mass[k]).sum();
+        // a fold from +0 (an empty `sum` of f64 is −0: "contact_fraction": -0.0 in the JSON)
+        let contact_area = contact.iter().fold(0.0, |a, &k| a + mass[k]);
         let total_area: f64 = mass.iter().sum();
         ContactReport {
             forces: lambda.to_vec(),

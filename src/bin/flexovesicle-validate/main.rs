@@ -107,8 +107,8 @@ fn write_section(name: &str, quick: bool, dir: &Path) -> std::result::Result<Pat
         "symmetry" => symmetry::study_symmetry(quick, |what| eprintln!("[validate] {what} ...")),
         other => {
             return Err(format!(
-                "--section {other}: unknown study (allowed: near-sphere, confined-levels, \
-                 symmetry)"
+                "--section {other}: unknown study (allowed: {})",
+                STUDIES.map(|(n, _)| n).join(", ")
             ))
         }
     }
@@ -172,9 +172,50 @@ fn write_report(sections: &[Section], quick: bool, dir: &Path, started: Instant)
         }
         let _ = writeln!(timing, "| {} | {:.2} |", s.title, s.seconds);
     }
-    let _ = writeln!(md, "## {}. Timing\n\nWall time of each study in this run (2-core machine, shared):\n\n{timing}\nTotal: {:.1} s.\n\nCriterion medians from the last `cargo bench` on this machine (`cargo bench`; noisy, shared machines — compare ratios within one run):\n\n{}", sections.len() + 1, started.elapsed().as_secs_f64(), criterion_medians(Path::new(".")));
+    let _ = writeln!(md, "{}", separate_studies(sections.len() + 1, dir));
+    let _ = writeln!(md, "## {}. Timing\n\nWall time of each study in this run (2-core machine, shared):\n\n{timing}\nTotal: {:.1} s.\n\nCriterion medians from the last `cargo bench` on this machine (`cargo bench`; noisy, shared machines — compare ratios within one run):\n\n{}", sections.len() + 2, started.elapsed().as_secs_f64(), criterion_medians(Path::new(".")));
     write_atomic(&dir.join("REPORT.md"), md.as_bytes())?;
     Ok(md)
+}
+
+/// The studies `--section` runs: name and what it computes.
+const STUDIES: [(&str, &str); 3] = [
+    (
+        "near-sphere",
+        "the near-sphere and the small-e expansion, both methods",
+    ),
+    (
+        "confined-levels",
+        "method (ii) confined at (1.2, 0.8, e = 0, ±1), levels 4–6, with Richardson \
+         against method (i) (about an hour)",
+    ),
+    (
+        "symmetry",
+        "point groups, a saddle and its descent, reorientation, `--init grow`",
+    ),
+];
+
+/// The studies run one at a time by `--section` (too long, or too separate, for the whole
+/// report), as section `number` of REPORT.md: each with its command and a link to its file
+/// in `dir` when that has been written.
+fn separate_studies(number: usize, dir: &Path) -> String {
+    let mut s = format!(
+        "## {number}. Separate studies\n\nRun one at a time, each written to its own file \
+         beside this report:\n\n"
+    );
+    for (name, what) in STUDIES {
+        let file = format!("{}.md", name.replace('-', "_"));
+        let link = if dir.join(&file).is_file() {
+            format!("[{file}]({file})")
+        } else {
+            format!("{file} (not written yet)")
+        };
+        let _ = writeln!(
+            s,
+            "- {what}: {link}; `cargo run --release --bin flexovesicle-validate -- --section {name}`"
+        );
+    }
+    s
 }
 
 fn criterion_medians(root: &Path) -> String {
