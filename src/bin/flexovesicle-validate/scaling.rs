@@ -7,7 +7,7 @@
 use super::studies::{loglog_slope, Result, Section, StudyError};
 use flexovesicle::axisym::{self, AxisymOptions, Branch};
 use flexovesicle::model::{Confinement, Params};
-use flexovesicle::pipeline::{self, output, Detail, Problem};
+use flexovesicle::pipeline::{self, output, Detail, Method, Problem};
 use flexovesicle::timing::{self, Timings};
 use std::fmt::Write as _;
 use std::time::Instant;
@@ -212,9 +212,14 @@ struct ConfinedRun {
 }
 
 /// The confined (1.2, 0.8) vesicle relaxed from the revolved method-(i) shape at `level`
-/// (the pipeline of `relax`, default options).
+/// (the pipeline of `relax`, default options but `--no-descend`: the study follows the
+/// axisymmetric equilibrium that method (i) computes over the levels; a state of lower
+/// energy that a step off a saddle might reach is another equilibrium).
 fn run_confined(e: f64, level: usize) -> Result<ConfinedRun> {
-    let problem = Problem::fem(1.2, Some(0.8), e, level);
+    let mut problem = Problem::fem(1.2, Some(0.8), e, level);
+    if let Method::Fem(m) = &mut problem.method {
+        m.descend = false;
+    }
     let t0 = Instant::now();
     let sol = pipeline::solve(&problem)?;
     let seconds = t0.elapsed().as_secs_f64();
@@ -249,8 +254,9 @@ pub fn study_confined_levels(q: bool, mut progress: impl FnMut(&str)) -> Result<
     };
     let mut body = format!(
         "The confined vesicle at (a, v) = (1.2, 0.8) by method (ii) at levels {}–{} \
-         (`flexovesicle relax --area 1.2 --volume 0.8 --field e --level L`, default options: \
-         residual tolerance 1e-8) against method (i). Observed order p = log₂(d_{{l−1}}/d_l) of \
+         (`flexovesicle relax --area 1.2 --volume 0.8 --field e --level L --no-descend`, \
+         otherwise default options: residual tolerance 1e-8; the axisymmetric equilibrium \
+         that method (i) computes, followed over the levels) against method (i). Observed order p = log₂(d_{{l−1}}/d_l) of \
          the differences d_l = E_l − E_{{l−1}} between consecutive levels; Richardson: E∞ = E_l − \
          d_l/(2^p − 1) from the three levels, with that p. Wall time: the whole solve (method \
          (i) start, revolve, set-up, relax, eigenvalues), one process, this machine.\n\n\
