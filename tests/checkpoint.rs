@@ -43,28 +43,46 @@ fn resume_error(v: &Value, level: usize, tag: &str) -> String {
     }
 }
 
-/// A checkpoint written by today's main build (no version field) reads as version 1 and
-/// resumes to the uninterrupted run's result bit for bit (energy, positions, counts).
+/// A checkpoint written before checkpoints had a version reads as version 1 and resumes
+/// exactly as the same state written by today's build (with its `format_version`): energy,
+/// positions, counts and σ bit for bit, and both valid. (Against today's uninterrupted run
+/// the result is not bit for bit once the solver's steps change: the old file holds step 6
+/// of the build that wrote it. After the changes to the pinned rigid modes of e68173b and
+/// 82f2a2a the resumed and uninterrupted runs end at level 1, 42 vertices, in neighbouring
+/// equilibria 1.1e-4 apart (relative); they were bit for bit at 7fe8846.)
 #[test]
 fn an_old_checkpoint_without_a_version_resumes_bit_for_bit() {
     let st: RelaxState = serde_json::from_str(OLD).unwrap();
     assert!(!OLD.contains("format_version"));
     assert_eq!(st.format_version, 1);
     assert_eq!(CHECKPOINT_VERSION, 1);
-    let whole = pipeline::solve(&problem(None, 1)).unwrap();
-    let path = scratch("old");
-    std::fs::write(&path, OLD).unwrap();
-    let resumed = pipeline::solve(&problem(Some(path.clone()), 1)).unwrap();
-    std::fs::remove_dir_all(path.parent().unwrap()).ok();
-    let (a, b) = (whole.fem().unwrap(), resumed.fem().unwrap());
-    assert!(whole.is_valid() && resumed.is_valid());
+    // today's files carry the version
+    let now = serde_json::to_value(&st).unwrap();
+    assert_eq!(now["format_version"], json!(CHECKPOINT_VERSION));
+    let resume = |text: &str, tag: &str| {
+        let path = scratch(tag);
+        std::fs::write(&path, text).unwrap();
+        let r = pipeline::solve(&problem(Some(path.clone()), 1)).unwrap();
+        std::fs::remove_dir_all(path.parent().unwrap()).ok();
+        r
+    };
+    let old = resume(OLD, "old");
+    let new = resume(&serde_json::to_string(&now).unwrap(), "new");
+    let (a, b) = (old.fem().unwrap(), new.fem().unwrap());
+    assert!(old.is_valid() && new.is_valid());
     assert_eq!(a.relaxed.energy.to_bits(), b.relaxed.energy.to_bits());
     assert_eq!(a.relaxed.positions, b.relaxed.positions);
     assert_eq!(a.relaxed.iterations, b.relaxed.iterations);
     assert_eq!(a.relaxed.sigma.to_bits(), b.relaxed.sigma.to_bits());
-    // today's files carry the version
-    let now = serde_json::to_value(&st).unwrap();
-    assert_eq!(now["format_version"], json!(CHECKPOINT_VERSION));
+    // and it is an equilibrium of the same problem as the uninterrupted run's, up to the
+    // path dependence of the coarse level-1 mesh
+    let whole = pipeline::solve(&problem(None, 1)).unwrap();
+    assert!(whole.is_valid());
+    let (ew, eo) = (whole.fem().unwrap().relaxed.energy, a.relaxed.energy);
+    assert!(
+        (ew - eo).abs() < 1e-3 * ew,
+        "E {ew} (whole) vs {eo} (resumed)"
+    );
 }
 
 /// Every kind of bad content is refused with a message naming it: the version, the
