@@ -90,6 +90,10 @@ pub struct Assessed {
     pub gap_min: Option<f64>,
     /// The lowest eigenvalues.
     pub eigenvalues: Option<Vec<f64>>,
+    /// Their modes, where the eigen-solve gave them at no extra cost (the sparse
+    /// shift-invert solve, above [`solve::DENSE_EIGEN_VERTICES`] vertices: its Ritz
+    /// vectors), for the steps off a saddle.
+    modes: Option<Vec<EigenPair>>,
     /// Its symmetry (valid states).
     pub symmetry: Option<Symmetry>,
 }
@@ -168,6 +172,7 @@ pub(super) fn assess(
         }
     }
     let mut eigenvalues = None;
+    let mut modes = None;
     if matches!(reason, Reason::Converged) && m.eigenvalues > 0 {
         if r.positions.len() > 10_000 {
             observer.stage(&format!(
@@ -175,10 +180,26 @@ pub(super) fn assess(
                 m.eigenvalues
             ));
         }
-        match timed("eigenvalues", || {
-            relaxer.lowest_eigenvalues(&r, params, m.eigenvalues)
-        })? {
-            Ok(ev) => eigenvalues = Some(ev),
+        // the sparse solve with its Ritz vectors (the same eigenvalues, bit for bit); the
+        // dense one without (its eigenvalues-only routine is cheaper and is what the
+        // values have always come from)
+        let sparse = relaxer.mesh().n_vertices() > solve::DENSE_EIGEN_VERTICES;
+        let outcome = timed("eigenvalues", || -> Result<_> {
+            Ok(if sparse {
+                relaxer
+                    .lowest_eigenpairs(&r, params, m.eigenvalues)?
+                    .map(|p| (p.iter().map(|q| q.value).collect(), Some(p)))
+            } else {
+                relaxer
+                    .lowest_eigenvalues(&r, params, m.eigenvalues)?
+                    .map(|v| (v, None))
+            })
+        })?;
+        match outcome {
+            Ok((ev, p)) => {
+                eigenvalues = Some(ev);
+                modes = p;
+            }
             Err(f) => reason = Reason::Stability(f),
         }
     }
@@ -199,6 +220,7 @@ pub(super) fn assess(
         reason,
         gap_min,
         eigenvalues,
+        modes,
         symmetry,
     })
 }
@@ -342,16 +364,21 @@ pub(super) fn descend(
             "{label}: stepping along {modes} mode{} of the constrained Hessian, both signs",
             if modes == 1 { "" } else { "s" }
         ));
-        let pairs = match crate::timing::timed("eigenvalues", || {
-            // as many as the assessment computed (its Krylov block and space, which
-            // converged): a block of `modes` + 2 may not (at level 6, (1.2, 0.8, e = 1):
-            // not in 160 vectors for 2 modes, where 6 converged)
-            relaxer.lowest_eigenpairs(&current.r, params, modes.max(m.eigenvalues))
-        })? {
-            Ok(mut p) => {
+        let pairs = match current.modes.as_ref().filter(|p| p.len() >= modes) {
+            Some(p) => Ok(p[..modes].to_vec()),
+            None => crate::timing::timed("eigenvalues", || {
+                // as many as the assessment computed (its Krylov block and space, which
+                // converged): a block of `modes` + 2 may not (at level 6, (1.2, 0.8,
+                // e = 1): not in 160 vectors for 2 modes, where 6 converged)
+                relaxer.lowest_eigenpairs(&current.r, params, modes.max(m.eigenvalues))
+            })?
+            .map(|mut p| {
                 p.truncate(modes);
                 p
-            }
+            }),
+        };
+        let pairs = match pairs {
+            Ok(p) => p,
             Err(failure) => {
                 observer.stage(&format!(
                     "{label}: the modes to step along could not be computed ({failure}); the \

@@ -31,7 +31,7 @@
 //!    errors as `anyhow` values.
 
 use super::active_set::ACTIVE_BAND;
-use super::normal_space::{rigid_modes, step_normals, NormalPattern};
+use super::normal_space::{rigid_modes, step_normals, wall_holds, NormalPattern};
 use super::residual::{lumped_areas, scaled_norm, split_norms, translation_norm};
 use super::result::{FrozenCause, Progress, RelaxReason};
 use super::state::{FrozenDetector, RelaxState, TRANSLATION_FROZEN_STEPS};
@@ -214,14 +214,14 @@ impl Problem<'_> {
         // free vesicle. Unpinned, the weakly shifted Newton steps drifted along them until
         // the shape was pressed into the wall (level 6, (1.2, 0.8, e = 1): 1112 contacts
         // after 17 steps, and an active set that did not settle).
-        let in_contact = st.lambda.iter().any(|&l| l > 0.0);
-        let modes = rigid_modes(x, self.axis, confined && in_contact);
+        let held = wall_holds(confined, &st.lambda);
+        let modes = rigid_modes(x, self.axis, held);
         let e_ref = self.e_ref;
         let res = match self.opts.motion {
             Motion::Full => scaled_norm(&gres, &mass, area_now, e_ref),
             Motion::Normal => {
                 let rn = split_norms(&gres, &normals, &modes, &mass, area_now, e_ref).0;
-                if confined && in_contact {
+                if held {
                     rn.hypot(translation_norm(&gres, area_now, e_ref))
                 } else {
                     rn

@@ -9,7 +9,7 @@
 //! a Krylov iteration that does not converge) is an outcome, [`EigenFailure`], not an
 //! [`crate::error::Error`].
 
-use super::normal_space::{normal_part, normal_traces, rigid_modes};
+use super::normal_space::{normal_part, normal_traces, rigid_modes, wall_holds};
 use super::residual::lumped_areas;
 use super::vecops::dotv;
 use super::{Relaxed, Relaxer};
@@ -457,14 +457,11 @@ impl Relaxer {
         };
         // in the container without an active contact the wall does not act: translations
         // are exact zero modes then, deflated like the rotations
-        let touching = r
-            .contact
-            .as_ref()
-            .is_some_and(|c| c.forces.iter().any(|&l| l > 0.0));
+        let forces = r.contact.as_ref().map_or(&[][..], |c| &c.forces[..]);
         let modes = rigid_modes(
             x,
             axis,
-            params.confinement == Confinement::Confined && touching,
+            wall_holds(params.confinement == Confinement::Confined, forces),
         );
         // w = M^{1/2} v: K̃ = M^{-1/2} K M^{-1/2}; constraints (M^{-1/2} Nᵀ∇Q)ᵀ w = 0,
         // deflation (M^{1/2} Nᵀ r)ᵀ w = 0.

@@ -66,7 +66,7 @@ use crate::surface::{limit_normals, Discretization, Mesh, QuadratureSpec};
 use crate::terms::HessianPattern;
 use crate::timing::timed;
 use driver::Problem;
-use normal_space::{step_normals, translation_part, NormalPattern};
+use normal_space::{step_normals, translation_part, wall_holds, NormalPattern};
 use residual::{scaled_norm, split_norms, translation_norm};
 use std::f64::consts::PI;
 use vecops::axpy;
@@ -398,8 +398,8 @@ impl Relaxer {
         let normals = step_normals(&self.mesh, &x, st.fixed_normals.as_deref());
         // the modes of the step and of the residual (`Problem::assess`): with a translation
         // of a contact-free confined shape among them
-        let in_contact = lambda.iter().any(|&l| l > 0.0);
-        let modes = rigid_modes(&x, axis, confined && in_contact);
+        let held = wall_holds(confined, &lambda);
+        let modes = rigid_modes(&x, axis, held);
         let contact = match contact {
             Some(set) => {
                 let points = set.points(&x);
@@ -430,9 +430,7 @@ impl Relaxer {
         let (res_n, res_t) = split_norms(&g, &normals, &modes, &mass, ev.values[0], e_ref);
         let residual = match opts.motion {
             Motion::Full => scaled_norm(&g, &mass, ev.values[0], e_ref),
-            Motion::Normal if confined && in_contact => {
-                res_n.hypot(translation_norm(&g, ev.values[0], e_ref))
-            }
+            Motion::Normal if held => res_n.hypot(translation_norm(&g, ev.values[0], e_ref)),
             Motion::Normal => res_n,
         };
         // These evaluate at an iterate the solve evaluated already: they fail only for

@@ -144,6 +144,15 @@ pub(super) fn normal_traces(modes: &[Vec<f64>], n: &[[f64; 3]]) -> Vec<Vec<f64>>
     out
 }
 
+/// The wall holds the shape in place: confined, with at least one contact force λ_k > 0.
+/// Then only the rotations about the container's centre are rigid modes ([`rigid_modes`]
+/// with `confined`) and the residual has a translation part; without a contact force a
+/// confined shape is a free one (docs/conventions.md §3). The rule of the step, the
+/// residual, the final report and the stability analysis alike.
+pub(super) fn wall_holds(confined: bool, lambda: &[f64]) -> bool {
+    confined && lambda.iter().any(|&l| l > 0.0)
+}
+
 /// Orthonormal basis (`3#V` each) of the rigid motions that leave the energy invariant:
 /// translations and rotations about the centroid about `axis` (every rotation when `axis`
 /// is None); in the container (`confined`), only rotations about its centre.
