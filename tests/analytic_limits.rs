@@ -235,3 +235,80 @@ fn near_sphere_free_both_methods_agree() {
         ax.sigma
     );
 }
+
+/// J₂(x) by its power series (|x| ≲ 10: 40 terms are far below f64 resolution).
+fn bessel_j2(x: f64) -> f64 {
+    let mut term = (x / 2.0).powi(2) / 2.0;
+    let mut sum = term;
+    for m in 1..40 {
+        term *= -(x / 2.0).powi(2) / (m as f64 * (m + 2) as f64);
+        sum += term;
+    }
+    sum
+}
+
+/// The confined near-sphere a = 1, v = 1 − δ (docs/near-sphere.md §6): method (i) finds the
+/// one-dimple state (a contact cap over all but a polar cap of radius ≈ (8δ)^{1/4}), and it
+/// tends to the clamped-plate theory: the energy's error falls like δ (the first neglected
+/// order: tenfold per decade), σ and P are right to O(1) while they grow like δ^{−1/2}, and
+/// ∂E*/∂v = −(4π/3)P holds along the branch.
+#[test]
+fn confined_near_sphere_follows_the_dimple_theory() {
+    assert!(bessel_j2(sphere::J2_FIRST_ZERO).abs() < 1e-15);
+    let mut errs = Vec::new();
+    for d in [1e-3, 1e-4, 1e-5] {
+        let s = solve(1.0, 1.0 - d, 0.0, Confinement::Confined, None);
+        assert_eq!(s.status, Status::Converged, "δ = {d}: {}", s.reason);
+        let th = sphere::confined_dimple(d);
+        let err = s.eval.energy - th.energy;
+        // E* − 8π against its leading term: within 1 % at δ = 1e-3
+        assert!(
+            err.abs() < 0.01 * (th.energy - 8.0 * PI),
+            "δ = {d}: error {err}"
+        );
+        errs.push(err.abs());
+        assert!(
+            (s.sigma - th.sigma).abs() < 20.0,
+            "δ = {d}: σ {} {}",
+            s.sigma,
+            th.sigma
+        );
+        assert!(
+            (s.pressure - th.pressure).abs() < 3.0,
+            "δ = {d}: P {} {}",
+            s.pressure,
+            th.pressure
+        );
+        // one contact interval from a pole; the free part is the dimple about the other
+        let c = &s.eval.contacts;
+        assert_eq!(c.len(), 1, "δ = {d}: contacts {c:?}");
+        let free = if c[0][0] < 1e-9 {
+            PI - c[0][1]
+        } else {
+            c[0][0]
+        };
+        assert!(
+            (free - th.radius).abs() < 0.02 * th.radius,
+            "δ = {d}: free cap {free}, theory {}",
+            th.radius
+        );
+    }
+    // order 1 in δ: the error falls about tenfold per decade (at least sevenfold)
+    assert!(
+        errs[0] / errs[1] > 7.0 && errs[1] / errs[2] > 7.0,
+        "{errs:?}"
+    );
+    // the envelope identity ∂E*/∂v = −(4π/3)P by central differences at δ = 1e-3
+    let h = 1e-5;
+    let (sp, sm, s0) = (
+        solve(1.0, 0.999 + h, 0.0, Confinement::Confined, None),
+        solve(1.0, 0.999 - h, 0.0, Confinement::Confined, None),
+        solve(1.0, 0.999, 0.0, Confinement::Confined, None),
+    );
+    let de_dv = (sp.eval.energy - sm.eval.energy) / (2.0 * h);
+    let want = -4.0 * PI / 3.0 * s0.pressure;
+    assert!(
+        (de_dv - want).abs() < 1e-4 * want.abs(),
+        "∂E*/∂v = {de_dv}, −(4π/3)P = {want}"
+    );
+}

@@ -110,7 +110,8 @@ fn initial_shape(branch: Branch, a: f64, v: f64, confined: bool) -> Vec<[f64; 2]
 }
 
 /// A stage of a solve, tried in order (see [`COLD_SOLVE`]); every stage after the first
-/// runs only while no valid state has been found, and only where it applies.
+/// but [`Strategy::FromLowerVolume`] runs only while no valid state has been found, and
+/// only where it applies.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Strategy {
     /// Contact-set discovery: the discrete minimiser's read-off topology, its neighbours,
@@ -118,6 +119,13 @@ enum Strategy {
     /// fallbacks (single cap, no contact), each polished by shooting ([`discover_states`]);
     /// for a free vesicle, every branch from its starting shape.
     Discover,
+    /// Confined, [`ContactMode::Auto`], v > [`NEAR_FULL_VOLUME`], also when a valid state
+    /// is known: continuation in v from the state solved at v = [`NEAR_FULL_VOLUME`]
+    /// ([`from_lower_volume`]). Near v = 1 the free part shrinks (at a = 1 a dimple of
+    /// polar radius ≈ 0.8 δ^{1/4}, δ = 1 − v: docs/near-sphere.md) below what the coarse
+    /// discrete profile resolves, and discovery reads off a higher state (at (1, 0.999): two
+    /// polar dimples, E = 27.452, against one, E = 26.770).
+    FromLowerVolume,
     /// Confined, [`ContactMode::Auto`], e ≠ 0: continuation in e from a solved anchor
     /// (e = 0, then e = ±10 on the same side) with topology switches, and rediscovery where
     /// it stops ([`from_anchors`]).
@@ -137,6 +145,7 @@ enum Strategy {
 /// The stages of a cold solve ([`solve`]).
 const COLD_SOLVE: &[Strategy] = &[
     Strategy::Discover,
+    Strategy::FromLowerVolume,
     Strategy::FromAnchors,
     Strategy::GrowIntoContainer,
     Strategy::SelfContact,
@@ -226,6 +235,12 @@ fn solve_with(
         let found_valid = cands.iter().any(|s| s.status.is_valid());
         match strategy {
             Strategy::Discover => discover_states(p, v, opts, &mut cands, stage),
+            Strategy::FromLowerVolume if auto && v > NEAR_FULL_VOLUME => {
+                stage(&format!(
+                    "method (i): continuation in v from v = {NEAR_FULL_VOLUME}"
+                ));
+                cands.extend(from_lower_volume(p, opts));
+            }
             Strategy::FromAnchors if auto && p.field != 0.0 && !found_valid => {
                 stage("method (i): continuation in e from the anchors e = 0, ±10");
                 cands.extend(from_anchors(p, opts));
@@ -259,7 +274,10 @@ fn solve_with(
                     cands.extend(refined_states(p, &dp, opts));
                 }
             }
-            Strategy::FromAnchors | Strategy::GrowIntoContainer | Strategy::SelfContact => {}
+            Strategy::FromLowerVolume
+            | Strategy::FromAnchors
+            | Strategy::GrowIntoContainer
+            | Strategy::SelfContact => {}
         }
     }
     let candidates: Vec<Candidate> = cands
@@ -583,6 +601,40 @@ fn near_sphere_state(p: &Params, b: Branch, opts: &AxisymOptions) -> Option<Axis
     let th = discover::seed_with_angles(&pts, &topo, &[], sigma, pressure, p.field);
     let lay = Layout::new(&topo, pts[0][1]);
     polish(p, &lay, &th, Some(b), opts)
+}
+
+/// The reduced volume above which a confined cold solve also follows the state solved at
+/// this volume up to the target ([`Strategy::FromLowerVolume`]).
+pub const NEAR_FULL_VOLUME: f64 = 0.9;
+
+/// [`Strategy::FromLowerVolume`]: the valid state at v = [`NEAR_FULL_VOLUME`] (discovery
+/// only) continued in v to the target, with topology switches; `None` if there is none or
+/// the path stops before the target.
+fn from_lower_volume(p: &Params, opts: &AxisymOptions) -> Option<AxisymSolution> {
+    let p0 = Params {
+        volume: Some(NEAR_FULL_VOLUME),
+        ..*p
+    };
+    let Ok(Ok(s0)) = solve_with(&p0, opts, INNER_SOLVE, &mut |_| {}) else {
+        return None;
+    };
+    if !s0.status.is_valid() {
+        return None;
+    }
+    let v = p.volume?;
+    let t0 = std::time::Instant::now();
+    let c = continuation::continue_to(&s0, continuation::Param::Volume, v, opts);
+    trace(|| {
+        format!(
+            "v = {v}: continuation from v = {NEAR_FULL_VOLUME} ({}, E = {:.8}): {} in {:.3} s; {}",
+            s0.topology.name(),
+            s0.eval.energy,
+            if c.reached { "reached" } else { "stopped" },
+            t0.elapsed().as_secs_f64(),
+            continuation::join_events(&c.events)
+        )
+    });
+    c.reached.then_some(c.solution)
 }
 
 /// [`Strategy::FromAnchors`]: from a valid state at an anchor field (e = 0, and e = ±10 on

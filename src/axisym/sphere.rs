@@ -12,6 +12,11 @@
 //! δ = 1 − v_red: [`amplitude`], [`energy`], [`flexo_derivative`] and [`multipliers`]
 //! are the leading orders of the free prolate (ε > 0) and oblate (ε < 0) branches, also
 //! used as seeds for the shooting solve near the sphere.
+//!
+//! **The confined near-sphere.** At a = 1, v = 1 − δ in the unit-sphere container the
+//! membrane lies on the wall except for one dimple about the axis; [`confined_dimple`] is
+//! its leading order as δ → 0 (a clamped-plate problem in the tangent plane,
+//! docs/near-sphere.md §6).
 
 use super::shoot::{Evaluation, Layout, ProfileSample, Topology};
 use super::solution::{AxisymSolution, Branch};
@@ -202,6 +207,41 @@ pub fn energy(a: f64, delta: f64, e: f64, s: f64) -> f64 {
 pub fn flexo_derivative(a: f64, delta: f64, s: f64) -> f64 {
     let x = (5.0 * delta / 3.0).sqrt();
     a * (-4.0 * PI / 3.0 - s * 16.0 * PI / 15.0 * x + 80.0 * PI / 189.0 * delta)
+}
+
+/// First positive zero of the Bessel function J₂ (j₂,₁; Abramowitz & Stegun table 9.5).
+pub const J2_FIRST_ZERO: f64 = 5.135_622_301_840_683;
+
+/// Leading order of the confined near-sphere at a = 1, v = 1 − δ, e = 0 ([`confined_dimple`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Dimple {
+    /// E* = 8π + (4√2 π/9) j² √δ (j = [`J2_FIRST_ZERO`]); the next order is O(δ).
+    pub energy: f64,
+    /// σ = −j²/(2√(2δ)) (from ∂E*/∂a = −4πσ); the next order is O(1).
+    pub sigma: f64,
+    /// P = j²/(3√(2δ)) (from ∂E*/∂v = −(4π/3)P); the next order is O(1).
+    pub pressure: f64,
+    /// The dimple's radius in the tangent plane, (8δ)^{1/4}: the free part is the polar cap
+    /// of this angular radius about the axis (the contact edge at π − radius from the other
+    /// pole).
+    pub radius: f64,
+}
+
+/// The confined near-sphere at a = 1, v = 1 − δ, e = 0 to leading order in δ
+/// (docs/near-sphere.md §6, eqs. (12)–(14)): a dimple u(r) = A f(r/L) pressed into the
+/// wall sphere, f(ρ) = J₀(jρ) − J₀(j) + (j J₁(j)/2)(ρ² − 1) on ρ ≤ 1 — the clamped plate
+/// minimising ½∫(∇²u)² subject to ∫u = V and ½∫|∇u|² = 2∫u (the area of the sphere kept),
+/// with j = j₂,₁ where the wall constraint u ≥ 0 becomes active at the edge
+/// (f''(1) = 0: the contact curvature condition).
+pub fn confined_dimple(delta: f64) -> Dimple {
+    let j2 = J2_FIRST_ZERO * J2_FIRST_ZERO;
+    let sq = delta.sqrt();
+    Dimple {
+        energy: 8.0 * PI + 4.0 * 2f64.sqrt() * PI / 9.0 * j2 * sq,
+        sigma: -j2 / (2.0 * 2f64.sqrt() * sq),
+        pressure: j2 / (3.0 * 2f64.sqrt() * sq),
+        radius: (8.0 * delta).powf(0.25),
+    }
 }
 
 /// (σ, P) of the free near-sphere branch of sign `s` from the envelope identities

@@ -354,6 +354,9 @@ mod tests {
         }
         let (oe, os) = quick().data.near_sphere_orders.unwrap();
         assert!(oe > 1.7 && os > 1.2, "orders {oe} {os}");
+        // the confined one-dimple state: its energy error of order δ
+        let oc = quick().data.confined_near_sphere_order.unwrap();
+        assert!(oc > 0.9 && oc < 1.1, "confined order {oc}");
     }
 
     /// Free-vesicle energies within 1 % of those read off SBL 1991 (read to about 1 %).

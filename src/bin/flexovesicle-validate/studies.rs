@@ -83,6 +83,8 @@ pub struct ReportData {
     /// Observed orders of theory − method (i) as δ → 0: (energy of each branch, field
     /// splitting ∂E*/∂e|prolate − ∂E*/∂e|oblate).
     pub near_sphere_orders: Option<(f64, f64)>,
+    /// Observed order of the confined near-sphere's energy error against the dimple theory.
+    pub confined_near_sphere_order: Option<f64>,
 }
 
 /// One δ = 1 − v of the near-sphere study (a = 1, free): method (i)'s prolate and oblate
@@ -1520,6 +1522,65 @@ pub fn study_near_sphere(q: bool, data: &mut ReportData) -> Result<Section> {
         oe.map_or("—".into(), |x| format!("{x:.2}")),
         os.map_or("—".into(), |x| format!("{x:.2}"))
     );
+    // the confined near-sphere: one dimple (docs/near-sphere.md §6)
+    body.push_str(
+        "Confined near-sphere (a = 1, v = 1 − δ, e = 0, docs/near-sphere.md §6): the membrane \
+         lies on the wall but for one dimple about the axis, a clamped plate to leading order: \
+         E* = 8π + (4√2π/9) j² √δ, σ = −j²/(2√(2δ)), P = j²/(3√(2δ)), dimple radius (8δ)^(1/4) \
+         (j = 5.1356223 the first zero of J₂), against method (i)'s cold solve.\n\n\
+         | δ | E* (method i) | E* − theory | σ | σ (theory) | P | P (theory) | free cap | (8δ)^(1/4) | topology |\n\
+         |---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    let mut pts_c = Vec::new();
+    let cdeltas: &[f64] = if q {
+        &[1e-3, 1e-4]
+    } else {
+        &[1e-2, 1e-3, 1e-4, 1e-5]
+    };
+    for &d in cdeltas {
+        let p = Params::new(1.0, Some(1.0 - d), 0.0, Confinement::Confined)?;
+        let s = match flexovesicle::axisym::solve(&p, &Default::default())? {
+            Ok(s) if s.status.is_valid() => s,
+            Ok(s) => {
+                return Err(StudyError::Failed(format!(
+                    "confined near-sphere δ = {d}: {:?} {}",
+                    s.status, s.reason
+                )))
+            }
+            Err(nf) => {
+                return Err(StudyError::Failed(format!(
+                    "confined near-sphere δ = {d}: {nf}"
+                )))
+            }
+        };
+        let th = sphere::confined_dimple(d);
+        let free = match s.eval.contacts.as_slice() {
+            [c] if c[0] < 1e-9 => PI - c[1],
+            [c] => c[0],
+            _ => f64::NAN,
+        };
+        let err = s.eval.energy - th.energy;
+        let _ = writeln!(
+            body,
+            "| {d:.0e} | {:.10} | {err:.3e} | {:.3} | {:.3} | {:.3} | {:.3} | {free:.5} | {:.5} | {} |",
+            s.eval.energy,
+            s.sigma,
+            th.sigma,
+            s.pressure,
+            th.pressure,
+            th.radius,
+            s.topology.name()
+        );
+        pts_c.push((d, err.abs()));
+    }
+    let oc = loglog_slope(&pts_c);
+    let _ = writeln!(
+        body,
+        "\nObserved order of theory − method (i) for the confined energy: {} (expected 1: the \
+         first neglected term is O(δ)); σ and P differ by O(1) while they grow like δ^(−1/2).\n",
+        oc.map_or("—".into(), |x| format!("{x:.2}"))
+    );
+    data.confined_near_sphere_order = oc;
     if !q {
         use flexovesicle::solve::{self, RelaxOptions};
         body.push_str(
@@ -1582,7 +1643,8 @@ pub fn study_near_sphere(q: bool, data: &mut ReportData) -> Result<Section> {
         .y_label("|theory - numerics|")
         .log_log()
         .line_markers("energy (max of branches)", pts_e)
-        .line_markers("field splitting of dE/de", pts_s);
+        .line_markers("field splitting of dE/de", pts_s)
+        .line_markers("confined energy (one dimple)", pts_c);
     Ok(Section {
         title: "The near-sphere (e-perturbation) limit".into(),
         body,
