@@ -236,6 +236,42 @@ fn near_sphere_free_both_methods_agree() {
     );
 }
 
+/// Near the sphere in the container (a = 1, v = 0.999): method (ii) keeps the dimple of
+/// method (i) and converges to a minimum (stability index 0) within the level-3
+/// discretisation error of method (i) (0.4 % in E, 8 % in σ: the dimple's radius 0.30 spans
+/// two edges of 642 vertices). Without the compressed start (multipliers from 0, ρ = 1e4)
+/// the first steps pressed the dimple onto the wall and the run ended `max_iterations` with
+/// the area 4.6e-4 short.
+#[test]
+fn near_sphere_confined_both_methods_agree() {
+    use flexovesicle::pipeline::{self, Problem};
+    let ax = solve(1.0, 0.999, 0.0, Confinement::Confined, None);
+    assert_eq!(ax.status, Status::Converged);
+    let s = pipeline::solve(&Problem::fem(1.0, Some(0.999), 0.0, 3)).unwrap();
+    assert_eq!(s.status, Status::Converged, "{}", s.reason);
+    let j = flexovesicle::pipeline::report::json(&s);
+    assert_eq!(j["stability_index"], 0, "{}", j["lowest_eigenvalues"]);
+    let st = s.state.unwrap();
+    let rel = (st.energy.total - ax.eval.energy).abs() / ax.eval.energy;
+    assert!(
+        rel < 1e-2,
+        "FE {} vs method (i) {}",
+        st.energy.total,
+        ax.eval.energy
+    );
+    // the dimple is kept: E* − 8π = 1.64 by method (i), ≈ 0 once pressed onto the wall
+    assert!(st.energy.total - 8.0 * PI > 1.5, "{}", st.energy.total);
+    assert!(
+        (st.sigma - ax.sigma).abs() < 0.1 * ax.sigma.abs()
+            && (st.pressure - ax.pressure).abs() < 0.1 * ax.pressure,
+        "σ {} {}, P {} {}",
+        st.sigma,
+        ax.sigma,
+        st.pressure,
+        ax.pressure
+    );
+}
+
 /// J₂(x) by its power series (|x| ≲ 10: 40 terms are far below f64 resolution).
 fn bessel_j2(x: f64) -> f64 {
     let mut term = (x / 2.0).powi(2) / 2.0;

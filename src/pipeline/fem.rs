@@ -27,6 +27,29 @@ struct StartShape {
     sphere: bool,
     /// The growth path to relax through before the target (`--init grow`; the target last).
     path: Vec<Params>,
+    /// σ and P of the confined method-(i) state the start was revolved from, when they are
+    /// large enough to need [`compressed_start_penalty`].
+    warm: Option<[f64; 2]>,
+}
+
+/// Factor C of [`compressed_start_penalty`].
+pub const COMPRESSED_START_PENALTY: f64 = 400.0;
+
+/// The initial penalty ρ₀ = C σ² of the augmented Lagrangian for a confined start revolved
+/// from a method-(i) state of tension σ (C = [`COMPRESSED_START_PENALTY`]), used with the
+/// start's σ and P as the first multipliers when it exceeds the configured penalty (default
+/// 1e4; |σ| ≲ 5 at (1.2, 0.8) for |e| ≤ 10, so those runs are unchanged).
+///
+/// Why: under a strong compressive tension (the confined near-sphere at a = 1: σ ≈ −77 at
+/// v = 0.99, −278 at v = 0.999, docs/near-sphere.md §6) the multipliers from 0 first press
+/// the dimple out onto the wall, where the contact set then cycles and the inner Newton
+/// loop never converges to its multiplier update (300 steps, area 4.6e-4 short); started at
+/// method (i)'s multipliers with ρ = 1e4, Φ is not convex along the dimple's deepening and
+/// the area error grew to 8 %. Measured at level 3: ρ₀ = 1e6 converges at v = 0.99, 1e5
+/// does not; at v = 0.999 1e7 does and 1e6 stalls: the threshold grows about as σ², and
+/// C = 400 is twice the larger measured ratio ρ/σ².
+pub fn compressed_start_penalty(sigma: f64) -> f64 {
+    COMPRESSED_START_PENALTY * sigma * sigma
 }
 
 /// The start of `m` at `params`; `Err(reason)` inside `Ok` when method (i) has no valid
@@ -51,6 +74,7 @@ fn start_shape(
             ramp: Vec::new(),
             sphere,
             path: Vec::new(),
+            warm: None,
         }))
     };
     if resuming {
@@ -112,6 +136,10 @@ fn start_shape(
             Ok(Ok(StartShape {
                 mesh: st.mesh,
                 x,
+                warm: (!free
+                    && st.ramp.is_empty()
+                    && compressed_start_penalty(s.sigma) > m.newton.penalty)
+                    .then_some([s.sigma, s.pressure]),
                 ramp: st.ramp,
                 sphere: false,
                 path: Vec::new(),
@@ -144,6 +172,7 @@ fn start_shape(
                 ramp: Vec::new(),
                 sphere: false,
                 path,
+                warm: None,
             }))
         }
         Start::Mesh(path) => plain(crate::meshio::load_mesh(&path)?),
@@ -298,6 +327,10 @@ pub(crate) fn solve(
     };
     let opts = RelaxOptions {
         lbfgs_iterations: m.lbfgs.unwrap_or(if start.sphere { 20 } else { 0 }),
+        penalty: match start.warm {
+            Some([sigma, _]) => compressed_start_penalty(sigma).min(m.newton.penalty_max),
+            None => m.newton.penalty,
+        },
         ..m.newton.clone()
     };
     if !start.ramp.is_empty() {
@@ -349,6 +382,9 @@ pub(crate) fn solve(
         }
     }
     let start_x = grown.unwrap_or_else(|| start.x.clone());
+    if let Some([sigma, pressure]) = start.warm {
+        relaxer.warm_start(sigma, pressure);
+    }
     let mut obs = |p: &Progress| observer.relax_step(p);
     let x0 = match timed("relax", || {
         relaxer.relax_through_fields(&start_x, params, &start.ramp, &opts, Some(&mut obs))
