@@ -1582,6 +1582,52 @@ pub fn study_near_sphere(q: bool, data: &mut ReportData) -> Result<Section> {
     );
     data.confined_near_sphere_order = oc;
     if !q {
+        // method (ii) at v = 0.999 through the pipeline (the compressed start of
+        // `pipeline::fem::compressed_start_penalty`), levels 3 and 4
+        let ax = flexovesicle::axisym::solve(
+            &Params::new(1.0, Some(0.999), 0.0, Confinement::Confined)?,
+            &Default::default(),
+        )?
+        .map_err(|nf| StudyError::Failed(format!("confined near-sphere δ = 1e-3: {nf}")))?;
+        body.push_str(
+            "Method (ii) at δ = 1e-3 (`relax --area 1 --volume 0.999 --level L`), started at \
+             method (i)'s σ and P with the penalty 400σ² (the compressed start, README):\n\n\
+             | level | vertices | status | Newton steps | E* | E* − method (i) (relative) | σ | P | \
+             contact vertices | stability index | seconds |\n\
+             |---|---|---|---|---|---|---|---|---|---|---|\n",
+        );
+        for level in [3, 4] {
+            let t = Instant::now();
+            let sol = pipeline::solve(&Problem::fem(1.0, Some(0.999), 0.0, level))?;
+            let Some(st) = sol.state.as_ref() else {
+                return Err(StudyError::Failed(format!(
+                    "method (ii) confined near-sphere level {level}: no state ({:?})",
+                    sol.status
+                )));
+            };
+            let j = pipeline::report::json(&sol);
+            let _ = writeln!(
+                body,
+                "| {level} | {} | {:?} | {} | {:.10} | {:.2e} | {:.3} | {:.3} | {} | {} | {:.0} |",
+                10 * 4usize.pow(level as u32) + 2,
+                sol.status,
+                j["iterations"],
+                st.energy.total,
+                (st.energy.total - ax.eval.energy) / ax.eval.energy,
+                st.sigma,
+                st.pressure,
+                j["contact_vertices"],
+                j["stability_index"],
+                t.elapsed().as_secs_f64()
+            );
+        }
+        let _ = writeln!(
+            body,
+            "\nMethod (i) at δ = 1e-3: E* = {:.10}, σ = {:.3}, P = {:.3}.\n",
+            ax.eval.energy, ax.sigma, ax.pressure
+        );
+    }
+    if !q {
         use flexovesicle::solve::{self, RelaxOptions};
         body.push_str(
             "Method (ii) at level 3 (642 vertices) from the revolved method-(i) shapes at a small \

@@ -111,6 +111,10 @@ fn mode_of(w: &[f64], sqrt_mass: &[f64]) -> Vec<f64> {
 /// the sparse one, faster from about a thousand vertices on).
 pub const DENSE_EIGEN_VERTICES: usize = 1000;
 
+/// Largest mesh on which a failed sparse eigen-solve is repeated densely (level 4: 2562
+/// vertices, a dense solve of about 10 s).
+pub const DENSE_FALLBACK_VERTICES: usize = 3000;
+
 impl Relaxer {
     /// The lowest `count` eigenvalues of the constrained second variation at a relaxed
     /// state (docs/conventions.md §3): the Hessian of the Lagrangian `∇²E + σ∇²A + P∇²V` on normal
@@ -122,7 +126,8 @@ impl Relaxer {
     /// tangent space of the contact set). A negative value marks a saddle.
     ///
     /// Dense (O(#V³)) up to [`DENSE_EIGEN_VERTICES`] vertices, above by shift-invert block
-    /// Krylov iteration ([`Relaxer::lowest_eigenvalues_sparse`]).
+    /// Krylov iteration ([`Relaxer::lowest_eigenvalues_sparse`]), densely again where that
+    /// fails on a mesh of at most [`DENSE_FALLBACK_VERTICES`] vertices.
     ///
     /// `Err`: bad input (positions that do not fit the mesh). `Ok(Err(failure))`: the
     /// eigen-solve ran and failed ([`EigenFailure`]).
@@ -132,11 +137,9 @@ impl Relaxer {
         params: &Params,
         count: usize,
     ) -> Result<EigenOutcome> {
-        if self.mesh.n_vertices() > DENSE_EIGEN_VERTICES {
-            self.lowest_eigenvalues_sparse(r, params, count)
-        } else {
-            self.lowest_eigenvalues_dense(r, params, count)
-        }
+        Ok(values(
+            self.lowest_eigenpairs_with(r, params, count, false)?,
+        ))
     }
 
     /// The lowest `count` eigenpairs of the constrained second variation (the operator of
@@ -148,10 +151,32 @@ impl Relaxer {
         params: &Params,
         count: usize,
     ) -> Result<EigenPairOutcome> {
-        if self.mesh.n_vertices() > DENSE_EIGEN_VERTICES {
-            self.sparse_eigen(r, params, count, true)
-        } else {
-            self.dense_eigen(r, params, count, true)
+        self.lowest_eigenpairs_with(r, params, count, true)
+    }
+
+    /// Dense up to [`DENSE_EIGEN_VERTICES`] vertices; above, the sparse solve, and where
+    /// its Krylov iteration fails on a mesh of at most [`DENSE_FALLBACK_VERTICES`] vertices,
+    /// the dense one. (A nearly complete contact set leaves a constrained space smaller than
+    /// the Krylov block: at (1, 0.999), level 4, 2501 of 2562 vertices are in contact, the
+    /// space has about 50 dimensions, and the iteration did not converge in 56 vectors.)
+    fn lowest_eigenpairs_with(
+        &self,
+        r: &Relaxed,
+        params: &Params,
+        count: usize,
+        vectors: bool,
+    ) -> Result<EigenPairOutcome> {
+        let nv = self.mesh.n_vertices();
+        if nv <= DENSE_EIGEN_VERTICES {
+            return self.dense_eigen(r, params, count, vectors);
+        }
+        match self.sparse_eigen(r, params, count, vectors)? {
+            Err(EigenFailure::NotConverged { .. } | EigenFailure::Stagnated)
+                if nv <= DENSE_FALLBACK_VERTICES =>
+            {
+                self.dense_eigen(r, params, count, vectors)
+            }
+            o => Ok(o),
         }
     }
 
