@@ -1617,7 +1617,9 @@ pub fn study_near_sphere(q: bool, data: &mut ReportData) -> Result<Section> {
                 st.sigma,
                 st.pressure,
                 j["contact_vertices"],
-                j["stability_index"],
+                j["stability_index"]
+                    .as_u64()
+                    .map_or("— (not analysed)".into(), |k| k.to_string()),
                 t.elapsed().as_secs_f64()
             );
         }
