@@ -1448,80 +1448,13 @@ fn study_fig1(q: bool, fc: &FeConfined, data: &mut ReportData) -> Result<(Sectio
     ))
 }
 
-/// The near-sphere (e-perturbation) limit, docs/near-sphere.md: free vesicles at a = 1,
-/// v = 1 − δ, the prolate and oblate branches by method (i) against second-order shape
-/// theory as δ → 0 (energy, and the field splitting of ∂E*/∂e by Hellmann–Feynman and by a
-/// finite ±e₀ difference), with the observed orders of theory − numerics; method (ii) at
-/// level 3 for two δ in the full report.
-pub fn study_near_sphere(q: bool, data: &mut ReportData) -> Result<Section> {
+/// The confined near-sphere (docs/near-sphere.md §6): method (i)'s cold solves at a = 1,
+/// v = 1 − δ against the one-dimple theory with the observed order (stored in `data`), and in
+/// the full report method (ii) at δ = 1e-3, levels 3 and 4. Returns the text and the points
+/// (δ, |E* − theory|) of the plot.
+fn study_confined_near_sphere(q: bool, data: &mut ReportData) -> Result<(String, Vec<(f64, f64)>)> {
     use flexovesicle::axisym::sphere;
-    let t0 = Instant::now();
-    let deltas: Vec<f64> = if q {
-        vec![1e-2, 1e-3]
-    } else {
-        vec![1e-2, 3e-3, 1e-3, 3e-4, 1e-4]
-    };
-    let mut body = String::from(
-        "Free vesicles near the sphere (a = 1, v = 1 − δ): the prolate (ε > 0) and oblate (ε < 0) \
-         branches of method (i) against the second-order shape theory of docs/near-sphere.md, \
-         E*/8π = 1 − e/6 + 2δ − s(8/35)(5δ/3)^{3/2} − s(2/15) e (5δ/3)^{1/2} + (10/189) e δ \
-         (s = ±1), and the field splitting ∂E*/∂e|prolate − ∂E*/∂e|oblate = −(32π/15)(5δ/3)^{1/2}: \
-         at first order in e the field separates the branches by an amount ∝ e√δ, favouring \
-         prolate for e > 0 and oblate for e < 0. ∂E*/∂e is method (i)'s Hellmann–Feynman \
-         integral ½∫((f·n)² − 1) dA; the finite split is {[E_p − E_o](e₀) − [E_p − E_o](−e₀)}/(2e₀).\n\n\
-         | δ | E_p − theory | E_o − theory | split (method i) | split (theory) | difference | finite split (e₀) |\n\
-         |---|---|---|---|---|---|---|\n",
-    );
-    let mut pts_e = Vec::new();
-    let mut pts_s = Vec::new();
-    for &d in &deltas {
-        let v = 1.0 - d;
-        let e0 = 0.01 * d.sqrt();
-        let mut err = [0.0; 2];
-        let mut j = [0.0; 2];
-        let mut fin = [0.0; 2];
-        for (k, (b, sg)) in [(Branch::Prolate, 1.0), (Branch::Oblate, -1.0)]
-            .into_iter()
-            .enumerate()
-        {
-            let s = free_branch(v, 0.0, b)?;
-            err[k] = s.eval.energy - sphere::energy(1.0, d, 0.0, sg);
-            j[k] = s.eval.flexo_integral;
-            let ep = free_branch(v, e0, b)?.eval.energy;
-            let em = free_branch(v, -e0, b)?.eval.energy;
-            fin[k] = (ep - em) / (2.0 * e0);
-        }
-        let split = j[0] - j[1];
-        let theory = -32.0 * PI / 15.0 * (5.0 * d / 3.0).sqrt();
-        let split_finite = fin[0] - fin[1];
-        let _ = writeln!(
-            body,
-            "| {d:.0e} | {:.3e} | {:.3e} | {split:.8} | {theory:.8} | {:.3e} | {split_finite:.8} ({e0:.1e}) |",
-            err[0],
-            err[1],
-            split - theory
-        );
-        pts_e.push((d, err[0].abs().max(err[1].abs())));
-        pts_s.push((d, (split - theory).abs()));
-        data.near_sphere.push(NearSphereRow {
-            delta: d,
-            energy_error: err,
-            split,
-            split_theory: theory,
-            split_finite,
-            field: e0,
-        });
-    }
-    let oe = loglog_slope(&pts_e);
-    let os = loglog_slope(&pts_s);
-    data.near_sphere_orders = oe.zip(os);
-    let _ = writeln!(
-        body,
-        "\nObserved order of theory − method (i) as δ → 0 (log–log slope over the table): energy {}, \
-         field splitting {} (the first neglected terms are O(δ²) and O(δ^(3/2)): expected 2 and 1.5).\n",
-        oe.map_or("—".into(), |x| format!("{x:.2}")),
-        os.map_or("—".into(), |x| format!("{x:.2}"))
-    );
+    let mut body = String::new();
     // the confined near-sphere: one dimple (docs/near-sphere.md §6)
     body.push_str(
         "Confined near-sphere (a = 1, v = 1 − δ, e = 0, docs/near-sphere.md §6): the membrane \
@@ -1629,6 +1562,85 @@ pub fn study_near_sphere(q: bool, data: &mut ReportData) -> Result<Section> {
             ax.eval.energy, ax.sigma, ax.pressure
         );
     }
+    Ok((body, pts_c))
+}
+
+/// The near-sphere (e-perturbation) limit, docs/near-sphere.md: free vesicles at a = 1,
+/// v = 1 − δ, the prolate and oblate branches by method (i) against second-order shape
+/// theory as δ → 0 (energy, and the field splitting of ∂E*/∂e by Hellmann–Feynman and by a
+/// finite ±e₀ difference), with the observed orders of theory − numerics; method (ii) at
+/// level 3 for two δ in the full report.
+pub fn study_near_sphere(q: bool, data: &mut ReportData) -> Result<Section> {
+    use flexovesicle::axisym::sphere;
+    let t0 = Instant::now();
+    let deltas: Vec<f64> = if q {
+        vec![1e-2, 1e-3]
+    } else {
+        vec![1e-2, 3e-3, 1e-3, 3e-4, 1e-4]
+    };
+    let mut body = String::from(
+        "Free vesicles near the sphere (a = 1, v = 1 − δ): the prolate (ε > 0) and oblate (ε < 0) \
+         branches of method (i) against the second-order shape theory of docs/near-sphere.md, \
+         E*/8π = 1 − e/6 + 2δ − s(8/35)(5δ/3)^{3/2} − s(2/15) e (5δ/3)^{1/2} + (10/189) e δ \
+         (s = ±1), and the field splitting ∂E*/∂e|prolate − ∂E*/∂e|oblate = −(32π/15)(5δ/3)^{1/2}: \
+         at first order in e the field separates the branches by an amount ∝ e√δ, favouring \
+         prolate for e > 0 and oblate for e < 0. ∂E*/∂e is method (i)'s Hellmann–Feynman \
+         integral ½∫((f·n)² − 1) dA; the finite split is {[E_p − E_o](e₀) − [E_p − E_o](−e₀)}/(2e₀).\n\n\
+         | δ | E_p − theory | E_o − theory | split (method i) | split (theory) | difference | finite split (e₀) |\n\
+         |---|---|---|---|---|---|---|\n",
+    );
+    let mut pts_e = Vec::new();
+    let mut pts_s = Vec::new();
+    for &d in &deltas {
+        let v = 1.0 - d;
+        let e0 = 0.01 * d.sqrt();
+        let mut err = [0.0; 2];
+        let mut j = [0.0; 2];
+        let mut fin = [0.0; 2];
+        for (k, (b, sg)) in [(Branch::Prolate, 1.0), (Branch::Oblate, -1.0)]
+            .into_iter()
+            .enumerate()
+        {
+            let s = free_branch(v, 0.0, b)?;
+            err[k] = s.eval.energy - sphere::energy(1.0, d, 0.0, sg);
+            j[k] = s.eval.flexo_integral;
+            let ep = free_branch(v, e0, b)?.eval.energy;
+            let em = free_branch(v, -e0, b)?.eval.energy;
+            fin[k] = (ep - em) / (2.0 * e0);
+        }
+        let split = j[0] - j[1];
+        let theory = -32.0 * PI / 15.0 * (5.0 * d / 3.0).sqrt();
+        let split_finite = fin[0] - fin[1];
+        let _ = writeln!(
+            body,
+            "| {d:.0e} | {:.3e} | {:.3e} | {split:.8} | {theory:.8} | {:.3e} | {split_finite:.8} ({e0:.1e}) |",
+            err[0],
+            err[1],
+            split - theory
+        );
+        pts_e.push((d, err[0].abs().max(err[1].abs())));
+        pts_s.push((d, (split - theory).abs()));
+        data.near_sphere.push(NearSphereRow {
+            delta: d,
+            energy_error: err,
+            split,
+            split_theory: theory,
+            split_finite,
+            field: e0,
+        });
+    }
+    let oe = loglog_slope(&pts_e);
+    let os = loglog_slope(&pts_s);
+    data.near_sphere_orders = oe.zip(os);
+    let _ = writeln!(
+        body,
+        "\nObserved order of theory − method (i) as δ → 0 (log–log slope over the table): energy {}, \
+         field splitting {} (the first neglected terms are O(δ²) and O(δ^(3/2)): expected 2 and 1.5).\n",
+        oe.map_or("—".into(), |x| format!("{x:.2}")),
+        os.map_or("—".into(), |x| format!("{x:.2}"))
+    );
+    let (confined_text, pts_c) = study_confined_near_sphere(q, data)?;
+    body.push_str(&confined_text);
     if !q {
         use flexovesicle::solve::{self, RelaxOptions};
         body.push_str(
