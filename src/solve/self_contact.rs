@@ -836,6 +836,20 @@ impl SelfContactSet {
         f
     }
 
+    /// The lumped areas of the fine limit points on the proxy (a third of each fine
+    /// triangle's area to each of its corners).
+    pub fn point_areas(&self, x: &[[f64; 3]]) -> Vec<f64> {
+        let p = self.limit_points(x);
+        let mut area = vec![0.0; p.len()];
+        for f in self.fine.faces() {
+            let a = norm(cross(sub(p[f[1]], p[f[0]]), sub(p[f[2]], p[f[0]]))) / 6.0;
+            for &v in f {
+                area[v] += a;
+            }
+        }
+        area
+    }
+
     /// The report numbers of multipliers `lambda` (one per constraint) at control points
     /// `x` (docs/conventions.md §7; see [`SelfContactReport`]).
     pub fn report(
@@ -845,13 +859,7 @@ impl SelfContactSet {
         lambda: &[f64],
     ) -> SelfContactReport {
         let p = self.limit_points(x);
-        let mut area = vec![0.0; p.len()];
-        for f in self.fine.faces() {
-            let a = norm(cross(sub(p[f[1]], p[f[0]]), sub(p[f[2]], p[f[0]]))) / 6.0;
-            for &v in f {
-                area[v] += a;
-            }
-        }
+        let area = self.point_areas(x);
         let mut load = vec![0.0; p.len()];
         let mut touched = vec![false; p.len()];
         let mut imbalance = 0.0f64;

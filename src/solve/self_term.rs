@@ -1,0 +1,386 @@
+//! Self-contact as a term of the augmented Lagrangian (issue 15; docs/conventions.md §7):
+//! the inequality constraints `c_p = d − dist_p ≤ 0` of [`SelfContactSet`] handled by the
+//! Powell–Hestenes–Rockafellar augmented Lagrangian for inequalities (Rockafellar 1973;
+//! Bertsekas 1982, §3.1; Nocedal & Wright, *Numerical Optimization*, §17.4).
+//!
+//! **Rows.** One constraint per fine limit point p (the point side of the point–triangle
+//! pairs, [`ContactPoints::Fine`], no edge–edge rows): `dist_p` is its distance to the
+//! closest distinct part of the proxy surface that faces it (the largest `c` among its
+//! pairs). Both sheets of a contact carry rows; the multipliers of a flat contact are then
+//! not unique, the regularised ones below are.
+//!
+//! **The term.** With a pressure multiplier `π_p ≥ 0` per point, a penalty `ρ` (a pressure
+//! per length) and the point weights `a_p` (the lumped proxy areas of the start, fixed),
+//!
+//! ```text
+//! S(x) = Σ_p a_p (ρ/2) [ max(0, c_p + π_p/ρ)² − (π_p/ρ)² ],
+//! ∇S  = Σ_p λ_p ∇c_p,                 λ_p = a_p max(0, π_p + ρ c_p)   (a force),
+//! ∇²S = Σ_{λ_p > 0} a_p ρ ∇c_p ∇c_pᵀ + λ_p ∇²c_p.
+//! ```
+//!
+//! `S` is C¹ (C² off the kinks `c_p = −π_p/ρ`). After the inner minimisation the update is
+//! `π_p ← max(0, π_p + ρ c_p)`; at a KKT point `π_p c_p = 0`, `c_p ≤ 0`, and `λ_p` are the
+//! self-contact forces of the constrained problem (not of a barrier): the term leaves no
+//! bias in E once the violation is below the tolerance.
+//!
+//! **Why not a hard constraint in the active-set step** (as for the wall): a pair's row
+//! couples two far-apart stencils, so its curvature lies outside the Hessian's pattern
+//! either way; here the step's sparse matrix is extended by those couplings
+//! (`relax::step`), and the term needs no second working set beside the wall's.
+
+use super::self_contact::{SelfContact, SelfContactSet};
+
+/// The self-contact term of Φ: the set, the gap, the weights and the multipliers.
+#[derive(Debug, Clone)]
+pub struct SelfTerm<'a> {
+    /// The constraint set (fine-point rows).
+    pub set: &'a SelfContactSet,
+    /// The gap d (container radii).
+    pub gap: f64,
+    /// Point weights `a_p` (#fine points).
+    pub weights: Vec<f64>,
+    /// Pressure multipliers `π_p ≥ 0` (#fine points).
+    pub multipliers: Vec<f64>,
+    /// Penalty ρ.
+    pub penalty: f64,
+}
+
+/// One active or near-active row at an evaluation.
+#[derive(Debug, Clone)]
+pub struct SelfRow {
+    /// The fine point.
+    pub point: usize,
+    /// Its constraint (the closest facing distinct pair).
+    pub constraint: SelfContact,
+    /// `λ_p = a_p max(0, π_p + ρ c_p)`: the force magnitude.
+    pub force: f64,
+}
+
+/// The term at one point `x`.
+#[derive(Debug, Clone)]
+pub struct SelfEval {
+    /// `S(x)`.
+    pub value: f64,
+    /// The rows within the search band (every row with `λ_p > 0` among them).
+    pub rows: Vec<SelfRow>,
+    /// `max(0, max_p c_p) / d`: the relative gap violation.
+    pub violation: f64,
+}
+
+impl SelfTerm<'_> {
+    /// The search band beyond d: every point with `c_p + π_p/ρ > 0` lies within it.
+    fn band(&self) -> f64 {
+        let pmax = self.multipliers.iter().fold(0.0f64, |m, &p| m.max(p));
+        pmax / self.penalty + 1e-3 * self.gap
+    }
+
+    /// The rows at `x`: for every fine point, its pair of largest `c` within the band.
+    pub fn rows(&self, x: &[[f64; 3]]) -> Vec<(usize, SelfContact)> {
+        let mut best: Vec<(usize, SelfContact)> = Vec::new();
+        let mut all = self.set.constraints(x, self.gap, self.band());
+        all.sort_by(|a, b| {
+            a.points[0]
+                .cmp(&b.points[0])
+                .then(b.value.total_cmp(&a.value))
+        });
+        for c in all {
+            if best.last().is_some_and(|(p, _)| *p == c.points[0]) {
+                continue;
+            }
+            best.push((c.points[0], c));
+        }
+        best
+    }
+
+    /// `S`, its rows and the violation at `x`.
+    pub fn evaluate(&self, x: &[[f64; 3]]) -> SelfEval {
+        let rho = self.penalty;
+        let mut value: f64 = -self
+            .weights
+            .iter()
+            .zip(&self.multipliers)
+            .map(|(a, p)| a * p * p)
+            .sum::<f64>()
+            / (2.0 * rho);
+        let mut violation = 0.0f64;
+        let rows = self
+            .rows(x)
+            .into_iter()
+            .map(|(p, c)| {
+                let (a, pi) = (self.weights[p], self.multipliers[p]);
+                let s = (c.value + pi / rho).max(0.0);
+                value += 0.5 * a * rho * s * s;
+                violation = violation.max(c.value / self.gap);
+                SelfRow {
+                    point: p,
+                    force: a * rho * s,
+                    constraint: c,
+                }
+            })
+            .collect();
+        SelfEval {
+            value,
+            rows,
+            violation,
+        }
+    }
+
+    /// `S(x)` alone (line searches).
+    pub fn value(&self, x: &[[f64; 3]]) -> f64 {
+        self.evaluate(x).value
+    }
+
+    /// Adds `∇S = Σ λ_p ∇c_p` to `g` (`3#V`).
+    pub fn add_gradient(&self, ev: &SelfEval, g: &mut [f64]) {
+        for r in ev.rows.iter().filter(|r| r.force > 0.0) {
+            for (j, v) in self.set.gradient(&r.constraint) {
+                for k in 0..3 {
+                    g[3 * j + k] += r.force * v[k];
+                }
+            }
+        }
+    }
+
+    /// Visits `∇²S` in the normal step space `x_j = x_j⁰ + u_j n_j` as entries `(i, j, v)`
+    /// (both triangles; repeated entries to be summed).
+    pub fn for_each_normal_hessian(
+        &self,
+        ev: &SelfEval,
+        normals: &[[f64; 3]],
+        mut visit: impl FnMut(usize, usize, f64),
+    ) {
+        for r in ev.rows.iter().filter(|r| r.force > 0.0) {
+            let c = &r.constraint;
+            let w = self.weights[r.point] * self.penalty;
+            let gn = self.set.normal_gradient(c, normals);
+            for &(i, gi) in &gn {
+                for &(j, gj) in &gn {
+                    visit(i, j, w * gi * gj);
+                }
+            }
+            self.set
+                .for_each_normal_hessian(c, normals, |i, j, v| visit(i, j, r.force * v));
+        }
+    }
+
+    /// Visits `∇²S` on the control points as entries `(3i + a, 3j + b, v)` (repeated
+    /// entries to be summed): for derivative tests.
+    pub fn for_each_hessian(&self, ev: &SelfEval, mut visit: impl FnMut(usize, usize, f64)) {
+        for r in ev.rows.iter().filter(|r| r.force > 0.0) {
+            let c = &r.constraint;
+            let w = self.weights[r.point] * self.penalty;
+            let g = self.set.gradient(c);
+            for &(i, gi) in &g {
+                for &(j, gj) in &g {
+                    for a in 0..3 {
+                        for b in 0..3 {
+                            visit(3 * i + a, 3 * j + b, w * gi[a] * gj[b]);
+                        }
+                    }
+                }
+            }
+            self.set.for_each_hessian_block(c, |i, j, blk| {
+                for a in 0..3 {
+                    for b in 0..3 {
+                        visit(3 * i + a, 3 * j + b, r.force * blk[a][b]);
+                    }
+                }
+            });
+        }
+    }
+
+    /// The multiplier update `π_p ← max(0, π_p + ρ c_p)` from the rows of `ev` (a point
+    /// without a row has `c_p < −π_p/ρ`: its multiplier becomes 0).
+    pub fn updated_multipliers(&self, ev: &SelfEval) -> Vec<f64> {
+        let mut pi = vec![0.0; self.multipliers.len()];
+        for r in &ev.rows {
+            pi[r.point] = (self.multipliers[r.point] + self.penalty * r.constraint.value).max(0.0);
+        }
+        pi
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solve::self_contact::{ContactPoints, SelfContactOptions};
+    use crate::surface::icosphere;
+
+    /// A sphere whose caps over r ≤ 0.4 are squeezed flat towards z = 0 until they are
+    /// `sep` apart there (control point z scaled by 1 − s φ(r), φ = 1 for r ≤ 0.4, smoothly 0
+    /// from r = 0.7), and its self-contact set of fine-point rows.
+    fn pinched(level: usize, sep: f64) -> (crate::surface::Mesh, Vec<[f64; 3]>, SelfContactSet) {
+        let (mesh, mut x) = icosphere(level).unwrap();
+        let s = 1.0 - sep / 2.0;
+        // a little noise: no point lies exactly over a vertex or edge of the other sheet
+        // (the mirror-symmetric mesh puts them there, where the closest feature is a tie)
+        let mut rng = crate::surface::proximity::tests::Rng(5);
+        for p in &mut x {
+            for c in p.iter_mut() {
+                *c += 2e-3 * rng.next();
+            }
+            let r = (p[0] * p[0] + p[1] * p[1]).sqrt();
+            let t = ((r - 0.4) / 0.3).clamp(0.0, 1.0);
+            let phi = 1.0 - t * t * (3.0 - 2.0 * t);
+            p[2] *= 1.0 - s * phi;
+        }
+        let set = SelfContactSet::new(
+            &mesh,
+            SelfContactOptions {
+                points: ContactPoints::Fine,
+                edge_edge: false,
+                ..SelfContactOptions::default()
+            },
+        )
+        .unwrap();
+        (mesh, x, set)
+    }
+
+    fn term<'a>(set: &'a SelfContactSet, x: &[[f64; 3]], gap: f64, pi: f64) -> SelfTerm<'a> {
+        let n = set.fine_mesh().n_vertices();
+        let weights = set.point_areas(x);
+        SelfTerm {
+            set,
+            gap,
+            weights,
+            multipliers: vec![pi; n],
+            penalty: 1e3,
+        }
+    }
+
+    fn moved(x: &[[f64; 3]], v: &[f64], h: f64) -> Vec<[f64; 3]> {
+        x.iter()
+            .enumerate()
+            .map(|(i, p)| {
+                [
+                    p[0] + h * v[3 * i],
+                    p[1] + h * v[3 * i + 1],
+                    p[2] + h * v[3 * i + 2],
+                ]
+            })
+            .collect()
+    }
+
+    /// A perturbation that keeps the active rows and their closest features: the flat
+    /// sheets pressed together non-uniformly (the points move across the sheets, not along
+    /// them).
+    fn direction(x: &[[f64; 3]]) -> Vec<f64> {
+        x.iter()
+            .flat_map(|p| {
+                let r = (p[0] * p[0] + p[1] * p[1]).sqrt();
+                let phi = (1.0 - r / 0.6).max(0.0);
+                [0.0, 0.0, -p[2].signum() * phi * (1.0 + 0.3 * (3.0 * p[0]).sin())]
+            })
+            .collect()
+    }
+
+    /// `S` at `x` on the active rows of `ev` held (each row's four points kept, its
+    /// closest features found anew): the smooth function whose derivatives at the point of
+    /// `ev` are the term's (rows entering or leaving at their kinks c = −π/ρ left out).
+    fn frozen(t: &SelfTerm<'_>, ev: &SelfEval, x: &[[f64; 3]]) -> f64 {
+        let rho = t.penalty;
+        let mut s = -t
+            .weights
+            .iter()
+            .zip(&t.multipliers)
+            .map(|(a, p)| a * p * p)
+            .sum::<f64>()
+            / (2.0 * rho);
+        for r in ev.rows.iter().filter(|r| r.force > 0.0) {
+            let c = t
+                .set
+                .evaluate(r.constraint.kind, r.constraint.points, x, t.gap);
+            let z = c.value + t.multipliers[r.point] / rho;
+            s += 0.5 * t.weights[r.point] * rho * z * z;
+        }
+        s
+    }
+
+    #[test]
+    fn the_term_gradient_and_hessian_pass_taylor_tests() {
+        // sheets at most 0.08 apart over r ≤ 0.4, gap 0.085: a central patch of violated
+        // rows (the rim, where the facing test decides, far outside the band)
+        let (_, x, set) = pinched(3, 0.08);
+        let t = term(&set, &x, 0.085, 0.0);
+        let ev = t.evaluate(&x);
+        let active = ev.rows.iter().filter(|r| r.force > 0.0).count();
+        assert!(active > 10, "{active} active rows");
+        // the held rows give the term's value at the point itself
+        assert!((frozen(&t, &ev, &x) - ev.value).abs() <= 1e-14 * ev.value.abs().max(1.0));
+        let v = direction(&x);
+        let mut g = vec![0.0; 3 * x.len()];
+        t.add_gradient(&ev, &mut g);
+        let mut hv = vec![0.0; 3 * x.len()];
+        t.for_each_hessian(&ev, |i, j, w| hv[i] += w * v[j]);
+        let g1: f64 = g.iter().zip(&v).map(|(a, b)| a * b).sum();
+        let g2: f64 = hv.iter().zip(&v).map(|(a, b)| a * b).sum();
+        let errs: Vec<[f64; 2]> = [1e-3, 5e-4, 2.5e-4, 1.25e-4]
+            .iter()
+            .map(|&h| {
+                let s = frozen(&t, &ev, &moved(&x, &v, h));
+                let e1 = (s - ev.value - h * g1).abs();
+                let e2 = (s - ev.value - h * g1 - 0.5 * h * h * g2).abs();
+                [e1, e2]
+            })
+            .collect();
+        for w in errs.windows(2) {
+            let o1 = (w[0][0] / w[1][0]).log2();
+            let o2 = (w[0][1] / w[1][1]).log2();
+            assert!(o1 > 1.9, "first-order Taylor order {o1}: {errs:?}");
+            assert!(o2 > 2.8, "second-order Taylor order {o2}: {errs:?}");
+        }
+    }
+
+    #[test]
+    fn the_normal_space_hessian_is_the_second_derivative_along_normals() {
+        let (mesh, x, set) = pinched(3, 0.08);
+        let t = term(&set, &x, 0.085, 0.0);
+        let ev = t.evaluate(&x);
+        let normals = crate::surface::limit_normals(&mesh, &x);
+        // inward along the normals over the flat part (the rows' features stay)
+        let u: Vec<f64> = x
+            .iter()
+            .map(|p| {
+                let r = (p[0] * p[0] + p[1] * p[1]).sqrt();
+                (1.0 - r / 0.6).max(0.0) * (1.0 + 0.3 * (3.0 * p[0]).sin())
+            })
+            .collect();
+        let v: Vec<f64> = (0..x.len())
+            .flat_map(|i| [u[i] * normals[i][0], u[i] * normals[i][1], u[i] * normals[i][2]])
+            .collect();
+        let mut hu = vec![0.0; x.len()];
+        t.for_each_normal_hessian(&ev, &normals, |i, j, w| hu[i] += w * u[j]);
+        let quad: f64 = hu.iter().zip(&u).map(|(a, b)| a * b).sum();
+        let h = 1e-4;
+        let sp = frozen(&t, &ev, &moved(&x, &v, h));
+        let sm = frozen(&t, &ev, &moved(&x, &v, -h));
+        let second = (sp - 2.0 * ev.value + sm) / (h * h);
+        assert!(
+            (second - quad).abs() <= 1e-4 * quad.abs(),
+            "{second} vs {quad}"
+        );
+    }
+
+    #[test]
+    fn the_multiplier_update_keeps_pressures_nonnegative_and_zero_where_free() {
+        let (_, x, set) = pinched(3, 0.08);
+        let t = term(&set, &x, 0.085, 0.0);
+        let ev = t.evaluate(&x);
+        let pi = t.updated_multipliers(&ev);
+        assert!(pi.iter().all(|&p| p >= 0.0));
+        // the violated rows get π = ρ c > 0; the points far from the other sheet none
+        for r in &ev.rows {
+            if r.constraint.value > 0.0 {
+                assert!((pi[r.point] - 1e3 * r.constraint.value).abs() < 1e-12);
+            }
+        }
+        assert!(pi.iter().filter(|&&p| p == 0.0).count() > pi.len() / 2);
+        // the centre's sheets are 0.08 apart (less towards r = 0.4, where the sphere's
+        // z = √(1 − r²) is scaled down the same): violation about (0.085 − 0.073)/0.085
+        assert!(
+            ev.violation > 0.03 && ev.violation < 0.2,
+            "{}",
+            ev.violation
+        );
+    }
+}
