@@ -264,6 +264,11 @@ enum Cmd {
         /// (checked after the solve; method newton; default 0.01).
         #[arg(long, allow_hyphen_values = true, value_parser = finite)]
         gap: Option<f64>,
+        /// Self-contact as a constraint of the solve (method newton): distinct parts keep the
+        /// gap d, every step is shortened before the surface could cross itself, and the
+        /// JSON reports the self-contact forces (docs/conventions.md §7). Off by default.
+        #[arg(long)]
+        self_contact: bool,
         /// Keep a saddle: do not step along its unstable modes to a lower state (by default a
         /// converged state of stability index k > 0 is left along each unstable mode, both
         /// signs, and relaxed again; docs/conventions.md §8).
@@ -511,6 +516,7 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
             method,
             time_cap,
             gap,
+            self_contact,
             no_descend,
             contact_solver,
             explore,
@@ -536,6 +542,7 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
                     (checkpoint.is_some(), "--checkpoint"),
                     (checkpoint_every.is_some(), "--checkpoint-every"),
                     (gap.is_some(), "--gap"),
+                    (self_contact, "--self-contact"),
                     (no_descend, "--no-descend"),
                     (contact_solver.is_some(), "--contact-solver"),
                     (explore.is_some(), "--explore"),
@@ -589,6 +596,8 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
                             Some(ContactSolverArg::Clarabel) => ContactSolver::Clarabel,
                             Some(ContactSolverArg::Ipm) => ContactSolver::InteriorPoint,
                         },
+                        self_contact_gap: self_contact
+                            .then(|| gap.unwrap_or(FemMethod::default().gap)),
                         ..defaults
                     },
                     lbfgs: lbfgs.map(|n| n as u64),

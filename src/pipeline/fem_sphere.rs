@@ -43,6 +43,9 @@ pub(super) fn sphere_solution(params: &Params, m: &FemMethod) -> Result<Solution
         contact: None,
         warmup: None,
         self_intersections: 0,
+        self_contact: None,
+        self_gap: None,
+        self_violation: None,
         status: Status::Converged,
         reason: RelaxReason::Converged,
     };

@@ -270,6 +270,29 @@ pub fn fem_json(r: &Relaxed, params: &Params, mesh: &Mesh) -> Value {
             "outer_iterations": r.outer_iterations,
         }),
     );
+    // self-contact as a constraint of the solve (docs/conventions.md §7)
+    v["self_contact_gap"] = json!(r.self_gap);
+    v["self_gap_violation"] = json!(r.self_violation);
+    match &r.self_contact {
+        Some(sc) => {
+            v["self_contact_pairs"] = json!(sc.pairs);
+            v["self_contact_pressure_min"] = json!(sc.pressure_min);
+            v["self_contact_pressure_max"] =
+                json!(sc.pressures.iter().cloned().fold(0.0f64, f64::max));
+            v["self_contact_force_total"] = json!(sc.force_total);
+            v["self_contact_force_sum"] = json!(sc
+                .forces
+                .iter()
+                .map(|f| (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt())
+                .sum::<f64>());
+            v["self_contact_pair_imbalance"] = json!(sc.pair_imbalance_max);
+        }
+        None => {
+            v["self_contact_pairs"] = json!(0);
+            v["self_contact_pressure_min"] = Value::Null;
+            v["self_contact_force_total"] = json!(0.0);
+        }
+    }
     if let Some(c) = &r.contact {
         let t = c.total_force;
         v["contact_pressure_min"] = c.min_pressure().map_or(Value::Null, |p| json!(p));

@@ -17,6 +17,7 @@
 //! docs/conventions.md §1 (`δE + σ δA + P δV = 0`).
 
 use crate::error::Result;
+use crate::solve::self_term::{SelfEval, SelfTerm};
 use crate::surface::Discretization;
 use crate::terms::{
     energy, energy_gradient, energy_gradient_split, energy_split, hessian, Area, Bending, Flexo,
@@ -53,6 +54,8 @@ pub struct Evaluation {
     pub values: Vec<f64>,
     /// `∇Q_k` (`3#V` each).
     pub gradients: Vec<Vec<f64>>,
+    /// The self-contact term at this point (None without one).
+    pub self_contact: Option<SelfEval>,
 }
 
 /// The augmented Lagrangian `Φ(x; ν, ρ)` of the module documentation.
@@ -66,6 +69,9 @@ pub struct AugmentedLagrangian<'a> {
     pub multipliers: Vec<f64>,
     /// Penalty `ρ` on `Σ c_k²/2`.
     pub penalty: f64,
+    /// Self-contact as the term `S` of [`crate::solve::self_term`] (None: none); `Φ` then
+    /// includes `S`.
+    pub self_contact: Option<SelfTerm<'a>>,
 }
 
 impl<'a> AugmentedLagrangian<'a> {
@@ -84,6 +90,7 @@ impl<'a> AugmentedLagrangian<'a> {
             constraints,
             multipliers: vec![0.0; m],
             penalty,
+            self_contact: None,
         }
     }
 
@@ -136,6 +143,7 @@ impl<'a> AugmentedLagrangian<'a> {
             energy_gradient: g,
             values,
             gradients,
+            self_contact: self.self_contact.as_ref().map(|t| t.evaluate(x)),
         })
     }
 
@@ -161,7 +169,7 @@ impl<'a> AugmentedLagrangian<'a> {
 
     /// `Φ` from an evaluation.
     pub fn phi(&self, ev: &Evaluation) -> f64 {
-        self.phi_from(ev.energy, &ev.values)
+        self.phi_from(ev.energy, &ev.values) + ev.self_contact.as_ref().map_or(0.0, |s| s.value)
     }
 
     fn phi_from(&self, e: f64, values: &[f64]) -> f64 {
@@ -189,10 +197,11 @@ impl<'a> AugmentedLagrangian<'a> {
         for &(q, _) in &self.constraints {
             values.push(en(&[q.term()])?);
         }
-        Ok(self.phi_from(e, &values))
+        let s = self.self_contact.as_ref().map_or(0.0, |t| t.value(x));
+        Ok(self.phi_from(e, &values) + s)
     }
 
-    /// `∇Φ = ∇E + Σ μ_k ∇Q_k`.
+    /// `∇Φ = ∇E + Σ μ_k ∇Q_k (+ ∇S)`.
     pub fn gradient(&self, ev: &Evaluation) -> Vec<f64> {
         let mu = self.first_order_multipliers(ev);
         let mut g = ev.energy_gradient.clone();
@@ -200,6 +209,9 @@ impl<'a> AugmentedLagrangian<'a> {
             for (gi, &q) in g.iter_mut().zip(gq) {
                 *gi += m * q;
             }
+        }
+        if let (Some(t), Some(s)) = (&self.self_contact, &ev.self_contact) {
+            t.add_gradient(s, &mut g);
         }
         g
     }

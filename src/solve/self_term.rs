@@ -28,6 +28,8 @@
 //! either way; here the step's sparse matrix is extended by those couplings
 //! (`relax::step`), and the term needs no second working set beside the wall's.
 
+#![allow(clippy::needless_range_loop)] // index loops mirror the formulas (coordinates)
+
 use super::self_contact::{SelfContact, SelfContactSet};
 
 /// The self-contact term of Φ: the set, the gap, the weights and the multipliers.
@@ -269,7 +271,11 @@ mod tests {
             .flat_map(|p| {
                 let r = (p[0] * p[0] + p[1] * p[1]).sqrt();
                 let phi = (1.0 - r / 0.6).max(0.0);
-                [0.0, 0.0, -p[2].signum() * phi * (1.0 + 0.3 * (3.0 * p[0]).sin())]
+                [
+                    0.0,
+                    0.0,
+                    -p[2].signum() * phi * (1.0 + 0.3 * (3.0 * p[0]).sin()),
+                ]
             })
             .collect()
     }
@@ -346,7 +352,13 @@ mod tests {
             })
             .collect();
         let v: Vec<f64> = (0..x.len())
-            .flat_map(|i| [u[i] * normals[i][0], u[i] * normals[i][1], u[i] * normals[i][2]])
+            .flat_map(|i| {
+                [
+                    u[i] * normals[i][0],
+                    u[i] * normals[i][1],
+                    u[i] * normals[i][2],
+                ]
+            })
             .collect();
         let mut hu = vec![0.0; x.len()];
         t.for_each_normal_hessian(&ev, &normals, |i, j, w| hu[i] += w * u[j]);

@@ -89,7 +89,15 @@ pub(super) struct Assessment {
     pub(super) res: f64,
     /// Largest |violation|.
     pub(super) vmax: f64,
+    /// The relative self-contact gap violation (0 without self-contact).
+    pub(super) gap_violation: f64,
 }
+
+/// The largest relative self-contact gap violation `(d − dist)/d` of a converged state
+/// (docs/conventions.md §7: every distinct pair ≥ d(1 − 1e-6) on the constraint points).
+pub const SELF_GAP_TOLERANCE: f64 = 1e-7;
+/// The largest self-contact penalty ρ times the gap.
+pub const SELF_PENALTY_MAX: f64 = 1e12;
 
 /// What the driver does next.
 pub(super) enum Action {
@@ -114,6 +122,10 @@ impl Problem<'_> {
     fn sync(&mut self, st: &RelaxState) {
         self.al.multipliers.clone_from(&st.multipliers);
         self.al.penalty = st.penalty;
+        if let Some(t) = self.al.self_contact.as_mut() {
+            t.multipliers.clone_from(&st.self_multipliers);
+            t.penalty = st.self_penalty;
+        }
     }
 
     /// The initial contact set: the points now at the wall (start on the active-set Newton;
@@ -229,6 +241,7 @@ impl Problem<'_> {
             }
         };
         let vmax = viol.iter().fold(0.0f64, |m, c| m.max(c.abs()));
+        let gap_violation = ev.self_contact.as_ref().map_or(0.0, |s| s.violation);
         Assessment {
             mu,
             viol,
@@ -241,6 +254,7 @@ impl Problem<'_> {
             modes,
             res,
             vmax,
+            gap_violation,
         }
     }
 
@@ -257,6 +271,7 @@ impl Problem<'_> {
         if res <= opts.tolerance
             && vmax <= opts.constraint_tolerance
             && outside <= opts.wall_tolerance
+            && a.gap_violation <= SELF_GAP_TOLERANCE
         {
             return Action::Stop(Status::Converged, RelaxReason::Converged);
         }
@@ -321,6 +336,16 @@ impl Problem<'_> {
             st.penalty = (st.penalty * 10.0).min(opts.penalty_max);
         }
         st.prev_violation = vmax.is_finite().then_some(vmax);
+        // self-contact: π_p ← max(0, π_p + ρ c_p), ρ ← 10ρ when the gap violation fell by
+        // less than a factor 4 (and is above its tolerance)
+        if let (Some(t), Some(s)) = (&self.al.self_contact, &ev.self_contact) {
+            st.self_multipliers = t.updated_multipliers(s);
+            let prev = st.self_prev_violation.unwrap_or(f64::INFINITY);
+            if s.violation > 0.25 * prev && s.violation > SELF_GAP_TOLERANCE {
+                st.self_penalty = (st.self_penalty * 10.0).min(SELF_PENALTY_MAX / t.gap);
+            }
+            st.self_prev_violation = s.violation.is_finite().then_some(s.violation);
+        }
         st.omega = (st.omega * 1e-2).max(opts.tolerance);
         st.outer += 1;
         if st.outer > opts.max_outer_iterations {

@@ -61,6 +61,8 @@ use crate::solve::augmented::{AugmentedLagrangian, Evaluation, Quantity};
 use crate::solve::constraint::ConstraintSet;
 use crate::solve::contact::Wall;
 use crate::solve::linalg::ShiftedCholesky;
+use crate::solve::self_contact::{ContactPoints, SelfContactOptions, SelfContactSet};
+use crate::solve::self_term::SelfTerm;
 use crate::solve::warmup::lbfgs_warmup;
 use crate::surface::{limit_normals, Discretization, Mesh, QuadratureSpec};
 use crate::terms::HessianPattern;
@@ -83,7 +85,13 @@ pub struct Relaxer {
     wall: Wall,
     /// σ and P for the multipliers of the next fresh relaxation ([`Relaxer::warm_start`]).
     warm: Option<[f64; 2]>,
+    /// The self-contact rows of this mesh (built at the first run with self-contact).
+    self_set: Option<SelfContactSet>,
 }
+
+/// The initial self-contact penalty ρ times the gap d (a pressure): a row pressed with
+/// pressure π is violated by π/ρ = π d / 10⁴ at the first multipliers.
+pub const SELF_PENALTY: f64 = 1e4;
 
 /// The factorisations of the step spaces (symbolic analysis once per mesh, numeric per
 /// trial step).
@@ -97,6 +105,9 @@ struct Factors {
     /// [`NormalPattern::with_translation`]) and its analysis, built at the first step in
     /// contact.
     translated: Option<(NormalPattern, ShiftedCholesky)>,
+    /// The normal step space's pattern with the self-contact couplings met so far and its
+    /// analysis ([`normal_space::ExtendedPattern`]).
+    extended: Option<normal_space::ExtendedPattern>,
 }
 
 impl Relaxer {
@@ -124,9 +135,11 @@ impl Relaxer {
                 chol,
                 chol_normal,
                 translated: None,
+                extended: None,
             },
             wall: Wall::new(mesh),
             warm: None,
+            self_set: None,
         })
     }
 
@@ -354,9 +367,48 @@ impl Relaxer {
                     frozen: FrozenDetector::new(),
                     last_translating: false,
                     last_floor: None,
+                    self_multipliers: Vec::new(),
+                    self_penalty: 0.0,
+                    self_prev_violation: None,
+                    self_weights: Vec::new(),
                 }
             }
         };
+        // Self-contact (docs/conventions.md §7): the term S of Φ (solve::self_term) on the
+        // fine-point rows; the start must not cross itself or violate the gap.
+        if let Some(gap) = opts.self_contact_gap {
+            if self.self_set.is_none() {
+                self.self_set = Some(SelfContactSet::new(
+                    &self.mesh,
+                    SelfContactOptions {
+                        points: ContactPoints::Fine,
+                        edge_edge: false,
+                        ..SelfContactOptions::default()
+                    },
+                )?);
+            }
+            let set = self.self_set.as_ref().expect("built above");
+            let n_fine = set.fine_mesh().n_vertices();
+            if resume.is_none() {
+                set.check_start(&self.mesh, &st.positions, gap)?;
+            }
+            if st.self_weights.len() != n_fine {
+                st.self_weights = set.point_areas(&st.positions);
+            }
+            if st.self_multipliers.len() != n_fine {
+                st.self_multipliers = vec![0.0; n_fine];
+            }
+            if st.self_penalty <= 0.0 {
+                st.self_penalty = SELF_PENALTY / gap;
+            }
+            al.self_contact = Some(SelfTerm {
+                set,
+                gap,
+                weights: st.self_weights.clone(),
+                multipliers: st.self_multipliers.clone(),
+                penalty: st.self_penalty,
+            });
+        }
         if let (Some([sigma, pressure]), None) = (self.warm.take(), resume) {
             st.multipliers = al
                 .constraints
@@ -427,6 +479,20 @@ impl Relaxer {
             }
             None => None,
         };
+        // the self-contact forces λ_p of the rows (already in g through ∇S)
+        let self_contact = match (&al.self_contact, &ev.self_contact) {
+            (Some(t), Some(s)) => {
+                let (rows, forces): (Vec<_>, Vec<f64>) = s
+                    .rows
+                    .iter()
+                    .filter(|r| r.force > 0.0)
+                    .map(|r| (r.constraint.clone(), r.force))
+                    .unzip();
+                Some(t.set.report(&x, &rows, &forces))
+            }
+            _ => None,
+        };
+        let self_violation = ev.self_contact.as_ref().map(|s| s.violation);
         let (res_n, res_t) = split_norms(&g, &normals, &modes, &mass, ev.values[0], e_ref);
         let residual = match opts.motion {
             Motion::Full => scaled_norm(&g, &mass, ev.values[0], e_ref),
@@ -477,6 +543,9 @@ impl Relaxer {
             contact,
             warmup,
             self_intersections,
+            self_contact,
+            self_gap: opts.self_contact_gap,
+            self_violation,
             status,
             reason,
         })

@@ -7,6 +7,7 @@
 
 use super::vecops::{axpy, dotv};
 use crate::error::{Error, Result};
+use crate::solve::linalg::ShiftedCholesky;
 use crate::surface::{limit_normals, Mesh};
 use faer::sparse::SparseColMat;
 
@@ -92,6 +93,106 @@ impl NormalPattern {
                 let r = ri[k];
                 vals[self.target[k]] += n[r / 3][r % 3] * hv[k] * nb;
             }
+        }
+        SparseColMat::new(self.symbolic.clone(), vals)
+    }
+}
+
+/// The step space's matrix with couplings outside its pattern: the self-contact rows of
+/// [`crate::solve::self_term`] couple the stencils of two sheets, far apart on the mesh.
+/// The pattern is the base pattern (that of [`NormalPattern`]) and every coupling (lower
+/// triangle) met so far in the run, so that the symbolic analysis is redone only when a new
+/// pair of vertices couples; extra entries not in use hold zeros.
+#[derive(Debug)]
+pub(super) struct ExtendedPattern {
+    /// The base pattern's size and number of entries (the pattern it extends).
+    base: (usize, usize),
+    /// Rows (sorted) of each column.
+    cols: Vec<Vec<usize>>,
+    symbolic: faer::sparse::SymbolicSparseColMat<usize>,
+    /// Position of every base entry in the extended values.
+    target: Vec<usize>,
+    /// The symbolic analysis of the extended pattern.
+    pub(super) chol: ShiftedCholesky,
+}
+
+impl ExtendedPattern {
+    /// True when this pattern extends `base` and holds every coupling of `pairs`
+    /// (`(row ≥ col)`).
+    pub(super) fn covers(
+        &self,
+        base: faer::sparse::SymbolicSparseColMatRef<'_, usize>,
+        pairs: &[(usize, usize)],
+    ) -> bool {
+        self.base == (base.ncols(), base.row_idx().len())
+            && pairs
+                .iter()
+                .all(|&(i, j)| self.cols[j].binary_search(&i).is_ok())
+    }
+
+    /// The pattern of `base` with the couplings `pairs` (`(row ≥ col)`) and those of
+    /// `old` (when it extends the same base).
+    pub(super) fn build(
+        base: faer::sparse::SymbolicSparseColMatRef<'_, usize>,
+        pairs: &[(usize, usize)],
+        old: Option<&ExtendedPattern>,
+    ) -> Result<ExtendedPattern> {
+        let n = base.ncols();
+        let key = (n, base.row_idx().len());
+        let cp = base.col_ptr();
+        let ri = base.row_idx();
+        let mut cols: Vec<Vec<usize>> = (0..n).map(|j| ri[cp[j]..cp[j + 1]].to_vec()).collect();
+        if let Some(o) = old.filter(|o| o.base == key) {
+            for (c, oc) in cols.iter_mut().zip(&o.cols) {
+                c.extend_from_slice(oc);
+            }
+        }
+        for &(i, j) in pairs {
+            cols[j].push(i);
+        }
+        let mut col_ptr = vec![0usize];
+        let mut rows = Vec::new();
+        for c in &mut cols {
+            c.sort_unstable();
+            c.dedup();
+            rows.extend_from_slice(c);
+            col_ptr.push(rows.len());
+        }
+        let mut target = Vec::with_capacity(ri.len());
+        for j in 0..n {
+            for &r in &ri[cp[j]..cp[j + 1]] {
+                let t = cols[j].binary_search(&r).expect("base entries are kept");
+                target.push(col_ptr[j] + t);
+            }
+        }
+        let symbolic = faer::sparse::SymbolicSparseColMat::new_checked(n, n, col_ptr, None, rows);
+        let chol = ShiftedCholesky::new(&symbolic)?;
+        Ok(ExtendedPattern {
+            base: key,
+            cols,
+            symbolic,
+            target,
+            chol,
+        })
+    }
+
+    /// `h` (on the base pattern) plus the entries `(i, j, v)` (summed; each entry's lower
+    /// triangle position), on the extended pattern.
+    pub(super) fn assemble(
+        &self,
+        h: &SparseColMat<usize, f64>,
+        entries: &[(usize, usize, f64)],
+    ) -> SparseColMat<usize, f64> {
+        let mut vals = vec![0.0; self.symbolic.row_idx().len()];
+        for (k, &v) in h.val().iter().enumerate() {
+            vals[self.target[k]] += v;
+        }
+        let cp = self.symbolic.col_ptr();
+        for &(i, j, v) in entries {
+            let t = self.cols[j]
+                .binary_search(&i)
+                .expect("the pattern covers the entries");
+            vals[cp[j] + t] += v;
         }
         SparseColMat::new(self.symbolic.clone(), vals)
     }

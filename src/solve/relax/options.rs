@@ -86,6 +86,11 @@ pub struct RelaxOptions {
     pub fixed_normals: bool,
     /// The solver of the contact subproblem (default [`ContactSolver::Auto`]).
     pub contact_solver: ContactSolver,
+    /// Self-contact as a constraint of the solve (docs/conventions.md §7): distinct parts of
+    /// the limit surface keep a distance ≥ d (the gap, container radii;
+    /// [`crate::solve::self_term`]), every step is shortened before any crossing. None
+    /// (default): no self-contact constraint.
+    pub self_contact_gap: Option<f64>,
 }
 
 impl Default for RelaxOptions {
@@ -107,6 +112,7 @@ impl Default for RelaxOptions {
             lbfgs_iterations: 0,
             fixed_normals: false,
             contact_solver: ContactSolver::Auto,
+            self_contact_gap: None,
         }
     }
 }
@@ -124,6 +130,14 @@ impl RelaxOptions {
         pos("shift_max", self.shift_max)?;
         pos("max_step", self.max_step)?;
         pos("wall_tolerance", self.wall_tolerance)?;
+        if let Some(d) = self.self_contact_gap {
+            pos("self_contact_gap", d)?;
+            if self.motion != Motion::Normal {
+                return Err(Error::Infeasible(
+                    "self-contact (self_contact_gap) needs normal steps (Motion::Normal)".into(),
+                ));
+            }
+        }
         if self.shift_min > self.shift_max {
             return Err(Error::InvalidParameter {
                 name: "shift_min",

@@ -85,6 +85,13 @@ pub struct Relaxed {
     /// ([`crate::surface::self_intersections`]); a converged state with any is reported as
     /// [`Status::SelfIntersecting`].
     pub self_intersections: usize,
+    /// The self-contact forces and pressures of the solve's self-contact rows (None
+    /// without self-contact as a constraint, [`super::RelaxOptions::self_contact_gap`]).
+    pub self_contact: Option<crate::solve::self_contact::SelfContactReport>,
+    /// The gap d of the self-contact constraint (None: not a constraint).
+    pub self_gap: Option<f64>,
+    /// The largest relative gap violation `max(0, d − dist)/d` on the rows.
+    pub self_violation: Option<f64>,
     /// How the solve ended (only `Converged` meets the tolerances).
     pub status: Status,
     /// Why it stopped (its `Display` is the text of the JSON `reason`).

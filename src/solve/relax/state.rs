@@ -167,6 +167,19 @@ pub struct RelaxState {
     /// The gradient's rounding bound `ε‖|H|ℓ‖` at the last Hessian (for the stall report).
     #[serde(default)]
     pub last_floor: Option<f64>,
+    /// Self-contact pressure multipliers π_p per fine limit point
+    /// ([`crate::solve::self_term`]; empty without self-contact or before the first row).
+    #[serde(default)]
+    pub self_multipliers: Vec<f64>,
+    /// Self-contact penalty ρ (0 without self-contact).
+    #[serde(default)]
+    pub self_penalty: f64,
+    /// Relative gap violation at the last multiplier update.
+    #[serde(default)]
+    pub self_prev_violation: Option<f64>,
+    /// The point weights `a_p` of the self-contact term (the start's lumped proxy areas).
+    #[serde(default)]
+    pub self_weights: Vec<f64>,
 }
 
 impl RelaxState {

@@ -25,7 +25,7 @@ use super::driver::{Assessment, Problem};
 use super::kkt::{model_step, StepFailure};
 use super::line_search::backtrack;
 use super::normal_space::{
-    normal_part, normal_traces, translation_part, NormalPattern, NormalTurning,
+    normal_part, normal_traces, translation_part, ExtendedPattern, NormalPattern, NormalTurning,
 };
 use super::residual::rounding_bound;
 use super::result::{RelaxReason, Stage};
@@ -36,10 +36,15 @@ use crate::model::Status;
 use crate::solve::augmented::Evaluation;
 use crate::solve::constraint::ConstraintSet;
 use crate::solve::linalg::ShiftedCholesky;
+use crate::timing::timed;
 
 /// The scaled optimality residual below which a step on a fixed contact set includes the
 /// turning of the normals (see [`Problem::newton_step`]).
 const TURN_RESIDUAL: f64 = 1e-3;
+
+/// The fraction of the gap d below which the collision check of a step stops it: a
+/// PHR iterate may violate d a little, never by this much, and never crosses.
+const SELF_CCD_FRACTION: f64 = 0.25;
 
 impl Problem<'_> {
     /// One Newton step from `st` (measured by `a`, evaluated in `ev`): the new evaluation,
@@ -95,7 +100,7 @@ impl Problem<'_> {
                 ShiftedCholesky::new(&pat.symbolic).map_err(|e| breakdown(Stage::Analysis, e))?;
             factors.translated = Some((pat, chol));
         }
-        let (npat, nchol) = match factors.translated.as_mut() {
+        let (npat, mut nchol) = match factors.translated.as_mut() {
             Some((p, c)) if translating => (&*p, c),
             _ => (self.normal, &mut factors.chol_normal),
         };
@@ -127,6 +132,45 @@ impl Problem<'_> {
             for &k in active {
                 set.add_curvature(hn, &maps[k], st.lambda[k]);
             }
+        }
+        // Self-contact (solve::self_term): ∇²S in the normal space couples the stencils of
+        // two sheets, outside the base pattern; the step then works on the pattern extended
+        // by those couplings (its analysis redone only when a new coupling appears).
+        let self_entries: Vec<(usize, usize, f64)> = match (
+            hn.as_ref(),
+            al.self_contact.as_ref(),
+            ev.self_contact.as_ref(),
+        ) {
+            (Some(_), Some(t), Some(s)) => {
+                let mut e = Vec::new();
+                t.for_each_normal_hessian(s, normals, |i, j, v| {
+                    if i >= j {
+                        e.push((i, j, v));
+                    }
+                });
+                e
+            }
+            _ => Vec::new(),
+        };
+        if !self_entries.is_empty() {
+            let base = hn.take().expect("normal steps");
+            let mut pairs: Vec<(usize, usize)> = self_entries.iter().map(|e| (e.0, e.1)).collect();
+            pairs.sort_unstable();
+            pairs.dedup();
+            if !factors
+                .extended
+                .as_ref()
+                .is_some_and(|e| e.covers(base.symbolic(), &pairs))
+            {
+                let built = timed("self-contact analysis", || {
+                    ExtendedPattern::build(base.symbolic(), &pairs, factors.extended.as_ref())
+                })
+                .map_err(|e| breakdown(Stage::Analysis, e))?;
+                factors.extended = Some(built);
+            }
+            let ext = factors.extended.as_mut().expect("built above");
+            hn = Some(ext.assemble(&base, &self_entries));
+            nchol = &mut ext.chol;
         }
         // On a fixed contact set and close to the solution (scaled residual ≤
         // TURN_RESIDUAL): the turning of the normals under the step, contracted with the
@@ -354,6 +398,17 @@ impl Problem<'_> {
                 .map(|i| (d[3 * i].powi(2) + d[3 * i + 1].powi(2) + d[3 * i + 2].powi(2)).sqrt())
                 .fold(0.0f64, f64::max);
             let mut alpha = (opts.max_step * self.length / dmax).min(1.0);
+            // No crossing: the continuous collision check of the whole proxy along the step
+            // (every distinct pair keeps at least SELF_CCD_FRACTION of the gap, or half
+            // its present distance).
+            if let Some(t) = al.self_contact.as_ref() {
+                let dx: Vec<[f64; 3]> = d.chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
+                let lim = timed("self-contact step limit", || {
+                    t.set
+                        .max_step(&st.positions, &dx, SELF_CCD_FRACTION * t.gap)
+                });
+                alpha = alpha.min(lim.alpha);
+            }
             let alpha_cap = alpha;
             // Free points that would leave the container block the step.
             let mut blockers: Vec<usize> = Vec::new();
