@@ -415,7 +415,8 @@ pub(crate) fn solve(
     if let Some(e) = ckpt_error {
         return Err(e);
     }
-    // Self-contact (docs/conventions.md §7): not yet a constraint of the solve, so a valid
+    // Self-contact (docs/conventions.md §7): a constraint of the solve only with
+    // --self-contact (solve::self_term), so a valid
     // state is checked: facing distinct parts of the limit surface closer than d make it
     // `self_contact`. Stability: the lowest eigenvalues of the constrained second variation
     // (dense up to a thousand vertices, sparse shift-invert above), and the symmetry, for a

@@ -199,7 +199,8 @@ pub struct FemMethod {
     pub eigenvalues: usize,
     /// Gap d between distinct parts of the membrane, in (0, [`MAX_GAP`]] (default 0.01;
     /// docs/conventions.md §7): a relaxed state whose facing distinct parts come closer is
-    /// not valid (`self_contact`). Checked after the solve; not yet a constraint of it.
+    /// not valid (`self_contact`). Checked after the solve; a constraint of it only with
+    /// `newton.self_contact_gap` (`relax --self-contact`).
     pub gap: f64,
     /// From a saddle (stability index > 0), step along each unstable mode and relax to a
     /// lower state (default true; pipeline::descend).

@@ -119,9 +119,10 @@ impl std::fmt::Display for Reason {
             Reason::Stability(s) => write!(f, "converged, but the stability analysis failed: {s}"),
             Reason::SelfContact { gap, gap_min } => write!(
                 f,
-                "self_contact: converged without self-contact constraints, but distinct parts \
-                 of the limit surface face each other at {gap_min:.6}, closer than the gap d = \
-                 {gap} (self-contact is not yet a constraint of method (ii))"
+                "self_contact: converged, but distinct parts of the limit surface face each \
+                 other at {gap_min:.6} (measured one subdivision finer than the constraint \
+                 points), closer than the gap d = {gap} (without --self-contact the solve does \
+                 not constrain the gap)"
             ),
         }
     }

@@ -27,10 +27,12 @@
 //! - [`warmup`]: the argmin L-BFGS warm-up.
 //!
 //! - [`self_contact`]: the self-contact constraint set (rows, chained Hessians, continuous
-//!   collision check, start checks, report numbers; docs/conventions.md §7), not yet wired
-//!   into the solver.
+//!   collision check, start checks, report numbers; docs/conventions.md §7), and
+//!   [`self_term`]: the same rows as a Powell–Hestenes–Rockafellar term of Φ, opt-in
+//!   ([`RelaxOptions::self_contact_gap`]).
 //!
-//! Not here yet: self-contact in the solver, full (tangential) motion in the container.
+//! Not here yet: a converged self-contact state (the squeezed-disc test keeps the gap but
+//! does not converge), full (tangential) motion in the container.
 //!
 //! No I/O here: progress goes to an optional observer closure.
 

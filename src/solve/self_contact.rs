@@ -54,8 +54,9 @@
 //!    `self_contact_pairs`, `self_contact_pressure_min`, `self_contact_force_total`, and
 //!    [`SelfContactSet::gap_min`] for `gap_min` (one subdivision finer).
 //!
-//! **Not wired into the solver yet** (issue 15): the step of the 3D solver takes one point
-//! per constraint row ([`crate::solve::constraint::ConstraintSet`]); a pair's row has four.
+//! **Wired into the solver** through [`crate::solve::self_term`] (a PHR term of Φ on
+//! fine-point rows, `relax --self-contact`), not through the wall's one-point-per-row
+//! [`crate::solve::constraint::ConstraintSet`]: a pair's row has four points.
 //!
 //! The rows are redundant where two sheets lie flat against each other (vertex–face pairs
 //! both ways and crossing edge–edge pairs all sit at distance d): the multipliers are then
