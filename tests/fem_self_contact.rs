@@ -51,9 +51,9 @@ fn closest_rows(mesh: &flexovesicle::surface::Mesh, x: &[[f64; 3]], gap: f64) ->
 /// whose sheets are 0.02 apart, gap d = 0.05, 60 Newton steps: without the constraint the
 /// sheets come closer than d (measured: converged, 0.021 apart, E = 56.52); with it no
 /// iterate crosses itself and the sheets stay apart by more than the collision check's floor
-/// d/4 (measured: 0.0447 after 60 steps, 34 rows pressed, E = 71.72). What this case does
+/// d/4 (measured: 0.0486 after 60 steps, 8 rows pressed, E = 77.26). What this case does
 /// not reach yet: convergence with the constraint on (after 300 steps the residual is still
-/// ~1e3; docs/conventions.md §7).
+/// ~1e4; docs/conventions.md §7).
 #[test]
 fn a_squeezed_disc_keeps_the_gap_and_never_crosses() {
     let (mesh, x0) = pinched(3, 0.3);

@@ -59,6 +59,7 @@ pub mod damped;
 mod linalg;
 pub mod relax;
 pub mod self_contact;
+pub mod self_smooth;
 pub mod self_term;
 pub mod start;
 pub mod warmup;

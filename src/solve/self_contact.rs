@@ -205,6 +205,10 @@ pub struct BroadPhaseCounts {
 #[derive(Debug, Clone)]
 pub struct SelfContactSet {
     n_control: usize,
+    /// The control mesh.
+    control: Mesh,
+    /// For every fine vertex: `None` for an old vertex, its coarse edge for an edge point.
+    edge_parent: Vec<Option<[usize; 2]>>,
     options: SelfContactOptions,
     fine: Mesh,
     /// Loop's subdivision stencils: fine vertex (not limit) positions from the control
@@ -564,12 +568,45 @@ impl SelfContactSet {
         let near = neighbourhoods(&fine, options.ring);
         Ok(SelfContactSet {
             n_control: mesh.n_vertices(),
+            control: mesh.clone(),
+            edge_parent: edge_points(mesh, &fine),
             options,
             edges: fine.edges(),
             fine,
             subdivision,
             stencils,
             near,
+        })
+    }
+
+    /// The control mesh.
+    pub fn control_mesh(&self) -> &Mesh {
+        &self.control
+    }
+
+    /// The parameters `(s¹, s²)` of fine vertex `v` in control face `f` (corners
+    /// `(0, 0), (1, 0), (0, 1)` in the face's vertex order, an edge point at its coarse
+    /// edge's midpoint); None if `v` is not in the closure of `f`.
+    pub fn fine_vertex_parameters(&self, f: usize, v: usize) -> Option<[f64; 2]> {
+        let corners = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]];
+        let face = self.control.faces()[f];
+        let at = |c: usize| face.iter().position(|&x| x == c).map(|k| corners[k]);
+        match self.edge_parent[v] {
+            None => at(v),
+            Some([a, b]) => {
+                let (pa, pb) = (at(a)?, at(b)?);
+                Some([0.5 * (pa[0] + pb[0]), 0.5 * (pa[1] + pb[1])])
+            }
+        }
+    }
+
+    /// True when fine point `v` is not distinct from control face f: a corner of one of
+    /// the fine faces `4f..4f+4` lies within `ring` fine edges of v.
+    pub fn near_control_face(&self, v: usize, f: usize) -> bool {
+        (4 * f..4 * f + 4).any(|ff| {
+            self.fine.faces()[ff]
+                .iter()
+                .any(|&w| self.near[v].binary_search(&(w as u32)).is_ok())
         })
     }
 

@@ -3,11 +3,12 @@
 //! Powell–Hestenes–Rockafellar augmented Lagrangian for inequalities (Rockafellar 1973;
 //! Bertsekas 1982, §3.1; Nocedal & Wright, *Numerical Optimization*, §17.4).
 //!
-//! **Rows.** One constraint per fine limit point p (the point side of the point–triangle
-//! pairs, [`ContactPoints::Fine`], no edge–edge rows): `dist_p` is its distance to the
-//! closest distinct part of the proxy surface that faces it (the largest `c` among its
-//! pairs). Both sheets of a contact carry rows; the multipliers of a flat contact are then
-//! not unique, the regularised ones below are.
+//! **Rows.** One constraint per fine limit point p: `dist_p` is its distance to the
+//! closest point of the limit surface of a distinct part that faces it
+//! ([`super::self_smooth`]; found from the proxy's closest facing pair of p, with the set's
+//! [`super::self_contact::ContactPoints::Fine`] point–triangle rows). Both sheets of a
+//! contact carry rows; the multipliers of a flat contact are then not unique, the
+//! regularised ones below are.
 //!
 //! **The term.** With a pressure multiplier `π_p ≥ 0` per point, a penalty `ρ` (a pressure
 //! per length) and the point weights `a_p` (the lumped proxy areas of the start, fixed),
@@ -30,7 +31,8 @@
 
 #![allow(clippy::needless_range_loop)] // index loops mirror the formulas (coordinates)
 
-use super::self_contact::{SelfContact, SelfContactSet};
+use super::self_contact::{SelfContactReport, SelfContactSet, FACING_COS};
+use super::self_smooth::{project, SmoothRow};
 
 /// The self-contact term of Φ: the set, the gap, the weights and the multipliers.
 #[derive(Debug, Clone)]
@@ -52,8 +54,9 @@ pub struct SelfTerm<'a> {
 pub struct SelfRow {
     /// The fine point.
     pub point: usize,
-    /// Its constraint (the closest facing distinct pair).
-    pub constraint: SelfContact,
+    /// Its constraint: the distance to the closest point of the other sheet's limit
+    /// surface ([`super::self_smooth`]).
+    pub constraint: SmoothRow,
     /// `λ_p = a_p max(0, π_p + ρ c_p)`: the force magnitude.
     pub force: f64,
 }
@@ -76,22 +79,46 @@ impl SelfTerm<'_> {
         pmax / self.penalty + 1e-3 * self.gap
     }
 
-    /// The rows at `x`: for every fine point, its pair of largest `c` within the band.
-    pub fn rows(&self, x: &[[f64; 3]]) -> Vec<(usize, SelfContact)> {
-        let mut best: Vec<(usize, SelfContact)> = Vec::new();
-        let mut all = self.set.constraints(x, self.gap, self.band());
+    /// The rows at `x`: for every fine point with a facing distinct proxy pair within
+    /// `d + band + d` (the proxy's closest pair per point), the distance to the other
+    /// sheet's limit surface, projected from that pair's closest point; those within
+    /// `d + band` are kept.
+    pub fn rows(&self, x: &[[f64; 3]]) -> Vec<SmoothRow> {
+        let band = self.band();
+        let mut all = self.set.constraints(x, self.gap, band + self.gap);
         all.sort_by(|a, b| {
             a.points[0]
                 .cmp(&b.points[0])
                 .then(b.value.total_cmp(&a.value))
         });
-        for c in all {
-            if best.last().is_some_and(|(p, _)| *p == c.points[0]) {
-                continue;
-            }
-            best.push((c.points[0], c));
-        }
-        best
+        all.dedup_by_key(|c| c.points[0]);
+        let pts = self.set.limit_points(x);
+        let normals = self.set.fine_normals(x);
+        all.iter()
+            .filter_map(|c| {
+                let ff = c.face?;
+                let f = ff / 4;
+                let mut s0 = [0.0; 2];
+                for k in 1..4 {
+                    let q = self.set.fine_vertex_parameters(f, c.points[k])?;
+                    let w = c.weights[k].abs();
+                    s0[0] += w * q[0];
+                    s0[1] += w * q[1];
+                }
+                let p = c.points[0];
+                let row = project(self.set, x, p, pts[p], f, s0, self.gap);
+                // the closest point must face p (the line between them within 60° of p's
+                // normal, as for the proxy pair; it is along the surface normal there) and
+                // lie on a distinct part
+                let n = normals[p];
+                let facing = (row.r[0] * n[0] + row.r[1] * n[1] + row.r[2] * n[2]).abs()
+                    >= FACING_COS * row.distance;
+                (row.distance < self.gap + band
+                    && facing
+                    && !self.set.near_control_face(p, row.face))
+                .then_some(row)
+            })
+            .collect()
     }
 
     /// `S`, its rows and the violation at `x`.
@@ -108,7 +135,8 @@ impl SelfTerm<'_> {
         let rows = self
             .rows(x)
             .into_iter()
-            .map(|(p, c)| {
+            .map(|c| {
+                let p = c.point;
                 let (a, pi) = (self.weights[p], self.multipliers[p]);
                 let s = (c.value + pi / rho).max(0.0);
                 value += 0.5 * a * rho * s * s;
@@ -135,7 +163,7 @@ impl SelfTerm<'_> {
     /// Adds `∇S = Σ λ_p ∇c_p` to `g` (`3#V`).
     pub fn add_gradient(&self, ev: &SelfEval, g: &mut [f64]) {
         for r in ev.rows.iter().filter(|r| r.force > 0.0) {
-            for (j, v) in self.set.gradient(&r.constraint) {
+            for (j, v) in r.constraint.gradient() {
                 for k in 0..3 {
                     g[3 * j + k] += r.force * v[k];
                 }
@@ -154,14 +182,13 @@ impl SelfTerm<'_> {
         for r in ev.rows.iter().filter(|r| r.force > 0.0) {
             let c = &r.constraint;
             let w = self.weights[r.point] * self.penalty;
-            let gn = self.set.normal_gradient(c, normals);
+            let gn = c.normal_gradient(normals);
             for &(i, gi) in &gn {
                 for &(j, gj) in &gn {
                     visit(i, j, w * gi * gj);
                 }
             }
-            self.set
-                .for_each_normal_hessian(c, normals, |i, j, v| visit(i, j, r.force * v));
+            c.for_each_normal_hessian(normals, |i, j, v| visit(i, j, r.force * v));
         }
     }
 
@@ -171,7 +198,7 @@ impl SelfTerm<'_> {
         for r in ev.rows.iter().filter(|r| r.force > 0.0) {
             let c = &r.constraint;
             let w = self.weights[r.point] * self.penalty;
-            let g = self.set.gradient(c);
+            let g = c.gradient();
             for &(i, gi) in &g {
                 for &(j, gj) in &g {
                     for a in 0..3 {
@@ -181,13 +208,58 @@ impl SelfTerm<'_> {
                     }
                 }
             }
-            self.set.for_each_hessian_block(c, |i, j, blk| {
+            c.for_each_hessian_block(|i, j, blk| {
                 for a in 0..3 {
                     for b in 0..3 {
                         visit(3 * i + a, 3 * j + b, r.force * blk[a][b]);
                     }
                 }
             });
+        }
+    }
+
+    /// The self-contact numbers of the rows of `ev` at `x` (docs/conventions.md §7): the
+    /// forces `−λ_p ∇ₓc_p` on the control points, the pressure `λ_p / a_p(x)` at every
+    /// pressed fine point, their smallest value, the total force (≈ 0: internal) and the
+    /// largest imbalance of one row's two sides.
+    pub fn report(&self, x: &[[f64; 3]], ev: &SelfEval) -> SelfContactReport {
+        let n = self.set.control_mesh().n_vertices();
+        let area = self.set.point_areas(x);
+        let mut forces = vec![[0.0; 3]; n];
+        let mut pressures = vec![0.0; area.len()];
+        let mut imbalance = 0.0f64;
+        let mut pairs = 0;
+        for r in ev.rows.iter().filter(|r| r.force > 0.0) {
+            pairs += 1;
+            let mut sum = [0.0; 3];
+            for (j, g) in r.constraint.gradient() {
+                for k in 0..3 {
+                    forces[j][k] -= r.force * g[k];
+                    sum[k] -= r.force * g[k];
+                }
+            }
+            imbalance = imbalance.max((sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]).sqrt());
+            pressures[r.point] += r.force / area[r.point];
+        }
+        let pressure_min = ev
+            .rows
+            .iter()
+            .filter(|r| r.force > 0.0)
+            .map(|r| pressures[r.point])
+            .reduce(f64::min);
+        let mut total = [0.0; 3];
+        for f in &forces {
+            for k in 0..3 {
+                total[k] += f[k];
+            }
+        }
+        SelfContactReport {
+            pairs,
+            pressure_min,
+            force_total: (total[0] * total[0] + total[1] * total[1] + total[2] * total[2]).sqrt(),
+            pair_imbalance_max: imbalance,
+            forces,
+            pressures,
         }
     }
 
@@ -280,9 +352,10 @@ mod tests {
             .collect()
     }
 
-    /// `S` at `x` on the active rows of `ev` held (each row's four points kept, its
-    /// closest features found anew): the smooth function whose derivatives at the point of
-    /// `ev` are the term's (rows entering or leaving at their kinks c = −π/ρ left out).
+    /// `S` at `x` on the active rows of `ev` held (each row's point kept, its closest point
+    /// on the limit surface projected anew from the row's): the smooth function whose
+    /// derivatives at the point of `ev` are the term's (rows entering or leaving at their
+    /// kinks c = −π/ρ left out).
     fn frozen(t: &SelfTerm<'_>, ev: &SelfEval, x: &[[f64; 3]]) -> f64 {
         let rho = t.penalty;
         let mut s = -t
@@ -292,10 +365,10 @@ mod tests {
             .map(|(a, p)| a * p * p)
             .sum::<f64>()
             / (2.0 * rho);
+        let pts = t.set.limit_points(x);
         for r in ev.rows.iter().filter(|r| r.force > 0.0) {
-            let c = t
-                .set
-                .evaluate(r.constraint.kind, r.constraint.points, x, t.gap);
+            let c = &r.constraint;
+            let c = project(t.set, x, r.point, pts[r.point], c.face, c.s, t.gap);
             let z = c.value + t.multipliers[r.point] / rho;
             s += 0.5 * t.weights[r.point] * rho * z * z;
         }

@@ -481,15 +481,7 @@ impl Relaxer {
         };
         // the self-contact forces λ_p of the rows (already in g through ∇S)
         let self_contact = match (&al.self_contact, &ev.self_contact) {
-            (Some(t), Some(s)) => {
-                let (rows, forces): (Vec<_>, Vec<f64>) = s
-                    .rows
-                    .iter()
-                    .filter(|r| r.force > 0.0)
-                    .map(|r| (r.constraint.clone(), r.force))
-                    .unzip();
-                Some(t.set.report(&x, &rows, &forces))
-            }
+            (Some(t), Some(s)) => Some(t.report(&x, s)),
             _ => None,
         };
         let self_violation = ev.self_contact.as_ref().map(|s| s.violation);
