@@ -47,13 +47,95 @@ fn closest_rows(mesh: &flexovesicle::surface::Mesh, x: &[[f64; 3]], gap: f64) ->
         .fold(f64::INFINITY, f64::min)
 }
 
+/// The sum of the self-contact forces `Σ λ_p` of a report.
+fn force_sum(r: &flexovesicle::solve::Relaxed) -> f64 {
+    r.self_contact.as_ref().map_or(0.0, |sc| sc.force_sum)
+}
+
+/// A converged self-contact state of method (ii): the disc relaxed (without self-contact)
+/// at the volume of the 0.06-apart disc has its sheets 0.0392 apart at the centre; at the
+/// volume of the 0.02-apart disc they would come to 0.0204 (converged, E = 56.5057). With
+/// d = 0.9 × 0.0392 as a constraint, started from the first state, the solve converges
+/// (measured: 23 Newton steps, 5 multiplier updates, E = 56.5115120, the centre in a point
+/// contact of 2 rows, pressure 143.5): every row within 1e-7 d, the proxy's closest pair
+/// at d, the forces internal (their total ≈ 0), E above the unconstrained minimum, and the
+/// envelope identity ∂E*/∂d = Σ λ_p (the Lagrangian's d-derivative) by central differences
+/// on the normal graph (measured: 0.7749629 against 0.7749636, 9e-7).
+#[test]
+fn a_pressed_disc_converges_at_the_gap() {
+    let level = 3;
+    let (mesh, x0) = pinched(level, 0.3);
+    let (a0, _) = area_volume(&mesh, &x0);
+    let vol = |sep: f64| area_volume(&mesh, &pinched(level, sep).1).1 / (4.0 * PI / 3.0);
+    let area = a0 / (4.0 * PI);
+    let p1 = Params::new(area, Some(vol(0.06)), 0.0, Confinement::Free).unwrap();
+    let p2 = Params::new(area, Some(vol(0.02)), 0.0, Confinement::Free).unwrap();
+    let mut relaxer = Relaxer::new(&mesh).unwrap();
+    let r1 = relaxer
+        .relax(&x0, &p1, &RelaxOptions::default(), None)
+        .unwrap();
+    assert_eq!(r1.status, Status::Converged, "{}", r1.reason);
+    let d1 = closest_rows(&mesh, &r1.positions, 0.1);
+    assert!((d1 - 0.0392).abs() < 1e-3, "{d1}");
+    let free = relaxer
+        .relax(&r1.positions, &p2, &RelaxOptions::default(), None)
+        .unwrap();
+    assert_eq!(free.status, Status::Converged, "{}", free.reason);
+    let gap = 0.9 * d1;
+    assert!(closest_rows(&mesh, &free.positions, 0.1) < 0.7 * gap);
+    // on the normal graph over the first state (fixed normals): E*(d) a function of d
+    // alone, whose derivative the envelope identity gives (with moving normals the state
+    // also depends on the path by the tangential residual times the drift)
+    let solve = |relaxer: &mut Relaxer, d: f64| {
+        let opts = RelaxOptions {
+            self_contact_gap: Some(d),
+            fixed_normals: true,
+            ..RelaxOptions::default()
+        };
+        relaxer.relax(&r1.positions, &p2, &opts, None).unwrap()
+    };
+    let r = solve(&mut relaxer, gap);
+    assert_eq!(r.status, Status::Converged, "{}", r.reason);
+    assert_eq!(r.self_intersections, 0);
+    assert!(r.self_violation.unwrap() <= 1e-7, "{:?}", r.self_violation);
+    let sc = r.self_contact.as_ref().expect("self-contact report");
+    assert!(sc.pairs >= 1, "{} pairs", sc.pairs);
+    assert!(sc.pressure_min.unwrap() > 0.0, "{:?}", sc.pressure_min);
+    let lam = force_sum(&r);
+    assert!(sc.force_total <= 1e-10 * lam, "{} of {lam}", sc.force_total);
+    let closest = closest_rows(&mesh, &r.positions, 0.1);
+    assert!((closest - gap).abs() <= 1e-6 * gap, "{closest} vs {gap}");
+    assert!(
+        r.energy > free.energy + 1e-3,
+        "{} vs {}",
+        r.energy,
+        free.energy
+    );
+    // ∂E*/∂d = Σ λ_p (the PHR forces are the constrained problem's multipliers)
+    let h = 1e-3 * gap;
+    let (ep, em) = (solve(&mut relaxer, gap + h), solve(&mut relaxer, gap - h));
+    assert_eq!(
+        (ep.status, em.status),
+        (Status::Converged, Status::Converged)
+    );
+    let de = (ep.energy - em.energy) / (2.0 * h);
+    assert!(
+        (de - lam).abs() <= 1e-5 * lam,
+        "dE*/dd = {de}, sum of the forces {lam}"
+    );
+    eprintln!(
+        "pressed disc: E = {}, {} Newton steps, {} rows, pressure_min {:?}, Σλ = {lam}, dE*/dd = {de}, unconstrained E = {}",
+        r.energy, r.iterations, sc.pairs, sc.pressure_min, free.energy
+    );
+}
+
 /// Free, at the area of a disc whose centre sheets are 0.3 apart and the volume of one
 /// whose sheets are 0.02 apart, gap d = 0.05, 60 Newton steps: without the constraint the
 /// sheets come closer than d (measured: converged, 0.021 apart, E = 56.52); with it no
 /// iterate crosses itself and the sheets stay apart by more than the collision check's floor
-/// d/4 (measured: 0.0486 after 60 steps, 8 rows pressed, E = 77.26). What this case does
-/// not reach yet: convergence with the constraint on (after 300 steps the residual is still
-/// ~1e4; docs/conventions.md §7).
+/// d/4 (measured: 0.0486 after 60 steps, 8 rows pressed, E = 77.26). This relaxation is
+/// hard without the constraint too (the same disc rotated off the mesh's poles ends at 300
+/// steps, residual 1.5e3, unconstrained); with it, it does not converge in 300 steps.
 #[test]
 fn a_squeezed_disc_keeps_the_gap_and_never_crosses() {
     let (mesh, x0) = pinched(3, 0.3);

@@ -280,11 +280,7 @@ pub fn fem_json(r: &Relaxed, params: &Params, mesh: &Mesh) -> Value {
             v["self_contact_pressure_max"] =
                 json!(sc.pressures.iter().cloned().fold(0.0f64, f64::max));
             v["self_contact_force_total"] = json!(sc.force_total);
-            v["self_contact_force_sum"] = json!(sc
-                .forces
-                .iter()
-                .map(|f| (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt())
-                .sum::<f64>());
+            v["self_contact_force_sum"] = json!(sc.force_sum);
             v["self_contact_pair_imbalance"] = json!(sc.pair_imbalance_max);
         }
         None => {

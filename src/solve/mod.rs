@@ -31,8 +31,8 @@
 //!   [`self_term`]: the same rows as a Powell–Hestenes–Rockafellar term of Φ, opt-in
 //!   ([`RelaxOptions::self_contact_gap`]).
 //!
-//! Not here yet: a converged self-contact state (the squeezed-disc test keeps the gap but
-//! does not converge), full (tangential) motion in the container.
+//! Not here yet: surface–surface self-contact rows (the rows sample one side at the fine
+//! limit points), full (tangential) motion in the container.
 //!
 //! No I/O here: progress goes to an optional observer closure.
 

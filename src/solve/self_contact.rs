@@ -183,6 +183,9 @@ pub struct SelfContactReport {
     /// The largest norm of the sum of the two sides' forces of one pair (≈ 0: equal and
     /// opposite).
     pub pair_imbalance_max: f64,
+    /// `Σ_k λ_k`: the summed force magnitudes of the constraints (the gap derivative
+    /// ∂E*/∂d of the Lagrangian).
+    pub force_sum: f64,
     /// The forces on the control points, `−Σ_k λ_k ∇ₓ c_k` (#V).
     pub forces: Vec<[f64; 3]>,
     /// The pressure at every fine point (0 where no constraint acts).
@@ -945,6 +948,7 @@ impl SelfContactSet {
             pressure_min,
             force_total: norm(total),
             pair_imbalance_max: imbalance,
+            force_sum: lambda.iter().filter(|&&l| l > 0.0).sum(),
             forces,
             pressures,
         }

@@ -258,6 +258,7 @@ impl SelfTerm<'_> {
             pressure_min,
             force_total: (total[0] * total[0] + total[1] * total[1] + total[2] * total[2]).sqrt(),
             pair_imbalance_max: imbalance,
+            force_sum: ev.rows.iter().map(|r| r.force).sum(),
             forces,
             pressures,
         }

@@ -184,6 +184,14 @@ impl Problem<'_> {
                     if let Some((status, reason)) = self.update_multipliers(st, &ev) {
                         return (status, reason, ev);
                     }
+                    // The self-contact term's value and row forces depend on its
+                    // multipliers (those of A and V are applied to stored values): evaluated
+                    // again at the new ones.
+                    if self.al.self_contact.is_some() {
+                        self.sync(st);
+                        let t = self.al.self_contact.as_ref().expect("checked");
+                        ev.self_contact = Some(t.evaluate(&st.positions));
+                    }
                 }
                 Action::Newton => match self.newton_step(st, &ev, &a) {
                     Ok(next) => ev = next,
