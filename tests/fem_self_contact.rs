@@ -8,6 +8,9 @@ use flexovesicle::solve::{RelaxOptions, Relaxer};
 use flexovesicle::surface::{icosphere, Discretization, QuadratureSpec};
 use std::f64::consts::PI;
 
+mod common;
+use common::run;
+
 /// A sphere whose caps over r ≤ 0.4 are squeezed flat towards z = 0 until they are `sep`
 /// apart there (control point z scaled by 1 − s φ(r), φ = 1 for r ≤ 0.4, smoothly 0 from
 /// r = 0.7): a red-blood-cell-like disc with a flat centre.
@@ -105,6 +108,17 @@ fn a_pressed_disc_converges_at_the_gap() {
     assert!(sc.force_total <= 1e-10 * lam, "{} of {lam}", sc.force_total);
     let closest = closest_rows(&mesh, &r.positions, 0.1);
     assert!((closest - gap).abs() <= 1e-6 * gap, "{closest} vs {gap}");
+    let finer = flexovesicle::solve::self_contact::SelfContactSet::new(
+        &mesh,
+        flexovesicle::solve::self_contact::SelfContactOptions::default(),
+    )
+    .unwrap()
+    .gap_min(&r.positions, 2.0 * gap)
+    .unwrap();
+    // one subdivision finer than the rows (docs/conventions.md §7): ≥ d (1 − 1e-6)
+    // (measured: 1.1e-9 below d)
+    let finer = finer.expect("the pressed pair");
+    assert!(finer >= gap * (1.0 - 1e-6), "{finer} vs {gap}");
     assert!(
         r.energy > free.energy + 1e-3,
         "{} vs {}",
@@ -193,5 +207,76 @@ fn a_squeezed_disc_keeps_the_gap_and_never_crosses() {
     eprintln!(
         "constrained: {:?} E = {}, closest {worst}, {} pairs; unconstrained: {:?} E = {}, closest {d_free}, {} crossings",
         r.status, r.energy, sc.pairs, free.status, free.energy, free.self_intersections
+    );
+}
+
+/// The command line: `relax --self-contact` reports the gap it held and the self-contact
+/// keys; with `--method damped` it is refused (exit 2, one line naming the option); a gap
+/// larger than the start allows is refused naming the value and the allowed bound.
+#[test]
+fn the_self_contact_option_on_the_command_line() {
+    let (code, out, err) = run(&[
+        "relax",
+        "--area",
+        "1",
+        "--volume",
+        "0.5",
+        "--free",
+        "--level",
+        "2",
+        "--gap",
+        "0.05",
+        "--self-contact",
+        "--json",
+    ]);
+    assert!(code == 0 || code == 1, "{code}: {err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["self_contact_gap"], 0.05);
+    for key in [
+        "self_contact_pairs",
+        "self_contact_pressure_min",
+        "self_contact_force_total",
+        "self_gap_violation",
+    ] {
+        assert!(v.get(key).is_some(), "{key} missing");
+    }
+    // without the option: no constraint (null gap)
+    let (_, out, _) = run(&[
+        "relax", "--area", "1", "--volume", "0.5", "--free", "--level", "2", "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert!(v["self_contact_gap"].is_null());
+    let (code, out, err) = run(&[
+        "relax",
+        "--area",
+        "1",
+        "--volume",
+        "0.5",
+        "--free",
+        "--method",
+        "damped",
+        "--self-contact",
+    ]);
+    assert_eq!(code, 2);
+    assert!(
+        out.is_empty() && err.contains("--self-contact") && err.trim().lines().count() == 1,
+        "{err}"
+    );
+    // the method-(i) start at (1, 0.5) has distinct parts 0.059 apart at level 3
+    let (code, _, err) = run(&[
+        "relax",
+        "--area",
+        "1",
+        "--volume",
+        "0.5",
+        "--free",
+        "--gap",
+        "0.1",
+        "--self-contact",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("invalid gap = 0.1") && err.contains("allowed: 0 < gap ≤"),
+        "{err}"
     );
 }

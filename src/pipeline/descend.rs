@@ -173,7 +173,11 @@ pub(super) fn assess(
     }
     let mut eigenvalues = None;
     let mut modes = None;
-    if matches!(reason, Reason::Converged) && m.eigenvalues > 0 {
+    // With self-contact rows pressed, the constrained second variation would need their
+    // constraints too (not built): such a state's stability is not analysed (null), rather
+    // than that of the problem without them.
+    let pressed = r.self_contact.as_ref().is_some_and(|sc| sc.pairs > 0);
+    if matches!(reason, Reason::Converged) && m.eigenvalues > 0 && !pressed {
         if r.positions.len() > 10_000 {
             observer.stage(&format!(
                 "the {} lowest eigenvalues of the constrained Hessian",

@@ -40,13 +40,19 @@ pub fn write_outputs(dir: &Path, s: &Solution) -> Result<Vec<&'static str>> {
             let r = &d.relaxed;
             // Confined: the limit points of the control vertices with the contact pressure
             // and wall force per vertex (extra data need the unrefined surface).
-            let extra: Vec<(&str, Vec<f64>)> = match &r.contact {
+            let mut extra: Vec<(&str, Vec<f64>)> = match &r.contact {
                 Some(c) => vec![
                     ("contact_pressure", c.pressures.clone()),
                     ("wall_force", c.forces.clone()),
                 ],
                 None => Vec::new(),
             };
+            // Self-contact as a constraint (--self-contact): the pressure at the vertex
+            // limit points (the first #V fine limit points of the rows)
+            if let Some(sc) = &r.self_contact {
+                let nv = d.mesh.n_vertices();
+                extra.push(("self_contact_pressure", sc.pressures[..nv].to_vec()));
+            }
             crate::timing::timed("write shape.vtu", || {
                 crate::io::vtu::write_limit_surface_vtu(
                     &dir.join("shape.vtu"),
