@@ -20,6 +20,13 @@
 //! time in the contact subproblems printed for one run of each: the ratio of the medians and
 //! of the subproblem times is the speed-up.
 //!
+//! Fourth group (issue 15, self-contact as a constraint): the free disc pressed at its
+//! centre of tests/fem_self_contact.rs at level 3 — from the disc relaxed at the volume of
+//! the 0.06-apart disc to the volume of the 0.02-apart one — once without self-contact (the
+//! sheets come to 0.020) and once with the gap d = 0.9 × their first distance as a
+//! constraint (`RelaxOptions::self_contact_gap`): the ratio of the medians is the cost of
+//! the self-contact rows, the collision check and the extended factorisation.
+//!
 //! Run: `RAYON_NUM_THREADS=1 cargo bench --bench confined`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -136,5 +143,82 @@ fn bench_contact_solver(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench, bench_pipeline, bench_contact_solver);
+fn bench_self_contact(c: &mut Criterion) {
+    use flexovesicle::solve::self_contact::{ContactPoints, SelfContactOptions, SelfContactSet};
+    use flexovesicle::surface::{pinched_sphere, Discretization, QuadratureSpec};
+    use std::f64::consts::PI;
+    let level = 3;
+    let (mesh, x0) = pinched_sphere(level, 0.3).unwrap();
+    let disc = Discretization::new(&mesh, &QuadratureSpec::default()).unwrap();
+    let measure = |x: &[[f64; 3]], t: &dyn flexovesicle::terms::Term| {
+        flexovesicle::terms::energy(&disc, x, &[t]).unwrap()
+    };
+    let area = measure(&x0, &flexovesicle::terms::Area) / (4.0 * PI);
+    let vol = |sep: f64| {
+        measure(
+            &pinched_sphere(level, sep).unwrap().1,
+            &flexovesicle::terms::Volume,
+        ) / (4.0 * PI / 3.0)
+    };
+    let p1 = Params::new(area, Some(vol(0.06)), 0.0, Confinement::Free).unwrap();
+    let p2 = Params::new(area, Some(vol(0.02)), 0.0, Confinement::Free).unwrap();
+    let mut solver = Relaxer::new(&mesh).unwrap();
+    let r1 = solver
+        .relax(&x0, &p1, &RelaxOptions::default(), None)
+        .unwrap();
+    assert_eq!(r1.status, Status::Converged);
+    let rows = SelfContactSet::new(
+        &mesh,
+        SelfContactOptions {
+            points: ContactPoints::Fine,
+            edge_edge: false,
+            ..SelfContactOptions::default()
+        },
+    )
+    .unwrap();
+    let d1 = rows
+        .constraints(&r1.positions, 0.1, 0.1)
+        .iter()
+        .map(|c| c.distance)
+        .fold(f64::INFINITY, f64::min);
+    let mut g = c.benchmark_group("self_contact_pressed_disc_level3");
+    g.sample_size(10)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(20));
+    for (name, gap) in [("without", None), ("with_gap", Some(0.9 * d1))] {
+        let opts = RelaxOptions {
+            self_contact_gap: gap,
+            ..RelaxOptions::default()
+        };
+        let t = std::time::Instant::now();
+        let r = solver.relax(&r1.positions, &p2, &opts, None).unwrap();
+        assert_eq!(r.status, Status::Converged, "{}", r.reason);
+        eprintln!(
+            "{name}: {} Newton steps, E = {:.10}, {} rows pressed, one run {:.2} s",
+            r.iterations,
+            r.energy,
+            r.self_contact.as_ref().map_or(0, |s| s.pairs),
+            t.elapsed().as_secs_f64()
+        );
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                black_box(
+                    solver
+                        .relax(&r1.positions, &p2, &opts, None)
+                        .unwrap()
+                        .energy,
+                )
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(
+    benches,
+    bench,
+    bench_pipeline,
+    bench_contact_solver,
+    bench_self_contact
+);
 criterion_main!(benches);

@@ -5,25 +5,15 @@
 
 use flexovesicle::model::{Confinement, Params, Status};
 use flexovesicle::solve::{RelaxOptions, Relaxer};
-use flexovesicle::surface::{icosphere, Discretization, QuadratureSpec};
+use flexovesicle::surface::{pinched_sphere, Discretization, QuadratureSpec};
 use std::f64::consts::PI;
 
 mod common;
 use common::run;
 
-/// A sphere whose caps over r ≤ 0.4 are squeezed flat towards z = 0 until they are `sep`
-/// apart there (control point z scaled by 1 − s φ(r), φ = 1 for r ≤ 0.4, smoothly 0 from
-/// r = 0.7): a red-blood-cell-like disc with a flat centre.
+/// The squeezed disc of [`pinched_sphere`].
 fn pinched(level: usize, sep: f64) -> (flexovesicle::surface::Mesh, Vec<[f64; 3]>) {
-    let (mesh, mut x) = icosphere(level).unwrap();
-    let s = 1.0 - sep / 2.0;
-    for p in &mut x {
-        let r = (p[0] * p[0] + p[1] * p[1]).sqrt();
-        let t = ((r - 0.4) / 0.3).clamp(0.0, 1.0);
-        let phi = 1.0 - t * t * (3.0 - 2.0 * t);
-        p[2] *= 1.0 - s * phi;
-    }
-    (mesh, x)
+    pinched_sphere(level, sep).unwrap()
 }
 
 fn area_volume(mesh: &flexovesicle::surface::Mesh, x: &[[f64; 3]]) -> (f64, f64) {

@@ -120,3 +120,20 @@ pub fn refined_sphere(level: usize) -> Result<(Mesh, Vec<[f64; 3]>)> {
     }
     Ok((mesh, x))
 }
+
+/// The icosphere of `level` with its caps over r ≤ 0.4 squeezed flat towards z = 0 until
+/// they are `sep` apart there: control point z scaled by `1 − s φ(r)`, `s = 1 − sep/2`,
+/// `φ = 1` for r ≤ 0.4 and smoothly 0 from r = 0.7 (r the distance from the z axis). A
+/// disc with a flat centre whose sheets approach each other as `sep` → 0: the self-contact
+/// test and bench shape (tests/fem_self_contact.rs, benches/confined.rs).
+pub fn pinched_sphere(level: usize, sep: f64) -> Result<(Mesh, Vec<[f64; 3]>)> {
+    let (mesh, mut x) = icosphere(level)?;
+    let s = 1.0 - sep / 2.0;
+    for p in &mut x {
+        let r = (p[0] * p[0] + p[1] * p[1]).sqrt();
+        let t = ((r - 0.4) / 0.3).clamp(0.0, 1.0);
+        let phi = 1.0 - t * t * (3.0 - 2.0 * t);
+        p[2] *= 1.0 - s * phi;
+    }
+    Ok((mesh, x))
+}

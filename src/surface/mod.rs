@@ -17,7 +17,7 @@ pub mod quadrature;
 pub mod symmetry;
 
 pub use geometry::{point_geometry, Discretization, Jet, PointGeometry, QuadratureSpec, Warning};
-pub use icosphere::{icosphere, refined_sphere};
+pub use icosphere::{icosphere, pinched_sphere, refined_sphere};
 pub use intersect::self_intersections;
 pub use loop_basis::{
     face_basis, face_basis_by_subdivision, fit_limit_positions, limit_normals,
