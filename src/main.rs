@@ -1803,7 +1803,26 @@ fn print_fem(s: &Solution, d: &pipeline::FemDetail) {
                 ""
             }
         ),
+        None if r.self_contact.as_ref().is_some_and(|sc| sc.pairs > 0) => println!(
+            "stability  not analysed (self-contact rows are pressed; the second variation with \
+             their constraints is not built)"
+        ),
         None => println!("stability  not computed (dense analysis up to 1000 vertices)"),
+    }
+    if let Some(gap) = r.self_gap {
+        match &r.self_contact {
+            Some(sc) if sc.pairs > 0 => println!(
+                "self       gap d = {gap} held: {} rows pressed, pressure {} to {}, forces Σλ = {} \
+                 (total {}), largest violation {} d",
+                sc.pairs,
+                ex(sc.pressure_min.unwrap_or(0.0), 3),
+                ex(sc.pressures.iter().cloned().fold(0.0f64, f64::max), 3),
+                ex(sc.force_sum, 3),
+                ex(sc.force_total, 1),
+                ex(r.self_violation.unwrap_or(0.0), 1)
+            ),
+            _ => println!("self       gap d = {gap} held: no self-contact row pressed"),
+        }
     }
     if let Some(k) = d.stability_index {
         println!(
