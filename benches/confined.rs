@@ -144,7 +144,7 @@ fn bench_contact_solver(c: &mut Criterion) {
 }
 
 fn bench_self_contact(c: &mut Criterion) {
-    use flexovesicle::solve::self_contact::{ContactPoints, SelfContactOptions, SelfContactSet};
+    use flexovesicle::solve::self_contact::SelfContactSet;
     use flexovesicle::surface::{pinched_sphere, Discretization, QuadratureSpec};
     use std::f64::consts::PI;
     let level = 3;
@@ -167,15 +167,7 @@ fn bench_self_contact(c: &mut Criterion) {
         .relax(&x0, &p1, &RelaxOptions::default(), None)
         .unwrap();
     assert_eq!(r1.status, Status::Converged);
-    let rows = SelfContactSet::new(
-        &mesh,
-        SelfContactOptions {
-            points: ContactPoints::Fine,
-            edge_edge: false,
-            ..SelfContactOptions::default()
-        },
-    )
-    .unwrap();
+    let rows = SelfContactSet::for_solve(&mesh).unwrap();
     let d1 = rows
         .constraints(&r1.positions, 0.1, 0.1)
         .iter()

@@ -25,15 +25,7 @@ fn area_volume(mesh: &flexovesicle::surface::Mesh, x: &[[f64; 3]]) -> (f64, f64)
 
 /// The closest distinct facing pair of the fine-point rows at `x` (∞ if none within 2d).
 fn closest_rows(mesh: &flexovesicle::surface::Mesh, x: &[[f64; 3]], gap: f64) -> f64 {
-    let set = flexovesicle::solve::self_contact::SelfContactSet::new(
-        mesh,
-        flexovesicle::solve::self_contact::SelfContactOptions {
-            points: flexovesicle::solve::self_contact::ContactPoints::Fine,
-            edge_edge: false,
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let set = flexovesicle::solve::self_contact::SelfContactSet::for_solve(mesh).unwrap();
     set.constraints(x, gap, gap)
         .iter()
         .map(|c| c.distance)

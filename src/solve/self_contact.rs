@@ -582,6 +582,20 @@ impl SelfContactSet {
         })
     }
 
+    /// The set whose fine-point rows the solve's self-contact term uses
+    /// ([`crate::solve::self_term`]): every fine limit point, no edge–edge rows, the default
+    /// neighbourhood.
+    pub fn for_solve(mesh: &Mesh) -> Result<SelfContactSet> {
+        SelfContactSet::new(
+            mesh,
+            SelfContactOptions {
+                points: ContactPoints::Fine,
+                edge_edge: false,
+                ..SelfContactOptions::default()
+            },
+        )
+    }
+
     /// The control mesh.
     pub fn control_mesh(&self) -> &Mesh {
         &self.control

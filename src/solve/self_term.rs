@@ -278,7 +278,6 @@ impl SelfTerm<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::solve::self_contact::{ContactPoints, SelfContactOptions};
     use crate::surface::icosphere;
 
     /// A sphere whose caps over r ≤ 0.4 are squeezed flat towards z = 0 until they are
@@ -299,15 +298,7 @@ mod tests {
             let phi = 1.0 - t * t * (3.0 - 2.0 * t);
             p[2] *= 1.0 - s * phi;
         }
-        let set = SelfContactSet::new(
-            &mesh,
-            SelfContactOptions {
-                points: ContactPoints::Fine,
-                edge_edge: false,
-                ..SelfContactOptions::default()
-            },
-        )
-        .unwrap();
+        let set = SelfContactSet::for_solve(&mesh).unwrap();
         (mesh, x, set)
     }
 

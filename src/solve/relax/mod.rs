@@ -61,7 +61,7 @@ use crate::solve::augmented::{AugmentedLagrangian, Evaluation, Quantity};
 use crate::solve::constraint::ConstraintSet;
 use crate::solve::contact::Wall;
 use crate::solve::linalg::ShiftedCholesky;
-use crate::solve::self_contact::{ContactPoints, SelfContactOptions, SelfContactSet};
+use crate::solve::self_contact::SelfContactSet;
 use crate::solve::self_term::SelfTerm;
 use crate::solve::warmup::lbfgs_warmup;
 use crate::surface::{limit_normals, Discretization, Mesh, QuadratureSpec};
@@ -378,14 +378,7 @@ impl Relaxer {
         // fine-point rows; the start must not cross itself or violate the gap.
         if let Some(gap) = opts.self_contact_gap {
             if self.self_set.is_none() {
-                self.self_set = Some(SelfContactSet::new(
-                    &self.mesh,
-                    SelfContactOptions {
-                        points: ContactPoints::Fine,
-                        edge_edge: false,
-                        ..SelfContactOptions::default()
-                    },
-                )?);
+                self.self_set = Some(SelfContactSet::for_solve(&self.mesh)?);
             }
             let set = self.self_set.as_ref().expect("built above");
             let n_fine = set.fine_mesh().n_vertices();
