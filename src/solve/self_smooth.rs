@@ -105,6 +105,52 @@ fn bary(s: [f64; 2]) -> [f64; 3] {
 /// Parameters of corner k of a face.
 const CORNERS: [[f64; 2]; 3] = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]];
 
+/// The Newton step in s on `φ(s) = ½|p − S(s)|²` from the surface jet `sv` (S and its
+/// derivatives at s); Gauss–Newton where φ's Hessian is not positive definite.
+fn projection_step(sv: &[[f64; 3]; 6], p: [f64; 3]) -> [f64; 2] {
+    let r = [p[0] - sv[0][0], p[1] - sv[0][1], p[2] - sv[0][2]];
+    let g = [-dot(sv[1], r), -dot(sv[2], r)];
+    let mut h = [
+        [
+            dot(sv[1], sv[1]) - dot(r, sv[3]),
+            dot(sv[1], sv[2]) - dot(r, sv[4]),
+        ],
+        [0.0, dot(sv[2], sv[2]) - dot(r, sv[5])],
+    ];
+    h[1][0] = h[0][1];
+    let mut det = h[0][0] * h[1][1] - h[0][1] * h[0][1];
+    if !(h[0][0] > 0.0 && det > 0.0) {
+        // not convex here: Gauss–Newton
+        h = [
+            [dot(sv[1], sv[1]), dot(sv[1], sv[2])],
+            [dot(sv[1], sv[2]), dot(sv[2], sv[2])],
+        ];
+        det = h[0][0] * h[1][1] - h[0][1] * h[0][1];
+    }
+    [
+        -(h[1][1] * g[0] - h[0][1] * g[1]) / det,
+        -(-h[1][0] * g[0] + h[0][0] * g[1]) / det,
+    ]
+}
+
+/// Where the segment from barycentric `b0` (inside) to `bn` (outside) first leaves the
+/// triangle: the fraction t along it and the corner k whose coordinate reaches 0 (the exit
+/// is through the edge opposite corner k).
+fn first_crossing(b0: [f64; 3], bn: [f64; 3]) -> (f64, usize) {
+    let db = [bn[0] - b0[0], bn[1] - b0[1], bn[2] - b0[2]];
+    let (mut t, mut k) = (1.0f64, 0usize);
+    for i in 0..3 {
+        if db[i] < 0.0 {
+            let ti = (-b0[i] / db[i]).max(0.0);
+            if ti < t {
+                t = ti;
+                k = i;
+            }
+        }
+    }
+    (t, k)
+}
+
 /// The closest point of the limit surface to fine point `point` (at `p`), by Newton's
 /// method on `φ(s) = ½|p − S_f(s)|²` from face `face` at `s0`, walking into the neighbour
 /// face where an iterate leaves the triangle (at most 8 times, and never into a face that
@@ -123,30 +169,7 @@ pub fn project(
     let mut walks = 0;
     for _ in 0..40 {
         let (st, b) = basis(mesh, f, s);
-        let sv = surface(&st, &b, x);
-        let r = [p[0] - sv[0][0], p[1] - sv[0][1], p[2] - sv[0][2]];
-        let g = [-dot(sv[1], r), -dot(sv[2], r)];
-        let mut h = [
-            [
-                dot(sv[1], sv[1]) - dot(r, sv[3]),
-                dot(sv[1], sv[2]) - dot(r, sv[4]),
-            ],
-            [0.0, dot(sv[2], sv[2]) - dot(r, sv[5])],
-        ];
-        h[1][0] = h[0][1];
-        let mut det = h[0][0] * h[1][1] - h[0][1] * h[0][1];
-        if !(h[0][0] > 0.0 && det > 0.0) {
-            // not convex here: Gauss–Newton
-            h = [
-                [dot(sv[1], sv[1]), dot(sv[1], sv[2])],
-                [dot(sv[1], sv[2]), dot(sv[2], sv[2])],
-            ];
-            det = h[0][0] * h[1][1] - h[0][1] * h[0][1];
-        }
-        let ds = [
-            -(h[1][1] * g[0] - h[0][1] * g[1]) / det,
-            -(-h[1][0] * g[0] + h[0][0] * g[1]) / det,
-        ];
+        let ds = projection_step(&surface(&st, &b, x), p);
         let next = [s[0] + ds[0], s[1] + ds[1]];
         let bn = bary(next);
         if bn.iter().all(|&c| c >= -1e-12) {
@@ -157,18 +180,7 @@ pub fn project(
             continue;
         }
         // the step leaves the triangle: where it crosses the boundary first
-        let b0 = bary(s);
-        let db = [bn[0] - b0[0], bn[1] - b0[1], bn[2] - b0[2]];
-        let (mut t, mut k) = (1.0f64, 0usize);
-        for i in 0..3 {
-            if db[i] < 0.0 {
-                let ti = (-b0[i] / db[i]).max(0.0);
-                if ti < t {
-                    t = ti;
-                    k = i;
-                }
-            }
-        }
+        let (t, k) = first_crossing(bary(s), bn);
         let q = [s[0] + t * ds[0], s[1] + t * ds[1]];
         // the edge opposite corner k: from corner k+1 to corner k+2
         let verts = mesh.faces()[f];
