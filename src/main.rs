@@ -1760,6 +1760,25 @@ fn print_axisym(s: &AxisymSolution) {
 /// The legend of the residuals of method (ii).
 const RESIDUAL_LEGEND: &str = "           (residual: ‖∇E + σ∇A + P∇V + wall‖ over the normal motions the steps use, scaled by A/E_ref; tangential: the same over the tangential motions of the control points, soft modes of the mesh that are not stepped)";
 
+/// The `self` line of a solve with the gap as a constraint (`relax --self-contact`).
+fn print_self_contact(r: &flexovesicle::solve::Relaxed) {
+    if let Some(gap) = r.self_gap {
+        match &r.self_contact {
+            Some(sc) if sc.pairs > 0 => println!(
+                "self       gap d = {gap} held: {} rows pressed, pressure {} to {}, forces Σλ = {} \
+                 (total {}), largest violation {} d",
+                sc.pairs,
+                ex(sc.pressure_min.unwrap_or(0.0), 3),
+                ex(sc.pressures.iter().cloned().fold(0.0f64, f64::max), 3),
+                ex(sc.force_sum, 3),
+                ex(sc.force_total, 1),
+                ex(r.self_violation.unwrap_or(0.0), 1)
+            ),
+            _ => println!("self       gap d = {gap} held: no self-contact row pressed"),
+        }
+    }
+}
+
 fn print_fem(s: &Solution, d: &pipeline::FemDetail) {
     let r = &d.relaxed;
     let free = s.params.confinement == Confinement::Free;
@@ -1809,21 +1828,7 @@ fn print_fem(s: &Solution, d: &pipeline::FemDetail) {
         ),
         None => println!("stability  not computed (dense analysis up to 1000 vertices)"),
     }
-    if let Some(gap) = r.self_gap {
-        match &r.self_contact {
-            Some(sc) if sc.pairs > 0 => println!(
-                "self       gap d = {gap} held: {} rows pressed, pressure {} to {}, forces Σλ = {} \
-                 (total {}), largest violation {} d",
-                sc.pairs,
-                ex(sc.pressure_min.unwrap_or(0.0), 3),
-                ex(sc.pressures.iter().cloned().fold(0.0f64, f64::max), 3),
-                ex(sc.force_sum, 3),
-                ex(sc.force_total, 1),
-                ex(r.self_violation.unwrap_or(0.0), 1)
-            ),
-            _ => println!("self       gap d = {gap} held: no self-contact row pressed"),
-        }
-    }
+    print_self_contact(r);
     if let Some(k) = d.stability_index {
         println!(
             "index      {k} ({})",

@@ -864,14 +864,7 @@ impl SelfContactSet {
         mut visit: impl FnMut(usize, usize, f64),
     ) {
         self.for_each_hessian_block(c, |i, j, b| {
-            let (ni, nj) = (normals[i], normals[j]);
-            let mut v = 0.0;
-            for r in 0..3 {
-                for s in 0..3 {
-                    v += ni[r] * b[r][s] * nj[s];
-                }
-            }
-            visit(i, j, v);
+            visit(i, j, bilinear(normals[i], &b, normals[j]))
         });
     }
 
@@ -1255,6 +1248,18 @@ impl SelfContactSet {
         }
         Ok(())
     }
+}
+
+/// `aᵀ B b` of a 3 × 3 block: a constraint's curvature block contracted with two step
+/// directions (the normal step space's entries).
+pub fn bilinear(a: [f64; 3], m: &[[f64; 3]; 3], b: [f64; 3]) -> f64 {
+    let mut v = 0.0;
+    for r in 0..3 {
+        for s in 0..3 {
+            v += a[r] * m[r][s] * b[s];
+        }
+    }
+    v
 }
 
 /// `Ok` if the gap d is finite and > 0.

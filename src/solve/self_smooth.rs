@@ -26,7 +26,7 @@
 
 #![allow(clippy::needless_range_loop)] // index loops mirror the formulas (coordinates)
 
-use super::self_contact::SelfContactSet;
+use super::self_contact::{bilinear, SelfContactSet};
 use crate::surface::{face_basis, Mesh};
 
 /// One row: fine point p against the limit surface of control face `face` at `s`.
@@ -344,15 +344,6 @@ impl SmoothRow {
         normals: &[[f64; 3]],
         mut visit: impl FnMut(usize, usize, f64),
     ) {
-        self.for_each_hessian_block(|i, j, b| {
-            let (ni, nj) = (normals[i], normals[j]);
-            let mut v = 0.0;
-            for p in 0..3 {
-                for q in 0..3 {
-                    v += ni[p] * b[p][q] * nj[q];
-                }
-            }
-            visit(i, j, v);
-        });
+        self.for_each_hessian_block(|i, j, b| visit(i, j, bilinear(normals[i], &b, normals[j])));
     }
 }
