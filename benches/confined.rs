@@ -9,9 +9,10 @@
 //! Second group (issue 15, the contact machinery on large contact sets): the whole method
 //! (ii) solve of the pipeline (start, continuation in e where the revolved start is too
 //! rough, relax; no eigenvalues) at level 4 for e = 0 (the baseline: 42 contact vertices),
-//! e = 10 (155) and e = −10 (a band of about 420 contact vertices, reached through the
-//! continuation e = −1, −2.8, …, −8.2): the goal is every e in [−10, 10] within 5× the e = 0
-//! median of the same run.
+//! e = 10 (155) and e = −10 (a band of about 420 contact vertices, reached by the
+//! continuation in e from the revolved e = −1 shape, `Relaxer::relax_in_field`: the direct
+//! step converges there): the goal is every e in [−10, 10] within 5× the e = 0 median of the
+//! same run.
 //!
 //! Third group (issue 19, the contact subproblem at large n): the confined relax at
 //! (1.2, 0.8, e = −1) from the revolved start at level 4 (timed) and 5 (one run each,

@@ -506,3 +506,62 @@ fn interior_point_contact_subproblem_matches_clarabel() {
     assert!(ca.abs_diff(cb) <= 2, "{ca} vs {cb} contact vertices");
     assert!(ca >= 30, "a contact band: {ca}");
 }
+
+/// The continuation in e with an adaptive step (`Relaxer::relax_in_field`): at (1.2, 0.8,
+/// e = −18.5), level 3, method (i)'s neck is narrower than the mesh, so the start is the
+/// revolved e = −1 shape. The direct step to −18.5 does not converge; the continuation
+/// halves it (−9.75, then −14.125 on the way back to the target) and ends in a converged,
+/// stable equilibrium that pushes on the wall everywhere, within 3 % of method (i)'s energy
+/// (1.7 % measured: 139.328 against 136.983). Each state on the way is an equilibrium of its
+/// own field, so the envelope identity dE*/de = F/e (F the flexoelectric part) holds along
+/// the path: the chord slope between the last two states lies between their F/e.
+#[test]
+fn continuation_in_e_halves_the_step_where_the_direct_one_fails() {
+    let p = params(1.2, 0.8, -18.5);
+    let ax = axisym_at(&p);
+    let st = start::axisym_start(3, &p, &ax).unwrap().unwrap();
+    assert_eq!(st.from_field, Some(-1.0), "ratio {}", st.bending_ratio);
+    let mut rl = Relaxer::new(&st.mesh).unwrap();
+    let o = RelaxOptions::default();
+    let fp = rl.relax_in_field(&st.x, &p, -1.0, &o, None, None).unwrap();
+    let r = &fp.relaxed;
+    assert_eq!(fp.field, -18.5);
+    assert_eq!(r.status, Status::Converged, "{}", r.reason);
+    assert!(
+        r.residual <= 1e-8 && r.area_error <= 1e-10,
+        "{} {}",
+        r.residual,
+        r.area_error
+    );
+    assert!(
+        !fp.failed.is_empty(),
+        "the direct step converged: {:?}",
+        fp.taken
+    );
+    assert!(fp.failed.contains(&-18.5));
+    assert_eq!(fp.taken[0], -1.0);
+    assert!(fp.taken.len() >= 2, "{:?}", fp.taken);
+    // the taken fields approach the target monotonically
+    assert!(fp.taken.windows(2).all(|w| w[1] < w[0]), "{:?}", fp.taken);
+    let rel = (r.energy - ax.eval.energy) / ax.eval.energy;
+    assert!(
+        rel > 0.0 && rel < 0.03,
+        "FE {} against method (i) {}",
+        r.energy,
+        ax.eval.energy
+    );
+    let c = r.contact.as_ref().expect("confined");
+    assert!(c.contact_vertices > 0 && c.forces.iter().all(|&l| l >= 0.0));
+    // envelope identity along the path: the last intermediate state, relaxed again at its
+    // own field from the target's state, and the chord slope between the two
+    let e1 = *fp.taken.last().unwrap();
+    let p1 = params(1.2, 0.8, e1);
+    let r1 = rl.relax(&r.positions, &p1, &o, None).unwrap();
+    assert_eq!(r1.status, Status::Converged, "{}", r1.reason);
+    let chord = (r.energy - r1.energy) / (-18.5 - e1);
+    let (d0, d1) = (r1.flexo / e1, r.flexo / -18.5);
+    assert!(
+        chord >= d0.min(d1) && chord <= d0.max(d1),
+        "chord {chord} outside [{d0}, {d1}]"
+    );
+}

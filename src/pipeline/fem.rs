@@ -22,7 +22,9 @@ use std::path::Path;
 struct StartShape {
     mesh: Mesh,
     x: Vec<[f64; 3]>,
-    ramp: Vec<f64>,
+    /// The field e₀ of the start when the target is reached by continuation in e from there
+    /// ([`solve::Relaxer::relax_in_field`]).
+    from_field: Option<f64>,
     /// The start is a sphere (the L-BFGS warm-up's default is on).
     sphere: bool,
     /// The growth path to relax through before the target (`--init grow`; the target last).
@@ -71,7 +73,7 @@ fn start_shape(
         Ok(Ok(StartShape {
             mesh,
             x,
-            ramp: Vec::new(),
+            from_field: None,
             sphere,
             path: Vec::new(),
             warm: None,
@@ -121,14 +123,11 @@ fn start_shape(
                 Ok(st) => st,
                 Err(why) => return Ok(Err(why)),
             };
-            if !st.ramp.is_empty() {
+            if let Some(e0) = st.from_field {
                 observer.stage(&format!(
                     "the revolved start has {:.1}x method (i)'s bending energy (a feature \
-                     narrower than the mesh): starting from e = {} and continuing in e \
-                     through {}",
+                     narrower than the mesh): starting from e = {e0} and continuing in e",
                     st.bending_ratio,
-                    st.ramp[0],
-                    list(&st.ramp[1..])
                 ));
             }
             // The profile runs along z; the field direction may differ.
@@ -137,10 +136,10 @@ fn start_shape(
                 mesh: st.mesh,
                 x,
                 warm: (!free
-                    && st.ramp.is_empty()
+                    && st.from_field.is_none()
                     && compressed_start_penalty(s.sigma) > m.newton.penalty)
                     .then_some([s.sigma, s.pressure]),
-                ramp: st.ramp,
+                from_field: st.from_field,
                 sphere: false,
                 path: Vec::new(),
             }))
@@ -169,7 +168,7 @@ fn start_shape(
             Ok(Ok(StartShape {
                 mesh,
                 x,
-                ramp: Vec::new(),
+                from_field: None,
                 sphere: false,
                 path,
                 warm: None,
@@ -333,10 +332,11 @@ pub(crate) fn solve(
         },
         ..m.newton.clone()
     };
-    if !start.ramp.is_empty() {
+    if let Some(e0) = start.from_field {
         observer.stage(&format!(
-            "relaxing at e = {} first (continuation in e)",
-            list(&start.ramp)
+            "relaxing at e = {e0} first, then at e = {} directly (continuation in e; the \
+             field step halved where an attempt does not converge)",
+            params.field
         ));
     }
     // the self-contact check of every relaxed state (docs/conventions.md §7)
@@ -386,32 +386,51 @@ pub(crate) fn solve(
         relaxer.warm_start(sigma, pressure);
     }
     let mut obs = |p: &Progress| observer.relax_step(p);
-    let x0 = match timed("relax", || {
-        relaxer.relax_through_fields(&start_x, params, &start.ramp, &opts, Some(&mut obs))
-    })? {
-        Ok(x) => x,
-        Err((ek, rk)) => {
-            let pk = Params {
-                field: ek,
-                ..*params
-            };
-            let reason = Reason::FieldRamp {
-                field: ek,
-                reason: rk.reason.clone(),
-            };
-            return Ok(fem_solution(pk, start.mesh, rk, None, start.ramp, reason));
+    let (r, ramp) = match start.from_field {
+        None => {
+            let r = timed("relax", || {
+                relaxer.relax_with(
+                    &start_x,
+                    params,
+                    &opts,
+                    Some(&mut obs),
+                    state.as_ref(),
+                    Some(&mut save),
+                )
+            })?;
+            (r, Vec::new())
+        }
+        Some(e0) => {
+            let fp = timed("relax", || {
+                relaxer.relax_in_field(&start_x, params, e0, &opts, Some(&mut obs), Some(&mut save))
+            })?;
+            if !fp.failed.is_empty() {
+                observer.stage(&format!(
+                    "continuation in e: relaxed at e = {}; retried at half the step after \
+                     e = {}",
+                    list(&fp.taken),
+                    list(&fp.failed)
+                ));
+            }
+            if fp.field != params.field {
+                if let Some(e) = ckpt_error {
+                    return Err(e);
+                }
+                let pk = Params {
+                    field: fp.field,
+                    ..*params
+                };
+                let reason = Reason::FieldRamp {
+                    field: fp.field,
+                    reason: fp.relaxed.reason.clone(),
+                };
+                return Ok(fem_solution(
+                    pk, start.mesh, fp.relaxed, None, fp.taken, reason,
+                ));
+            }
+            (fp.relaxed, fp.taken)
         }
     };
-    let r = timed("relax", || {
-        relaxer.relax_with(
-            &x0,
-            params,
-            &opts,
-            Some(&mut obs),
-            state.as_ref(),
-            Some(&mut save),
-        )
-    })?;
     if let Some(e) = ckpt_error {
         return Err(e);
     }
@@ -431,14 +450,7 @@ pub(crate) fn solve(
         (a, e)
     };
     let stability_index = a.index();
-    let mut sol = fem_solution(
-        *params,
-        start.mesh,
-        a.r,
-        a.eigenvalues,
-        start.ramp,
-        a.reason,
-    );
+    let mut sol = fem_solution(*params, start.mesh, a.r, a.eigenvalues, ramp, a.reason);
     if let Detail::Fem(d) = &mut sol.detail {
         d.gap = m.gap;
         d.gap_min = a.gap_min;

@@ -70,7 +70,7 @@ pub use constraint::ConstraintSet;
 pub use damped::{relax_damped, Damped, DampedOptions, DampedSample, DampedStatus, DampedWall};
 pub use relax::{
     lumped_areas, relax, rigid_modes, ContactReport, ContactSolver, EigenFailure, EigenOutcome,
-    EigenPair, EigenPairOutcome, Motion, Progress, RelaxOptions, RelaxReason, RelaxState, Relaxed,
-    Relaxer, AUTO_IPM_UNKNOWNS, CHECKPOINT_VERSION, CHECKPOINT_WALL_TOLERANCE,
+    EigenPair, EigenPairOutcome, FieldPath, Motion, Progress, RelaxOptions, RelaxReason,
+    RelaxState, Relaxed, Relaxer, AUTO_IPM_UNKNOWNS, CHECKPOINT_VERSION, CHECKPOINT_WALL_TOLERANCE,
     DENSE_EIGEN_VERTICES,
 };

@@ -357,9 +357,6 @@ pub fn rotate_z_to(x: &[[f64; 3]], f: [f64; 3]) -> Vec<[f64; 3]> {
 /// level 3; e = −10, with a neck of radius ≈ 0.004, is 41× off).
 pub const START_BENDING_TOLERANCE: f64 = 1.25;
 
-/// Largest field step of the continuation in e of method (ii) ([`axisym_start`]).
-pub const FIELD_RAMP_STEP: f64 = 1.8;
-
 /// The start of method (ii) from method (i) at `params` (solved there as `ax`).
 #[derive(Debug, Clone)]
 pub struct AxisymStart {
@@ -367,8 +364,9 @@ pub struct AxisymStart {
     pub mesh: Mesh,
     /// Control points (field direction +z).
     pub x: Vec<[f64; 3]>,
-    /// Field values to relax at, in order, before the target (empty: start at the target).
-    pub ramp: Vec<f64>,
+    /// The field e₀ = ±1 of the shape when the target is to be reached by continuation in
+    /// e ([`crate::solve::Relaxer::relax_in_field`]); None: the shape is the target's.
+    pub from_field: Option<f64>,
     /// Bending energy of the limit surface of the target's revolved profile over method
     /// (i)'s: how well the mesh resolves it.
     pub bending_ratio: f64,
@@ -376,8 +374,8 @@ pub struct AxisymStart {
 
 /// The revolved method-(i) shape at the target, or — when the mesh does not resolve it (its
 /// bending energy above [`START_BENDING_TOLERANCE`] × method (i)'s, e.g. a neck narrower
-/// than the mesh spacing) and |e| > 1 — the revolved shape at e = ±1 with the field values
-/// (steps ≤ [`FIELD_RAMP_STEP`]) through which method (ii) is to be continued to the target.
+/// than the mesh spacing) and |e| > 1 — the revolved shape at e = ±1, from which method (ii)
+/// is to be continued in e to the target.
 ///
 /// `Ok(Err(reason))` when method (i) has no valid shape at e = ±1 (an outcome); `Err` for
 /// bad input (a level out of range).
@@ -397,15 +395,11 @@ pub fn axisym_start(
         return Ok(Ok(AxisymStart {
             mesh,
             x,
-            ramp: Vec::new(),
+            from_field: None,
             bending_ratio,
         }));
     }
     let e0 = e.signum();
-    let n = ((e - e0).abs() / FIELD_RAMP_STEP).ceil().max(1.0) as usize;
-    let ramp: Vec<f64> = (0..n)
-        .map(|k| e0 + (e - e0) * k as f64 / n as f64)
-        .collect();
     let p0 = crate::model::Params {
         field: e0,
         ..*params
@@ -428,7 +422,7 @@ pub fn axisym_start(
     Ok(Ok(AxisymStart {
         mesh,
         x,
-        ramp,
+        from_field: Some(e0),
         bending_ratio,
     }))
 }

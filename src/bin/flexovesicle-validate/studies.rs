@@ -554,16 +554,19 @@ fn fe_confined_runs(q: bool) -> Result<FeConfined> {
             let st = solve::start::axisym_start(level, &p, &ax)?.map_err(StudyError::Failed)?;
             let mut rl = solve::Relaxer::new(&st.mesh)?;
             let o = RelaxOptions::default();
-            let x0 = match rl.relax_through_fields(&st.x, &p, &st.ramp, &o, None)? {
-                Ok(x) => x,
-                Err((ek, rk)) => {
-                    return Err(StudyError::Failed(format!(
-                        "method (ii) at e = {ek} (continuation to e = {e}, level {level}): {}",
-                        rk.reason
-                    )))
+            let relaxed = match st.from_field {
+                None => rl.relax(&st.x, &p, &o, None)?,
+                Some(e0) => {
+                    let fp = rl.relax_in_field(&st.x, &p, e0, &o, None, None)?;
+                    if fp.field != e {
+                        return Err(StudyError::Failed(format!(
+                            "method (ii) at e = {} (continuation to e = {e}, level {level}): {}",
+                            fp.field, fp.relaxed.reason
+                        )));
+                    }
+                    fp.relaxed
                 }
             };
-            let relaxed = rl.relax(&x0, &p, &o, None)?;
             let mesh = st.mesh;
             cases.push(FeCase {
                 e,

@@ -48,7 +48,8 @@ pub use normal_space::rigid_modes;
 pub use options::{ContactSolver, Motion, RelaxOptions, AUTO_IPM_UNKNOWNS};
 pub use residual::lumped_areas;
 pub use result::{
-    ContactReport, FieldContinuation, FrozenCause, Progress, RelaxReason, Relaxed, Stage,
+    ContactReport, FieldPath, FrozenCause, Progress, RelaxReason, Relaxed, Stage,
+    FIELD_ATTEMPT_STEPS, MIN_FIELD_STEP,
 };
 pub use state::{
     FrozenDetector, RelaxState, CHECKPOINT_VERSION, CHECKPOINT_WALL_TOLERANCE,
@@ -191,35 +192,89 @@ impl Relaxer {
         self.relax_with(x0, params, opts, observer, None, None)
     }
 
-    /// Continuation of method (ii) in the field: relaxes at each value of `fields` in turn
-    /// (the other parameters those of `params`), each from the last result, starting from
-    /// `x0`. Returns the last positions, or the first relaxation that did not end in a
-    /// valid equilibrium together with its field.
-    pub fn relax_through_fields(
+    /// Continuation of method (ii) in the field with an adaptive step, from `x0` (a start
+    /// for the field `e0`) to the target `params.field`: relaxes at `e0`, then tries the
+    /// target directly. An attempt that does not end in a valid equilibrium is repeated
+    /// from the last valid state at half its field step; a valid intermediate state becomes
+    /// the start of the next attempt, which aims at the target again. Each attempt starts
+    /// at the multipliers σ, P of the last valid state ([`Relaxer::warm_start`]). Attempts
+    /// that could still be halved get at most [`FIELD_ATTEMPT_STEPS`] Newton steps; an
+    /// attempt whose step is below [`MIN_FIELD_STEP`] when halved ends the continuation,
+    /// with that attempt's result. `checkpoint` is handed to the attempts at the target.
+    ///
+    /// Why adaptive: a fixed ramp (steps of 1.8 in e) cost five converged intermediate
+    /// states at (1.2, 0.8, e = −10), 70 of the run's 126 Newton steps at level 4, where
+    /// the direct step from e = −1 converges (21 steps at the target).
+    pub fn relax_in_field(
         &mut self,
         x0: &[[f64; 3]],
         params: &Params,
-        fields: &[f64],
+        e0: f64,
         opts: &RelaxOptions,
         mut observer: Option<&mut dyn FnMut(&Progress)>,
-    ) -> Result<FieldContinuation> {
-        let mut x = x0.to_vec();
-        for &e in fields {
-            let pk = Params {
-                field: e,
-                ..*params
-            };
+        mut checkpoint: Option<&mut dyn FnMut(&RelaxState)>,
+    ) -> Result<FieldPath> {
+        let target = params.field;
+        let at = |e: f64| Params {
+            field: e,
+            ..*params
+        };
+        let mut taken = Vec::new();
+        let mut failed = Vec::new();
+        let mut relaxed = {
             let obs: Option<&mut dyn FnMut(&Progress)> = match observer.as_mut() {
                 Some(o) => Some(&mut **o),
                 None => None,
             };
-            let r = self.relax_with(&x, &pk, opts, obs, None, None)?;
-            if !r.status.is_valid() {
-                return Ok(Err((e, r)));
+            self.relax_with(x0, &at(e0), opts, obs, None, None)?
+        };
+        let mut last = e0;
+        let mut step = target - e0;
+        while relaxed.status.is_valid() && last != target {
+            taken.push(last);
+            let x = relaxed.positions.clone();
+            let warm = [relaxed.sigma, relaxed.pressure];
+            loop {
+                let next = if step.abs() >= (target - last).abs() {
+                    target
+                } else {
+                    last + step
+                };
+                let can_halve = (0.5 * step).abs() >= MIN_FIELD_STEP;
+                let o = RelaxOptions {
+                    max_iterations: if can_halve {
+                        opts.max_iterations.min(FIELD_ATTEMPT_STEPS)
+                    } else {
+                        opts.max_iterations
+                    },
+                    ..opts.clone()
+                };
+                self.warm = Some(warm);
+                let obs: Option<&mut dyn FnMut(&Progress)> = match observer.as_mut() {
+                    Some(o) => Some(&mut **o),
+                    None => None,
+                };
+                let ck: Option<&mut dyn FnMut(&RelaxState)> = match checkpoint.as_mut() {
+                    Some(c) if next == target => Some(&mut **c),
+                    _ => None,
+                };
+                let r = self.relax_with(&x, &at(next), &o, obs, None, ck)?;
+                if r.status.is_valid() || !can_halve {
+                    relaxed = r;
+                    last = next;
+                    step = target - last;
+                    break;
+                }
+                failed.push(next);
+                step *= 0.5;
             }
-            x = r.positions;
         }
-        Ok(Ok(x))
+        Ok(FieldPath {
+            relaxed,
+            field: last,
+            taken,
+            failed,
+        })
     }
 
     /// [`Relaxer::relax`] with checkpoints: `checkpoint` receives the complete solver state

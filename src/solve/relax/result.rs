@@ -8,9 +8,27 @@ use super::Motion;
 use crate::model::Status;
 use crate::solve::warmup::Warmup;
 
-/// Outcome of [`super::Relaxer::relax_through_fields`]: the last positions, or the field at
-/// which the continuation stopped with that relaxation.
-pub type FieldContinuation = std::result::Result<Vec<[f64; 3]>, (f64, Relaxed)>;
+/// Smallest field step of [`super::Relaxer::relax_in_field`]: an attempt that fails at a
+/// smaller step once halved ends the continuation.
+pub const MIN_FIELD_STEP: f64 = 0.05;
+
+/// Newton steps of an attempt of [`super::Relaxer::relax_in_field`] whose field step could
+/// still be halved (converged relaxations from a nearby state take 10–60).
+pub const FIELD_ATTEMPT_STEPS: usize = 100;
+
+/// Outcome of [`super::Relaxer::relax_in_field`].
+#[derive(Debug, Clone)]
+pub struct FieldPath {
+    /// The relaxation at the target, or at the field where the continuation stopped (not
+    /// valid then).
+    pub relaxed: Relaxed,
+    /// The field of `relaxed`: the target unless the continuation stopped before it.
+    pub field: f64,
+    /// The fields of the valid states before `relaxed`, in order (the start field first).
+    pub taken: Vec<f64>,
+    /// The fields of the attempts that failed and were retried at half the step.
+    pub failed: Vec<f64>,
+}
 
 /// One line of progress, passed to the observer after every Newton step.
 #[derive(Debug, Clone, Copy, PartialEq)]
