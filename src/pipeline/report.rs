@@ -249,8 +249,9 @@ fn extend(v: &mut Value, extra: Value) {
 /// force shows as a row of large pressures), for a confined state `contacts` (polar-angle
 /// segments of the contact vertices, rad), `alpha`, `wall_force_sum` (Σ λ_k, the scale of
 /// `wall_force_total`), `contact_vertices`, `bulge`, the step counts; plus `iterations`,
-/// `outer_iterations`, `tangential_residual`, `motion`, `area_error`, `volume_error`
-/// and `reason`.
+/// `outer_iterations`, `tangential_residual`, `motion`, `area_error`, `volume_error`,
+/// `triangle_quality_min` (with `triangle_quality_min_face`: [`Mesh::worst_triangle`] of the
+/// relaxed control mesh) and `reason`.
 pub fn fem_json(r: &Relaxed, params: &Params, mesh: &Mesh) -> Value {
     let energy = [r.energy, r.bending, r.flexo];
     let mut v = fe_common(r.area, r.volume, energy, r.sigma, r.pressure, params, mesh);
@@ -270,6 +271,10 @@ pub fn fem_json(r: &Relaxed, params: &Params, mesh: &Mesh) -> Value {
             "outer_iterations": r.outer_iterations,
         }),
     );
+    // the worst control triangle (docs/conventions.md §5)
+    let (face, quality) = mesh.worst_triangle(&r.positions);
+    v["triangle_quality_min"] = json!(quality);
+    v["triangle_quality_min_face"] = json!(face);
     // self-contact as a constraint of the solve (docs/conventions.md §7)
     v["self_contact_gap"] = json!(r.self_gap);
     v["self_gap_violation"] = json!(r.self_violation);

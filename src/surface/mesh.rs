@@ -232,6 +232,36 @@ impl Mesh {
         &self.faces
     }
 
+    /// The worst triangle of the control mesh at positions `x`: the face and its quality
+    /// `q = 4√3 A / (l₁² + l₂² + l₃²)` (1 for an equilateral triangle, → 0 as it
+    /// degenerates; A its area, l its edge lengths). The shape of the control triangles
+    /// sets how well the Loop patches and their quadrature resolve the surface.
+    pub fn worst_triangle(&self, x: &[[f64; 3]]) -> (usize, f64) {
+        let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+        let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        let mut worst = (0, f64::INFINITY);
+        for (f, t) in self.faces.iter().enumerate() {
+            let (p, q, r) = (x[t[0]], x[t[1]], x[t[2]]);
+            let (u, v, w) = (sub(q, p), sub(r, p), sub(r, q));
+            let c = [
+                u[1] * v[2] - u[2] * v[1],
+                u[2] * v[0] - u[0] * v[2],
+                u[0] * v[1] - u[1] * v[0],
+            ];
+            let area = 0.5 * dot(c, c).sqrt();
+            let l2 = dot(u, u) + dot(v, v) + dot(w, w);
+            let quality = if l2 > 0.0 {
+                4.0 * 3f64.sqrt() * area / l2
+            } else {
+                0.0
+            };
+            if quality < worst.1 {
+                worst = (f, quality);
+            }
+        }
+        worst
+    }
+
     /// One-ring of `v`, counter-clockwise seen from outside.
     pub fn ring(&self, v: usize) -> &[usize] {
         &self.rings[v]
@@ -332,3 +362,37 @@ impl Mesh {
 }
 
 pub(crate) use crate::vec3::{cross, dot, sub};
+
+#[cfg(test)]
+mod tests {
+    /// The quality of an equilateral triangle is 1 and does not depend on its size or
+    /// placement; stretching a mesh along one axis lowers the worst quality.
+    #[test]
+    fn triangle_quality_is_one_for_equilateral_and_falls_under_stretching() {
+        let (mesh, x) = crate::surface::icosphere(3).unwrap();
+        let (_, q0) = mesh.worst_triangle(&x);
+        assert!(q0 > 0.7 && q0 < 1.0, "{q0}");
+        // scaled and translated: the same
+        let y: Vec<[f64; 3]> = x
+            .iter()
+            .map(|p| [3.0 * p[0] + 1.0, 3.0 * p[1] - 2.0, 3.0 * p[2]])
+            .collect();
+        let (_, q1) = mesh.worst_triangle(&y);
+        assert!((q1 - q0).abs() < 1e-12, "{q0} {q1}");
+        // stretched along z by 4: worse
+        let z: Vec<[f64; 3]> = x.iter().map(|p| [p[0], p[1], 4.0 * p[2]]).collect();
+        let (_, q2) = mesh.worst_triangle(&z);
+        assert!(q2 < 0.6 * q0, "{q0} {q2}");
+        // an equilateral triangle on its own: q = 1
+        let t =
+            crate::surface::Mesh::new(4, vec![[0, 1, 2], [0, 2, 3], [0, 3, 1], [1, 3, 2]]).unwrap();
+        let tet = [
+            [1.0, 1.0, 1.0],
+            [1.0, -1.0, -1.0],
+            [-1.0, 1.0, -1.0],
+            [-1.0, -1.0, 1.0],
+        ];
+        let (_, qt) = t.worst_triangle(&tet);
+        assert!((qt - 1.0).abs() < 1e-14, "{qt}");
+    }
+}

@@ -118,8 +118,18 @@ pub(super) fn model_step(
     // eliminating the −W⁻¹ block gives `neg(M) = neg(KKT) + m`; the reduced Hessian is
     // positive definite iff `neg(KKT) = #eq` (Gould 1985), i.e. iff `neg(big) = neg(K)`
     // with big nonsingular. Without contact rows that is the check above.
-    if na > 0 && symmetric_inertia(&big) != Some((neg, 0)) {
-        return Err(StepFailure::NotConvex);
+    if na > 0 {
+        let inertia = symmetric_inertia(&big);
+        if inertia != Some((neg, 0)) {
+            crate::axisym::trace::trace(|| {
+                format!(
+                    "model_step: not convex on the null space of {na} contact rows: \
+                     inertia (negative, zero) {inertia:?} of the bordered block, neg(K) = {neg}, \
+                     shift {shift:.2e}"
+                )
+            });
+            return Err(StepFailure::NotConvex);
+        }
     }
     let lu = big.lu();
     let mut z = lu.solve(&b).ok_or(StepFailure::NotConvex)?;

@@ -205,6 +205,9 @@ impl Problem<'_> {
         let mut cone_ws: Option<Vec<usize>> = None;
         let mut extra: Vec<usize> = Vec::new();
         let mut passes = 0usize;
+        // The step's gradient without the components along the rigid motions' normal
+        // traces (below) until that step is not a descent direction of Φ; then with them.
+        let mut raw_gradient = false;
         while accepted.is_none() {
             if st.shift > opts.shift_max {
                 return Err((
@@ -261,8 +264,10 @@ impl Problem<'_> {
                         if translating {
                             q.extend([0.0; 3]);
                         }
-                        let a = dotv(&q, &gr);
-                        axpy(-a, &q, &mut gr);
+                        if !raw_gradient {
+                            let a = dotv(&q, &gr);
+                            axpy(-a, &q, &mut gr);
+                        }
                         wc.push((q, 1e3 * scale_n));
                     }
                     let reduced = match set {
@@ -387,6 +392,17 @@ impl Problem<'_> {
             };
             let m0 = merit(&st.positions, phi0);
             if gd.is_nan() || gd >= 0.0 {
+                crate::axisym::trace(|| {
+                    format!(
+                        "relax: the model step is not a descent direction (gd = {gd:.3e}, \
+                         polish {}, shift {shift:.2e})",
+                        st.polish.is_some()
+                    )
+                });
+                if !raw_gradient && opts.motion == Motion::Normal {
+                    raw_gradient = true;
+                    continue;
+                }
                 if st.polish.is_some() {
                     st.polish = None;
                 } else {
