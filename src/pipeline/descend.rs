@@ -513,8 +513,11 @@ pub const GROW_START_VOLUME: f64 = 0.6;
 /// Largest area step of the growth path (reduced area).
 pub const GROW_DA: f64 = 0.025;
 
-/// Largest field step of the growth path.
-pub const GROW_DE: f64 = 2.5;
+/// Largest field step of the growth path (halved up to [`PATH_HALVINGS`] times, to 1.25,
+/// where a state does not converge). At (1.3, 0.7), level 3, the steps of 2.5 it was from
+/// e = 0 to 12.5 converged without a halving, 1 min each with the stability analysis: 40
+/// of them to e = 100.
+pub const GROW_DE: f64 = 10.0;
 
 /// One state of the growth path.
 #[derive(Debug, Clone)]

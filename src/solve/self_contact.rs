@@ -1231,24 +1231,39 @@ impl SelfContactSet {
                 crossing.len()
             )));
         }
-        let cons = self.constraints(x, gap, 0.0);
+        let cons = self.constraints(x, (1.0 - START_GAP_SLACK) * gap, 0.0);
         if let Some(c) = cons.iter().min_by(|a, b| a.distance.total_cmp(&b.distance)) {
             let near_face = |v: usize| self.fine.ring_faces(v)[0] / 4;
             return Err(Error::InvalidParameter {
                 name: "gap",
                 value: gap,
                 allowed: format!(
-                    "distinct parts of the start are {:.6e} apart (near control faces {} and {}), closer than the gap; allowed: 0 < gap ≤ {:.6e}",
+                    "distinct parts of the start are {:.6e} apart (near control faces {} and {}), closer than the gap by more than {}; allowed: 0 < gap ≤ {:.6e}",
                     c.distance,
                     near_face(c.points[0]),
                     c.face.map_or_else(|| near_face(c.points[2]), |f| f / 4),
-                    c.distance
+                    START_GAP_SLACK,
+                    round_down(c.distance / (1.0 - START_GAP_SLACK), 7)
                 ),
             });
         }
         Ok(())
     }
 }
+
+/// `x > 0` rounded down to `digits` significant digits (a bound that, printed with them,
+/// still holds).
+fn round_down(x: f64, digits: i32) -> f64 {
+    let m = 10f64.powi(x.log10().floor() as i32 - (digits - 1));
+    (x / m).floor() * m
+}
+
+/// Relative shortfall of the gap that a start may have ([`SelfContactSet::check_start`]):
+/// the check measures the proxy triangles, the solve the limit surface (they differ by
+/// O(h²κ)), and a state relaxed with the gap as a constraint holds it to 1e-7 d; a start
+/// that close to the gap is pushed out to it by the solve (at level 3 on the growth path
+/// to (1.3, 0.7, 100) a relaxed state measured 0.99918 d on the proxy).
+pub const START_GAP_SLACK: f64 = 1e-2;
 
 /// `aᵀ B b` of a 3 × 3 block: a constraint's curvature block contracted with two step
 /// directions (the normal step space's entries).
@@ -1277,8 +1292,9 @@ fn check_gap_value(gap: f64) -> Result<()> {
 
 /// Checks a start for self-contact with gap `gap` (default neighbourhood): the gap is a
 /// finite number > 0; the positions fit the mesh; the proxy does not cross itself (else an
-/// error naming two crossing control faces); no distinct pair is closer than the gap (else
-/// an error naming the gap, the distance found and the allowed range).
+/// error naming two crossing control faces); no distinct pair is closer than the gap by
+/// more than [`START_GAP_SLACK`] (else an error naming the gap, the distance found and the
+/// allowed range).
 pub fn check_start(mesh: &Mesh, x: &[[f64; 3]], gap: f64) -> Result<()> {
     check_gap_value(gap)?;
     SelfContactSet::new(mesh, SelfContactOptions::default())?.check_start(mesh, x, gap)
@@ -1719,6 +1735,20 @@ mod tests {
         assert!(bound < 0.04, "{e}");
         check_start(&mesh, &x, bound).unwrap();
         assert!(check_start(&mesh, &x, 1.001 * bound).is_err());
+        // a start closer than the gap by less than START_GAP_SLACK is accepted (the solve
+        // pushes it out to d): the bound lies that much above the distance found
+        let dist: f64 = e
+            .split("start are ")
+            .nth(1)
+            .unwrap()
+            .split(' ')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        let rel = bound * (1.0 - START_GAP_SLACK) / dist - 1.0;
+        assert!(rel.abs() < 1e-6, "{dist} {bound}");
+        check_start(&mesh, &x, 1.005 * dist).unwrap();
         for bad in [0.0, -0.01, f64::NAN, f64::INFINITY] {
             let e = check_start(&mesh, &x, bad).unwrap_err().to_string();
             assert!(e.starts_with("invalid gap = "), "{e}");
