@@ -1,6 +1,8 @@
 //! Self-contact rows against the smooth limit surface (issue 15; docs/conventions.md §7):
 //! the distance of a fine limit point p of one sheet to the Loop limit surface of the
-//! other, at its closest point `S_f(s*)` on control face f.
+//! other, at its closest point `S_f(s*)` on control face f; and the pair rows of
+//! [`pair_row`], where p slides on its own sheet as well (the closest pair of two convex
+//! sheets, which lies between the fine points; not yet rows of the solve, docs §7).
 //!
 //! Why not the proxy triangles of [`super::self_contact`]: the distance to a triangulated
 //! surface has a gradient that jumps where the closest point passes a concave edge or
@@ -29,27 +31,33 @@
 use super::self_contact::{bilinear, SelfContactSet};
 use crate::surface::{face_basis, Mesh};
 
-/// One row: fine point p against the limit surface of control face `face` at `s`.
+/// One row: fine point p against the limit surface of control face `face` at `s`; or, for
+/// a pair row ([`pair_row`]), the closest pair of two facing sheets, the point of side 1
+/// sliding on its own sheet too (`own`).
 #[derive(Debug, Clone)]
 pub struct SmoothRow {
-    /// The fine point (side 1).
+    /// The fine point (side 1; for a pair row the fine point it was found from).
     pub point: usize,
     /// The control face of the closest point (side 2).
     pub face: usize,
     /// Its parameters.
     pub s: [f64; 2],
+    /// A pair row: side 1's control face and parameters (None: side 1 is the fine point).
+    pub own: Option<(usize, [f64; 2])>,
     /// `|p − S(s)|`.
     pub distance: f64,
     /// `c = d − distance`.
     pub value: f64,
     /// `r = p − S(s)`.
     pub r: [f64; 3],
-    /// `r_a = ∂r/∂s_a`.
-    pub rs: [[f64; 3]; 2],
-    /// `φ_ss⁻¹`.
-    pub phi_ss_inv: [[f64; 2]; 2],
-    /// `(control vertex, c_j, ∂c_j/∂s)`, merged by vertex.
-    pub coef: Vec<(usize, f64, [f64; 2])>,
+    /// Number of parameters z: 2 (s) or 4 (a pair row: side 1's t, then s).
+    pub dims: usize,
+    /// `r_a = ∂r/∂z_a` (the first `dims`).
+    pub rs: [[f64; 3]; 4],
+    /// `φ_zz⁻¹` (the leading `dims × dims` block).
+    pub phi_ss_inv: [[f64; 4]; 4],
+    /// `(control vertex, c_j, ∂c_j/∂z)`, merged by vertex.
+    pub coef: Vec<(usize, f64, [f64; 4])>,
 }
 
 /// Loop's basis of face f at s: the stencil and, per stencil vertex, the value and the
@@ -164,6 +172,21 @@ pub fn project(
     s0: [f64; 2],
     gap: f64,
 ) -> SmoothRow {
+    let (f, s) = walk_project(set, x, p, face, s0, &|g2| !set.near_control_face(point, g2));
+    row_at(set, x, point, p, f, s, gap)
+}
+
+/// The closest point of the limit surface to `p` by Newton's method from face `face` at
+/// `s0`, walking into neighbour faces that `allowed` admits (at most 8 times; else kept on
+/// the edge): the face and parameters.
+fn walk_project(
+    set: &SelfContactSet,
+    x: &[[f64; 3]],
+    p: [f64; 3],
+    face: usize,
+    s0: [f64; 2],
+    allowed: &dyn Fn(usize) -> bool,
+) -> (usize, [f64; 2]) {
     let mesh = set.control_mesh();
     let (mut f, mut s) = (face, s0);
     let mut walks = 0;
@@ -188,9 +211,7 @@ pub fn project(
         let (va, vb) = (verts[ia], verts[ib]);
         let bq = bary(q);
         let lam = (bq[ib] / (bq[ia] + bq[ib]).max(f64::MIN_POSITIVE)).clamp(0.0, 1.0);
-        let neighbour = mesh
-            .face_of_edge(vb, va)
-            .filter(|&g2| !set.near_control_face(point, g2));
+        let neighbour = mesh.face_of_edge(vb, va).filter(|&g2| allowed(g2));
         match neighbour {
             Some(g2) if walks < 8 => {
                 walks += 1;
@@ -213,7 +234,7 @@ pub fn project(
             }
         }
     }
-    row_at(set, x, point, p, f, s, gap)
+    (f, s)
 }
 
 /// The row of fine point `point` at face f, parameters s (the closest point).
@@ -233,6 +254,8 @@ pub fn row_at(
     let rs = [
         [-sv[1][0], -sv[1][1], -sv[1][2]],
         [-sv[2][0], -sv[2][1], -sv[2][2]],
+        [0.0; 3],
+        [0.0; 3],
     ];
     let rss = [
         [-sv[3][0], -sv[3][1], -sv[3][2]],
@@ -251,13 +274,15 @@ pub fn row_at(
     ];
     let det = pss[0][0] * pss[1][1] - pss[0][1] * pss[1][0];
     let phi_ss_inv = [
-        [pss[1][1] / det, -pss[0][1] / det],
-        [-pss[1][0] / det, pss[0][0] / det],
+        [pss[1][1] / det, -pss[0][1] / det, 0.0, 0.0],
+        [-pss[1][0] / det, pss[0][0] / det, 0.0, 0.0],
+        [0.0; 4],
+        [0.0; 4],
     ];
-    let mut coef: Vec<(usize, f64, [f64; 2])> = set
+    let mut coef: Vec<(usize, f64, [f64; 4])> = set
         .stencil(point)
         .iter()
-        .map(|&(j, w)| (j, w, [0.0, 0.0]))
+        .map(|&(j, w)| (j, w, [0.0; 4]))
         .collect();
     for (&j, bj) in st.iter().zip(&b) {
         match coef.iter_mut().find(|e| e.0 == j) {
@@ -266,7 +291,7 @@ pub fn row_at(
                 e.2[0] -= bj[1];
                 e.2[1] -= bj[2];
             }
-            None => coef.push((j, -bj[0], [-bj[1], -bj[2]])),
+            None => coef.push((j, -bj[0], [-bj[1], -bj[2], 0.0, 0.0])),
         }
     }
     coef.sort_unstable_by_key(|e| e.0);
@@ -274,13 +299,285 @@ pub fn row_at(
         point,
         face: f,
         s,
+        own: None,
         distance,
         value: gap - distance,
         r,
+        dims: 2,
         rs,
         phi_ss_inv,
         coef,
     }
+}
+
+/// Largest number of alternating projections of [`pair_row`].
+const PAIR_ALTERNATIONS: usize = 8;
+
+/// Smallest `λ_min/λ_max` of `φ_zz` for which a pair row is a strict closest pair (a flat
+/// contact, where every point of one sheet is as close as the next, is left to the rows of
+/// the fine points).
+const PAIR_CONDITION: f64 = 1e-6;
+
+/// A pair row replaces its fine point's row only where it is closer by this fraction of
+/// the gap (two sheets sliding along each other gain nothing).
+const PAIR_GAIN: f64 = 1e-6;
+
+/// The closest pair of two facing sheets near `row` (fine point `row.point` against face
+/// `row.face`): side 1 slides on its own sheet (faces near the fine point) and side 2 on
+/// the other, by alternating projections and then Newton's method on `φ(t, s) = ½|S_g(t) −
+/// S_f(s)|²` in all four parameters. None unless it converges to a strict minimum (`φ_zz`
+/// positive definite, conditioned better than [`PAIR_CONDITION`]) closer than the row.
+///
+/// Why: the rows of the fine points see two convex sheets approaching (a closing neck)
+/// O(h²κ) late — the closest pair lies between sample points — and a state they hold at
+/// the gap is closer than d one subdivision finer. With `r = S_g(t) − S_f(s)`,
+/// `c_j = B^g_j(t) − B^f_j(s)` the row's derivatives are those of the module docs with the
+/// four parameters z = (t, s) in place of s.
+pub fn pair_row(
+    set: &SelfContactSet,
+    x: &[[f64; 3]],
+    row: &SmoothRow,
+    gap: f64,
+) -> Option<SmoothRow> {
+    let point = row.point;
+    let g0 = set.fine_mesh().ring_faces(point)[0] / 4;
+    let t0 = set.fine_vertex_parameters(g0, point)?;
+    pair_from(
+        set,
+        x,
+        point,
+        (g0, t0),
+        (row.face, row.s),
+        gap,
+        row.distance - PAIR_GAIN * gap,
+    )
+}
+
+/// Alternating projections between the two sheets from `(g, t)`, `(f, s)` (walking across
+/// faces: side 1 among the faces near `point`, side 2 among the others), at most `n`, until
+/// the distance stops decreasing.
+#[allow(clippy::type_complexity)]
+fn alternate(
+    set: &SelfContactSet,
+    x: &[[f64; 3]],
+    point: usize,
+    (mut g, mut t): (usize, [f64; 2]),
+    (mut f, mut s): (usize, [f64; 2]),
+    n: usize,
+) -> ((usize, [f64; 2]), (usize, [f64; 2])) {
+    let mesh = set.control_mesh();
+    let own_ok = |g: usize| set.near_control_face(point, g);
+    let other_ok = |g: usize| !set.near_control_face(point, g);
+    let at = |g: usize, t: [f64; 2]| {
+        let (st, b) = basis(mesh, g, t);
+        surface(&st, &b, x)
+    };
+    let mut last = f64::INFINITY;
+    for _ in 0..n {
+        let q = at(f, s)[0];
+        (g, t) = walk_project(set, x, q, g, t, &own_ok);
+        let p = at(g, t)[0];
+        (f, s) = walk_project(set, x, p, f, s, &other_ok);
+        let q = at(f, s)[0];
+        let d = dot(sub(p, q), sub(p, q)).sqrt();
+        if last - d <= 1e-15 * d {
+            break;
+        }
+        last = d;
+    }
+    ((g, t), (f, s))
+}
+
+/// The pair row of `row` at `x` re-found from `row`'s own closest pair by Newton's method
+/// (a fine-point row: its projection, [`project`]); None if that pair is no longer a
+/// strict closest pair. For the derivatives of a fixed set of rows (Taylor tests).
+pub fn reproject(
+    set: &SelfContactSet,
+    x: &[[f64; 3]],
+    row: &SmoothRow,
+    p: [f64; 3],
+    gap: f64,
+) -> Option<SmoothRow> {
+    match row.own {
+        None => Some(project(set, x, row.point, p, row.face, row.s, gap)),
+        Some(own) => pair_from(
+            set,
+            x,
+            row.point,
+            own,
+            (row.face, row.s),
+            gap,
+            f64::INFINITY,
+        ),
+    }
+}
+
+/// Newton's method in z = (t, s) on `φ` from the pair `(g, t)`, `(f, s)` on those faces,
+/// and the pair row there if it is a strict minimum closer than `below`.
+fn pair_from(
+    set: &SelfContactSet,
+    x: &[[f64; 3]],
+    point: usize,
+    (g, t): (usize, [f64; 2]),
+    (f, s): (usize, [f64; 2]),
+    gap: f64,
+    below: f64,
+) -> Option<SmoothRow> {
+    let mesh = set.control_mesh();
+    let at = |g: usize, t: [f64; 2]| {
+        let (st, b) = basis(mesh, g, t);
+        surface(&st, &b, x)
+    };
+    // alternating projections (they walk across faces), then Newton in all four
+    // parameters on the faces reached; where a Newton iterate leaves a face, alternate again
+    // from there
+    let (mut g, mut t, mut f, mut s) = (g, t, f, s);
+    for round in 0..4 {
+        let ((g1, t1), (f1, s1)) = alternate(
+            set,
+            x,
+            point,
+            (g, t),
+            (f, s),
+            if round == 0 { PAIR_ALTERNATIONS } else { 4 },
+        );
+        (g, t, f, s) = (g1, t1, f1, s1);
+        let mut z = [t[0], t[1], s[0], s[1]];
+        let mut left = false;
+        for _ in 0..8 {
+            let (sg, sf) = (at(g, [z[0], z[1]]), at(f, [z[2], z[3]]));
+            let (grad, hess) = pair_jet(&sg, &sf);
+            let dz = solve4(&hess, &grad)?;
+            let next = [z[0] - dz[0], z[1] - dz[1], z[2] - dz[2], z[3] - dz[3]];
+            let inside = |u: [f64; 2]| bary(u).iter().all(|&c| c >= -1e-9);
+            if !inside([next[0], next[1]]) || !inside([next[2], next[3]]) {
+                left = true;
+                break;
+            }
+            z = next;
+            if dz.iter().map(|v| v.abs()).sum::<f64>() < 1e-14 {
+                break;
+            }
+        }
+        (t, s) = ([z[0], z[1]], [z[2], z[3]]);
+        if !left {
+            break;
+        }
+    }
+    let (stg, bg) = basis(mesh, g, t);
+    let (stf, bf) = basis(mesh, f, s);
+    let (sg, sf) = (surface(&stg, &bg, x), surface(&stf, &bf, x));
+    let (grad, hess) = pair_jet(&sg, &sf);
+    let r = sub(sg[0], sf[0]);
+    let distance = dot(r, r).sqrt().max(f64::MIN_POSITIVE);
+    let gn = grad.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let scale = dot(sg[1], sg[1]).max(dot(sf[1], sf[1])).sqrt();
+    if gn > 1e-10 * scale * distance || distance >= below {
+        return None;
+    }
+    // the pair must be distinct by the rows' own rule, seen from where side 1 ended (the
+    // fine vertex of face g nearest to t): not only from the fine point it started at
+    let own_vertex = (4 * g..4 * g + 4)
+        .flat_map(|ff| set.fine_mesh().faces()[ff])
+        .filter_map(|v| set.fine_vertex_parameters(g, v).map(|q| (v, q)))
+        .min_by(|a, b| {
+            let d = |q: [f64; 2]| (q[0] - t[0]).powi(2) + (q[1] - t[1]).powi(2);
+            d(a.1).total_cmp(&d(b.1))
+        })
+        .map(|(v, _)| v)?;
+    if set.near_control_face(own_vertex, f) {
+        return None;
+    }
+    let hm = nalgebra::Matrix4::from_fn(|i, j| hess[i][j]);
+    let eig = hm.symmetric_eigenvalues();
+    let (lo, hi) = (eig.min(), eig.max());
+    if lo.is_nan() || lo <= PAIR_CONDITION * hi {
+        return None;
+    }
+    let inv = hm.try_inverse()?;
+    let mut phi_ss_inv = [[0.0; 4]; 4];
+    for i in 0..4 {
+        for j in 0..4 {
+            phi_ss_inv[i][j] = inv[(i, j)];
+        }
+    }
+    let rs = [
+        sg[1],
+        sg[2],
+        [-sf[1][0], -sf[1][1], -sf[1][2]],
+        [-sf[2][0], -sf[2][1], -sf[2][2]],
+    ];
+    let mut coef: Vec<(usize, f64, [f64; 4])> = stg
+        .iter()
+        .zip(&bg)
+        .map(|(&j, b)| (j, b[0], [b[1], b[2], 0.0, 0.0]))
+        .collect();
+    for (&j, b) in stf.iter().zip(&bf) {
+        match coef.iter_mut().find(|e| e.0 == j) {
+            Some(e) => {
+                e.1 -= b[0];
+                e.2[2] -= b[1];
+                e.2[3] -= b[2];
+            }
+            None => coef.push((j, -b[0], [0.0, 0.0, -b[1], -b[2]])),
+        }
+    }
+    coef.sort_unstable_by_key(|e| e.0);
+    Some(SmoothRow {
+        point,
+        face: f,
+        s,
+        own: Some((g, t)),
+        distance,
+        value: gap - distance,
+        r,
+        dims: 4,
+        rs,
+        phi_ss_inv,
+        coef,
+    })
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+/// `∇_z φ` and `φ_zz` of `φ = ½|S_g(t) − S_f(s)|²` from the two surface jets (z = (t, s)).
+fn pair_jet(sg: &[[f64; 3]; 6], sf: &[[f64; 3]; 6]) -> ([f64; 4], [[f64; 4]; 4]) {
+    let r = sub(sg[0], sf[0]);
+    let rz = [
+        sg[1],
+        sg[2],
+        [-sf[1][0], -sf[1][1], -sf[1][2]],
+        [-sf[2][0], -sf[2][1], -sf[2][2]],
+    ];
+    // r_ab: within t the second derivatives of S_g, within s minus those of S_f, 0 across
+    let second = |a: usize, b: usize| -> [f64; 3] {
+        match (a < 2, b < 2) {
+            (true, true) => sg[3 + a + b],
+            (false, false) => {
+                let v = sf[3 + (a - 2) + (b - 2)];
+                [-v[0], -v[1], -v[2]]
+            }
+            _ => [0.0; 3],
+        }
+    };
+    let mut grad = [0.0; 4];
+    let mut hess = [[0.0; 4]; 4];
+    for a in 0..4 {
+        grad[a] = dot(rz[a], r);
+        for b in 0..4 {
+            hess[a][b] = dot(rz[a], rz[b]) + dot(r, second(a, b));
+        }
+    }
+    (grad, hess)
+}
+
+/// `H⁻¹ g` for a 4 × 4 matrix (None if singular).
+fn solve4(h: &[[f64; 4]; 4], g: &[f64; 4]) -> Option<[f64; 4]> {
+    let m = nalgebra::Matrix4::from_fn(|i, j| h[i][j]);
+    let v = m.lu().solve(&nalgebra::Vector4::from_column_slice(g))?;
+    Some([v[0], v[1], v[2], v[3]])
 }
 
 impl SmoothRow {
@@ -297,12 +594,13 @@ impl SmoothRow {
     /// control vertices (module docs).
     pub fn for_each_hessian_block(&self, mut visit: impl FnMut(usize, usize, [[f64; 3]; 3])) {
         let d = self.distance;
-        let v: Vec<[[f64; 3]; 2]> = self
+        let n = self.dims;
+        let v: Vec<[[f64; 3]; 4]> = self
             .coef
             .iter()
             .map(|&(_, c, dc)| {
-                let mut m = [[0.0; 3]; 2];
-                for a in 0..2 {
+                let mut m = [[0.0; 3]; 4];
+                for a in 0..n {
                     for k in 0..3 {
                         m[a][k] = dc[a] * self.r[k] + c * self.rs[a][k];
                     }
@@ -316,8 +614,8 @@ impl SmoothRow {
                 for p in 0..3 {
                     for q in 0..3 {
                         let mut f2 = if p == q { ci * cj } else { 0.0 };
-                        for a in 0..2 {
-                            for b in 0..2 {
+                        for a in 0..n {
+                            for b in 0..n {
                                 f2 -= v[i][a][p] * self.phi_ss_inv[a][b] * v[j][b][q];
                             }
                         }

@@ -278,6 +278,7 @@ impl SelfTerm<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::solve::self_smooth::{pair_row, reproject};
     use crate::surface::icosphere;
 
     /// A sphere whose caps over r ≤ 0.4 are squeezed flat towards z = 0 until they are
@@ -359,12 +360,80 @@ mod tests {
             / (2.0 * rho);
         let pts = t.set.limit_points(x);
         for r in ev.rows.iter().filter(|r| r.force > 0.0) {
-            let c = &r.constraint;
-            let c = project(t.set, x, r.point, pts[r.point], c.face, c.s, t.gap);
+            let c = reproject(t.set, x, &r.constraint, pts[r.point], t.gap)
+                .expect("a held pair row stays a strict closest pair");
             let z = c.value + t.multipliers[r.point] / rho;
             s += 0.5 * t.weights[r.point] * rho * z * z;
         }
         s
+    }
+
+    /// Pair rows (`self_smooth::pair_row`): on the noisy pinched disc strict closest pairs
+    /// lie between the fine points; the distance of each, followed by Newton's method as the
+    /// control points move, has the row's gradient and Hessian (Taylor: first-order
+    /// remainder ∝ h², second-order ∝ h³).
+    #[test]
+    fn pair_rows_are_strict_closest_pairs_with_exact_derivatives() {
+        let (_, x, set) = pinched(3, 0.08);
+        let t = term(&set, &x, 0.085, 0.0);
+        let ev = t.evaluate(&x);
+        let pts = set.limit_points(&x);
+        let v = direction(&x);
+        let pairs: Vec<SmoothRow> = ev
+            .rows
+            .iter()
+            .filter_map(|r| pair_row(&set, &x, &r.constraint, 0.085))
+            .collect();
+        assert!(!pairs.is_empty(), "no pair row");
+        for c in &pairs {
+            assert_eq!(c.dims, 4);
+            assert!(c.own.is_some());
+            let moved = |h: f64| -> Vec<[f64; 3]> {
+                x.iter()
+                    .enumerate()
+                    .map(|(i, p)| {
+                        [
+                            p[0] + h * v[3 * i],
+                            p[1] + h * v[3 * i + 1],
+                            p[2] + h * v[3 * i + 2],
+                        ]
+                    })
+                    .collect()
+            };
+            let dist = |h: f64| {
+                reproject(&set, &moved(h), c, pts[c.point], 0.085)
+                    .expect("a strict closest pair")
+                    .distance
+            };
+            assert!(
+                (dist(0.0) - c.distance).abs() < 1e-15,
+                "{} {}",
+                dist(0.0),
+                c.distance
+            );
+            // dc/dx·v and vᵀ∇²c v (c = d − distance)
+            let gv: f64 = c
+                .gradient()
+                .iter()
+                .map(|(j, g)| g[0] * v[3 * j] + g[1] * v[3 * j + 1] + g[2] * v[3 * j + 2])
+                .sum();
+            let mut hvv = 0.0;
+            c.for_each_hessian_block(|i, j, b| {
+                for p in 0..3 {
+                    for q in 0..3 {
+                        hvv += v[3 * i + p] * b[p][q] * v[3 * j + q];
+                    }
+                }
+            });
+            let cval = |h: f64| 0.085 - dist(h);
+            let r1 = |h: f64| (cval(h) - cval(0.0) - h * gv).abs();
+            let r2 = |h: f64| (cval(h) - cval(0.0) - h * gv - 0.5 * h * h * hvv).abs();
+            let (h1, h2) = (1e-3, 5e-4);
+            let o1 = (r1(h1) / r1(h2)).log2();
+            let o2 = (r2(h1) / r2(h2)).log2();
+            assert!(o1 > 1.9, "first-order remainder order {o1}");
+            assert!(o2 > 2.8, "second-order remainder order {o2}");
+        }
     }
 
     #[test]
