@@ -388,20 +388,8 @@ mod tests {
         for c in &pairs {
             assert_eq!(c.dims, 4);
             assert!(c.own.is_some());
-            let moved = |h: f64| -> Vec<[f64; 3]> {
-                x.iter()
-                    .enumerate()
-                    .map(|(i, p)| {
-                        [
-                            p[0] + h * v[3 * i],
-                            p[1] + h * v[3 * i + 1],
-                            p[2] + h * v[3 * i + 2],
-                        ]
-                    })
-                    .collect()
-            };
             let dist = |h: f64| {
-                reproject(&set, &moved(h), c, pts[c.point], 0.085)
+                reproject(&set, &moved(&x, &v, h), c, pts[c.point], 0.085)
                     .expect("a strict closest pair")
                     .distance
             };
