@@ -284,17 +284,7 @@ pub fn row_at(
         .iter()
         .map(|&(j, w)| (j, w, [0.0; 4]))
         .collect();
-    for (&j, bj) in st.iter().zip(&b) {
-        match coef.iter_mut().find(|e| e.0 == j) {
-            Some(e) => {
-                e.1 -= bj[0];
-                e.2[0] -= bj[1];
-                e.2[1] -= bj[2];
-            }
-            None => coef.push((j, -bj[0], [-bj[1], -bj[2], 0.0, 0.0])),
-        }
-    }
-    coef.sort_unstable_by_key(|e| e.0);
+    subtract_basis(&mut coef, &st, &b, 0);
     SmoothRow {
         point,
         face: f,
@@ -308,6 +298,28 @@ pub fn row_at(
         phi_ss_inv,
         coef,
     }
+}
+
+/// `c_j −= B_j`, `∂c_j/∂z_{at..at+2} −= ∂B_j/∂s` for the basis `(st, b)` of the other
+/// sheet's face (merged by vertex, then sorted by vertex): the coefficients of `r = p −
+/// S_f(s)` whose parameters s are z's slots `at`, `at + 1`.
+fn subtract_basis(coef: &mut Vec<(usize, f64, [f64; 4])>, st: &[usize], b: &[[f64; 6]], at: usize) {
+    for (&j, bj) in st.iter().zip(b) {
+        match coef.iter_mut().find(|e| e.0 == j) {
+            Some(e) => {
+                e.1 -= bj[0];
+                e.2[at] -= bj[1];
+                e.2[at + 1] -= bj[2];
+            }
+            None => {
+                let mut d = [0.0; 4];
+                d[at] = -bj[1];
+                d[at + 1] = -bj[2];
+                coef.push((j, -bj[0], d));
+            }
+        }
+    }
+    coef.sort_unstable_by_key(|e| e.0);
 }
 
 /// Largest number of alternating projections of [`pair_row`].
@@ -446,7 +458,7 @@ fn pair_from(
         let mut left = false;
         for _ in 0..8 {
             let (sg, sf) = (at(g, [z[0], z[1]]), at(f, [z[2], z[3]]));
-            let (grad, hess) = pair_jet(&sg, &sf);
+            let (grad, hess, _) = pair_jet(&sg, &sf);
             let dz = solve4(&hess, &grad)?;
             let next = [z[0] - dz[0], z[1] - dz[1], z[2] - dz[2], z[3] - dz[3]];
             let inside = |u: [f64; 2]| bary(u).iter().all(|&c| c >= -1e-9);
@@ -467,7 +479,7 @@ fn pair_from(
     let (stg, bg) = basis(mesh, g, t);
     let (stf, bf) = basis(mesh, f, s);
     let (sg, sf) = (surface(&stg, &bg, x), surface(&stf, &bf, x));
-    let (grad, hess) = pair_jet(&sg, &sf);
+    let (grad, hess, rs) = pair_jet(&sg, &sf);
     let r = sub(sg[0], sf[0]);
     let distance = dot(r, r).sqrt().max(f64::MIN_POSITIVE);
     let gn = grad.iter().map(|v| v * v).sum::<f64>().sqrt();
@@ -501,28 +513,12 @@ fn pair_from(
             phi_ss_inv[i][j] = inv[(i, j)];
         }
     }
-    let rs = [
-        sg[1],
-        sg[2],
-        [-sf[1][0], -sf[1][1], -sf[1][2]],
-        [-sf[2][0], -sf[2][1], -sf[2][2]],
-    ];
     let mut coef: Vec<(usize, f64, [f64; 4])> = stg
         .iter()
         .zip(&bg)
         .map(|(&j, b)| (j, b[0], [b[1], b[2], 0.0, 0.0]))
         .collect();
-    for (&j, b) in stf.iter().zip(&bf) {
-        match coef.iter_mut().find(|e| e.0 == j) {
-            Some(e) => {
-                e.1 -= b[0];
-                e.2[2] -= b[1];
-                e.2[3] -= b[2];
-            }
-            None => coef.push((j, -b[0], [0.0, 0.0, -b[1], -b[2]])),
-        }
-    }
-    coef.sort_unstable_by_key(|e| e.0);
+    subtract_basis(&mut coef, &stf, &bf, 2);
     Some(SmoothRow {
         point,
         face: f,
@@ -543,7 +539,7 @@ fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 }
 
 /// `∇_z φ` and `φ_zz` of `φ = ½|S_g(t) − S_f(s)|²` from the two surface jets (z = (t, s)).
-fn pair_jet(sg: &[[f64; 3]; 6], sf: &[[f64; 3]; 6]) -> ([f64; 4], [[f64; 4]; 4]) {
+fn pair_jet(sg: &[[f64; 3]; 6], sf: &[[f64; 3]; 6]) -> ([f64; 4], [[f64; 4]; 4], [[f64; 3]; 4]) {
     let r = sub(sg[0], sf[0]);
     let rz = [
         sg[1],
@@ -570,7 +566,7 @@ fn pair_jet(sg: &[[f64; 3]; 6], sf: &[[f64; 3]; 6]) -> ([f64; 4], [[f64; 4]; 4])
             hess[a][b] = dot(rz[a], rz[b]) + dot(r, second(a, b));
         }
     }
-    (grad, hess)
+    (grad, hess, rz)
 }
 
 /// `H⁻¹ g` for a 4 × 4 matrix (None if singular).
