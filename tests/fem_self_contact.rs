@@ -263,3 +263,56 @@ fn the_self_contact_option_on_the_command_line() {
         "{err}"
     );
 }
+
+/// Two convex sheets closest between the samples (docs/conventions.md §7): the state of the
+/// growth path to Fig. 4 at (a, v, e) = (1.3, 0.7, 10), level 3, relaxed with the gap held at
+/// the fine points only (session 20, `tests/data/invagination_a1.3_v0.7_e10_level3.off`):
+/// its fine-point rows are at d, but the outer sheet on the wall and the invagination face
+/// each other between them 6 % closer (measured 0.009385 for d = 0.01). Relaxed again with
+/// the pair rows of the solve, the state converges with the gap held on the limit surface
+/// itself (the pair rows and one subdivision finer: ≥ d (1 − 1e-6)), the pressures ≥ 0.
+#[test]
+fn the_gap_holds_between_the_samples_where_convex_sheets_meet() {
+    use flexovesicle::solve::self_contact::SelfContactSet;
+    use flexovesicle::solve::self_term::SelfTerm;
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/invagination_a1.3_v0.7_e10_level3.off"
+    );
+    let (mesh, x) = flexovesicle::meshio::load_mesh(path).unwrap();
+    let gap = 0.01;
+    let set = SelfContactSet::for_solve(&mesh).unwrap();
+    let between = SelfTerm::smooth_gap_min(&set, &x, gap, 2.0 * gap).expect("a close pair");
+    assert!(between < 0.95 * gap, "{between}");
+    let rows = set
+        .constraints(&x, gap, gap)
+        .iter()
+        .map(|c| c.distance)
+        .fold(f64::INFINITY, f64::min);
+    assert!(rows > 0.99 * gap, "the fine points' proxy pairs {rows}");
+    let (code, out, err) = run(&[
+        "relax",
+        "--area",
+        "1.3",
+        "--volume",
+        "0.7",
+        "--field",
+        "10",
+        "--init",
+        path,
+        "--self-contact",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["status"], "converged", "{}", v["reason"]);
+    let gap_min = v["gap_min"].as_f64().expect("a pressed pair");
+    assert!(gap_min >= gap * (1.0 - 1e-6), "{gap_min}");
+    assert!(v["self_contact_pairs"].as_u64().unwrap() >= 1);
+    assert!(v["self_contact_pressure_min"].as_f64().unwrap() > 0.0);
+    assert!(v["self_intersections"].as_u64() == Some(0));
+    eprintln!(
+        "between the samples: {between} before; after E = {}, gap_min {gap_min}, {} pairs, {} steps",
+        v["energy"], v["self_contact_pairs"], v["iterations"]
+    );
+}

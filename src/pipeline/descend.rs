@@ -19,6 +19,7 @@ use super::Observer;
 use crate::error::Result;
 use crate::model::{Confinement, Params};
 use crate::solve::self_contact::SelfContactSet;
+use crate::solve::self_term::SelfTerm;
 use crate::solve::{self, EigenPair, Progress, RelaxOptions, Relaxed, Relaxer};
 use crate::surface::{limit_normals, limit_positions, Mesh, Symmetry, SymmetryOptions};
 use crate::vec3::{norm, sub};
@@ -143,8 +144,9 @@ impl Assessed {
 }
 
 /// Checks a relaxed state: the self-contact gap by `gaps` (docs/conventions.md §7, one
-/// subdivision finer than the constraint points, up to 2d; the set is built once per
-/// solve), the lowest eigenvalues, the symmetry.
+/// subdivision finer than the constraint points, and on the limit surface by the fine-point
+/// and pair rows, up to 2d; the set is built once per solve), the lowest eigenvalues, the
+/// symmetry.
 pub(super) fn assess(
     relaxer: &Relaxer,
     gaps: &SelfContactSet,
@@ -161,8 +163,13 @@ pub(super) fn assess(
     };
     let mut gap_min = None;
     if r.status.is_valid() {
-        gap_min = timed("self-contact check", || {
-            gaps.gap_min(&r.positions, 2.0 * m.gap)
+        gap_min = timed("self-contact check", || -> Result<Option<f64>> {
+            let proxy = gaps.gap_min(&r.positions, 2.0 * m.gap)?;
+            let smooth = SelfTerm::smooth_gap_min(gaps, &r.positions, m.gap, 2.0 * m.gap);
+            Ok(match (proxy, smooth) {
+                (Some(a), Some(b)) => Some(a.min(b)),
+                (a, b) => a.or(b),
+            })
         })?;
         if let Some(g) = gap_min.filter(|&g| g < m.gap * (1.0 - 1e-6)) {
             reason = Reason::SelfContact {

@@ -121,7 +121,7 @@ impl std::fmt::Display for Reason {
                 f,
                 "self_contact: converged, but distinct parts of the limit surface face each \
                  other at {gap_min:.6} (measured one subdivision finer than the constraint \
-                 points), closer than the gap d = {gap} (without --self-contact the solve does \
+                 points and between them on the limit surface), closer than the gap d = {gap} (without --self-contact the solve does \
                  not constrain the gap)"
             ),
         }

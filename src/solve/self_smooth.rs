@@ -36,7 +36,8 @@ use crate::surface::{face_basis, Mesh};
 /// sliding on its own sheet too (`own`).
 #[derive(Debug, Clone)]
 pub struct SmoothRow {
-    /// The fine point (side 1; for a pair row the fine point it was found from).
+    /// The fine point (side 1; for a pair row the fine vertex of side 1's face nearest to
+    /// its point, which keys the row's multiplier).
     pub point: usize,
     /// The control face of the closest point (side 2).
     pub face: usize,
@@ -159,6 +160,30 @@ fn first_crossing(b0: [f64; 3], bn: [f64; 3]) -> (f64, usize) {
     (t, k)
 }
 
+/// The point `q` of face `f` on its edge opposite corner `k`, in the face across that edge:
+/// the neighbour face and the parameters there (None at a boundary).
+fn across(mesh: &Mesh, f: usize, q: [f64; 2], k: usize) -> Option<(usize, [f64; 2])> {
+    // the edge opposite corner k: from corner k+1 to corner k+2
+    let verts = mesh.faces()[f];
+    let (ia, ib) = ((k + 1) % 3, (k + 2) % 3);
+    let (va, vb) = (verts[ia], verts[ib]);
+    let bq = bary(q);
+    let lam = (bq[ib] / (bq[ia] + bq[ib]).max(f64::MIN_POSITIVE)).clamp(0.0, 1.0);
+    let g2 = mesh.face_of_edge(vb, va)?;
+    let at = |v: usize| {
+        let c = mesh.faces()[g2];
+        CORNERS[c.iter().position(|&w| w == v).expect("shared edge")]
+    };
+    let (pa, pb) = (at(va), at(vb));
+    Some((
+        g2,
+        [
+            (1.0 - lam) * pa[0] + lam * pb[0],
+            (1.0 - lam) * pa[1] + lam * pb[1],
+        ],
+    ))
+}
+
 /// The closest point of the limit surface to fine point `point` (at `p`), by Newton's
 /// method on `φ(s) = ½|p − S_f(s)|²` from face `face` at `s0`, walking into the neighbour
 /// face where an iterate leaves the triangle (at most 8 times, and never into a face that
@@ -205,26 +230,11 @@ fn walk_project(
         // the step leaves the triangle: where it crosses the boundary first
         let (t, k) = first_crossing(bary(s), bn);
         let q = [s[0] + t * ds[0], s[1] + t * ds[1]];
-        // the edge opposite corner k: from corner k+1 to corner k+2
-        let verts = mesh.faces()[f];
-        let (ia, ib) = ((k + 1) % 3, (k + 2) % 3);
-        let (va, vb) = (verts[ia], verts[ib]);
-        let bq = bary(q);
-        let lam = (bq[ib] / (bq[ia] + bq[ib]).max(f64::MIN_POSITIVE)).clamp(0.0, 1.0);
-        let neighbour = mesh.face_of_edge(vb, va).filter(|&g2| allowed(g2));
-        match neighbour {
-            Some(g2) if walks < 8 => {
+        match across(mesh, f, q, k).filter(|n| allowed(n.0)) {
+            Some((g2, s2)) if walks < 8 => {
                 walks += 1;
-                let at = |v: usize| {
-                    let c = mesh.faces()[g2];
-                    CORNERS[c.iter().position(|&w| w == v).expect("shared edge")]
-                };
-                let (pa, pb) = (at(va), at(vb));
                 f = g2;
-                s = [
-                    (1.0 - lam) * pa[0] + lam * pb[0],
-                    (1.0 - lam) * pa[1] + lam * pb[1],
-                ];
+                s = s2;
             }
             _ => {
                 s = q;
@@ -324,6 +334,10 @@ fn subtract_basis(coef: &mut Vec<(usize, f64, [f64; 4])>, st: &[usize], b: &[[f6
 
 /// Largest number of alternating projections of [`pair_row`].
 const PAIR_ALTERNATIONS: usize = 8;
+
+/// Largest number of Newton steps of [`pair_row`], and of faces they may walk into.
+const PAIR_NEWTON: usize = 40;
+const PAIR_WALKS: usize = 12;
 
 /// Smallest `λ_min/λ_max` of `φ_zz` for which a pair row is a strict closest pair (a flat
 /// contact, where every point of one sheet is as close as the next, is left to the rows of
@@ -441,39 +455,42 @@ fn pair_from(
         surface(&st, &b, x)
     };
     // alternating projections (they walk across faces), then Newton in all four
-    // parameters on the faces reached; where a Newton iterate leaves a face, alternate again
-    // from there
-    let (mut g, mut t, mut f, mut s) = (g, t, f, s);
-    for round in 0..4 {
-        let ((g1, t1), (f1, s1)) = alternate(
-            set,
-            x,
-            point,
-            (g, t),
-            (f, s),
-            if round == 0 { PAIR_ALTERNATIONS } else { 4 },
-        );
-        (g, t, f, s) = (g1, t1, f1, s1);
-        let mut z = [t[0], t[1], s[0], s[1]];
-        let mut left = false;
-        for _ in 0..8 {
-            let (sg, sf) = (at(g, [z[0], z[1]]), at(f, [z[2], z[3]]));
-            let (grad, hess, _) = pair_jet(&sg, &sf);
-            let dz = solve4(&hess, &grad)?;
-            let next = [z[0] - dz[0], z[1] - dz[1], z[2] - dz[2], z[3] - dz[3]];
-            let inside = |u: [f64; 2]| bary(u).iter().all(|&c| c >= -1e-9);
-            if !inside([next[0], next[1]]) || !inside([next[2], next[3]]) {
-                left = true;
-                break;
-            }
-            z = next;
+    // parameters; a Newton step that leaves a face on either side is taken up to the edge
+    // it crosses first and goes on in the face across (side 1 among the faces near the
+    // point, side 2 among the others), as in the projections
+    let ((mut g, mut t), (mut f, mut s)) =
+        alternate(set, x, point, (g, t), (f, s), PAIR_ALTERNATIONS);
+    let mut walks = 0;
+    for _ in 0..PAIR_NEWTON {
+        let (sg, sf) = (at(g, t), at(f, s));
+        let (grad, hess, _) = pair_jet(&sg, &sf);
+        let dz = solve4(&hess, &grad)?;
+        let (dt, ds) = ([-dz[0], -dz[1]], [-dz[2], -dz[3]]);
+        let out = |u: [f64; 2], du: [f64; 2]| {
+            let bn = bary([u[0] + du[0], u[1] + du[1]]);
+            (!bn.iter().all(|&c| c >= -1e-12)).then(|| first_crossing(bary(u), bn))
+        };
+        let (og, of) = (out(t, dt), out(s, ds));
+        if og.is_none() && of.is_none() {
+            t = [t[0] + dt[0], t[1] + dt[1]];
+            s = [s[0] + ds[0], s[1] + ds[1]];
             if dz.iter().map(|v| v.abs()).sum::<f64>() < 1e-14 {
                 break;
             }
+            continue;
         }
-        (t, s) = ([z[0], z[1]], [z[2], z[3]]);
-        if !left {
-            break;
+        walks += 1;
+        if walks > PAIR_WALKS {
+            return None;
+        }
+        let tau = og.map_or(1.0, |o| o.0).min(of.map_or(1.0, |o| o.0));
+        t = [t[0] + tau * dt[0], t[1] + tau * dt[1]];
+        s = [s[0] + tau * ds[0], s[1] + tau * ds[1]];
+        if let Some((_, k)) = og.filter(|o| o.0 <= tau) {
+            (g, t) = across(mesh, g, t, k).filter(|n| set.near_control_face(point, n.0))?;
+        }
+        if let Some((_, k)) = of.filter(|o| o.0 <= tau) {
+            (f, s) = across(mesh, f, s, k).filter(|n| !set.near_control_face(point, n.0))?;
         }
     }
     let (stg, bg) = basis(mesh, g, t);
@@ -520,7 +537,7 @@ fn pair_from(
         .collect();
     subtract_basis(&mut coef, &stf, &bf, 2);
     Some(SmoothRow {
-        point,
+        point: own_vertex,
         face: f,
         s,
         own: Some((g, t)),

@@ -32,7 +32,12 @@
 #![allow(clippy::needless_range_loop)] // index loops mirror the formulas (coordinates)
 
 use super::self_contact::{SelfContactReport, SelfContactSet, FACING_COS};
-use super::self_smooth::{project, SmoothRow};
+use super::self_smooth::{pair_row, project, SmoothRow};
+
+/// How far beyond `d + band` (in units of d) rows are kept in an evaluation although they
+/// are not pressed: rows a Newton step may press (`relax::step` adds the entering ones to
+/// its model).
+pub const ENTER_REACH: f64 = 0.5;
 
 /// The self-contact term of Φ: the set, the gap, the weights and the multipliers.
 #[derive(Debug, Clone)]
@@ -43,7 +48,8 @@ pub struct SelfTerm<'a> {
     pub gap: f64,
     /// Point weights `a_p` (#fine points).
     pub weights: Vec<f64>,
-    /// Pressure multipliers `π_p ≥ 0` (#fine points).
+    /// Pressure multipliers `π ≥ 0`: of the fine-point rows, then of the pair rows keyed by
+    /// their fine vertex (2 #fine points).
     pub multipliers: Vec<f64>,
     /// Penalty ρ.
     pub penalty: f64,
@@ -52,8 +58,11 @@ pub struct SelfTerm<'a> {
 /// One active or near-active row at an evaluation.
 #[derive(Debug, Clone)]
 pub struct SelfRow {
-    /// The fine point.
+    /// The fine point (of a pair row: the fine vertex nearest to its side-1 point).
     pub point: usize,
+    /// Its multiplier's index: `point` for a fine-point row, `#fine points + point` for a
+    /// pair row.
+    pub slot: usize,
     /// Its constraint: the distance to the closest point of the other sheet's limit
     /// surface ([`super::self_smooth`]).
     pub constraint: SmoothRow,
@@ -66,7 +75,7 @@ pub struct SelfRow {
 pub struct SelfEval {
     /// `S(x)`.
     pub value: f64,
-    /// The rows within the search band (every row with `λ_p > 0` among them).
+    /// The rows within reach ([`SelfTerm::rows`]; every row with `λ_p > 0` among them).
     pub rows: Vec<SelfRow>,
     /// `max(0, max_p c_p) / d`: the relative gap violation.
     pub violation: f64,
@@ -80,12 +89,16 @@ impl SelfTerm<'_> {
     }
 
     /// The rows at `x`: for every fine point with a facing distinct proxy pair within
-    /// `d + band + d` (the proxy's closest pair per point), the distance to the other
-    /// sheet's limit surface, projected from that pair's closest point; those within
-    /// `d + band` are kept.
+    /// `reach + d`, reach = `d (1 + ENTER_REACH) + band` (the proxy's closest pair per
+    /// point), the distance to the other sheet's limit surface, projected from that pair's
+    /// closest point; those within reach are kept (the pressed ones within `d + band`).
     pub fn rows(&self, x: &[[f64; 3]]) -> Vec<SmoothRow> {
-        let band = self.band();
-        let mut all = self.set.constraints(x, self.gap, band + self.gap);
+        self.rows_within(x, self.gap * (1.0 + ENTER_REACH) + self.band())
+    }
+
+    /// The fine-point rows closer than `reach` (from the proxy pairs closer than `reach + d`).
+    fn rows_within(&self, x: &[[f64; 3]], reach: f64) -> Vec<SmoothRow> {
+        let mut all = self.set.constraints(x, self.gap, reach);
         all.sort_by(|a, b| {
             a.points[0]
                 .cmp(&b.points[0])
@@ -113,36 +126,95 @@ impl SelfTerm<'_> {
                 let n = normals[p];
                 let facing = (row.r[0] * n[0] + row.r[1] * n[1] + row.r[2] * n[2]).abs()
                     >= FACING_COS * row.distance;
-                (row.distance < self.gap + band
-                    && facing
-                    && !self.set.near_control_face(p, row.face))
-                .then_some(row)
+                (row.distance < reach && facing && !self.set.near_control_face(p, row.face))
+                    .then_some(row)
             })
             .collect()
     }
 
-    /// `S`, its rows and the violation at `x`.
+    /// The pair rows ([`pair_row`]) of the fine-point rows `fine` at `x`: tried only from a
+    /// row whose distance is a local minimum over its fine neighbours' rows (a neighbour
+    /// without a row is farther), where the closest pair of two convex sheets lies between
+    /// the samples; one per fine vertex nearest to side 1's point (the closest kept). A
+    /// flat contact has none (its pairs are not strict minima): its fine-point rows hold it.
+    pub fn pair_rows(&self, x: &[[f64; 3]], fine: &[SmoothRow]) -> Vec<SmoothRow> {
+        let mesh = self.set.fine_mesh();
+        let mut dist = vec![f64::INFINITY; mesh.n_vertices()];
+        for r in fine {
+            dist[r.point] = dist[r.point].min(r.distance);
+        }
+        let mut pairs: Vec<SmoothRow> = fine
+            .iter()
+            .filter(|r| mesh.ring(r.point).iter().all(|&q| dist[q] >= r.distance))
+            .filter_map(|r| pair_row(self.set, x, r, self.gap))
+            .collect();
+        pairs.sort_by(|a, b| {
+            a.point
+                .cmp(&b.point)
+                .then(a.distance.total_cmp(&b.distance))
+        });
+        pairs.dedup_by_key(|c| c.point);
+        pairs
+    }
+
+    /// The smallest distance between facing distinct parts of the limit surface closer than
+    /// `cutoff` (None: none), from the fine-point rows and the pair rows of `set` at `x`
+    /// (docs/conventions.md §7): the limit surface itself, between the samples where two
+    /// convex sheets are closest there, where the proxies of any subdivision level see such
+    /// a pair O(h²κ) late.
+    pub fn smooth_gap_min(
+        set: &SelfContactSet,
+        x: &[[f64; 3]],
+        gap: f64,
+        cutoff: f64,
+    ) -> Option<f64> {
+        let term = SelfTerm {
+            set,
+            gap,
+            weights: Vec::new(),
+            multipliers: Vec::new(),
+            penalty: 1.0,
+        };
+        let fine = term.rows_within(x, cutoff);
+        let pairs = term.pair_rows(x, &fine);
+        fine.iter()
+            .chain(&pairs)
+            .map(|r| r.distance)
+            .reduce(f64::min)
+    }
+
+    /// The weight of multiplier slot `k` (that of its fine point).
+    pub fn weight(&self, k: usize) -> f64 {
+        self.weights[k % self.weights.len()]
+    }
+
+    /// `S(x)`, its rows and the violation at `x`: the fine-point rows and the pair rows
+    /// ([`SelfTerm::pair_rows`]).
     pub fn evaluate(&self, x: &[[f64; 3]]) -> SelfEval {
         let rho = self.penalty;
         let mut value: f64 = -self
-            .weights
+            .multipliers
             .iter()
-            .zip(&self.multipliers)
-            .map(|(a, p)| a * p * p)
+            .enumerate()
+            .map(|(k, p)| self.weight(k) * p * p)
             .sum::<f64>()
             / (2.0 * rho);
         let mut violation = 0.0f64;
-        let rows = self
-            .rows(x)
+        let n = self.weights.len();
+        let fine = self.rows(x);
+        let pairs = self.pair_rows(x, &fine);
+        let rows = fine
             .into_iter()
-            .map(|c| {
-                let p = c.point;
-                let (a, pi) = (self.weights[p], self.multipliers[p]);
+            .map(|c| (c.point, c))
+            .chain(pairs.into_iter().map(|c| (n + c.point, c)))
+            .map(|(slot, c)| {
+                let (a, pi) = (self.weight(slot), self.multipliers[slot]);
                 let s = (c.value + pi / rho).max(0.0);
                 value += 0.5 * a * rho * s * s;
                 violation = violation.max(c.value / self.gap);
                 SelfRow {
-                    point: p,
+                    point: c.point,
+                    slot,
                     force: a * rho * s,
                     constraint: c,
                 }
@@ -181,7 +253,7 @@ impl SelfTerm<'_> {
     ) {
         for r in ev.rows.iter().filter(|r| r.force > 0.0) {
             let c = &r.constraint;
-            let w = self.weights[r.point] * self.penalty;
+            let w = self.weight(r.slot) * self.penalty;
             let gn = c.normal_gradient(normals);
             for &(i, gi) in &gn {
                 for &(j, gj) in &gn {
@@ -197,7 +269,7 @@ impl SelfTerm<'_> {
     pub fn for_each_hessian(&self, ev: &SelfEval, mut visit: impl FnMut(usize, usize, f64)) {
         for r in ev.rows.iter().filter(|r| r.force > 0.0) {
             let c = &r.constraint;
-            let w = self.weights[r.point] * self.penalty;
+            let w = self.weight(r.slot) * self.penalty;
             let g = c.gradient();
             for &(i, gi) in &g {
                 for &(j, gj) in &g {
@@ -264,12 +336,12 @@ impl SelfTerm<'_> {
         }
     }
 
-    /// The multiplier update `π_p ← max(0, π_p + ρ c_p)` from the rows of `ev` (a point
-    /// without a row has `c_p < −π_p/ρ`: its multiplier becomes 0).
+    /// The multiplier update `π_k ← max(0, π_k + ρ c_k)` from the rows of `ev` (a slot
+    /// without a row has `c_k < −π_k/ρ`: its multiplier becomes 0).
     pub fn updated_multipliers(&self, ev: &SelfEval) -> Vec<f64> {
         let mut pi = vec![0.0; self.multipliers.len()];
         for r in &ev.rows {
-            pi[r.point] = (self.multipliers[r.point] + self.penalty * r.constraint.value).max(0.0);
+            pi[r.slot] = (self.multipliers[r.slot] + self.penalty * r.constraint.value).max(0.0);
         }
         pi
     }
@@ -310,7 +382,7 @@ mod tests {
             set,
             gap,
             weights,
-            multipliers: vec![pi; n],
+            multipliers: vec![pi; 2 * n],
             penalty: 1e3,
         }
     }
@@ -352,18 +424,18 @@ mod tests {
     fn frozen(t: &SelfTerm<'_>, ev: &SelfEval, x: &[[f64; 3]]) -> f64 {
         let rho = t.penalty;
         let mut s = -t
-            .weights
+            .multipliers
             .iter()
-            .zip(&t.multipliers)
-            .map(|(a, p)| a * p * p)
+            .enumerate()
+            .map(|(k, p)| t.weight(k) * p * p)
             .sum::<f64>()
             / (2.0 * rho);
         let pts = t.set.limit_points(x);
         for r in ev.rows.iter().filter(|r| r.force > 0.0) {
             let c = reproject(t.set, x, &r.constraint, pts[r.point], t.gap)
                 .expect("a held pair row stays a strict closest pair");
-            let z = c.value + t.multipliers[r.point] / rho;
-            s += 0.5 * t.weights[r.point] * rho * z * z;
+            let z = c.value + t.multipliers[r.slot] / rho;
+            s += 0.5 * t.weight(r.slot) * rho * z * z;
         }
         s
     }
@@ -505,7 +577,7 @@ mod tests {
         // the violated rows get π = ρ c > 0; the points far from the other sheet none
         for r in &ev.rows {
             if r.constraint.value > 0.0 {
-                assert!((pi[r.point] - 1e3 * r.constraint.value).abs() < 1e-12);
+                assert!((pi[r.slot] - 1e3 * r.constraint.value).abs() < 1e-12);
             }
         }
         assert!(pi.iter().filter(|&&p| p == 0.0).count() > pi.len() / 2);

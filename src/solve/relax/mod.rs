@@ -443,8 +443,8 @@ impl Relaxer {
             if st.self_weights.len() != n_fine {
                 st.self_weights = set.point_areas(&st.positions);
             }
-            if st.self_multipliers.len() != n_fine {
-                st.self_multipliers = vec![0.0; n_fine];
+            if st.self_multipliers.len() != 2 * n_fine {
+                st.self_multipliers = vec![0.0; 2 * n_fine];
             }
             if st.self_penalty <= 0.0 {
                 st.self_penalty = SELF_PENALTY / gap;

@@ -208,6 +208,10 @@ impl Problem<'_> {
         // The step's gradient without the components along the rigid motions' normal
         // traces (below) until that step is not a descent direction of Φ; then with them.
         let mut raw_gradient = false;
+        // Self-contact rows that are not pressed at x but that the model step pressed
+        // (`entering`, indices into the evaluation's rows): the step is recomputed with
+        // each such row's quadratic in the model (below).
+        let mut entering: Vec<usize> = Vec::new();
         while accepted.is_none() {
             if st.shift > opts.shift_max {
                 return Err((
@@ -269,6 +273,28 @@ impl Problem<'_> {
                             axpy(-a, &q, &mut gr);
                         }
                         wc.push((q, 1e3 * scale_n));
+                    }
+                    // An entering self-contact row k: the PHR term's quadratic piece
+                    // (a_k ρ/2)(c̃_k + ∇c_k·d)², c̃_k = c_k + π_k/ρ < 0, in the model (its
+                    // gradient a_k ρ c̃_k ∇c_k and curvature a_k ρ ∇c_k ∇c_kᵀ), as the
+                    // row is once the step presses it: without it the model does not see
+                    // a row until it is pressed, and every step ran into the other sheet
+                    // and was cut back to the row's kink (a pair of convex sheets held at
+                    // 1.00001 d, the inner minimisation stalled).
+                    if let (Some(t), Some(s)) = (al.self_contact.as_ref(), ev.self_contact.as_ref())
+                    {
+                        for &k in &entering {
+                            let r = &s.rows[k];
+                            let w = t.weight(r.slot) * t.penalty;
+                            let ct = r.constraint.value + t.multipliers[r.slot] / t.penalty;
+                            let mut full = vec![0.0; 3 * nv];
+                            for (j, gv) in r.constraint.gradient() {
+                                full[3 * j..3 * j + 3].copy_from_slice(&gv);
+                            }
+                            let q = red(&full);
+                            axpy(w * ct, &q, &mut gr);
+                            wc.push((q, w));
+                        }
                     }
                     let reduced = match set {
                         None => model_step(&mut *nchol, hn, shift * scale_n, &gr, &wc, &[], None)
@@ -362,6 +388,38 @@ impl Problem<'_> {
             };
             if !confined {
                 project_out(modes, &mut d);
+            }
+            if let (Some(t), Some(s), Motion::Normal) = (
+                al.self_contact.as_ref(),
+                ev.self_contact.as_ref(),
+                opts.motion,
+            ) {
+                let before = entering.len();
+                for (k, r) in s.rows.iter().enumerate() {
+                    if r.force > 0.0 || entering.contains(&k) {
+                        continue;
+                    }
+                    let dc: f64 = r
+                        .constraint
+                        .gradient()
+                        .iter()
+                        .map(|(j, gv)| {
+                            gv[0] * d[3 * j] + gv[1] * d[3 * j + 1] + gv[2] * d[3 * j + 2]
+                        })
+                        .sum();
+                    if r.constraint.value + t.multipliers[r.slot] / t.penalty + dc > 0.0 {
+                        entering.push(k);
+                    }
+                }
+                if entering.len() > before {
+                    crate::axisym::trace(|| {
+                        format!(
+                            "relax: {} self-contact rows enter under the step; recomputed with them",
+                            entering.len() - before
+                        )
+                    });
+                    continue;
+                }
             }
             let mut gd = dotv(&gp, &d);
             // Contact steps descend on the merit Φ + Σ λ_k c_k (λ of the step).
