@@ -362,6 +362,15 @@ enum Cmd {
         /// Grid sweep: rupture tension in mN/m; records above it are flagged (default 5).
         #[arg(long, allow_hyphen_values = true, value_parser = finite)]
         rupture_mn: Option<f64>,
+        /// Grid sweep: method (ii) as well, at this mesh level (1..=5), from each point's
+        /// revolved method-(i) state with the descent from saddles; a non-axisymmetric
+        /// state below it is the point's lowest (class nonaxisymmetric).
+        #[arg(long, allow_hyphen_values = true, value_parser = count(1, sweep::FemSweep::MAX_LEVEL))]
+        fem_level: Option<usize>,
+        /// Grid sweep with --fem-level: method (ii) only at the points whose grid indices in
+        /// a and v are multiples of K (default 1: every point).
+        #[arg(long, value_name = "K", allow_hyphen_values = true, value_parser = count(1, 1000))]
+        fem_every: Option<usize>,
     },
     /// Score the limit surface of a control mesh as it is (no solving).
     Energy {
@@ -650,6 +659,8 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
             radius_um,
             kappa_kt,
             rupture_mn,
+            fem_level,
+            fem_every,
         }) => match param {
             Some(param) => {
                 for (given, name) in [
@@ -663,6 +674,8 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
                     (radius_um.is_some(), "--radius-um"),
                     (kappa_kt.is_some(), "--kappa-kt"),
                     (rupture_mn.is_some(), "--rupture-mn"),
+                    (fem_level.is_some(), "--fem-level"),
+                    (fem_every.is_some(), "--fem-every"),
                 ] {
                     if given {
                         return Err(Error::Infeasible(format!(
@@ -728,6 +741,7 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
                         tol,
                         png,
                         units: (radius_um, kappa_kt, rupture_mn),
+                        fem: (fem_level, fem_every),
                     },
                     created,
                 )
@@ -1118,6 +1132,8 @@ struct GridArgs {
     png: Option<PathBuf>,
     /// R in µm, κ in k_BT, rupture tension in mN/m.
     units: (Option<f64>, Option<f64>, Option<f64>),
+    /// Method (ii): level and sub-grid spacing.
+    fem: (Option<usize>, Option<usize>),
 }
 
 fn grid_cmd(g: GridArgs, created: &mut Created) -> Result<ExitCode, Error> {
@@ -1134,7 +1150,20 @@ fn grid_cmd(g: GridArgs, created: &mut Created) -> Result<ExitCode, Error> {
         tol,
         png,
         units,
+        fem,
     } = g;
+    let fem = match fem {
+        (Some(level), every) => Some(sweep::FemSweep {
+            level,
+            every: every.unwrap_or(1),
+        }),
+        (None, Some(_)) => {
+            return Err(Error::Infeasible(
+                "--fem-every chooses the points of --fem-level; give it".into(),
+            ))
+        }
+        (None, None) => None,
+    };
     let mut u = sweep::Units::default();
     for (x, name, slot, scale) in [
         (units.0, "radius-um", &mut u.radius, 1e-6),
@@ -1154,6 +1183,7 @@ fn grid_cmd(g: GridArgs, created: &mut Created) -> Result<ExitCode, Error> {
     }
     let so = sweep::SweepOptions {
         cold_check,
+        fem,
         units: u,
     };
     let tol = tol.unwrap_or(1e-3);
@@ -1264,6 +1294,35 @@ fn grid_cmd(g: GridArgs, created: &mut Created) -> Result<ExitCode, Error> {
     };
     let mut last = Instant::now();
     let mut progress = |p: &sweep::SweepProgress| {
+        let v = p.last.point.values;
+        match p.fem {
+            Some(None) => {
+                eprintln!(
+                    "  {}/{} (a, v, e) = ({}, {}, {}): method (ii) at level {} ...",
+                    p.done + 1,
+                    p.total,
+                    v[0],
+                    v[1],
+                    v[2],
+                    fem.map_or(0, |f| f.level)
+                );
+                return;
+            }
+            Some(Some(r)) => eprintln!(
+                "  {}/{} (a, v, e) = ({}, {}, {}): method (ii) {}, E = {}, {}, class {} [{:.1} s]",
+                p.done,
+                p.total,
+                v[0],
+                v[1],
+                v[2],
+                r["status"].as_str().unwrap_or("?"),
+                r["energy"],
+                r["symmetry"].as_str().unwrap_or("-"),
+                r["class"].as_str().unwrap_or("-"),
+                r["time_s"].as_f64().unwrap_or(0.0)
+            ),
+            None => {}
+        }
         if last.elapsed().as_secs_f64() >= 1.0 || p.done == p.total {
             last = Instant::now();
             let rate = p.elapsed / p.solved.max(1) as f64;
@@ -1288,13 +1347,18 @@ fn grid_cmd(g: GridArgs, created: &mut Created) -> Result<ExitCode, Error> {
     let sum = sweep::run(&grid, &points, &opts, &so, &done, &mut sink, &mut progress)?;
     eprintln!(
         "sweep: {} points solved in {:.1} s ({} cold, {} warmed up from earlier points, {} \
-         with a second branch, {} without a valid state){}",
+         with a second branch, {} without a valid state{}){}",
         sum.solved,
         t0.elapsed().as_secs_f64(),
         sum.cold,
         sum.warm_up,
         sum.multi_branch,
         sum.failed,
+        if so.fem.is_some() {
+            format!(", {} with method (ii)", sum.fem)
+        } else {
+            String::new()
+        },
         records
             .as_ref()
             .map_or(String::new(), |p| format!("; records in {}", p.display()))

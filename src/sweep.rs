@@ -480,8 +480,97 @@ impl Units {
 pub struct SweepOptions {
     /// Solve every point cold as well as by continuation ([`solve_point`]).
     pub cold_check: bool,
+    /// Method (ii) at the points of a sub-grid as well ([`FemSweep`]).
+    pub fem: Option<FemSweep>,
     /// Physical units of the records.
     pub units: Units,
+}
+
+/// Method (ii) at chosen points of a grid sweep (docs/conventions.md §9): at level `level`,
+/// on the points whose grid indices in a and v are multiples of `every`, started from the
+/// revolved method-(i) state of the point with the pipeline's descent from saddles, so
+/// that a non-axisymmetric state below the axisymmetric one is found.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FemSweep {
+    /// Mesh level (1..=5).
+    pub level: usize,
+    /// Sub-grid spacing in grid steps (≥ 1).
+    pub every: usize,
+}
+
+impl FemSweep {
+    /// Largest level of a sweep's method (ii).
+    pub const MAX_LEVEL: usize = 5;
+
+    /// Whether method (ii) runs at `p`.
+    pub fn chosen(&self, p: &Point) -> bool {
+        p.at[0] % self.every == 0 && p.at[1] % self.every == 0
+    }
+}
+
+/// True for a point group with a rotation axis of infinite order (C∞v, D∞h, C∞, D∞) or
+/// the sphere's Kh: an axisymmetric shape.
+pub fn axisymmetric_group(group: &str) -> bool {
+    group.contains('∞') || group == "Kh"
+}
+
+/// Method (ii) at `p` ([`FemSweep`]) as a record after the point's method-(i) `lines`: the
+/// §5 keys of the solve (`method` "fem"), `from` "axisym" (the revolved method-(i) state of
+/// the point's cold solve), `class` "nonaxisymmetric" for a valid state without a rotation
+/// axis of infinite order, else the class of the method-(i) branch 0 (the same state, to
+/// the FE error), null when not valid. A non-axisymmetric state is the point's lowest (the
+/// pipeline returns the lowest valid equilibrium it met, the axisymmetric one among them):
+/// it becomes branch 0, else the record is the last. `branch` and `branches` renumbered.
+fn add_fem_record(grid: &Grid, p: &Point, fem: &FemSweep, units: &Units, lines: &mut Vec<Value>) {
+    let t0 = Instant::now();
+    let solved = grid.params(p).and_then(|params| {
+        let problem = Problem {
+            free: grid.free,
+            ..Problem::fem(params.area, params.volume, params.field, fem.level)
+        };
+        pipeline::solve(&problem)
+    });
+    let mut v = match &solved {
+        Ok(sol) => pipeline::report::json(sol),
+        Err(e) => json!({
+            "method": "fem",
+            "status": "numerical_error",
+            "reason": e.to_string(),
+            "level": fem.level,
+        }),
+    };
+    let valid = solved.as_ref().is_ok_and(|s| s.is_valid());
+    let nonaxisymmetric = valid
+        && v["symmetry"]
+            .as_str()
+            .is_some_and(|g| !axisymmetric_group(g));
+    let class = if nonaxisymmetric {
+        json!("nonaxisymmetric")
+    } else if valid {
+        lines.first().map_or(Value::Null, |l| l["class"].clone())
+    } else {
+        Value::Null
+    };
+    if let Some(o) = v.as_object_mut() {
+        o.remove("timings");
+    }
+    v["point"] = json!(p.index);
+    v["grid_index"] = json!(p.at);
+    v["from"] = json!("axisym");
+    v["class"] = class;
+    v["time_s"] = json!(t0.elapsed().as_secs_f64());
+    v["sweep_grid"] = json!(grid.signature());
+    units.annotate(&mut v);
+    if nonaxisymmetric {
+        lines.insert(0, v);
+    } else {
+        lines.push(v);
+    }
+    let n = lines.len();
+    for (i, l) in lines.iter_mut().enumerate() {
+        l["branch"] = json!(i);
+        l["branches"] = json!(n);
+    }
 }
 
 /// The JSON lines of a point (docs/conventions.md §9): one per branch (or one for a point
@@ -715,6 +804,8 @@ pub struct SweepProgress<'a> {
     pub elapsed: f64,
     /// Points solved by this run (for the rate).
     pub solved: usize,
+    /// Method (ii) at this point: starting (`Some(None)`), its record (`Some(Some)`).
+    pub fem: Option<Option<&'a Value>>,
 }
 
 /// Summary of a sweep run.
@@ -732,6 +823,8 @@ pub struct SweepSummary {
     /// Warm-ups: points without a solved neighbour (a shard's first, or the first after
     /// a resume's skipped ones) reached from earlier points of the order.
     pub warm_up: usize,
+    /// Points where method (ii) ran.
+    pub fem: usize,
     /// The lowest valid state of every point this run solved (for [`boundaries`]).
     pub states: BTreeMap<usize, AxisymSolution>,
 }
@@ -811,6 +904,7 @@ pub fn run(
         multi_branch: 0,
         cold: 0,
         warm_up: 0,
+        fem: 0,
         states: BTreeMap::new(),
     };
     let mut solved_here = std::collections::BTreeSet::new();
@@ -845,7 +939,23 @@ pub fn run(
             .collect();
         srcs.sort_by_key(|(q, _, _)| Some(q.index) != prev);
         let r = solve_point(grid, p, &srcs, opts, so.cold_check)?;
-        let lines = records(grid, &r, &so.units);
+        let mut lines = records(grid, &r, &so.units);
+        if let Some(fem) = so
+            .fem
+            .as_ref()
+            .filter(|f| f.chosen(p) && !r.branches.is_empty())
+        {
+            progress(&SweepProgress {
+                done: k,
+                total: points.len(),
+                last: &r,
+                elapsed: t0.elapsed().as_secs_f64(),
+                solved: sum.solved,
+                fem: Some(None),
+            });
+            add_fem_record(grid, p, fem, &so.units, &mut lines);
+            sum.fem += 1;
+        }
         sink(&lines)?;
         sum.solved += 1;
         if r.branches.is_empty() {
@@ -857,12 +967,14 @@ pub fn run(
         if r.branches.first().is_some_and(|b| b.1 == Source::Cold) || r.failure.is_some() {
             sum.cold += 1;
         }
+        let fem_line = lines.iter().find(|l| l["method"] == "fem");
         progress(&SweepProgress {
             done: k + 1,
             total: points.len(),
             last: &r,
             elapsed: t0.elapsed().as_secs_f64(),
             solved: sum.solved,
+            fem: fem_line.map(Some),
         });
         if let Some((s, _)) = r.branches.into_iter().next() {
             states.insert(p.index, s);

@@ -327,3 +327,86 @@ fn a_phase_boundary_is_bracketed_by_the_classes_it_separates() {
     assert_eq!(&bytes[1..4], b"PNG");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// Method (ii) in a grid sweep (`--fem-level`, `--fem-every`; docs/conventions.md §9): at
+/// the free (1, 0.8) at e = −1 method (i) finds an axisymmetric state (D∞h, E = 38.868);
+/// method (ii) from it (at level 2 the relaxation itself leaves the axisymmetric state)
+/// reaches a D2h minimum 0.44 below it, which becomes the point's branch 0, class
+/// `nonaxisymmetric` (validation/symmetry.md: e < 0 tilts a prolate off f). With
+/// `--fem-every 2` only the points of even grid indices get a method-(ii) record; the file
+/// resumes with them complete; `--fem-every` alone is refused.
+#[test]
+fn method_ii_in_a_sweep_marks_the_symmetry_broken_lowest_state() {
+    let d = dir("fem");
+    let f = d.join("fem.jsonl");
+    let args = [
+        "sweep",
+        "--area",
+        "1.0",
+        "--volume",
+        "0.8:0.9:0.05",
+        "--field",
+        "-1",
+        "--free",
+        "--fem-level",
+        "2",
+        "--fem-every",
+        "2",
+        "--records",
+    ];
+    let mut a: Vec<&str> = args.to_vec();
+    let fs = f.to_str().unwrap();
+    a.push(fs);
+    let (code, _, err) = run(&a);
+    assert_eq!(code, 0, "{err}");
+    let recs = records(&f);
+    let fem: Vec<&Value> = recs.iter().filter(|r| r["method"] == "fem").collect();
+    // v = 0.8 and 0.9 (grid indices 0 and 2), not 0.85
+    let at: Vec<u64> = fem
+        .iter()
+        .map(|r| r["grid_index"][1].as_u64().unwrap())
+        .collect();
+    assert_eq!(at, vec![0, 2], "{err}");
+    let r = fem[0];
+    assert_eq!(r["status"], "converged");
+    assert_eq!(r["class"], "nonaxisymmetric");
+    assert_eq!(r["branch"], 0);
+    assert_eq!(r["branches"], 2);
+    assert_eq!(r["stability_index"], 0);
+    assert!(!flexovesicle::sweep::axisymmetric_group(
+        r["symmetry"].as_str().unwrap()
+    ));
+    // the method-(i) record of the point follows it, D∞h, 0.44 higher (1.1 %; level 2's
+    // error is about a tenth of that: the D2h state at level 3 is 38.391, 0.035 lower,
+    // validation/symmetry.md)
+    let ax = recs
+        .iter()
+        .find(|q| q["point"] == r["point"] && q["method"] != "fem")
+        .unwrap();
+    assert_eq!(ax["branch"], 1);
+    assert_eq!(ax["class"], "free");
+    let (ef, ea) = (
+        r["energy"].as_f64().unwrap(),
+        ax["energy"].as_f64().unwrap(),
+    );
+    assert!(ef < ea - 0.2, "method (ii) {ef}, method (i) {ea}");
+    // every point's lines complete: a resume solves nothing
+    let (code, _, err) = run(&[&a[..], &["--resume"]].concat());
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("0 to solve"), "{err}");
+    assert_eq!(records(&f).len(), recs.len());
+    let (code, _, err) = run(&[
+        "sweep",
+        "--area",
+        "1.0",
+        "--volume",
+        "0.8:0.9:0.05",
+        "--field",
+        "-1",
+        "--free",
+        "--fem-every",
+        "2",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--fem-every"), "{err}");
+}

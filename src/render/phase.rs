@@ -8,7 +8,8 @@ use super::{Canvas, Color};
 use serde_json::Value;
 
 /// The colour of a class: the paper's green for single contacts (ring, band, cap), pink
-/// for self-contact, grey without contact; combinations in between.
+/// for self-contact, grey without contact, orange for a non-axisymmetric lowest state
+/// (method (ii)); combinations in between.
 pub fn class_color(class: &str) -> Color {
     match class {
         "free" => Color::rgb(215, 215, 215),
@@ -16,6 +17,7 @@ pub fn class_color(class: &str) -> Color {
         "band" => Color::rgb(70, 150, 80),
         "cap" => Color::rgb(160, 215, 120),
         "self" => Color::rgb(235, 150, 190),
+        "nonaxisymmetric" => Color::rgb(240, 175, 70),
         "-" => Color::rgb(110, 110, 110),
         _ => Color::rgb(90, 170, 170),
     }
@@ -82,7 +84,15 @@ pub fn render_phase_diagram(
     let mut plot = Plot::new(title)
         .x_label("reduced area a")
         .y_label("reduced volume v");
-    let order = ["free", "ring", "band", "cap", "self", "-"];
+    let order = [
+        "free",
+        "ring",
+        "band",
+        "cap",
+        "self",
+        "nonaxisymmetric",
+        "-",
+    ];
     let mut classes: Vec<&String> = by_class.keys().collect();
     classes.sort_by_key(|c| order.iter().position(|o| o == c).unwrap_or(4));
     for c in classes {

@@ -482,6 +482,14 @@ impl Problem<'_> {
                         .max_step(&st.positions, &dx, SELF_CCD_FRACTION * t.gap)
                 });
                 alpha = alpha.min(lim.alpha);
+                if lim.alpha < 1e-4 {
+                    crate::axisym::trace(|| {
+                        format!(
+                            "relax: the collision check limits the step to α = {:.3e} (pair {:?})",
+                            lim.alpha, lim.pair
+                        )
+                    });
+                }
             }
             let alpha_cap = alpha;
             // Free points that would leave the container block the step.
