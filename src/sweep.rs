@@ -516,18 +516,36 @@ pub fn axisymmetric_group(group: &str) -> bool {
 
 /// Method (ii) at `p` ([`FemSweep`]) as a record after the point's method-(i) `lines`: the
 /// §5 keys of the solve (`method` "fem"), `from` "axisym" (the revolved method-(i) state of
-/// the point's cold solve), `class` "nonaxisymmetric" for a valid state without a rotation
-/// axis of infinite order, else the class of the method-(i) branch 0 (the same state, to
-/// the FE error), null when not valid. A non-axisymmetric state is the point's lowest (the
+/// the point's cold solve) or, where method (i) has no valid state, "grow" (method (ii)'s
+/// growth path, `--init grow`), `class` "nonaxisymmetric" for a valid state without a
+/// rotation axis of infinite order, `self` for an axisymmetric one with self-contact rows
+/// pressed, else the class of the method-(i) branch 0 (the same state, to the FE error;
+/// null after a growth path), null when not valid. After a growth path the gap is a
+/// constraint (`--self-contact`), and a valid state is the point's only one (branch 0). A non-axisymmetric state is the point's lowest (the
 /// pipeline returns the lowest valid equilibrium it met, the axisymmetric one among them):
 /// it becomes branch 0, else the record is the last. `branch` and `branches` renumbered.
-fn add_fem_record(grid: &Grid, p: &Point, fem: &FemSweep, units: &Units, lines: &mut Vec<Value>) {
+fn add_fem_record(
+    grid: &Grid,
+    r: &PointResult,
+    fem: &FemSweep,
+    units: &Units,
+    lines: &mut Vec<Value>,
+) {
     let t0 = Instant::now();
+    let p = &r.point;
+    // without a valid method-(i) state (a `self` class is not valid): method (ii) by its
+    // growth path
+    let grow = r.branches.is_empty();
     let solved = grid.params(p).and_then(|params| {
-        let problem = Problem {
+        let mut problem = Problem {
             free: grid.free,
             ..Problem::fem(params.area, params.volume, params.field, fem.level)
         };
+        if let (true, pipeline::Method::Fem(m)) = (grow, &mut problem.method) {
+            // where an invagination grows, with the gap as a constraint
+            m.start = Some(pipeline::Start::Grow);
+            m.newton.self_contact_gap = Some(m.gap);
+        }
         pipeline::solve(&problem)
     });
     let mut v = match &solved {
@@ -544,9 +562,12 @@ fn add_fem_record(grid: &Grid, p: &Point, fem: &FemSweep, units: &Units, lines: 
         && v["symmetry"]
             .as_str()
             .is_some_and(|g| !axisymmetric_group(g));
+    let pressed = v["self_contact_pairs"].as_u64().is_some_and(|n| n > 0);
     let class = if nonaxisymmetric {
         json!("nonaxisymmetric")
-    } else if valid {
+    } else if valid && pressed {
+        json!("self")
+    } else if valid && !grow {
         lines.first().map_or(Value::Null, |l| l["class"].clone())
     } else {
         Value::Null
@@ -556,12 +577,12 @@ fn add_fem_record(grid: &Grid, p: &Point, fem: &FemSweep, units: &Units, lines: 
     }
     v["point"] = json!(p.index);
     v["grid_index"] = json!(p.at);
-    v["from"] = json!("axisym");
+    v["from"] = json!(if grow { "grow" } else { "axisym" });
     v["class"] = class;
     v["time_s"] = json!(t0.elapsed().as_secs_f64());
     v["sweep_grid"] = json!(grid.signature());
     units.annotate(&mut v);
-    if nonaxisymmetric {
+    if nonaxisymmetric || (grow && valid) {
         lines.insert(0, v);
     } else {
         lines.push(v);
@@ -940,11 +961,7 @@ pub fn run(
         srcs.sort_by_key(|(q, _, _)| Some(q.index) != prev);
         let r = solve_point(grid, p, &srcs, opts, so.cold_check)?;
         let mut lines = records(grid, &r, &so.units);
-        if let Some(fem) = so
-            .fem
-            .as_ref()
-            .filter(|f| f.chosen(p) && !r.branches.is_empty())
-        {
+        if let Some(fem) = so.fem.as_ref().filter(|f| f.chosen(p)) {
             progress(&SweepProgress {
                 done: k,
                 total: points.len(),
@@ -953,7 +970,7 @@ pub fn run(
                 solved: sum.solved,
                 fem: Some(None),
             });
-            add_fem_record(grid, p, fem, &so.units, &mut lines);
+            add_fem_record(grid, &r, fem, &so.units, &mut lines);
             sum.fem += 1;
         }
         sink(&lines)?;

@@ -81,6 +81,10 @@ pub struct MeshOptions<'a> {
     /// Smooth (Gouraud) shading with area-weighted vertex normals (default `true`);
     /// `false`: flat shading per triangle, which shows the facets.
     pub smooth: bool,
+    /// The field direction f, drawn as an arrow in the top-left corner of each view (its
+    /// projection; a circled dot or cross when it points at or away from the viewer);
+    /// `None`: no arrow.
+    pub field_dir: Option<[f64; 3]>,
 }
 
 impl<'a> MeshOptions<'a> {
@@ -101,6 +105,7 @@ impl<'a> MeshOptions<'a> {
             size: 500,
             title: String::new(),
             smooth: true,
+            field_dir: None,
         }
     }
 }
@@ -382,6 +387,43 @@ fn render_view(
             Color::rgb(25, 25, 25),
         );
     }
+    if let Some(fd) = opts.field_dir.and_then(unit) {
+        // the projection of f on the view plane, from a corner
+        let s = f64::from(size);
+        let q = [dot(fd, cam.r), dot(fd, cam.u)];
+        let (x0, y0, len) = (0.1 * s, 0.12 * s, 0.07 * s);
+        let colour = Color::rgb(200, 30, 30);
+        let w = (s / 500.0 * 2.0).max(1.0);
+        if q[0].hypot(q[1]) > 0.2 {
+            out.arrow(
+                x0 - 0.5 * len * q[0],
+                y0 + 0.5 * len * q[1],
+                x0 + 0.5 * len * q[0],
+                y0 - 0.5 * len * q[1],
+                w,
+                0.35 * len,
+                colour,
+            );
+        } else {
+            // along the line of sight: ⊙ towards the viewer, ⊗ away
+            let r = 0.25 * len;
+            out.stroke_circle(x0, y0, r, w, colour);
+            if dot(fd, cam.f) > 0.0 {
+                out.fill_circle(x0, y0, 0.3 * r, colour);
+            } else {
+                let k = 0.7 * r;
+                out.line(x0 - k, y0 - k, x0 + k, y0 + k, w, colour);
+                out.line(x0 - k, y0 + k, x0 + k, y0 - k, w, colour);
+            }
+        }
+        out.draw_text(
+            x0 + 0.6 * len,
+            y0 - 0.25 * len,
+            "f",
+            text_scale(size),
+            colour,
+        );
+    }
     if opts.container {
         let s = f64::from(size);
         let center = (s / 2.0 - cx / half * s / 2.0, s / 2.0 + cy / half * s / 2.0);
@@ -513,6 +555,49 @@ pub fn render_mesh_panels(opts: &MeshOptions, cut: ClipPlane) -> Canvas {
     compose(opts, &[(left, "side view"), (right, "cut-away")], range)
 }
 
+/// One panel of [`render_mesh_views`]: the viewer's direction, the world direction drawn
+/// upwards, an optional cut-away, the label.
+#[derive(Debug, Clone, PartialEq)]
+pub struct View {
+    /// Direction from the origin towards the viewer.
+    pub from: [f64; 3],
+    /// World direction drawn upwards.
+    pub up: [f64; 3],
+    /// Cut-away plane.
+    pub clip: Option<ClipPlane>,
+    /// Panel label.
+    pub label: String,
+}
+
+/// Several views of the same mesh side by side (each fitted to the mesh), with one colour
+/// bar and the title; `opts.view_from`, `opts.up` and `opts.clip` are replaced by each
+/// view's.
+pub fn render_mesh_views(opts: &MeshOptions, views: &[View]) -> Canvas {
+    let size = opts.size.max(100);
+    let tris = match check(opts) {
+        Ok(t) => t,
+        Err(msg) => return Canvas::message(size * views.len().max(1) as u32, size, msg),
+    };
+    let range = value_range(opts);
+    let canvases: Vec<Canvas> = views
+        .iter()
+        .map(|v| {
+            let o = MeshOptions {
+                view_from: v.from,
+                up: v.up,
+                ..opts.clone()
+            };
+            render_view(&o, &tris, v.clip, range, size)
+        })
+        .collect();
+    let panels: Vec<(Canvas, &str)> = canvases
+        .into_iter()
+        .zip(views)
+        .map(|(c, v)| (c, v.label.as_str()))
+        .collect();
+    compose(opts, &panels, range)
+}
+
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
@@ -608,6 +693,43 @@ pub(crate) mod tests {
         let rim = c.pixel(100 + 78, title_h + 100).unwrap();
         let lum = |p: Color| u32::from(p.r) + u32::from(p.g) + u32::from(p.b);
         assert!(lum(mid) > lum(rim), "{mid:?} {rim:?}");
+    }
+
+    #[test]
+    fn views_sit_side_by_side_with_the_field_arrow() {
+        let (v, f) = icosphere(2);
+        let mut o = MeshOptions::new(&v, &f);
+        o.size = 200;
+        let views: Vec<View> = [[0.0, -1.0, 0.3], [0.0, 0.0, 1.0]]
+            .iter()
+            .map(|&from| View {
+                from,
+                up: [0.0, 0.0, 1.0],
+                clip: None,
+                label: "v".into(),
+            })
+            .collect();
+        let red = |c: &Canvas, x0: u32, x1: u32| {
+            (x0..x1.min(c.width()))
+                .flat_map(|x| (0..c.height()).map(move |y| (x, y)))
+                .filter(|&(x, y)| {
+                    let p = c.pixel(x, y).unwrap();
+                    p.r > 150 && p.g < 80 && p.b < 80
+                })
+                .count()
+        };
+        let plain = render_mesh_views(&o, &views);
+        assert!(plain.width() >= 400, "{}", plain.width());
+        assert_eq!(red(&plain, 0, u32::MAX), 0);
+        o.field_dir = Some([0.0, 0.0, 1.0]);
+        let with = render_mesh_views(&o, &views);
+        assert_eq!(
+            (with.width(), with.height()),
+            (plain.width(), plain.height())
+        );
+        // an arrow in the side view, a circled dot in the top view (f towards the viewer)
+        assert!(red(&with, 0, 200) > 10, "{}", red(&with, 0, 200));
+        assert!(red(&with, 200, 400) > 5, "{}", red(&with, 200, 400));
     }
 
     #[test]

@@ -45,7 +45,7 @@ pub mod ticks;
 
 pub use canvas::{Canvas, Color, DepthBuffer, HAlign, VAlign};
 pub use colormap::{ColorBar, ColorMap};
-pub use mesh::{render_mesh, render_mesh_panels, ClipPlane, MeshOptions};
+pub use mesh::{render_mesh, render_mesh_panels, render_mesh_views, ClipPlane, MeshOptions, View};
 pub use plot::{Plot, ReferenceLine, Scale, Series, SeriesStyle};
 pub use profile::{
     render_profile, render_profiles_overlay, title_line, OverlayOptions, OverlayProfile,
