@@ -28,6 +28,12 @@
 //! constraint (`RelaxOptions::self_contact_gap`): the ratio of the medians is the cost of
 //! the self-contact rows, the collision check and the extended factorisation.
 //!
+//! Fifth group (issue 15, self-contact of convex sheets with the wall contact): the
+//! invagination of the growth path to Fig. 4 at (1.3, 0.7, e = 10), level 3
+//! (tests/data/invagination_a1.3_v0.7_e10_level3.off, relaxed with fine-point rows only,
+//! a pair 6 % below d between the samples), relaxed in the container once without
+//! self-contact and once with the gap d = 0.01 held by the fine-point and pair rows.
+//!
 //! Run: `RAYON_NUM_THREADS=1 cargo bench --bench confined`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -207,11 +213,46 @@ fn bench_self_contact(c: &mut Criterion) {
     g.finish();
 }
 
+fn bench_self_contact_confined(c: &mut Criterion) {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/invagination_a1.3_v0.7_e10_level3.off"
+    );
+    let (mesh, x0) = flexovesicle::meshio::load_mesh(path).unwrap();
+    let params = Params::new(1.3, Some(0.7), 10.0, Confinement::Confined).unwrap();
+    let mut solver = Relaxer::new(&mesh).unwrap();
+    let mut g = c.benchmark_group("self_contact_invagination_a1.3_v0.7_e10_level3");
+    g.sample_size(10)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(30));
+    for (name, gap) in [("without", None), ("with_gap", Some(0.01))] {
+        let opts = RelaxOptions {
+            self_contact_gap: gap,
+            ..RelaxOptions::default()
+        };
+        let t = std::time::Instant::now();
+        let r = solver.relax(&x0, &params, &opts, None).unwrap();
+        eprintln!(
+            "{name}: {:?}, {} Newton steps, E = {:.10}, {} rows pressed, one run {:.2} s",
+            r.status,
+            r.iterations,
+            r.energy,
+            r.self_contact.as_ref().map_or(0, |s| s.pairs),
+            t.elapsed().as_secs_f64()
+        );
+        g.bench_function(name, |b| {
+            b.iter(|| black_box(solver.relax(&x0, &params, &opts, None).unwrap().energy))
+        });
+    }
+    g.finish();
+}
+
 criterion_group!(
     benches,
     bench,
     bench_pipeline,
     bench_contact_solver,
-    bench_self_contact
+    bench_self_contact,
+    bench_self_contact_confined
 );
 criterion_main!(benches);

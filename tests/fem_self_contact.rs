@@ -41,9 +41,10 @@ fn force_sum(r: &flexovesicle::solve::Relaxed) -> f64 {
 /// at the volume of the 0.06-apart disc has its sheets 0.0392 apart at the centre; at the
 /// volume of the 0.02-apart disc they would come to 0.0204 (converged, E = 56.5057). With
 /// d = 0.9 × 0.0392 as a constraint, started from the first state on its normal graph
-/// (fixed normals), the solve converges (measured: 17 Newton steps, E = 56.5114454, the
+/// (fixed normals), the solve converges (measured: 16 Newton steps, E = 56.5114454, the
 /// centre in a point contact of 2 rows, pressure 143.0; with moving normals, the bench's
-/// case: 23 steps, E = 56.5115120): every row within 1e-7 d, the proxy's closest pair
+/// case: 22 steps, E = 56.5115644, with the pair rows; 23 steps, 56.5115120 with the
+/// fine-point rows alone): every row within 1e-7 d, the proxy's closest pair
 /// at d, the forces internal (their total ≈ 0), E above the unconstrained minimum, and the
 /// envelope identity ∂E*/∂d = Σ λ_p (the Lagrangian's d-derivative) by central differences
 /// on the normal graph (measured: 0.7749629 against 0.7749636, 9e-7).
