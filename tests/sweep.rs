@@ -339,7 +339,8 @@ fn a_phase_boundary_is_bracketed_by_the_classes_it_separates() {
 fn method_ii_in_a_sweep_marks_the_symmetry_broken_lowest_state() {
     let d = dir("fem");
     let f = d.join("fem.jsonl");
-    let args = [
+    // the free (1, 0.8:0.9) at e = −1
+    let grid = [
         "sweep",
         "--area",
         "1.0",
@@ -348,13 +349,9 @@ fn method_ii_in_a_sweep_marks_the_symmetry_broken_lowest_state() {
         "--field",
         "-1",
         "--free",
-        "--fem-level",
-        "2",
-        "--fem-every",
-        "2",
-        "--records",
     ];
-    let mut a: Vec<&str> = args.to_vec();
+    let mut a: Vec<&str> = grid.to_vec();
+    a.extend(["--fem-level", "2", "--fem-every", "2", "--records"]);
     let fs = f.to_str().unwrap();
     a.push(fs);
     let (code, _, err) = run(&a);
@@ -395,18 +392,7 @@ fn method_ii_in_a_sweep_marks_the_symmetry_broken_lowest_state() {
     assert_eq!(code, 0, "{err}");
     assert!(err.contains("0 to solve"), "{err}");
     assert_eq!(records(&f).len(), recs.len());
-    let (code, _, err) = run(&[
-        "sweep",
-        "--area",
-        "1.0",
-        "--volume",
-        "0.8:0.9:0.05",
-        "--field",
-        "-1",
-        "--free",
-        "--fem-every",
-        "2",
-    ]);
+    let (code, _, err) = run(&[&grid[..], &["--fem-every", "2"]].concat());
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("--fem-every"), "{err}");
 }
