@@ -13,6 +13,7 @@
 #[path = "../../cli_error.rs"]
 mod cli_error;
 mod scaling;
+mod self_contact;
 mod studies;
 mod symmetry;
 
@@ -105,6 +106,9 @@ fn write_section(name: &str, quick: bool, dir: &Path) -> std::result::Result<Pat
             scaling::study_confined_levels(quick, |what| eprintln!("[validate] {what} ..."))
         }
         "symmetry" => symmetry::study_symmetry(quick, |what| eprintln!("[validate] {what} ...")),
+        "self-contact" => {
+            self_contact::study_self_contact(quick, |what| eprintln!("[validate] {what} ..."))
+        }
         other => {
             return Err(format!(
                 "--section {other}: unknown study (allowed: {})",
@@ -179,7 +183,7 @@ fn write_report(sections: &[Section], quick: bool, dir: &Path, started: Instant)
 }
 
 /// The studies `--section` runs: name and what it computes.
-const STUDIES: [(&str, &str); 3] = [
+const STUDIES: [(&str, &str); 4] = [
     (
         "near-sphere",
         "the near-sphere and the small-e expansion, both methods",
@@ -192,6 +196,11 @@ const STUDIES: [(&str, &str); 3] = [
     (
         "symmetry",
         "point groups, a saddle and its descent, reorientation, `--init grow`",
+    ),
+    (
+        "self-contact",
+        "the gap as a constraint: a pressed disc and the confined \
+         invagination at (1.3, 0.7, e = 10), gaps, pressures, time",
     ),
 ];
 
