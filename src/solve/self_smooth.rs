@@ -344,8 +344,8 @@ const PAIR_WALKS: usize = 12;
 /// the fine points).
 const PAIR_CONDITION: f64 = 1e-6;
 
-/// A pair row replaces its fine point's row only where it is closer by this fraction of
-/// the gap (two sheets sliding along each other gain nothing).
+/// A pair row is made (beside its fine point's row) only where it is closer by this
+/// fraction of the gap (two sheets sliding along each other gain nothing).
 const PAIR_GAIN: f64 = 1e-6;
 
 /// The closest pair of two facing sheets near `row` (fine point `row.point` against face

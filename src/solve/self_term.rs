@@ -99,6 +99,9 @@ impl SelfTerm<'_> {
     /// The fine-point rows closer than `reach` (from the proxy pairs closer than `reach + d`).
     fn rows_within(&self, x: &[[f64; 3]], reach: f64) -> Vec<SmoothRow> {
         let mut all = self.set.constraints(x, self.gap, reach);
+        // point–triangle pairs only (a set with edge–edge rows, as the check's, must not
+        // let one hide a point's row in the dedup below)
+        all.retain(|c| c.face.is_some());
         all.sort_by(|a, b| {
             a.points[0]
                 .cmp(&b.points[0])
@@ -203,10 +206,36 @@ impl SelfTerm<'_> {
         let n = self.weights.len();
         let fine = self.rows(x);
         let pairs = self.pair_rows(x, &fine);
+        // a pair row's multiplier slot: that of its fine vertex, or, where that slot holds
+        // none, a neighbour's that holds one and no other pair row claims (the vertex
+        // nearest to a sliding pair moves on; its pressure goes with it)
+        let mut claimed: Vec<usize> = pairs.iter().map(|c| c.point).collect();
+        let mesh = self.set.fine_mesh();
+        let pair_slots: Vec<usize> = pairs
+            .iter()
+            .map(|c| {
+                let k = c.point;
+                if self.multipliers[n + k] > 0.0 {
+                    return n + k;
+                }
+                match mesh
+                    .ring(k)
+                    .iter()
+                    .copied()
+                    .find(|&q| self.multipliers[n + q] > 0.0 && !claimed.contains(&q))
+                {
+                    Some(q) => {
+                        claimed.push(q);
+                        n + q
+                    }
+                    None => n + k,
+                }
+            })
+            .collect();
         let rows = fine
             .into_iter()
             .map(|c| (c.point, c))
-            .chain(pairs.into_iter().map(|c| (n + c.point, c)))
+            .chain(pair_slots.into_iter().zip(pairs))
             .map(|(slot, c)| {
                 let (a, pi) = (self.weight(slot), self.multipliers[slot]);
                 let s = (c.value + pi / rho).max(0.0);

@@ -210,9 +210,16 @@ impl Problem<'_> {
         let mut raw_gradient = false;
         // Self-contact rows that are not pressed at x but that the model step pressed
         // (`entering`, indices into the evaluation's rows): the step is recomputed with
-        // each such row's quadratic in the model (below).
+        // each such row's quadratic in the model (below). Found anew whenever the shift or
+        // the contact model changes: a row that the shorter step does not reach must not
+        // pull it to its kink.
         let mut entering: Vec<usize> = Vec::new();
+        let mut entering_for = (st.shift, st.polish.is_some());
         while accepted.is_none() {
+            if (st.shift, st.polish.is_some()) != entering_for {
+                entering.clear();
+                entering_for = (st.shift, st.polish.is_some());
+            }
             if st.shift > opts.shift_max {
                 return Err((
                     Status::Stalled,
