@@ -92,7 +92,8 @@ pub fn study_self_contact(quick: bool, mut progress: impl FnMut(&str)) -> Result
     // (level 4: the disc relaxed at the first volume does not converge in 300 Newton
     // steps, residual 1e7 — the squeezed disc is hard without the constraint too)
     let _ = quick;
-    for level in [3] {
+    {
+        let level = 3;
         progress(&format!("self-contact: the pressed disc, level {level}"));
         let (mesh, x0) = pinched_sphere(level, 0.3)?;
         let (area, _) = area_volume(&mesh, &x0)?;
