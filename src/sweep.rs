@@ -515,8 +515,9 @@ pub fn axisymmetric_group(group: &str) -> bool {
 }
 
 /// Method (ii) at `p` ([`FemSweep`]) as a record after the point's method-(i) `lines`: the
-/// §5 keys of the solve (`method` "fem"), `from` "axisym" (the revolved method-(i) state of
-/// the point's cold solve) or, where method (i) has no valid state, "grow" (method (ii)'s
+/// §5 keys of the solve (`method` "fem"), `from` "axisym" (started from the revolved
+/// method-(i) branch 0 of the point, [`pipeline::solve_fem_from`]) or, where method (i) has
+/// no valid state, "grow" (method (ii)'s
 /// growth path, `--init grow`), `class` "nonaxisymmetric" for a valid state without a
 /// rotation axis of infinite order, `self` for an axisymmetric one with self-contact rows
 /// pressed, else the class of the method-(i) branch 0 (the same state, to the FE error;
@@ -541,12 +542,17 @@ fn add_fem_record(
             free: grid.free,
             ..Problem::fem(params.area, params.volume, params.field, fem.level)
         };
-        if let (true, pipeline::Method::Fem(m)) = (grow, &mut problem.method) {
+        match (r.branches.first(), &mut problem.method) {
+            // from the branch the continuation found
+            (Some((s, _)), _) => pipeline::solve_fem_from(&problem, s),
             // where an invagination grows, with the gap as a constraint
-            m.start = Some(pipeline::Start::Grow);
-            m.newton.self_contact_gap = Some(m.gap);
+            (None, pipeline::Method::Fem(m)) => {
+                m.start = Some(pipeline::Start::Grow);
+                m.newton.self_contact_gap = Some(m.gap);
+                pipeline::solve(&problem)
+            }
+            (None, _) => pipeline::solve(&problem),
         }
-        pipeline::solve(&problem)
     });
     let mut v = match &solved {
         Ok(sol) => pipeline::report::json(sol),

@@ -212,3 +212,30 @@ fn nothing_found_is_an_outcome_with_a_reason() {
     );
     assert_eq!(pipeline::report::json(&f)["method"], "fem");
 }
+
+/// `pipeline::solve_fem_from` (a sweep's method (ii) from its continued branch): given the
+/// method-(i) state that `Start::Axisym` solves for itself, it is the same solve bit for bit;
+/// a state at other parameters, or a problem that is not method (ii), is refused.
+#[test]
+fn method_ii_from_a_given_method_i_state_is_the_axisym_start() {
+    let problem = Problem::fem(1.0, Some(0.8), -1.0, 2).unconfined();
+    let own = pipeline::solve(&problem).unwrap();
+    let p = Params::new(1.0, Some(0.8), -1.0, Confinement::Free).unwrap();
+    let s = axisym::solve(&p, &AxisymOptions::default())
+        .unwrap()
+        .unwrap();
+    let given = pipeline::solve_fem_from(&problem, &s).unwrap();
+    assert_eq!(own.status, given.status);
+    assert_eq!(
+        own.energy().unwrap().to_bits(),
+        given.energy().unwrap().to_bits()
+    );
+    let other = Params::new(1.0, Some(0.85), -1.0, Confinement::Free).unwrap();
+    let s2 = axisym::solve(&other, &AxisymOptions::default())
+        .unwrap()
+        .unwrap();
+    let e = pipeline::solve_fem_from(&problem, &s2).unwrap_err();
+    assert!(e.to_string().contains("(a, v, e)"), "{e}");
+    let e = pipeline::solve_fem_from(&Problem::axisym(1.0, 0.8, -1.0), &s).unwrap_err();
+    assert!(e.to_string().contains("method (ii)"), "{e}");
+}

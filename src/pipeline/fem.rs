@@ -61,6 +61,7 @@ fn start_shape(
     m: &FemMethod,
     resuming: bool,
     observer: &mut dyn Observer,
+    given: Option<&crate::axisym::AxisymSolution>,
 ) -> Result<std::result::Result<StartShape, String>> {
     let free = params.confinement == Confinement::Free;
     let start = m.start.clone().unwrap_or(if params.volume.is_some() {
@@ -104,11 +105,16 @@ fn start_shape(
             ));
             // method (i) at the same (a, v, e), field along +z: the profile's axis
             let pz = Params::new(params.area, Some(v), params.field, params.confinement)?;
-            let s = match timed("method (i)", || {
-                crate::axisym::solve(&pz, &crate::axisym::AxisymOptions::default())
-            })? {
-                Ok(s) => s,
-                Err(nf) => return Ok(Err(format!("method (i) found no valid start shape: {nf}"))),
+            let s = match given {
+                Some(s) => s.clone(),
+                None => match timed("method (i)", || {
+                    crate::axisym::solve(&pz, &crate::axisym::AxisymOptions::default())
+                })? {
+                    Ok(s) => s,
+                    Err(nf) => {
+                        return Ok(Err(format!("method (i) found no valid start shape: {nf}")))
+                    }
+                },
             };
             if !s.status.is_valid() {
                 return Ok(Err(format!(
@@ -261,6 +267,17 @@ pub(crate) fn solve(
     m: &FemMethod,
     observer: &mut dyn Observer,
 ) -> Result<Solution> {
+    solve_given(params, m, observer, None)
+}
+
+/// Method (ii) at `params`, the axisymmetric start from `given` when there is one (instead
+/// of method (i)'s cold solve).
+pub(crate) fn solve_given(
+    params: &Params,
+    m: &FemMethod,
+    observer: &mut dyn Observer,
+    given: Option<&crate::axisym::AxisymSolution>,
+) -> Result<Solution> {
     if m.solver == FemSolver::Damped && m.resume.is_some() {
         return Err(Error::Infeasible(
             "--resume continues a Newton run; the damped baseline has no checkpoints".into(),
@@ -271,7 +288,7 @@ pub(crate) fn solve(
         return super::fem_sphere::sphere_solution(params, m);
     }
     let start = match timed("start shape", || {
-        start_shape(params, m, m.resume.is_some(), observer)
+        start_shape(params, m, m.resume.is_some(), observer, given)
     })? {
         Ok(s) => s,
         Err(why) => {

@@ -92,3 +92,42 @@ pub fn solve_with(problem: &Problem, observer: &mut dyn Observer) -> Result<Solu
     sol.timings = timings;
     Ok(sol)
 }
+
+/// Method (ii) of `problem` (a [`Method::Fem`] one) started from the given method-(i)
+/// equilibrium `from` at the same parameters (its revolved profile, as
+/// [`Start::Axisym`] starts from method (i)'s own cold solve): a sweep starts method (ii)
+/// from the branch its continuation found.
+///
+/// Errors: bad input, as [`solve`]; `from` at other parameters; a problem that is not
+/// method (ii) with the axisymmetric start.
+pub fn solve_fem_from(problem: &Problem, from: &crate::axisym::AxisymSolution) -> Result<Solution> {
+    let params = problem.validate()?;
+    let Method::Fem(m) = &problem.method else {
+        return Err(crate::error::Error::Infeasible(
+            "solve_fem_from needs a method (ii) problem".into(),
+        ));
+    };
+    if !matches!(m.start, None | Some(Start::Axisym)) {
+        return Err(crate::error::Error::Infeasible(
+            "solve_fem_from starts from a method-(i) state: the start must be axisym".into(),
+        ));
+    }
+    let same = |a: f64, b: f64| (a - b).abs() <= 1e-12 * a.abs().max(1.0);
+    let p = &from.params;
+    if !(same(p.area, params.area)
+        && same(p.volume.unwrap_or(1.0), params.volume.unwrap_or(1.0))
+        && same(p.field, params.field)
+        && p.confinement == params.confinement)
+    {
+        return Err(crate::error::Error::Infeasible(format!(
+            "solve_fem_from: the method-(i) state is at (a, v, e) = ({}, {:?}, {}), the \
+             problem at ({}, {:?}, {})",
+            p.area, p.volume, p.field, params.area, params.volume, params.field
+        )));
+    }
+    let (sol, timings) =
+        crate::timing::scope(|| fem::solve_given(&params, m, &mut Silent, Some(from)));
+    let mut sol = sol?;
+    sol.timings = timings;
+    Ok(sol)
+}
