@@ -186,8 +186,51 @@ impl SelfTerm<'_> {
             .reduce(f64::min)
     }
 
+    /// The rows of `ev` not pressed at its point that the step `d` (`3#V`) presses to first
+    /// order, `c̃_k + ∇c_k·d > 0` with `c̃_k = c_k + π_k/ρ` (indices into `ev.rows`, those in
+    /// `known` left out): the rows a Newton step enters (`relax::step`).
+    pub fn entering(&self, ev: &SelfEval, d: &[f64], known: &[usize]) -> Vec<usize> {
+        ev.rows
+            .iter()
+            .enumerate()
+            .filter(|(k, r)| r.force <= 0.0 && !known.contains(k))
+            .filter(|(_, r)| {
+                let dc: f64 = r
+                    .constraint
+                    .gradient()
+                    .iter()
+                    .map(|(j, g)| g[0] * d[3 * j] + g[1] * d[3 * j + 1] + g[2] * d[3 * j + 2])
+                    .sum();
+                r.constraint.value + self.multipliers[r.slot] / self.penalty + dc > 0.0
+            })
+            .map(|(k, _)| k)
+            .collect()
+    }
+
+    /// The quadratic pieces `(a_k ρ/2)(c̃_k + ∇c_k·d)²` of the rows `rows` of `ev` (indices)
+    /// as `(∇c_k on #V control points, a_k ρ, c̃_k)`: the terms a Newton step's model takes
+    /// for the rows it enters ([`SelfTerm::entering`]).
+    pub fn entering_pieces(
+        &self,
+        ev: &SelfEval,
+        rows: &[usize],
+        nv: usize,
+    ) -> Vec<(Vec<f64>, f64, f64)> {
+        rows.iter()
+            .map(|&k| {
+                let r = &ev.rows[k];
+                let mut full = vec![0.0; 3 * nv];
+                for (j, g) in r.constraint.gradient() {
+                    full[3 * j..3 * j + 3].copy_from_slice(&g);
+                }
+                let ct = r.constraint.value + self.multipliers[r.slot] / self.penalty;
+                (full, self.weight(r.slot) * self.penalty, ct)
+            })
+            .collect()
+    }
+
     /// The weight of multiplier slot `k` (that of its fine point).
-    pub fn weight(&self, k: usize) -> f64 {
+    fn weight(&self, k: usize) -> f64 {
         self.weights[k % self.weights.len()]
     }
 

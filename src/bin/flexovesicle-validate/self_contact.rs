@@ -66,10 +66,33 @@ fn area_volume(mesh: &Mesh, x: &[[f64; 3]]) -> Result<(f64, f64)> {
     Ok((a / (4.0 * PI), v / (4.0 * PI / 3.0)))
 }
 
-fn timed(f: impl FnOnce() -> flexovesicle::error::Result<Relaxed>) -> Result<(Relaxed, f64)> {
-    let t = Instant::now();
-    let r = f()?;
-    Ok((r, t.elapsed().as_secs_f64()))
+/// Relaxes `x` at `params` without the gap and with it (d), a table row for each: `case`
+/// then ", no constraint" and `with`.
+#[allow(clippy::too_many_arguments)]
+fn without_and_with(
+    body: &mut String,
+    relaxer: &mut Relaxer,
+    mesh: &Mesh,
+    x: &[[f64; 3]],
+    params: &Params,
+    d: f64,
+    case: &str,
+    with: &str,
+) -> Result<()> {
+    for gap in [None, Some(d)] {
+        let opts = RelaxOptions {
+            self_contact_gap: gap,
+            ..RelaxOptions::default()
+        };
+        let t = Instant::now();
+        let r = relaxer.relax(x, params, &opts, None)?;
+        let label = match gap {
+            None => format!("{case}, no constraint"),
+            Some(_) => format!("{case}, {with}"),
+        };
+        row(body, &label, mesh, &r, gap, t.elapsed().as_secs_f64())?;
+    }
+    Ok(())
 }
 
 /// The study.
@@ -114,29 +137,15 @@ pub fn study_self_contact(quick: bool, mut progress: impl FnMut(&str)) -> Result
         let rows = SelfContactSet::for_solve(&mesh)?;
         let d1 = SelfTerm::smooth_gap_min(&rows, &r1.positions, 0.05, 0.1)
             .ok_or_else(|| StudyError::Failed("the disc's sheets are not near".into()))?;
-        let d = 0.9 * d1;
-        let (free, tf) =
-            timed(|| relaxer.relax(&r1.positions, &p2, &RelaxOptions::default(), None))?;
-        row(
+        without_and_with(
             &mut body,
-            &format!("pressed disc L{level}, no constraint"),
+            &mut relaxer,
             &mesh,
-            &free,
-            None,
-            tf,
-        )?;
-        let opts = RelaxOptions {
-            self_contact_gap: Some(d),
-            ..RelaxOptions::default()
-        };
-        let (r, t) = timed(|| relaxer.relax(&r1.positions, &p2, &opts, None))?;
-        row(
-            &mut body,
-            &format!("pressed disc L{level}, gap 0.9 × {d1:.4}"),
-            &mesh,
-            &r,
-            Some(d),
-            t,
+            &r1.positions,
+            &p2,
+            0.9 * d1,
+            &format!("pressed disc L{level}"),
+            &format!("gap 0.9 × {d1:.4}"),
         )?;
     }
     // the confined invagination of the growth path to Fig. 4 at e = 10
@@ -150,27 +159,15 @@ pub fn study_self_contact(quick: bool, mut progress: impl FnMut(&str)) -> Result
     let (p0, s0) = gaps(&mesh, &x0, d)?;
     let params = Params::new(1.3, Some(0.7), 10.0, Confinement::Confined)?;
     let mut relaxer = Relaxer::new(&mesh)?;
-    let (free, tf) = timed(|| relaxer.relax(&x0, &params, &RelaxOptions::default(), None))?;
-    row(
+    without_and_with(
         &mut body,
-        "invagination (1.3, 0.7, 10) L3, no constraint",
+        &mut relaxer,
         &mesh,
-        &free,
-        None,
-        tf,
-    )?;
-    let opts = RelaxOptions {
-        self_contact_gap: Some(d),
-        ..RelaxOptions::default()
-    };
-    let (r, t) = timed(|| relaxer.relax(&x0, &params, &opts, None))?;
-    row(
-        &mut body,
-        "invagination (1.3, 0.7, 10) L3, gap 0.01",
-        &mesh,
-        &r,
-        Some(d),
-        t,
+        &x0,
+        &params,
+        d,
+        "invagination (1.3, 0.7, 10) L3",
+        "gap 0.01",
     )?;
     let _ = write!(
         body,

@@ -290,14 +290,7 @@ impl Problem<'_> {
                     // 1.00001 d, the inner minimisation stalled).
                     if let (Some(t), Some(s)) = (al.self_contact.as_ref(), ev.self_contact.as_ref())
                     {
-                        for &k in &entering {
-                            let r = &s.rows[k];
-                            let w = t.weight(r.slot) * t.penalty;
-                            let ct = r.constraint.value + t.multipliers[r.slot] / t.penalty;
-                            let mut full = vec![0.0; 3 * nv];
-                            for (j, gv) in r.constraint.gradient() {
-                                full[3 * j..3 * j + 3].copy_from_slice(&gv);
-                            }
+                        for (full, w, ct) in t.entering_pieces(s, &entering, nv) {
                             let q = red(&full);
                             axpy(w * ct, &q, &mut gr);
                             wc.push((q, w));
@@ -401,30 +394,15 @@ impl Problem<'_> {
                 ev.self_contact.as_ref(),
                 opts.motion,
             ) {
-                let before = entering.len();
-                for (k, r) in s.rows.iter().enumerate() {
-                    if r.force > 0.0 || entering.contains(&k) {
-                        continue;
-                    }
-                    let dc: f64 = r
-                        .constraint
-                        .gradient()
-                        .iter()
-                        .map(|(j, gv)| {
-                            gv[0] * d[3 * j] + gv[1] * d[3 * j + 1] + gv[2] * d[3 * j + 2]
-                        })
-                        .sum();
-                    if r.constraint.value + t.multipliers[r.slot] / t.penalty + dc > 0.0 {
-                        entering.push(k);
-                    }
-                }
-                if entering.len() > before {
+                let new = t.entering(s, &d, &entering);
+                if !new.is_empty() {
                     crate::axisym::trace(|| {
                         format!(
                             "relax: {} self-contact rows enter under the step; recomputed with them",
-                            entering.len() - before
+                            new.len()
                         )
                     });
+                    entering.extend(new);
                     continue;
                 }
             }
