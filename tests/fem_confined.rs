@@ -565,3 +565,33 @@ fn continuation_in_e_halves_the_step_where_the_direct_one_fails() {
         "chord {chord} outside [{d0}, {d1}]"
     );
 }
+
+/// A state held by the wall at e = 0 (a disc pressed at two patches, from the growth path
+/// to (1.5, 0.7); `tests/data/held_disc_a0.7673_v0.6062_e0_level3.off`, relaxed) whose
+/// contact forces have parts along the normal traces q of the three rotations about the
+/// centre: its tangential residual is large (the control points are far from their own
+/// optimum along the surface), so `qᵀGλ ≠ 0`. The active-set step holds `qᵀu = 0`
+/// exactly: relaxed again (from the default penalty and zero multipliers, so the first
+/// inner solves move it) it converges, 115 steps, E = 30.72448, 43 contact vertices. With
+/// only the stiff pins on q every step near the end drifted by `qᵀGλ/(10³ s)` along them
+/// at a constant fall of Φ: 300 steps, residual 2.0e-8, not converged (from the growth
+/// path's previous state, 3000 steps at residual 4.5e-8).
+#[test]
+fn a_held_state_does_not_drift_along_the_rotations() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/held_disc_a0.7673_v0.6062_e0_level3.off"
+    );
+    let (mesh, x) = flexovesicle::meshio::load_mesh(path).unwrap();
+    let p = params(0.7673, 0.6062, 0.0);
+    let r = relax(&mesh, &x, &p, &RelaxOptions::default(), None).unwrap();
+    valid(&mesh, &r);
+    let c = r.contact.as_ref().unwrap();
+    assert!(c.contact_vertices >= 10, "{}", c.contact_vertices);
+    assert!(r.tangential_residual > 0.1, "{}", r.tangential_residual);
+    assert!(r.iterations <= 200, "{} Newton steps", r.iterations);
+    eprintln!(
+        "E = {:.10}, {} steps, {} contacts, tangential residual {:.3e}",
+        r.energy, r.iterations, c.contact_vertices, r.tangential_residual
+    );
+}

@@ -205,7 +205,9 @@ pub(super) fn clarabel_step(
 /// push each other out, block the next step at the wall and rejoin, and the contact set
 /// cycles) rejoins the working set and stays in it for this step. `fixed`: the working set
 /// is the fixed set of the previous steps; the step counts as on a fixed set only if
-/// nothing was released. `turn`: the turning of the normals ([`model_step`]).
+/// nothing was released. `turn`: the turning of the normals ([`model_step`]). `pins`: the
+/// normal traces of the rigid modes, held as equalities `qᵀu = 0` beside the contacts
+/// (their multipliers are dropped: only the contacts' are returned).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn polish_step(
     set: &dyn ConstraintSet,
@@ -214,6 +216,7 @@ pub(super) fn polish_step(
     shift: f64,
     g: &[f64],
     wc: &[(Vec<f64>, f64)],
+    pins: &[Vec<f64>],
     working: &[usize],
     maps: &[Vec<(usize, [f64; 3])>],
     points: &[[f64; 3]],
@@ -226,14 +229,16 @@ pub(super) fn polish_step(
     let mut out: Vec<usize> = Vec::new(); // released in this call
     let mut sticky: Vec<usize> = Vec::new(); // rejoined: not released again
     for _ in 0..10 {
-        let eq: Vec<(Vec<f64>, f64)> = act
+        let mut eq: Vec<(Vec<f64>, f64)> = act
             .iter()
             .map(|&k| {
                 let p = points[k];
                 (set.dense_step_gradient(&maps[k], p, nv), -set.value(p))
             })
             .collect();
-        let (u, lam) = model_step(chol, hn, shift, g, wc, &eq, turn)?;
+        eq.extend(pins.iter().map(|q| (q.clone(), 0.0)));
+        let (u, mut lam) = model_step(chol, hn, shift, g, wc, &eq, turn)?;
+        lam.truncate(act.len());
         // released points the step pushes out: back into the working set, for good
         let back: Vec<usize> = out
             .iter()

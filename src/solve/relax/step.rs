@@ -270,7 +270,16 @@ impl Problem<'_> {
                     // stomatocyte at level 3), and with it in the gradient every step
                     // drifted by γ/(10³ s) along the pinned trace and regenerated a residual
                     // of 5e-8 in the other directions (300 steps, not converged).
+                    // On a contact set the traces are also equalities `qᵀu = 0` of the
+                    // active-set step (`pins`): the pin alone balances what the contact
+                    // forces contribute along q, `qᵀGλ` (the gradient's part is projected
+                    // out, theirs is not), by a step `qᵀGλ/(10³ s)` along q at every
+                    // iteration — a constant drift that never converged (the growth path
+                    // to (1.5, 0.7) at (0.7673, 0.6062, e = 0), level 3: 3000 steps at
+                    // residual 4.5e-8, Φ falling by 2.4e-8 per step; with the equalities
+                    // converged in 453).
                     let mut gr = red(&gp);
+                    let mut pins: Vec<Vec<f64>> = Vec::new();
                     for mut q in normal_traces(modes, normals) {
                         if translating {
                             q.extend([0.0; 3]);
@@ -279,7 +288,8 @@ impl Problem<'_> {
                             let a = dotv(&q, &gr);
                             axpy(-a, &q, &mut gr);
                         }
-                        wc.push((q, 1e3 * scale_n));
+                        wc.push((q.clone(), 1e3 * scale_n));
+                        pins.push(q);
                     }
                     // An entering self-contact row k: the PHR term's quadratic piece
                     // (a_k ρ/2)(c̃_k + ∇c_k·d)², c̃_k = c_k + π_k/ρ < 0, in the model (its
@@ -311,6 +321,7 @@ impl Problem<'_> {
                                     shift * scale_n,
                                     &gr,
                                     &wc,
+                                    &pins,
                                     active,
                                     &maps,
                                     points,
@@ -345,6 +356,7 @@ impl Problem<'_> {
                                         shift * scale_n,
                                         &gr,
                                         &wc,
+                                        &pins,
                                         &working,
                                         &maps,
                                         points,
