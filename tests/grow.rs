@@ -83,3 +83,30 @@ fn grow_reaches_a_confined_minimum_without_method_i() {
     assert_eq!(js["path"].as_array().unwrap().len(), d.path.len());
     assert_eq!(js["path_events"][0]["event"], "first_contact");
 }
+
+/// A state of the growth path that runs out of Newton steps is continued from its last
+/// iterate (`PATH_CONTINUATIONS` times) before its step is halved: with 15 Newton steps
+/// per relaxation, the first state of the path to (0.5, 0.3) (the near-sphere at
+/// a = 0.4526, which needs between 31 and 45 steps from the spheroid) converges; without
+/// the continuation the path stopped there (the first state has no step to halve).
+#[test]
+fn a_path_state_out_of_newton_steps_is_continued() {
+    let mut p = Problem::fem(0.4763, Some(0.3), 0.0, 3);
+    let mut m = FemMethod {
+        level: 3,
+        start: Some(Start::Grow),
+        eigenvalues: 0,
+        ..FemMethod::default()
+    };
+    m.newton.max_iterations = 15;
+    p.method = Method::Fem(m);
+    let sol = pipeline::solve(&p).unwrap();
+    let Detail::Fem(d) = &sol.detail else {
+        panic!("a method-(ii) solution")
+    };
+    assert_eq!(d.path.len(), 1, "{}", sol.reason);
+    let s = &d.path[0];
+    assert_eq!(s.params.area, grow_path(&p.validate().unwrap())[0].area);
+    assert!(s.state.valid, "{:?}", s.state);
+    assert_eq!(s.state.status, "converged");
+}

@@ -17,7 +17,7 @@ use super::problem::FemMethod;
 use super::solution::Reason;
 use super::Observer;
 use crate::error::Result;
-use crate::model::{Confinement, Params};
+use crate::model::{Confinement, Params, Status};
 use crate::solve::self_contact::SelfContactSet;
 use crate::solve::self_term::SelfTerm;
 use crate::solve::{self, EigenPair, Progress, RelaxOptions, Relaxed, Relaxer};
@@ -615,12 +615,44 @@ pub(super) fn follow_path(
             if let Some((sigma, pressure)) = warm {
                 relaxer.warm_start(sigma, pressure);
             }
-            let r = {
+            let mut r = {
                 let mut obs = |q: &Progress| observer.relax_step(q);
                 crate::timing::timed("relax", || {
                     relaxer.relax_with(&x, &p, opts, Some(&mut obs), None, None)
                 })?
             };
+            // Out of Newton steps (not stalled): continued from its last iterate, the
+            // multipliers warm-started there, before the step is halved. A state that
+            // has lost stability on the way descends slowly (the proximal steps leave a
+            // saddle along its negative curvature a little at a time): at (0.7704,
+            // 0.6066, e = 0), level 3, 300 steps were not enough.
+            for more in 1..=PATH_CONTINUATIONS {
+                if r.status != Status::MaxIterations {
+                    break;
+                }
+                observer.stage(&format!(
+                    "growth path {}/{n}: a = {:.4}: out of Newton steps, continued ({more}/{PATH_CONTINUATIONS})",
+                    k + 1,
+                    p.area
+                ));
+                relaxer.warm_start(r.sigma, r.pressure);
+                let mut from = std::mem::take(&mut r.positions);
+                // an iterate may lie outside the wall within the solve's tolerance, a
+                // start may not: scaled in by that much (limit points are linear in the
+                // control points)
+                let rmax = limit_positions(relaxer.mesh(), &from)
+                    .iter()
+                    .map(|&q| norm(q))
+                    .fold(0.0f64, f64::max);
+                if p.confinement == Confinement::Confined && rmax > 1.0 {
+                    from.iter_mut()
+                        .for_each(|q| q.iter_mut().for_each(|c| *c /= rmax));
+                }
+                let mut obs = |q: &Progress| observer.relax_step(q);
+                r = crate::timing::timed("relax", || {
+                    relaxer.relax_with(&from, &p, opts, Some(&mut obs), None, None)
+                })?;
+            }
             let mut a = assess(relaxer, gaps, r, &p, m, observer)?;
             if a.valid() && m.descend && a.index().is_some_and(|i| i > 0) {
                 a = descend(relaxer, gaps, a, &p, m, opts, observer)?.0;
@@ -668,6 +700,10 @@ pub(super) type PathOutcome =
 
 /// How often a step of the growth path may be halved.
 pub const PATH_HALVINGS: usize = 3;
+
+/// How often a state of the growth path that ran out of Newton steps is continued from its
+/// last iterate (each time with the run's `max_iterations` more) before its step is halved.
+pub const PATH_CONTINUATIONS: usize = 2;
 
 #[cfg(test)]
 mod tests {
