@@ -193,3 +193,41 @@ fn relax_checks_a_converged_state_for_self_contact() {
         "{err}"
     );
 }
+
+/// The check one subdivision finer measures between points of the limit surface: the
+/// pairs are found on the twice-subdivided proxy, the distance is that of its points to
+/// the other sheet's limit surface. A state of the growth path to (1.5, 0.7, e = 0) held
+/// at d by the rows (level 3, an outer sheet curving around the invagination;
+/// `tests/data/held_invagination_a1.3535_v0.6812_e0_level3.off`): on the limit surface
+/// ≥ d (the rows 0.9999999999996 d, the finer points 1.0009 d), where the proxy's chords
+/// measured 0.99922 d and the state was refused. The invagination with a pair between the
+/// samples 6 % below d (`invagination_a1.3_v0.7_e10_level3.off`) stays below d on the
+/// finer points too.
+#[test]
+fn the_finer_gap_check_measures_on_the_limit_surface() {
+    use flexovesicle::solve::self_contact::{SelfContactOptions, SelfContactSet};
+    use flexovesicle::solve::self_term::SelfTerm;
+    let gap = 0.01;
+    let data = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/");
+    let measure = |name: &str| {
+        let (mesh, x) = flexovesicle::meshio::load_mesh(format!("{data}{name}")).unwrap();
+        let finer = SelfContactSet::new(&mesh, SelfContactOptions::default())
+            .unwrap()
+            .gap_min(&x, 2.0 * gap)
+            .unwrap()
+            .expect("a close pair");
+        let rows = SelfContactSet::for_solve(&mesh).unwrap();
+        let smooth = SelfTerm::smooth_gap_min(&rows, &x, gap, 2.0 * gap).expect("rows");
+        (finer, smooth)
+    };
+    let (finer, smooth) = measure("held_invagination_a1.3535_v0.6812_e0_level3.off");
+    assert!(finer >= gap * (1.0 - 1e-6), "{finer}");
+    assert!(smooth >= gap * (1.0 - 1e-6), "{smooth}");
+    // distances between surface points: here not below the closest pair the rows find
+    assert!(finer >= smooth - 1e-12, "{finer} {smooth}");
+    let (finer, smooth) = measure("invagination_a1.3_v0.7_e10_level3.off");
+    assert!(
+        finer < 0.97 * gap && smooth < 0.95 * gap,
+        "{finer} {smooth}"
+    );
+}

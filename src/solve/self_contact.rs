@@ -1047,8 +1047,13 @@ impl SelfContactSet {
     }
 
     /// The smallest distance between distinct parts that face each other (module docs), closer than `cutoff` (`None`: none),
-    /// measured one subdivision finer than the constraint points: between the limit points,
-    /// triangles and edges of the twice-subdivided mesh, distinctness decided on the fine
+    /// measured one subdivision finer than the constraint points: the pairs are found
+    /// between the limit points, triangles and edges of the twice-subdivided mesh, and the
+    /// distance is that of each such pair's twice-subdivided points (points of the limit
+    /// surface) to the other side's limit surface itself (Newton's projection,
+    /// [`super::self_smooth::distance_to_surface`]) — not to the proxy's chords, which on a
+    /// sheet curving around the other lie O(h²κ) closer (a state held at d on the limit
+    /// surface measured 0.99922 d on them); distinctness decided on the fine
     /// mesh (each twice-subdivided vertex stands for its fine vertex, an edge point for the
     /// lower-numbered end of its fine edge). Searched only inside the fine faces around the
     /// points of every distinct fine pair closer than `cutoff + h/2` (h the mean fine edge;
@@ -1113,7 +1118,11 @@ impl SelfContactSet {
             point_ids: Some(&ids),
             edge_edge: true,
         };
-        let mut best = f64::INFINITY;
+        // Every twice-subdivided point of a facing distinct pair closer than `cutoff` on
+        // the piecewise-linear proxy, with a vertex of the other side of its closest such
+        // pair; then its distance to the other side's limit surface itself.
+        let mut cand: std::collections::HashMap<usize, (f64, usize)> =
+            std::collections::HashMap::new();
         let cell = (2.0 * mean_edge(&edges, &p)).max(cutoff);
         proxy.for_each_pair(
             |i| Aabb::of(&[p[i]], 0.5 * cutoff),
@@ -1124,22 +1133,77 @@ impl SelfContactSet {
                     return;
                 }
                 let d = crate::surface::proximity::pair_distance_sq(kind, &xs);
-                if d < best {
-                    let cl = closest(kind, &idx, &xs).0;
-                    if facing(
-                        kind,
-                        &idx,
-                        &xs,
-                        &cl,
-                        |i| normals[parent[i] as usize],
-                        FACING_COS,
-                    ) {
-                        best = d;
+                if d >= cutoff * cutoff {
+                    return;
+                }
+                let cl = closest(kind, &idx, &xs).0;
+                if !facing(
+                    kind,
+                    &idx,
+                    &xs,
+                    &cl,
+                    |i| normals[parent[i] as usize],
+                    FACING_COS,
+                ) {
+                    return;
+                }
+                let pairs: &[(usize, usize)] = match kind {
+                    PairKind::PointTriangle => &[(idx[0], idx[1])],
+                    PairKind::EdgeEdge => &[
+                        (idx[0], idx[2]),
+                        (idx[1], idx[2]),
+                        (idx[2], idx[0]),
+                        (idx[3], idx[0]),
+                    ],
+                };
+                for &(q, other) in pairs {
+                    let e = cand.entry(q).or_insert((f64::INFINITY, other));
+                    if d < e.0 {
+                        *e = (d, other);
                     }
                 }
             },
         );
-        let best = best.sqrt();
+        let n1 = self.fine.n_vertices();
+        // a control face around twice-subdivided vertex i and its parameters there
+        let start = |i: usize| -> Option<(usize, [f64; 2])> {
+            let (a, b) = if i < n1 {
+                (i, i)
+            } else {
+                let e = self.edges[i - n1];
+                (e[0], e[1])
+            };
+            let ff = if a == b {
+                *self.fine.ring_faces(a).first()?
+            } else {
+                self.fine.face_of_edge(a, b)?
+            };
+            let cf = ff / 4;
+            let (pa, pb) = (
+                self.fine_vertex_parameters(cf, a)?,
+                self.fine_vertex_parameters(cf, b)?,
+            );
+            Some((cf, [0.5 * (pa[0] + pb[0]), 0.5 * (pa[1] + pb[1])]))
+        };
+        // where the projection is not found (or does not face the point) the proxy's
+        // distance stands
+        let best = cand
+            .iter()
+            .map(|(&q, &(d2, other))| {
+                start(other)
+                    .and_then(|(cf, s0)| {
+                        super::self_smooth::distance_to_surface(
+                            self,
+                            x,
+                            p[q],
+                            parent[q] as usize,
+                            cf,
+                            s0,
+                        )
+                    })
+                    .unwrap_or(d2.sqrt())
+            })
+            .fold(f64::INFINITY, f64::min);
         Ok((best < cutoff).then_some(best))
     }
 

@@ -247,6 +247,31 @@ fn walk_project(
     (f, s)
 }
 
+/// The distance from `p` (a point of the limit surface standing for fine vertex `near`)
+/// to the closest point of the limit surface found by Newton's method from control face
+/// `face` at `s0`, walking only into faces distinct from `near`
+/// ([`SelfContactSet::near_control_face`]): a distance between two points of the limit
+/// surface, at least the smallest one between the two parts. None where the point found
+/// does not face `p` (the line between them more than 60° off the surface normal there:
+/// the walk was stopped at the edge of `near`'s neighbourhood, on `p`'s own sheet).
+pub fn distance_to_surface(
+    set: &SelfContactSet,
+    x: &[[f64; 3]],
+    p: [f64; 3],
+    near: usize,
+    face: usize,
+    s0: [f64; 2],
+) -> Option<f64> {
+    let (f, s) = walk_project(set, x, p, face, s0, &|g2| !set.near_control_face(near, g2));
+    let (st, b) = basis(set.control_mesh(), f, s);
+    let sv = surface(&st, &b, x);
+    let r = sub(p, sv[0]);
+    let dist = dot(r, r).sqrt();
+    let n = crate::vec3::cross(sv[1], sv[2]);
+    let nn = dot(n, n).sqrt();
+    (dot(r, n).abs() >= super::self_contact::FACING_COS * dist * nn).then_some(dist)
+}
+
 /// The row of fine point `point` at face f, parameters s (the closest point).
 pub fn row_at(
     set: &SelfContactSet,
