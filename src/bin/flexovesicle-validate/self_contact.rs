@@ -14,13 +14,14 @@ use std::f64::consts::PI;
 use std::fmt::Write as _;
 use std::time::Instant;
 
-/// The gap measured on a relaxed state: one subdivision finer than the rows (proxy) and on
-/// the limit surface by the fine-point and pair rows.
+/// The gap measured on a relaxed state: one subdivision finer than the rows (the finer
+/// points' distances to the limit surface) and on the limit surface by the fine-point and
+/// pair rows.
 fn gaps(mesh: &Mesh, x: &[[f64; 3]], d: f64) -> Result<(Option<f64>, Option<f64>)> {
     let finer = SelfContactSet::new(mesh, SelfContactOptions::default())?;
-    let proxy = finer.gap_min(x, 2.0 * d)?;
+    let at_finer = finer.gap_min(x, 2.0 * d)?;
     let rows = SelfContactSet::for_solve(mesh)?;
-    Ok((proxy, SelfTerm::smooth_gap_min(&rows, x, d, 2.0 * d)))
+    Ok((at_finer, SelfTerm::smooth_gap_min(&rows, x, d, 2.0 * d)))
 }
 
 fn opt(x: Option<f64>, digits: usize) -> String {
@@ -36,7 +37,7 @@ fn row(
     d: Option<f64>,
     seconds: f64,
 ) -> Result<()> {
-    let (proxy, smooth) = match d {
+    let (finer, smooth) = match d {
         Some(d) => gaps(mesh, &r.positions, d)?,
         None => gaps(mesh, &r.positions, 0.04)?,
     };
@@ -49,7 +50,7 @@ fn row(
         r.energy,
         r.iterations,
         d.map_or("—".into(), |d| format!("{d:.6}")),
-        opt(proxy, 7),
+        opt(finer, 7),
         opt(smooth, 7),
         sc.map_or("—".into(), |s| s.pairs.to_string()),
         opt(sc.and_then(|s| s.pressure_min), 2),
@@ -102,11 +103,12 @@ pub fn study_self_contact(quick: bool, mut progress: impl FnMut(&str)) -> Result
         "Method (ii) with the gap d as a constraint (`relax --self-contact`; \
          docs/conventions.md §7): the PHR term on the fine-point rows and the pair rows \
          (the closest pair of two convex sheets between the samples). Columns: the gap \
-         measured on the relaxed state one subdivision finer than the rows (`proxy`) and on \
-         the limit surface by the fine-point and pair rows (`smooth`, the check a state must \
-         pass: ≥ d(1 − 1e-6)); pressed rows; the smallest pressure; |Σ forces| (internal: \
+         measured on the relaxed state one subdivision finer than the rows (`finer`: the \
+         twice-subdivided points' distances to the other sheet's limit surface) and on the \
+         limit surface by the fine-point and pair rows (`smooth`); a state must pass both \
+         (≥ d(1 − 1e-6)); pressed rows; the smallest pressure; |Σ forces| (internal: \
          ≈ 0); time of the relax.\n\n\
-         | case | vertices | status | E | Newton steps | d | gap (proxy) | gap (smooth) | \
+         | case | vertices | status | E | Newton steps | d | gap (finer) | gap (smooth) | \
          pressed rows | pressure min | \\|Σ F\\| | time (s) |\n\
          |---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
@@ -172,7 +174,7 @@ pub fn study_self_contact(quick: bool, mut progress: impl FnMut(&str)) -> Result
     let _ = write!(
         body,
         "\nThe invagination's start (`tests/data/invagination_a1.3_v0.7_e10_level3.off`) is \
-         the state of the growth path relaxed with the fine-point rows alone: proxy gap {} and \
+         the state of the growth path relaxed with the fine-point rows alone: finer gap {} and \
          smooth gap {} for d = 0.01 — its fine points were held at d, but the outer sheet on \
          the wall and the invagination face each other between them closer than that. \
          Without the constraint the relaxation crosses itself (status above); with the \
