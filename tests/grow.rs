@@ -84,13 +84,20 @@ fn grow_reaches_a_confined_minimum_without_method_i() {
     assert_eq!(js["path_events"][0]["event"], "first_contact");
 }
 
-/// A state of the growth path that runs out of Newton steps is continued from its last
-/// iterate (`PATH_CONTINUATIONS` times) before its step is halved: with 15 Newton steps
-/// per relaxation, the first state of the path to (0.5, 0.3) (the near-sphere at
-/// a = 0.4526, which needs between 31 and 45 steps from the spheroid) converges; without
-/// the continuation the path stopped there (the first state has no step to halve).
+/// A state of the growth path that runs out of Newton steps is resumed from its last solver
+/// state (`PATH_CONTINUATIONS` times, each with as many steps more) before its step is
+/// halved: with 15 Newton steps per relaxation, the first state of the path to
+/// (0.4763, 0.3) (the near-sphere at a = 0.4526, which needs more than 15 steps from the
+/// spheroid) converges after a resume; without it the path stopped there (the first
+/// state has no step to halve).
 #[test]
 fn a_path_state_out_of_newton_steps_is_continued() {
+    struct Stages(Vec<String>);
+    impl pipeline::Observer for Stages {
+        fn stage(&mut self, what: &str) {
+            self.0.push(what.to_string());
+        }
+    }
     let mut p = Problem::fem(0.4763, Some(0.3), 0.0, 3);
     let mut m = FemMethod {
         level: 3,
@@ -100,7 +107,8 @@ fn a_path_state_out_of_newton_steps_is_continued() {
     };
     m.newton.max_iterations = 15;
     p.method = Method::Fem(m);
-    let sol = pipeline::solve(&p).unwrap();
+    let mut stages = Stages(Vec::new());
+    let sol = pipeline::solve_with(&p, &mut stages).unwrap();
     let Detail::Fem(d) = &sol.detail else {
         panic!("a method-(ii) solution")
     };
@@ -109,4 +117,10 @@ fn a_path_state_out_of_newton_steps_is_continued() {
     assert_eq!(s.params.area, grow_path(&p.validate().unwrap())[0].area);
     assert!(s.state.valid, "{:?}", s.state);
     assert_eq!(s.state.status, "converged");
+    assert!(
+        stages.0.iter().any(|w| w.starts_with("growth path 1/1")
+            && w.contains("out of Newton steps, continued (1/")),
+        "{:?}",
+        stages.0
+    );
 }

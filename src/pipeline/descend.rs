@@ -17,10 +17,12 @@ use super::problem::FemMethod;
 use super::solution::Reason;
 use super::Observer;
 use crate::error::Result;
-use crate::model::{Confinement, Params, Status};
+use crate::model::{Confinement, Params};
 use crate::solve::self_contact::SelfContactSet;
 use crate::solve::self_term::SelfTerm;
-use crate::solve::{self, EigenPair, Progress, RelaxOptions, Relaxed, Relaxer};
+use crate::solve::{
+    self, EigenPair, Progress, RelaxOptions, RelaxReason, RelaxState, Relaxed, Relaxer,
+};
 use crate::surface::{limit_normals, limit_positions, Mesh, Symmetry, SymmetryOptions};
 use crate::vec3::{norm, sub};
 
@@ -571,7 +573,8 @@ pub fn path_events(path: &[PathStep]) -> Vec<(&'static str, usize)> {
 /// Follows the growth path `path` (its last entry the target, not relaxed here) from `x`:
 /// each state relaxed from the previous one, its multipliers warm-started at the previous
 /// σ and P ([`Relaxer::warm_start`]; to the residual [`PATH_TOLERANCE`] or the
-/// run's tolerance if larger) and assessed; a
+/// run's tolerance if larger; out of Newton steps, resumed up to [`PATH_CONTINUATIONS`]
+/// times with as many more) and assessed; a
 /// step whose state is not valid is halved (the midpoint in (a, v, e) relaxed first), up to
 /// [`PATH_HALVINGS`] times; a saddle on the way is left downhill ([`descend`], with
 /// `m.descend`). Returns the control points, σ and P of the last state before the target
@@ -615,43 +618,58 @@ pub(super) fn follow_path(
             if let Some((sigma, pressure)) = warm {
                 relaxer.warm_start(sigma, pressure);
             }
+            // The solver state after every Newton step (the last one is the state the run
+            // ended in): a run that ends out of Newton steps (not stalled, not out of
+            // multiplier updates) is resumed from it with `max_iterations` more, up to
+            // PATH_CONTINUATIONS times, before the step is halved — the same iteration as
+            // one run with the larger limit (`Relaxer::relax_with`'s resume). A state that
+            // has lost stability on the way leaves its saddle slowly (the proximal steps
+            // follow its negative curvature a little at a time): at (0.7704, 0.6066, e = 0),
+            // level 3, 300 steps were not enough.
+            let path_opts = RelaxOptions {
+                checkpoint_every: 1,
+                ..opts.clone()
+            };
+            let mut last: Option<RelaxState> = None;
             let mut r = {
                 let mut obs = |q: &Progress| observer.relax_step(q);
+                let mut keep = |st: &RelaxState| last = Some(st.clone());
                 crate::timing::timed("relax", || {
-                    relaxer.relax_with(&x, &p, opts, Some(&mut obs), None, None)
+                    relaxer.relax_with(&x, &p, &path_opts, Some(&mut obs), None, Some(&mut keep))
                 })?
             };
-            // Out of Newton steps (not stalled): continued from its last iterate, the
-            // multipliers warm-started there, before the step is halved. A state that
-            // has lost stability on the way descends slowly (the proximal steps leave a
-            // saddle along its negative curvature a little at a time): at (0.7704,
-            // 0.6066, e = 0), level 3, 300 steps were not enough.
+            let mut limit = opts.max_iterations;
             for more in 1..=PATH_CONTINUATIONS {
-                if r.status != Status::MaxIterations {
+                if !matches!(r.reason, RelaxReason::NewtonLimit { .. }) {
                     break;
                 }
+                let Some(from) = last.take() else { break };
                 observer.stage(&format!(
                     "growth path {}/{n}: a = {:.4}: out of Newton steps, continued ({more}/{PATH_CONTINUATIONS})",
                     k + 1,
                     p.area
                 ));
-                relaxer.warm_start(r.sigma, r.pressure);
-                let mut from = std::mem::take(&mut r.positions);
-                // an iterate may lie outside the wall within the solve's tolerance, a
-                // start may not: scaled in by that much (limit points are linear in the
-                // control points)
-                let rmax = limit_positions(relaxer.mesh(), &from)
-                    .iter()
-                    .map(|&q| norm(q))
-                    .fold(0.0f64, f64::max);
-                if p.confinement == Confinement::Confined && rmax > 1.0 {
-                    from.iter_mut()
-                        .for_each(|q| q.iter_mut().for_each(|c| *c /= rmax));
-                }
+                limit += opts.max_iterations;
+                let more_opts = RelaxOptions {
+                    max_iterations: limit,
+                    ..path_opts.clone()
+                };
                 let mut obs = |q: &Progress| observer.relax_step(q);
-                r = crate::timing::timed("relax", || {
-                    relaxer.relax_with(&from, &p, opts, Some(&mut obs), None, None)
-                })?;
+                let mut keep = |st: &RelaxState| last = Some(st.clone());
+                match crate::timing::timed("relax", || {
+                    relaxer.relax_with(
+                        &x,
+                        &p,
+                        &more_opts,
+                        Some(&mut obs),
+                        Some(&from),
+                        Some(&mut keep),
+                    )
+                }) {
+                    Ok(next) => r = next,
+                    // a state the resume refuses: the run as it ended
+                    Err(_) => break,
+                }
             }
             let mut a = assess(relaxer, gaps, r, &p, m, observer)?;
             if a.valid() && m.descend && a.index().is_some_and(|i| i > 0) {
@@ -701,8 +719,9 @@ pub(super) type PathOutcome =
 /// How often a step of the growth path may be halved.
 pub const PATH_HALVINGS: usize = 3;
 
-/// How often a state of the growth path that ran out of Newton steps is continued from its
-/// last iterate (each time with the run's `max_iterations` more) before its step is halved.
+/// How often a state of the growth path that ran out of Newton steps is resumed from its
+/// last solver state (each time with the run's `max_iterations` more) before its step is
+/// halved.
 pub const PATH_CONTINUATIONS: usize = 2;
 
 #[cfg(test)]

@@ -1053,7 +1053,10 @@ impl SelfContactSet {
     /// surface) to the other side's limit surface itself (Newton's projection,
     /// [`super::self_smooth::distance_to_surface`]) — not to the proxy's chords, which on a
     /// sheet curving around the other lie O(h²κ) closer (a state held at d on the limit
-    /// surface measured 0.99922 d on them); distinctness decided on the fine
+    /// surface measured 0.99922 d on them). A sampling: each point's distance is at least
+    /// the gap between the two parts there; between the samples, where two convex sheets
+    /// are closest, the pair rows of `SelfTerm::smooth_gap_min` measure it (the check of a
+    /// relaxed state takes both). Distinctness decided on the fine
     /// mesh (each twice-subdivided vertex stands for its fine vertex, an edge point for the
     /// lower-numbered end of its fine edge). Searched only inside the fine faces around the
     /// points of every distinct fine pair closer than `cutoff + h/2` (h the mean fine edge;
@@ -1196,6 +1199,7 @@ impl SelfContactSet {
                             self,
                             x,
                             p[q],
+                            normals[parent[q] as usize],
                             parent[q] as usize,
                             cf,
                             s0,

@@ -251,17 +251,22 @@ fn walk_project(
 /// to the closest point of the limit surface found by Newton's method from control face
 /// `face` at `s0`, walking only into faces distinct from `near`
 /// ([`SelfContactSet::near_control_face`]): a distance between two points of the limit
-/// surface, at least the smallest one between the two parts. None where the point found
-/// does not face `p` (the line between them more than 60° off the surface normal there:
-/// the walk was stopped at the edge of `near`'s neighbourhood, on `p`'s own sheet).
+/// surface, at least the smallest one between the two parts. None where the pair does
+/// not face (the line between them more than 60° off the normal `np` at `p` or off the
+/// surface normal at the point found — e.g. a walk stopped at the edge of `near`'s
+/// neighbourhood, on `p`'s own sheet), or where the start face is not distinct from `near`.
 pub fn distance_to_surface(
     set: &SelfContactSet,
     x: &[[f64; 3]],
     p: [f64; 3],
+    np: [f64; 3],
     near: usize,
     face: usize,
     s0: [f64; 2],
 ) -> Option<f64> {
+    if set.near_control_face(near, face) {
+        return None;
+    }
     let (f, s) = walk_project(set, x, p, face, s0, &|g2| !set.near_control_face(near, g2));
     let (st, b) = basis(set.control_mesh(), f, s);
     let sv = surface(&st, &b, x);
@@ -269,7 +274,9 @@ pub fn distance_to_surface(
     let dist = dot(r, r).sqrt();
     let n = crate::vec3::cross(sv[1], sv[2]);
     let nn = dot(n, n).sqrt();
-    (dot(r, n).abs() >= super::self_contact::FACING_COS * dist * nn).then_some(dist)
+    let c = super::self_contact::FACING_COS * dist;
+    (nn > 0.0 && dot(r, n).abs() >= c * nn && dot(r, np).abs() >= c * dot(np, np).sqrt())
+        .then_some(dist)
 }
 
 /// The row of fine point `point` at face f, parameters s (the closest point).

@@ -206,7 +206,9 @@ impl Problem<'_> {
         let mut extra: Vec<usize> = Vec::new();
         let mut passes = 0usize;
         // The step's gradient without the components along the rigid motions' normal
-        // traces (below) until that step is not a descent direction of Φ; then with them.
+        // traces (below) until that step is not a descent direction of Φ; then with them
+        // (on a contact set the traces are equalities of the active-set step, so there it
+        // changes only Clarabel's working set, not the step on a given set).
         let mut raw_gradient = false;
         // Self-contact rows that are not pressed at x but that the model step pressed
         // (`entering`, indices into the evaluation's rows): the step is recomputed with
