@@ -84,9 +84,10 @@ fn grow_reaches_a_confined_minimum_without_method_i() {
     assert_eq!(js["path_events"][0]["event"], "first_contact");
 }
 
-/// A state of the growth path that runs out of Newton steps is resumed from its last solver
-/// state (`PATH_CONTINUATIONS` times, each with as many steps more) before its step is
-/// halved: with 15 Newton steps per relaxation, the first state of the path to
+/// A state of the growth path that runs out of Newton steps where its step cannot be
+/// halved (the first state, or the halvings used up) is resumed from its last solver state
+/// (`PATH_CONTINUATIONS` times, each with as many steps more): with 15 Newton steps per
+/// relaxation, the first state of the path to
 /// (0.4763, 0.3) (the near-sphere at a = 0.4526, which needs more than 15 steps from the
 /// spheroid) converges after a resume; without it the path stopped there (the first
 /// state has no step to halve).

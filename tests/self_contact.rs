@@ -231,3 +231,35 @@ fn the_finer_gap_check_measures_on_the_limit_surface() {
         "{finer} {smooth}"
     );
 }
+
+/// The start check measures on the limit surface too: the state where the growth path to
+/// Fig. 4 stops (level 3, (1.3, 0.7, e = 67.5), the sharp neck of the invagination;
+/// `tests/data/neck_a1.3_v0.7_e67.5_level3.off`) has proxy chords that meet (a distinct
+/// point–triangle pair of the once-subdivided proxy closer than 1e-9) while its limit
+/// surface keeps the gap (≥ 0.99 d, the start check's slack; 1.025 d one subdivision
+/// finer): accepted as a start with d = 0.01. Measured on the chords it was refused, and
+/// the growth path ended in an error ("invalid gap") instead of its status.
+#[test]
+fn the_start_check_measures_on_the_limit_surface() {
+    use flexovesicle::solve::self_contact::{check_start, SelfContactOptions, SelfContactSet};
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/neck_a1.3_v0.7_e67.5_level3.off"
+    );
+    let (mesh, x) = flexovesicle::meshio::load_mesh(path).unwrap();
+    let gap = 0.01;
+    let set = SelfContactSet::new(&mesh, SelfContactOptions::default()).unwrap();
+    let chords = set
+        .constraints(&x, gap, 0.0)
+        .iter()
+        .map(|c| c.distance)
+        .fold(f64::INFINITY, f64::min);
+    assert!(chords < 1e-9, "{chords}");
+    let finer = set.gap_min(&x, 2.0 * gap).unwrap().expect("a close pair");
+    assert!(finer >= 0.99 * gap, "{finer}");
+    check_start(&mesh, &x, gap).unwrap();
+    // a gap the surface does not keep is still refused (the check samples the fine
+    // points, the constraint points: the finer points see the neck closer)
+    let e = check_start(&mesh, &x, 2.0 * finer).unwrap_err().to_string();
+    assert!(e.starts_with("invalid gap"), "{e}");
+}

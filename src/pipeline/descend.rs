@@ -573,8 +573,8 @@ pub fn path_events(path: &[PathStep]) -> Vec<(&'static str, usize)> {
 /// Follows the growth path `path` (its last entry the target, not relaxed here) from `x`:
 /// each state relaxed from the previous one, its multipliers warm-started at the previous
 /// σ and P ([`Relaxer::warm_start`]; to the residual [`PATH_TOLERANCE`] or the
-/// run's tolerance if larger; out of Newton steps, resumed up to [`PATH_CONTINUATIONS`]
-/// times with as many more) and assessed; a
+/// run's tolerance if larger; out of Newton steps where its step cannot be halved any
+/// more, resumed up to [`PATH_CONTINUATIONS`] times with as many more) and assessed; a
 /// step whose state is not valid is halved (the midpoint in (a, v, e) relaxed first), up to
 /// [`PATH_HALVINGS`] times; a saddle on the way is left downhill ([`descend`], with
 /// `m.descend`). Returns the control points, σ and P of the last state before the target
@@ -620,8 +620,9 @@ pub(super) fn follow_path(
             }
             // The solver state after every Newton step (the last one is the state the run
             // ended in): a run that ends out of Newton steps (not stalled, not out of
-            // multiplier updates) is resumed from it with `max_iterations` more, up to
-            // PATH_CONTINUATIONS times, before the step is halved — the same iteration as
+            // multiplier updates) where its step cannot be halved any more (the first
+            // state, or PATH_HALVINGS reached) is resumed from it with `max_iterations`
+            // more, up to PATH_CONTINUATIONS times — the same iteration as
             // one run with the larger limit (`Relaxer::relax_with`'s resume). A state that
             // has lost stability on the way leaves its saddle slowly (the proximal steps
             // follow its negative curvature a little at a time): at (0.7704, 0.6066, e = 0),
@@ -639,8 +640,11 @@ pub(super) fn follow_path(
                 })?
             };
             let mut limit = opts.max_iterations;
+            // only where the step can no longer be halved: smaller steps first (each state
+            // near the last one's branch), more Newton steps last
+            let last_resort = prev.is_none() || depth >= PATH_HALVINGS;
             for more in 1..=PATH_CONTINUATIONS {
-                if !matches!(r.reason, RelaxReason::NewtonLimit { .. }) {
+                if !last_resort || !matches!(r.reason, RelaxReason::NewtonLimit { .. }) {
                     break;
                 }
                 let Some(from) = last.take() else { break };
@@ -719,9 +723,9 @@ pub(super) type PathOutcome =
 /// How often a step of the growth path may be halved.
 pub const PATH_HALVINGS: usize = 3;
 
-/// How often a state of the growth path that ran out of Newton steps is resumed from its
-/// last solver state (each time with the run's `max_iterations` more) before its step is
-/// halved.
+/// How often a state of the growth path that ran out of Newton steps where its step cannot
+/// be halved any more is resumed from its last solver state (each time with the run's
+/// `max_iterations` more).
 pub const PATH_CONTINUATIONS: usize = 2;
 
 #[cfg(test)]

@@ -1299,23 +1299,68 @@ impl SelfContactSet {
                 crossing.len()
             )));
         }
-        let cons = self.constraints(x, (1.0 - START_GAP_SLACK) * gap, 0.0);
-        if let Some(c) = cons.iter().min_by(|a, b| a.distance.total_cmp(&b.distance)) {
+        // The pairs of the proxy within half a gap of the limit, each measured on the limit
+        // surface (a point–triangle pair: its fine point's distance to the other sheet's
+        // limit surface; an edge–edge pair: the proxy's): the proxy's chords differ from the
+        // surface by O(h²κ), at a sharp neck by a large part of d (a state of the growth
+        // path to (1.3, 0.7, 100) held at d on the limit surface measured 0.61 d on them).
+        let limit = (1.0 - START_GAP_SLACK) * gap;
+        let cons = self.constraints(x, limit, 0.5 * gap);
+        let exact = self.surface_distances(x, &cons);
+        let worst = cons
+            .iter()
+            .zip(&exact)
+            .filter(|(_, &d)| d < limit)
+            .min_by(|a, b| a.1.total_cmp(b.1));
+        if let Some((c, &dist)) = worst {
             let near_face = |v: usize| self.fine.ring_faces(v)[0] / 4;
             return Err(Error::InvalidParameter {
                 name: "gap",
                 value: gap,
                 allowed: format!(
                     "distinct parts of the start are {:.6e} apart (near control faces {} and {}), closer than the gap by more than {}; allowed: 0 < gap ≤ {:.6e}",
-                    c.distance,
+                    dist,
                     near_face(c.points[0]),
                     c.face.map_or_else(|| near_face(c.points[2]), |f| f / 4),
                     START_GAP_SLACK,
-                    round_down(c.distance / (1.0 - START_GAP_SLACK), 7)
+                    round_down(dist / (1.0 - START_GAP_SLACK), 7)
                 ),
             });
         }
         Ok(())
+    }
+
+    /// The distance of each pair of `cons` on the limit surface: for a point–triangle pair
+    /// its fine point's distance to the limit surface of the other side, by Newton's
+    /// projection from the triangle's control face
+    /// ([`super::self_smooth::distance_to_surface`]); the proxy's distance for an edge–edge
+    /// pair and where no facing projection is found.
+    fn surface_distances(&self, x: &[[f64; 3]], cons: &[SelfContact]) -> Vec<f64> {
+        if cons.is_empty() {
+            return Vec::new();
+        }
+        let pts = self.limit_points(x);
+        let normals = self.fine_normals(x);
+        cons.iter()
+            .map(|c| {
+                let Some(ff) = c.face else {
+                    return c.distance;
+                };
+                let f = ff / 4;
+                let mut s0 = [0.0; 2];
+                for k in 1..4 {
+                    let Some(q) = self.fine_vertex_parameters(f, c.points[k]) else {
+                        return c.distance;
+                    };
+                    let w = c.weights[k].abs();
+                    s0[0] += w * q[0];
+                    s0[1] += w * q[1];
+                }
+                let p = c.points[0];
+                super::self_smooth::distance_to_surface(self, x, pts[p], normals[p], p, f, s0)
+                    .unwrap_or(c.distance)
+            })
+            .collect()
     }
 }
 
@@ -1327,10 +1372,10 @@ fn round_down(x: f64, digits: i32) -> f64 {
 }
 
 /// Relative shortfall of the gap that a start may have ([`SelfContactSet::check_start`]):
-/// the check measures the proxy triangles, the solve the limit surface (they differ by
-/// O(h²κ)), and a state relaxed with the gap as a constraint holds it to 1e-7 d; a start
-/// that close to the gap is pushed out to it by the solve (at level 3 on the growth path
-/// to (1.3, 0.7, 100) a relaxed state measured 0.99918 d on the proxy).
+/// the check samples the fine points (their distances to the limit surface), the check of
+/// a relaxed state also the points one subdivision finer and the pairs between them, and a
+/// state relaxed with the gap as a constraint holds it to 1e-7 d; a start that close to the
+/// gap is pushed out to it by the solve.
 pub const START_GAP_SLACK: f64 = 1e-2;
 
 /// `aᵀ B b` of a 3 × 3 block: a constraint's curvature block contracted with two step
@@ -1361,7 +1406,8 @@ fn check_gap_value(gap: f64) -> Result<()> {
 /// Checks a start for self-contact with gap `gap` (default neighbourhood): the gap is a
 /// finite number > 0; the positions fit the mesh; the proxy does not cross itself (else an
 /// error naming two crossing control faces); no distinct pair is closer than the gap by
-/// more than [`START_GAP_SLACK`] (else an error naming the gap, the distance found and the
+/// more than [`START_GAP_SLACK`] on the limit surface (the fine points' distances to the
+/// other side's limit surface; else an error naming the gap, the distance found and the
 /// allowed range).
 pub fn check_start(mesh: &Mesh, x: &[[f64; 3]], gap: f64) -> Result<()> {
     check_gap_value(gap)?;
