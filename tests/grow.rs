@@ -38,7 +38,8 @@ fn the_growth_path_starts_inside_and_ends_at_the_target_in_small_steps() {
 }
 
 /// (0.5, 0.3, 2) at level 3: the revolved method-(i) start does not converge there (300
-/// Newton steps, residual ~5e5, measured); the grown start reaches a valid minimum, with
+/// Newton steps, residual 0.35, measured; 5e5 before the rigid modes were equalities of the
+/// active-set step); the grown start reaches a valid minimum, with
 /// first contact on the way.
 #[test]
 fn grow_reaches_a_confined_minimum_without_method_i() {
