@@ -596,6 +596,21 @@ impl SelfContactSet {
         )
     }
 
+    /// A point–triangle pair's control face and the parameters there of the proxy's closest
+    /// point on the triangle (its weights on the fine corners' parameters); None for an
+    /// edge–edge pair.
+    pub fn triangle_parameters(&self, c: &SelfContact) -> Option<(usize, [f64; 2])> {
+        let f = c.face? / 4;
+        let mut s0 = [0.0; 2];
+        for k in 1..4 {
+            let q = self.fine_vertex_parameters(f, c.points[k])?;
+            let w = c.weights[k].abs();
+            s0[0] += w * q[0];
+            s0[1] += w * q[1];
+        }
+        Some((f, s0))
+    }
+
     /// The control mesh.
     pub fn control_mesh(&self) -> &Mesh {
         &self.control
@@ -1343,21 +1358,13 @@ impl SelfContactSet {
         let normals = self.fine_normals(x);
         cons.iter()
             .map(|c| {
-                let Some(ff) = c.face else {
-                    return c.distance;
-                };
-                let f = ff / 4;
-                let mut s0 = [0.0; 2];
-                for k in 1..4 {
-                    let Some(q) = self.fine_vertex_parameters(f, c.points[k]) else {
-                        return c.distance;
-                    };
-                    let w = c.weights[k].abs();
-                    s0[0] += w * q[0];
-                    s0[1] += w * q[1];
-                }
                 let p = c.points[0];
-                super::self_smooth::distance_to_surface(self, x, pts[p], normals[p], p, f, s0)
+                self.triangle_parameters(c)
+                    .and_then(|(f, s0)| {
+                        super::self_smooth::distance_to_surface(
+                            self, x, pts[p], normals[p], p, f, s0,
+                        )
+                    })
                     .unwrap_or(c.distance)
             })
             .collect()

@@ -112,15 +112,7 @@ impl SelfTerm<'_> {
         let normals = self.set.fine_normals(x);
         all.iter()
             .filter_map(|c| {
-                let ff = c.face?;
-                let f = ff / 4;
-                let mut s0 = [0.0; 2];
-                for k in 1..4 {
-                    let q = self.set.fine_vertex_parameters(f, c.points[k])?;
-                    let w = c.weights[k].abs();
-                    s0[0] += w * q[0];
-                    s0[1] += w * q[1];
-                }
+                let (f, s0) = self.set.triangle_parameters(c)?;
                 let p = c.points[0];
                 let row = project(self.set, x, p, pts[p], f, s0, self.gap);
                 // the closest point must face p (the line between them within 60° of p's
