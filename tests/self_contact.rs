@@ -263,3 +263,57 @@ fn the_start_check_measures_on_the_limit_surface() {
     let e = check_start(&mesh, &x, 2.0 * finer).unwrap_err().to_string();
     assert!(e.starts_with("invalid gap"), "{e}");
 }
+
+/// A step that closes the sharp neck of the growth path to (1.3, 0.7, e = 100) by 0.3 d:
+/// the once-subdivided proxy's chords there meet (closer than 1e-9) while the limit surface
+/// keeps 1.025 d, and the step makes them cross. The collision check and the crossing test
+/// look one subdivision finer there: the step is allowed (it was cut to half of the chords'
+/// distance, α ~ 1e-9, and a state stalled so), its end does not cross itself, and the
+/// limit surface stays clear of the other sheet.
+#[test]
+fn a_neck_the_chords_close_is_checked_one_subdivision_finer() {
+    use flexovesicle::solve::self_contact::{SelfContactOptions, SelfContactSet};
+    use flexovesicle::surface::intersect::crossing_faces;
+    use flexovesicle::surface::{limit_positions, loop_subdivide, self_intersections};
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/neck_a1.3_v0.7_e67.5_level3.off"
+    );
+    let (mesh, x) = flexovesicle::meshio::load_mesh(path).unwrap();
+    let gap = 0.01;
+    let set = SelfContactSet::new(&mesh, SelfContactOptions::default()).unwrap();
+    let c = set
+        .constraints(&x, gap, 0.0)
+        .into_iter()
+        .min_by(|a, b| a.distance.total_cmp(&b.distance))
+        .expect("a close pair");
+    assert!(c.distance < 1e-9, "{}", c.distance);
+    // along ∇c the pair's distance falls at the rate |∇c|²
+    let grad = set.gradient(&c);
+    let rate: f64 = grad
+        .iter()
+        .map(|(_, g)| g.iter().map(|v| v * v).sum::<f64>())
+        .sum();
+    let t = 0.3 * gap / rate;
+    let mut dx = vec![[0.0; 3]; x.len()];
+    for (i, g) in grad {
+        for k in 0..3 {
+            dx[i][k] = t * g[k];
+        }
+    }
+    let end: Vec<[f64; 3]> = x
+        .iter()
+        .zip(&dx)
+        .map(|(a, b)| [a[0] + b[0], a[1] + b[1], a[2] + b[2]])
+        .collect();
+    // the once-subdivided chords cross at the end
+    let (fine, fx) = loop_subdivide(&mesh, &end).unwrap();
+    let chords = crossing_faces(fine.faces(), &limit_positions(&fine, &fx));
+    assert!(!chords.is_empty());
+    // the surface does not
+    assert!(self_intersections(&mesh, &end).unwrap().is_empty());
+    let finer = set.gap_min(&end, 2.0 * gap).unwrap().expect("a close pair");
+    assert!(finer > 0.5 * gap, "{finer}");
+    let lim = set.max_step(&x, &dx, 0.25 * gap);
+    assert!(lim.alpha >= 0.5, "{lim:?}");
+}

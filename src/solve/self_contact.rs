@@ -1262,6 +1262,16 @@ impl SelfContactSet {
     /// overlap. Pairs within the neighbourhood are not checked (their crossing is a local
     /// fold, not contact).
     ///
+    /// A pair already closer than `target` on the once-subdivided proxy is checked one
+    /// subdivision finer instead: every pair of the twice-subdivided proxy
+    /// ([`Self::finer_region`], built in the fine faces around such pairs' points, its
+    /// points moving linearly too) under the same rule. The proxy's chords lie O(h²κ)
+    /// inside a sheet curving around the other, at a sharp neck by more than d: a state of
+    /// the growth path to (1.3, 0.7, e = 100) held at 1.025 d on the limit surface had
+    /// chords closer than 1e-9 there, and every step of the next state was cut to half of
+    /// that distance (α halving from 1 to 1e-9 in 30 steps, the state stalled). The
+    /// twice-subdivided chords are four times closer to the limit surface.
+    ///
     /// Cost: one advancement per candidate, one iteration for a head-on approach; a pair
     /// that slides inside one triangle at a distance within a small fraction of `target`
     /// advances `(dist − target)/L` per iteration and stops safe but short after
@@ -1270,23 +1280,91 @@ impl SelfContactSet {
     pub fn max_step(&self, x: &[[f64; 3]], dx: &[[f64; 3]], target: f64) -> StepLimit {
         let p = self.limit_points(x);
         let q = self.limit_points(dx);
+        let proxy = self.proxy(false);
+        let mut flagged = vec![false; self.fine.n_faces()];
+        let mut any_flagged = false;
+        let mut limit = self.advance_proxy(&proxy, &p, &q, target, 1.0, |idx| {
+            for &v in idx {
+                for &f in self.fine.ring_faces(v) {
+                    flagged[f] = true;
+                }
+            }
+            any_flagged = true;
+        });
+        if any_flagged {
+            let (pf, parent, faces) = self.finer_region(x, &flagged);
+            let (qf, _, _) = self.finer_region(dx, &flagged);
+            let mut edges: Vec<[usize; 2]> = faces
+                .iter()
+                .flat_map(|f| (0..3).map(move |k| sorted2(f[k], f[(k + 1) % 3])))
+                .collect();
+            edges.sort_unstable();
+            edges.dedup();
+            let mut ids: Vec<usize> = faces.iter().flatten().copied().collect();
+            ids.sort_unstable();
+            ids.dedup();
+            let finer = Proxy {
+                faces: &faces,
+                edges: &edges,
+                parent: Some(&parent),
+                near: &self.near,
+                point_limit: 0,
+                point_ids: Some(&ids),
+                edge_edge: true,
+            };
+            // NaN entries (outside the region) are never gathered: the region's faces
+            // and edges index only its own points
+            let fine_limit = self.advance_proxy(&finer, &pf, &qf, target, limit.alpha, |_| {});
+            limit.tested += fine_limit.tested;
+            if fine_limit.alpha < limit.alpha {
+                limit.alpha = fine_limit.alpha;
+                limit.pair = fine_limit
+                    .pair
+                    .map(|(k, idx)| (k, idx.map(|i| parent[i] as usize)));
+            }
+        }
+        limit
+    }
+
+    /// [`Self::max_step`] on one proxy with points `p` moving by `q`, from `alpha_max`. On
+    /// the once-subdivided proxy (no `parent` map) a pair already closer than `target` is
+    /// passed to `close` (its points) instead of advanced; on the finer one every pair is
+    /// advanced.
+    fn advance_proxy(
+        &self,
+        proxy: &Proxy<'_>,
+        p: &[[f64; 3]],
+        q: &[[f64; 3]],
+        target: f64,
+        alpha_max: f64,
+        mut close: impl FnMut(&[usize; 4]),
+    ) -> StepLimit {
         let end: Vec<[f64; 3]> = p
             .iter()
-            .zip(&q)
+            .zip(q)
             .map(|(a, b)| [a[0] + b[0], a[1] + b[1], a[2] + b[2]])
             .collect();
-        let sweep = q.iter().map(|v| norm(*v)).sum::<f64>() / q.len().max(1) as f64;
-        let cell = (2.0 * mean_edge(&self.edges, &p)).max(target) + 2.0 * sweep;
-        let proxy = self.proxy(false);
-        let mut alpha = 1.0f64;
+        let (mut sum, mut count) = (0.0, 0usize);
+        for v in q.iter().filter(|v| v[0].is_finite()) {
+            sum += norm(*v);
+            count += 1;
+        }
+        let sweep = sum / count.max(1) as f64;
+        let cell = (2.0 * mean_edge(proxy.edges, p)).max(target) + 2.0 * sweep;
+        let coarse = proxy.parent.is_none();
+        let mut alpha = alpha_max;
         let mut pair = None;
         let tested = proxy.for_each_pair(
             |i| Aabb::of(&[p[i], end[i]], 0.5 * target),
             cell,
             |kind, idx| {
-                let xs = gather(&p, &idx);
-                let qs = gather(&q, &idx);
+                let xs = gather(p, &idx);
+                let qs = gather(q, &idx);
                 let d0 = crate::surface::proximity::pair_distance_sq(kind, &xs).sqrt();
+                if coarse && d0 < target {
+                    close(&idx);
+                    return;
+                }
                 let a = advance(kind, &xs, &qs, target.min(0.5 * d0), alpha, 1e-9);
                 if a < alpha {
                     alpha = a;

@@ -24,10 +24,31 @@ use std::collections::HashMap;
 /// Pairs of faces of the proxy surface through the limit points of the once-subdivided
 /// mesh (module documentation) that cross each other, as indices into that subdivided
 /// mesh's faces (face `f` of `mesh` is subdivided faces `4f..4f+4`).
+///
+/// Where that proxy's faces cross, the test is made again one subdivision finer (the
+/// proxy through the limit points of the twice-subdivided mesh, four times closer to the
+/// limit surface) and its crossings are the answer, each as the pair of once-subdivided
+/// faces holding the two crossing faces: at a sharp neck the once-subdivided chords meet
+/// where the limit surface keeps its distance (a state held at 1.025 d on the limit surface
+/// with chords closer than 1e-9, docs/conventions.md §7), and a step that closes such a
+/// neck by a little makes them cross while the surface does not.
 pub fn self_intersections(mesh: &Mesh, positions: &[[f64; 3]]) -> Result<Vec<[usize; 2]>> {
     let (fine, fine_x) = loop_subdivide(mesh, positions)?;
     let p = limit_positions(&fine, &fine_x);
-    Ok(crossing_faces(fine.faces(), &p))
+    let coarse = crossing_faces(fine.faces(), &p);
+    if coarse.is_empty() {
+        return Ok(coarse);
+    }
+    let (finer, finer_x) = loop_subdivide(&fine, &fine_x)?;
+    let q = limit_positions(&finer, &finer_x);
+    let mut out: Vec<[usize; 2]> = crossing_faces(finer.faces(), &q)
+        .into_iter()
+        .map(|[f, g]| [f / 4, g / 4])
+        .filter(|[f, g]| f != g)
+        .collect();
+    out.sort_unstable();
+    out.dedup();
+    Ok(out)
 }
 
 /// Pairs `[f, g]` (`f < g`) of the triangles `faces` (corners indexing `p`) that share no
