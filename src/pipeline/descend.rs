@@ -61,6 +61,8 @@ pub struct Equilibrium {
     pub symmetry: Option<Symmetry>,
     /// Vertices in wall contact.
     pub contact_vertices: usize,
+    /// Pressed self-contact rows (0 without self-contact as a constraint).
+    pub self_contact_pairs: usize,
     /// How it was reached: "start", or "saddle k mode j ±" / "explore mode j ±".
     pub origin: String,
 }
@@ -77,6 +79,7 @@ impl Equilibrium {
             "symmetry": self.symmetry.as_ref().map(|s| s.group.clone()),
             "slit_angle_to_field": self.symmetry.as_ref().and_then(|s| s.slit_angle_to_field),
             "contact_vertices": self.contact_vertices,
+            "self_contact_pairs": self.self_contact_pairs,
             "origin": self.origin,
         })
     }
@@ -129,6 +132,7 @@ impl Assessed {
             lowest_eigenvalues: self.eigenvalues.clone(),
             symmetry: self.symmetry.clone(),
             contact_vertices: self.r.contact.as_ref().map_or(0, |c| c.contact_vertices),
+            self_contact_pairs: self.r.self_contact.as_ref().map_or(0, |c| c.pairs),
             origin: origin.to_string(),
         }
     }
@@ -552,13 +556,18 @@ impl PathStep {
 }
 
 /// The events of a growth path: the first state with wall contact, the first with
-/// self-contact, the first that is not a minimum (index > 0), as `(event, step)`.
+/// self-contact (pressed self-contact rows, or distinct parts found closer than the gap
+/// where it is not a constraint), the first that is not a minimum (index > 0), as
+/// `(event, step)`.
 pub fn path_events(path: &[PathStep]) -> Vec<(&'static str, usize)> {
     let mut ev = Vec::new();
     if let Some(i) = path.iter().position(|s| s.state.contact_vertices > 0) {
         ev.push(("first_contact", i));
     }
-    if let Some(i) = path.iter().position(|s| s.state.status == "self_contact") {
+    if let Some(i) = path
+        .iter()
+        .position(|s| s.state.status == "self_contact" || s.state.self_contact_pairs > 0)
+    {
         ev.push(("first_self_contact", i));
     }
     if let Some(i) = path
@@ -675,6 +684,29 @@ pub(super) fn follow_path(
                     Err(_) => break,
                 }
             }
+            // Still out of Newton steps: one fresh run from where it ended (its multipliers
+            // warm-started at that state's σ and P; penalty, proximal shift, contact set and
+            // the multiplier schedule start anew). At (0.7751, 0.6148, e = 0), level 3 (the
+            // path to (1.1, 0.7, −50)), 900 resumed steps ended at residual 2.2e-6 while a
+            // fresh run from that state converged in 166.
+            if last_resort
+                && matches!(r.reason, RelaxReason::NewtonLimit { .. })
+                && r.positions.iter().flatten().all(|v| v.is_finite())
+            {
+                observer.stage(&format!(
+                    "growth path {}/{n}: a = {:.4}: out of Newton steps, restarted from its last state",
+                    k + 1,
+                    p.area
+                ));
+                relaxer.warm_start(r.sigma, r.pressure);
+                let from_x = r.positions.clone();
+                let mut obs = |q: &Progress| observer.relax_step(q);
+                if let Ok(next) = crate::timing::timed("relax", || {
+                    relaxer.relax_with(&from_x, &p, opts, Some(&mut obs), None, None)
+                }) {
+                    r = next;
+                }
+            }
             let mut a = assess(relaxer, gaps, r, &p, m, observer)?;
             if a.valid() && m.descend && a.index().is_some_and(|i| i > 0) {
                 a = descend(relaxer, gaps, a, &p, m, opts, observer)?.0;
@@ -731,6 +763,40 @@ pub const PATH_CONTINUATIONS: usize = 2;
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The path's events: the first state on the wall, the first with pressed self-contact
+    /// rows (the gap a constraint) or found too close (the gap only checked).
+    #[test]
+    fn a_path_reports_its_first_contact_and_first_self_contact() {
+        let step = |k: usize, contacts: usize, pairs: usize, status: &str| PathStep {
+            params: Params::new(1.0 + 0.1 * k as f64, Some(0.7), 0.0, Confinement::Confined)
+                .unwrap(),
+            state: Equilibrium {
+                energy: 1.0,
+                valid: status == "converged",
+                status: status.into(),
+                stability_index: Some(0),
+                lowest_eigenvalues: None,
+                symmetry: None,
+                contact_vertices: contacts,
+                self_contact_pairs: pairs,
+                origin: format!("path {k}"),
+            },
+            gap_min: None,
+        };
+        let path = [
+            step(0, 0, 0, "converged"),
+            step(1, 5, 0, "converged"),
+            step(2, 9, 3, "converged"),
+        ];
+        assert_eq!(
+            path_events(&path),
+            vec![("first_contact", 1), ("first_self_contact", 2)]
+        );
+        let checked = [step(0, 0, 0, "converged"), step(1, 0, 0, "self_contact")];
+        assert_eq!(path_events(&checked), vec![("first_self_contact", 1)]);
+        assert!(path_events(&path[..1]).is_empty());
+    }
 
     /// A state a little outside the wall, within the relaxation's tolerance, still lets a
     /// step fit (the tolerance the relaxation accepts a start with); beyond it, none.

@@ -14,6 +14,7 @@
 mod cli_error;
 mod scaling;
 mod self_contact;
+mod strong_field;
 mod studies;
 mod symmetry;
 
@@ -109,6 +110,9 @@ fn write_section(name: &str, quick: bool, dir: &Path) -> std::result::Result<Pat
         "self-contact" => {
             self_contact::study_self_contact(quick, |what| eprintln!("[validate] {what} ..."))
         }
+        "strong-field" => {
+            strong_field::study_strong_field(quick, |what| eprintln!("[validate] {what} ..."))
+        }
         other => {
             return Err(format!(
                 "--section {other}: unknown study (allowed: {})",
@@ -183,7 +187,7 @@ fn write_report(sections: &[Section], quick: bool, dir: &Path, started: Instant)
 }
 
 /// The studies `--section` runs: name and what it computes.
-const STUDIES: [(&str, &str); 4] = [
+const STUDIES: [(&str, &str); 5] = [
     (
         "near-sphere",
         "the near-sphere and the small-e expansion, both methods",
@@ -201,6 +205,11 @@ const STUDIES: [(&str, &str); 4] = [
         "self-contact",
         "the gap as a constraint: a pressed disc and the confined \
          invagination at (1.3, 0.7, e = 10), gaps, pressures, time",
+    ),
+    (
+        "strong-field",
+        "the paper's Fig. 4 shapes at e = 100 grown with self-contact, level 3 \
+         (about 6 minutes)",
     ),
 ];
 
