@@ -317,3 +317,123 @@ fn the_gap_holds_between_the_samples_where_convex_sheets_meet() {
         v["energy"], v["self_contact_pairs"], v["iterations"]
     );
 }
+
+/// The stability of a state held by self-contact (`Relaxer::lowest_eigenpairs`): the pressed
+/// rows are equalities of the constrained second variation and add their curvature
+/// `λ_p ∇²c_p`. The pressed disc (d = 0.9 × 0.0392, moving normals) is a minimum: index 0.
+/// Its modes are tangent to every pressed row, and each is the curvature of the Lagrangian
+/// `L = E + σA + PV + Σ λ_p c_p` (multipliers fixed) along the straight normal path
+/// `x + t N v`: `L(t) − 2L(0) + L(−t) = λ vᵀMv t² + O(t⁴)` (M the lumped areas), the error
+/// falling as t². Checked on the mode of the lowest eight whose rows' curvature
+/// `Σ λ_p vᵀ∇²c_p v` is largest (measured: mode 6, 0.171 of λ vᵀMv = 278.1): the error
+/// must lie well below it, so the operator must hold that curvature.
+#[test]
+fn the_stability_of_a_pressed_state_holds_its_rows() {
+    use flexovesicle::solve::self_contact::SelfContactSet;
+    use flexovesicle::solve::self_smooth::reproject;
+    use flexovesicle::surface::limit_normals;
+    let level = 3;
+    let (mesh, x0) = pinched(level, 0.3);
+    let (a0, _) = area_volume(&mesh, &x0);
+    let vol = |sep: f64| area_volume(&mesh, &pinched(level, sep).1).1 / (4.0 * PI / 3.0);
+    let area = a0 / (4.0 * PI);
+    let p1 = Params::new(area, Some(vol(0.06)), 0.0, Confinement::Free).unwrap();
+    let p2 = Params::new(area, Some(vol(0.02)), 0.0, Confinement::Free).unwrap();
+    let mut relaxer = Relaxer::new(&mesh).unwrap();
+    let r1 = relaxer
+        .relax(&x0, &p1, &RelaxOptions::default(), None)
+        .unwrap();
+    let gap = 0.9 * closest_rows(&mesh, &r1.positions, 0.1);
+    let opts = RelaxOptions {
+        self_contact_gap: Some(gap),
+        ..RelaxOptions::default()
+    };
+    let r = relaxer.relax(&r1.positions, &p2, &opts, None).unwrap();
+    assert_eq!(r.status, Status::Converged, "{}", r.reason);
+    assert!(!r.self_rows.is_empty());
+    let pairs = relaxer
+        .lowest_eigenpairs(&r, &p2, 8)
+        .unwrap()
+        .expect("the eigen-solve");
+    assert!(pairs[0].value > 0.0, "index > 0: {}", pairs[0].value);
+    let x = &r.positions;
+    let normals = limit_normals(&mesh, x);
+    let set = SelfContactSet::for_solve(&mesh).unwrap();
+    let disc = relaxer.discretization();
+    let mass = flexovesicle::solve::lumped_areas(disc, x);
+    let moved = |v: &[f64], t: f64| -> Vec<[f64; 3]> {
+        x.iter()
+            .zip(&normals)
+            .zip(v)
+            .map(|((p, n), vi)| {
+                [
+                    p[0] + t * vi * n[0],
+                    p[1] + t * vi * n[1],
+                    p[2] + t * vi * n[2],
+                ]
+            })
+            .collect()
+    };
+    // Σ λ_p c_p and E + σA + PV along the path
+    let rows = |y: &[[f64; 3]]| -> f64 {
+        let pts = set.limit_points(y);
+        r.self_rows
+            .iter()
+            .map(|(l, row)| {
+                l * reproject(&set, y, row, pts[row.point], gap)
+                    .expect("a held row stays a strict closest point")
+                    .value
+            })
+            .sum()
+    };
+    let lagrangian = |y: &[[f64; 3]]| -> f64 {
+        let q =
+            |t: &dyn flexovesicle::terms::Term| flexovesicle::terms::energy(disc, y, &[t]).unwrap();
+        q(&flexovesicle::terms::Bending)
+            + r.sigma * q(&flexovesicle::terms::Area)
+            + r.pressure * q(&flexovesicle::terms::Volume)
+            + rows(y)
+    };
+    let second = |f: &dyn Fn(&[[f64; 3]]) -> f64, v: &[f64], t: f64| {
+        (f(&moved(v, t)) - 2.0 * f(x) + f(&moved(v, -t))) / (t * t)
+    };
+    for p in &pairs {
+        // tangent to the pressed rows
+        for (_, row) in &r.self_rows {
+            let g = row.normal_gradient(&normals);
+            let dot: f64 = g.iter().map(|&(j, gj)| gj * p.normal[j]).sum();
+            let size: f64 = g.iter().map(|&(_, gj)| gj * gj).sum::<f64>().sqrt();
+            assert!(
+                dot.abs() <= 1e-8 * size,
+                "row {}: {dot} of {size}",
+                row.point
+            );
+        }
+    }
+    let curv: Vec<f64> = pairs
+        .iter()
+        .map(|p| second(&rows, &p.normal, 1e-3))
+        .collect();
+    let k = (0..pairs.len())
+        .max_by(|&a, &b| curv[a].abs().total_cmp(&curv[b].abs()))
+        .unwrap();
+    let v = &pairs[k].normal;
+    let vmv: f64 = v.iter().zip(&mass).map(|(a, m)| a * a * m).sum();
+    let want = pairs[k].value * vmv;
+    let (t1, t2) = (2e-3, 1e-3);
+    let (e1, e2) = (
+        (second(&lagrangian, v, t1) - want).abs(),
+        (second(&lagrangian, v, t2) - want).abs(),
+    );
+    eprintln!(
+        "pressed disc stability: mode {k}, λ = {}, λ vᵀMv = {want}, rows' curvature {}, errors {e1:.3e} (t = {t1}), {e2:.3e} (t = {t2})",
+        pairs[k].value, curv[k]
+    );
+    assert!(curv[k].abs() >= 1e-4 * want.abs(), "{} of {want}", curv[k]);
+    assert!(
+        e2 <= 0.1 * curv[k].abs(),
+        "{e2} against the rows' curvature {}",
+        curv[k]
+    );
+    assert!(e1 / e2 > 3.0, "not O(t²): {e1} / {e2}");
+}

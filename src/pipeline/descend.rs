@@ -186,11 +186,13 @@ pub(super) fn assess(
     }
     let mut eigenvalues = None;
     let mut modes = None;
-    // With self-contact rows pressed, the constrained second variation would need their
-    // constraints too (not built): such a state's stability is not analysed (null), rather
-    // than that of the problem without them.
-    let pressed = r.self_contact.as_ref().is_some_and(|sc| sc.pairs > 0);
-    if matches!(reason, Reason::Converged) && m.eigenvalues > 0 && !pressed {
+    // With self-contact rows pressed the constrained second variation holds them as
+    // equalities and adds their curvature, densely (`Relaxer::lowest_eigenvalues`): on a
+    // larger mesh such a state's stability is not analysed (null), rather than that of the
+    // problem without them.
+    let too_large = !r.self_rows.is_empty()
+        && relaxer.mesh().n_vertices() > solve::relax::DENSE_FALLBACK_VERTICES;
+    if matches!(reason, Reason::Converged) && m.eigenvalues > 0 && !too_large {
         if r.positions.len() > 10_000 {
             observer.stage(&format!(
                 "the {} lowest eigenvalues of the constrained Hessian",

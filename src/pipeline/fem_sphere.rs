@@ -46,6 +46,7 @@ pub(super) fn sphere_solution(params: &Params, m: &FemMethod) -> Result<Solution
         self_contact: None,
         self_gap: None,
         self_violation: None,
+        self_rows: Vec::new(),
         status: Status::Converged,
         reason: RelaxReason::Converged,
     };

@@ -65,8 +65,9 @@ pub fn study_strong_field(q: bool, mut progress: impl FnMut(&str)) -> Result<Sec
          at e = 0, then in e (steps ≤ 10), each state relaxed from the previous one. \
          Symmetry from the shape (docs/conventions.md §8); the slit angle is that of the \
          invaginated part's long axis to f (0°: parallel); `gap_min` one subdivision finer \
-         than the constraint points; the stability of a state with pressed self-contact \
-         rows is not analysed yet (index —). Level 3 (642 vertices) does not resolve the \
+         than the constraint points; the stability index with the pressed self-contact rows \
+         held as equalities (their curvature in the second variation), a saddle left \
+         downhill on the way. Level 3 (642 vertices) does not resolve the \
          neck: the hairpin where a sheet turns at the slit's edge has a radius of about d/2, \
          far below the mesh spacing; these are level-3 shapes, not converged energies.\n\n",
     );
@@ -76,8 +77,8 @@ pub fn study_strong_field(q: bool, mut progress: impl FnMut(&str)) -> Result<Sec
     } else {
         body.push_str(
             "| target | paper | status | E | symmetry | mirror planes | slit to f | slit \
-             aspect | wall contact vertices | self-contact pairs | gap_min / d | worst \
-             triangle | time |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+             aspect | wall contact vertices | self-contact pairs | gap_min / d | index | \
+             worst triangle | time |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
         );
         let mut ramps = String::new();
         for t in &TARGETS {
@@ -91,8 +92,13 @@ pub fn study_strong_field(q: bool, mut progress: impl FnMut(&str)) -> Result<Sec
             let Detail::Fem(d) = &s.detail else {
                 let _ = writeln!(
                     body,
-                    "| ({}, {}, {}) {} | {} | {} | — | — | — | — | — | — | — | — | — | {seconds:.0} s |",
-                    t.area, t.volume, t.field, t.figure, t.paper, s.reason
+                    "| ({}, {}, {}) {} | {} | {} | — | — | — | — | — | — | — | — | — | — | {seconds:.0} s |",
+                    t.area,
+                    t.volume,
+                    t.field,
+                    t.figure,
+                    t.paper,
+                    s.reason.to_string().replace('|', "\\|")
                 );
                 continue;
             };
@@ -104,7 +110,7 @@ pub fn study_strong_field(q: bool, mut progress: impl FnMut(&str)) -> Result<Sec
                 .unwrap_or_default();
             let _ = writeln!(
                 body,
-                "| ({}, {}, {}) {} | {} | {}{} | {:.8} | {} | {} | {} | {} | {} | {} | {} | {:.3} | {:.0} s |",
+                "| ({}, {}, {}) {} | {} | {}{} | {:.8} | {} | {} | {} | {} | {} | {} | {} | {} | {:.3} | {:.0} s |",
                 t.area,
                 t.volume,
                 t.field,
@@ -113,7 +119,8 @@ pub fn study_strong_field(q: bool, mut progress: impl FnMut(&str)) -> Result<Sec
                 status,
                 match &s.reason {
                     pipeline::Reason::Converged => String::new(),
-                    r => format!(" ({r})"),
+                    // a table cell: its bars escaped
+                    r => format!(" ({})", r.to_string().replace('|', "\\|")),
                 },
                 d.relaxed.energy,
                 sym.map_or("—".into(), |x| x.group.clone()),
@@ -129,24 +136,26 @@ pub fn study_strong_field(q: bool, mut progress: impl FnMut(&str)) -> Result<Sec
                 d.relaxed.self_contact.as_ref().map_or(0, |c| c.pairs),
                 d.gap_min
                     .map_or("—".into(), |g| format!("{:.10}", g / d.gap)),
+                d.stability_index.map_or("—".into(), |k| k.to_string()),
                 quality,
                 seconds
             );
             let _ = write!(
                 ramps,
                 "\n**{} — ({}, {}, {})**, the states of the field ramp:\n\n\
-                 | e | E | status | symmetry | slit to f | wall contact vertices | \
-                 self-contact pairs |\n|---|---|---|---|---|---|---|\n",
+                 | e | E | status | index | symmetry | slit to f | wall contact vertices | \
+                 self-contact pairs |\n|---|---|---|---|---|---|---|---|\n",
                 t.figure, t.area, t.volume, t.field
             );
             for p in d.path.iter().filter(|p| p.params.field != 0.0) {
                 let sym = p.state.symmetry.as_ref();
                 let _ = writeln!(
                     ramps,
-                    "| {} | {:.8} | {} | {} | {} | {} | {} |",
+                    "| {} | {:.8} | {} | {} | {} | {} | {} | {} |",
                     p.params.field,
                     p.state.energy,
                     p.state.status,
+                    p.state.stability_index.map_or("—".into(), |k| k.to_string()),
                     sym.map_or("—".into(), |x| x.group.clone()),
                     sym.and_then(|x| x.slit_angle_to_field)
                         .map_or("—".into(), |a| format!("{:.1}°", a.to_degrees())),

@@ -35,6 +35,12 @@ pub enum EigenFailure {
     },
     /// The Krylov space stopped growing before convergence.
     Stagnated,
+    /// Pressed self-contact rows couple two sheets outside the sparse pattern: their
+    /// analysis is dense, up to [`DENSE_FALLBACK_VERTICES`] vertices.
+    SelfContactTooLarge {
+        /// The mesh's vertices.
+        vertices: usize,
+    },
 }
 
 impl std::fmt::Display for EigenFailure {
@@ -59,6 +65,11 @@ impl std::fmt::Display for EigenFailure {
             EigenFailure::Stagnated => {
                 write!(f, "stability analysis: the Krylov space stopped growing")
             }
+            EigenFailure::SelfContactTooLarge { vertices } => write!(
+                f,
+                "stability analysis with pressed self-contact rows: dense only, up to \
+                 {DENSE_FALLBACK_VERTICES} vertices (this mesh has {vertices})"
+            ),
         }
     }
 }
@@ -90,6 +101,9 @@ struct StabilityOperator {
     basis: Vec<nalgebra::DVector<f64>>,
     /// `M^{1/2}` (square roots of the lumped areas).
     sqrt_mass: Vec<f64>,
+    /// Entries `(i, j, v)` of K̃ outside the pattern (both triangles, repeated entries
+    /// summed): the pressed self-contact rows' curvature.
+    extra: Vec<(usize, usize, f64)>,
 }
 
 /// The eigenvalues of an eigenpair outcome.
@@ -123,7 +137,11 @@ impl Relaxer {
     /// of the constraints (`∇Aᵀ N v = 0`, `∇Vᵀ N v = 0`) and M-orthogonal to the normal
     /// traces of the rigid motions (deflated). In the container, the active contacts add
     /// their curvature `Σ λ_k V_kᵀV_k` to K and their gradients to the constraints (the
-    /// tangent space of the contact set). A negative value marks a saddle.
+    /// tangent space of the contact set); so do the pressed self-contact rows
+    /// ([`Relaxed::self_rows`]: `Σ λ_p Nᵀ∇²c_p N` and `∇c_pᵀ N v = 0`; the PHR term's
+    /// `ρ ∇c_p∇c_pᵀ` vanishes on that tangent space), densely (their entries couple two
+    /// sheets, outside the sparse pattern; [`EigenFailure::SelfContactTooLarge`] above
+    /// [`DENSE_FALLBACK_VERTICES`] vertices). A negative value marks a saddle.
     ///
     /// Dense (O(#V³)) up to [`DENSE_EIGEN_VERTICES`] vertices, above by shift-invert block
     /// Krylov iteration ([`Relaxer::lowest_eigenvalues_sparse`]), densely again where that
@@ -170,6 +188,12 @@ impl Relaxer {
         if nv <= DENSE_EIGEN_VERTICES {
             return self.dense_eigen(r, params, count, vectors);
         }
+        if !r.self_rows.is_empty() {
+            if nv <= DENSE_FALLBACK_VERTICES {
+                return self.dense_eigen(r, params, count, vectors);
+            }
+            return Ok(Err(EigenFailure::SelfContactTooLarge { vertices: nv }));
+        }
         match self.sparse_eigen(r, params, count, vectors)? {
             Err(EigenFailure::NotConverged { .. } | EigenFailure::Stagnated)
                 if nv <= DENSE_FALLBACK_VERTICES =>
@@ -204,6 +228,7 @@ impl Relaxer {
             k,
             basis,
             sqrt_mass,
+            extra,
         } = self.stability_operator(r, params)?;
         let nv = self.mesh.n_vertices();
         let mut kt = nalgebra::DMatrix::<f64>::zeros(nv, nv);
@@ -214,6 +239,9 @@ impl Relaxer {
                     kt[(i, j)] = *v;
                 }
             }
+        }
+        for &(i, j, v) in &extra {
+            kt[(i, j)] += v;
         }
         let kt = (&kt + kt.transpose()) * 0.5;
         let nb = basis.len();
@@ -283,8 +311,12 @@ impl Relaxer {
             mut k,
             basis,
             sqrt_mass,
+            extra,
         } = self.stability_operator(r, params)?;
         let nv = self.mesh.n_vertices();
+        if !extra.is_empty() {
+            return Ok(Err(EigenFailure::SelfContactTooLarge { vertices: nv }));
+        }
         let nb = basis.len();
         let count = count.min(nv.saturating_sub(nb));
         if count == 0 {
@@ -517,6 +549,19 @@ impl Relaxer {
         for b in &contact_grads {
             cands.push(b.iter().zip(&sq).map(|(c, s)| c / s).collect());
         }
+        // The pressed self-contact rows: their curvature λ_p Nᵀ∇²c_p N (scaled like K̃)
+        // and their gradients as constraints.
+        let mut extra: Vec<(usize, usize, f64)> = Vec::new();
+        for (force, row) in &r.self_rows {
+            row.for_each_normal_hessian(&normals, |i, j, v| {
+                extra.push((i, j, force * v / (sq[i] * sq[j])));
+            });
+            let mut b = vec![0.0; nv];
+            for (j, g) in row.normal_gradient(&normals) {
+                b[j] += g;
+            }
+            cands.push(b.iter().zip(&sq).map(|(c, s)| c / s).collect());
+        }
         for t in normal_traces(&modes, &normals) {
             cands.push(t.iter().zip(&sq).map(|(c, s)| c * s).collect());
         }
@@ -538,6 +583,7 @@ impl Relaxer {
             k,
             basis,
             sqrt_mass: sq,
+            extra,
         })
     }
 }

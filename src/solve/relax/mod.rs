@@ -43,7 +43,10 @@ pub mod state;
 mod step;
 mod vecops;
 
-pub use eigen::{EigenFailure, EigenOutcome, EigenPair, EigenPairOutcome, DENSE_EIGEN_VERTICES};
+pub use eigen::{
+    EigenFailure, EigenOutcome, EigenPair, EigenPairOutcome, DENSE_EIGEN_VERTICES,
+    DENSE_FALLBACK_VERTICES,
+};
 pub use normal_space::rigid_modes;
 pub use options::{ContactSolver, Motion, RelaxOptions, AUTO_IPM_UNKNOWNS};
 pub use residual::lumped_areas;
@@ -533,6 +536,13 @@ impl Relaxer {
             _ => None,
         };
         let self_violation = ev.self_contact.as_ref().map(|s| s.violation);
+        let self_rows = ev.self_contact.as_ref().map_or_else(Vec::new, |s| {
+            s.rows
+                .iter()
+                .filter(|r| r.force > 0.0)
+                .map(|r| (r.force, r.constraint.clone()))
+                .collect()
+        });
         let (res_n, res_t) = split_norms(&g, &normals, &modes, &mass, ev.values[0], e_ref);
         let residual = match opts.motion {
             Motion::Full => scaled_norm(&g, &mass, ev.values[0], e_ref),
@@ -586,6 +596,7 @@ impl Relaxer {
             self_contact,
             self_gap: opts.self_contact_gap,
             self_violation,
+            self_rows,
             status,
             reason,
         })

@@ -110,6 +110,10 @@ pub struct Relaxed {
     pub self_gap: Option<f64>,
     /// The largest relative gap violation `max(0, d − dist)/d` on the rows.
     pub self_violation: Option<f64>,
+    /// The pressed self-contact rows at the state: each row's force `λ_p > 0` and its
+    /// constraint (the stability analysis holds them as equalities and adds their
+    /// curvature `λ_p ∇²c_p`, [`super::Relaxer::lowest_eigenvalues`]).
+    pub self_rows: Vec<(f64, crate::solve::self_smooth::SmoothRow)>,
     /// How the solve ended (only `Converged` meets the tolerances).
     pub status: Status,
     /// Why it stopped (its `Display` is the text of the JSON `reason`).
