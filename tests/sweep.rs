@@ -374,7 +374,7 @@ fn method_ii_in_a_sweep_marks_the_symmetry_broken_lowest_state() {
         r["symmetry"].as_str().unwrap()
     ));
     // the method-(i) record of the point follows it, D∞h, 0.44 higher (1.1 %; level 2's
-    // error is about a tenth of that: the D2h state at level 3 is 38.391, 0.035 lower,
+    // error is about a tenth of that: the D2h state at level 3 is 38.396, 0.030 lower,
     // validation/symmetry.md)
     let ax = recs
         .iter()

@@ -432,6 +432,10 @@ pub(super) fn descend(
                     ));
                     continue;
                 };
+                // from the state's multipliers: started at 0 the first steps of a strongly
+                // tensed state lose its area (at (1.3, 0.7, 100), level 3, σ = 21: 4.5 % of
+                // A after the first step, and every explore step stalled there)
+                relaxer.warm_start(current.r.sigma, current.r.pressure);
                 let mut obs = |p: &Progress| observer.relax_step(p);
                 let r = crate::timing::timed("relax", || {
                     relaxer.relax_with(&y, params, opts, Some(&mut obs), None, None)

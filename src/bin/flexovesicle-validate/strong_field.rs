@@ -155,7 +155,9 @@ pub fn study_strong_field(q: bool, mut progress: impl FnMut(&str)) -> Result<Sec
                     p.params.field,
                     p.state.energy,
                     p.state.status,
-                    p.state.stability_index.map_or("—".into(), |k| k.to_string()),
+                    p.state
+                        .stability_index
+                        .map_or("—".into(), |k| k.to_string()),
                     sym.map_or("—".into(), |x| x.group.clone()),
                     sym.and_then(|x| x.slit_angle_to_field)
                         .map_or("—".into(), |a| format!("{:.1}°", a.to_degrees())),
