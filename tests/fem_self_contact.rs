@@ -37,6 +37,36 @@ fn force_sum(r: &flexovesicle::solve::Relaxed) -> f64 {
     r.self_contact.as_ref().map_or(0.0, |sc| sc.force_sum)
 }
 
+/// The pressed disc's set-up at `level`: the mesh, the disc's area with the volume of the
+/// 0.02-apart disc (`p2`), a relaxer, and the state relaxed from the 0.3-apart disc at the
+/// volume of the 0.06-apart one (converged; its centre sheets about 0.0392 apart).
+struct PressedDisc {
+    mesh: flexovesicle::surface::Mesh,
+    p2: Params,
+    relaxer: Relaxer,
+    r1: flexovesicle::solve::Relaxed,
+}
+
+fn pressed_disc(level: usize) -> PressedDisc {
+    let (mesh, x0) = pinched(level, 0.3);
+    let (a0, _) = area_volume(&mesh, &x0);
+    let vol = |sep: f64| area_volume(&mesh, &pinched(level, sep).1).1 / (4.0 * PI / 3.0);
+    let area = a0 / (4.0 * PI);
+    let p1 = Params::new(area, Some(vol(0.06)), 0.0, Confinement::Free).unwrap();
+    let p2 = Params::new(area, Some(vol(0.02)), 0.0, Confinement::Free).unwrap();
+    let mut relaxer = Relaxer::new(&mesh).unwrap();
+    let r1 = relaxer
+        .relax(&x0, &p1, &RelaxOptions::default(), None)
+        .unwrap();
+    assert_eq!(r1.status, Status::Converged, "{}", r1.reason);
+    PressedDisc {
+        mesh,
+        p2,
+        relaxer,
+        r1,
+    }
+}
+
 /// A converged self-contact state of method (ii): the disc relaxed (without self-contact)
 /// at the volume of the 0.06-apart disc has its sheets 0.0392 apart at the centre; at the
 /// volume of the 0.02-apart disc they would come to 0.0204 (converged, E = 56.5057). With
@@ -50,18 +80,12 @@ fn force_sum(r: &flexovesicle::solve::Relaxed) -> f64 {
 /// on the normal graph (measured: 0.7749629 against 0.7749636, 9e-7).
 #[test]
 fn a_pressed_disc_converges_at_the_gap() {
-    let level = 3;
-    let (mesh, x0) = pinched(level, 0.3);
-    let (a0, _) = area_volume(&mesh, &x0);
-    let vol = |sep: f64| area_volume(&mesh, &pinched(level, sep).1).1 / (4.0 * PI / 3.0);
-    let area = a0 / (4.0 * PI);
-    let p1 = Params::new(area, Some(vol(0.06)), 0.0, Confinement::Free).unwrap();
-    let p2 = Params::new(area, Some(vol(0.02)), 0.0, Confinement::Free).unwrap();
-    let mut relaxer = Relaxer::new(&mesh).unwrap();
-    let r1 = relaxer
-        .relax(&x0, &p1, &RelaxOptions::default(), None)
-        .unwrap();
-    assert_eq!(r1.status, Status::Converged, "{}", r1.reason);
+    let PressedDisc {
+        mesh,
+        p2,
+        mut relaxer,
+        r1,
+    } = pressed_disc(3);
     let d1 = closest_rows(&mesh, &r1.positions, 0.1);
     assert!((d1 - 0.0392).abs() < 1e-3, "{d1}");
     let free = relaxer
@@ -332,17 +356,12 @@ fn the_stability_of_a_pressed_state_holds_its_rows() {
     use flexovesicle::solve::self_contact::SelfContactSet;
     use flexovesicle::solve::self_smooth::reproject;
     use flexovesicle::surface::limit_normals;
-    let level = 3;
-    let (mesh, x0) = pinched(level, 0.3);
-    let (a0, _) = area_volume(&mesh, &x0);
-    let vol = |sep: f64| area_volume(&mesh, &pinched(level, sep).1).1 / (4.0 * PI / 3.0);
-    let area = a0 / (4.0 * PI);
-    let p1 = Params::new(area, Some(vol(0.06)), 0.0, Confinement::Free).unwrap();
-    let p2 = Params::new(area, Some(vol(0.02)), 0.0, Confinement::Free).unwrap();
-    let mut relaxer = Relaxer::new(&mesh).unwrap();
-    let r1 = relaxer
-        .relax(&x0, &p1, &RelaxOptions::default(), None)
-        .unwrap();
+    let PressedDisc {
+        mesh,
+        p2,
+        mut relaxer,
+        r1,
+    } = pressed_disc(3);
     let gap = 0.9 * closest_rows(&mesh, &r1.positions, 0.1);
     let opts = RelaxOptions {
         self_contact_gap: Some(gap),

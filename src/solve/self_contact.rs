@@ -465,6 +465,21 @@ fn mean_edge(edges: &[[usize; 2]], p: &[[f64; 3]]) -> f64 {
     s / edges.len().max(1) as f64
 }
 
+/// The edges (sorted pairs, sorted, once each) and the points (sorted, once each) of the
+/// triangles `faces`.
+fn region_edges_and_points(faces: &[[usize; 3]]) -> (Vec<[usize; 2]>, Vec<usize>) {
+    let mut edges: Vec<[usize; 2]> = faces
+        .iter()
+        .flat_map(|f| (0..3).map(move |k| sorted2(f[k], f[(k + 1) % 3])))
+        .collect();
+    edges.sort_unstable();
+    edges.dedup();
+    let mut ids: Vec<usize> = faces.iter().flatten().copied().collect();
+    ids.sort_unstable();
+    ids.dedup();
+    (edges, ids)
+}
+
 fn gather(p: &[[f64; 3]], idx: &[usize; 4]) -> [[f64; 3]; 4] {
     [p[idx[0]], p[idx[1]], p[idx[2]], p[idx[3]]]
 }
@@ -689,6 +704,28 @@ impl SelfContactSet {
             point_limit,
             point_ids: None,
             edge_edge,
+        }
+    }
+
+    /// The twice-subdivided proxy of a region ([`Self::finer_region`]: its faces, their
+    /// edges and points from [`region_edges_and_points`], the fine vertex of each point):
+    /// every point a point side, edge–edge pairs included, distinctness decided on the fine
+    /// mesh.
+    fn finer_proxy<'a>(
+        &'a self,
+        faces: &'a [[usize; 3]],
+        edges: &'a [[usize; 2]],
+        parent: &'a [u32],
+        ids: &'a [usize],
+    ) -> Proxy<'a> {
+        Proxy {
+            faces,
+            edges,
+            parent: Some(parent),
+            near: &self.near,
+            point_limit: 0,
+            point_ids: Some(ids),
+            edge_edge: true,
         }
     }
 
@@ -1118,24 +1155,8 @@ impl SelfContactSet {
             return Ok(None);
         }
         let (p, parent, faces) = self.finer_region(x, &flagged);
-        let mut ids: Vec<usize> = faces.iter().flatten().copied().collect();
-        ids.sort_unstable();
-        ids.dedup();
-        let mut edges: Vec<[usize; 2]> = faces
-            .iter()
-            .flat_map(|f| (0..3).map(move |k| sorted2(f[k], f[(k + 1) % 3])))
-            .collect();
-        edges.sort_unstable();
-        edges.dedup();
-        let proxy = Proxy {
-            faces: &faces,
-            edges: &edges,
-            parent: Some(&parent),
-            near: &self.near,
-            point_limit: 0,
-            point_ids: Some(&ids),
-            edge_edge: true,
-        };
+        let (edges, ids) = region_edges_and_points(&faces);
+        let proxy = self.finer_proxy(&faces, &edges, &parent, &ids);
         // Every twice-subdivided point of a facing distinct pair closer than `cutoff` on
         // the piecewise-linear proxy, with a vertex of the other side of its closest such
         // pair; then its distance to the other side's limit surface itself.
@@ -1294,24 +1315,8 @@ impl SelfContactSet {
         if any_flagged {
             let (pf, parent, faces) = self.finer_region(x, &flagged);
             let (qf, _, _) = self.finer_region(dx, &flagged);
-            let mut edges: Vec<[usize; 2]> = faces
-                .iter()
-                .flat_map(|f| (0..3).map(move |k| sorted2(f[k], f[(k + 1) % 3])))
-                .collect();
-            edges.sort_unstable();
-            edges.dedup();
-            let mut ids: Vec<usize> = faces.iter().flatten().copied().collect();
-            ids.sort_unstable();
-            ids.dedup();
-            let finer = Proxy {
-                faces: &faces,
-                edges: &edges,
-                parent: Some(&parent),
-                near: &self.near,
-                point_limit: 0,
-                point_ids: Some(&ids),
-                edge_edge: true,
-            };
+            let (edges, ids) = region_edges_and_points(&faces);
+            let finer = self.finer_proxy(&faces, &edges, &parent, &ids);
             // NaN entries (outside the region) are never gathered: the region's faces
             // and edges index only its own points
             let fine_limit = self.advance_proxy(&finer, &pf, &qf, target, limit.alpha, |_| {});
