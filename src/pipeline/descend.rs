@@ -705,7 +705,18 @@ pub(super) fn follow_path(
                     p.area
                 ));
                 relaxer.warm_start(r.sigma, r.pressure);
-                let from_x = r.positions.clone();
+                // an iterate may sit outside the wall by a linearisation error (a start may
+                // not): scaled about the container's centre until its limit surface is in
+                let mut from_x = r.positions.clone();
+                if p.confinement == Confinement::Confined {
+                    let rmax = limit_positions(relaxer.mesh(), &from_x)
+                        .iter()
+                        .map(|&q| norm(q))
+                        .fold(0.0f64, f64::max);
+                    if rmax > 1.0 {
+                        from_x.iter_mut().flatten().for_each(|c| *c /= rmax);
+                    }
+                }
                 let mut obs = |q: &Progress| observer.relax_step(q);
                 if let Ok(next) = crate::timing::timed("relax", || {
                     relaxer.relax_with(&from_x, &p, opts, Some(&mut obs), None, None)
