@@ -316,4 +316,29 @@ fn a_neck_the_chords_close_is_checked_one_subdivision_finer() {
     assert!(finer > 0.5 * gap, "{finer}");
     let lim = set.max_step(&x, &dx, 0.25 * gap);
     assert!(lim.alpha >= 0.5, "{lim:?}");
+    // a step four times as long would close the neck on the limit surface too: the finer
+    // check stops it, where the surface still keeps apart
+    let far: Vec<[f64; 3]> = dx
+        .iter()
+        .map(|v| [4.0 * v[0], 4.0 * v[1], 4.0 * v[2]])
+        .collect();
+    let lim = set.max_step(&x, &far, 0.25 * gap);
+    assert!(lim.alpha < 0.9, "{lim:?}");
+    let stop: Vec<[f64; 3]> = x
+        .iter()
+        .zip(&far)
+        .map(|(a, b)| {
+            [
+                a[0] + lim.alpha * b[0],
+                a[1] + lim.alpha * b[1],
+                a[2] + lim.alpha * b[2],
+            ]
+        })
+        .collect();
+    assert!(self_intersections(&mesh, &stop).unwrap().is_empty());
+    let kept = set
+        .gap_min(&stop, 2.0 * gap)
+        .unwrap()
+        .expect("a close pair");
+    assert!(kept > 0.1 * gap, "{kept}");
 }

@@ -201,7 +201,9 @@ pub(super) fn assess(
         }
         // the sparse solve with its Ritz vectors (the same eigenvalues, bit for bit); the
         // dense one without (its eigenvalues-only routine is cheaper and is what the
-        // values have always come from)
+        // values have always come from); with pressed self-contact rows above
+        // DENSE_EIGEN_VERTICES the dense decomposition with its vectors (about 10 s per
+        // state at level 4)
         let sparse = relaxer.mesh().n_vertices() > solve::DENSE_EIGEN_VERTICES;
         let outcome = timed("eigenvalues", || -> Result<_> {
             Ok(if sparse {
@@ -436,16 +438,25 @@ pub(super) fn descend(
                 // tensed state lose its area (at (1.3, 0.7, 100), level 3, σ = 21: 4.5 % of
                 // A after the first step, and every explore step stalled there)
                 relaxer.warm_start(current.r.sigma, current.r.pressure);
-                let mut obs = |p: &Progress| observer.relax_step(p);
-                let r = crate::timing::timed("relax", || {
-                    relaxer.relax_with(&y, params, opts, Some(&mut obs), None, None)
-                })?;
-                let a = assess(relaxer, gaps, r, params, m, observer)?;
                 let origin = format!(
                     "{label} mode {j} (λ = {:.4e}) {}",
                     pair.value,
                     if s > 0.0 { "+" } else { "−" }
                 );
+                let mut obs = |p: &Progress| observer.relax_step(p);
+                let r = match crate::timing::timed("relax", || {
+                    relaxer.relax_with(&y, params, opts, Some(&mut obs), None, None)
+                }) {
+                    Ok(r) => r,
+                    // a step the relaxation refuses to start from (with self-contact: the
+                    // step crosses the surface or closes the gap; the Lagrangian of the
+                    // step's line search knows neither): no step along this mode
+                    Err(e) => {
+                        observer.stage(&format!("{origin}: not relaxed ({e})"));
+                        continue;
+                    }
+                };
+                let a = assess(relaxer, gaps, r, params, m, observer)?;
                 observer.stage(&format!(
                     "{origin}: E = {:.10}, {}, index {}",
                     a.r.energy,
@@ -589,7 +600,8 @@ pub fn path_events(path: &[PathStep]) -> Vec<(&'static str, usize)> {
 /// each state relaxed from the previous one, its multipliers warm-started at the previous
 /// σ and P ([`Relaxer::warm_start`]; to the residual [`PATH_TOLERANCE`] or the
 /// run's tolerance if larger; out of Newton steps where its step cannot be halved any
-/// more, resumed up to [`PATH_CONTINUATIONS`] times with as many more) and assessed; a
+/// more, resumed up to [`PATH_CONTINUATIONS`] times with as many more, then relaxed once
+/// afresh from where it ended) and assessed; a
 /// step whose state is not valid is halved (the midpoint in (a, v, e) relaxed first), up to
 /// [`PATH_HALVINGS`] times; a saddle on the way is left downhill ([`descend`], with
 /// `m.descend`). Returns the control points, σ and P of the last state before the target
@@ -698,6 +710,8 @@ pub(super) fn follow_path(
             if last_resort
                 && matches!(r.reason, RelaxReason::NewtonLimit { .. })
                 && r.positions.iter().flatten().all(|v| v.is_finite())
+                && r.sigma.is_finite()
+                && r.pressure.is_finite()
             {
                 observer.stage(&format!(
                     "growth path {}/{n}: a = {:.4}: out of Newton steps, restarted from its last state",
@@ -718,10 +732,15 @@ pub(super) fn follow_path(
                     }
                 }
                 let mut obs = |q: &Progress| observer.relax_step(q);
-                if let Ok(next) = crate::timing::timed("relax", || {
+                match crate::timing::timed("relax", || {
                     relaxer.relax_with(&from_x, &p, opts, Some(&mut obs), None, None)
                 }) {
-                    r = next;
+                    Ok(next) => r = next,
+                    Err(e) => observer.stage(&format!(
+                        "growth path {}/{n}: a = {:.4}: the restart was refused ({e}); the run as it ended",
+                        k + 1,
+                        p.area
+                    )),
                 }
             }
             let mut a = assess(relaxer, gaps, r, &p, m, observer)?;

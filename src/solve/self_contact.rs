@@ -162,7 +162,8 @@ pub struct SelfContact {
 pub struct StepLimit {
     /// α ∈ [0, 1].
     pub alpha: f64,
-    /// The pair that limits it (kind and its four fine points), if α < 1.
+    /// The pair that limits it (kind and its four fine points; a pair of the finer proxy as
+    /// the fine vertices its points stand for, which may repeat), if α < 1.
     pub pair: Option<(PairKind, [usize; 4])>,
     /// Number of pairs whose swept boxes overlap (narrow-phase checks).
     pub tested: usize,
@@ -1322,6 +1323,8 @@ impl SelfContactSet {
             let fine_limit = self.advance_proxy(&finer, &pf, &qf, target, limit.alpha, |_| {});
             limit.tested += fine_limit.tested;
             if fine_limit.alpha < limit.alpha {
+                // the pair as fine vertices (a twice-subdivided edge point as the lower end
+                // of its fine edge: corners may repeat), for the trace
                 limit.alpha = fine_limit.alpha;
                 limit.pair = fine_limit
                     .pair

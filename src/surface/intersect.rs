@@ -44,7 +44,6 @@ pub fn self_intersections(mesh: &Mesh, positions: &[[f64; 3]]) -> Result<Vec<[us
     let mut out: Vec<[usize; 2]> = crossing_faces(finer.faces(), &q)
         .into_iter()
         .map(|[f, g]| [f / 4, g / 4])
-        .filter(|[f, g]| f != g)
         .collect();
     out.sort_unstable();
     out.dedup();

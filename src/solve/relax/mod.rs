@@ -295,6 +295,8 @@ impl Relaxer {
         resume: Option<&RelaxState>,
         checkpoint: Option<&mut dyn FnMut(&RelaxState)>,
     ) -> Result<Relaxed> {
+        // the warm start is this run's, whether or not it gets past the checks below
+        let warm = self.warm.take();
         opts.validate()?;
         let x0: &[[f64; 3]] = match resume {
             Some(st) => {
@@ -460,7 +462,7 @@ impl Relaxer {
                 penalty: st.self_penalty,
             });
         }
-        if let (Some([sigma, pressure]), None) = (self.warm.take(), resume) {
+        if let (Some([sigma, pressure]), None) = (warm, resume) {
             st.multipliers = al
                 .constraints
                 .iter()
