@@ -232,6 +232,24 @@ fn the_finer_gap_check_measures_on_the_limit_surface() {
     );
 }
 
+/// The state where the growth path to Fig. 4 stalled before the finer collision check
+/// (level 3, (1.3, 0.7, e = 67.5), a sharp neck; `tests/data/neck_a1.3_v0.7_e67.5_level3.off`)
+/// and its self-contact set.
+fn neck() -> (
+    flexovesicle::surface::Mesh,
+    Vec<[f64; 3]>,
+    flexovesicle::solve::self_contact::SelfContactSet,
+) {
+    use flexovesicle::solve::self_contact::{SelfContactOptions, SelfContactSet};
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/neck_a1.3_v0.7_e67.5_level3.off"
+    );
+    let (mesh, x) = flexovesicle::meshio::load_mesh(path).unwrap();
+    let set = SelfContactSet::new(&mesh, SelfContactOptions::default()).unwrap();
+    (mesh, x, set)
+}
+
 /// The start check measures on the limit surface too: the state where the growth path to
 /// Fig. 4 stops (level 3, (1.3, 0.7, e = 67.5), the sharp neck of the invagination;
 /// `tests/data/neck_a1.3_v0.7_e67.5_level3.off`) has proxy chords that meet (a distinct
@@ -241,14 +259,9 @@ fn the_finer_gap_check_measures_on_the_limit_surface() {
 /// the growth path ended in an error ("invalid gap") instead of its status.
 #[test]
 fn the_start_check_measures_on_the_limit_surface() {
-    use flexovesicle::solve::self_contact::{check_start, SelfContactOptions, SelfContactSet};
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/data/neck_a1.3_v0.7_e67.5_level3.off"
-    );
-    let (mesh, x) = flexovesicle::meshio::load_mesh(path).unwrap();
+    use flexovesicle::solve::self_contact::check_start;
+    let (mesh, x, set) = neck();
     let gap = 0.01;
-    let set = SelfContactSet::new(&mesh, SelfContactOptions::default()).unwrap();
     let chords = set
         .constraints(&x, gap, 0.0)
         .iter()
@@ -272,16 +285,10 @@ fn the_start_check_measures_on_the_limit_surface() {
 /// limit surface stays clear of the other sheet.
 #[test]
 fn a_neck_the_chords_close_is_checked_one_subdivision_finer() {
-    use flexovesicle::solve::self_contact::{SelfContactOptions, SelfContactSet};
     use flexovesicle::surface::intersect::crossing_faces;
     use flexovesicle::surface::{limit_positions, loop_subdivide, self_intersections};
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/data/neck_a1.3_v0.7_e67.5_level3.off"
-    );
-    let (mesh, x) = flexovesicle::meshio::load_mesh(path).unwrap();
+    let (mesh, x, set) = neck();
     let gap = 0.01;
-    let set = SelfContactSet::new(&mesh, SelfContactOptions::default()).unwrap();
     let c = set
         .constraints(&x, gap, 0.0)
         .into_iter()

@@ -645,104 +645,11 @@ pub(super) fn follow_path(
             if let Some((sigma, pressure)) = warm {
                 relaxer.warm_start(sigma, pressure);
             }
-            // The solver state after every Newton step (the last one is the state the run
-            // ended in): a run that ends out of Newton steps (not stalled, not out of
-            // multiplier updates) where its step cannot be halved any more (the first
-            // state, or PATH_HALVINGS reached) is resumed from it with `max_iterations`
-            // more, up to PATH_CONTINUATIONS times — the same iteration as
-            // one run with the larger limit (`Relaxer::relax_with`'s resume). A state that
-            // has lost stability on the way leaves its saddle slowly (the proximal steps
-            // follow its negative curvature a little at a time): at (0.7704, 0.6066, e = 0),
-            // level 3, 300 steps were not enough.
-            let path_opts = RelaxOptions {
-                checkpoint_every: 1,
-                ..opts.clone()
-            };
-            let mut last: Option<RelaxState> = None;
-            let mut r = {
-                let mut obs = |q: &Progress| observer.relax_step(q);
-                let mut keep = |st: &RelaxState| last = Some(st.clone());
-                crate::timing::timed("relax", || {
-                    relaxer.relax_with(&x, &p, &path_opts, Some(&mut obs), None, Some(&mut keep))
-                })?
-            };
-            let mut limit = opts.max_iterations;
             // only where the step can no longer be halved: smaller steps first (each state
             // near the last one's branch), more Newton steps last
             let last_resort = prev.is_none() || depth >= PATH_HALVINGS;
-            for more in 1..=PATH_CONTINUATIONS {
-                if !last_resort || !matches!(r.reason, RelaxReason::NewtonLimit { .. }) {
-                    break;
-                }
-                let Some(from) = last.take() else { break };
-                observer.stage(&format!(
-                    "growth path {}/{n}: a = {:.4}: out of Newton steps, continued ({more}/{PATH_CONTINUATIONS})",
-                    k + 1,
-                    p.area
-                ));
-                limit += opts.max_iterations;
-                let more_opts = RelaxOptions {
-                    max_iterations: limit,
-                    ..path_opts.clone()
-                };
-                let mut obs = |q: &Progress| observer.relax_step(q);
-                let mut keep = |st: &RelaxState| last = Some(st.clone());
-                match crate::timing::timed("relax", || {
-                    relaxer.relax_with(
-                        &x,
-                        &p,
-                        &more_opts,
-                        Some(&mut obs),
-                        Some(&from),
-                        Some(&mut keep),
-                    )
-                }) {
-                    Ok(next) => r = next,
-                    // a state the resume refuses: the run as it ended
-                    Err(_) => break,
-                }
-            }
-            // Still out of Newton steps: one fresh run from where it ended (its multipliers
-            // warm-started at that state's σ and P; penalty, proximal shift, contact set and
-            // the multiplier schedule start anew). At (0.7751, 0.6148, e = 0), level 3 (the
-            // path to (1.1, 0.7, −50)), 900 resumed steps ended at residual 2.2e-6 while a
-            // fresh run from that state converged in 166.
-            if last_resort
-                && matches!(r.reason, RelaxReason::NewtonLimit { .. })
-                && r.positions.iter().flatten().all(|v| v.is_finite())
-                && r.sigma.is_finite()
-                && r.pressure.is_finite()
-            {
-                observer.stage(&format!(
-                    "growth path {}/{n}: a = {:.4}: out of Newton steps, restarted from its last state",
-                    k + 1,
-                    p.area
-                ));
-                relaxer.warm_start(r.sigma, r.pressure);
-                // an iterate may sit outside the wall by a linearisation error (a start may
-                // not): scaled about the container's centre until its limit surface is in
-                let mut from_x = r.positions.clone();
-                if p.confinement == Confinement::Confined {
-                    let rmax = limit_positions(relaxer.mesh(), &from_x)
-                        .iter()
-                        .map(|&q| norm(q))
-                        .fold(0.0f64, f64::max);
-                    if rmax > 1.0 {
-                        from_x.iter_mut().flatten().for_each(|c| *c /= rmax);
-                    }
-                }
-                let mut obs = |q: &Progress| observer.relax_step(q);
-                match crate::timing::timed("relax", || {
-                    relaxer.relax_with(&from_x, &p, opts, Some(&mut obs), None, None)
-                }) {
-                    Ok(next) => r = next,
-                    Err(e) => observer.stage(&format!(
-                        "growth path {}/{n}: a = {:.4}: the restart was refused ({e}); the run as it ended",
-                        k + 1,
-                        p.area
-                    )),
-                }
-            }
+            let label = format!("growth path {}/{n}: a = {:.4}", k + 1, p.area);
+            let r = relax_path_state(relaxer, &x, &p, opts, last_resort, &label, observer)?;
             let mut a = assess(relaxer, gaps, r, &p, m, observer)?;
             if a.valid() && m.descend && a.index().is_some_and(|i| i > 0) {
                 a = descend(relaxer, gaps, a, &p, m, opts, observer)?.0;
@@ -781,6 +688,108 @@ pub(super) fn follow_path(
         }
     }
     Ok(Ok((x, steps, warm.unwrap_or((0.0, 0.0)))))
+}
+
+/// A state of a growth path relaxed at `p` from `x` (the previous state). The solver state
+/// is kept after every Newton step (the last one is the state the run ended in): with
+/// `last_resort` (its step cannot be halved any more), a run that ends out of Newton steps
+/// (not stalled, not out of multiplier updates) is resumed from it with `max_iterations`
+/// more, up to [`PATH_CONTINUATIONS`] times — the same iteration as one run with the
+/// larger limit (`Relaxer::relax_with`'s resume) — and if still out of steps relaxed once
+/// afresh from where it ended. `label` heads its progress messages.
+fn relax_path_state(
+    relaxer: &mut Relaxer,
+    x: &[[f64; 3]],
+    p: &Params,
+    opts: &RelaxOptions,
+    last_resort: bool,
+    label: &str,
+    observer: &mut dyn Observer,
+) -> Result<Relaxed> {
+    // A state that has lost stability on the way leaves its saddle slowly (the proximal
+    // steps follow its negative curvature a little at a time): at (0.7704, 0.6066, e = 0),
+    // level 3, 300 steps were not enough.
+    let path_opts = RelaxOptions {
+        checkpoint_every: 1,
+        ..opts.clone()
+    };
+    let mut last: Option<RelaxState> = None;
+    let mut r = {
+        let mut obs = |q: &Progress| observer.relax_step(q);
+        let mut keep = |st: &RelaxState| last = Some(st.clone());
+        crate::timing::timed("relax", || {
+            relaxer.relax_with(x, p, &path_opts, Some(&mut obs), None, Some(&mut keep))
+        })?
+    };
+    let mut limit = opts.max_iterations;
+    for more in 1..=PATH_CONTINUATIONS {
+        if !last_resort || !matches!(r.reason, RelaxReason::NewtonLimit { .. }) {
+            break;
+        }
+        let Some(from) = last.take() else { break };
+        observer.stage(&format!(
+            "{label}: out of Newton steps, continued ({more}/{PATH_CONTINUATIONS})"
+        ));
+        limit += opts.max_iterations;
+        let more_opts = RelaxOptions {
+            max_iterations: limit,
+            ..path_opts.clone()
+        };
+        let mut obs = |q: &Progress| observer.relax_step(q);
+        let mut keep = |st: &RelaxState| last = Some(st.clone());
+        match crate::timing::timed("relax", || {
+            relaxer.relax_with(
+                x,
+                p,
+                &more_opts,
+                Some(&mut obs),
+                Some(&from),
+                Some(&mut keep),
+            )
+        }) {
+            Ok(next) => r = next,
+            // a state the resume refuses: the run as it ended
+            Err(_) => break,
+        }
+    }
+    // Still out of Newton steps: one fresh run from where it ended (its multipliers
+    // warm-started at that state's σ and P; penalty, proximal shift, contact set and
+    // the multiplier schedule start anew). At (0.7751, 0.6148, e = 0), level 3 (the
+    // path to (1.1, 0.7, −50)), 900 resumed steps ended at residual 2.2e-6 while a
+    // fresh run from that state converged in 166.
+    if last_resort
+        && matches!(r.reason, RelaxReason::NewtonLimit { .. })
+        && r.positions.iter().flatten().all(|v| v.is_finite())
+        && r.sigma.is_finite()
+        && r.pressure.is_finite()
+    {
+        observer.stage(&format!(
+            "{label}: out of Newton steps, restarted from its last state"
+        ));
+        relaxer.warm_start(r.sigma, r.pressure);
+        // an iterate may sit outside the wall by a linearisation error (a start may
+        // not): scaled about the container's centre until its limit surface is in
+        let mut from_x = r.positions.clone();
+        if p.confinement == Confinement::Confined {
+            let rmax = limit_positions(relaxer.mesh(), &from_x)
+                .iter()
+                .map(|&q| norm(q))
+                .fold(0.0f64, f64::max);
+            if rmax > 1.0 {
+                from_x.iter_mut().flatten().for_each(|c| *c /= rmax);
+            }
+        }
+        let mut obs = |q: &Progress| observer.relax_step(q);
+        match crate::timing::timed("relax", || {
+            relaxer.relax_with(&from_x, p, opts, Some(&mut obs), None, None)
+        }) {
+            Ok(next) => r = next,
+            Err(e) => observer.stage(&format!(
+                "{label}: the restart was refused ({e}); the run as it ended"
+            )),
+        }
+    }
+    Ok(r)
 }
 
 /// What [`follow_path`] gives: the control points, the steps and σ, P of the last state
