@@ -218,7 +218,10 @@ enum Cmd {
         level: Option<usize>,
         /// Starting shape: sphere, axisym (revolved method-(i) solution), grow (without method
         /// (i): a small near-sphere grown along a path in (a, v), then e, to the target, each
-        /// state an equilibrium of its own parameters; the path in the JSON), or a mesh file.
+        /// state an equilibrium of its own parameters; the path in the JSON), continue (the
+        /// same path from method (i)'s state at e = 0 where it has one: the target's (a, v),
+        /// else the nearest point back along the line; grow where it has none), or a mesh
+        /// file.
         #[arg(long)]
         init: Option<String>,
         /// No container.
@@ -535,6 +538,7 @@ fn run(cli: Cli, created: &mut Created) -> Result<ExitCode, Error> {
                 "sphere" => Start::Sphere,
                 "axisym" => Start::Axisym,
                 "grow" => Start::Grow,
+                "continue" => Start::Continue,
                 path => Start::Mesh(PathBuf::from(path)),
             });
             let refuse = |what: &str| Err(Error::Infeasible(what.into()));

@@ -517,8 +517,8 @@ pub fn axisymmetric_group(group: &str) -> bool {
 /// Method (ii) at `p` ([`FemSweep`]) as a record after the point's method-(i) `lines`: the
 /// §5 keys of the solve (`method` "fem"), `from` "axisym" (started from the revolved
 /// method-(i) branch 0 of the point, [`pipeline::solve_fem_from`]) or, where method (i) has
-/// no valid state, "grow" (method (ii)'s
-/// growth path, `--init grow`), `class` "nonaxisymmetric" for a valid state without a
+/// no valid state, "continue" (method (ii)'s
+/// growth path from method (i) at e = 0, `--init continue`), `class` "nonaxisymmetric" for a valid state without a
 /// rotation axis of infinite order, `self` for an axisymmetric one with self-contact rows
 /// pressed, else the class of the method-(i) branch 0 (the same state, to the FE error;
 /// null after a growth path), null when not valid. After a growth path the gap is a
@@ -547,7 +547,7 @@ fn add_fem_record(
             (Some((s, _)), _) => pipeline::solve_fem_from(&problem, s),
             // where an invagination grows, with the gap as a constraint
             (None, pipeline::Method::Fem(m)) => {
-                m.start = Some(pipeline::Start::Grow);
+                m.start = Some(pipeline::Start::Continue);
                 m.newton.self_contact_gap = Some(m.gap);
                 pipeline::solve(&problem)
             }
@@ -583,7 +583,7 @@ fn add_fem_record(
     }
     v["point"] = json!(p.index);
     v["grid_index"] = json!(p.at);
-    v["from"] = json!(if grow { "grow" } else { "axisym" });
+    v["from"] = json!(if grow { "continue" } else { "axisym" });
     v["class"] = class;
     v["time_s"] = json!(t0.elapsed().as_secs_f64());
     v["sweep_grid"] = json!(grid.signature());

@@ -456,3 +456,47 @@ fn the_stability_of_a_pressed_state_holds_its_rows() {
     );
     assert!(e1 / e2 > 3.0, "not O(t²): {e1} / {e2}");
 }
+
+/// One row per fine point of the self-contact term, also where the closest point of the
+/// other sheet is a vertex (`SelfContactSet::constraints`, `SelfTerm::rows`). The pinched
+/// disc is mirror-symmetric in z, so each fine point of its flat centre faces its own
+/// mirror image, a fine vertex of the other sheet: the pair is vertex–vertex from both
+/// sides. Deduplicated by the closest feature alone, one side's pair hid the other's row
+/// (the point's own row was lost), and the term dropped the row of a point that moved onto
+/// such a pair — a jump of S that stalled the line search at (1.3, 0.7, 100), level 3.
+#[test]
+fn every_point_facing_a_vertex_of_the_other_sheet_has_its_own_row() {
+    use flexovesicle::solve::self_contact::SelfContactSet;
+    use flexovesicle::solve::self_term::SelfTerm;
+    let (mesh, x) = pinched(3, 0.02);
+    let set = SelfContactSet::for_solve(&mesh).unwrap();
+    let gap = 0.03;
+    let n = set.fine_mesh().n_vertices();
+    let term = SelfTerm {
+        set: &set,
+        gap,
+        weights: vec![1.0; n],
+        multipliers: vec![0.0; 2 * n],
+        penalty: 1.0,
+    };
+    let rows = term.rows(&x);
+    let pts = set.limit_points(&x);
+    let centre: Vec<usize> = (0..pts.len())
+        .filter(|&p| pts[p][0].hypot(pts[p][1]) < 0.3)
+        .collect();
+    assert!(centre.len() > 20, "{}", centre.len());
+    for &p in &centre {
+        let own: Vec<_> = rows.iter().filter(|r| r.point == p).collect();
+        assert_eq!(
+            own.len(),
+            1,
+            "fine point {p} at {:?}: {} rows",
+            pts[p],
+            own.len()
+        );
+        // no farther than its mirror image on the other sheet (twice its height), and
+        // near it: the sheets are nearly flat there
+        let (d, h) = (own[0].distance, 2.0 * pts[p][2].abs());
+        assert!(d <= h + 1e-12 && d > 0.9 * h, "{p}: {d} against {h}");
+    }
+}

@@ -126,3 +126,70 @@ fn a_path_state_out_of_newton_steps_is_continued() {
         stages.0
     );
 }
+
+/// `--init continue` (issue 16 item 0): where method (i) has no valid state at the target
+/// — at (1.2, 0.7, 10) its profile crosses itself, and the revolved start is refused —
+/// the growth path starts from method (i)'s state at the target's (a, v) and e = 0,
+/// revolved (its method-(ii) relaxation within the level-3 discretisation error of method
+/// (i)'s energy, measured 1.1 % high), and continues in e by method (ii) to a valid
+/// minimum at the target's constraints (measured: E = −2.9762600, 33 contact vertices,
+/// C∞v, 7 s; the spheroid's path (`--init grow`) passes the first wall contact on the way
+/// and takes minutes).
+#[test]
+fn continue_starts_from_method_i_at_zero_field_where_the_target_has_none() {
+    let target = |start: Start| {
+        let mut p = Problem::fem(1.2, Some(0.7), 10.0, 3);
+        p.method = Method::Fem(FemMethod {
+            level: 3,
+            start: Some(start),
+            ..FemMethod::default()
+        });
+        p
+    };
+    let refused = pipeline::solve(&target(Start::Axisym)).unwrap();
+    assert!(!refused.is_valid());
+    assert!(
+        refused
+            .reason
+            .to_string()
+            .contains("method (i) found no valid start shape"),
+        "{}",
+        refused.reason
+    );
+    let sol = pipeline::solve(&target(Start::Continue)).unwrap();
+    assert!(sol.is_valid(), "{}", sol.reason);
+    let Detail::Fem(d) = &sol.detail else {
+        panic!("a method-(ii) solution")
+    };
+    assert_eq!(d.path_start.as_deref(), Some("axisym"));
+    // the path: the revolved state at e = 0, then e to the target in steps of GROW_DE
+    let first = &d.path[0];
+    assert_eq!((first.params.area, first.params.volume), (1.2, Some(0.7)));
+    assert_eq!(first.params.field, 0.0);
+    assert!(first.state.valid && first.state.stability_index == Some(0));
+    let p0 = Params::new(1.2, Some(0.7), 0.0, Confinement::Confined).unwrap();
+    let ax = flexovesicle::axisym::solve(&p0, &Default::default())
+        .unwrap()
+        .unwrap();
+    let rel = (first.state.energy - ax.eval.energy) / ax.eval.energy;
+    assert!(
+        rel > 0.0 && rel < 0.02,
+        "FE {} against method (i) {}",
+        first.state.energy,
+        ax.eval.energy
+    );
+    for w in d.path.windows(2) {
+        assert!(w[1].params.field - w[0].params.field <= GROW_DE + 1e-12);
+    }
+    // the answer: a minimum in contact, at the target's constraints
+    let st = sol.state.as_ref().unwrap();
+    assert!((st.area - 1.2).abs() < 1e-8 && (st.volume - 0.7).abs() < 1e-8);
+    assert_eq!(d.stability_index, Some(0));
+    assert!(d
+        .relaxed
+        .contact
+        .as_ref()
+        .is_some_and(|c| c.contact_vertices > 0));
+    let js = pipeline::report::json(&sol);
+    assert_eq!(js["path_start"], "axisym");
+}

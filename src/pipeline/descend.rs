@@ -657,15 +657,7 @@ pub(super) fn follow_path(
             if !a.valid() {
                 if let (Some(q), true) = (prev, depth < PATH_HALVINGS) {
                     // retry through the midpoint between the last valid state and p
-                    let mid = Params {
-                        area: 0.5 * (q.area + p.area),
-                        volume: match (q.volume, p.volume) {
-                            (Some(u), Some(w)) => Some(0.5 * (u + w)),
-                            (_, w) => w,
-                        },
-                        field: 0.5 * (q.field + p.field),
-                        ..p
-                    };
+                    let mid = midpoint(&q, &p);
                     pending.push((p, depth + 1));
                     pending.push((mid, depth + 1));
                     continue;
@@ -688,6 +680,19 @@ pub(super) fn follow_path(
         }
     }
     Ok(Ok((x, steps, warm.unwrap_or((0.0, 0.0)))))
+}
+
+/// The midpoint of `q` and `p` in (a, v, e), the rest of `p`.
+pub(super) fn midpoint(q: &Params, p: &Params) -> Params {
+    Params {
+        area: 0.5 * (q.area + p.area),
+        volume: match (q.volume, p.volume) {
+            (Some(u), Some(w)) => Some(0.5 * (u + w)),
+            (_, w) => w,
+        },
+        field: 0.5 * (q.field + p.field),
+        ..*p
+    }
 }
 
 /// A state of a growth path relaxed at `p` from `x` (the previous state). The solver state

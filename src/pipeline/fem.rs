@@ -30,8 +30,11 @@ struct StartShape {
     /// The growth path to relax through before the target (`--init grow`; the target last).
     path: Vec<Params>,
     /// σ and P of the confined method-(i) state the start was revolved from, when they are
-    /// large enough to need [`compressed_start_penalty`].
+    /// large enough to need [`compressed_start_penalty`] (with a path: before its first
+    /// state).
     warm: Option<[f64; 2]>,
+    /// What the growth path starts from: "spheroid" or "axisym" (`--init continue`).
+    path_start: Option<String>,
 }
 
 /// Factor C of [`compressed_start_penalty`].
@@ -78,6 +81,7 @@ fn start_shape(
             sphere,
             path: Vec::new(),
             warm: None,
+            path_start: None,
         }))
     };
     if resuming {
@@ -148,13 +152,26 @@ fn start_shape(
                 from_field: st.from_field,
                 sphere: false,
                 path: Vec::new(),
+                path_start: None,
             }))
         }
-        Start::Grow => {
+        Start::Grow | Start::Continue => {
             if params.volume.is_none() {
-                return Err(Error::Infeasible("--init grow needs --volume".into()));
+                return Err(Error::Infeasible(format!(
+                    "--init {} needs --volume",
+                    if start == Start::Grow {
+                        "grow"
+                    } else {
+                        "continue"
+                    }
+                )));
             }
             let path = super::descend::grow_path(params);
+            if start == Start::Continue {
+                if let Some(s) = continue_start(params, m, &path, observer)? {
+                    return Ok(Ok(s));
+                }
+            }
             let first = path[0];
             let v = first.volume.unwrap_or(1.0);
             // the oblate spheroid of the first state's area and volume, its axis along f
@@ -178,10 +195,95 @@ fn start_shape(
                 sphere: false,
                 path,
                 warm: None,
+                path_start: Some("spheroid".into()),
             }))
         }
         Start::Mesh(path) => plain(crate::meshio::load_mesh(&path)?),
     }
+}
+
+/// How many states of the growth path's e = 0 line `--init continue` tries method (i) at,
+/// from the target's (a, v) back towards the spheroid (0.2 in a at the path's steps).
+pub const CONTINUE_TRIES: usize = 8;
+
+/// The start of `--init continue`: method (i)'s cold solve at the states of the growth
+/// path `path` with e = 0, the last (the target's (a, v)) first and back along the line
+/// (at most [`CONTINUE_TRIES`]); the first valid one, revolved, starts the rest of the path
+/// (that state relaxed first, then on to the target). None where method (i) has no valid
+/// state there (the caller then grows from the spheroid). At the target itself (e = 0) the
+/// revolved start is relaxed directly, as `--init axisym`.
+fn continue_start(
+    params: &Params,
+    m: &FemMethod,
+    path: &[Params],
+    observer: &mut dyn Observer,
+) -> Result<Option<StartShape>> {
+    let line = path.iter().take_while(|p| p.field == 0.0).count();
+    for k in (0..line).rev().take(CONTINUE_TRIES) {
+        let p = Params {
+            field: 0.0,
+            field_dir: [0.0, 0.0, 1.0],
+            ..path[k]
+        };
+        let s = match timed("method (i)", || {
+            crate::axisym::solve(&p, &crate::axisym::AxisymOptions::default())
+        })? {
+            Ok(s) if s.status.is_valid() => s,
+            Ok(s) => {
+                observer.stage(&format!(
+                    "method (i) at a = {:.4}, v = {:.4}, e = 0: {}",
+                    p.area,
+                    p.volume.unwrap_or(1.0),
+                    s.reason
+                ));
+                continue;
+            }
+            Err(nf) => {
+                observer.stage(&format!(
+                    "method (i) at a = {:.4}, v = {:.4}, e = 0: {nf}",
+                    p.area,
+                    p.volume.unwrap_or(1.0)
+                ));
+                continue;
+            }
+        };
+        let st = match timed("revolve", || solve::start::axisym_start(m.level, &p, &s))? {
+            Ok(st) if st.from_field.is_none() => st,
+            _ => continue,
+        };
+        let rest = path[k..].to_vec();
+        observer.stage(&format!(
+            "starting shape: method (i) at a = {:.4}, v = {:.4}, e = 0 ({}), revolved{}",
+            p.area,
+            p.volume.unwrap_or(1.0),
+            s.reason,
+            if rest.len() > 1 {
+                format!(
+                    "; continued to (a, v) = ({}, {}), then e = 0 → {} ({} states)",
+                    params.area,
+                    params.volume.unwrap_or(1.0),
+                    params.field,
+                    rest.len()
+                )
+            } else {
+                String::new()
+            }
+        ));
+        return Ok(Some(StartShape {
+            mesh: st.mesh,
+            x: solve::start::rotate_z_to(&st.x, params.field_dir),
+            from_field: None,
+            sphere: false,
+            warm: (compressed_start_penalty(s.sigma) > m.newton.penalty)
+                .then_some([s.sigma, s.pressure]),
+            path_start: (rest.len() > 1).then(|| "axisym".into()),
+            path: if rest.len() > 1 { rest } else { Vec::new() },
+        }));
+    }
+    observer.stage(
+        "method (i) found no valid state on the path's line at e = 0: growing from the spheroid",
+    );
+    Ok(None)
 }
 
 /// Numbers as a comma-separated list (`-1, -2.8, -4.6`).
@@ -363,8 +465,12 @@ pub(crate) fn solve_given(
     )?;
     // --init grow: through the growth path to the target's neighbour
     let mut path_steps = Vec::new();
+    let mut path_warm = (0.0, 0.0);
     let mut grown = None;
     if !start.path.is_empty() {
+        if let Some([sigma, pressure]) = start.warm {
+            relaxer.warm_start(sigma, pressure);
+        }
         match super::descend::follow_path(
             &mut relaxer,
             &gaps,
@@ -377,6 +483,7 @@ pub(crate) fn solve_given(
             Ok((x, steps, (sigma, pressure))) => {
                 grown = Some(x);
                 relaxer.warm_start(sigma, pressure);
+                path_warm = (sigma, pressure);
                 path_steps = steps;
             }
             Err((a, steps)) => {
@@ -392,6 +499,7 @@ pub(crate) fn solve_given(
                     d.gap = m.gap;
                     d.gap_min = a.gap_min;
                     d.path = steps;
+                    d.path_start = start.path_start.clone();
                 }
                 sol.status = Status::NotFound;
                 return Ok(sol);
@@ -399,7 +507,7 @@ pub(crate) fn solve_given(
         }
     }
     let start_x = grown.unwrap_or_else(|| start.x.clone());
-    if let Some([sigma, pressure]) = start.warm {
+    if let (Some([sigma, pressure]), true) = (start.warm, start.path.is_empty()) {
         relaxer.warm_start(sigma, pressure);
     }
     let mut obs = |p: &Progress| observer.relax_step(p);
@@ -448,9 +556,6 @@ pub(crate) fn solve_given(
             (fp.relaxed, fp.taken)
         }
     };
-    if let Some(e) = ckpt_error {
-        return Err(e);
-    }
     // Self-contact (docs/conventions.md §7): a constraint of the solve only with
     // --self-contact (solve::self_term), so a valid
     // state is checked: facing distinct parts of the limit surface closer than d make it
@@ -458,7 +563,48 @@ pub(crate) fn solve_given(
     // (dense up to a thousand vertices, sparse shift-invert above), and the symmetry, for a
     // valid state. From a saddle (and with `explore` from a minimum) the solve steps along
     // the unstable (softest) modes to a lower state (pipeline::descend).
-    let a = super::descend::assess(&relaxer, &gaps, r, params, m, observer)?;
+    let mut a = super::descend::assess(&relaxer, &gaps, r, params, m, observer)?;
+    // After a growth path, a target that is not valid from the path's last state is
+    // reached through the midpoint, as a state of the path is (up to PATH_HALVINGS times).
+    if let (false, Some(last)) = (start.path.is_empty(), path_steps.last().map(|s| s.params)) {
+        let mut x = start_x;
+        let mut from = last;
+        for halved in 1..=super::descend::PATH_HALVINGS {
+            if a.valid() {
+                break;
+            }
+            let mid = super::descend::midpoint(&from, params);
+            observer.stage(&format!(
+                "the target is not valid from the path's last state ({}): through a = {:.4}, \
+                 e = {} first (step halved {halved}x)",
+                a.reason, mid.area, mid.field
+            ));
+            relaxer.warm_start(path_warm.0, path_warm.1);
+            let Ok((xm, steps, w)) = super::descend::follow_path(
+                &mut relaxer,
+                &gaps,
+                &x,
+                &[mid, *params],
+                m,
+                &opts,
+                observer,
+            )?
+            else {
+                break;
+            };
+            path_steps.extend(steps);
+            (x, path_warm, from) = (xm, w, mid);
+            relaxer.warm_start(w.0, w.1);
+            let mut obs = |p: &Progress| observer.relax_step(p);
+            let r = timed("relax", || {
+                relaxer.relax_with(&x, params, &opts, Some(&mut obs), None, Some(&mut save))
+            })?;
+            a = super::descend::assess(&relaxer, &gaps, r, params, m, observer)?;
+        }
+    }
+    if let Some(e) = ckpt_error {
+        return Err(e);
+    }
     let unstable = a.index().is_some_and(|i| i > 0);
     let (a, equilibria) = if a.valid() && ((m.descend && unstable) || m.explore > 0) {
         super::descend::descend(&mut relaxer, &gaps, a, params, m, &opts, observer)?
@@ -475,6 +621,7 @@ pub(crate) fn solve_given(
         d.stability_index = stability_index;
         d.equilibria = equilibria;
         d.path = path_steps;
+        d.path_start = start.path_start.clone();
     }
     Ok(sol)
 }
@@ -512,6 +659,7 @@ fn fem_solution(
             stability_index: None,
             equilibria: Vec::new(),
             path: Vec::new(),
+            path_start: None,
         })),
         timings: Default::default(),
     }

@@ -69,6 +69,7 @@ pub(super) fn sphere_solution(params: &Params, m: &FemMethod) -> Result<Solution
             stability_index: None,
             equilibria: Vec::new(),
             path: Vec::new(),
+            path_start: None,
         })),
         timings: Default::default(),
     })

@@ -154,6 +154,11 @@ pub enum Start {
     /// to the target area and then brought to the target field, each state an equilibrium
     /// of its own parameters (needs a volume; pipeline::descend::grow_path).
     Grow,
+    /// Method (i) where it has a valid state on the growth path's line in (a, v) at e = 0
+    /// (the target's (a, v) first, then back along the line), revolved and continued by
+    /// method (ii) along the rest of the path to the target; the spheroid of
+    /// [`Start::Grow`] where method (i) has none (needs a volume).
+    Continue,
     /// A control mesh from a file (OFF, OBJ or PLY).
     Mesh(PathBuf),
 }

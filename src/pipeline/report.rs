@@ -32,6 +32,7 @@ pub fn json(s: &Solution) -> Value {
             }
             if !d.path.is_empty() {
                 v["path"] = Value::Array(d.path.iter().map(|p| p.json()).collect());
+                v["path_start"] = json!(d.path_start);
                 v["path_events"] = Value::Array(
                     super::descend::path_events(&d.path)
                         .iter()

@@ -156,6 +156,10 @@ pub struct FemDetail {
     pub equilibria: Vec<super::descend::Equilibrium>,
     /// The states of the growth path of `--init grow` before the target, and its events.
     pub path: Vec<super::descend::PathStep>,
+    /// What the growth path started from: "spheroid" (`--init grow`, or `--init continue`
+    /// where method (i) has no valid state on the path's line) or "axisym" (method (i)'s
+    /// state at e = 0, `--init continue`); None without a path.
+    pub path_start: Option<String>,
 }
 
 /// The damped baseline's detail.

@@ -758,8 +758,20 @@ impl SelfContactSet {
                 }
             },
         );
+        // One constraint per closest feature pair (a vertex or an edge is closest from every
+        // triangle around it), but one per point for a vertex–vertex pair: it is closest
+        // from both sides, and the row of each point is its own (deduplicated by feature
+        // alone, the pair of one side hid the other's row, so that a fine point's row
+        // came and went between neighbouring iterates: a jump of S that stalled the
+        // line search at (1.3, 0.7, 100), level 3).
         found.sort_unstable_by_key(|a| (a.0, a.1, a.2));
-        found.dedup_by_key(|a| a.0);
+        found.dedup_by(|a, kept| {
+            let other_point = matches!(a.0, Feature::VertexVertex(_))
+                && a.1 == PairKind::PointTriangle
+                && kept.1 == PairKind::PointTriangle
+                && a.2[0] != kept.2[0];
+            a.0 == kept.0 && !other_point
+        });
         found
             .into_iter()
             .map(|(feature, kind, idx, cl)| {

@@ -34,7 +34,10 @@ use super::active_set::ACTIVE_BAND;
 use super::normal_space::{rigid_modes, step_normals, wall_holds, NormalPattern};
 use super::residual::{lumped_areas, scaled_norm, split_norms, translation_norm};
 use super::result::{FrozenCause, Progress, RelaxReason};
-use super::state::{FrozenDetector, RelaxState, TRANSLATION_FROZEN_STEPS};
+use super::state::{
+    FrozenDetector, RelaxState, TRANSLATION_FROZEN_STEPS, TRANSLATION_RETURNS,
+    TRANSLATION_RETURN_RATIO,
+};
 use super::vecops::axpy;
 use super::{Factors, Motion, RelaxOptions};
 use crate::model::Status;
@@ -91,6 +94,9 @@ pub(super) struct Assessment {
     pub(super) vmax: f64,
     /// The relative self-contact gap violation (0 without self-contact).
     pub(super) gap_violation: f64,
+    /// The translation part of `res` (the net force on the shape; 0 where the wall does
+    /// not hold it) and the normal part.
+    pub(super) res_parts: [f64; 2],
 }
 
 /// The largest relative self-contact gap violation `(d − dist)/d` of a converged state
@@ -237,13 +243,17 @@ impl Problem<'_> {
         let held = wall_holds(confined, &st.lambda);
         let modes = rigid_modes(x, self.axis, held);
         let e_ref = self.e_ref;
+        let mut res_parts = [0.0, 0.0];
         let res = match self.opts.motion {
             Motion::Full => scaled_norm(&gres, &mass, area_now, e_ref),
             Motion::Normal => {
                 let rn = split_norms(&gres, &normals, &modes, &mass, area_now, e_ref).0;
                 if held {
-                    rn.hypot(translation_norm(&gres, area_now, e_ref))
+                    let rt = translation_norm(&gres, area_now, e_ref);
+                    res_parts = [rt, rn];
+                    rn.hypot(rt)
                 } else {
+                    res_parts = [0.0, rn];
                     rn
                 }
             }
@@ -263,6 +273,7 @@ impl Problem<'_> {
             res,
             vmax,
             gap_violation,
+            res_parts,
         }
     }
 
@@ -290,6 +301,16 @@ impl Problem<'_> {
         if st.last_translating && st.frozen.streak >= TRANSLATION_FROZEN_STEPS {
             // Frozen with t in the step space: the last steps go on without it.
             st.translation_off = true;
+            st.frozen = FrozenDetector::new();
+        } else if frozen_now
+            && st.translation_off
+            && a.res_parts[0] > TRANSLATION_RETURN_RATIO * a.res_parts[1]
+            && st.translation_returns < TRANSLATION_RETURNS
+        {
+            // Frozen without t while the net force is what is left of the residual: the
+            // normal steps cannot lower it, t comes back into the step space.
+            st.translation_off = false;
+            st.translation_returns += 1;
             st.frozen = FrozenDetector::new();
         } else if frozen_now {
             let contacts = st.lambda.iter().filter(|&&l| l > 0.0).count();

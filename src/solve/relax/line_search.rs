@@ -63,6 +63,11 @@ pub(super) fn backtrack(
             }
             _ => false,
         };
+        if !ok && alpha < 1e-3 {
+            if let Some(t) = al.self_contact.as_ref() {
+                crate::axisym::trace(|| self_contact_jump(t, x, &xt, alpha));
+            }
+        }
         if ok {
             return (Some((xt, xt_lo, alpha)), halved);
         }
@@ -70,4 +75,30 @@ pub(super) fn backtrack(
         halved = true;
     }
     (None, halved)
+}
+
+/// A trace line on the self-contact term between `x` and the rejected trial point `xt`
+/// of a short step: its change and the rows (slot, point, c) that appear or vanish (a row
+/// that comes and goes between neighbouring points makes `S` jump and stalls the search).
+fn self_contact_jump(
+    t: &crate::solve::self_term::SelfTerm,
+    x: &[[f64; 3]],
+    xt: &[[f64; 3]],
+    alpha: f64,
+) -> String {
+    let (e0, e1) = (t.evaluate(x), t.evaluate(xt));
+    let key = |r: &crate::solve::self_term::SelfRow| (r.slot, r.point);
+    let diff = |a: &[crate::solve::self_term::SelfRow], b: &[crate::solve::self_term::SelfRow]| {
+        a.iter()
+            .filter(|r| !b.iter().any(|q| key(q) == key(r)))
+            .map(|r| format!("({}, {}, c {:.3e})", r.slot, r.point, r.constraint.value))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    format!(
+        "line search: rejected α = {alpha:.3e}, ΔS = {:.3e}; rows vanishing [{}], appearing [{}]",
+        e1.value - e0.value,
+        diff(&e0.rows, &e1.rows),
+        diff(&e1.rows, &e0.rows)
+    )
 }

@@ -424,6 +424,7 @@ impl Relaxer {
                     cone_steps: 0,
                     polish_steps: 0,
                     translation_off: false,
+                    translation_returns: 0,
                     frozen: FrozenDetector::new(),
                     last_translating: false,
                     last_floor: None,

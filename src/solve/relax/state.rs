@@ -30,6 +30,15 @@ pub(super) const FROZEN_STEPS: usize = 10;
 /// 7.8e-8 of Σ λ), which the normal steps cannot lower: the run stalled at 1.12e-8, above
 /// the 1e-8 tolerance. With six it converges at Newton step 56 (9.5e-9).
 pub const TRANSLATION_FROZEN_STEPS: usize = 6;
+/// How often the rigid translation comes back into the step space after it left it
+/// ([`TRANSLATION_FROZEN_STEPS`]): when the steps without it freeze while the translation
+/// part of the residual (the net force, which normal steps cannot lower) exceeds
+/// [`TRANSLATION_RETURN_RATIO`] times the normal part. At (1.3, 0.7, 100), level 3, t left
+/// after six steps far from convergence (123 contacts settling); the normal part then
+/// fell to 6e-13, the net force stayed at 5.2e-4 and the run stalled there.
+pub const TRANSLATION_RETURNS: usize = 2;
+/// See [`TRANSLATION_RETURNS`].
+pub const TRANSLATION_RETURN_RATIO: f64 = 10.0;
 /// The checkpoint format this build writes and reads. Files without a `format_version`
 /// (written before it was recorded) have the layout of version 1 and are read as such.
 pub const CHECKPOINT_VERSION: u32 = 1;
@@ -158,6 +167,9 @@ pub struct RelaxState {
     /// ([`TRANSLATION_FROZEN_STEPS`]).
     #[serde(default)]
     pub translation_off: bool,
+    /// How often t came back into the step space ([`TRANSLATION_RETURNS`]).
+    #[serde(default)]
+    pub translation_returns: usize,
     /// The frozen-run detector (absent in older checkpoints: a fresh one).
     #[serde(default)]
     pub frozen: FrozenDetector,
