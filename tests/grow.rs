@@ -91,7 +91,8 @@ fn grow_reaches_a_confined_minimum_without_method_i() {
 /// relaxation, the first state of the path to
 /// (0.4763, 0.3) (the near-sphere at a = 0.4526, which needs more than 15 steps from the
 /// spheroid) converges after a resume; without it the path stopped there (the first
-/// state has no step to halve).
+/// state has no step to halve). (The target, out of 15 steps from there, is reached
+/// through midpoints, which join the path.)
 #[test]
 fn a_path_state_out_of_newton_steps_is_continued() {
     struct Stages(Vec<String>);
@@ -114,7 +115,9 @@ fn a_path_state_out_of_newton_steps_is_continued() {
     let Detail::Fem(d) = &sol.detail else {
         panic!("a method-(ii) solution")
     };
-    assert_eq!(d.path.len(), 1, "{}", sol.reason);
+    // the path's one state (the target, not valid in 15 steps from it, is then reached
+    // through midpoints that join the path)
+    assert!(!d.path.is_empty(), "{}", sol.reason);
     let s = &d.path[0];
     assert_eq!(s.params.area, grow_path(&p.validate().unwrap())[0].area);
     assert!(s.state.valid, "{:?}", s.state);
