@@ -649,7 +649,7 @@ pub(super) fn follow_path(
             // near the last one's branch), more Newton steps last
             let last_resort = prev.is_none() || depth >= PATH_HALVINGS;
             let label = format!("growth path {}/{n}: a = {:.4}", k + 1, p.area);
-            let r = relax_path_state(relaxer, &x, &p, opts, last_resort, &label, observer)?;
+            let r = relax_path_state(relaxer, &x, &p, opts, last_resort, &label, observer, None)?;
             let mut a = assess(relaxer, gaps, r, &p, m, observer)?;
             if a.valid() && m.descend && a.index().is_some_and(|i| i > 0) {
                 a = descend(relaxer, gaps, a, &p, m, opts, observer)?.0;
@@ -701,8 +701,10 @@ pub(super) fn midpoint(q: &Params, p: &Params) -> Params {
 /// (not stalled, not out of multiplier updates) is resumed from it with `max_iterations`
 /// more, up to [`PATH_CONTINUATIONS`] times — the same iteration as one run with the
 /// larger limit (`Relaxer::relax_with`'s resume) — and if still out of steps relaxed once
-/// afresh from where it ended. `label` heads its progress messages.
-fn relax_path_state(
+/// afresh from where it ended. `label` heads its progress messages; `save` (the run's
+/// checkpoint) gets the solver state every `opts.checkpoint_every` Newton steps.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn relax_path_state(
     relaxer: &mut Relaxer,
     x: &[[f64; 3]],
     p: &Params,
@@ -710,7 +712,9 @@ fn relax_path_state(
     last_resort: bool,
     label: &str,
     observer: &mut dyn Observer,
+    mut save: Option<&mut dyn FnMut(&RelaxState)>,
 ) -> Result<Relaxed> {
+    let every = opts.checkpoint_every;
     // A state that has lost stability on the way leaves its saddle slowly (the proximal
     // steps follow its negative curvature a little at a time): at (0.7704, 0.6066, e = 0),
     // level 3, 300 steps were not enough.
@@ -721,7 +725,12 @@ fn relax_path_state(
     let mut last: Option<RelaxState> = None;
     let mut r = {
         let mut obs = |q: &Progress| observer.relax_step(q);
-        let mut keep = |st: &RelaxState| last = Some(st.clone());
+        let mut keep = |st: &RelaxState| {
+            if let Some(f) = save.as_deref_mut().filter(|_| every > 0 && st.newton % every == 0) {
+                f(st);
+            }
+            last = Some(st.clone());
+        };
         crate::timing::timed("relax", || {
             relaxer.relax_with(x, p, &path_opts, Some(&mut obs), None, Some(&mut keep))
         })?
@@ -741,7 +750,12 @@ fn relax_path_state(
             ..path_opts.clone()
         };
         let mut obs = |q: &Progress| observer.relax_step(q);
-        let mut keep = |st: &RelaxState| last = Some(st.clone());
+        let mut keep = |st: &RelaxState| {
+            if let Some(f) = save.as_deref_mut().filter(|_| every > 0 && st.newton % every == 0) {
+                f(st);
+            }
+            last = Some(st.clone());
+        };
         match crate::timing::timed("relax", || {
             relaxer.relax_with(
                 x,

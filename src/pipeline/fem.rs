@@ -512,6 +512,21 @@ pub(crate) fn solve_given(
     }
     let mut obs = |p: &Progress| observer.relax_step(p);
     let (r, ramp) = match start.from_field {
+        // after a growth path, the target as a path state is relaxed: out of Newton
+        // steps, resumed and restarted (the end phase of a wide contact can be slow)
+        None if !start.path.is_empty() && state.is_none() => {
+            let r = super::descend::relax_path_state(
+                &mut relaxer,
+                &start_x,
+                params,
+                &opts,
+                true,
+                "target",
+                observer,
+                Some(&mut save),
+            )?;
+            (r, Vec::new())
+        }
         None => {
             let r = timed("relax", || {
                 relaxer.relax_with(
@@ -595,10 +610,16 @@ pub(crate) fn solve_given(
             path_steps.extend(steps);
             (x, path_warm, from) = (xm, w, mid);
             relaxer.warm_start(w.0, w.1);
-            let mut obs = |p: &Progress| observer.relax_step(p);
-            let r = timed("relax", || {
-                relaxer.relax_with(&x, params, &opts, Some(&mut obs), None, Some(&mut save))
-            })?;
+            let r = super::descend::relax_path_state(
+                &mut relaxer,
+                &x,
+                params,
+                &opts,
+                true,
+                "target",
+                observer,
+                Some(&mut save),
+            )?;
             a = super::descend::assess(&relaxer, &gaps, r, params, m, observer)?;
         }
     }
