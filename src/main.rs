@@ -1373,12 +1373,29 @@ fn grid_cmd(g: GridArgs, created: &mut Created) -> Result<ExitCode, Error> {
         Some(path) => {
             let t1 = Instant::now();
             let mut last = Instant::now();
-            let b = sweep::boundaries(&grid, &sum.states, &opts, tol, &mut |k, n| {
+            let mut b = sweep::boundaries(&grid, &sum.states, &opts, tol, &mut |k, n| {
                 if last.elapsed().as_secs_f64() >= 1.0 {
                     last = Instant::now();
                     eprintln!("  boundaries: {k}/{n} brackets bisected");
                 }
             });
+            // with method (ii): the symmetry-breaking line, bisected by method (ii)
+            if let Some(fem) = so.fem.as_ref() {
+                b.extend(sweep::fem_boundaries(
+                    &grid,
+                    &table,
+                    &sum.states,
+                    fem,
+                    &opts,
+                    tol,
+                    &mut |k, n| {
+                        eprintln!(
+                            "  symmetry-breaking line: bracket {}/{n} (method (ii))",
+                            k + 1
+                        )
+                    },
+                ));
+            }
             let bounds: Vec<serde_json::Value> = b.iter().map(|x| serde_json::json!(x)).collect();
             let text: String = bounds.iter().map(|x| format!("{x}\n")).collect();
             created.file(path);

@@ -537,23 +537,9 @@ fn add_fem_record(
     // without a valid method-(i) state (a `self` class is not valid): method (ii) by its
     // growth path
     let grow = r.branches.is_empty();
-    let solved = grid.params(p).and_then(|params| {
-        let mut problem = Problem {
-            free: grid.free,
-            ..Problem::fem(params.area, params.volume, params.field, fem.level)
-        };
-        match (r.branches.first(), &mut problem.method) {
-            // from the branch the continuation found
-            (Some((s, _)), _) => pipeline::solve_fem_from(&problem, s),
-            // where an invagination grows, with the gap as a constraint
-            (None, pipeline::Method::Fem(m)) => {
-                m.start = Some(pipeline::Start::Continue);
-                m.newton.self_contact_gap = Some(m.gap);
-                pipeline::solve(&problem)
-            }
-            (None, _) => pipeline::solve(&problem),
-        }
-    });
+    let solved = grid
+        .params(p)
+        .and_then(|params| fem_solve(grid.free, &params, fem, r.branches.first().map(|b| &b.0)));
     let mut v = match &solved {
         Ok(sol) => pipeline::report::json(sol),
         Err(e) => json!({
@@ -598,6 +584,149 @@ fn add_fem_record(
         l["branch"] = json!(i);
         l["branches"] = json!(n);
     }
+}
+
+/// Method (ii) at `params` as a sweep runs it ([`FemSweep`]): from the revolved method-(i)
+/// state `axis` where there is one, else by the growth path of `--init continue` with the
+/// gap as a constraint.
+fn fem_solve(
+    free: bool,
+    params: &Params,
+    fem: &FemSweep,
+    axis: Option<&AxisymSolution>,
+) -> Result<pipeline::Solution> {
+    let mut problem = Problem {
+        free,
+        ..Problem::fem(params.area, params.volume, params.field, fem.level)
+    };
+    match (axis, &mut problem.method) {
+        // from the branch the continuation found
+        (Some(s), _) => pipeline::solve_fem_from(&problem, s),
+        // where an invagination grows, with the gap as a constraint
+        (None, pipeline::Method::Fem(m)) => {
+            m.start = Some(pipeline::Start::Continue);
+            m.newton.self_contact_gap = Some(m.gap);
+            pipeline::solve(&problem)
+        }
+        (None, _) => pipeline::solve(&problem),
+    }
+}
+
+/// Whether a method-(ii) solution is valid and has no rotation axis of infinite order
+/// (None: not valid).
+fn nonaxisymmetric(sol: &pipeline::Solution) -> Option<bool> {
+    if !sol.is_valid() {
+        return None;
+    }
+    let v = pipeline::report::json(sol);
+    Some(
+        v["symmetry"]
+            .as_str()
+            .is_some_and(|g| !axisymmetric_group(g)),
+    )
+}
+
+/// The symmetry-breaking boundaries of a sweep with method (ii) ([`FemSweep`]): between
+/// neighbours of its sub-grid (`every` grid steps apart in a or v) whose method-(ii)
+/// records (in `table`, the records of each point) are valid, one `nonaxisymmetric` and one
+/// not, bisected along their grid line until the bracket is shorter than `tol`: at each
+/// midpoint method (ii) as at a grid point ([`fem_solve`]), from the lowest valid method-(i)
+/// state continued there from the bracket's ends (`states`, then the midpoints'), else by
+/// the growth path. A midpoint without a valid method-(ii) state stops the bisection
+/// (`resolved` false). `method` "fem" in each point.
+pub fn fem_boundaries(
+    grid: &Grid,
+    table: &BTreeMap<usize, Vec<Value>>,
+    states: &BTreeMap<usize, AxisymSolution>,
+    fem: &FemSweep,
+    opts: &AxisymOptions,
+    tol: f64,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Vec<BoundaryPoint> {
+    let side = |p: &Point| -> Option<bool> {
+        let line = table.get(&p.index)?.iter().find(|l| l["method"] == "fem")?;
+        let valid = line["status"] == "converged";
+        valid.then(|| line["class"] == "nonaxisymmetric")
+    };
+    let pts = grid.points();
+    let mut pairs = Vec::new();
+    for p in pts.iter().filter(|p| fem.chosen(p)) {
+        for q in pts.iter().filter(|q| fem.chosen(q) && q.index > p.index) {
+            let da = q.at[0].abs_diff(p.at[0]);
+            let dv = q.at[1].abs_diff(p.at[1]);
+            let param = match (da, dv, q.at[2] == p.at[2]) {
+                (k, 0, true) if k == fem.every => Param::Area,
+                (0, k, true) if k == fem.every => Param::Volume,
+                _ => continue,
+            };
+            if let (Some(sp), Some(sq)) = (side(p), side(q)) {
+                if sp != sq {
+                    pairs.push((*p, *q, param, sp));
+                }
+            }
+        }
+    }
+    let label = |nonaxi: bool| {
+        if nonaxi {
+            "nonaxisymmetric".to_string()
+        } else {
+            "axisymmetric".to_string()
+        }
+    };
+    let mut out = Vec::new();
+    let n = pairs.len();
+    for (k, (p, q, param, side_lo)) in pairs.into_iter().enumerate() {
+        progress(k, n);
+        let d = if param == Param::Area { 0 } else { 1 };
+        let (mut lo, mut hi) = (p.values[d], q.values[d]);
+        let (mut s_lo, mut s_hi) = (states.get(&p.index).cloned(), states.get(&q.index).cloned());
+        let mut resolved = true;
+        while (hi - lo).abs() > tol {
+            let mid = 0.5 * (lo + hi);
+            let mut at = p.values;
+            at[d] = mid;
+            let from: Vec<&AxisymSolution> = s_lo.iter().chain(s_hi.iter()).collect();
+            let axis = lowest_at(&from, param, mid, opts);
+            let nonaxi = Params::new(
+                at[0],
+                Some(at[1]),
+                at[2],
+                if grid.free {
+                    Confinement::Free
+                } else {
+                    Confinement::Confined
+                },
+            )
+            .and_then(|params| fem_solve(grid.free, &params, fem, axis.as_ref()))
+            .ok()
+            .and_then(|sol| nonaxisymmetric(&sol));
+            match nonaxi {
+                None => {
+                    resolved = false;
+                    break;
+                }
+                Some(c) if c == side_lo => {
+                    lo = mid;
+                    s_lo = axis.or(s_lo);
+                }
+                Some(_) => {
+                    hi = mid;
+                    s_hi = axis.or(s_hi);
+                }
+            }
+        }
+        let mut at = p.values;
+        at[d] = 0.5 * (lo + hi);
+        out.push(BoundaryPoint {
+            classes: [label(side_lo), label(!side_lo)],
+            along: if d == 0 { "a" } else { "v" },
+            at,
+            bracket: [lo, hi],
+            resolved,
+            method: "fem",
+        });
+    }
+    out
 }
 
 /// The JSON lines of a point (docs/conventions.md §9): one per branch (or one for a point
@@ -1025,6 +1154,9 @@ pub struct BoundaryPoint {
     /// False when the bisection stopped early: no valid state at a midpoint (the bracket is
     /// then the last one with valid states at both ends).
     pub resolved: bool,
+    /// The method whose classes differ: "axisym" (method (i)) or "fem" (the
+    /// symmetry-breaking line of method (ii), [`fem_boundaries`]).
+    pub method: &'static str,
 }
 
 /// The lowest valid state at `x` of the parameter `param`, continued from each of `from`.
@@ -1102,6 +1234,7 @@ pub fn boundaries(
             at,
             bracket: [lo, hi],
             resolved,
+            method: "axisym",
         });
     }
     out

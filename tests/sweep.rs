@@ -396,3 +396,69 @@ fn method_ii_in_a_sweep_marks_the_symmetry_broken_lowest_state() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("--fem-every"), "{err}");
 }
+
+/// The symmetry-breaking line of a sweep with method (ii) (`--fem-level` with
+/// `--boundaries`; docs/conventions.md §9, `sweep::fem_boundaries`): the free a = 1 at
+/// e = −1, level 2, is axisymmetric (D∞h) at v = 0.6 and not at v = 0.8 (D2h, a prolate
+/// tilted off f); the boundary between them is bisected by method (ii) to 1e-3 in v
+/// (measured: v = 0.7824, 4 s), and on either side of its final bracket method (ii) finds
+/// the class the bisection says.
+#[test]
+fn the_symmetry_breaking_line_is_bisected_by_method_ii() {
+    let d = dir("fem-line");
+    let (f, b) = (d.join("recs.jsonl"), d.join("bounds.jsonl"));
+    let (code, _, err) = run(&[
+        "sweep",
+        "--area",
+        "1.0",
+        "--volume",
+        "0.6:0.8:0.2",
+        "--field",
+        "-1",
+        "--free",
+        "--fem-level",
+        "2",
+        "--records",
+        f.to_str().unwrap(),
+        "--boundaries",
+        b.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let bounds = records(&b);
+    let fem: Vec<&Value> = bounds.iter().filter(|x| x["method"] == "fem").collect();
+    assert_eq!(fem.len(), 1, "{bounds:?}");
+    let x = fem[0];
+    assert_eq!(x["along"], "v");
+    assert_eq!(x["resolved"], true);
+    assert_eq!(x["classes"][0], "axisymmetric");
+    assert_eq!(x["classes"][1], "nonaxisymmetric");
+    let lo = x["bracket"][0].as_f64().unwrap();
+    let hi = x["bracket"][1].as_f64().unwrap();
+    assert!(
+        0.6 < lo && lo < hi && hi < 0.8 && hi - lo <= 1e-3,
+        "{lo} {hi}"
+    );
+    // either end of the bracket, solved on its own (method (i), then method (ii) from it)
+    for (v, broken) in [(lo, false), (hi, true)] {
+        let mut p = flexovesicle::pipeline::Problem::fem(1.0, Some(v), -1.0, 2);
+        p.free = true;
+        let axis = flexovesicle::pipeline::solve(&flexovesicle::pipeline::Problem {
+            free: true,
+            ..flexovesicle::pipeline::Problem::axisym(1.0, v, -1.0)
+        })
+        .unwrap();
+        let s = axis.axisym().expect("a method-(i) state");
+        let sol = flexovesicle::pipeline::solve_fem_from(&p, s).unwrap();
+        assert!(sol.is_valid(), "v = {v}: {}", sol.reason);
+        let g = flexovesicle::pipeline::report::json(&sol)["symmetry"]
+            .as_str()
+            .unwrap()
+            .to_string();
+        assert_eq!(
+            !flexovesicle::sweep::axisymmetric_group(&g),
+            broken,
+            "v = {v}: {g}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}

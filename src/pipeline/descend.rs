@@ -726,7 +726,10 @@ pub(super) fn relax_path_state(
     let mut r = {
         let mut obs = |q: &Progress| observer.relax_step(q);
         let mut keep = |st: &RelaxState| {
-            if let Some(f) = save.as_deref_mut().filter(|_| every > 0 && st.newton % every == 0) {
+            if let Some(f) = save
+                .as_deref_mut()
+                .filter(|_| every > 0 && st.newton % every == 0)
+            {
                 f(st);
             }
             last = Some(st.clone());
@@ -751,7 +754,10 @@ pub(super) fn relax_path_state(
         };
         let mut obs = |q: &Progress| observer.relax_step(q);
         let mut keep = |st: &RelaxState| {
-            if let Some(f) = save.as_deref_mut().filter(|_| every > 0 && st.newton % every == 0) {
+            if let Some(f) = save
+                .as_deref_mut()
+                .filter(|_| every > 0 && st.newton % every == 0)
+            {
                 f(st);
             }
             last = Some(st.clone());

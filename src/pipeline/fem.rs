@@ -580,7 +580,8 @@ pub(crate) fn solve_given(
     // the unstable (softest) modes to a lower state (pipeline::descend).
     let mut a = super::descend::assess(&relaxer, &gaps, r, params, m, observer)?;
     // After a growth path, a target that is not valid from the path's last state is
-    // reached through the midpoint, as a state of the path is (up to PATH_HALVINGS times).
+    // reached through the midpoint (up to PATH_HALVINGS times; the midpoint's step halved
+    // in turn, as a path state's).
     if let (false, Some(last)) = (start.path.is_empty(), path_steps.last().map(|s| s.params)) {
         let mut x = start_x;
         let mut from = last;
@@ -595,11 +596,13 @@ pub(crate) fn solve_given(
                 a.reason, mid.area, mid.field
             ));
             relaxer.warm_start(path_warm.0, path_warm.1);
+            // from the last state again (at once converged), so that the midpoint's own
+            // step can be halved in turn
             let Ok((xm, steps, w)) = super::descend::follow_path(
                 &mut relaxer,
                 &gaps,
                 &x,
-                &[mid, *params],
+                &[from, mid, *params],
                 m,
                 &opts,
                 observer,
@@ -607,7 +610,7 @@ pub(crate) fn solve_given(
             else {
                 break;
             };
-            path_steps.extend(steps);
+            path_steps.extend(steps.into_iter().skip(1));
             (x, path_warm, from) = (xm, w, mid);
             relaxer.warm_start(w.0, w.1);
             let r = super::descend::relax_path_state(
