@@ -220,8 +220,8 @@ enum Cmd {
         /// (i): a small near-sphere grown along a path in (a, v), then e, to the target, each
         /// state an equilibrium of its own parameters; the path in the JSON), continue (the
         /// same path from method (i)'s state at e = 0 where it has one: the target's (a, v),
-        /// else the nearest point back along the line; grow where it has none), or a mesh
-        /// file.
+        /// else the nearest of the 8 path states back along the line; grow where it has
+        /// none), or a mesh file.
         #[arg(long)]
         init: Option<String>,
         /// No container.

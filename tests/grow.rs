@@ -116,8 +116,16 @@ fn a_path_state_out_of_newton_steps_is_continued() {
         panic!("a method-(ii) solution")
     };
     // the path's one state (the target, not valid in 15 steps from it, is then reached
-    // through midpoints that join the path)
+    // through midpoints that join the path, each between the last and the target)
     assert!(!d.path.is_empty(), "{}", sol.reason);
+    for w in d.path.windows(2) {
+        let (q, r) = (w[0].params.area, w[1].params.area);
+        assert!(
+            q < r && r < 0.4763,
+            "{:?}",
+            d.path.iter().map(|s| s.params.area).collect::<Vec<_>>()
+        );
+    }
     let s = &d.path[0];
     assert_eq!(s.params.area, grow_path(&p.validate().unwrap())[0].area);
     assert!(s.state.valid, "{:?}", s.state);

@@ -702,7 +702,8 @@ pub(super) fn midpoint(q: &Params, p: &Params) -> Params {
 /// more, up to [`PATH_CONTINUATIONS`] times — the same iteration as one run with the
 /// larger limit (`Relaxer::relax_with`'s resume) — and if still out of steps relaxed once
 /// afresh from where it ended. `label` heads its progress messages; `save` (the run's
-/// checkpoint) gets the solver state every `opts.checkpoint_every` Newton steps.
+/// checkpoint) gets the solver state every `opts.checkpoint_every` Newton steps of each
+/// of these runs (the file holds the latest).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn relax_path_state(
     relaxer: &mut Relaxer,
@@ -805,8 +806,13 @@ pub(super) fn relax_path_state(
             }
         }
         let mut obs = |q: &Progress| observer.relax_step(q);
+        let mut fwd = |st: &RelaxState| {
+            if let Some(f) = save.as_deref_mut() {
+                f(st);
+            }
+        };
         match crate::timing::timed("relax", || {
-            relaxer.relax_with(&from_x, p, opts, Some(&mut obs), None, None)
+            relaxer.relax_with(&from_x, p, opts, Some(&mut obs), None, Some(&mut fwd))
         }) {
             Ok(next) => r = next,
             Err(e) => observer.stage(&format!(

@@ -209,9 +209,11 @@ pub const CONTINUE_TRIES: usize = 8;
 /// The start of `--init continue`: method (i)'s cold solve at the states of the growth
 /// path `path` with e = 0, the last (the target's (a, v)) first and back along the line
 /// (at most [`CONTINUE_TRIES`]); the first valid one, revolved, starts the rest of the path
-/// (that state relaxed first, then on to the target). None where method (i) has no valid
-/// state there (the caller then grows from the spheroid). At the target itself (e = 0) the
-/// revolved start is relaxed directly, as `--init axisym`.
+/// (that state relaxed first, then on to the target); a state whose revolved start the mesh
+/// does not resolve, or (with the gap as a constraint) that does not keep the gap on the
+/// limit surface, is passed over. None where method (i) has no such state there (the
+/// caller then grows from the spheroid). At the target itself (e = 0) the revolved start
+/// is relaxed directly.
 fn continue_start(
     params: &Params,
     m: &FemMethod,
@@ -247,10 +249,34 @@ fn continue_start(
                 continue;
             }
         };
+        let at = format!(
+            "a = {:.4}, v = {:.4}, e = 0",
+            p.area,
+            p.volume.unwrap_or(1.0)
+        );
         let st = match timed("revolve", || solve::start::axisym_start(m.level, &p, &s))? {
             Ok(st) if st.from_field.is_none() => st,
-            _ => continue,
+            Ok(_) => {
+                observer.stage(&format!(
+                    "method (i) at {at}: the mesh does not resolve it (revolved start refused)"
+                ));
+                continue;
+            }
+            Err(why) => {
+                observer.stage(&format!("method (i) at {at}: not revolved ({why})"));
+                continue;
+            }
         };
+        // with the gap as a constraint the revolved start must keep it (method (i)
+        // measures the gap on the profile, method (ii) on the limit surface)
+        if let Some(gap) = m.newton.self_contact_gap {
+            if let Err(e) = solve::self_contact::check_start(&st.mesh, &st.x, gap) {
+                observer.stage(&format!(
+                    "method (i) at {at}: the revolved start is refused ({e})"
+                ));
+                continue;
+            }
+        }
         let rest = path[k..].to_vec();
         observer.stage(&format!(
             "starting shape: method (i) at a = {:.4}, v = {:.4}, e = 0 ({}), revolved{}",
@@ -274,7 +300,8 @@ fn continue_start(
             x: solve::start::rotate_z_to(&st.x, params.field_dir),
             from_field: None,
             sphere: false,
-            warm: (compressed_start_penalty(s.sigma) > m.newton.penalty)
+            warm: (params.confinement != Confinement::Free
+                && compressed_start_penalty(s.sigma) > m.newton.penalty)
                 .then_some([s.sigma, s.pressure]),
             path_start: (rest.len() > 1).then(|| "axisym".into()),
             path: if rest.len() > 1 { rest } else { Vec::new() },
@@ -451,6 +478,15 @@ pub(crate) fn solve_given(
         },
         ..m.newton.clone()
     };
+    // A checkpoint written where a run was resumed past its limit (a growth path's target,
+    // `descend::relax_path_state`) continues with as many Newton steps more.
+    let opts = match &state {
+        Some(st) if st.newton >= opts.max_iterations => RelaxOptions {
+            max_iterations: st.newton + opts.max_iterations,
+            ..opts
+        },
+        _ => opts,
+    };
     if let Some(e0) = start.from_field {
         observer.stage(&format!(
             "relaxing at e = {e0} first, then at e = {} directly (continuation in e; the \
@@ -598,7 +634,7 @@ pub(crate) fn solve_given(
             relaxer.warm_start(path_warm.0, path_warm.1);
             // from the last state again (at once converged), so that the midpoint's own
             // step can be halved in turn
-            let Ok((xm, steps, w)) = super::descend::follow_path(
+            let (xm, steps, w) = match super::descend::follow_path(
                 &mut relaxer,
                 &gaps,
                 &x,
@@ -606,9 +642,18 @@ pub(crate) fn solve_given(
                 m,
                 &opts,
                 observer,
-            )?
-            else {
-                break;
+            )? {
+                Ok(ok) => ok,
+                Err((_, steps)) => {
+                    // the states tried on the way stay in the path (the last not valid)
+                    path_steps.extend(steps.into_iter().skip(1));
+                    observer.stage(&format!(
+                        "the midpoint a = {:.4}, e = {} is not valid either: the target as it \
+                         ended",
+                        mid.area, mid.field
+                    ));
+                    break;
+                }
             };
             path_steps.extend(steps.into_iter().skip(1));
             (x, path_warm, from) = (xm, w, mid);

@@ -731,7 +731,8 @@ impl SelfContactSet {
     }
 
     /// The constraints of every distinct pair closer than `gap + band` at control points
-    /// `x` (module docs), sorted by feature, one per feature.
+    /// `x` (module docs), sorted by feature, one per feature (a vertex–vertex feature: one
+    /// per point of the pair, each point's row its own).
     pub fn constraints(&self, x: &[[f64; 3]], gap: f64, band: f64) -> Vec<SelfContact> {
         let p = self.limit_points(x);
         let cutoff = gap + band;

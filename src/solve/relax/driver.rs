@@ -279,8 +279,9 @@ impl Problem<'_> {
 
     /// The termination tests, in order: non-finite values, convergence, the inner
     /// tolerance ω (→ multiplier update), a frozen run (with the translation in the step
-    /// space: it leaves the step space instead, [`TRANSLATION_FROZEN_STEPS`]), the Newton
-    /// step limit.
+    /// space: it leaves the step space instead, [`TRANSLATION_FROZEN_STEPS`]; frozen without
+    /// it while the net force dominates the residual: it comes back, [`TRANSLATION_RETURNS`]),
+    /// the Newton step limit.
     pub(super) fn decide(&self, st: &mut RelaxState, ev: &Evaluation, a: &Assessment) -> Action {
         let opts = self.opts;
         let (res, vmax, outside) = (a.res, a.vmax, a.outside);
