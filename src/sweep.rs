@@ -715,16 +715,14 @@ pub fn fem_boundaries(
                 }
             }
         }
-        let mut at = p.values;
-        at[d] = 0.5 * (lo + hi);
-        out.push(BoundaryPoint {
-            classes: [label(side_lo), label(!side_lo)],
-            along: if d == 0 { "a" } else { "v" },
-            at,
-            bracket: [lo, hi],
+        out.push(BoundaryPoint::at(
+            &p,
+            d,
+            [lo, hi],
+            [label(side_lo), label(!side_lo)],
             resolved,
-            method: "fem",
-        });
+            "fem",
+        ));
     }
     out
 }
@@ -1159,6 +1157,30 @@ pub struct BoundaryPoint {
     pub method: &'static str,
 }
 
+impl BoundaryPoint {
+    /// The boundary point of the bracket `bracket` in parameter `d` (0: a, 1: v) of the
+    /// grid line through `p`, at the bracket's middle.
+    fn at(
+        p: &Point,
+        d: usize,
+        bracket: [f64; 2],
+        classes: [String; 2],
+        resolved: bool,
+        method: &'static str,
+    ) -> BoundaryPoint {
+        let mut at = p.values;
+        at[d] = 0.5 * (bracket[0] + bracket[1]);
+        BoundaryPoint {
+            classes,
+            along: if d == 0 { "a" } else { "v" },
+            at,
+            bracket,
+            resolved,
+            method,
+        }
+    }
+}
+
 /// The lowest valid state at `x` of the parameter `param`, continued from each of `from`.
 fn lowest_at(
     from: &[&AxisymSolution],
@@ -1226,16 +1248,14 @@ pub fn boundaries(
                 s_hi = s;
             }
         }
-        let mut at = p.values;
-        at[d] = 0.5 * (lo + hi);
-        out.push(BoundaryPoint {
-            classes: [class_lo, class_hi],
-            along: if d == 0 { "a" } else { "v" },
-            at,
-            bracket: [lo, hi],
+        out.push(BoundaryPoint::at(
+            &p,
+            d,
+            [lo, hi],
+            [class_lo, class_hi],
             resolved,
-            method: "axisym",
-        });
+            "axisym",
+        ));
     }
     out
 }

@@ -682,6 +682,16 @@ pub(super) fn follow_path(
     Ok(Ok((x, steps, warm.unwrap_or((0.0, 0.0)))))
 }
 
+/// Hands `st` to the checkpoint `save` every `every` Newton steps (0: never).
+fn checkpoint_to(save: &mut Option<&mut dyn FnMut(&RelaxState)>, every: usize, st: &RelaxState) {
+    if let Some(f) = save
+        .as_deref_mut()
+        .filter(|_| every > 0 && st.newton % every == 0)
+    {
+        f(st);
+    }
+}
+
 /// The midpoint of `q` and `p` in (a, v, e), the rest of `p`.
 pub(super) fn midpoint(q: &Params, p: &Params) -> Params {
     Params {
@@ -727,12 +737,7 @@ pub(super) fn relax_path_state(
     let mut r = {
         let mut obs = |q: &Progress| observer.relax_step(q);
         let mut keep = |st: &RelaxState| {
-            if let Some(f) = save
-                .as_deref_mut()
-                .filter(|_| every > 0 && st.newton % every == 0)
-            {
-                f(st);
-            }
+            checkpoint_to(&mut save, every, st);
             last = Some(st.clone());
         };
         crate::timing::timed("relax", || {
@@ -755,12 +760,7 @@ pub(super) fn relax_path_state(
         };
         let mut obs = |q: &Progress| observer.relax_step(q);
         let mut keep = |st: &RelaxState| {
-            if let Some(f) = save
-                .as_deref_mut()
-                .filter(|_| every > 0 && st.newton % every == 0)
-            {
-                f(st);
-            }
+            checkpoint_to(&mut save, every, st);
             last = Some(st.clone());
         };
         match crate::timing::timed("relax", || {
@@ -806,11 +806,8 @@ pub(super) fn relax_path_state(
             }
         }
         let mut obs = |q: &Progress| observer.relax_step(q);
-        let mut fwd = |st: &RelaxState| {
-            if let Some(f) = save.as_deref_mut() {
-                f(st);
-            }
-        };
+        // the driver itself keeps to checkpoint_every here
+        let mut fwd = |st: &RelaxState| checkpoint_to(&mut save, 1, st);
         match crate::timing::timed("relax", || {
             relaxer.relax_with(&from_x, p, opts, Some(&mut obs), None, Some(&mut fwd))
         }) {
