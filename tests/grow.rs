@@ -6,6 +6,20 @@ use flexovesicle::model::{Confinement, Params};
 use flexovesicle::pipeline::descend::{grow_path, GROW_DA, GROW_DE, GROW_START_VOLUME};
 use flexovesicle::pipeline::{self, Detail, FemMethod, Method, Problem, Start};
 
+/// A minimum (index 0) in contact with the wall at reduced area `a` and volume `v` (to
+/// 1e-8).
+fn assert_confined_minimum(sol: &pipeline::Solution, d: &pipeline::FemDetail, a: f64, v: f64) {
+    let st = sol.state.as_ref().unwrap();
+    assert!((st.area - a).abs() < 1e-8, "reduced area {}", st.area);
+    assert!((st.volume - v).abs() < 1e-8, "reduced volume {}", st.volume);
+    assert_eq!(d.stability_index, Some(0));
+    assert!(d
+        .relaxed
+        .contact
+        .as_ref()
+        .is_some_and(|c| c.contact_vertices > 0));
+}
+
 #[test]
 fn the_growth_path_starts_inside_and_ends_at_the_target_in_small_steps() {
     for (a, v, e) in [
@@ -72,14 +86,7 @@ fn grow_reaches_a_confined_minimum_without_method_i() {
         "{events:?}"
     );
     // the answer: a minimum in contact, at the target's constraints
-    let st = sol.state.as_ref().unwrap();
-    assert!((st.area - 0.5).abs() < 1e-8, "reduced area {}", st.area);
-    assert_eq!(d.stability_index, Some(0));
-    assert!(d
-        .relaxed
-        .contact
-        .as_ref()
-        .is_some_and(|c| c.contact_vertices > 0));
+    assert_confined_minimum(&sol, d, 0.5, 0.3);
     let js = pipeline::report::json(&sol);
     assert_eq!(js["path"].as_array().unwrap().len(), d.path.len());
     assert_eq!(js["path_events"][0]["event"], "first_contact");
@@ -193,14 +200,7 @@ fn continue_starts_from_method_i_at_zero_field_where_the_target_has_none() {
         assert!(w[1].params.field - w[0].params.field <= GROW_DE + 1e-12);
     }
     // the answer: a minimum in contact, at the target's constraints
-    let st = sol.state.as_ref().unwrap();
-    assert!((st.area - 1.2).abs() < 1e-8 && (st.volume - 0.7).abs() < 1e-8);
-    assert_eq!(d.stability_index, Some(0));
-    assert!(d
-        .relaxed
-        .contact
-        .as_ref()
-        .is_some_and(|c| c.contact_vertices > 0));
+    assert_confined_minimum(&sol, d, 1.2, 0.7);
     let js = pipeline::report::json(&sol);
     assert_eq!(js["path_start"], "axisym");
 }

@@ -682,6 +682,70 @@ pub(super) fn follow_path(
     Ok(Ok((x, steps, warm.unwrap_or((0.0, 0.0)))))
 }
 
+/// The target `p` of a growth path relaxed from `x`, the path's last state (its σ, P
+/// `warm`; `steps` the path so far): as a path state ([`relax_path_state`], the run's
+/// checkpoint `save` written), and if that is not valid reached through the midpoint
+/// between the last state reached and `p` (up to [`PATH_HALVINGS`] times; the midpoint's
+/// own step halved in turn by [`follow_path`], from the last state again, at once
+/// converged). The states on the way join `steps` (a failed midpoint's too, the last not
+/// valid); the target's assessed state is returned as it ended.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn reach_target(
+    relaxer: &mut Relaxer,
+    gaps: &SelfContactSet,
+    mut x: Vec<[f64; 3]>,
+    p: &Params,
+    m: &FemMethod,
+    opts: &RelaxOptions,
+    observer: &mut dyn Observer,
+    save: &mut dyn FnMut(&RelaxState),
+    steps: &mut Vec<PathStep>,
+    mut warm: (f64, f64),
+) -> Result<Assessed> {
+    let mut from = steps.last().map_or(*p, |s| s.params);
+    let mut halved = 0;
+    loop {
+        let r = relax_path_state(
+            relaxer,
+            &x,
+            p,
+            opts,
+            true,
+            "target",
+            observer,
+            Some(&mut *save),
+        )?;
+        let a = assess(relaxer, gaps, r, p, m, observer)?;
+        if a.valid() || halved == PATH_HALVINGS || steps.is_empty() {
+            return Ok(a);
+        }
+        halved += 1;
+        let mid = midpoint(&from, p);
+        observer.stage(&format!(
+            "the target is not valid from the path's last state ({}): through a = {:.4}, \
+             e = {} first (step halved {halved}x)",
+            a.reason, mid.area, mid.field
+        ));
+        relaxer.warm_start(warm.0, warm.1);
+        match follow_path(relaxer, gaps, &x, &[from, mid, *p], m, opts, observer)? {
+            Ok((xm, more, w)) => {
+                steps.extend(more.into_iter().skip(1));
+                (x, warm, from) = (xm, w, mid);
+                relaxer.warm_start(w.0, w.1);
+            }
+            Err((_, more)) => {
+                steps.extend(more.into_iter().skip(1));
+                observer.stage(&format!(
+                    "the midpoint a = {:.4}, e = {} is not valid either: the target as it \
+                     ended",
+                    mid.area, mid.field
+                ));
+                return Ok(a);
+            }
+        }
+    }
+}
+
 /// Hands `st` to the checkpoint `save` every `every` Newton steps (0: never).
 fn checkpoint_to(save: &mut Option<&mut dyn FnMut(&RelaxState)>, every: usize, st: &RelaxState) {
     if let Some(f) = save

@@ -546,67 +546,6 @@ pub(crate) fn solve_given(
     if let (Some([sigma, pressure]), true) = (start.warm, start.path.is_empty()) {
         relaxer.warm_start(sigma, pressure);
     }
-    let mut obs = |p: &Progress| observer.relax_step(p);
-    let (r, ramp) = match start.from_field {
-        // after a growth path, the target as a path state is relaxed: out of Newton
-        // steps, resumed and restarted (the end phase of a wide contact can be slow)
-        None if !start.path.is_empty() && state.is_none() => {
-            let r = super::descend::relax_path_state(
-                &mut relaxer,
-                &start_x,
-                params,
-                &opts,
-                true,
-                "target",
-                observer,
-                Some(&mut save),
-            )?;
-            (r, Vec::new())
-        }
-        None => {
-            let r = timed("relax", || {
-                relaxer.relax_with(
-                    &start_x,
-                    params,
-                    &opts,
-                    Some(&mut obs),
-                    state.as_ref(),
-                    Some(&mut save),
-                )
-            })?;
-            (r, Vec::new())
-        }
-        Some(e0) => {
-            let fp = timed("relax", || {
-                relaxer.relax_in_field(&start_x, params, e0, &opts, Some(&mut obs), Some(&mut save))
-            })?;
-            if !fp.failed.is_empty() {
-                observer.stage(&format!(
-                    "continuation in e: relaxed at e = {}; retried at half the step after \
-                     e = {}",
-                    list(&fp.taken),
-                    list(&fp.failed)
-                ));
-            }
-            if fp.field != params.field {
-                if let Some(e) = ckpt_error {
-                    return Err(e);
-                }
-                let pk = Params {
-                    field: fp.field,
-                    ..*params
-                };
-                let reason = Reason::FieldRamp {
-                    field: fp.field,
-                    reason: fp.relaxed.reason.clone(),
-                };
-                return Ok(fem_solution(
-                    pk, start.mesh, fp.relaxed, None, fp.taken, reason,
-                ));
-            }
-            (fp.relaxed, fp.taken)
-        }
-    };
     // Self-contact (docs/conventions.md §7): a constraint of the solve only with
     // --self-contact (solve::self_term), so a valid
     // state is checked: facing distinct parts of the limit surface closer than d make it
@@ -614,63 +553,81 @@ pub(crate) fn solve_given(
     // (dense up to a thousand vertices, sparse shift-invert above), and the symmetry, for a
     // valid state. From a saddle (and with `explore` from a minimum) the solve steps along
     // the unstable (softest) modes to a lower state (pipeline::descend).
-    let mut a = super::descend::assess(&relaxer, &gaps, r, params, m, observer)?;
-    // After a growth path, a target that is not valid from the path's last state is
-    // reached through the midpoint (up to PATH_HALVINGS times; the midpoint's step halved
-    // in turn, as a path state's).
-    if let (false, Some(last)) = (start.path.is_empty(), path_steps.last().map(|s| s.params)) {
-        let mut x = start_x;
-        let mut from = last;
-        for halved in 1..=super::descend::PATH_HALVINGS {
-            if a.valid() {
-                break;
+    let (a, ramp) = if !start.path.is_empty() {
+        // after a growth path (never a resumed run: a resume has no path), the target as
+        // a path state
+        let a = super::descend::reach_target(
+            &mut relaxer,
+            &gaps,
+            start_x,
+            params,
+            m,
+            &opts,
+            observer,
+            &mut save,
+            &mut path_steps,
+            path_warm,
+        )?;
+        (a, Vec::new())
+    } else {
+        let mut obs = |p: &Progress| observer.relax_step(p);
+        let (r, ramp) = match start.from_field {
+            None => {
+                let r = timed("relax", || {
+                    relaxer.relax_with(
+                        &start_x,
+                        params,
+                        &opts,
+                        Some(&mut obs),
+                        state.as_ref(),
+                        Some(&mut save),
+                    )
+                })?;
+                (r, Vec::new())
             }
-            let mid = super::descend::midpoint(&from, params);
-            observer.stage(&format!(
-                "the target is not valid from the path's last state ({}): through a = {:.4}, \
-                 e = {} first (step halved {halved}x)",
-                a.reason, mid.area, mid.field
-            ));
-            relaxer.warm_start(path_warm.0, path_warm.1);
-            // from the last state again (at once converged), so that the midpoint's own
-            // step can be halved in turn
-            let (xm, steps, w) = match super::descend::follow_path(
-                &mut relaxer,
-                &gaps,
-                &x,
-                &[from, mid, *params],
-                m,
-                &opts,
-                observer,
-            )? {
-                Ok(ok) => ok,
-                Err((_, steps)) => {
-                    // the states tried on the way stay in the path (the last not valid)
-                    path_steps.extend(steps.into_iter().skip(1));
+            Some(e0) => {
+                let fp = timed("relax", || {
+                    relaxer.relax_in_field(
+                        &start_x,
+                        params,
+                        e0,
+                        &opts,
+                        Some(&mut obs),
+                        Some(&mut save),
+                    )
+                })?;
+                if !fp.failed.is_empty() {
                     observer.stage(&format!(
-                        "the midpoint a = {:.4}, e = {} is not valid either: the target as it \
-                         ended",
-                        mid.area, mid.field
+                        "continuation in e: relaxed at e = {}; retried at half the step after \
+                         e = {}",
+                        list(&fp.taken),
+                        list(&fp.failed)
                     ));
-                    break;
                 }
-            };
-            path_steps.extend(steps.into_iter().skip(1));
-            (x, path_warm, from) = (xm, w, mid);
-            relaxer.warm_start(w.0, w.1);
-            let r = super::descend::relax_path_state(
-                &mut relaxer,
-                &x,
-                params,
-                &opts,
-                true,
-                "target",
-                observer,
-                Some(&mut save),
-            )?;
-            a = super::descend::assess(&relaxer, &gaps, r, params, m, observer)?;
-        }
-    }
+                if fp.field != params.field {
+                    if let Some(e) = ckpt_error {
+                        return Err(e);
+                    }
+                    let pk = Params {
+                        field: fp.field,
+                        ..*params
+                    };
+                    let reason = Reason::FieldRamp {
+                        field: fp.field,
+                        reason: fp.relaxed.reason.clone(),
+                    };
+                    return Ok(fem_solution(
+                        pk, start.mesh, fp.relaxed, None, fp.taken, reason,
+                    ));
+                }
+                (fp.relaxed, fp.taken)
+            }
+        };
+        (
+            super::descend::assess(&relaxer, &gaps, r, params, m, observer)?,
+            ramp,
+        )
+    };
     if let Some(e) = ckpt_error {
         return Err(e);
     }
