@@ -119,13 +119,16 @@ fn the_discrete_minimiser_holds_distinct_sheets_at_the_gap() {
     }
 }
 
-/// The cold solve of (1.5, 0.7, 0) ends with its reason: no valid state without
-/// self-contact, the discrete minimiser's self-contact state in `discrete_self_contact`
-/// (zones of kind "self" at gap d with pressure ≥ 0 beside the wall's), exit 1.
+/// The cold solve of (1.4, 0.8, 0) ends with its reason: no valid state found, the
+/// discrete minimiser's self-contact state in `discrete_self_contact` (zones of kind "self"
+/// at gap d with pressure ≥ 0 beside the wall's), and what shooting on its ring contacts
+/// found (a band of self-contact is not a ring topology: `south-cap+self+self'+shell-ring`
+/// read off it stalls), exit 1. ((1.5, 0.7, 0), once such a case, is solved on its shell
+/// ring: tests/axisym_self_contact.rs.)
 #[test]
 fn a_case_that_needs_self_contact_says_so() {
     let (code, out, err) = run(&[
-        "axisym", "--area", "1.5", "--volume", "0.7", "--field", "0", "--json",
+        "axisym", "--area", "1.4", "--volume", "0.8", "--field", "0", "--json",
     ]);
     assert_eq!(code, 1, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
@@ -133,6 +136,10 @@ fn a_case_that_needs_self_contact_says_so() {
     assert_eq!(v["converged"], false);
     let reason = v["reason"].as_str().unwrap();
     assert!(reason.starts_with("self_contact: "), "{reason}");
+    assert!(
+        reason.contains("shooting on its ring contacts: 64 segments: "),
+        "{reason}"
+    );
     let sc = &v["discrete_self_contact"];
     let zones = sc["contact_zones"].as_array().unwrap();
     assert!(zones.iter().any(|z| z["kind"] == "wall"));

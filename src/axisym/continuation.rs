@@ -950,6 +950,11 @@ fn switch_for(s: &AxisymSolution) -> Option<Switch> {
     let tol = &TOLERANCES;
     let ev = &s.eval;
     let topo = &s.topology;
+    if topo.has_self_contact() {
+        // the wall's switches index the contacts of a wall topology; a self-contact pair's
+        // own events (the pair opening, another pair forming) are not followed yet
+        return None;
+    }
     let angles: Vec<(f64, f64)> = ev.contacts.iter().map(|c| (c[0], c[1])).collect();
     // (b) a ring whose line force is negative: release it
     let mut lf_iter = ev.line_forces.iter();
@@ -960,6 +965,7 @@ fn switch_for(s: &AxisymSolution) -> Option<Switch> {
             ContactKind::Ring => 1,
             ContactKind::Band => 2,
             ContactKind::SouthCap | ContactKind::NorthCap => 1,
+            ContactKind::SelfRing | ContactKind::SelfPartner(_) | ContactKind::ShellRing(_) => 0,
         };
         for _ in 0..edges {
             if let Some(f) = lf_iter.next() {

@@ -2,7 +2,7 @@
 //! topology and the starting unknowns (docs/conventions.md §2, contact-set discovery).
 
 use super::discrete::DiscreteProfile;
-use super::shoot::{ContactKind, Layout, Topology, Unknown, I_P, I_SIGMA};
+use super::shoot::{ContactKind, Facing, Layout, Shell, Topology, Unknown, I_P, I_SIGMA};
 use std::f64::consts::PI;
 
 /// Polar angle from the south pole of a point (ρ, z).
@@ -53,6 +53,14 @@ fn runs_of(flags: &[bool]) -> Vec<Run> {
 /// (a single touching pole node is dropped: a point contact at the axis carries no force
 /// in the continuum), one at the north pole a cap, a run of ≤ 2 nodes a ring, else a band.
 pub fn seed(dp: &DiscreteProfile, e: f64) -> (Topology, Vec<f64>) {
+    let (kinds, runs) = wall_runs(dp);
+    let topo = Topology { contacts: kinds };
+    let th = fill(dp, &topo, &runs, e);
+    (topo, th)
+}
+
+/// The wall contacts of a discrete profile as [`seed`] reads them: their kinds and node runs.
+fn wall_runs(dp: &DiscreteProfile) -> (Vec<ContactKind>, Vec<Run>) {
     let nodes = dp.nodes();
     let n = dp.psi.len();
     let flags = contact_nodes(dp, 2e-3);
@@ -79,9 +87,88 @@ pub fn seed(dp: &DiscreteProfile, e: f64) -> (Topology, Vec<f64>) {
         r.i1 - r.i0 >= 2 || (t > 0.15 && t < PI - 0.15)
     });
     let kinds = classify(&runs, n, &nodes);
-    let topo = Topology { contacts: kinds };
+    (kinds, runs)
+}
+
+/// The topology and starting θ_ext of a discrete profile minimised with the self-contact
+/// gap `d` ([`DiscreteProfile::self_zones`]): its wall contacts as [`seed`] reads them, and
+/// each self-contact zone between two sheets as a ring pair ([`ContactKind::SelfRing`] and
+/// its [`ContactKind::SelfPartner`]) at the zone's middle nodes, the partner's facing (side
+/// and turn of the tangent) from the nodes. None when the profile has no such zone, a zone
+/// is a neck (across the axis: not a ring pair), or a ring falls on a wall contact.
+pub fn seed_self(dp: &DiscreteProfile, d: f64, e: f64) -> Option<(Topology, Vec<f64>)> {
+    let nodes = dp.nodes();
+    let n = dp.psi.len();
+    let h = dp.length / n as f64;
+    let zones = dp.self_zones();
+    if zones.is_empty() || zones.iter().any(|z| z.across_axis) {
+        return None;
+    }
+    let (kinds, runs) = wall_runs(dp);
+    let mut items: Vec<(usize, ContactKind, Run)> = kinds
+        .into_iter()
+        .zip(runs)
+        .map(|(k, r)| (r.i0, k, r))
+        .collect();
+    let psi_node = |i: usize| -> f64 {
+        if i == 0 {
+            dp.psi[0]
+        } else if i >= n {
+            dp.psi[n - 1]
+        } else {
+            0.5 * (dp.psi[i - 1] + dp.psi[i])
+        }
+    };
+    for z in &zones {
+        let node = |s: [f64; 2]| (((s[0] + s[1]) / 2.0 / h).round() as usize).clamp(1, n - 1);
+        let (ia, ib) = (node(z.s), node(z.partner_s));
+        if ib <= ia + 1 {
+            return None;
+        }
+        let on_wall = |i: usize| {
+            items
+                .iter()
+                .any(|(_, k, r)| k.is_wall() && r.i0 <= i + 1 && i <= r.i1 + 1)
+        };
+        match (on_wall(ia), on_wall(ib)) {
+            (true, true) => return None,
+            (false, false) => {}
+            (wa, _) => {
+                // one sheet on the wall: the other rests on the shell there
+                let i = if wa { ib } else { ia };
+                let t = polar(nodes[i]);
+                let turns = ((psi_node(i) - t - PI) / (2.0 * PI)).round() as i8;
+                items.push((
+                    i,
+                    ContactKind::ShellRing(Shell::new(turns, d)),
+                    Run { i0: i, i1: i },
+                ));
+                continue;
+            }
+        }
+        let (pa, pb) = (nodes[ia], nodes[ib]);
+        let (psa, psb) = (psi_node(ia), psi_node(ib));
+        let nu = [-psa.sin(), psa.cos()];
+        let side = if (pb[0] - pa[0]) * nu[0] + (pb[1] - pa[1]) * nu[1] >= 0.0 {
+            1
+        } else {
+            -1
+        };
+        let turns = ((psb - psa - PI) / (2.0 * PI)).round() as i8;
+        let f = Facing::new(side, turns, d);
+        items.push((ia, ContactKind::SelfRing, Run { i0: ia, i1: ia }));
+        items.push((ib, ContactKind::SelfPartner(f), Run { i0: ib, i1: ib }));
+    }
+    items.sort_by_key(|x| x.0);
+    let topo = Topology {
+        contacts: items.iter().map(|x| x.1).collect(),
+    };
+    if !topo.is_well_formed() {
+        return None;
+    }
+    let runs: Vec<Run> = items.iter().map(|x| x.2).collect();
     let th = fill(dp, &topo, &runs, e);
-    (topo, th)
+    Some((topo, th))
 }
 
 fn classify(runs: &[Run], n: usize, nodes: &[[f64; 2]]) -> Vec<ContactKind> {
@@ -154,6 +241,12 @@ pub fn seed_topology(dp: &DiscreteProfile, topo: &Topology, e: f64) -> (Topology
                     i0: cursor + 2,
                     i1: (cursor + 6).min(n - 2),
                 })
+            }
+            ContactKind::SelfRing | ContactKind::SelfPartner(_) | ContactKind::ShellRing(_) => {
+                // a prescribed self-contact pair has no place on the wall: its rings start
+                // just after the previous contact ([`seed_self`] places them properly)
+                let i = (cursor + 2).min(n.saturating_sub(2));
+                Run { i0: i, i1: i }
             }
             ContactKind::Ring => {
                 let lo = cursor + 2;
@@ -254,6 +347,9 @@ fn fill(dp: &DiscreteProfile, topo: &Topology, runs: &[Run], e: f64) -> Vec<f64>
             Unknown::SouthHeight => dp.z0,
             Unknown::EndCurvature => axis_c(n - 3),
             Unknown::EndHeight => nodes[n][1],
+            Unknown::SelfRho(k) => nodes[runs[k].i0][0],
+            Unknown::SelfZ(k) => nodes[runs[k].i0][1],
+            Unknown::SelfPsi(k) => psi_node(runs[k].i0),
             Unknown::ContactStart(k) => polar(nodes[runs[k].i0]),
             Unknown::ContactEnd(k) => polar(nodes[runs[k].i1]),
             Unknown::RingAngle(k) => {
@@ -297,8 +393,60 @@ fn fill(dp: &DiscreteProfile, topo: &Topology, runs: &[Run], e: f64) -> Vec<f64>
             th[idx] = val;
         }
     }
-    // ring momenta: p_z = 0 and p_ρ from ℋ = 0
+    // ring momenta: p_z = 0 and p_ρ from ℋ = 0 (a self-contact ring: p_z from it where
+    // the tangent is nearly vertical)
     for (k, kind) in kinds.iter().enumerate() {
+        if let ContactKind::SelfRing | ContactKind::SelfPartner(_) = kind {
+            let at = |u: Unknown| th[lay.index(u).unwrap()];
+            // the pair's ring (a partner's position is its ring's, turned)
+            let k1 = (0..=k)
+                .rev()
+                .find(|&j| kinds[j] == ContactKind::SelfRing)
+                .expect("a well-formed pair");
+            let (rho, z, psi) = (
+                at(Unknown::SelfRho(k1)),
+                at(Unknown::SelfZ(k1)),
+                at(Unknown::SelfPsi(k1)),
+            );
+            let [rho, _, psi] = match kind {
+                ContactKind::SelfPartner(f) => f.partner(rho, z, psi),
+                _ => [rho, z, psi],
+            };
+            let Some(iq) = lay.index(Unknown::RingPPsi(k)) else {
+                continue; // the end segment is launched from the axis
+            };
+            let qpsi = th[iq];
+            let (s, c) = psi.sin_cos();
+            let (sg, p) = (th[I_SIGMA], th[I_P]);
+            let rest =
+                qpsi * qpsi / (4.0 * rho) - qpsi * s / rho - 2.0 * sg * rho - p * rho * rho * s
+                    + e * rho * s * s;
+            if c.abs() > 0.3 {
+                th[lay.index(Unknown::RingPRho(k)).unwrap()] = -rest / c;
+            } else {
+                th[lay.index(Unknown::RingPz(k)).unwrap()] = -rest / s;
+            }
+            continue;
+        }
+        if let ContactKind::ShellRing(sh) = kind {
+            let Some(iq) = lay.index(Unknown::RingPPsi(k)) else {
+                continue; // the end segment is launched from the axis
+            };
+            let t = th[lay.index(Unknown::RingAngle(k)).unwrap()];
+            let [rho, _, psi] = sh.point(t);
+            let qpsi = th[iq];
+            let (s, c) = psi.sin_cos();
+            let (sg, p) = (th[I_SIGMA], th[I_P]);
+            let rest =
+                qpsi * qpsi / (4.0 * rho) - qpsi * s / rho - 2.0 * sg * rho - p * rho * rho * s
+                    + e * rho * s * s;
+            if c.abs() > 0.3 {
+                th[lay.index(Unknown::RingPRho(k)).unwrap()] = -rest / c;
+            } else {
+                th[lay.index(Unknown::RingPz(k)).unwrap()] = -rest / s;
+            }
+            continue;
+        }
         if *kind == ContactKind::Ring {
             let ti = lay.index(Unknown::RingAngle(k)).unwrap();
             if let Some(qi) = lay.index(Unknown::RingPRho(k)) {

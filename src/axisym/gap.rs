@@ -27,6 +27,10 @@
 /// container radii: a bilayer of ~5 nm in a container of R = 0.5 µm (docs/conventions.md §7).
 pub const DEFAULT_GAP: f64 = 0.01;
 
+/// The largest gap d the command line accepts (container radii), and the widest a revolved
+/// start's method-(i) state is solved at (`pipeline::fem`).
+pub const MAX_GAP: f64 = 0.1;
+
 /// c: two points of the closed meridian curve are distinct when the arc between them is
 /// longer than c·d. With c = 2 a smooth profile whose meridian curvature radius is at least
 /// 0.53 d never has distinct points closer than d (the chord of an arc 2d on a circle of

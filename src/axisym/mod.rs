@@ -230,7 +230,8 @@ fn solve_with(
     }
     let auto = confined && opts.contact == ContactMode::Auto;
     let mut cands: Vec<AxisymSolution> = Vec::new();
-    let mut self_contact: Option<DiscreteSelfContact> = None;
+    // the discrete minimiser's self-contact state and what shooting on it found
+    let mut self_contact: Option<(DiscreteSelfContact, String)> = None;
     for &strategy in strategies {
         let found_valid = cands.iter().any(|s| s.status.is_valid());
         match strategy {
@@ -265,7 +266,10 @@ fn solve_with(
                     )
                 });
                 if !sc.zones.is_empty() {
-                    self_contact = Some(sc);
+                    stage("method (i): shooting on the self-contact pairs");
+                    let (found, tried) = self_contact_states(p, &dp, opts);
+                    cands.extend(found);
+                    self_contact = Some((sc, tried));
                 } else {
                     // no self-contact at 64 segments: the coarse profile's necks are limited
                     // to about h/2, and a neck on the wall there may open once resolved;
@@ -312,11 +316,11 @@ fn solve_with(
         Some(i) => {
             let mut s = cands.swap_remove(i);
             s.candidates = candidates;
-            if let Some(sc) = self_contact.filter(|_| !s.status.is_valid()) {
+            if let Some((sc, tried)) = self_contact.filter(|_| !s.status.is_valid()) {
                 s.reason = format!(
-                    "self_contact: no valid equilibrium without self-contact found (the state \
-                     shown: {}); the discrete minimiser with the gap d = {} ends in \
-                     self-contact ({}), which method (i) cannot shoot on yet",
+                    "self_contact: no valid equilibrium found (the state shown: {}); the \
+                     discrete minimiser with the gap d = {} ends in self-contact ({}); \
+                     shooting on its ring contacts: {tried}",
                     if s.reason.is_empty() {
                         format!("{:?}", s.status)
                     } else {
@@ -542,6 +546,71 @@ fn refined_states(p: &Params, dp: &DiscreteProfile, opts: &AxisymOptions) -> Vec
         out.extend(res.filter(|s| s.residual < 1e-8));
     }
     out
+}
+
+/// Segment counts at which [`self_contact_states`] seeds shooting (each refined from the
+/// previous, with the gap).
+const SELF_CONTACT_SEGMENTS: [usize; 5] = [64, 80, 96, 112, 128];
+
+/// [`Strategy::SelfContact`]: the states polished on the self-contact topology read off
+/// the discrete profile `dp` minimised with the gap ([`discover::seed_self`]), seeded at
+/// [`SELF_CONTACT_SEGMENTS`] in turn until one is valid (only converged states, valid or
+/// not, are kept); with the attempts in words (each seed's topology and how it ended).
+fn self_contact_states(
+    p: &Params,
+    dp: &DiscreteProfile,
+    opts: &AxisymOptions,
+) -> (Vec<AxisymSolution>, String) {
+    let mut fine = dp.clone();
+    let mut out = Vec::new();
+    let mut tried: Vec<String> = Vec::new();
+    for n in SELF_CONTACT_SEGMENTS {
+        if n != fine.psi.len() {
+            fine = discrete_min(
+                &discrete::from_polyline(&fine.nodes(), n),
+                p,
+                true,
+                Some(opts.gap),
+            );
+        }
+        let Some((topo, th)) = discover::seed_self(&fine, opts.gap, p.field) else {
+            tried.push(format!("{n} segments: no ring contact to shoot on"));
+            continue;
+        };
+        let lay = Layout::new(&topo, fine.z0);
+        let t0 = std::time::Instant::now();
+        let res = polish(p, &lay, &th, None, opts);
+        trace(|| {
+            format!(
+                "e = {}: self-contact attempt {} from {n} segments: {} in {:.3} s",
+                p.field,
+                topo.name(),
+                res.as_ref().map_or("evaluation failed".into(), |s| format!(
+                    "{:?} {}, max |R| = {:.1e}, E = {:.8}",
+                    s.status, s.reason, s.residual, s.eval.energy
+                )),
+                t0.elapsed().as_secs_f64()
+            )
+        });
+        tried.push(format!(
+            "{n} segments: {} {}",
+            topo.name(),
+            res.as_ref()
+                .map_or("(evaluation failed)".into(), |s| if s.status.is_valid() {
+                    "valid".to_string()
+                } else {
+                    format!("{:?} at max |R| = {:.1e}", s.status, s.residual)
+                })
+        ));
+        if let Some(s) = res.filter(|s| s.residual < 1e-8) {
+            let valid = s.status.is_valid();
+            out.push(s);
+            if valid {
+                break;
+            }
+        }
+    }
+    (out, tried.join(", "))
 }
 
 /// The free branch `b` at `p` (volume `v`): near the sphere (δ = 1 − v_red <

@@ -30,8 +30,16 @@ use super::ode::{self, Coeffs, OdeFailure, OdeOptions, Sample, NY};
 use nalgebra::{DMatrix, DVector};
 use std::f64::consts::PI;
 
-/// Local parameter count of a segment (4 launch parameters, L, σ, P, e).
-const NL: usize = 8;
+/// Local parameter count of a segment (up to 6 launch parameters, L, σ, P, e).
+const NL: usize = 10;
+/// Slot of the segment's arc length L among its local parameters.
+const SL: usize = 6;
+/// Slot of σ (then P, e).
+const SSIG: usize = 7;
+/// Slot of P.
+const SP: usize = 8;
+/// Slot of e.
+const SE: usize = 9;
 /// Maximum number of global unknowns (plus the field e).
 pub const NG: usize = 32;
 type DG = Dual<NG>;
@@ -51,6 +59,126 @@ pub enum ContactKind {
     Ring,
     /// Cap around the north pole, [t_a, π].
     NorthCap,
+    /// The first ring of a self-contact pair (docs/self-contact.md): a circle of the
+    /// profile at (ρ₁, z₁) with tangent angle ψ₁, pressed by the next [`SelfPartner`]
+    /// across the gap d.
+    ///
+    /// [`SelfPartner`]: ContactKind::SelfPartner
+    SelfRing,
+    /// The second ring of the pair, at P₂ = P₁ + d·side·ν(ψ₁), ν(ψ) = (−sin ψ, cos ψ), with
+    /// the antiparallel tangent ψ₂ = ψ₁ + (2·turns + 1)π (two strands of a simple closed
+    /// meridian curve facing each other). The pair pushes apart: along n̂ = side·ν(ψ₁) the
+    /// momenta jump by Δp₁ = G n̂ at ring 1 and Δp₂ = −G n̂ at ring 2 (equal and opposite
+    /// ring forces, 2πρ₁F₁ = 2πρ₂F₂ = πG), G ≥ 0.
+    SelfPartner(Facing),
+    /// A ring of the profile against the *shell*, the sphere of radius 1 − d inside the
+    /// part of the membrane that lies on the wall (docs/self-contact.md): an inner sheet
+    /// pressed against the outer one where the wall holds that. At polar angle t it is at
+    /// (1 − d)(sin t, −cos t) with the tangent reversed, ψ = t + (2·turns + 1)π (the two
+    /// sheets of a simple closed meridian face each other antiparallel); it is entered and
+    /// left as a wall ring (ℋ, p_ψ and the tangential momentum continuous, the momenta
+    /// jumping by 2ρF(sin t, −cos t), F ≥ 0 its line force). The outer sheet carries the
+    /// push to the wall: valid only where it lies on the wall, t inside a band or cap.
+    ShellRing(Shell),
+}
+
+/// The shell of a [`ContactKind::ShellRing`]: the gap d and the turn of its tangent.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct Shell {
+    /// ψ − t = (2·turns + 1)π.
+    pub turns: i8,
+    /// The gap d (bits of the f64: a topology is compared exactly).
+    gap_bits: u64,
+}
+
+impl Shell {
+    /// The shell at the gap `d`, with `turns`.
+    pub fn new(turns: i8, d: f64) -> Shell {
+        Shell {
+            turns,
+            gap_bits: d.to_bits(),
+        }
+    }
+    /// The gap d.
+    pub fn gap(&self) -> f64 {
+        f64::from_bits(self.gap_bits)
+    }
+    /// The shell radius 1 − d.
+    pub fn radius(&self) -> f64 {
+        1.0 - self.gap()
+    }
+    /// The ring's (ρ, z, ψ) at polar angle t.
+    pub fn point<T: Scalar>(&self, t: T) -> [T; 3] {
+        let r = self.radius();
+        [
+            t.sin() * r,
+            t.cos() * (-r),
+            t + (2.0 * self.turns as f64 + 1.0) * PI,
+        ]
+    }
+}
+
+/// How the partner of a self-contact pair faces its first ring ([`ContactKind::SelfPartner`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct Facing {
+    /// +1: the partner lies on the left normal ν(ψ₁) = (−sin ψ₁, cos ψ₁) of ring 1; −1: on
+    /// the right.
+    pub side: i8,
+    /// ψ₂ − ψ₁ = (2·turns + 1)π.
+    pub turns: i8,
+    /// The gap d (bits of the f64: a topology is compared exactly).
+    gap_bits: u64,
+}
+
+impl Facing {
+    /// A facing on `side` (±1), `turns`, at the gap `d`.
+    pub fn new(side: i8, turns: i8, d: f64) -> Facing {
+        Facing {
+            side: side.signum(),
+            turns,
+            gap_bits: d.to_bits(),
+        }
+    }
+    /// The gap d.
+    pub fn gap(&self) -> f64 {
+        f64::from_bits(self.gap_bits)
+    }
+    /// ψ₂ − ψ₁.
+    pub fn turn_angle(&self) -> f64 {
+        (2.0 * self.turns as f64 + 1.0) * PI
+    }
+    /// The unit normal n̂ = side·ν(ψ₁) from ring 1 towards ring 2.
+    pub fn normal<T: Scalar>(&self, psi1: T) -> [T; 2] {
+        let sd = self.side as f64;
+        [psi1.sin() * (-sd), psi1.cos() * sd]
+    }
+    /// The partner ring (ρ₂, z₂, ψ₂) of ring 1 at (ρ₁, z₁, ψ₁).
+    pub fn partner<T: Scalar>(&self, rho1: T, z1: T, psi1: T) -> [T; 3] {
+        let nn = self.normal(psi1);
+        let d = self.gap();
+        [rho1 + nn[0] * d, z1 + nn[1] * d, psi1 + self.turn_angle()]
+    }
+}
+
+impl ContactKind {
+    /// A contact with the container wall (not a self-contact ring).
+    pub fn is_wall(&self) -> bool {
+        !matches!(
+            self,
+            ContactKind::SelfRing | ContactKind::SelfPartner(_) | ContactKind::ShellRing(_)
+        )
+    }
+    /// A ring (on the wall or on the shell): one polar angle, launched like a wall ring.
+    pub fn is_ring(&self) -> bool {
+        matches!(self, ContactKind::Ring | ContactKind::ShellRing(_))
+    }
+    /// The (ρ, z, ψ) of a ring at polar angle t: on the wall, or on the shell.
+    fn ring_point<T: Scalar>(&self, t: T) -> [T; 3] {
+        match self {
+            ContactKind::ShellRing(sh) => sh.point(t),
+            _ => [t.sin(), -t.cos(), t],
+        }
+    }
 }
 
 /// A contact topology: the contacts in order from the south pole.
@@ -84,7 +212,32 @@ impl Topology {
             ContactKind::NorthCap => i + 1 == m,
             _ => true,
         });
-        ends_ok && !(m == 2 && self.contacts == [ContactKind::SouthCap, ContactKind::NorthCap])
+        // self-contact pairs: each ring followed by its partner before the next ring, not
+        // last, and some wall contact (a profile without one has a free translation)
+        let mut open = false;
+        let mut pairs_ok = true;
+        for c in &self.contacts {
+            match c {
+                ContactKind::SelfRing => {
+                    pairs_ok &= !open;
+                    open = true;
+                }
+                ContactKind::SelfPartner(_) => {
+                    pairs_ok &= open;
+                    open = false;
+                }
+                _ => {}
+            }
+        }
+        let has_self = self.has_self_contact();
+        pairs_ok &= !open && (!has_self || self.contacts.iter().any(|c| c.is_wall()));
+        ends_ok
+            && pairs_ok
+            && !(m == 2 && self.contacts == [ContactKind::SouthCap, ContactKind::NorthCap])
+    }
+    /// Whether the topology has a self-contact pair.
+    pub fn has_self_contact(&self) -> bool {
+        self.contacts.iter().any(|c| !c.is_wall())
     }
 }
 
@@ -96,6 +249,9 @@ impl std::fmt::Display for ContactKind {
             ContactKind::Band => "band",
             ContactKind::Ring => "ring",
             ContactKind::NorthCap => "north-cap",
+            ContactKind::SelfRing => "self",
+            ContactKind::SelfPartner(_) => "self'",
+            ContactKind::ShellRing(_) => "shell-ring",
         })
     }
 }
@@ -135,6 +291,14 @@ enum SegKind {
     Wall,
     /// From a ring, forward. Params: t, q_ψ, q_ρ, q_z.
     Ring,
+    /// From a shell ring, forward. Params: t, q_ψ, q_ρ, q_z.
+    ShellRing(Shell),
+    /// From the first ring of a self-contact pair, forward. Params: ρ₁, z₁, ψ₁, q_ψ, q_ρ,
+    /// q_z.
+    SelfLaunch,
+    /// From the partner ring, forward: at [`Facing::partner`] of the params ρ₁, z₁, ψ₁ (ring
+    /// 1's), with q_ψ, q_ρ, q_z.
+    PartnerLaunch(Facing),
 }
 
 #[derive(Clone, Debug)]
@@ -187,6 +351,12 @@ pub enum Unknown {
     RingPRho(usize),
     /// Momentum p_z (constant along a free segment) of the segment after ring `k`.
     RingPz(usize),
+    /// ρ of self-contact ring `k` (the first of its pair).
+    SelfRho(usize),
+    /// z of self-contact ring `k`.
+    SelfZ(usize),
+    /// Tangent angle ψ of self-contact ring `k`.
+    SelfPsi(usize),
     /// Arc length of free segment `j`, counted in profile order (`j` contacts before it).
     Length(usize),
     /// Total arc length of a no-contact profile (split at [`SPLIT`] between its two axis
@@ -211,6 +381,9 @@ impl std::fmt::Display for Unknown {
             Unknown::RingPPsi(k) => write!(f, "q_psi[{k}]"),
             Unknown::RingPRho(k) => write!(f, "q_rho[{k}]"),
             Unknown::RingPz(k) => write!(f, "q_z[{k}]"),
+            Unknown::SelfRho(k) => write!(f, "rho_self[{k}]"),
+            Unknown::SelfZ(k) => write!(f, "z_self[{k}]"),
+            Unknown::SelfPsi(k) => write!(f, "psi_self[{k}]"),
             Unknown::Length(j) => write!(f, "L[{j}]"),
             Unknown::TotalLength => write!(f, "L[total]"),
         }
@@ -227,6 +400,11 @@ pub struct Layout {
     segs: Vec<SegSpec>,
     /// Per contact: indices of (t_a, t_b) in θ (equal for a ring; None at a pole).
     contact_idx: Vec<(Option<usize>, Option<usize>)>,
+    /// Per contact: indices of (ρ, z, ψ) of the self-contact ring in θ (a partner: those of
+    /// its ring; None for a wall contact).
+    self_idx: Vec<Option<[usize; 3]>>,
+    /// Per contact: the contact index of a partner's ring.
+    partner_of: Vec<Option<usize>>,
     /// For each contact, the index of the free segment before / after it.
     seg_before: Vec<Option<usize>>,
     seg_after: Vec<Option<usize>>,
@@ -250,8 +428,27 @@ impl Layout {
         };
         let m = topo.contacts.len();
         let mut contact_idx = Vec::with_capacity(m);
+        let mut self_idx: Vec<Option<[usize; 3]>> = vec![None; m];
+        let mut partner_of = vec![None; m];
+        let mut ring_of_pair = None;
         for (k, c) in topo.contacts.iter().enumerate() {
             let ci = match c {
+                ContactKind::SelfRing => {
+                    let r = push(&mut unknowns, Unknown::SelfRho(k));
+                    let z = push(&mut unknowns, Unknown::SelfZ(k));
+                    let a = push(&mut unknowns, Unknown::SelfPsi(k));
+                    self_idx[k] = Some([r, z, a]);
+                    ring_of_pair = Some(k);
+                    (None, None)
+                }
+                ContactKind::SelfPartner(_) => {
+                    let k1 = ring_of_pair
+                        .take()
+                        .expect("a self-contact partner without its ring");
+                    self_idx[k] = self_idx[k1];
+                    partner_of[k] = Some(k1);
+                    (None, None)
+                }
                 ContactKind::SouthCap => (None, Some(push(&mut unknowns, Unknown::ContactEnd(k)))),
                 ContactKind::NorthCap => {
                     (Some(push(&mut unknowns, Unknown::ContactStart(k))), None)
@@ -261,7 +458,7 @@ impl Layout {
                     let b = push(&mut unknowns, Unknown::ContactEnd(k));
                     (Some(a), Some(b))
                 }
-                ContactKind::Ring => {
+                ContactKind::Ring | ContactKind::ShellRing(_) => {
                     let t = push(&mut unknowns, Unknown::RingAngle(k));
                     (Some(t), Some(t))
                 }
@@ -272,9 +469,9 @@ impl Layout {
         let mut seg_before = vec![None; m];
         let mut seg_after = vec![None; m];
         let base = |unknowns: &mut Vec<Unknown>, map: &mut [Option<usize>; NL], len: Unknown| {
-            map[4] = Some(push(unknowns, len));
-            map[5] = Some(I_SIGMA);
-            map[6] = Some(I_P);
+            map[SL] = Some(push(unknowns, len));
+            map[SSIG] = Some(I_SIGMA);
+            map[SP] = Some(I_P);
         };
         if m == 0 {
             let mut map = [None; NL];
@@ -282,9 +479,9 @@ impl Layout {
             map[0] = Some(push(&mut unknowns, Unknown::SouthCurvature));
             consts[1] = z0_fixed;
             base(&mut unknowns, &mut map, Unknown::TotalLength);
-            let lhalf = map[4];
+            let lhalf = map[SL];
             let mut scale = [1.0; NL];
-            scale[4] = SPLIT;
+            scale[SL] = SPLIT;
             segs.push(SegSpec {
                 kind: SegKind::AxisSouth,
                 map,
@@ -294,11 +491,11 @@ impl Layout {
             let mut map2 = [None; NL];
             map2[0] = Some(push(&mut unknowns, Unknown::EndCurvature));
             map2[1] = Some(push(&mut unknowns, Unknown::EndHeight));
-            map2[4] = lhalf;
-            map2[5] = Some(I_SIGMA);
-            map2[6] = Some(I_P);
+            map2[SL] = lhalf;
+            map2[SSIG] = Some(I_SIGMA);
+            map2[SP] = Some(I_P);
             let mut scale = [1.0; NL];
-            scale[4] = 1.0 - SPLIT;
+            scale[SL] = 1.0 - SPLIT;
             segs.push(SegSpec {
                 kind: SegKind::AxisNorth,
                 map: map2,
@@ -329,12 +526,26 @@ impl Layout {
                     map[0] = Some(push(&mut unknowns, Unknown::EndCurvature));
                     map[1] = Some(push(&mut unknowns, Unknown::EndHeight));
                     SegKind::AxisNorth
-                } else if topo.contacts[k] == ContactKind::Ring {
+                } else if topo.contacts[k].is_ring() {
                     map[0] = contact_idx[k].1;
                     map[1] = Some(push(&mut unknowns, Unknown::RingPPsi(k)));
                     map[2] = Some(push(&mut unknowns, Unknown::RingPRho(k)));
                     map[3] = Some(push(&mut unknowns, Unknown::RingPz(k)));
-                    SegKind::Ring
+                    match topo.contacts[k] {
+                        ContactKind::ShellRing(sh) => SegKind::ShellRing(sh),
+                        _ => SegKind::Ring,
+                    }
+                } else if let Some(ix) = self_idx[k] {
+                    for (i, &g) in ix.iter().enumerate() {
+                        map[i] = Some(g);
+                    }
+                    map[3] = Some(push(&mut unknowns, Unknown::RingPPsi(k)));
+                    map[4] = Some(push(&mut unknowns, Unknown::RingPRho(k)));
+                    map[5] = Some(push(&mut unknowns, Unknown::RingPz(k)));
+                    match topo.contacts[k] {
+                        ContactKind::SelfPartner(f) => SegKind::PartnerLaunch(f),
+                        _ => SegKind::SelfLaunch,
+                    }
                 } else {
                     map[0] = contact_idx[k].1;
                     map[1] = Some(push(&mut unknowns, Unknown::LineForce(k)));
@@ -356,13 +567,15 @@ impl Layout {
         }
         let n = unknowns.len();
         for s in segs.iter_mut() {
-            s.map[7] = Some(n); // e
+            s.map[SE] = Some(n); // e
         }
         Layout {
             topo: topo.clone(),
             n,
             segs,
             contact_idx,
+            self_idx,
+            partner_of,
             seg_before,
             seg_after,
             unknowns,
@@ -408,9 +621,9 @@ fn eval_segment<T: Scalar>(
     opt: &OdeOptions,
     record: Option<&mut Vec<Sample>>,
 ) -> Result<SegOut<T>, OdeFailure> {
-    let (sigma, p, e) = (lp[5], lp[6], lp[7]);
+    let (sigma, p, e) = (lp[SSIG], lp[SP], lp[SE]);
     let zero = T::cst(0.0);
-    let l = lp[4];
+    let l = lp[SL];
     if l.re() <= 0.0 {
         return Err(OdeFailure::StepFailure);
     }
@@ -460,9 +673,13 @@ fn eval_segment<T: Scalar>(
                 pz: zero,
             })
         }
-        SegKind::Wall | SegKind::Ring => {
+        SegKind::Wall | SegKind::Ring | SegKind::ShellRing(_) => {
             let t = lp[0];
-            let (w, pw) = wall_state(t, sigma, p, e);
+            let (mut w, pw) = wall_state(t, sigma, p, e);
+            if let SegKind::ShellRing(sh) = kind {
+                let q = sh.point(t);
+                w = [q[0], q[1], q[2], w[3]];
+            }
             let (ppsi, prho, pz) = if kind == SegKind::Wall {
                 let f2 = t.sin() * lp[1] * 2.0;
                 (w[3], pw[0] + f2 * t.sin(), pw[1] - f2 * t.cos())
@@ -471,6 +688,22 @@ fn eval_segment<T: Scalar>(
             };
             let k = Coeffs { sigma, p, e, pz };
             let y0 = [w[0], w[1], w[2], ppsi, prho, zero, zero, zero, zero];
+            let y1 = ode::integrate(y0, l, &k, opt, record)?;
+            Ok(SegOut {
+                first: y0,
+                last: y1,
+                integrals: [y1[5], y1[6], y1[7], y1[8]],
+                pz,
+            })
+        }
+        SegKind::SelfLaunch | SegKind::PartnerLaunch(_) => {
+            let at = match kind {
+                SegKind::PartnerLaunch(f) => f.partner(lp[0], lp[1], lp[2]),
+                _ => [lp[0], lp[1], lp[2]],
+            };
+            let pz = lp[5];
+            let k = Coeffs { sigma, p, e, pz };
+            let y0 = [at[0], at[1], at[2], lp[3], lp[4], zero, zero, zero, zero];
             let y1 = ode::integrate(y0, l, &k, opt, record)?;
             Ok(SegOut {
                 first: y0,
@@ -534,7 +767,7 @@ fn assemble<T: Scalar>(lay: &Layout, th: &[T], segs: &[SegOut<T>], tg: &Targets)
         let (ia, ib) = lay.contact_idx[k];
         let ta = ia.map(|i| th[i]).unwrap_or(T::cst(0.0));
         let tb = ib.map(|i| th[i]).unwrap_or(T::cst(PI));
-        if *c != ContactKind::Ring {
+        if c.is_wall() && *c != ContactKind::Ring {
             let w = wall_integrals(ta, tb);
             area += w[0];
             vol += w[1];
@@ -562,15 +795,18 @@ fn assemble<T: Scalar>(lay: &Layout, th: &[T], segs: &[SegOut<T>], tg: &Targets)
                     r.push(y[i] - w[i]);
                 }
             }
-            ContactKind::Ring => {
-                let t = th[ia.unwrap()];
-                let (w, _) = wall_state(t, sigma, p, e);
+            ContactKind::Ring | ContactKind::ShellRing(_) => {
+                let w = kind.ring_point(th[ia.unwrap()]);
                 let yl = &segs[lay.seg_before[k].unwrap()].last;
                 for i in 0..3 {
                     r.push(yl[i] - w[i]);
                 }
             }
             ContactKind::SouthCap => {}
+            ContactKind::SelfRing | ContactKind::SelfPartner(_) => {
+                self_conditions(lay, k, th, segs, &mut r);
+                continue;
+            }
         }
         // right side
         if let Some(si) = lay.seg_after[k] {
@@ -583,16 +819,18 @@ fn assemble<T: Scalar>(lay: &Layout, th: &[T], segs: &[SegOut<T>], tg: &Targets)
                         r.push(seg.first[i] - w[i]);
                     }
                 }
-                (ContactKind::Ring, SegKind::AxisNorth) => {
-                    let t = th[ia.unwrap()];
-                    let (w, _) = wall_state(t, sigma, p, e);
+                (ContactKind::Ring | ContactKind::ShellRing(_), SegKind::AxisNorth) => {
+                    let w = kind.ring_point(th[ia.unwrap()]);
                     for i in 0..3 {
                         r.push(seg.first[i] - w[i]);
                     }
                     let yl = &segs[lay.seg_before[k].unwrap()].last;
                     r.push(yl[3] - seg.first[3]);
                 }
-                (ContactKind::Ring, SegKind::Ring) => {
+                (
+                    ContactKind::Ring | ContactKind::ShellRing(_),
+                    SegKind::Ring | SegKind::ShellRing(_),
+                ) => {
                     let t = th[ia.unwrap()];
                     let yl = &segs[lay.seg_before[k].unwrap()].last;
                     let left_pz = segs[lay.seg_before[k].unwrap()].pz;
@@ -606,6 +844,61 @@ fn assemble<T: Scalar>(lay: &Layout, th: &[T], segs: &[SegOut<T>], tg: &Targets)
         }
     }
     r
+}
+
+/// The junction conditions at self-contact ring `k` (the module doc of
+/// [`ContactKind::SelfPartner`]): the arriving segment ends at the ring, (ρ, z, ψ) = ring's
+/// (at the partner, [`Facing::partner`] of ring 1's unknowns); the segment after it starts
+/// there (built into its launch, or, for the backward end segment, matched); p_ψ and the
+/// tangential part of p are continuous (for the backward end segment the latter follows
+/// from ℋ = 0 on both sides); at the partner, the normal jumps of ring 1 and ring 2 cancel,
+/// (Δp₁ + Δp₂)·n̂ = 0.
+fn self_conditions<T: Scalar>(
+    lay: &Layout,
+    k: usize,
+    th: &[T],
+    segs: &[SegOut<T>],
+    r: &mut Vec<T>,
+) {
+    let ix = lay.self_idx[k].expect("a self-contact ring has its unknowns");
+    let ring = [th[ix[0]], th[ix[1]], th[ix[2]]];
+    let kind = lay.topo.contacts[k];
+    let at = match kind {
+        ContactKind::SelfPartner(f) => f.partner(ring[0], ring[1], ring[2]),
+        _ => ring,
+    };
+    let left = &segs[lay.seg_before[k].expect("a self-contact ring follows a segment")];
+    for i in 0..3 {
+        r.push(left.last[i] - at[i]);
+    }
+    let si = lay.seg_after[k].expect("a self-contact ring precedes a segment");
+    let right = &segs[si];
+    if lay.segs[si].kind == SegKind::AxisNorth {
+        for i in 0..3 {
+            r.push(right.first[i] - at[i]);
+        }
+    }
+    r.push(left.last[ode::PPSI] - right.first[ode::PPSI]);
+    let jump = |left: &SegOut<T>, right: &SegOut<T>| {
+        [
+            right.first[ode::PRHO] - left.last[ode::PRHO],
+            right.pz - left.pz,
+        ]
+    };
+    let dp = jump(left, right);
+    if lay.segs[si].kind != SegKind::AxisNorth {
+        let (s, c) = at[2].sin_cos();
+        r.push(dp[0] * c + dp[1] * s);
+    }
+    if let ContactKind::SelfPartner(f) = kind {
+        let k1 = lay.partner_of[k].expect("a partner has its ring");
+        let dp1 = jump(
+            &segs[lay.seg_before[k1].unwrap()],
+            &segs[lay.seg_after[k1].unwrap()],
+        );
+        let nn = f.normal(ring[2]);
+        r.push((dp1[0] + dp[0]) * nn[0] + (dp1[1] + dp[1]) * nn[1]);
+    }
 }
 
 fn local_params<T: Scalar>(spec: &SegSpec, th: &[f64], lift: impl Fn(f64, usize) -> T) -> [T; NL] {
@@ -727,6 +1020,8 @@ pub fn residual_jacobian(
         let active = spec.map.iter().filter(|m| m.is_some()).count();
         outs.push(if active <= 6 {
             segment_lifted::<6>(spec, th, opt)?
+        } else if active <= 8 {
+            segment_lifted::<8>(spec, th, opt)?
         } else {
             segment_lifted::<NL>(spec, th, opt)?
         });
@@ -1225,11 +1520,35 @@ pub struct Evaluation {
     pub self_intersecting: bool,
     /// Smallest meridional curvature ψ' at a ring minus 1 (must be ≥ 0 to stay inside).
     pub ring_curvature_margin: Option<f64>,
+    /// The self-contact rings, in profile order (a pair: ring, then partner).
+    pub self_rings: Vec<SelfRingForce>,
     /// Profile samples: (s, ρ, z, ψ, u, contact).
     #[serde(skip)]
     pub samples: Vec<ProfileSample>,
     /// ∂E*/∂e by Hellmann–Feynman: J = ½∫((z·n)² − 1) dA (integrated along the profile).
     pub flexo_integral: f64,
+}
+
+/// A self-contact ring of a solved profile ([`ContactKind::SelfRing`], its partner).
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct SelfRingForce {
+    /// Arc length from the south axis point.
+    pub s: f64,
+    /// Distance from the axis.
+    pub rho: f64,
+    /// Height.
+    pub z: f64,
+    /// Tangent angle.
+    pub psi: f64,
+    /// Line force per unit length pushing it away from its partner, F = G/(2ρ) (κ/R; ≥ 0
+    /// in a valid state), G the normal momentum jump (π-scaled: the pair's ring forces
+    /// 2πρF are equal and opposite).
+    pub force: f64,
+    /// The momentum jump along the pair's normal n̂, G (ring 1: Δp·n̂; the partner:
+    /// −Δp·n̂): equal on both rings of a solved pair. A shell ring: Δp·(sin t, −cos t).
+    pub jump: f64,
+    /// A ring on the shell ([`ContactKind::ShellRing`]): its polar angle t.
+    pub shell_angle: Option<f64>,
 }
 
 /// One sample of the profile.
@@ -1289,6 +1608,7 @@ pub fn evaluate_recorded(
         ef += o.integrals[3];
     }
     let mut contacts = Vec::new();
+    let mut self_rings: Vec<SelfRingForce> = Vec::new();
     let mut line_forces = Vec::new();
     let mut pmin: Option<f64> = None;
     let mut fz = 0.0;
@@ -1303,10 +1623,72 @@ pub fn evaluate_recorded(
         let ta = ia.map(|i| th[i]).unwrap_or(0.0);
         let tb = ib.map(|i| th[i]).unwrap_or(PI);
         contacts.push([ta, tb]);
+        if let Some(ix) = lay.self_idx[k] {
+            let ring = [th[ix[0]], th[ix[1]], th[ix[2]]];
+            let (at, nn, sign) = match kind {
+                ContactKind::SelfPartner(f) => (
+                    f.partner(ring[0], ring[1], ring[2]),
+                    f.normal(ring[2]),
+                    -1.0,
+                ),
+                _ => {
+                    // the pair's normal is its partner's facing
+                    let f = lay.topo.contacts[k + 1..]
+                        .iter()
+                        .find_map(|c| match c {
+                            ContactKind::SelfPartner(f) => Some(*f),
+                            _ => None,
+                        })
+                        .expect("a self-contact ring has a partner");
+                    (ring, f.normal(ring[2]), 1.0)
+                }
+            };
+            let left = &outs[lay.seg_before[k].unwrap()];
+            let right = &outs[lay.seg_after[k].unwrap()];
+            let dp = [right.first[4] - left.last[4], right.pz - left.pz];
+            let g = sign * (dp[0] * nn[0] + dp[1] * nn[1]);
+            self_rings.push(SelfRingForce {
+                s: f64::NAN,
+                rho: at[0],
+                z: at[1],
+                psi: at[2],
+                force: g / (2.0 * at[0]),
+                jump: g,
+                shell_angle: None,
+            });
+            continue;
+        }
         let line = |t: f64, dp: [f64; 2]| {
             let nn = nhat(t);
             (dp[0] * nn[0] + dp[1] * nn[1]) / (2.0 * t.sin())
         };
+        if let ContactKind::ShellRing(sh) = kind {
+            // a ring on the shell: its push goes through the outer sheet to the wall
+            let left = &outs[lay.seg_before[k].unwrap()];
+            let right = &outs[lay.seg_after[k].unwrap()];
+            let dp = [right.first[4] - left.last[4], right.pz - left.pz];
+            let at = sh.point(ta);
+            let nn = nhat(ta);
+            let g = dp[0] * nn[0] + dp[1] * nn[1];
+            let f = g / (2.0 * at[0]);
+            fz += f * ta.cos() * 2.0 * PI * at[0];
+            self_rings.push(SelfRingForce {
+                s: f64::NAN,
+                rho: at[0],
+                z: at[1],
+                psi: at[2],
+                force: f,
+                jump: g,
+                shell_angle: Some(ta),
+            });
+            // inside the shell, traversed backwards: ψ' ≤ −1/(1 − d) on both sides
+            for y in [&left.last, &right.first] {
+                let dpsi = y[3] / (2.0 * y[0]) - y[2].sin() / y[0];
+                let mg = -dpsi - 1.0 / sh.radius();
+                ring_margin = Some(ring_margin.map_or(mg, |x: f64| x.min(mg)));
+            }
+            continue;
+        }
         if kind == ContactKind::Ring {
             let left = &outs[lay.seg_before[k].unwrap()];
             let ri = lay.seg_after[k].unwrap();
@@ -1358,10 +1740,29 @@ pub fn evaluate_recorded(
     let mut rmax = 0.0f64;
     let mut rho_min = f64::INFINITY;
     let mut s_acc = 0.0;
+    // the wall's samples are chords of the unit circle, 1.25e-5 inside it at a spacing of
+    // 0.01: around a shell ring pressing on the wall from inside they are graded down to
+    // 4.7e-6 (sagitta 3e-12) over ±0.03, so that the gap measured on the samples is the ring's d
+    let shell_angles: Vec<f64> = self_rings.iter().filter_map(|r| r.shell_angle).collect();
     let push_wall = |samples: &mut Vec<ProfileSample>, s0: f64, ta: f64, tb: f64| {
         let nn = (((tb - ta) / 0.01).ceil() as usize).max(2);
-        for i in 0..=nn {
-            let t = ta + (tb - ta) * i as f64 / nn as f64;
+        let mut ts: Vec<f64> = (0..=nn)
+            .map(|i| ta + (tb - ta) * i as f64 / nn as f64)
+            .collect();
+        for &tr in shell_angles.iter().filter(|&&t| t > ta && t < tb) {
+            const J: usize = 80;
+            for j in 0..=J {
+                let off = 0.03 * (j as f64 / J as f64).powi(2);
+                ts.extend(
+                    [tr - off, tr + off]
+                        .into_iter()
+                        .filter(|&t| t > ta && t < tb),
+                );
+            }
+        }
+        ts.sort_by(f64::total_cmp);
+        ts.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
+        for t in ts {
             let u = 2.0 - 0.5 * e * t.sin().powi(2);
             samples.push(ProfileSample {
                 s: s0 + (t - ta),
@@ -1392,16 +1793,24 @@ pub fn evaluate_recorded(
     for &(is_contact, idx) in &order {
         if is_contact {
             let [ta, tb] = contacts[idx];
-            if lay.topo.contacts[idx] != ContactKind::Ring {
+            let kind = lay.topo.contacts[idx];
+            if kind.is_wall() && kind != ContactKind::Ring {
                 push_wall(&mut samples, s_acc, ta, tb);
                 s_acc += tb - ta;
+            }
+            if !kind.is_wall() {
+                let j = lay.topo.contacts[..idx]
+                    .iter()
+                    .filter(|c| !c.is_wall())
+                    .count();
+                self_rings[j].s = s_acc;
             }
             continue;
         }
         let si = idx;
         let spec = &lay.segs[si];
         let lp = local_params::<f64>(spec, th, |x, _| x);
-        let len = lp[4];
+        let len = lp[SL];
         let o = &outs[si];
         let k = Coeffs {
             sigma,
@@ -1483,6 +1892,13 @@ pub fn evaluate_recorded(
             samples[i].u = samples[j].u;
         }
     }
+    // the evaluation's contacts are the wall's
+    let contacts: Vec<[f64; 2]> = contacts
+        .into_iter()
+        .zip(&lay.topo.contacts)
+        .filter(|(_, k)| k.is_wall())
+        .map(|(c, _)| c)
+        .collect();
     let self_intersecting = polyline_self_intersects(&samples);
     let lf_min = line_forces
         .iter()
@@ -1507,6 +1923,7 @@ pub fn evaluate_recorded(
         min_rho_interior: rho_min,
         self_intersecting,
         ring_curvature_margin: ring_margin,
+        self_rings,
         samples,
         flexo_integral,
     })

@@ -87,6 +87,35 @@ pub(crate) fn judge(ev: &Evaluation, confined: bool, gap: Option<&Gap>) -> (Stat
             }
         }
     }
+    // a shell ring presses on an outer sheet that the wall holds: inside a band or cap
+    if let Some(t) = ev
+        .self_rings
+        .iter()
+        .filter_map(|r| r.shell_angle)
+        .find(|&t| {
+            !ev.contacts
+                .iter()
+                .any(|c| c[1] > c[0] && c[0] - tol.band_width <= t && t <= c[1] + tol.band_width)
+        })
+    {
+        return (
+            Status::SelfContact,
+            format!(
+                "self_contact: the shell ring at the polar angle {t:.6} rests on a part of the \
+                 membrane that is not on the wall"
+            ),
+        );
+    }
+    if let Some(r) = ev.self_rings.iter().find(|r| r.force < -tol.reaction) {
+        return (
+            Status::NegativeReaction,
+            format!(
+                "the sheets would have to pull each other: self-contact line force {:.6} < 0 \
+                 at s = {:.4}",
+                r.force, r.s
+            ),
+        );
+    }
     (Status::Converged, String::new())
 }
 
@@ -142,6 +171,7 @@ mod tests {
             min_rho_interior: 0.0,
             self_intersecting: false,
             ring_curvature_margin: None,
+            self_rings: Vec::new(),
             samples,
             flexo_integral: 0.0,
         }

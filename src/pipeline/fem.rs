@@ -107,13 +107,17 @@ fn start_shape(
                 params.area,
                 params.field
             ));
-            // method (i) at the same (a, v, e), field along +z: the profile's axis
+            // method (i) at the same (a, v, e), field along +z: the profile's axis; with
+            // self-contact at method (ii)'s gap
             let pz = Params::new(params.area, Some(v), params.field, params.confinement)?;
+            let gap = m.newton.self_contact_gap;
+            let aopts = crate::axisym::AxisymOptions {
+                gap: gap.unwrap_or(crate::axisym::gap::DEFAULT_GAP),
+                ..Default::default()
+            };
             let s = match given {
                 Some(s) => s.clone(),
-                None => match timed("method (i)", || {
-                    crate::axisym::solve(&pz, &crate::axisym::AxisymOptions::default())
-                })? {
+                None => match timed("method (i)", || crate::axisym::solve(&pz, &aopts))? {
                     Ok(s) => s,
                     Err(nf) => {
                         return Ok(Err(format!("method (i) found no valid start shape: {nf}")))
@@ -129,10 +133,15 @@ fn start_shape(
             // A feature narrower than the mesh (at (1.2, 0.8, e = −10) a neck of radius
             // 0.004) makes the revolved start far too bent, and Newton's method from there
             // far too slow: start instead from e = ±1 and continue method (ii) in e.
-            let st = match timed("revolve", || solve::start::axisym_start(m.level, &pz, &s))? {
-                Ok(st) => st,
+            let (st, s, d_start) = match revolve_keeping_gap(m.level, &pz, s, gap, observer)? {
+                Ok(x) => x,
                 Err(why) => return Ok(Err(why)),
             };
+            if gap.is_some_and(|d| d_start != d) {
+                observer.stage(&format!(
+                    "starting shape: method (i)'s state at the gap {d_start:.6}, revolved"
+                ));
+            }
             if let Some(e0) = st.from_field {
                 observer.stage(&format!(
                     "the revolved start has {:.1}x method (i)'s bending energy (a feature \
@@ -202,6 +211,83 @@ fn start_shape(
     }
 }
 
+/// How many times [`revolve_keeping_gap`] solves method (i) again at a wider gap.
+pub const START_GAP_WIDENINGS: usize = 3;
+
+/// The revolved start of method (i)'s state `s` at `p` (`Ok(Err(why))`: not revolved),
+/// with method (i)'s gap. With method (ii)'s self-contact gap `gap`, a start whose limit
+/// surface comes closer than the gap (the Loop limit of a coarse control mesh cuts into
+/// a tight fold: at (1.5, 0.7, 0), level 4, the sheets of method (i)'s shell ring at d =
+/// 0.01 are 0.0081 apart on it) is revolved instead from method (i) at a gap widened by 1.2
+/// times the shortfall, up to [`START_GAP_WIDENINGS`] times (the sheets further apart by
+/// what the mesh loses); the start then relaxes to the gap of the problem. Only a state
+/// with self-contact rings is widened (another start that does not keep the gap is
+/// refused by the relaxation: the gap is too large for it). `Ok(Err)` when method (i) has
+/// no valid state at a widened gap or the start still does not keep it.
+fn revolve_keeping_gap(
+    level: usize,
+    p: &Params,
+    s: crate::axisym::AxisymSolution,
+    gap: Option<f64>,
+    observer: &mut dyn Observer,
+) -> Result<
+    std::result::Result<
+        (
+            solve::start::AxisymStart,
+            crate::axisym::AxisymSolution,
+            f64,
+        ),
+        String,
+    >,
+> {
+    let mut s = s;
+    let mut d_start = s.gap_d;
+    for widening in 0..=START_GAP_WIDENINGS {
+        let st = match timed("revolve", || solve::start::axisym_start(level, p, &s))? {
+            Ok(st) => st,
+            Err(why) => return Ok(Err(why)),
+        };
+        // only a state in self-contact (its rings at the gap) is moved by a wider gap; any
+        // other start that does not keep the gap is refused by the relaxation's check
+        let Some(d) = gap.filter(|_| !s.eval.self_rings.is_empty()) else {
+            return Ok(Ok((st, s, d_start)));
+        };
+        let Some(g) = solve::self_contact::start_gap_shortfall(&st.mesh, &st.x, d)? else {
+            return Ok(Ok((st, s, d_start)));
+        };
+        if widening == START_GAP_WIDENINGS {
+            return Ok(Err(format!(
+                "the revolved start of method (i) at the gap {d_start:.6} keeps only {g:.6e} \
+                 of the gap {d} on the limit surface (the mesh does not resolve its fold)"
+            )));
+        }
+        d_start = (d_start + 1.2 * (d - g)).min(crate::axisym::gap::MAX_GAP);
+        observer.stage(&format!(
+            "the revolved start keeps {g:.6e} of the gap {d} on the limit surface: method (i) \
+             again with the gap {d_start:.6}"
+        ));
+        let opts = crate::axisym::AxisymOptions {
+            gap: d_start,
+            ..Default::default()
+        };
+        s = match timed("method (i)", || crate::axisym::solve(p, &opts))? {
+            Ok(s) if s.status.is_valid() => s,
+            Ok(s) => {
+                return Ok(Err(format!(
+                    "method (i) at the widened gap {d_start:.6}: {}",
+                    s.reason
+                )))
+            }
+            Err(nf) => {
+                return Ok(Err(format!(
+                    "method (i) at the widened gap {d_start:.6}: {nf}"
+                )))
+            }
+        };
+    }
+    unreachable!("the loop returns")
+}
+
 /// How many states of the growth path's e = 0 line `--init continue` tries method (i) at,
 /// from the target's (a, v) back towards the spheroid (0.2 in a at the path's steps).
 pub const CONTINUE_TRIES: usize = 8;
@@ -227,9 +313,14 @@ fn continue_start(
             field_dir: [0.0, 0.0, 1.0],
             ..path[k]
         };
-        let s = match timed("method (i)", || {
-            crate::axisym::solve(&p, &crate::axisym::AxisymOptions::default())
-        })? {
+        let aopts = crate::axisym::AxisymOptions {
+            gap: m
+                .newton
+                .self_contact_gap
+                .unwrap_or(crate::axisym::gap::DEFAULT_GAP),
+            ..Default::default()
+        };
+        let s = match timed("method (i)", || crate::axisym::solve(&p, &aopts))? {
             Ok(s) if s.status.is_valid() => s,
             Ok(s) => {
                 observer.stage(&format!(
@@ -254,21 +345,23 @@ fn continue_start(
             p.area,
             p.volume.unwrap_or(1.0)
         );
-        let st = match timed("revolve", || solve::start::axisym_start(m.level, &p, &s))? {
-            Ok(st) if st.from_field.is_none() => st,
-            Ok(_) => {
-                observer.stage(&format!(
-                    "method (i) at {at}: the mesh does not resolve it (revolved start refused)"
-                ));
-                continue;
-            }
-            Err(why) => {
-                observer.stage(&format!("method (i) at {at}: not revolved ({why})"));
-                continue;
-            }
-        };
-        // with the gap as a constraint the revolved start must keep it (method (i)
-        // measures the gap on the profile, method (ii) on the limit surface)
+        // with the gap as a constraint the revolved start keeps it on the limit surface
+        // (method (i) measures the gap on the profile, method (ii) on the limit surface)
+        let (st, s) =
+            match revolve_keeping_gap(m.level, &p, s, m.newton.self_contact_gap, observer)? {
+                Ok((st, s, _)) if st.from_field.is_none() => (st, s),
+                Ok(_) => {
+                    observer.stage(&format!(
+                        "method (i) at {at}: the mesh does not resolve it (revolved start \
+                         refused)"
+                    ));
+                    continue;
+                }
+                Err(why) => {
+                    observer.stage(&format!("method (i) at {at}: not revolved ({why})"));
+                    continue;
+                }
+            };
         if let Some(gap) = m.newton.self_contact_gap {
             if let Err(e) = solve::self_contact::check_start(&st.mesh, &st.x, gap) {
                 observer.stage(&format!(

@@ -178,9 +178,33 @@ pub fn axisym_json(s: &AxisymSolution) -> Value {
             "self_contact_force_total": sc.zones.iter().map(|z| z.force_total_z).sum::<f64>().abs(),
         });
     }
-    v["self_contact_pairs"] = json!(0);
+    // the shooting state's own self-contact rings (docs/self-contact.md): a shell ring is
+    // one pair (its partner, the outer sheet on the wall, passes the push to the wall); a
+    // free ring pair is one pair of two rings. Rings carry line forces, not pressures.
+    let rings = &s.eval.self_rings;
+    if !rings.is_empty() {
+        if let Some(zones) = v["contact_zones"].as_array_mut() {
+            zones.extend(rings.iter().map(|r| {
+                json!({"kind": if r.shell_angle.is_some() { "shell_ring" } else { "self_ring" },
+                       "s": r.s, "rho": r.rho, "z": r.z, "psi": r.psi,
+                       "line_force": r.force, "shell_angle": r.shell_angle})
+            }));
+        }
+    }
+    let shell = rings.iter().filter(|r| r.shell_angle.is_some()).count();
+    let pair_rings: Vec<_> = rings.iter().filter(|r| r.shell_angle.is_none()).collect();
+    // each free pair's ring forces πG along ±n̂: their sum is π(G₁ − G₂) along n̂
+    let net = pair_rings
+        .chunks(2)
+        .map(|q| PI * (q[0].jump - q.get(1).map_or(0.0, |r| r.jump)).abs())
+        .sum::<f64>();
+    v["self_contact_pairs"] = json!(shell + pair_rings.len() / 2);
     v["self_contact_pressure_min"] = Value::Null;
-    v["self_contact_force_total"] = json!(0.0);
+    v["self_contact_line_force_min"] = json!(rings
+        .iter()
+        .map(|r| r.force)
+        .fold(None, |m: Option<f64>, f| Some(m.map_or(f, |m| m.min(f)))));
+    v["self_contact_force_total"] = json!(net.abs());
     v["multipliers_unique"] = json!(s.multipliers_note.is_none());
     if let Some(note) = &s.multipliers_note {
         v["multipliers_note"] = json!(note);

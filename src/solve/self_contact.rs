@@ -1403,6 +1403,19 @@ impl SelfContactSet {
     /// The start checks of [`check_start`] with this set's neighbourhood.
     pub fn check_start(&self, mesh: &Mesh, x: &[[f64; 3]], gap: f64) -> Result<()> {
         check_gap_value(gap)?;
+        self.start_shortfall(mesh, x, gap)?
+            .map_or(Ok(()), |(c, dist)| Err(self.start_error(gap, &c, dist)))
+    }
+
+    /// The distinct pair of a start that is closest on the limit surface among those closer
+    /// than (1 − [`START_GAP_SLACK`]) `gap`, with its distance (None: the start keeps the
+    /// gap); an error if the start crosses itself.
+    fn start_shortfall(
+        &self,
+        mesh: &Mesh,
+        x: &[[f64; 3]],
+        gap: f64,
+    ) -> Result<Option<(SelfContact, f64)>> {
         mesh.check_positions(x)?;
         let crossing = crate::surface::self_intersections(mesh, x)?;
         if let Some([f, g]) = crossing.first() {
@@ -1421,14 +1434,17 @@ impl SelfContactSet {
         let limit = (1.0 - START_GAP_SLACK) * gap;
         let cons = self.constraints(x, limit, 0.5 * gap);
         let exact = self.surface_distances(x, &cons);
-        let worst = cons
-            .iter()
-            .zip(&exact)
-            .filter(|(_, &d)| d < limit)
-            .min_by(|a, b| a.1.total_cmp(b.1));
-        if let Some((c, &dist)) = worst {
-            let near_face = |v: usize| self.fine.ring_faces(v)[0] / 4;
-            return Err(Error::InvalidParameter {
+        Ok(cons
+            .into_iter()
+            .zip(exact)
+            .filter(|(_, d)| *d < limit)
+            .min_by(|a, b| a.1.total_cmp(&b.1)))
+    }
+
+    /// The error of a start whose pair `c` is `dist` apart on the limit surface.
+    fn start_error(&self, gap: f64, c: &SelfContact, dist: f64) -> Error {
+        let near_face = |v: usize| self.fine.ring_faces(v)[0] / 4;
+        Error::InvalidParameter {
                 name: "gap",
                 value: gap,
                 allowed: format!(
@@ -1439,9 +1455,7 @@ impl SelfContactSet {
                     START_GAP_SLACK,
                     round_down(dist / (1.0 - START_GAP_SLACK), 7)
                 ),
-            });
         }
-        Ok(())
     }
 
     /// The distance of each pair of `cons` on the limit surface: for a point–triangle pair
@@ -1518,6 +1532,15 @@ fn check_gap_value(gap: f64) -> Result<()> {
 pub fn check_start(mesh: &Mesh, x: &[[f64; 3]], gap: f64) -> Result<()> {
     check_gap_value(gap)?;
     SelfContactSet::new(mesh, SelfContactOptions::default())?.check_start(mesh, x, gap)
+}
+
+/// The smallest distance between distinct parts of a start on the limit surface when it
+/// is closer than (1 − [`START_GAP_SLACK`]) `gap` (None: [`check_start`] accepts it); an
+/// error for a bad gap or a start that crosses itself.
+pub fn start_gap_shortfall(mesh: &Mesh, x: &[[f64; 3]], gap: f64) -> Result<Option<f64>> {
+    check_gap_value(gap)?;
+    let set = SelfContactSet::new(mesh, SelfContactOptions::default())?;
+    Ok(set.start_shortfall(mesh, x, gap)?.map(|(_, d)| d))
 }
 
 #[cfg(test)]
