@@ -200,3 +200,61 @@ fn the_shell_ring_branch_satisfies_the_envelope_identities() {
     let j = s.eval.flexo_integral;
     assert!(((de_de - j) / j).abs() < 1e-6, "dE/de = {de_de}, J = {j}");
 }
+
+/// Continuation in a from the shell-ring state at (1.5, 0.7, 0) down to 1.455 passes
+/// through the events of self-contact, each located and switched (docs/self-contact.md
+/// §4): the neck closes to the gap (a neck ring forms, a ≈ 1.46446), the shell ring's line
+/// force reaches zero (released, a ≈ 1.46165); at a = 1.455 the state is valid on
+/// `south-cap+neck`: its neck at ρ = d/2 exactly, pushed apart (F > 0), the gap across the
+/// axis d, and its Jacobian exact (Taylor). The energy is continuous across the switches
+/// (their rings carry no force there).
+#[test]
+fn continuation_closes_the_neck_and_releases_the_shell_ring() {
+    let s = shell_state();
+    let o = AxisymOptions::default();
+    let c = continue_to(&s, Param::Area, 1.455, &o);
+    assert!(
+        c.reached,
+        "{:?}",
+        c.events.iter().map(|e| e.to_string()).collect::<Vec<_>>()
+    );
+    let ev: Vec<String> = c.events.iter().map(|e| e.to_string()).collect();
+    assert!(ev.len() == 2, "{ev:?}");
+    assert!(
+        ev[0].contains("closed to the gap: neck ring formed"),
+        "{ev:?}"
+    );
+    assert!(ev[1].contains("released (line force < 0)"), "{ev:?}");
+    let n = &c.solution;
+    assert_eq!(n.topology.name(), "south-cap+neck");
+    assert_eq!(n.status, Status::Converged, "{}", n.reason);
+    let r = n.eval.self_rings[0];
+    assert!(
+        r.neck && (r.rho - 0.005).abs() < 1e-15 && r.force > 0.0,
+        "{r:?}"
+    );
+    let g = n.gap_min().expect("the neck faces its mirror image");
+    assert!(g.across_axis && (g.gap_min - 0.01).abs() < 1e-9, "{g:?}");
+    // the energy is continuous across each switch: the states on both sides of an event
+    // (located to 1e-8 in a) differ by the slope −4πσ times their distance in a
+    let mut across = 0;
+    for w in c.path.windows(2) {
+        let (a, b) = (&w[0], &w[1]);
+        if (b.value - a.value).abs() < 1e-4 {
+            across += 1;
+            let slope = -4.0 * PI * 0.5 * (a.sigma + b.sigma);
+            let jump = (b.energy - a.energy) - slope * (b.value - a.value);
+            assert!(jump.abs() < 1e-7, "energy jump {jump} at a = {}", a.value);
+        }
+    }
+    assert!(across >= 2, "{across} switches seen on the path");
+    let lay = Layout::new(&n.topology, 0.0);
+    taylor(
+        &lay,
+        &n.theta,
+        &Targets {
+            area: 1.455,
+            volume: 0.7,
+        },
+    );
+}

@@ -231,6 +231,7 @@ mod tests {
                 psi: if i == n { PI } else { psi },
                 u: 0.0,
                 contact: false,
+                momenta: None,
             });
         }
         out

@@ -125,6 +125,24 @@ pub enum TopologyChange {
         /// The angle of the segment's point farthest out.
         t: f64,
     },
+    /// A free sheet came closer than the gap to a sheet on the wall: a shell ring forms
+    /// there (docs/self-contact.md §4).
+    ShellTouched {
+        /// The polar angle of the free sheet's closest point.
+        t: f64,
+    },
+    /// A neck came closer than the gap to its mirror image: it closes to the gap, a neck
+    /// ring at its narrowest place.
+    NeckClosed {
+        /// The height of the neck.
+        z: f64,
+    },
+    /// A self-contact ring whose line force is negative (the sheets would pull) is
+    /// released.
+    SelfReleased {
+        /// Its position (ρ, z).
+        at: [f64; 2],
+    },
 }
 
 impl std::fmt::Display for TopologyChange {
@@ -146,6 +164,22 @@ impl std::fmt::Display for TopologyChange {
                     "a free segment touched the wall at t = {t:.4}: ring opened"
                 )
             }
+            TopologyChange::ShellTouched { t } => write!(
+                f,
+                "a free sheet reached the gap to the sheet on the wall at t = {t:.4}: shell \
+                 ring formed"
+            ),
+            TopologyChange::NeckClosed { z } => {
+                write!(
+                    f,
+                    "the neck at z = {z:.4} closed to the gap: neck ring formed"
+                )
+            }
+            TopologyChange::SelfReleased { at } => write!(
+                f,
+                "self-contact ring at (ρ, z) = ({:.4}, {:.4}) released (line force < 0)",
+                at[0], at[1]
+            ),
         }
     }
 }
@@ -940,6 +974,219 @@ fn fitted(s: AxisymSolution, opts: &AxisymOptions) -> (AxisymSolution, f64) {
     }
 }
 
+/// The seeds of a self-contact ring inserted into `bad`'s topology where it touched
+/// (`topo`, θ_ext `th` from [`seed_with_angles`]): the ring's launch momenta are `bad`'s at
+/// that point (continuous there, the line force being zero at the touch), and the line
+/// force at each wall edge launching a segment is `bad`'s there (the polyline seed has
+/// none).
+fn seed_inserted_ring(bad: &AxisymSolution, topo: &Topology, th: &mut [f64]) {
+    let lay = Layout::new(topo, 0.0);
+    let old = &bad.topology.contacts;
+    let Some(k) = (0..topo.contacts.len()).find(|&k| old.get(k) != Some(&topo.contacts[k])) else {
+        return;
+    };
+    if let Some(it) = lay.index(Unknown::RingAngle(k)) {
+        let q = topo.contacts[k].ring_point(th[it]);
+        let near = bad
+            .eval
+            .samples
+            .iter()
+            .filter(|p| p.momenta.is_some())
+            .min_by(|a, b| {
+                (a.rho - q[0])
+                    .hypot(a.z - q[1])
+                    .total_cmp(&(b.rho - q[0]).hypot(b.z - q[1]))
+            });
+        if let Some(m) = near.and_then(|p| p.momenta) {
+            for (u, v) in [
+                (Unknown::RingPPsi(k), m[0]),
+                (Unknown::RingPRho(k), m[1]),
+                (Unknown::RingPz(k), m[2]),
+            ] {
+                if let Some(i) = lay.index(u) {
+                    th[i] = v;
+                }
+            }
+        }
+    }
+    for j in 0..topo.contacts.len() {
+        let (Some(i), Some(ie)) = (
+            lay.index(Unknown::LineForce(j)),
+            lay.index(Unknown::ContactEnd(j)),
+        ) else {
+            continue;
+        };
+        let t = th[ie];
+        if let Some(f) = bad
+            .eval
+            .line_forces
+            .iter()
+            .min_by(|a, b| (a[0] - t).abs().total_cmp(&(b[0] - t).abs()))
+        {
+            th[i] = f[1];
+        }
+    }
+}
+
+/// θ_ext of `bad` carried over to `topo`, its topology with one ring removed (released at
+/// zero line force, so the rest of the state is a solution still): every unknown keeps its
+/// value, the contact indices after the ring shift down, and the two free segments the
+/// ring separated become one of their summed length. None if `topo` is not that.
+fn theta_without_ring(bad: &AxisymSolution, topo: &Topology) -> Option<Vec<f64>> {
+    let old = &bad.topology.contacts;
+    if old.len() != topo.contacts.len() + 1 {
+        return None;
+    }
+    let r = (0..old.len()).find(|&k| topo.contacts.get(k) != Some(&old[k]))?;
+    if !old[r].is_ring() || old[..r] != topo.contacts[..r] || old[r + 1..] != topo.contacts[r..] {
+        return None;
+    }
+    let lay_old = Layout::new(&bad.topology, 0.0);
+    let lay = Layout::new(topo, 0.0);
+    let get = |u: Unknown| lay_old.index(u).map(|i| bad.theta[i]);
+    let up = |k: usize| if k >= r { k + 1 } else { k };
+    let mut th = vec![0.0; lay.n + 1];
+    th[lay.n] = bad.theta[lay_old.n];
+    for (i, &u) in lay.unknowns.iter().enumerate() {
+        th[i] = match u {
+            Unknown::ContactStart(k) => get(Unknown::ContactStart(up(k)))?,
+            Unknown::ContactEnd(k) => get(Unknown::ContactEnd(up(k)))?,
+            Unknown::RingAngle(k) => get(Unknown::RingAngle(up(k)))?,
+            Unknown::LineForce(k) => get(Unknown::LineForce(up(k)))?,
+            Unknown::RingPPsi(k) => get(Unknown::RingPPsi(up(k)))?,
+            Unknown::RingPRho(k) => get(Unknown::RingPRho(up(k)))?,
+            Unknown::RingPz(k) => get(Unknown::RingPz(up(k)))?,
+            Unknown::SelfRho(k) => get(Unknown::SelfRho(up(k)))?,
+            Unknown::SelfZ(k) => get(Unknown::SelfZ(up(k)))?,
+            Unknown::SelfPsi(k) => get(Unknown::SelfPsi(up(k)))?,
+            Unknown::Length(j) if j == r => get(Unknown::Length(r))? + get(Unknown::Length(r + 1))?,
+            Unknown::Length(j) => get(Unknown::Length(if j > r { j + 1 } else { j }))?,
+            other => get(other)?,
+        };
+    }
+    Some(th)
+}
+
+/// The switches of self-contact (docs/self-contact.md §4): a ring of self-contact whose
+/// line force is negative is released; a state in self-contact (its gap below d, status
+/// `self_contact`) gains a neck ring where a neck came closer than d to its mirror image, or
+/// a shell ring where a free sheet came closer than d to a sheet on the wall. The seeds
+/// carry every contact's place ([`seed_with_angles`]: polar angles, a neck's height).
+fn self_contact_switch(s: &AxisymSolution) -> Option<Switch> {
+    use super::shoot::{Neck, Shell};
+    let ev = &s.eval;
+    let topo = &s.topology;
+    let lay = Layout::new(topo, 0.0);
+    // every contact's place, as in θ: (t_a, t_b) of the wall's, the ring unknown of a ring
+    let place = |k: usize| -> (f64, f64) {
+        let get = |u: Unknown| lay.index(u).map(|i| s.theta[i]);
+        match topo.contacts[k] {
+            c if c.is_ring() => {
+                let t = get(Unknown::RingAngle(k)).unwrap_or(0.0);
+                (t, t)
+            }
+            _ => (
+                get(Unknown::ContactStart(k)).unwrap_or(0.0),
+                get(Unknown::ContactEnd(k)).unwrap_or(PI),
+            ),
+        }
+    };
+    if topo
+        .contacts
+        .iter()
+        .any(|c| matches!(c, ContactKind::SelfRing | ContactKind::SelfPartner(_)))
+    {
+        return None; // free ring pairs: no switches
+    }
+    let angles: Vec<(f64, f64)> = (0..topo.contacts.len()).map(place).collect();
+    // (r) a self-contact ring pulling: release it
+    let selfs: Vec<usize> = (0..topo.contacts.len())
+        .filter(|&k| !topo.contacts[k].is_wall())
+        .collect();
+    for (j, &k) in selfs.iter().enumerate() {
+        let r = ev.self_rings.get(j)?;
+        if r.force < -TOLERANCES.reaction {
+            let mut t = topo.clone();
+            t.contacts.remove(k);
+            let mut a = angles.clone();
+            a.remove(k);
+            return Some(Switch {
+                topology: t,
+                seeds: vec![a],
+                change: TopologyChange::SelfReleased { at: [r.rho, r.z] },
+            });
+        }
+    }
+    if s.status != Status::SelfContact {
+        return None;
+    }
+    let g = s.gap.as_ref()?;
+    // the arc length of each contact along the profile
+    let s_of = |k: usize| -> f64 {
+        let q = match topo.contacts[k] {
+            c if c.is_ring() => c.ring_point(angles[k].0),
+            _ => {
+                let t = angles[k].0;
+                [t.sin(), -t.cos(), 0.0]
+            }
+        };
+        ev.samples
+            .iter()
+            .min_by(|a, b| {
+                (a.rho - q[0])
+                    .hypot(a.z - q[1])
+                    .total_cmp(&(b.rho - q[0]).hypot(b.z - q[1]))
+            })
+            .map_or(0.0, |p| p.s)
+    };
+    let psi_at = |sv: f64| {
+        ev.samples
+            .iter()
+            .min_by(|a, b| (a.s - sv).abs().total_cmp(&(b.s - sv).abs()))
+            .map(|p| p.psi)
+    };
+    let (kind, at, change, s_new) = if g.across_axis {
+        let z = g.points[0][1];
+        let k = ((psi_at(g.s[0])? - PI / 2.0) / PI).round() as i8;
+        (
+            ContactKind::NeckRing(Neck::new(k, g.d)),
+            (z, z),
+            TopologyChange::NeckClosed { z },
+            g.s[0],
+        )
+    } else {
+        let on_wall = |p: [f64; 2]| p[0].hypot(p[1]) > 1.0 - 1e-7;
+        let i = match (on_wall(g.points[0]), on_wall(g.points[1])) {
+            (true, false) => 1,
+            (false, true) => 0,
+            _ => return None,
+        };
+        let t = super::discover::polar(g.points[i]);
+        let turns = ((psi_at(g.s[i])? - t - PI) / (2.0 * PI)).round() as i8;
+        (
+            ContactKind::ShellRing(Shell::new(turns, g.d)),
+            (t, t),
+            TopologyChange::ShellTouched { t },
+            g.s[i],
+        )
+    };
+    let pos = (0..topo.contacts.len())
+        .filter(|&k| s_of(k) < s_new)
+        .count();
+    let mut t2 = topo.clone();
+    t2.contacts.insert(pos, kind);
+    if !t2.is_well_formed() || Layout::new(&t2, 0.0).n >= super::shoot::NG {
+        return None;
+    }
+    let mut a = angles;
+    a.insert(pos, at);
+    Some(Switch {
+        topology: t2,
+        seeds: vec![a],
+        change,
+    })
+}
+
 /// A topology switch suggested by an invalid (but converged) state: the violations that
 /// [`judge`](super::validity::judge) finds, read with the same [`TOLERANCES`], each mapped
 /// to a local change, tried in order: a ring pulling (F < 0) is released, a ring where the
@@ -950,9 +1197,12 @@ fn switch_for(s: &AxisymSolution) -> Option<Switch> {
     let tol = &TOLERANCES;
     let ev = &s.eval;
     let topo = &s.topology;
+    if let Some(sw) = self_contact_switch(s) {
+        return Some(sw);
+    }
     if topo.has_self_contact() {
-        // the wall's switches index the contacts of a wall topology; a self-contact pair's
-        // own events (the pair opening, another pair forming) are not followed yet
+        // the wall's switches index the contacts of a wall topology; the other events of a
+        // topology with self-contact are not followed
         return None;
     }
     let angles: Vec<(f64, f64)> = ev.contacts.iter().map(|c| (c[0], c[1])).collect();
@@ -965,7 +1215,10 @@ fn switch_for(s: &AxisymSolution) -> Option<Switch> {
             ContactKind::Ring => 1,
             ContactKind::Band => 2,
             ContactKind::SouthCap | ContactKind::NorthCap => 1,
-            ContactKind::SelfRing | ContactKind::SelfPartner(_) | ContactKind::ShellRing(_) => 0,
+            ContactKind::SelfRing
+            | ContactKind::SelfPartner(_)
+            | ContactKind::ShellRing(_)
+            | ContactKind::NeckRing(_) => 0,
         };
         for _ in 0..edges {
             if let Some(f) = lf_iter.next() {
@@ -1356,8 +1609,19 @@ fn continue_from(
                 let mut found: Option<AxisymSolution> = None;
                 let sopts = short_options(opts);
                 for a in &angles {
-                    let th =
+                    let mut th =
                         seed_with_angles(&pts, &topo, a, bad.sigma, bad.pressure, bad.params.field);
+                    if matches!(
+                        change,
+                        TopologyChange::ShellTouched { .. } | TopologyChange::NeckClosed { .. }
+                    ) {
+                        seed_inserted_ring(&bad, &topo, &mut th);
+                    }
+                    if let TopologyChange::SelfReleased { .. } = change {
+                        if let Some(t) = theta_without_ring(&bad, &topo) {
+                            th = t;
+                        }
+                    }
                     if let Some(ns) = polish(&bad.params, &lay, &th, bad.branch, &sopts) {
                         let better = match &found {
                             None => true,

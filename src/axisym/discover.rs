@@ -2,7 +2,7 @@
 //! topology and the starting unknowns (docs/conventions.md §2, contact-set discovery).
 
 use super::discrete::DiscreteProfile;
-use super::shoot::{ContactKind, Facing, Layout, Shell, Topology, Unknown, I_P, I_SIGMA};
+use super::shoot::{ContactKind, Facing, Layout, Neck, Shell, Topology, Unknown, I_P, I_SIGMA};
 use std::f64::consts::PI;
 
 /// Polar angle from the south pole of a point (ρ, z).
@@ -101,7 +101,7 @@ pub fn seed_self(dp: &DiscreteProfile, d: f64, e: f64) -> Option<(Topology, Vec<
     let n = dp.psi.len();
     let h = dp.length / n as f64;
     let zones = dp.self_zones();
-    if zones.is_empty() || zones.iter().any(|z| z.across_axis) {
+    if zones.is_empty() {
         return None;
     }
     let (kinds, runs) = wall_runs(dp);
@@ -121,15 +121,30 @@ pub fn seed_self(dp: &DiscreteProfile, d: f64, e: f64) -> Option<(Topology, Vec<
     };
     for z in &zones {
         let node = |s: [f64; 2]| (((s[0] + s[1]) / 2.0 / h).round() as usize).clamp(1, n - 1);
-        let (ia, ib) = (node(z.s), node(z.partner_s));
-        if ib <= ia + 1 {
-            return None;
-        }
         let on_wall = |i: usize| {
             items
                 .iter()
                 .any(|(_, k, r)| k.is_wall() && r.i0 <= i + 1 && i <= r.i1 + 1)
         };
+        if z.across_axis {
+            // a neck closed to the gap: its narrowest node, with the vertical tangent
+            // nearest to the node's
+            let i = node(z.s);
+            if i < 2 || i + 2 > n || on_wall(i) {
+                return None;
+            }
+            let k = ((psi_node(i) - PI / 2.0) / PI).round() as i8;
+            items.push((
+                i,
+                ContactKind::NeckRing(Neck::new(k, d)),
+                Run { i0: i, i1: i },
+            ));
+            continue;
+        }
+        let (ia, ib) = (node(z.s), node(z.partner_s));
+        if ib <= ia + 1 {
+            return None;
+        }
         match (on_wall(ia), on_wall(ib)) {
             (true, true) => return None,
             (false, false) => {}
@@ -242,7 +257,10 @@ pub fn seed_topology(dp: &DiscreteProfile, topo: &Topology, e: f64) -> (Topology
                     i1: (cursor + 6).min(n - 2),
                 })
             }
-            ContactKind::SelfRing | ContactKind::SelfPartner(_) | ContactKind::ShellRing(_) => {
+            ContactKind::SelfRing
+            | ContactKind::SelfPartner(_)
+            | ContactKind::ShellRing(_)
+            | ContactKind::NeckRing(_) => {
                 // a prescribed self-contact pair has no place on the wall: its rings start
                 // just after the previous contact ([`seed_self`] places them properly)
                 let i = (cursor + 2).min(n.saturating_sub(2));
@@ -352,6 +370,9 @@ fn fill(dp: &DiscreteProfile, topo: &Topology, runs: &[Run], e: f64) -> Vec<f64>
             Unknown::SelfPsi(k) => psi_node(runs[k].i0),
             Unknown::ContactStart(k) => polar(nodes[runs[k].i0]),
             Unknown::ContactEnd(k) => polar(nodes[runs[k].i1]),
+            Unknown::RingAngle(k) if matches!(kinds[k], ContactKind::NeckRing(_)) => {
+                nodes[runs[k].i0][1] // a neck's place is its height
+            }
             Unknown::RingAngle(k) => {
                 let r = runs[k];
                 0.5 * (polar(nodes[r.i0]) + polar(nodes[r.i1]))
@@ -428,12 +449,12 @@ fn fill(dp: &DiscreteProfile, topo: &Topology, runs: &[Run], e: f64) -> Vec<f64>
             }
             continue;
         }
-        if let ContactKind::ShellRing(sh) = kind {
+        if let ContactKind::ShellRing(_) | ContactKind::NeckRing(_) = kind {
             let Some(iq) = lay.index(Unknown::RingPPsi(k)) else {
                 continue; // the end segment is launched from the axis
             };
             let t = th[lay.index(Unknown::RingAngle(k)).unwrap()];
-            let [rho, _, psi] = sh.point(t);
+            let [rho, _, psi] = kind.ring_point(t);
             let qpsi = th[iq];
             let (s, c) = psi.sin_cos();
             let (sg, p) = (th[I_SIGMA], th[I_P]);
@@ -507,6 +528,18 @@ pub fn seed_with_angles(
                 i0: nearest(ta, cursor),
                 i1: n,
             },
+            ContactKind::ShellRing(_) | ContactKind::NeckRing(_) => {
+                // the node nearest to the ring's point, past the previous contact
+                let q = kind.ring_point(ta);
+                let i = (cursor..=n)
+                    .min_by(|&a, &b| {
+                        let da = (nodes[a][0] - q[0]).hypot(nodes[a][1] - q[1]);
+                        let db = (nodes[b][0] - q[0]).hypot(nodes[b][1] - q[1]);
+                        da.total_cmp(&db)
+                    })
+                    .unwrap_or(cursor.min(n));
+                Run { i0: i, i1: i }
+            }
             _ => {
                 let i0 = nearest(ta, cursor);
                 let i1 = nearest(tb, i0).max(i0);

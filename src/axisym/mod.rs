@@ -578,6 +578,13 @@ fn self_contact_states(
             continue;
         };
         let lay = Layout::new(&topo, fine.z0);
+        if lay.n >= shoot::NG {
+            tried.push(format!(
+                "{n} segments: {} has too many unknowns",
+                topo.name()
+            ));
+            continue;
+        }
         let t0 = std::time::Instant::now();
         let res = polish(p, &lay, &th, None, opts);
         trace(|| {

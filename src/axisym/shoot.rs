@@ -80,6 +80,53 @@ pub enum ContactKind {
     /// jumping by 2ρF(sin t, −cos t), F ≥ 0 its line force). The outer sheet carries the
     /// push to the wall: valid only where it lies on the wall, t inside a band or cap.
     ShellRing(Shell),
+    /// A neck closed to the gap: the circle of the profile at ρ = d/2 with a vertical
+    /// tangent, ψ = π/2 + kπ, pressed by its own mirror image across the axis (the sheets
+    /// at azimuths φ and φ + π, d apart). Its unknown is the height z_n (the `RingAngle`
+    /// slot); it is entered and left as a ring ((ρ, z, ψ) and p_ψ continuous, the tangential
+    /// momentum p_z continuous), p_ρ jumping by −2ρF = −dF with the line force F ≥ 0 pushing
+    /// the sheet away from the axis; ρ has a minimum there (ρ'' = −sin ψ ψ' ≥ 0 on both
+    /// sides).
+    NeckRing(Neck),
+}
+
+/// The neck of a [`ContactKind::NeckRing`]: the gap d and the tangent ψ = π/2 + kπ.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct Neck {
+    /// ψ = π/2 + k·π.
+    pub k: i8,
+    /// The gap d (bits of the f64: a topology is compared exactly).
+    gap_bits: u64,
+}
+
+impl Neck {
+    /// The neck with ψ = π/2 + kπ at the gap `d`.
+    pub fn new(k: i8, d: f64) -> Neck {
+        Neck {
+            k,
+            gap_bits: d.to_bits(),
+        }
+    }
+    /// The gap d.
+    pub fn gap(&self) -> f64 {
+        f64::from_bits(self.gap_bits)
+    }
+    /// The tangent angle ψ_n = π/2 + kπ.
+    pub fn psi(&self) -> f64 {
+        PI / 2.0 + self.k as f64 * PI
+    }
+    /// sin ψ_n = ±1: the direction of the profile through the neck (+1 upwards).
+    pub fn direction(&self) -> f64 {
+        if self.k.rem_euclid(2) == 0 {
+            1.0
+        } else {
+            -1.0
+        }
+    }
+    /// The ring's (ρ, z, ψ) at height z.
+    pub fn point<T: Scalar>(&self, z: T) -> [T; 3] {
+        [T::cst(self.gap() / 2.0), z, T::cst(self.psi())]
+    }
 }
 
 /// The shell of a [`ContactKind::ShellRing`]: the gap d and the turn of its tangent.
@@ -165,17 +212,26 @@ impl ContactKind {
     pub fn is_wall(&self) -> bool {
         !matches!(
             self,
-            ContactKind::SelfRing | ContactKind::SelfPartner(_) | ContactKind::ShellRing(_)
+            ContactKind::SelfRing
+                | ContactKind::SelfPartner(_)
+                | ContactKind::ShellRing(_)
+                | ContactKind::NeckRing(_)
         )
     }
-    /// A ring (on the wall or on the shell): one polar angle, launched like a wall ring.
+    /// A ring (on the wall, on the shell, or a closed neck): one unknown for its place (a
+    /// polar angle; a neck's height), launched like a wall ring.
     pub fn is_ring(&self) -> bool {
-        matches!(self, ContactKind::Ring | ContactKind::ShellRing(_))
+        matches!(
+            self,
+            ContactKind::Ring | ContactKind::ShellRing(_) | ContactKind::NeckRing(_)
+        )
     }
-    /// The (ρ, z, ψ) of a ring at polar angle t: on the wall, or on the shell.
-    fn ring_point<T: Scalar>(&self, t: T) -> [T; 3] {
+    /// The (ρ, z, ψ) of a ring at its place t: the polar angle on the wall or the shell, the
+    /// height of a neck.
+    pub fn ring_point<T: Scalar>(&self, t: T) -> [T; 3] {
         match self {
             ContactKind::ShellRing(sh) => sh.point(t),
+            ContactKind::NeckRing(nk) => nk.point(t),
             _ => [t.sin(), -t.cos(), t],
         }
     }
@@ -252,6 +308,7 @@ impl std::fmt::Display for ContactKind {
             ContactKind::SelfRing => "self",
             ContactKind::SelfPartner(_) => "self'",
             ContactKind::ShellRing(_) => "shell-ring",
+            ContactKind::NeckRing(_) => "neck",
         })
     }
 }
@@ -293,6 +350,8 @@ enum SegKind {
     Ring,
     /// From a shell ring, forward. Params: t, q_ψ, q_ρ, q_z.
     ShellRing(Shell),
+    /// From a closed neck, forward. Params: z_n, q_ψ, q_ρ, q_z.
+    NeckRing(Neck),
     /// From the first ring of a self-contact pair, forward. Params: ρ₁, z₁, ψ₁, q_ψ, q_ρ,
     /// q_z.
     SelfLaunch,
@@ -458,7 +517,7 @@ impl Layout {
                     let b = push(&mut unknowns, Unknown::ContactEnd(k));
                     (Some(a), Some(b))
                 }
-                ContactKind::Ring | ContactKind::ShellRing(_) => {
+                ContactKind::Ring | ContactKind::ShellRing(_) | ContactKind::NeckRing(_) => {
                     let t = push(&mut unknowns, Unknown::RingAngle(k));
                     (Some(t), Some(t))
                 }
@@ -533,6 +592,7 @@ impl Layout {
                     map[3] = Some(push(&mut unknowns, Unknown::RingPz(k)));
                     match topo.contacts[k] {
                         ContactKind::ShellRing(sh) => SegKind::ShellRing(sh),
+                        ContactKind::NeckRing(nk) => SegKind::NeckRing(nk),
                         _ => SegKind::Ring,
                     }
                 } else if let Some(ix) = self_idx[k] {
@@ -673,11 +733,15 @@ fn eval_segment<T: Scalar>(
                 pz: zero,
             })
         }
-        SegKind::Wall | SegKind::Ring | SegKind::ShellRing(_) => {
+        SegKind::Wall | SegKind::Ring | SegKind::ShellRing(_) | SegKind::NeckRing(_) => {
             let t = lp[0];
             let (mut w, pw) = wall_state(t, sigma, p, e);
-            if let SegKind::ShellRing(sh) = kind {
-                let q = sh.point(t);
+            let q = match kind {
+                SegKind::ShellRing(sh) => Some(sh.point(t)),
+                SegKind::NeckRing(nk) => Some(nk.point(t)),
+                _ => None,
+            };
+            if let Some(q) = q {
                 w = [q[0], q[1], q[2], w[3]];
             }
             let (ppsi, prho, pz) = if kind == SegKind::Wall {
@@ -795,7 +859,7 @@ fn assemble<T: Scalar>(lay: &Layout, th: &[T], segs: &[SegOut<T>], tg: &Targets)
                     r.push(y[i] - w[i]);
                 }
             }
-            ContactKind::Ring | ContactKind::ShellRing(_) => {
+            ContactKind::Ring | ContactKind::ShellRing(_) | ContactKind::NeckRing(_) => {
                 let w = kind.ring_point(th[ia.unwrap()]);
                 let yl = &segs[lay.seg_before[k].unwrap()].last;
                 for i in 0..3 {
@@ -819,7 +883,10 @@ fn assemble<T: Scalar>(lay: &Layout, th: &[T], segs: &[SegOut<T>], tg: &Targets)
                         r.push(seg.first[i] - w[i]);
                     }
                 }
-                (ContactKind::Ring | ContactKind::ShellRing(_), SegKind::AxisNorth) => {
+                (
+                    ContactKind::Ring | ContactKind::ShellRing(_) | ContactKind::NeckRing(_),
+                    SegKind::AxisNorth,
+                ) => {
                     let w = kind.ring_point(th[ia.unwrap()]);
                     for i in 0..3 {
                         r.push(seg.first[i] - w[i]);
@@ -828,8 +895,8 @@ fn assemble<T: Scalar>(lay: &Layout, th: &[T], segs: &[SegOut<T>], tg: &Targets)
                     r.push(yl[3] - seg.first[3]);
                 }
                 (
-                    ContactKind::Ring | ContactKind::ShellRing(_),
-                    SegKind::Ring | SegKind::ShellRing(_),
+                    ContactKind::Ring | ContactKind::ShellRing(_) | ContactKind::NeckRing(_),
+                    SegKind::Ring | SegKind::ShellRing(_) | SegKind::NeckRing(_),
                 ) => {
                     let t = th[ia.unwrap()];
                     let yl = &segs[lay.seg_before[k].unwrap()].last;
@@ -837,7 +904,14 @@ fn assemble<T: Scalar>(lay: &Layout, th: &[T], segs: &[SegOut<T>], tg: &Targets)
                     r.push(yl[3] - seg.first[3]);
                     let dpr = yl[4] - seg.first[4];
                     let dpz = left_pz - seg.pz;
-                    r.push(dpr * t.cos() + dpz * t.sin());
+                    // the tangential momentum: along (cos ψ, sin ψ) of the ring (ψ = t on
+                    // the wall, the same line on the shell; vertical at a neck)
+                    let tangent = if let ContactKind::NeckRing(nk) = kind {
+                        [T::cst(0.0), T::cst(nk.direction())]
+                    } else {
+                        [t.cos(), t.sin()]
+                    };
+                    r.push(dpr * tangent[0] + dpz * tangent[1]);
                 }
                 _ => {}
             }
@@ -1549,6 +1623,8 @@ pub struct SelfRingForce {
     pub jump: f64,
     /// A ring on the shell ([`ContactKind::ShellRing`]): its polar angle t.
     pub shell_angle: Option<f64>,
+    /// A closed neck ([`ContactKind::NeckRing`]; G = −Δp_ρ).
+    pub neck: bool,
 }
 
 /// One sample of the profile.
@@ -1566,6 +1642,10 @@ pub struct ProfileSample {
     pub u: f64,
     /// On the wall.
     pub contact: bool,
+    /// The momenta (p_ψ, p_ρ, p_z) of a free segment's sample (None on the wall and at
+    /// the axis points): the seeds of a ring inserted there by continuation.
+    #[serde(skip)]
+    pub momenta: Option<[f64; 3]>,
 }
 
 /// Evaluates a (solved) θ_ext: energies, reactions and samples.
@@ -1655,6 +1735,7 @@ pub fn evaluate_recorded(
                 force: g / (2.0 * at[0]),
                 jump: g,
                 shell_angle: None,
+                neck: false,
             });
             continue;
         }
@@ -1662,6 +1743,30 @@ pub fn evaluate_recorded(
             let nn = nhat(t);
             (dp[0] * nn[0] + dp[1] * nn[1]) / (2.0 * t.sin())
         };
+        if let ContactKind::NeckRing(nk) = kind {
+            // a closed neck: pushed away from the axis by its mirror image
+            let left = &outs[lay.seg_before[k].unwrap()];
+            let right = &outs[lay.seg_after[k].unwrap()];
+            let at = nk.point(ta);
+            let g = -(right.first[4] - left.last[4]);
+            self_rings.push(SelfRingForce {
+                s: f64::NAN,
+                rho: at[0],
+                z: at[1],
+                psi: at[2],
+                force: g / (2.0 * at[0]),
+                jump: g,
+                shell_angle: None,
+                neck: true,
+            });
+            // ρ'' = −sin ψ ψ' ≥ 0 on both sides: the neck is the narrowest place
+            for y in [&left.last, &right.first] {
+                let dpsi = y[3] / (2.0 * y[0]) - y[2].sin() / y[0];
+                let mg = -nk.direction() * dpsi;
+                ring_margin = Some(ring_margin.map_or(mg, |x: f64| x.min(mg)));
+            }
+            continue;
+        }
         if let ContactKind::ShellRing(sh) = kind {
             // a ring on the shell: its push goes through the outer sheet to the wall
             let left = &outs[lay.seg_before[k].unwrap()];
@@ -1680,6 +1785,7 @@ pub fn evaluate_recorded(
                 force: f,
                 jump: g,
                 shell_angle: Some(ta),
+                neck: false,
             });
             // inside the shell, traversed backwards: ψ' ≤ −1/(1 − d) on both sides
             for y in [&left.last, &right.first] {
@@ -1771,6 +1877,7 @@ pub fn evaluate_recorded(
                 psi: t,
                 u,
                 contact: true,
+                momenta: None,
             });
         }
     };
@@ -1852,6 +1959,7 @@ pub fn evaluate_recorded(
                 psi: 0.0,
                 u: f64::NAN,
                 contact: false,
+                momenta: None,
             });
         }
         for (s, y) in &pts {
@@ -1867,6 +1975,7 @@ pub fn evaluate_recorded(
                 psi: y[2],
                 u,
                 contact: false,
+                momenta: Some([y[3], y[4], o.pz]),
             });
         }
         if backward {
@@ -1877,6 +1986,7 @@ pub fn evaluate_recorded(
                 psi: PI,
                 u: f64::NAN,
                 contact: false,
+                momenta: None,
             });
         }
         s_acc += len;

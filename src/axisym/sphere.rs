@@ -82,6 +82,7 @@ pub fn sphere_state(p: &Params) -> AxisymSolution {
                 psi: t,
                 u: 2.0 / (r * r) + 0.5 * e * (t.cos().powi(2) - 1.0),
                 contact: touched,
+                momenta: None,
             }
         })
         .collect();

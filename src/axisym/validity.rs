@@ -152,6 +152,7 @@ mod tests {
                     psi: 0.0,
                     u: 0.0,
                     contact: false,
+                    momenta: None,
                 }
             })
             .collect();

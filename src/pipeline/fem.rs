@@ -214,16 +214,23 @@ fn start_shape(
 /// How many times [`revolve_keeping_gap`] solves method (i) again at a wider gap.
 pub const START_GAP_WIDENINGS: usize = 3;
 
+/// The curvature weight of the revolved mesh's arclength map when the default
+/// ([`solve::start::CURVATURE_WEIGHT`]) does not keep the gap: at (1.5, 0.7, 0), level 4, the
+/// shell-ring state's start keeps 8.1e-3 of d = 0.01 with 0.1, 9.3e-3 with 0.3 (6.6e-3 with
+/// 1: too few vertices left elsewhere).
+pub const START_GAP_CURVATURE_WEIGHT: f64 = 0.3;
+
 /// The revolved start of method (i)'s state `s` at `p` (`Ok(Err(why))`: not revolved),
-/// with method (i)'s gap. With method (ii)'s self-contact gap `gap`, a start whose limit
-/// surface comes closer than the gap (the Loop limit of a coarse control mesh cuts into
-/// a tight fold: at (1.5, 0.7, 0), level 4, the sheets of method (i)'s shell ring at d =
-/// 0.01 are 0.0081 apart on it) is revolved instead from method (i) at a gap widened by 1.2
-/// times the shortfall, up to [`START_GAP_WIDENINGS`] times (the sheets further apart by
-/// what the mesh loses); the start then relaxes to the gap of the problem. Only a state
-/// with self-contact rings is widened (another start that does not keep the gap is
-/// refused by the relaxation: the gap is too large for it). `Ok(Err)` when method (i) has
-/// no valid state at a widened gap or the start still does not keep it.
+/// with method (i)'s gap. With method (ii)'s self-contact gap `gap` and a state in
+/// self-contact (its rings at the gap), a start whose limit surface comes closer than the
+/// gap (the Loop limit of a coarse control mesh cuts into a tight fold) is revolved again
+/// with more vertices where the meridian bends ([`START_GAP_CURVATURE_WEIGHT`]), then from
+/// method (i) at a gap widened by 1.2 times the shortfall, up to [`START_GAP_WIDENINGS`]
+/// times (the sheets further apart by what the mesh loses); the start then relaxes to the
+/// gap of the problem. At (1.5, 0.7, 0), level 4: kept after one widening (d = 0.01084).
+/// Another start that does not keep the gap is refused by the relaxation (the gap is too
+/// large for it). `Ok(Err)` when method (i) has no valid state at a widened gap or the start
+/// still does not keep it.
 fn revolve_keeping_gap(
     level: usize,
     p: &Params,
@@ -242,8 +249,12 @@ fn revolve_keeping_gap(
 > {
     let mut s = s;
     let mut d_start = s.gap_d;
-    for widening in 0..=START_GAP_WIDENINGS {
-        let st = match timed("revolve", || solve::start::axisym_start(level, p, &s))? {
+    let mut weight = solve::start::CURVATURE_WEIGHT;
+    let mut widening = 0;
+    loop {
+        let st = match timed("revolve", || {
+            solve::start::axisym_start_weighted(level, p, &s, weight)
+        })? {
             Ok(st) => st,
             Err(why) => return Ok(Err(why)),
         };
@@ -255,12 +266,21 @@ fn revolve_keeping_gap(
         let Some(g) = solve::self_contact::start_gap_shortfall(&st.mesh, &st.x, d)? else {
             return Ok(Ok((st, s, d_start)));
         };
+        if weight != START_GAP_CURVATURE_WEIGHT {
+            weight = START_GAP_CURVATURE_WEIGHT;
+            observer.stage(&format!(
+                "the revolved start keeps {g:.6e} of the gap {d} on the limit surface: \
+                 revolved again with the curvature weight {weight}"
+            ));
+            continue;
+        }
         if widening == START_GAP_WIDENINGS {
             return Ok(Err(format!(
                 "the revolved start of method (i) at the gap {d_start:.6} keeps only {g:.6e} \
-                 of the gap {d} on the limit surface (the mesh does not resolve its fold)"
+                 of the gap {d} on the limit surface (the mesh does not resolve its folds)"
             )));
         }
+        widening += 1;
         d_start = (d_start + 1.2 * (d - g)).min(crate::axisym::gap::MAX_GAP);
         observer.stage(&format!(
             "the revolved start keeps {g:.6e} of the gap {d} on the limit surface: method (i) \
@@ -285,7 +305,6 @@ fn revolve_keeping_gap(
             }
         };
     }
-    unreachable!("the loop returns")
 }
 
 /// How many states of the growth path's e = 0 line `--init continue` tries method (i) at,

@@ -185,20 +185,34 @@ pub fn axisym_json(s: &AxisymSolution) -> Value {
     if !rings.is_empty() {
         if let Some(zones) = v["contact_zones"].as_array_mut() {
             zones.extend(rings.iter().map(|r| {
-                json!({"kind": if r.shell_angle.is_some() { "shell_ring" } else { "self_ring" },
+                let kind = if r.neck {
+                    "neck"
+                } else if r.shell_angle.is_some() {
+                    "shell_ring"
+                } else {
+                    "self_ring"
+                };
+                json!({"kind": kind,
                        "s": r.s, "rho": r.rho, "z": r.z, "psi": r.psi,
                        "line_force": r.force, "shell_angle": r.shell_angle})
             }));
         }
     }
-    let shell = rings.iter().filter(|r| r.shell_angle.is_some()).count();
-    let pair_rings: Vec<_> = rings.iter().filter(|r| r.shell_angle.is_none()).collect();
+    // a shell ring or a neck is one pair (its partner the outer sheet, or its mirror image)
+    let single = rings
+        .iter()
+        .filter(|r| r.shell_angle.is_some() || r.neck)
+        .count();
+    let pair_rings: Vec<_> = rings
+        .iter()
+        .filter(|r| r.shell_angle.is_none() && !r.neck)
+        .collect();
     // each free pair's ring forces πG along ±n̂: their sum is π(G₁ − G₂) along n̂
     let net = pair_rings
         .chunks(2)
         .map(|q| PI * (q[0].jump - q.get(1).map_or(0.0, |r| r.jump)).abs())
         .sum::<f64>();
-    v["self_contact_pairs"] = json!(shell + pair_rings.len() / 2);
+    v["self_contact_pairs"] = json!(single + pair_rings.len() / 2);
     v["self_contact_pressure_min"] = Value::Null;
     v["self_contact_line_force_min"] = json!(rings
         .iter()

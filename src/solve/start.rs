@@ -169,6 +169,25 @@ pub fn revolve_graded(
     samples: &[ProfileSample],
     beta: f64,
 ) -> Result<(Mesh, Vec<[f64; 3]>)> {
+    revolve_mapped(level, samples, beta, CURVATURE_WEIGHT)
+}
+
+/// [`revolve_graded`] at β = 0 with the curvature weight γ of the arclength map instead of
+/// [`CURVATURE_WEIGHT`] (γ ≥ 0: larger puts more vertices where the meridian bends).
+pub fn revolve_curvature_weighted(
+    level: usize,
+    samples: &[ProfileSample],
+    gamma: f64,
+) -> Result<(Mesh, Vec<[f64; 3]>)> {
+    revolve_mapped(level, samples, 0.0, gamma)
+}
+
+fn revolve_mapped(
+    level: usize,
+    samples: &[ProfileSample],
+    beta: f64,
+    gamma: f64,
+) -> Result<(Mesh, Vec<[f64; 3]>)> {
     if !(-1.0..1.0).contains(&beta) {
         return Err(Error::InvalidParameter {
             name: "grading",
@@ -198,7 +217,7 @@ pub fn revolve_graded(
         return Err(Error::Infeasible("the profile has no length".into()));
     }
     let theta = if beta == 0.0 {
-        curvature_map(&s, &len, CURVATURE_WEIGHT)
+        curvature_map(&s, &len, gamma)
     } else {
         graded_map(&s, &len, beta)?
     };
@@ -384,9 +403,20 @@ pub fn axisym_start(
     params: &crate::model::Params,
     ax: &crate::axisym::AxisymSolution,
 ) -> Result<std::result::Result<AxisymStart, String>> {
+    axisym_start_weighted(level, params, ax, CURVATURE_WEIGHT)
+}
+
+/// [`axisym_start`] with the curvature weight `gamma` of the revolved mesh's arclength map
+/// ([`revolve_curvature_weighted`]).
+pub fn axisym_start_weighted(
+    level: usize,
+    params: &crate::model::Params,
+    ax: &crate::axisym::AxisymSolution,
+    gamma: f64,
+) -> Result<std::result::Result<AxisymStart, String>> {
     use crate::surface::{Discretization, QuadratureSpec};
     use crate::terms::{energy, Bending, Term};
-    let (mesh, x) = revolve(level, &ax.eval.samples)?;
+    let (mesh, x) = revolve_curvature_weighted(level, &ax.eval.samples, gamma)?;
     let disc = Discretization::new(&mesh, &QuadratureSpec::default())?;
     let eb = energy(&disc, &x, &[&Bending as &dyn Term])?;
     let bending_ratio = eb / ax.eval.bending;
