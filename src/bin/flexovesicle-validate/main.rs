@@ -10,6 +10,7 @@
 //! pictures and checked numbers; this file writes them, stamps the date and the git
 //! commit, and reads the last criterion medians.
 
+mod axisym_self_contact;
 #[path = "../../cli_error.rs"]
 mod cli_error;
 mod scaling;
@@ -113,6 +114,9 @@ fn write_section(name: &str, quick: bool, dir: &Path) -> std::result::Result<Pat
         "strong-field" => {
             strong_field::study_strong_field(quick, |what| eprintln!("[validate] {what} ..."))
         }
+        "axisym-self-contact" => axisym_self_contact::study_axisym_self_contact(|what| {
+            eprintln!("[validate] {what} ...")
+        }),
         other => {
             return Err(format!(
                 "--section {other}: unknown study (allowed: {})",
@@ -187,7 +191,7 @@ fn write_report(sections: &[Section], quick: bool, dir: &Path, started: Instant)
 }
 
 /// The studies `--section` runs: name and what it computes.
-const STUDIES: [(&str, &str); 5] = [
+const STUDIES: [(&str, &str); 6] = [
     (
         "near-sphere",
         "the near-sphere and the small-e expansion, both methods",
@@ -205,6 +209,11 @@ const STUDIES: [(&str, &str); 5] = [
         "self-contact",
         "the gap as a constraint: a pressed disc and the confined \
          invagination at (1.3, 0.7, e = 10), gaps, pressures, time",
+    ),
+    (
+        "axisym-self-contact",
+        "self-contact in method (i): the shell ring at (1.5, 0.7, 0), its gap, its branch \
+         in a through the neck's and rings' events (a minute)",
     ),
     (
         "strong-field",
