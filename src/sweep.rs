@@ -306,10 +306,13 @@ pub const TOUCH: f64 = 1e-8;
 /// else the kinds of its contact intervals in the order cap, band, ring joined by `+`
 /// (`cap+ring`) — a cap an interval reaching a pole (within [`POLE`]), a ring one of zero
 /// width, a band any other; a ring of line force below [`TOUCH`] does not count — and
-/// `self` for self-contact; None for a state that is not
+/// `self` for self-contact (a state that needs it, status `self_contact`, or a valid one
+/// on self-contact rings: shell rings, necks, ring pairs); None for a state that is not
 /// valid.
 pub fn class_of(s: &AxisymSolution) -> Option<String> {
-    if s.status == crate::model::Status::SelfContact {
+    if s.status == crate::model::Status::SelfContact
+        || (s.status.is_valid() && s.topology.has_self_contact())
+    {
         return Some("self".into());
     }
     if !s.status.is_valid() {

@@ -157,6 +157,8 @@ fn method_i_solves_the_shell_ring_state_at_1_5_0_7() {
         "ring at {t}, cap {cap:?}"
     );
     assert!((r.rho.hypot(r.z) - 0.99).abs() < 1e-12);
+    // the phase diagram's class: self-contact
+    assert_eq!(flexovesicle::sweep::class_of(&s).as_deref(), Some("self"));
     // the branch without self-contact, from (1.48, 0.7)
     let o = AxisymOptions::default();
     let s0 = axi::solve(&params(1.48, 0.7, 0.0), &o).unwrap().unwrap();

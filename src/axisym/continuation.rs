@@ -974,6 +974,18 @@ fn fitted(s: AxisymSolution, opts: &AxisymOptions) -> (AxisymSolution, f64) {
     }
 }
 
+/// The sample of `samples` nearest to the point (ρ, z) = (q₀, q₁).
+fn nearest_sample<'a>(
+    samples: impl Iterator<Item = &'a super::shoot::ProfileSample>,
+    q: [f64; 3],
+) -> Option<&'a super::shoot::ProfileSample> {
+    samples.min_by(|a, b| {
+        (a.rho - q[0])
+            .hypot(a.z - q[1])
+            .total_cmp(&(b.rho - q[0]).hypot(b.z - q[1]))
+    })
+}
+
 /// The seeds of a self-contact ring inserted into `bad`'s topology where it touched
 /// (`topo`, θ_ext `th` from [`seed_with_angles`]): the ring's launch momenta are `bad`'s at
 /// that point (continuous there, the line force being zero at the touch), and the line
@@ -987,16 +999,7 @@ fn seed_inserted_ring(bad: &AxisymSolution, topo: &Topology, th: &mut [f64]) {
     };
     if let Some(it) = lay.index(Unknown::RingAngle(k)) {
         let q = topo.contacts[k].ring_point(th[it]);
-        let near = bad
-            .eval
-            .samples
-            .iter()
-            .filter(|p| p.momenta.is_some())
-            .min_by(|a, b| {
-                (a.rho - q[0])
-                    .hypot(a.z - q[1])
-                    .total_cmp(&(b.rho - q[0]).hypot(b.z - q[1]))
-            });
+        let near = nearest_sample(bad.eval.samples.iter().filter(|p| p.momenta.is_some()), q);
         if let Some(m) = near.and_then(|p| p.momenta) {
             for (u, v) in [
                 (Unknown::RingPPsi(k), m[0]),
@@ -1130,14 +1133,7 @@ fn self_contact_switch(s: &AxisymSolution) -> Option<Switch> {
                 [t.sin(), -t.cos(), 0.0]
             }
         };
-        ev.samples
-            .iter()
-            .min_by(|a, b| {
-                (a.rho - q[0])
-                    .hypot(a.z - q[1])
-                    .total_cmp(&(b.rho - q[0]).hypot(b.z - q[1]))
-            })
-            .map_or(0.0, |p| p.s)
+        nearest_sample(ev.samples.iter(), q).map_or(0.0, |p| p.s)
     };
     let psi_at = |sv: f64| {
         ev.samples

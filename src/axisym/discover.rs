@@ -110,15 +110,7 @@ pub fn seed_self(dp: &DiscreteProfile, d: f64, e: f64) -> Option<(Topology, Vec<
         .zip(runs)
         .map(|(k, r)| (r.i0, k, r))
         .collect();
-    let psi_node = |i: usize| -> f64 {
-        if i == 0 {
-            dp.psi[0]
-        } else if i >= n {
-            dp.psi[n - 1]
-        } else {
-            0.5 * (dp.psi[i - 1] + dp.psi[i])
-        }
-    };
+    let psi_node = |i: usize| psi_at_node(dp, i);
     for z in &zones {
         let node = |s: [f64; 2]| (((s[0] + s[1]) / 2.0 / h).round() as usize).clamp(1, n - 1);
         let on_wall = |i: usize| {
@@ -332,6 +324,19 @@ pub fn with_polar_caps(dp: &DiscreteProfile, topo: &Topology) -> Vec<Topology> {
     out
 }
 
+/// The discrete ψ at node `i` (the average of the adjacent segments' angles; the end
+/// segment's at an end).
+fn psi_at_node(dp: &DiscreteProfile, i: usize) -> f64 {
+    let n = dp.psi.len();
+    if i == 0 {
+        dp.psi[0]
+    } else if i >= n {
+        dp.psi[n - 1]
+    } else {
+        0.5 * (dp.psi[i - 1] + dp.psi[i])
+    }
+}
+
 fn fill(dp: &DiscreteProfile, topo: &Topology, runs: &[Run], e: f64) -> Vec<f64> {
     let nodes = dp.nodes();
     let n = dp.psi.len();
@@ -343,15 +348,7 @@ fn fill(dp: &DiscreteProfile, topo: &Topology, runs: &[Run], e: f64) -> Vec<f64>
     th[I_SIGMA] = dp.sigma;
     th[I_P] = dp.pressure;
     // the discrete ψ at node i (average of the adjacent segments)
-    let psi_node = |i: usize| -> f64 {
-        if i == 0 {
-            dp.psi[0]
-        } else if i >= n {
-            dp.psi[n - 1]
-        } else {
-            0.5 * (dp.psi[i - 1] + dp.psi[i])
-        }
-    };
+    let psi_node = |i: usize| psi_at_node(dp, i);
     let curv_node = |i: usize| -> f64 {
         let i = i.clamp(1, n - 1);
         (dp.psi[i] - dp.psi[i - 1]) / h
@@ -417,44 +414,36 @@ fn fill(dp: &DiscreteProfile, topo: &Topology, runs: &[Run], e: f64) -> Vec<f64>
     // ring momenta: p_z = 0 and p_ρ from ℋ = 0 (a self-contact ring: p_z from it where
     // the tangent is nearly vertical)
     for (k, kind) in kinds.iter().enumerate() {
-        if let ContactKind::SelfRing | ContactKind::SelfPartner(_) = kind {
-            let at = |u: Unknown| th[lay.index(u).unwrap()];
-            // the pair's ring (a partner's position is its ring's, turned)
-            let k1 = (0..=k)
-                .rev()
-                .find(|&j| kinds[j] == ContactKind::SelfRing)
-                .expect("a well-formed pair");
-            let (rho, z, psi) = (
-                at(Unknown::SelfRho(k1)),
-                at(Unknown::SelfZ(k1)),
-                at(Unknown::SelfPsi(k1)),
-            );
-            let [rho, _, psi] = match kind {
-                ContactKind::SelfPartner(f) => f.partner(rho, z, psi),
-                _ => [rho, z, psi],
-            };
-            let Some(iq) = lay.index(Unknown::RingPPsi(k)) else {
-                continue; // the end segment is launched from the axis
-            };
-            let qpsi = th[iq];
-            let (s, c) = psi.sin_cos();
-            let (sg, p) = (th[I_SIGMA], th[I_P]);
-            let rest =
-                qpsi * qpsi / (4.0 * rho) - qpsi * s / rho - 2.0 * sg * rho - p * rho * rho * s
-                    + e * rho * s * s;
-            if c.abs() > 0.3 {
-                th[lay.index(Unknown::RingPRho(k)).unwrap()] = -rest / c;
-            } else {
-                th[lay.index(Unknown::RingPz(k)).unwrap()] = -rest / s;
+        // a self-contact ring's point (ρ, ψ): a pair's from its ring's unknowns (the
+        // partner's turned), a shell ring's or neck's from its place
+        let at = |u: Unknown| th[lay.index(u).unwrap()];
+        let point = match kind {
+            ContactKind::SelfRing | ContactKind::SelfPartner(_) => {
+                let k1 = (0..=k)
+                    .rev()
+                    .find(|&j| kinds[j] == ContactKind::SelfRing)
+                    .expect("a well-formed pair");
+                let (rho, z, psi) = (
+                    at(Unknown::SelfRho(k1)),
+                    at(Unknown::SelfZ(k1)),
+                    at(Unknown::SelfPsi(k1)),
+                );
+                Some(match kind {
+                    ContactKind::SelfPartner(f) => f.partner(rho, z, psi),
+                    _ => [rho, z, psi],
+                })
             }
-            continue;
-        }
-        if let ContactKind::ShellRing(_) | ContactKind::NeckRing(_) = kind {
+            ContactKind::ShellRing(_) | ContactKind::NeckRing(_) => {
+                Some(kind.ring_point(at(Unknown::RingAngle(k))))
+            }
+            _ => None,
+        };
+        if let Some([rho, _, psi]) = point {
             let Some(iq) = lay.index(Unknown::RingPPsi(k)) else {
                 continue; // the end segment is launched from the axis
             };
-            let t = th[lay.index(Unknown::RingAngle(k)).unwrap()];
-            let [rho, _, psi] = kind.ring_point(t);
+            // ℋ = 0 at the launch with q_z = 0 (q_ρ solved), or with q_ρ = 0 where the
+            // tangent is nearly vertical (q_z solved)
             let qpsi = th[iq];
             let (s, c) = psi.sin_cos();
             let (sg, p) = (th[I_SIGMA], th[I_P]);

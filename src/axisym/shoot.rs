@@ -675,6 +675,23 @@ fn wall_state<T: Scalar>(t: T, sigma: T, p: T, e: T) -> ([T; 4], [T; 2]) {
     ([s, -c, t, s * 4.0], [prho, pz])
 }
 
+/// A segment launched forward from the state `y0` over the length `l`.
+fn forward<T: Scalar>(
+    y0: [T; NY],
+    l: T,
+    k: Coeffs<T>,
+    opt: &OdeOptions,
+    record: Option<&mut Vec<Sample>>,
+) -> Result<SegOut<T>, OdeFailure> {
+    let y1 = ode::integrate(y0, l, &k, opt, record)?;
+    Ok(SegOut {
+        first: y0,
+        last: y1,
+        integrals: [y1[5], y1[6], y1[7], y1[8]],
+        pz: k.pz,
+    })
+}
+
 fn eval_segment<T: Scalar>(
     kind: SegKind,
     lp: &[T; NL],
@@ -750,15 +767,8 @@ fn eval_segment<T: Scalar>(
             } else {
                 (lp[1], lp[2], lp[3])
             };
-            let k = Coeffs { sigma, p, e, pz };
             let y0 = [w[0], w[1], w[2], ppsi, prho, zero, zero, zero, zero];
-            let y1 = ode::integrate(y0, l, &k, opt, record)?;
-            Ok(SegOut {
-                first: y0,
-                last: y1,
-                integrals: [y1[5], y1[6], y1[7], y1[8]],
-                pz,
-            })
+            forward(y0, l, Coeffs { sigma, p, e, pz }, opt, record)
         }
         SegKind::SelfLaunch | SegKind::PartnerLaunch(_) => {
             let at = match kind {
@@ -766,15 +776,8 @@ fn eval_segment<T: Scalar>(
                 _ => [lp[0], lp[1], lp[2]],
             };
             let pz = lp[5];
-            let k = Coeffs { sigma, p, e, pz };
             let y0 = [at[0], at[1], at[2], lp[3], lp[4], zero, zero, zero, zero];
-            let y1 = ode::integrate(y0, l, &k, opt, record)?;
-            Ok(SegOut {
-                first: y0,
-                last: y1,
-                integrals: [y1[5], y1[6], y1[7], y1[8]],
-                pz,
-            })
+            forward(y0, l, Coeffs { sigma, p, e, pz }, opt, record)
         }
     }
 }
@@ -1627,6 +1630,27 @@ pub struct SelfRingForce {
     pub neck: bool,
 }
 
+impl SelfRingForce {
+    /// The ring at (ρ, z, ψ) = `at` with the momentum jump G along its push: F = G/(2ρ).
+    fn new(at: [f64; 3], g: f64, shell_angle: Option<f64>, neck: bool) -> SelfRingForce {
+        SelfRingForce {
+            s: f64::NAN,
+            rho: at[0],
+            z: at[1],
+            psi: at[2],
+            force: g / (2.0 * at[0]),
+            jump: g,
+            shell_angle,
+            neck,
+        }
+    }
+}
+
+/// The meridional curvature ψ' = p_ψ/(2ρ) − sin ψ/ρ of a state.
+fn meridional_curvature(y: &[f64; NY]) -> f64 {
+    y[3] / (2.0 * y[0]) - y[2].sin() / y[0]
+}
+
 /// One sample of the profile.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
 pub struct ProfileSample {
@@ -1727,16 +1751,7 @@ pub fn evaluate_recorded(
             let right = &outs[lay.seg_after[k].unwrap()];
             let dp = [right.first[4] - left.last[4], right.pz - left.pz];
             let g = sign * (dp[0] * nn[0] + dp[1] * nn[1]);
-            self_rings.push(SelfRingForce {
-                s: f64::NAN,
-                rho: at[0],
-                z: at[1],
-                psi: at[2],
-                force: g / (2.0 * at[0]),
-                jump: g,
-                shell_angle: None,
-                neck: false,
-            });
+            self_rings.push(SelfRingForce::new(at, g, None, false));
             continue;
         }
         let line = |t: f64, dp: [f64; 2]| {
@@ -1749,20 +1764,10 @@ pub fn evaluate_recorded(
             let right = &outs[lay.seg_after[k].unwrap()];
             let at = nk.point(ta);
             let g = -(right.first[4] - left.last[4]);
-            self_rings.push(SelfRingForce {
-                s: f64::NAN,
-                rho: at[0],
-                z: at[1],
-                psi: at[2],
-                force: g / (2.0 * at[0]),
-                jump: g,
-                shell_angle: None,
-                neck: true,
-            });
+            self_rings.push(SelfRingForce::new(at, g, None, true));
             // ρ'' = −sin ψ ψ' ≥ 0 on both sides: the neck is the narrowest place
             for y in [&left.last, &right.first] {
-                let dpsi = y[3] / (2.0 * y[0]) - y[2].sin() / y[0];
-                let mg = -nk.direction() * dpsi;
+                let mg = -nk.direction() * meridional_curvature(y);
                 ring_margin = Some(ring_margin.map_or(mg, |x: f64| x.min(mg)));
             }
             continue;
@@ -1777,20 +1782,10 @@ pub fn evaluate_recorded(
             let g = dp[0] * nn[0] + dp[1] * nn[1];
             let f = g / (2.0 * at[0]);
             fz += f * ta.cos() * 2.0 * PI * at[0];
-            self_rings.push(SelfRingForce {
-                s: f64::NAN,
-                rho: at[0],
-                z: at[1],
-                psi: at[2],
-                force: f,
-                jump: g,
-                shell_angle: Some(ta),
-                neck: false,
-            });
+            self_rings.push(SelfRingForce::new(at, g, Some(ta), false));
             // inside the shell, traversed backwards: ψ' ≤ −1/(1 − d) on both sides
             for y in [&left.last, &right.first] {
-                let dpsi = y[3] / (2.0 * y[0]) - y[2].sin() / y[0];
-                let mg = -dpsi - 1.0 / sh.radius();
+                let mg = -meridional_curvature(y) - 1.0 / sh.radius();
                 ring_margin = Some(ring_margin.map_or(mg, |x: f64| x.min(mg)));
             }
             continue;
