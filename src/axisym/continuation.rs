@@ -1111,6 +1111,9 @@ fn self_contact_switch(s: &AxisymSolution) -> Option<Switch> {
         if r.force < -TOLERANCES.reaction {
             let mut t = topo.clone();
             t.contacts.remove(k);
+            if !t.is_well_formed() {
+                return None;
+            }
             let mut a = angles.clone();
             a.remove(k);
             return Some(Switch {
@@ -1151,7 +1154,16 @@ fn self_contact_switch(s: &AxisymSolution) -> Option<Switch> {
             g.s[0],
         )
     } else {
-        let on_wall = |p: [f64; 2]| p[0].hypot(p[1]) > 1.0 - 1e-7;
+        // on the wall: within a wall band or cap, up to the chords of its samples
+        // (1.25e-5 inside the circle at their spacing of 0.01)
+        let on_wall = |p: [f64; 2]| {
+            let t = super::discover::polar(p);
+            p[0].hypot(p[1]) > 1.0 - 2e-5
+                && ev
+                    .contacts
+                    .iter()
+                    .any(|c| c[1] > c[0] && c[0] <= t && t <= c[1])
+        };
         let i = match (on_wall(g.points[0]), on_wall(g.points[1])) {
             (true, false) => 1,
             (false, true) => 0,

@@ -92,10 +92,13 @@ fn wall_runs(dp: &DiscreteProfile) -> (Vec<ContactKind>, Vec<Run>) {
 
 /// The topology and starting θ_ext of a discrete profile minimised with the self-contact
 /// gap `d` ([`DiscreteProfile::self_zones`]): its wall contacts as [`seed`] reads them, and
-/// each self-contact zone between two sheets as a ring pair ([`ContactKind::SelfRing`] and
-/// its [`ContactKind::SelfPartner`]) at the zone's middle nodes, the partner's facing (side
-/// and turn of the tangent) from the nodes. None when the profile has no such zone, a zone
-/// is a neck (across the axis: not a ring pair), or a ring falls on a wall contact.
+/// each self-contact zone as a ring at the zone's middle nodes: a neck (across the axis) as
+/// a [`ContactKind::NeckRing`], a zone with one sheet on the wall as a
+/// [`ContactKind::ShellRing`] of the other, else a ring pair ([`ContactKind::SelfRing`] and
+/// its [`ContactKind::SelfPartner`], the partner's facing — side and turn of the tangent —
+/// from the nodes). None when the profile has no zone, a neck lies within 2 nodes of an end
+/// or on the wall, both sheets of a zone lie on the wall, or the topology is not well
+/// formed.
 pub fn seed_self(dp: &DiscreteProfile, d: f64, e: f64) -> Option<(Topology, Vec<f64>)> {
     let nodes = dp.nodes();
     let n = dp.psi.len();

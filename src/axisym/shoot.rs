@@ -295,6 +295,15 @@ impl Topology {
     pub fn has_self_contact(&self) -> bool {
         self.contacts.iter().any(|c| !c.is_wall())
     }
+    /// The gap d its self-contact rings hold (the first's; None without them).
+    pub fn self_contact_gap(&self) -> Option<f64> {
+        self.contacts.iter().find_map(|c| match c {
+            ContactKind::SelfPartner(f) => Some(f.gap()),
+            ContactKind::ShellRing(sh) => Some(sh.gap()),
+            ContactKind::NeckRing(nk) => Some(nk.gap()),
+            _ => None,
+        })
+    }
 }
 
 impl std::fmt::Display for ContactKind {
@@ -1577,7 +1586,9 @@ pub struct Evaluation {
     pub area: f64,
     /// Reduced volume reached.
     pub volume: f64,
-    /// Contact segments [from, to] (polar angles from the south pole; from = to: ring).
+    /// The wall's contact segments [from, to] (polar angles from the south pole; from = to:
+    /// ring), in profile order; self-contact rings are in `self_rings` (so with them these
+    /// do not line up with the topology's contacts).
     pub contacts: Vec<[f64; 2]>,
     /// Line force at every contact edge and ring, with its polar angle: (t, F).
     pub line_forces: Vec<[f64; 2]>,
@@ -1595,8 +1606,12 @@ pub struct Evaluation {
     pub min_rho_interior: f64,
     /// Whether the profile crosses itself.
     pub self_intersecting: bool,
-    /// Smallest meridional curvature ψ' at a ring minus 1 (must be ≥ 0 to stay inside).
+    /// Smallest meridional curvature ψ' at a wall ring minus 1 (must be ≥ 0 to stay
+    /// inside).
     pub ring_curvature_margin: Option<f64>,
+    /// Smallest margin of a self-contact ring's curvature condition (must be ≥ 0): at a
+    /// shell ring −ψ' − 1/(1 − d) (inside the shell), at a neck −sin ψ ψ' (ρ minimal).
+    pub self_ring_margin: Option<f64>,
     /// The self-contact rings, in profile order (a pair: ring, then partner).
     pub self_rings: Vec<SelfRingForce>,
     /// Profile samples: (s, ρ, z, ψ, u, contact).
@@ -1717,6 +1732,7 @@ pub fn evaluate_recorded(
     let mut pmin: Option<f64> = None;
     let mut fz = 0.0;
     let mut ring_margin: Option<f64> = None;
+    let mut self_margin: Option<f64> = None;
     let g0 = 2.0 * sigma + p;
     let react = |t: f64| wall_reaction(t, sigma, p, e);
     let nhat = |t: f64| [t.sin(), -t.cos()];
@@ -1768,7 +1784,7 @@ pub fn evaluate_recorded(
             // ρ'' = −sin ψ ψ' ≥ 0 on both sides: the neck is the narrowest place
             for y in [&left.last, &right.first] {
                 let mg = -nk.direction() * meridional_curvature(y);
-                ring_margin = Some(ring_margin.map_or(mg, |x: f64| x.min(mg)));
+                self_margin = Some(self_margin.map_or(mg, |x: f64| x.min(mg)));
             }
             continue;
         }
@@ -1786,7 +1802,7 @@ pub fn evaluate_recorded(
             // inside the shell, traversed backwards: ψ' ≤ −1/(1 − d) on both sides
             for y in [&left.last, &right.first] {
                 let mg = -meridional_curvature(y) - 1.0 / sh.radius();
-                ring_margin = Some(ring_margin.map_or(mg, |x: f64| x.min(mg)));
+                self_margin = Some(self_margin.map_or(mg, |x: f64| x.min(mg)));
             }
             continue;
         }
@@ -2028,6 +2044,7 @@ pub fn evaluate_recorded(
         min_rho_interior: rho_min,
         self_intersecting,
         ring_curvature_margin: ring_margin,
+        self_ring_margin: self_margin,
         self_rings,
         samples,
         flexo_integral,

@@ -370,6 +370,16 @@ fn polish_from(
         status = Status::NoSolutionOnBranch;
         reason = "a contact band has negative width".into();
     }
+    // self-contact rings hold the gap of their topology: it must be the solve's
+    if let Some(d) = lay.topo.self_contact_gap().filter(|&d| d != opts.gap) {
+        if status == Status::Converged {
+            status = Status::SelfContact;
+            reason = format!(
+                "self_contact: the self-contact rings hold the gap {d}, not the solve's {}",
+                opts.gap
+            );
+        }
+    }
     // a branch label must name the shape: a state that is not a shape of its branch is no
     // solution on that branch (docs: [`super::branch`])
     if let (Status::Converged, Some(b)) = (status, branch) {

@@ -120,6 +120,7 @@ pub fn sphere_state(p: &Params) -> AxisymSolution {
         min_rho_interior: 0.0,
         self_intersecting: false,
         ring_curvature_margin: None,
+        self_ring_margin: None,
         self_rings: Vec::new(),
         samples,
         flexo_integral,

@@ -87,6 +87,16 @@ pub(crate) fn judge(ev: &Evaluation, confined: bool, gap: Option<&Gap>) -> (Stat
             }
         }
     }
+    // a self-contact ring's sheets must part on both sides of it
+    if let Some(m) = ev.self_ring_margin.filter(|&m| m < -tol.ring_curvature) {
+        return (
+            Status::SelfContact,
+            format!(
+                "self_contact: the sheets cross beside a self-contact ring (curvature margin \
+                 {m:.3e} < 0)"
+            ),
+        );
+    }
     // a shell ring presses on an outer sheet that the wall holds: inside a band or cap
     if let Some(t) = ev
         .self_rings
@@ -172,6 +182,7 @@ mod tests {
             min_rho_interior: 0.0,
             self_intersecting: false,
             ring_curvature_margin: None,
+            self_ring_margin: None,
             self_rings: Vec::new(),
             samples,
             flexo_integral: 0.0,

@@ -134,8 +134,8 @@ pub fn axisym_json(s: &AxisymSolution) -> Value {
         v["stability_index"] = Value::Null;
     }
     // self-contact (docs/conventions.md §7): the gap d, the smallest distance between
-    // distinct parts and where; the contact zones by kind (shooting states have wall
-    // zones only: no self-contact pairs, pressures or forces)
+    // distinct parts and where; the contact zones by kind (the wall's, then the shooting
+    // state's self-contact rings below)
     let gap = s.gap_min();
     v["gap"] = json!(s.gap_d);
     v["gap_min"] = json!(gap.map(|g| g.gap_min));
