@@ -1646,6 +1646,16 @@ pub struct SelfRingForce {
 }
 
 impl SelfRingForce {
+    /// Its kind as the JSON `contact_zones` name it: "neck", "shell_ring" or "self_ring".
+    pub fn kind(&self) -> &'static str {
+        if self.neck {
+            "neck"
+        } else if self.shell_angle.is_some() {
+            "shell_ring"
+        } else {
+            "self_ring"
+        }
+    }
     /// The ring at (ρ, z, ψ) = `at` with the momentum jump G along its push: F = G/(2ρ).
     fn new(at: [f64; 3], g: f64, shell_angle: Option<f64>, neck: bool) -> SelfRingForce {
         SelfRingForce {
@@ -1664,6 +1674,61 @@ impl SelfRingForce {
 /// The meridional curvature ψ' = p_ψ/(2ρ) − sin ψ/ρ of a state.
 fn meridional_curvature(y: &[f64; NY]) -> f64 {
     y[3] / (2.0 * y[0]) - y[2].sin() / y[0]
+}
+
+/// Self-contact ring `k` of a solved θ_ext (its place `t` among the contacts): where it
+/// is, its momentum jump along its push and line force, and the margin of its curvature
+/// condition (a shell ring: −ψ' − 1/(1 − d), inside the shell; a neck: −sin ψ ψ', ρ
+/// minimal; a ring pair: none), the smaller of its two sides.
+fn self_ring_at(
+    lay: &Layout,
+    k: usize,
+    th: &[f64],
+    outs: &[SegOut<f64>],
+    t: f64,
+) -> (SelfRingForce, Option<f64>) {
+    let left = &outs[lay.seg_before[k].expect("a self-contact ring follows a segment")];
+    let right = &outs[lay.seg_after[k].expect("a self-contact ring precedes a segment")];
+    let dp = [right.first[4] - left.last[4], right.pz - left.pz];
+    let both = |m: &dyn Fn(&[f64; NY]) -> f64| Some(m(&left.last).min(m(&right.first)));
+    match lay.topo.contacts[k] {
+        ContactKind::NeckRing(nk) => {
+            // pushed away from the axis by its mirror image
+            let r = SelfRingForce::new(nk.point(t), -dp[0], None, true);
+            (r, both(&|y| -nk.direction() * meridional_curvature(y)))
+        }
+        ContactKind::ShellRing(sh) => {
+            // pushed inwards, along −(sin t, −cos t), by the sheet on the wall
+            let g = dp[0] * t.sin() + dp[1] * (-t.cos());
+            let r = SelfRingForce::new(sh.point(t), g, Some(t), false);
+            (r, both(&|y| -meridional_curvature(y) - 1.0 / sh.radius()))
+        }
+        kind => {
+            // a ring pair: the normal n̂ is its partner's facing, the ring pushed along −n̂
+            // and the partner along n̂
+            let ix = lay.self_idx[k].expect("a ring of a pair has its unknowns");
+            let ring = [th[ix[0]], th[ix[1]], th[ix[2]]];
+            let (at, nn, sign) = match kind {
+                ContactKind::SelfPartner(f) => (
+                    f.partner(ring[0], ring[1], ring[2]),
+                    f.normal(ring[2]),
+                    -1.0,
+                ),
+                _ => {
+                    let f = lay.topo.contacts[k + 1..]
+                        .iter()
+                        .find_map(|c| match c {
+                            ContactKind::SelfPartner(f) => Some(*f),
+                            _ => None,
+                        })
+                        .expect("a self-contact ring has a partner");
+                    (ring, f.normal(ring[2]), 1.0)
+                }
+            };
+            let g = sign * (dp[0] * nn[0] + dp[1] * nn[1]);
+            (SelfRingForce::new(at, g, None, false), None)
+        }
+    }
 }
 
 /// One sample of the profile.
@@ -1743,69 +1808,22 @@ pub fn evaluate_recorded(
         let ta = ia.map(|i| th[i]).unwrap_or(0.0);
         let tb = ib.map(|i| th[i]).unwrap_or(PI);
         contacts.push([ta, tb]);
-        if let Some(ix) = lay.self_idx[k] {
-            let ring = [th[ix[0]], th[ix[1]], th[ix[2]]];
-            let (at, nn, sign) = match kind {
-                ContactKind::SelfPartner(f) => (
-                    f.partner(ring[0], ring[1], ring[2]),
-                    f.normal(ring[2]),
-                    -1.0,
-                ),
-                _ => {
-                    // the pair's normal is its partner's facing
-                    let f = lay.topo.contacts[k + 1..]
-                        .iter()
-                        .find_map(|c| match c {
-                            ContactKind::SelfPartner(f) => Some(*f),
-                            _ => None,
-                        })
-                        .expect("a self-contact ring has a partner");
-                    (ring, f.normal(ring[2]), 1.0)
-                }
-            };
-            let left = &outs[lay.seg_before[k].unwrap()];
-            let right = &outs[lay.seg_after[k].unwrap()];
-            let dp = [right.first[4] - left.last[4], right.pz - left.pz];
-            let g = sign * (dp[0] * nn[0] + dp[1] * nn[1]);
-            self_rings.push(SelfRingForce::new(at, g, None, false));
+        if !kind.is_wall() {
+            let (r, margin) = self_ring_at(lay, k, th, outs, ta);
+            if let Some(t) = r.shell_angle {
+                // a shell ring's push goes through the outer sheet to the wall
+                fz += r.force * t.cos() * 2.0 * PI * r.rho;
+            }
+            self_rings.push(r);
+            if let Some(mg) = margin {
+                self_margin = Some(self_margin.map_or(mg, |x: f64| x.min(mg)));
+            }
             continue;
         }
         let line = |t: f64, dp: [f64; 2]| {
             let nn = nhat(t);
             (dp[0] * nn[0] + dp[1] * nn[1]) / (2.0 * t.sin())
         };
-        if let ContactKind::NeckRing(nk) = kind {
-            // a closed neck: pushed away from the axis by its mirror image
-            let left = &outs[lay.seg_before[k].unwrap()];
-            let right = &outs[lay.seg_after[k].unwrap()];
-            let at = nk.point(ta);
-            let g = -(right.first[4] - left.last[4]);
-            self_rings.push(SelfRingForce::new(at, g, None, true));
-            // ρ'' = −sin ψ ψ' ≥ 0 on both sides: the neck is the narrowest place
-            for y in [&left.last, &right.first] {
-                let mg = -nk.direction() * meridional_curvature(y);
-                self_margin = Some(self_margin.map_or(mg, |x: f64| x.min(mg)));
-            }
-            continue;
-        }
-        if let ContactKind::ShellRing(sh) = kind {
-            // a ring on the shell: its push goes through the outer sheet to the wall
-            let left = &outs[lay.seg_before[k].unwrap()];
-            let right = &outs[lay.seg_after[k].unwrap()];
-            let dp = [right.first[4] - left.last[4], right.pz - left.pz];
-            let at = sh.point(ta);
-            let nn = nhat(ta);
-            let g = dp[0] * nn[0] + dp[1] * nn[1];
-            let f = g / (2.0 * at[0]);
-            fz += f * ta.cos() * 2.0 * PI * at[0];
-            self_rings.push(SelfRingForce::new(at, g, Some(ta), false));
-            // inside the shell, traversed backwards: ψ' ≤ −1/(1 − d) on both sides
-            for y in [&left.last, &right.first] {
-                let mg = -meridional_curvature(y) - 1.0 / sh.radius();
-                self_margin = Some(self_margin.map_or(mg, |x: f64| x.min(mg)));
-            }
-            continue;
-        }
         if kind == ContactKind::Ring {
             let left = &outs[lay.seg_before[k].unwrap()];
             let ri = lay.seg_after[k].unwrap();

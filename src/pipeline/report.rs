@@ -185,14 +185,7 @@ pub fn axisym_json(s: &AxisymSolution) -> Value {
     if !rings.is_empty() {
         if let Some(zones) = v["contact_zones"].as_array_mut() {
             zones.extend(rings.iter().map(|r| {
-                let kind = if r.neck {
-                    "neck"
-                } else if r.shell_angle.is_some() {
-                    "shell_ring"
-                } else {
-                    "self_ring"
-                };
-                json!({"kind": kind,
+                json!({"kind": r.kind(),
                        "s": r.s, "rho": r.rho, "z": r.z, "psi": r.psi,
                        "line_force": r.force, "shell_angle": r.shell_angle})
             }));

@@ -26,16 +26,12 @@ fn row(md: &mut String, what: &str, s: &AxisymSolution, secs: f64) {
         .self_rings
         .iter()
         .map(|r| {
-            let kind = if r.neck {
-                "neck"
-            } else if r.shell_angle.is_some() {
-                "shell"
-            } else {
-                "pair"
-            };
             format!(
-                "{kind} (ρ, z) = ({:.5}, {:.5}), F = {:.5}",
-                r.rho, r.z, r.force
+                "{} (ρ, z) = ({:.5}, {:.5}), F = {:.5}",
+                r.kind(),
+                r.rho,
+                r.z,
+                r.force
             )
         })
         .collect();
